@@ -1,0 +1,266 @@
+"""Closed-loop flight of a plant with a control law, in-process or over the MAVLink link.
+
+Both ways run the same code: the aircraft-side lockstep client, the codec (so the law always
+sees the float32 wire precision) and the ground protocol; only the transport differs (an
+in-memory call into a `GroundProtocol` in this process, or UDP to a `harness ground`
+subprocess or an already running one). That is why an in-process run and a link run give
+bit-identical time histories.
+
+Per frame k (period dt, sim time t_k = k dt):
+    y_seen = downlink FIFO(y_k);  pilot = pilot FIFO(pilot(t_k))      (sim-time latency)
+    u_k    = ground law(t_k, y_seen, pilot)                           (over the link)
+    u_app  = uplink FIFO(u_k)  [or u_(k-1) first with `pipeline`]     (sim-time latency)
+    y_k+1  = plant.step(u_app, throttle(t_k))
+
+`pipeline=True` lets the aircraft and the ground work in parallel with an explicit
+one-frame transport delay on the surface commands (the trim command is applied in frame 0);
+the in-process run then has exactly the same delay, so the two stay bit-identical.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from harness.link import codec
+from harness.link.impair import FaultyTransport, PacketFaults
+from harness.link.latency import ChannelDelay, SimTimeChannel
+from harness.link.lockstep import (
+    AircraftProtocol,
+    GroundProtocol,
+    LinkLost,
+    LocalGround,
+    LockstepClient,
+)
+from harness.link.mavlink2 import load_signing_key
+from harness.link.telemetry import GroundStationTelemetry
+from harness.link.tlog import TlogWriter
+from harness.link.transport import UdpTransport
+
+COMPLETED = "completed"
+
+
+class Plant(Protocol):
+    """What the closed loop flies: `step(surfaces (16,) rad, throttle) -> sensor frame`."""
+
+    def step(self, surface_cmd: np.ndarray, throttle: float): ...
+
+
+@dataclass(frozen=True)
+class Latency:
+    """Sim-time latency/jitter/sample loss per direction (see `harness.link.latency`)."""
+
+    downlink: ChannelDelay = ChannelDelay()
+    uplink: ChannelDelay = ChannelDelay()  # AirSTAR Case 3 input-channel latency goes here
+    pilot: ChannelDelay = ChannelDelay()  # the pilot is at the ground station: none by default
+
+
+@dataclass(frozen=True)
+class LinkOptions:
+    """How the law is reached.
+
+    transport: "in_process" (same codec and protocol, no sockets) or "udp".
+    attach: (host, port) of a running `harness ground`; None starts one as a subprocess.
+    """
+
+    transport: str = "in_process"
+    attach: tuple[str, int] | None = None
+    key_file: str | Path | None = None
+    timeout_s: float = 2.0
+    retransmit_s: float = 0.005
+    downlink_faults: PacketFaults = PacketFaults()
+    uplink_faults: PacketFaults = PacketFaults()
+    pipeline: bool = False
+    tlog: str | Path | None = None
+    telemetry: tuple[str, int] | None = None  # e.g. ("127.0.0.1", 14550)
+    telemetry_rate_hz: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.transport not in ("in_process", "udp"):
+            raise ValueError(f"transport must be 'in_process' or 'udp', got {self.transport!r}")
+
+
+@dataclass
+class FlightResult:
+    """Time histories (frame k: t_k, y_k, pilot_k, applied surfaces_k) and the verdict."""
+
+    dt: float
+    t: np.ndarray  # (K,) s
+    measurements: np.ndarray  # (K, 17) aircraft-side sensor frames (not wire-quantised)
+    pilot: np.ndarray  # (K, 3) rad/s
+    surfaces: np.ndarray  # (K, 16) rad, applied to the plant in frame k
+    verdict: str = COMPLETED
+    link: dict = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        return self.verdict == COMPLETED
+
+    def table(self):
+        import pandas as pd
+
+        cols = {"t": self.t}
+        for i, name in enumerate(codec.MEASUREMENT_FIELDS[1:], start=1):
+            cols[name] = self.measurements[:, i]
+        for i, name in enumerate(("p_cmd", "q_cmd", "r_cmd")):
+            cols[name] = self.pilot[:, i]
+        for i in range(codec.N_SURFACES):
+            cols[f"surface_{i}"] = self.surfaces[:, i]
+        return pd.DataFrame(cols)
+
+    def save(self, directory: str | Path) -> Path:
+        """Write `time_history.parquet` and `flight.json` (verdict, link counters)."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        self.table().to_parquet(out / "time_history.parquet", index=False)
+        summary = {"verdict": self.verdict, "frames": len(self.t), "dt": self.dt, "link": self.link}
+        (out / "flight.json").write_text(json.dumps(summary, indent=1, default=str))
+        return out
+
+
+def frame_period_usec(dt: float) -> int:
+    """dt (s) as whole microseconds; the link keys frames on integer us."""
+    us = round(dt * 1e6)
+    if us < 1000 or not math.isclose(us * 1e-6, dt, rel_tol=1e-9):
+        raise ValueError(f"frame period {dt} s must be a whole number of us and >= 1 ms")
+    return us
+
+
+def _as_array(frame: object) -> np.ndarray:
+    return frame.as_array() if hasattr(frame, "as_array") else np.asarray(frame, dtype=float)
+
+
+def fly(
+    plant: Plant,
+    y0: np.ndarray,
+    n_frames: int,
+    dt: float,
+    law: str,
+    design_path: str | Path,
+    pilot: Callable[[float], np.ndarray] | None = None,
+    throttle: float | Callable[[float], float] = 0.0,
+    initial_surfaces: np.ndarray | None = None,
+    latency: Latency = Latency(),
+    link: LinkOptions = LinkOptions(),
+    on_frame: Callable[[int, float, np.ndarray], str | None] | None = None,
+    out_dir: str | Path | None = None,
+    hosted=None,
+) -> FlightResult:
+    """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
+
+    `on_frame(k, t, y)` runs before each frame (card events, fault injection, abort limits);
+    returning a string ends the run with that verdict. On a lost link the run ends with the
+    verdict "link lost at t=..."; whatever was flown is returned and, with `out_dir`, saved.
+    `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs.
+    """
+    from harness.ground import GroundProcess, host_law
+
+    frame_usec = frame_period_usec(dt)
+    key = load_signing_key(link.key_file) if link.key_file else None
+    y = _as_array(y0).copy()
+    trim = np.zeros(codec.N_SURFACES) if initial_surfaces is None else np.asarray(
+        initial_surfaces, dtype=float)
+    pilot_fn = pilot or (lambda t: np.zeros(3))
+    throttle_fn = throttle if callable(throttle) else (lambda t, c=float(throttle): c)
+
+    down = SimTimeChannel(latency.downlink, y, stream=0)
+    up = SimTimeChannel(latency.uplink, trim, stream=1)
+    pilot_ch = SimTimeChannel(latency.pilot, np.asarray(pilot_fn(0.0), dtype=float), stream=2)
+
+    ts = np.zeros(n_frames)
+    ys = np.zeros((n_frames, codec.N_MEASUREMENTS))
+    ps = np.zeros((n_frames, 3))
+    us = np.zeros((n_frames, codec.N_SURFACES))
+
+    ground_proc = None
+    tlog = TlogWriter(link.tlog) if link.tlog else None
+    telemetry = (GroundStationTelemetry(dt, link.telemetry, link.telemetry_rate_hz)
+                 if link.telemetry else None)
+    verdict = COMPLETED
+    k = 0
+    client = None
+    try:
+        if link.transport == "in_process":
+            hosted = hosted or host_law(law, design_path)
+            transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=key))
+        else:
+            if link.attach is None:
+                ground_proc = GroundProcess(law, design_path, key_file=link.key_file)
+                address = ground_proc.address
+            else:
+                address = link.attach
+            transport = UdpTransport(remote=address)
+        if link.downlink_faults.active or link.uplink_faults.active:
+            transport = FaultyTransport(transport, link.downlink_faults, link.uplink_faults)
+        client = LockstepClient(
+            transport, AircraftProtocol(frame_usec, key=key), timeout_s=link.timeout_s,
+            retransmit_s=link.retransmit_s,
+            on_datagram=tlog.record if tlog is not None else None,
+        )
+        client.connect()
+        if telemetry is not None:
+            telemetry.status(f"run start: law {law}")
+        pipeline = link.pipeline
+        for k in range(n_frames):
+            t_usec = k * frame_usec
+            t = t_usec * 1e-6
+            if on_frame is not None:
+                stop = on_frame(k, t, y)
+                if stop:
+                    verdict = stop
+                    break
+            if tlog is not None:
+                tlog.sim_time_usec = t_usec
+            pc = pilot_ch.push(np.asarray(pilot_fn(t), dtype=float))
+            y_seen = down.push(y)
+            if pipeline:
+                client.send_frame(t_usec, y_seen, pc)
+                u = client.commands(t_usec - frame_usec) if k else trim
+            else:
+                u = client.exchange(t_usec, y_seen, pc)
+            u_applied = up.push(u)
+            ts[k] = t
+            ys[k] = y
+            ps[k] = pc
+            us[k] = u_applied
+            thr = throttle_fn(t)
+            y = _as_array(plant.step(u_applied, thr))
+            if telemetry is not None:
+                telemetry.frame(y, thr)
+        else:
+            k = n_frames
+    except LinkLost as exc:
+        verdict = str(exc)
+    finally:
+        if client is not None and not verdict.startswith("link lost"):
+            client.close()
+        if ground_proc is not None:
+            ground_proc.wait(2.0)  # it exits by itself when the link closes
+            ground_proc.terminate()
+        if tlog is not None:
+            tlog.close()
+        if telemetry is not None:
+            severity = "info" if verdict == COMPLETED else "critical"
+            telemetry.status(f"run end: {verdict}", severity)
+            telemetry.close()
+    stats = {}
+    if client is not None:
+        stats = {"aircraft": asdict(client.protocol.stats),
+                 "parser": asdict(client.protocol.parser.stats)}
+        if isinstance(client.transport, FaultyTransport):
+            sp, rp = client.transport.send_pipe, client.transport.recv_pipe
+            stats["faults"] = {"downlink_lost": sp.lost, "downlink_duplicated": sp.duplicated,
+                               "uplink_lost": rp.lost, "uplink_duplicated": rp.duplicated}
+        inner = getattr(client.transport, "inner", client.transport)
+        if isinstance(inner, LocalGround):
+            stats["ground"] = asdict(inner.ground.stats)
+    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, stats)
+    if out_dir is not None:
+        result.save(out_dir)
+    return result

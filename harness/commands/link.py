@@ -1,0 +1,73 @@
+"""Link sub-commands: `harness ground` (the ground control process) and `harness bench`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from harness.errors import HarnessError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Register `ground` and `bench`."""
+    p = subparsers.add_parser(
+        "ground", help="run the ground control process hosting a control law",
+        description="Host a control law behind the MAVLink lockstep link until the aircraft "
+        "closes the link or SIGINT/SIGTERM arrives.",
+    )
+    p.add_argument("--law", required=True, help="law name from controllers (e.g. dfmrac_alr)")
+    p.add_argument("--design", required=True, help="design JSON (from `harness design`)")
+    p.add_argument("--listen", default="udp:127.0.0.1:14560",
+                   help="UDP endpoint to listen on (port 0 picks a free one)")
+    p.add_argument("--key", default=None, help="MAVLink 2 signing key file (64 hex digits "
+                   "or a passphrase); unsigned and wrongly signed packets are dropped")
+    p.add_argument("--idle-timeout", type=float, default=None, metavar="S",
+                   help="exit when the aircraft has been silent for S seconds of wall clock")
+    p.set_defaults(func=run_ground)
+
+    b = subparsers.add_parser(
+        "bench", help="frames/s of raw JSBSim, law in-process and law over UDP lockstep",
+    )
+    b.add_argument("--seconds", type=float, default=60.0, help="sim seconds per leg (60)")
+    b.add_argument("--law", default="dfmrac_alr", help="control law (dfmrac_alr)")
+    b.add_argument("--pipeline", action="store_true",
+                   help="also fly the link with a deterministic one-frame transport delay")
+    b.add_argument("--profile", default=None, metavar="FILE",
+                   help="write a cProfile of the in-process leg to FILE")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.set_defaults(func=run_bench)
+
+
+def run_ground(args: argparse.Namespace) -> int:
+    from harness.ground import host_law, serve
+    from harness.link.lockstep import GroundProtocol
+    from harness.link.mavlink2 import load_signing_key
+    from harness.link.transport import LOOPBACK, UdpTransport, parse_udp_endpoint
+
+    host, port = parse_udp_endpoint(args.listen)
+    if host not in (LOOPBACK, "localhost"):
+        raise HarnessError(f"the ground process listens on loopback only, not {host}")
+    try:
+        key = load_signing_key(args.key) if args.key else None
+    except ValueError as exc:
+        raise HarnessError(str(exc)) from None
+    law = host_law(args.law, args.design)
+    transport = UdpTransport((LOOPBACK, port))
+    protocol = GroundProtocol(law.step, law.reset, key=key)
+    bound = transport.local_address
+    print(f"ground: law {law.name} listening on udp:{bound[0]}:{bound[1]}", flush=True)
+    try:
+        reason = serve(transport, protocol, idle_timeout_s=args.idle_timeout)
+    finally:
+        transport.close()
+    stats = protocol.stats
+    dropped = protocol.parser.stats.dropped_by_signing
+    print(f"ground: {reason}; {stats.frames} frames, {stats.answered_again} answered again, "
+          f"{stats.ignored} stale, {dropped} dropped by signing", file=sys.stderr, flush=True)
+    return 0
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    from harness.bench import main as bench_main
+
+    return bench_main(args)

@@ -1,0 +1,200 @@
+"""The ground control process: hosts a control law from `controllers` behind the link.
+
+`host_law(name, design_path)` builds the law (`controllers.law.make_law`) and wraps it as the
+per-frame step of `lockstep.GroundProtocol`; `serve` runs the protocol on a UDP socket until
+the aircraft closes the link, SIGINT/SIGTERM arrives, or (optionally) the aircraft stays silent
+for `idle_timeout_s`; `GroundProcess` starts `harness ground` as a subprocess for a run.
+
+A law name of the form ``module:callable`` loads ``callable(design: dict)`` instead of the
+registry; it must return an object with ``reset()`` and ``update(t, y, cmd) -> (16,)`` surface
+segment commands (rad) - used to host laws that are not in the registry (tests, experiments).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+
+import numpy as np
+
+from harness.errors import HarnessError
+from harness.link import codec
+from harness.link.lockstep import GroundProtocol
+from harness.link.transport import UdpTransport
+from harness.paths import REPO_ROOT
+
+
+@dataclass
+class HostedLaw:
+    """A law as the ground runs it: `step(frame) -> segment commands (16,)`, `reset()`."""
+
+    name: str
+    step: Callable[[codec.DownlinkFrame], np.ndarray]
+    reset: Callable[[], None]
+
+
+def _read_design(design_path: str | Path) -> dict:
+    path = Path(design_path)
+    try:
+        return json.loads(path.read_text())
+    except OSError as exc:
+        raise HarnessError(f"cannot read design {path}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise HarnessError(f"design {path} is not valid JSON: {exc}") from None
+
+
+def law_from_registry(name: str, design_data: dict) -> HostedLaw:
+    """Registry law `name` (controllers.law.make_law) on a design given as plain data."""
+    try:
+        from controllers.design import Design
+        from controllers.law import make_law
+    except ImportError as exc:
+        raise HarnessError(f"the control-law registry is not available: {exc}") from None
+    try:
+        design = Design.from_dict(design_data)
+        law = make_law(name, design)
+    except ValueError as exc:  # controllers' input errors are ValueError subclasses
+        raise HarnessError(str(exc)) from None
+    order = [codec.MEASUREMENT_FIELDS.index(f) for f in design.sensor_fields]
+    identity = order == list(range(codec.N_MEASUREMENTS))
+
+    def step(frame: codec.DownlinkFrame) -> np.ndarray:
+        y = frame.measurement if identity else frame.measurement[order]
+        channels = law.update(frame.time_usec * 1e-6, y, frame.pilot_rates)
+        return design.segment_commands(channels)
+
+    return HostedLaw(name, step, law.reset)
+
+
+def law_from_factory(spec: str, design_data: dict) -> HostedLaw:
+    """``module:callable`` factory taking the design as plain data (see module doc)."""
+    module_name, _, attr = spec.partition(":")
+    try:
+        factory = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as exc:
+        raise HarnessError(f"cannot load control law factory {spec!r}: {exc}") from None
+    law = factory(design_data)
+
+    def step(frame: codec.DownlinkFrame) -> np.ndarray:
+        return law.update(frame.time_usec * 1e-6, frame.measurement, frame.pilot_rates)
+
+    return HostedLaw(spec, step, law.reset)
+
+
+def host_law(name: str, design_path: str | Path) -> HostedLaw:
+    """The law `name` on the design in `design_path` (JSON), ready for `GroundProtocol`."""
+    data = _read_design(design_path)
+    if ":" in name:
+        return law_from_factory(name, data)
+    return law_from_registry(name, data)
+
+
+class _Stop:
+    """Set by SIGINT/SIGTERM; the serve loop checks it between datagrams."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        self.signal = signum
+
+
+def serve(
+    transport: UdpTransport, protocol: GroundProtocol, idle_timeout_s: float | None = None,
+    poll_s: float = 0.1,
+) -> str:
+    """Answer the aircraft until the link closes; returns why it stopped (one line)."""
+    stop = _Stop()
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    last_heard = time.monotonic()
+    try:
+        while True:
+            if stop.signal is not None:
+                return f"stopped by {signal.Signals(stop.signal).name}"
+            if protocol.closed:
+                return "link closed by the aircraft"
+            datagram = transport.recv(poll_s)
+            if datagram is None:
+                if (idle_timeout_s is not None and protocol.session is not None
+                        and time.monotonic() - last_heard > idle_timeout_s):
+                    return f"aircraft silent for {idle_timeout_s:g} s"
+                continue
+            last_heard = time.monotonic()
+            for reply in protocol.handle(datagram):
+                transport.send(reply)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+class GroundProcess:
+    """`harness ground` as a subprocess on a free loopback port (the runner's default)."""
+
+    def __init__(
+        self, law: str, design_path: str | Path, key_file: str | Path | None = None,
+        start_timeout_s: float = 30.0, extra_args: tuple[str, ...] = (),
+    ) -> None:
+        cmd = [sys.executable, "-m", "harness.cli", "ground", "--law", law,
+               "--design", str(design_path), "--listen", "udp:127.0.0.1:0", *extra_args]
+        if key_file is not None:
+            cmd += ["--key", str(key_file)]
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(
+            p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p
+        )
+        self.process = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
+        line = self._read_banner(start_timeout_s)
+        # banner: "ground: law NAME listening on udp:127.0.0.1:PORT"
+        self.address = ("127.0.0.1", int(line.rsplit(":", 1)[1]))
+
+    def _read_banner(self, timeout_s: float) -> str:
+        import selectors
+
+        sel = selectors.DefaultSelector()
+        sel.register(self.process.stdout, selectors.EVENT_READ)
+        if not sel.select(timeout_s):
+            self.terminate()
+            raise HarnessError(f"ground process did not start within {timeout_s:g} s")
+        line = self.process.stdout.readline().strip()
+        if "listening on udp:" not in line:
+            exited = self.process.poll() is not None
+            err = self.process.stderr.read().strip().splitlines() if exited else []
+            self.terminate()
+            detail = err[-1] if err else (line or "no output")
+            raise HarnessError(f"ground process failed to start: {detail}")
+        return line
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
+    def wait(self, timeout_s: float = 5.0) -> int | None:
+        try:
+            return self.process.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def terminate(self, timeout_s: float = 5.0) -> int:
+        """SIGTERM, then SIGKILL if it does not exit in `timeout_s`; returns the exit code."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        for stream in (self.process.stdout, self.process.stderr):
+            if stream is not None:
+                stream.close()
+        return self.process.returncode

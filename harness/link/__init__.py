@@ -1,0 +1,8 @@
+"""The telemetry/control link between the aircraft and the ground control process.
+
+`mavlink2` (MAVLink 2 framing, byte-identical to pymavlink), `codec` (frames <-> messages,
+wire precision), `transport` (UDP, in-memory: bytes only), `impair` (packet loss, duplication,
+reordering on a transport), `latency` (sim-time FIFO delay/jitter/loss per direction),
+`lockstep` (the frame-by-frame protocol with retransmission), `tlog`, `telemetry` (ground
+station view).
+"""

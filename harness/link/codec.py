@@ -1,0 +1,229 @@
+"""Sans-IO codec of the control link: frames <-> MAVLink 2 messages; defines the wire precision.
+
+Downlink (aircraft -> ground), one datagram per frame k, keyed on the frame time ``time_usec``:
+
+==================  ==========================================  ============================
+measurement         MAVLink field                               wire precision
+==================  ==========================================  ============================
+t                   every message's ``time_usec``               1 us (integer)
+p, q, r             HIL_SENSOR.x/y/zgyro (rad/s)                float32
+ax, ay, az          HIL_SENSOR.x/y/zacc (m/s^2, body)           float32
+h                   HIL_SENSOR.pressure_alt (m)                 float32
+alpha, beta         AOA_SSA.AOA / SSA (deg; ardupilotmega)      float32 of the value in deg
+phi, theta, psi     HIL_STATE_QUATERNION.attitude_quaternion    float32 quaternion (3-2-1)
+V                   HIL_STATE_QUATERNION.true_airspeed (cm/s)   0.01 m/s (uint16)
+u, v, w             HIL_STATE_QUATERNION.vx/vy/vz (NED, cm/s)   ~0.01 m/s (int16 cm/s NED,
+                    rotated back to body axes on the ground      rotated with the wire
+                    with the wire quaternion                     quaternion)
+pilot p,q,r cmd     SET_ATTITUDE_TARGET.body_roll/pitch/        float32; ``time_boot_ms`` =
+                    yaw_rate (rad/s), type_mask ignores          frame time in ms (frames
+                    attitude and thrust                          must be >= 1 ms apart)
+==================  ==========================================  ============================
+
+HIL_SENSOR also carries ISA static/dynamic pressure and temperature at h (informative, for
+ground stations and .tlogs; the ground does not decode them), HIL_STATE_QUATERNION the
+accelerations in mG, the altitude in mm and a fixed nominal position (the sim has no
+latitude/longitude; `NOMINAL_ORIGIN` is NASA Wallops' runway 04/22).
+
+The pilot's rate command is sent with the frame because the director (test card) runs on the
+aircraft side; the pilot sits at the ground station, so the command is taken at frame k and
+does not pass through the downlink latency FIFO unless a card says so.
+
+Uplink (ground -> aircraft): HIL_ACTUATOR_CONTROLS with ``time_usec`` echoing the frame,
+``flags`` = HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP, ``controls[16]`` = the 16 surface segments
+of `harness.sim.SEGMENTS` in RADIANS (float32; not MAVLink's normalised -1..1), ``mode`` =
+armed + HIL. Throttle is not commanded by the ground laws; it stays on the aircraft side.
+
+Both an in-process run and a link run pass through this codec, so both see the same precision.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from harness.link import mavlink2 as wire
+
+#: Measurement vector order (same as `harness.sim.SENSOR_FIELDS`).
+MEASUREMENT_FIELDS: tuple[str, ...] = (
+    "t", "p", "q", "r", "alpha", "beta", "V", "u", "v", "w",
+    "phi", "theta", "psi", "ax", "ay", "az", "h",
+)
+N_MEASUREMENTS = len(MEASUREMENT_FIELDS)
+N_SURFACES = 16
+N_PILOT = 3
+
+AIRCRAFT_SYSTEM_ID, AIRCRAFT_COMPONENT_ID = 1, 1  # the aircraft (MAV_COMP_ID_AUTOPILOT1)
+GROUND_SYSTEM_ID, GROUND_COMPONENT_ID = 254, 191  # the ground control-law computer
+
+#: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION (NASA Wallops Flight Facility).
+NOMINAL_ORIGIN: tuple[int, int] = (379_402_000, -754_664_000)
+
+LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+HIL_MODE = 128 | 32  # MAV_MODE_FLAG_SAFETY_ARMED | MAV_MODE_FLAG_HIL_ENABLED
+PILOT_TYPE_MASK = 64 | 128  # ignore thrust and attitude: body rates only
+HIL_SENSOR_FIELDS_UPDATED = 0b1_1110_0011_1111  # acc, gyro, abs/diff pressure, alt, temp
+
+_RAD2DEG = 180.0 / math.pi
+_DEG2RAD = math.pi / 180.0
+_G = 9.80665
+
+
+def _isa(h: float) -> tuple[float, float, float]:
+    """ISA troposphere at geometric-ish altitude h (m): pressure (Pa), density, temperature (K)."""
+    temp = 288.15 - 0.0065 * h
+    pressure = 101_325.0 * (temp / 288.15) ** 5.255877
+    return pressure, pressure / (287.05287 * temp), temp
+
+
+def _clamp16(x: float) -> int:
+    return max(-32768, min(32767, round(x)))
+
+
+def _euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, ...]:
+    """3-2-1 Euler angles (rad) -> quaternion (w, x, y, z), body to NED."""
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def _rotation_body_to_ned(qw: float, qx: float, qy: float, qz: float) -> tuple[float, ...]:
+    """Row-major 3x3 direction cosine matrix (body -> NED) of a unit quaternion."""
+    return (
+        1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy),
+        2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx),
+        2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy),
+    )
+
+
+@dataclass(frozen=True)
+class DownlinkFrame:
+    """What the ground receives for frame k: sim time (us), measurement (17,), pilot rates (3,)."""
+
+    time_usec: int
+    measurement: np.ndarray
+    pilot_rates: np.ndarray
+
+
+@dataclass(frozen=True)
+class UplinkFrame:
+    """Surface commands (16,) in radians for the frame at `time_usec`."""
+
+    time_usec: int
+    surfaces: np.ndarray
+
+
+def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> bytes:
+    """One datagram with HIL_SENSOR, HIL_STATE_QUATERNION, AOA_SSA and SET_ATTITUDE_TARGET.
+
+    `y` is the measurement in `MEASUREMENT_FIELDS` order (y[0] is ignored, `time_usec` is the
+    frame time); `pilot` is the pilot's (p, q, r) rate command in rad/s.
+    """
+    (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (float(x) for x in y)
+    pressure, rho, temp = _isa(h)
+    sensor = packer.pack(
+        wire.HIL_SENSOR, time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0,
+        pressure * 0.01, 0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0,
+    )
+    qw, qx, qy, qz = _euler_to_quaternion(phi, theta, psi)
+    c = _rotation_body_to_ned(qw, qx, qy, qz)
+    vn = c[0] * u + c[1] * v + c[2] * w
+    ve = c[3] * u + c[4] * v + c[5] * w
+    vd = c[6] * u + c[7] * v + c[8] * w
+    cas = vt * math.sqrt(rho / 1.225)
+    state = packer.pack(
+        wire.HIL_STATE_QUATERNION, time_usec, qw, qx, qy, qz, p, q, r,
+        NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], round(h * 1000.0),
+        _clamp16(vn * 100.0), _clamp16(ve * 100.0), _clamp16(vd * 100.0),
+        max(0, min(65535, round(cas * 100.0))), max(0, min(65535, round(vt * 100.0))),
+        _clamp16(ax / _G * 1000.0), _clamp16(ay / _G * 1000.0), _clamp16(az / _G * 1000.0),
+    )
+    air = packer.pack(wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
+    pc = pilot
+    pilot_msg = packer.pack(
+        wire.SET_ATTITUDE_TARGET, (time_usec // 1000) & 0xFFFFFFFF, 1.0, 0.0, 0.0, 0.0,
+        float(pc[0]), float(pc[1]), float(pc[2]), 0.0,
+        GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK,
+    )
+    return sensor + state + air + pilot_msg
+
+
+def decode_downlink(
+    sensor: tuple, state: tuple, air: tuple, pilot: tuple
+) -> DownlinkFrame:
+    """Rebuild a `DownlinkFrame` from the wire values of its four messages (see module doc)."""
+    time_usec = sensor[0]
+    _, ax, ay, az, p, q, r = sensor[:7]
+    h = sensor[12]
+    qw, qx, qy, qz = state[1:5]
+    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+    phi = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+    theta = math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
+    psi = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    c = _rotation_body_to_ned(qw, qx, qy, qz)
+    vn, ve, vd = state[11] * 0.01, state[12] * 0.01, state[13] * 0.01
+    u = c[0] * vn + c[3] * ve + c[6] * vd
+    v = c[1] * vn + c[4] * ve + c[7] * vd
+    w = c[2] * vn + c[5] * ve + c[8] * vd
+    y = np.array((
+        time_usec * 1e-6, p, q, r, air[1] * _DEG2RAD, air[2] * _DEG2RAD, state[15] * 0.01,
+        u, v, w, phi, theta, psi, ax, ay, az, h,
+    ))
+    return DownlinkFrame(time_usec, y, np.array(pilot[5:8]))
+
+
+def encode_uplink(packer: wire.Packer, time_usec: int, surfaces: np.ndarray) -> bytes:
+    """One datagram with HIL_ACTUATOR_CONTROLS for the frame at `time_usec`."""
+    if len(surfaces) != N_SURFACES:
+        raise ValueError(f"expected {N_SURFACES} surface commands, got {len(surfaces)}")
+    return packer.pack(
+        wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *surfaces.tolist(), HIL_MODE
+    )
+
+
+def decode_uplink(values: tuple) -> UplinkFrame:
+    """`UplinkFrame` from HIL_ACTUATOR_CONTROLS wire values."""
+    return UplinkFrame(values[0], np.array(values[2:2 + N_SURFACES]))
+
+
+class FrameAssembler:
+    """Collects the four downlink messages of a frame on the ground side.
+
+    Keeps the latest message of each type and yields a frame only when all four carry the
+    same frame time, so reordered or duplicated packets can never mix two frames.
+    """
+
+    _MSGIDS = (
+        wire.HIL_SENSOR.msgid, wire.HIL_STATE_QUATERNION.msgid,
+        wire.AOA_SSA.msgid, wire.SET_ATTITUDE_TARGET.msgid,
+    )
+
+    def __init__(self) -> None:
+        self._parts: dict[int, tuple] = {}
+
+    def add(self, message: wire.Message) -> DownlinkFrame | None:
+        msgid = message.spec.msgid
+        if msgid not in self._MSGIDS:
+            return None
+        parts = self._parts
+        parts[msgid] = message.values
+        if len(parts) < 4:
+            return None
+        sensor = parts[wire.HIL_SENSOR.msgid]
+        state = parts[wire.HIL_STATE_QUATERNION.msgid]
+        air = parts[wire.AOA_SSA.msgid]
+        pilot = parts[wire.SET_ATTITUDE_TARGET.msgid]
+        t = sensor[0]
+        if state[0] != t or air[0] != t or pilot[0] != (t // 1000) & 0xFFFFFFFF:
+            return None
+        parts.clear()
+        return decode_downlink(sensor, state, air, pilot)

@@ -1,0 +1,302 @@
+"""Lockstep protocol of the control link (sans-IO state machines + a small IO driver).
+
+The aircraft sends frame k (`codec.encode_downlink`, keyed on the frame time in us) and steps
+only when HIL_ACTUATOR_CONTROLS for exactly that time arrives. Loss, duplication and
+reordering are recovered by retransmission keyed on the frame time:
+
+* aircraft: resends frame k (re-encoded, so signed packets stay fresh) every
+  `retransmit_s` of wall clock until the commands for k arrive; answers for other times
+  are ignored; if nothing valid arrives for `timeout_s` the run ends with `LinkLost`
+  ("link lost at t=...").
+* ground: computes a frame exactly once, and only the frame one period after the last
+  computed one (the first is announced at session start); a frame it has already answered
+  is answered again from its cache of recent answers (the law is not stepped twice);
+  anything else is stale and dropped. Stepping the law exactly once per frame, in order,
+  is what makes a link run bit-identical to an in-process run.
+
+Session start: the aircraft sends COMMAND_LONG(MAV_CMD_USER_1, param1=session id,
+param2=frame period in us, param3=index of the first frame) until COMMAND_ACK arrives; a new
+session id resets the law. (float32 params: all three are exact below 2^24.)
+Close: HEARTBEAT with system_status MAV_STATE_POWEROFF and custom_mode = session id.
+"""
+
+from __future__ import annotations
+
+import collections
+import random
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from harness.errors import HarnessError
+from harness.link import codec
+from harness.link import mavlink2 as wire
+from harness.link.transport import Transport
+
+MAV_CMD_START_LOCKSTEP = 31010  # MAV_CMD_USER_1: start a lockstep session
+MAV_RESULT_ACCEPTED = 0
+MAV_STATE_ACTIVE = 4
+MAV_STATE_POWEROFF = 7
+MAV_TYPE_FIXED_WING = 1
+MAV_TYPE_GCS = 6
+MAV_AUTOPILOT_INVALID = 8
+_MAX_SESSION = 1 << 24  # session ids and frame periods travel as float32 params: exact below 2^24
+
+
+class LinkLost(HarnessError):
+    """The ground side stayed silent for the wall-clock timeout."""
+
+    def __init__(self, t_s: float, timeout_s: float) -> None:
+        super().__init__(
+            f"link lost at t={t_s:.3f} s: no answer from the ground for {timeout_s:g} s"
+        )
+        self.t_s = t_s
+
+
+@dataclass
+class LinkStats:
+    """Counters of one side of the link."""
+
+    frames: int = 0
+    retransmissions: int = 0
+    answered_again: int = 0  # ground: duplicate frames answered from the cache
+    ignored: int = 0  # answers/frames for other times (duplicates, late, stale)
+
+
+class AircraftProtocol:
+    """Sans-IO aircraft side: builds datagrams and recognises the answers."""
+
+    def __init__(
+        self, frame_usec: int, key: bytes | None = None, session: int | None = None,
+        first_frame: int = 0,
+    ) -> None:
+        if not 1000 <= frame_usec < _MAX_SESSION:
+            raise ValueError(f"frame period must be in [1 ms, 16.7 s), got {frame_usec} us")
+        if not 0 <= first_frame < _MAX_SESSION:
+            raise ValueError(f"first frame index must be in [0, 2^24), got {first_frame}")
+        self.frame_usec = frame_usec
+        self.first_frame = first_frame
+        self.session = random.randrange(1, _MAX_SESSION) if session is None else session
+        self.packer = wire.Packer(codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID, key)
+        self.parser = wire.Parser(key)
+        self.stats = LinkStats()
+        self.connected = False
+
+    def hello(self) -> bytes:
+        return self.packer.pack(
+            wire.COMMAND_LONG, float(self.session), float(self.frame_usec),
+            float(self.first_frame), 0.0, 0.0, 0.0, 0.0, MAV_CMD_START_LOCKSTEP,
+            codec.GROUND_SYSTEM_ID, codec.GROUND_COMPONENT_ID, 0,
+        )
+
+    def goodbye(self) -> bytes:
+        return self.packer.pack(
+            wire.HEARTBEAT, self.session, MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_INVALID, 0,
+            MAV_STATE_POWEROFF, 3,
+        )
+
+    def frame(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> bytes:
+        return codec.encode_downlink(self.packer, time_usec, y, pilot)
+
+    def receive(self, datagram: bytes, pending: Callable[[int], bool]) -> list[codec.UplinkFrame]:
+        """Answers in `datagram` whose time satisfies `pending`; marks the session acked."""
+        out = []
+        for m in self.parser.parse(datagram):
+            msgid = m.spec.msgid
+            if msgid == wire.HIL_ACTUATOR_CONTROLS.msgid:
+                if pending(m.values[0]):
+                    out.append(codec.decode_uplink(m.values))
+                else:
+                    self.stats.ignored += 1
+            elif msgid == wire.COMMAND_ACK.msgid:
+                if m.values[0] == MAV_CMD_START_LOCKSTEP and m.values[3] == self.session:
+                    self.connected = True
+        return out
+
+
+LawStep = Callable[[codec.DownlinkFrame], np.ndarray]
+
+
+class GroundProtocol:
+    """Sans-IO ground side: `handle(datagram)` returns the datagrams to send back.
+
+    `step(frame) -> surfaces (16,)` runs the control law once for a frame; `reset()` restarts
+    it for a new session.
+    """
+
+    def __init__(
+        self, step: LawStep, reset: Callable[[], None], key: bytes | None = None,
+        cache_frames: int = 4,
+    ) -> None:
+        self._step = step
+        self._reset = reset
+        self.packer = wire.Packer(codec.GROUND_SYSTEM_ID, codec.GROUND_COMPONENT_ID, key)
+        self.parser = wire.Parser(key)
+        self.assembler = codec.FrameAssembler()
+        self.stats = LinkStats()
+        self.session: int | None = None
+        self.frame_usec = 0
+        self.closed = False
+        self._last_usec = 0
+        self._cache: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
+        self._cache_frames = cache_frames
+
+    def handle(self, datagram: bytes) -> list[bytes]:
+        replies = []
+        for m in self.parser.parse(datagram):
+            msgid = m.spec.msgid
+            if msgid == wire.COMMAND_LONG.msgid:
+                if m.values[7] == MAV_CMD_START_LOCKSTEP:
+                    v = m.values
+                    replies.append(self._start(int(v[0]), int(v[1]), int(v[2])))
+                continue
+            if msgid == wire.HEARTBEAT.msgid:
+                if m.values[4] == MAV_STATE_POWEROFF and m.values[0] == self.session:
+                    self.closed = True
+                continue
+            frame = self.assembler.add(m)
+            if frame is not None and self.session is not None:
+                reply = self._answer(frame)
+                if reply is not None:
+                    replies.append(reply)
+        return replies
+
+    def _start(self, session: int, frame_usec: int, first_frame: int) -> bytes:
+        if session != self.session:
+            self._reset()
+            self.session, self.frame_usec = session, frame_usec
+            self._last_usec = (first_frame - 1) * frame_usec
+            self._cache.clear()
+            self.closed = False
+        return self.packer.pack(
+            wire.COMMAND_ACK, MAV_CMD_START_LOCKSTEP, MAV_RESULT_ACCEPTED, 100, session,
+            codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID,
+        )
+
+    def _answer(self, frame: codec.DownlinkFrame) -> bytes | None:
+        t = frame.time_usec
+        cached = self._cache.get(t)
+        if cached is not None:
+            self.stats.answered_again += 1
+            return codec.encode_uplink(self.packer, t, cached)
+        if t != self._last_usec + self.frame_usec:
+            self.stats.ignored += 1
+            return None
+        surfaces = np.asarray(self._step(frame), dtype=float)
+        self._last_usec = t
+        self._cache[t] = surfaces
+        if len(self._cache) > self._cache_frames:
+            self._cache.popitem(last=False)
+        self.stats.frames += 1
+        return codec.encode_uplink(self.packer, t, surfaces)
+
+
+@dataclass
+class LockstepClient:
+    """Aircraft-side driver of `AircraftProtocol` over a transport (wall-clock timers only).
+
+    `timeout_s`: wall-clock silence that ends the run with `LinkLost`.
+    `retransmit_s`: wall-clock wait before resending a frame (0 for instant transports).
+    """
+
+    transport: Transport
+    protocol: AircraftProtocol
+    timeout_s: float = 2.0
+    retransmit_s: float = 0.005
+    on_datagram: Callable[[bytes, bool], None] | None = None  # (datagram, sent) for the .tlog
+    _pending: set[int] = field(default_factory=set)
+    _answers: dict[int, np.ndarray] = field(default_factory=dict)
+    _frames: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if getattr(self.transport, "instant", False):
+            self.retransmit_s = 0.0
+
+    def _send(self, datagram: bytes) -> None:
+        self.transport.send(datagram)
+        if self.on_datagram is not None:
+            self.on_datagram(datagram, True)
+
+    def _await(self, resend: Callable[[], bytes], done: Callable[[], bool], t_s: float) -> None:
+        clock = time.monotonic
+        now = clock()
+        give_up = now + self.timeout_s
+        next_resend = now + self.retransmit_s
+        recv = self.transport.recv
+        receive = self.protocol.receive
+        pending = self._pending.__contains__
+        silent_polls = 0
+        while not done():
+            datagram = recv(max(0.0, min(next_resend, give_up) - now) if self.retransmit_s else 0)
+            now = clock()
+            if datagram is not None:
+                if self.on_datagram is not None:
+                    self.on_datagram(datagram, False)
+                for answer in receive(datagram, pending):
+                    self._pending.discard(answer.time_usec)
+                    self._answers[answer.time_usec] = answer.surfaces
+                continue
+            silent_polls += 1
+            if now >= give_up or (self.retransmit_s == 0 and silent_polls > 10_000):
+                raise LinkLost(t_s, self.timeout_s)
+            if now >= next_resend or self.retransmit_s == 0:
+                self._send(resend())
+                self.protocol.stats.retransmissions += 1
+                next_resend = now + self.retransmit_s
+
+    def connect(self) -> None:
+        """Start the session (resets the ground law); raises LinkLost at t=0 on silence."""
+        self._send(self.protocol.hello())
+        self._await(self.protocol.hello, lambda: self.protocol.connected, 0.0)
+
+    def send_frame(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> None:
+        """Send frame k; its commands are collected by `commands(time_usec)`."""
+        self._pending.add(time_usec)
+        self._frames[time_usec] = (y, pilot)
+        self._send(self.protocol.frame(time_usec, y, pilot))
+
+    def commands(self, time_usec: int) -> np.ndarray:
+        """Wait (retransmitting all frames still pending) for the commands of `time_usec`."""
+        frames = self._frames
+
+        def resend() -> bytes:
+            return b"".join(
+                self.protocol.frame(t, *frames[t]) for t in sorted(self._pending)
+            )
+
+        self._await(resend, lambda: time_usec in self._answers, time_usec * 1e-6)
+        for t in [t for t in frames if t <= time_usec]:
+            del frames[t]
+        self.protocol.stats.frames += 1
+        return self._answers.pop(time_usec)
+
+    def exchange(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
+        """Strict lockstep: send frame k and return its surface commands (16,)."""
+        self.send_frame(time_usec, y, pilot)
+        return self.commands(time_usec)
+
+    def close(self) -> None:
+        """Tell the ground the run is over (sent a few times: it may be lost)."""
+        for _ in range(3):
+            self._send(self.protocol.goodbye())
+
+
+class LocalGround:
+    """An instant in-memory transport whose far end is a `GroundProtocol` in this thread."""
+
+    instant = True
+
+    def __init__(self, ground: GroundProtocol) -> None:
+        self.ground = ground
+        self._inbox: collections.deque[bytes] = collections.deque()
+
+    def send(self, datagram: bytes) -> None:
+        self._inbox.extend(self.ground.handle(datagram))
+
+    def recv(self, timeout_s: float = 0.0) -> bytes | None:
+        return self._inbox.popleft() if self._inbox else None
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,261 @@
+"""MAVLink 2 framing for the few message types of the control link (fast path).
+
+pymavlink stays the definition: every message layout (id, CRC extra, wire-order struct) is read
+from pymavlink's ardupilotmega dialect classes, and the tests check that `Packer.pack` is
+byte-identical to pymavlink's own encoder (trailing-zero payload truncation, sequence numbers,
+signing) and that `Parser` accepts exactly what pymavlink accepts. The fast path only skips
+pymavlink's per-message Python object construction, which costs ~15 us per message.
+
+Signing (MAVLink 2, 6-byte truncated SHA-256 over key + packet + link id + 48-bit timestamp) is
+optional; when a key is set, unsigned and wrongly signed packets are dropped and counted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+try:  # pymavlink itself uses fastcrc when present; fall back to pymavlink's own CRC class
+    from fastcrc.crc16 import mcrf4xx as _mcrf4xx
+except ImportError:  # pragma: no cover - fastcrc is a declared dependency
+    _mcrf4xx = None
+
+MAGIC_V2 = 0xFD
+IFLAG_SIGNED = mavlink.MAVLINK_IFLAG_SIGNED
+HEADER = struct.Struct("<BBBBBBBHB")
+HEADER_LEN = 10
+CRC_LEN = 2
+SIGNATURE_LEN = 13
+_SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01T00:00:00Z, the MAVLink signing epoch
+
+
+def crc_x25(data: bytes) -> int:
+    """CRC-16/MCRF4XX of `data` (MAVLink's X.25 checksum)."""
+    if _mcrf4xx is not None:
+        return _mcrf4xx(data, 0xFFFF)
+    return mavlink.x25crc(data).crc  # pragma: no cover
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """Wire layout of one MAVLink message type, taken from its pymavlink class."""
+
+    name: str
+    msgid: int
+    crc_extra: int
+    payload: struct.Struct
+
+    @classmethod
+    def from_pymavlink(cls, message_class: type) -> MessageSpec:
+        return cls(
+            name=message_class.msgname,
+            msgid=message_class.id,
+            crc_extra=message_class.crc_extra,
+            payload=struct.Struct(message_class.unpacker.format),
+        )
+
+
+def spec_of(name: str) -> MessageSpec:
+    return MessageSpec.from_pymavlink(getattr(mavlink, f"MAVLink_{name.lower()}_message"))
+
+
+HIL_SENSOR = spec_of("HIL_SENSOR")
+HIL_STATE_QUATERNION = spec_of("HIL_STATE_QUATERNION")
+AOA_SSA = spec_of("AOA_SSA")
+SET_ATTITUDE_TARGET = spec_of("SET_ATTITUDE_TARGET")
+HIL_ACTUATOR_CONTROLS = spec_of("HIL_ACTUATOR_CONTROLS")
+HEARTBEAT = spec_of("HEARTBEAT")
+COMMAND_LONG = spec_of("COMMAND_LONG")
+COMMAND_ACK = spec_of("COMMAND_ACK")
+
+LINK_MESSAGES: dict[int, MessageSpec] = {
+    s.msgid: s
+    for s in (
+        HIL_SENSOR, HIL_STATE_QUATERNION, AOA_SSA, SET_ATTITUDE_TARGET,
+        HIL_ACTUATOR_CONTROLS, HEARTBEAT, COMMAND_LONG, COMMAND_ACK,
+    )
+}
+
+
+def load_signing_key(path: str | Path) -> bytes:
+    """A 32-byte MAVLink 2 signing key from a file: 64 hex digits, or any passphrase whose
+    SHA-256 is the key (MAVProxy's convention)."""
+    p = Path(path)
+    try:
+        text = p.read_text().strip()
+    except OSError as exc:
+        raise ValueError(f"cannot read signing key file {p}: {exc.strerror}") from None
+    if not text:
+        raise ValueError(f"signing key file {p} is empty")
+    try:
+        raw = bytes.fromhex(text)
+    except ValueError:
+        raw = b""
+    return raw if len(raw) == 32 else hashlib.sha256(text.encode()).digest()
+
+
+def signing_timestamp_now() -> int:
+    """Current MAVLink signing timestamp: 10 us units since 2015-01-01 (wall clock)."""
+    return int((time.time() - _SIGNING_EPOCH_UNIX_S) * 100_000)
+
+
+@dataclass
+class Packer:
+    """Encodes messages from one (system, component) with MAVLink 2 framing.
+
+    `pack(spec, *wire_values)` takes the field values in pymavlink's wire order
+    (`ordered_fieldnames`, arrays flattened) and returns the packet bytes exactly as
+    `pymavlink.MAVLink.send` would produce them with the same sequence/signing state.
+    """
+
+    system_id: int
+    component_id: int
+    key: bytes | None = None
+    link_id: int = 0
+    seq: int = 0
+    sign_timestamp: int = field(default_factory=signing_timestamp_now)
+
+    def pack(self, spec: MessageSpec, *wire_values: object) -> bytes:
+        payload = spec.payload.pack(*wire_values).rstrip(b"\0") or b"\0"
+        signed = self.key is not None
+        msgid = spec.msgid
+        buf = HEADER.pack(
+            MAGIC_V2, len(payload), IFLAG_SIGNED if signed else 0, 0, self.seq,
+            self.system_id, self.component_id, msgid & 0xFFFF, msgid >> 16,
+        ) + payload
+        buf += crc_x25(buf[1:] + bytes((spec.crc_extra,))).to_bytes(2, "little")
+        self.seq = (self.seq + 1) & 0xFF
+        if signed:
+            buf += bytes((self.link_id,)) + self.sign_timestamp.to_bytes(6, "little")
+            buf += hashlib.sha256(self.key + buf).digest()[:6]
+            self.sign_timestamp += 1
+        return buf
+
+
+@dataclass(frozen=True)
+class Message:
+    """One accepted packet: header fields and the payload values in wire order."""
+
+    spec: MessageSpec
+    system_id: int
+    component_id: int
+    seq: int
+    values: tuple
+
+
+@dataclass
+class ParserStats:
+    """Counters of what the parser accepted and dropped."""
+
+    accepted: int = 0
+    bad_crc: int = 0
+    unsigned: int = 0
+    bad_signature: int = 0
+    replayed: int = 0
+    unknown: int = 0
+    garbage_bytes: int = 0
+
+    @property
+    def dropped_by_signing(self) -> int:
+        return self.unsigned + self.bad_signature + self.replayed
+
+
+@dataclass
+class Parser:
+    """Parses datagrams of concatenated MAVLink 2 packets of the link's message types.
+
+    With a signing `key`, only correctly signed packets with a timestamp newer than the last
+    one accepted on the same (link id, system, component) stream are accepted; the signature
+    is checked before the timestamp is remembered, so a forged packet cannot poison the stream.
+    """
+
+    key: bytes | None = None
+    messages: dict[int, MessageSpec] = field(default_factory=lambda: dict(LINK_MESSAGES))
+    stats: ParserStats = field(default_factory=ParserStats)
+    _stream_timestamps: dict[tuple[int, int, int], int] = field(default_factory=dict)
+
+    def parse(self, data: bytes) -> list[Message]:
+        out: list[Message] = []
+        n = len(data)
+        i = 0
+        stats = self.stats
+        while i < n:
+            if data[i] != MAGIC_V2:
+                j = data.find(MAGIC_V2, i + 1)
+                j = n if j < 0 else j
+                stats.garbage_bytes += j - i
+                i = j
+                continue
+            if n - i < HEADER_LEN + CRC_LEN:
+                stats.garbage_bytes += n - i
+                break
+            plen = data[i + 1]
+            iflags = data[i + 2]
+            end = i + HEADER_LEN + plen + CRC_LEN
+            signed = bool(iflags & IFLAG_SIGNED)
+            total_end = end + SIGNATURE_LEN if signed else end
+            if total_end > n:
+                stats.garbage_bytes += n - i
+                break
+            msgid = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
+            spec = self.messages.get(msgid)
+            if spec is None:
+                stats.unknown += 1
+                i = total_end
+                continue
+            crc = crc_x25(data[i + 1:end - CRC_LEN] + bytes((spec.crc_extra,)))
+            if crc != data[end - 2] | (data[end - 1] << 8):
+                stats.bad_crc += 1
+                i += 1  # resynchronise on the next magic byte
+                continue
+            sysid, compid = data[i + 5], data[i + 6]
+            if self.key is not None and not self._signature_ok(data, i, end, signed, sysid, compid):
+                i = total_end
+                continue
+            payload = data[i + HEADER_LEN:i + HEADER_LEN + plen]
+            size = spec.payload.size
+            if plen < size:
+                payload = payload + bytes(size - plen)
+            elif plen > size:
+                payload = payload[:size]
+            out.append(Message(spec, sysid, compid, data[i + 4], spec.payload.unpack(payload)))
+            stats.accepted += 1
+            i = total_end
+        return out
+
+    def _signature_ok(
+        self, data: bytes, start: int, end: int, signed: bool, sysid: int, compid: int
+    ) -> bool:
+        if not signed:
+            self.stats.unsigned += 1
+            return False
+        sig_start = end + 7
+        digest = hashlib.sha256(self.key + data[start:sig_start]).digest()[:6]
+        if digest != data[sig_start:sig_start + 6]:
+            self.stats.bad_signature += 1
+            return False
+        stream = (data[end], sysid, compid)
+        stamp = int.from_bytes(data[end + 1:end + 7], "little")
+        if stamp <= self._stream_timestamps.get(stream, -1):
+            self.stats.replayed += 1
+            return False
+        self._stream_timestamps[stream] = stamp
+        return True
+
+
+def split_packets(data: bytes) -> list[bytes]:
+    """Split a datagram of concatenated MAVLink 2 packets into packets (for the .tlog)."""
+    out = []
+    i, n = 0, len(data)
+    while i + HEADER_LEN <= n and data[i] == MAGIC_V2:
+        end = i + HEADER_LEN + data[i + 1] + CRC_LEN
+        if data[i + 2] & IFLAG_SIGNED:
+            end += SIGNATURE_LEN
+        out.append(data[i:end])
+        i = end
+    return out

@@ -1,0 +1,46 @@
+"""MAVLink telemetry log (.tlog): each packet preceded by a big-endian uint64 timestamp (us).
+
+This is the format pymavlink's `mavlogdump.py`, MAVProxy and Mission Planner read. Timestamps
+are the wall-clock time at the start of the run plus the SIM time of the frame, so packets are
+spaced in sim time and the file still carries a plausible date.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from pathlib import Path
+
+from harness.link.mavlink2 import split_packets
+
+_STAMP = struct.Struct(">Q")
+
+
+class TlogWriter:
+    """Appends every MAVLink packet of the datagrams given to `record` to a .tlog file."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "wb")  # noqa: SIM115 - closed by close()
+        self._base_usec = int(time.time() * 1e6)
+        self.sim_time_usec = 0
+        self.packets = 0
+
+    def record(self, datagram: bytes, sent: bool = True) -> None:
+        stamp = _STAMP.pack(self._base_usec + self.sim_time_usec)
+        write = self._file.write
+        for packet in split_packets(datagram):
+            write(stamp)
+            write(packet)
+            self.packets += 1
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+    def __enter__(self) -> TlogWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,131 @@
+"""Transports: move whole datagrams, nothing else (no parsing, no timing policy).
+
+`UdpTransport` (loopback by default) and `MemoryTransport` (an in-process pair of queues) share
+one interface: ``send(datagram)``, ``recv(timeout_s) -> bytes | None``, ``close()``.
+"""
+
+from __future__ import annotations
+
+import collections
+import select
+import socket
+from typing import Protocol
+
+from harness.errors import HarnessError
+
+LOOPBACK = "127.0.0.1"
+_MAX_DATAGRAM = 65_535
+
+
+class Transport(Protocol):
+    """Moves datagrams; `recv` returns None when nothing arrived within `timeout_s`."""
+
+    def send(self, datagram: bytes) -> None: ...
+
+    def recv(self, timeout_s: float) -> bytes | None: ...
+
+    def close(self) -> None: ...
+
+
+def parse_udp_endpoint(text: str) -> tuple[str, int]:
+    """``udp:HOST:PORT`` (or ``HOST:PORT``) -> (host, port)."""
+    body = text[4:] if text.startswith("udp:") else text
+    host, sep, port = body.rpartition(":")
+    if not sep or not host:
+        raise HarnessError(f"bad UDP endpoint {text!r}: expected udp:HOST:PORT")
+    try:
+        port_number = int(port)
+    except ValueError:
+        raise HarnessError(f"bad UDP endpoint {text!r}: port {port!r} is not a number") from None
+    if not 0 <= port_number <= 65535:
+        raise HarnessError(f"bad UDP endpoint {text!r}: port out of range")
+    return host, port_number
+
+
+class UdpTransport:
+    """A UDP socket bound to `local`; sends to `remote`, or (server side, `remote=None`) to the
+    address of the last datagram received.
+
+    `recv` uses `select` for the timeout and drains one datagram per call.
+    """
+
+    def __init__(
+        self, local: tuple[str, int] = (LOOPBACK, 0), remote: tuple[str, int] | None = None
+    ) -> None:
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind(local)
+        except OSError as exc:
+            self._sock.close()
+            raise HarnessError(f"cannot bind UDP {local[0]}:{local[1]}: {exc.strerror}") from None
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self._sock.setblocking(False)
+        self.remote = remote
+        self.last_sender: tuple[str, int] | None = None
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        return self._sock.getsockname()
+
+    def fileno(self) -> int:
+        return self._sock.fileno()
+
+    def send(self, datagram: bytes) -> None:
+        target = self.remote or self.last_sender
+        if target is None:
+            return  # a server that has not heard from anyone yet has no one to answer
+        try:
+            self._sock.sendto(datagram, target)
+        except (BlockingIOError, ConnectionRefusedError):
+            pass  # UDP: a full buffer or an ICMP "port unreachable" is just a lost datagram
+
+    def send_to(self, datagram: bytes, target: tuple[str, int]) -> None:
+        try:
+            self._sock.sendto(datagram, target)
+        except (BlockingIOError, ConnectionRefusedError):
+            pass
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        while True:
+            try:
+                data, sender = self._sock.recvfrom(_MAX_DATAGRAM)
+            except BlockingIOError:
+                if timeout_s <= 0:
+                    return None
+                ready, _, _ = select.select([self._sock], [], [], timeout_s)
+                if not ready:
+                    return None
+                timeout_s = 0.0
+                continue
+            except ConnectionRefusedError:
+                continue  # ICMP from an earlier send to a closed port
+            self.last_sender = sender
+            return data
+
+    def close(self) -> None:
+        self._sock.close()
+
+
+class MemoryTransport:
+    """One end of an in-memory datagram pipe; make a connected pair with `pair()`."""
+
+    def __init__(self, inbox: collections.deque, outbox: collections.deque) -> None:
+        self._inbox = inbox
+        self._outbox = outbox
+        self.closed = False
+
+    @classmethod
+    def pair(cls) -> tuple[MemoryTransport, MemoryTransport]:
+        a_to_b: collections.deque = collections.deque()
+        b_to_a: collections.deque = collections.deque()
+        return cls(b_to_a, a_to_b), cls(a_to_b, b_to_a)
+
+    def send(self, datagram: bytes) -> None:
+        self._outbox.append(bytes(datagram))
+
+    def recv(self, timeout_s: float = 0.0) -> bytes | None:
+        """Next datagram or None at once (nothing can arrive while this thread waits)."""
+        return self._inbox.popleft() if self._inbox else None
+
+    def close(self) -> None:
+        self.closed = True
