@@ -71,6 +71,7 @@ class LinkOptions:
 
     transport: str = "in_process"
     attach: tuple[str, int] | None = None
+    local: tuple[str, int] = ("127.0.0.1", 0)  # the aircraft's own UDP address
     key_file: str | Path | None = None
     timeout_s: float = 2.0
     retransmit_s: float = 0.005
@@ -195,7 +196,7 @@ def fly(
                 address = ground_proc.address
             else:
                 address = link.attach
-            transport = UdpTransport(remote=address)
+            transport = UdpTransport(link.local, remote=address)
         if link.downlink_faults.active or link.uplink_faults.active:
             transport = FaultyTransport(transport, link.downlink_faults, link.uplink_faults)
         client = LockstepClient(

@@ -198,32 +198,47 @@ def decode_uplink(values: tuple) -> UplinkFrame:
 class FrameAssembler:
     """Collects the four downlink messages of a frame on the ground side.
 
-    Keeps the latest message of each type and yields a frame only when all four carry the
-    same frame time, so reordered or duplicated packets can never mix two frames.
+    Parts are kept per frame time (the pilot's message per ms of frame time) for the last
+    `depth` frame times; a frame is yielded once all four parts of the same time are in, so
+    reordered or duplicated packets can never mix two frames.
     """
 
-    _MSGIDS = (
-        wire.HIL_SENSOR.msgid, wire.HIL_STATE_QUATERNION.msgid,
-        wire.AOA_SSA.msgid, wire.SET_ATTITUDE_TARGET.msgid,
-    )
+    _HIL = (wire.HIL_SENSOR.msgid, wire.HIL_STATE_QUATERNION.msgid, wire.AOA_SSA.msgid)
+    _PILOT = wire.SET_ATTITUDE_TARGET.msgid
 
-    def __init__(self) -> None:
-        self._parts: dict[int, tuple] = {}
+    def __init__(self, depth: int = 4) -> None:
+        self._depth = depth
+        self._parts: dict[int, dict[int, tuple]] = {}  # time_usec -> msgid -> values
+        self._pilot: dict[int, tuple] = {}  # time_boot_ms -> values
 
     def add(self, message: wire.Message) -> DownlinkFrame | None:
         msgid = message.spec.msgid
-        if msgid not in self._MSGIDS:
+        values = message.values
+        if msgid == self._PILOT:
+            key_ms = values[0]
+            self._pilot[key_ms] = values
+            if len(self._pilot) > self._depth:
+                del self._pilot[next(iter(self._pilot))]
+            t = next((t for t in self._parts if (t // 1000) & 0xFFFFFFFF == key_ms), None)
+            if t is None:
+                return None
+        elif msgid in self._HIL:
+            t = values[0]
+            parts = self._parts.get(t)
+            if parts is None:
+                parts = self._parts[t] = {}
+                if len(self._parts) > self._depth:
+                    del self._parts[next(iter(self._parts))]
+            parts[msgid] = values
+        else:
             return None
-        parts = self._parts
-        parts[msgid] = message.values
-        if len(parts) < 4:
+        parts = self._parts[t]
+        pilot = self._pilot.get((t // 1000) & 0xFFFFFFFF)
+        if len(parts) < 3 or pilot is None:
             return None
-        sensor = parts[wire.HIL_SENSOR.msgid]
-        state = parts[wire.HIL_STATE_QUATERNION.msgid]
-        air = parts[wire.AOA_SSA.msgid]
-        pilot = parts[wire.SET_ATTITUDE_TARGET.msgid]
-        t = sensor[0]
-        if state[0] != t or air[0] != t or pilot[0] != (t // 1000) & 0xFFFFFFFF:
-            return None
-        parts.clear()
-        return decode_downlink(sensor, state, air, pilot)
+        del self._parts[t]
+        del self._pilot[(t // 1000) & 0xFFFFFFFF]
+        return decode_downlink(
+            parts[wire.HIL_SENSOR.msgid], parts[wire.HIL_STATE_QUATERNION.msgid],
+            parts[wire.AOA_SSA.msgid], pilot,
+        )

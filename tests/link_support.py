@@ -1,0 +1,105 @@
+"""A small deterministic stand-in plant and law for the link tests (no JSBSim).
+
+`StandInPlant` is a stable discrete linear system in the rates and aerodynamic angles that
+fills the 17 sensor fields; `make_rate_law(design)` is a PI rate tracker with internal state
+(integrators), loadable by the ground process as ``tests.link_support:make_rate_law``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+N_SURFACES = 16
+DT = 1.0 / 200.0
+
+
+class StandInPlant:
+    """x = [p, q, r, alpha, beta, phi, theta, psi, h]; surfaces drive the rates."""
+
+    def __init__(self, dt: float = DT) -> None:
+        self.dt = dt
+        self.reset()
+
+    def reset(self) -> None:
+        self.t = 0.0
+        self.x = np.array([0.0, 0.0, 0.0, 0.05, 0.0, 0.0, 0.05, 0.3, 240.0])
+
+    def frame(self) -> np.ndarray:
+        p, q, r, alpha, beta, phi, theta, psi, h = self.x
+        vt = 40.0 + 2.0 * math.sin(0.7 * self.t)
+        u = vt * math.cos(alpha) * math.cos(beta)
+        v = vt * math.sin(beta)
+        w = vt * math.sin(alpha) * math.cos(beta)
+        ax, ay, az = 0.2 * q, -0.3 * r, -9.81 + 5.0 * q
+        return np.array([self.t, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi,
+                         ax, ay, az, h])
+
+    def step(self, surfaces: np.ndarray, throttle: float) -> np.ndarray:
+        s = np.asarray(surfaces, dtype=float)
+        roll = s[4] - s[5]
+        pitch = -(s[0] + s[1] + s[2] + s[3]) / 4.0
+        yaw = (s[6] + s[7]) / 2.0
+        p, q, r, alpha, beta, phi, theta, psi, h = self.x
+        dt = self.dt
+        p += dt * (-4.0 * p + 30.0 * roll)
+        q += dt * (-3.0 * q - 8.0 * (alpha - 0.05) + 25.0 * pitch)
+        r += dt * (-2.0 * r + 2.0 * beta + 15.0 * yaw)
+        alpha += dt * (q - 1.5 * (alpha - 0.05))
+        beta += dt * (-r - 1.0 * beta)
+        phi += dt * p
+        theta += dt * q
+        psi += dt * r
+        h += dt * 40.0 * math.sin(theta - alpha) + 1e-3 * throttle
+        self.x = np.array([p, q, r, alpha, beta, phi, theta, psi, h])
+        self.t += dt
+        return self.frame()
+
+
+class RateLaw:
+    """PI tracking of the pilot's (p, q, r) command; surfaces in the plant's layout."""
+
+    def __init__(self, kp: float, ki: float, dt: float) -> None:
+        self.kp, self.ki, self.dt = kp, ki, dt
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral = np.zeros(3)
+
+    def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        error = np.asarray(cmd) - y[1:4]
+        self.integral = self.integral + self.dt * error
+        roll, pitch, yaw = self.kp * error + self.ki * self.integral
+        out = np.zeros(N_SURFACES)
+        out[0:4] = -pitch
+        out[4], out[5] = roll / 2.0, -roll / 2.0
+        out[6] = out[7] = yaw
+        return out
+
+
+def make_rate_law(design: dict) -> RateLaw:
+    return RateLaw(design["kp"], design["ki"], design["dt"])
+
+
+def write_design(directory: Path) -> Path:
+    path = Path(directory) / "design.json"
+    path.write_text(json.dumps({"kp": 0.4, "ki": 1.5, "dt": DT}))
+    return path
+
+
+def doublet(t: float) -> np.ndarray:
+    """Pilot rate doublets (rad/s) on all three axes."""
+    def d(t0: float, width: float, amp: float) -> float:
+        if t0 <= t < t0 + width:
+            return amp
+        if t0 + width <= t < t0 + 2 * width:
+            return -amp
+        return 0.0
+
+    return np.array([d(0.2, 0.5, 0.3), d(0.4, 0.4, 0.1), d(0.6, 0.5, 0.05)])
+
+
+LAW = "tests.link_support:make_rate_law"

@@ -1,0 +1,163 @@
+"""The MAVLink 2 fast path is byte-identical to pymavlink; the codec's wire precision."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from harness.link import codec
+from harness.link import mavlink2 as wire
+
+KEY = bytes(range(32))
+
+
+def _pymav(key: bytes | None = None, seq: int = 0, stamp: int = 0) -> mavlink.MAVLink:
+    mav = mavlink.MAVLink(io.BytesIO(), srcSystem=1, srcComponent=1)
+    mav.seq = seq
+    if key is not None:
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.timestamp = stamp
+        mav.signing.link_id = 3
+    return mav
+
+
+def _messages(rng: np.random.Generator) -> list:
+    f = lambda: float(rng.normal())  # noqa: E731
+    t = int(rng.integers(0, 2**40))
+    return [
+        mavlink.MAVLink_hil_sensor_message(t, *[f() for _ in range(13)], 0x1E3F, 0),
+        mavlink.MAVLink_hil_state_quaternion_message(
+            t, [f() for _ in range(4)], f(), f(), f(), 379402000, -754664000, 240000,
+            -12, 400, 3, 4100, 4200, 20, -10, -1000),
+        mavlink.MAVLink_aoa_ssa_message(t, f(), f()),
+        mavlink.MAVLink_set_attitude_target_message(
+            t // 1000 & 0xFFFFFFFF, 254, 191, 192, [1.0, 0.0, 0.0, 0.0], f(), f(), f(), 0.0),
+        mavlink.MAVLink_hil_actuator_controls_message(t, [f() for _ in range(16)], 160, 1),
+        mavlink.MAVLink_hil_actuator_controls_message(t, [0.0] * 16, 0, 0),  # all-zero payload
+        mavlink.MAVLink_heartbeat_message(1, 8, 0, 0, 7, 3),
+    ]
+
+
+def _wire_values(msg) -> list:
+    out = []
+    for name in msg.ordered_fieldnames:
+        v = getattr(msg, name)
+        out.extend(v if isinstance(v, list) else [v])
+    return out
+
+
+@pytest.mark.parametrize("key", [None, KEY], ids=["unsigned", "signed"])
+def test_packer_is_byte_identical_to_pymavlink(key):
+    rng = np.random.default_rng(7)
+    mav = _pymav(key, seq=250, stamp=123456789)
+    packer = wire.Packer(1, 1, key=key, link_id=3, seq=250, sign_timestamp=123456789)
+    for _ in range(20):  # wraps the 8-bit sequence number
+        for msg in _messages(rng):
+            spec = wire.LINK_MESSAGES[msg.get_msgId()]
+            expected = msg.pack(mav)
+            mav.seq = (mav.seq + 1) % 256
+            assert packer.pack(spec, *_wire_values(msg)) == expected, msg.get_type()
+
+
+def test_parser_accepts_what_pymavlink_sends_and_agrees_on_values():
+    rng = np.random.default_rng(8)
+    mav = _pymav(KEY, stamp=1000)
+    sent = _messages(rng)
+    datagram = b""
+    for msg in sent:
+        datagram += msg.pack(mav)
+        mav.seq += 1
+    parsed = wire.Parser(key=KEY).parse(datagram)
+    assert [m.spec.msgid for m in parsed] == [m.get_msgId() for m in sent]
+    decoder = _pymav(KEY)
+    for p, packet in zip(parsed, wire.split_packets(datagram), strict=True):
+        reference = decoder.decode(bytearray(packet))
+        assert list(p.values) == _wire_values(reference)
+
+
+def test_signing_drops_and_counts_unsigned_forged_and_replayed_packets():
+    good = wire.Packer(1, 1, key=KEY, sign_timestamp=500)
+    forged = wire.Packer(1, 1, key=bytes(32), sign_timestamp=900)
+    plain = wire.Packer(1, 1)
+    values = (5000, 1, *([0.1] * 16), 160)
+    spec = wire.HIL_ACTUATOR_CONTROLS
+    first = good.pack(spec, *values)
+    parser = wire.Parser(key=KEY)
+    data = first + plain.pack(spec, *values) + forged.pack(spec, *values) + first
+    accepted = parser.parse(data + good.pack(spec, *values))
+    assert len(accepted) == 2
+    s = parser.stats
+    assert (s.unsigned, s.bad_signature, s.replayed) == (1, 1, 1)
+    assert s.dropped_by_signing == 3
+
+
+def test_parser_rejects_corruption_and_resynchronises():
+    packer = wire.Packer(1, 1)
+    a = packer.pack(wire.AOA_SSA, 10, 1.0, 2.0)
+    b = packer.pack(wire.AOA_SSA, 20, 3.0, 4.0)
+    bad = bytearray(a)
+    bad[12] ^= 0xFF
+    parser = wire.Parser()
+    out = parser.parse(b"\x01\x02" + bytes(bad) + b)
+    assert [m.values[0] for m in out] == [20]
+    assert parser.stats.bad_crc == 1
+
+
+Y = np.array([0.005, 0.31, -0.052, 0.021, 0.061, -0.012, 41.37, 41.29, -0.49, 2.52,
+              0.21, 0.058, 1.0, 0.31, -0.11, -9.71, 244.17])
+
+
+def _roundtrip(y: np.ndarray, pilot: np.ndarray, time_usec: int = 5000) -> codec.DownlinkFrame:
+    datagram = codec.encode_downlink(wire.Packer(1, 1), time_usec, y, pilot)
+    assembler = codec.FrameAssembler()
+    frames = [f for m in wire.Parser().parse(datagram) if (f := assembler.add(m)) is not None]
+    assert len(frames) == 1
+    return frames[0]
+
+
+def test_downlink_wire_precision_is_as_documented():
+    pilot = np.array([0.3, -0.1, 0.05])
+    f = _roundtrip(Y, pilot)
+    i = {n: k for k, n in enumerate(codec.MEASUREMENT_FIELDS)}
+    got = f.measurement
+    assert f.time_usec == 5000 and got[0] == 0.005
+    for name in ("p", "q", "r", "ax", "ay", "az", "h"):  # float32 fields
+        assert got[i[name]] == float(np.float32(Y[i[name]])), name
+    for name in ("alpha", "beta"):  # float32 of degrees
+        assert got[i[name]] == float(np.float32(np.degrees(Y[i[name]]))) * (np.pi / 180)
+    for name in ("phi", "theta", "psi"):  # float32 quaternion
+        assert abs(got[i[name]] - Y[i[name]]) < 1e-6, name
+    assert abs(got[i["V"]] - Y[i["V"]]) <= 0.005  # cm/s
+    for name in ("u", "v", "w"):  # NED cm/s rotated back to body axes
+        assert abs(got[i[name]] - Y[i[name]]) <= 0.0087, name
+    assert np.array_equal(f.pilot_rates, pilot.astype(np.float32).astype(float))
+
+
+def test_uplink_is_float32_of_the_commands_and_echoes_the_frame_time():
+    surfaces = np.linspace(-0.3, 0.3, 16)
+    packet = codec.encode_uplink(wire.Packer(254, 191), 123_000, surfaces)
+    (msg,) = wire.Parser().parse(packet)
+    up = codec.decode_uplink(msg.values)
+    assert up.time_usec == 123_000
+    assert msg.values[1] == codec.LOCKSTEP_FLAG
+    assert np.array_equal(up.surfaces, surfaces.astype(np.float32).astype(float))
+    with pytest.raises(ValueError, match="16 surface commands"):
+        codec.encode_uplink(wire.Packer(254, 191), 0, surfaces[:3])
+
+
+def test_assembler_never_mixes_frames_under_reordering_and_duplication():
+    packer = wire.Packer(1, 1)
+    pilot = np.zeros(3)
+    frame_a = wire.Parser().parse(codec.encode_downlink(packer, 5000, Y, pilot))
+    y_b = Y * 1.01
+    frame_b = wire.Parser().parse(codec.encode_downlink(packer, 10000, y_b, pilot))
+    assembler = codec.FrameAssembler()
+    # b's first two parts, then all of a (late), then a duplicate, then the rest of b
+    order = frame_b[:2] + frame_a + frame_a[:1] + frame_b[2:]
+    frames = [f for m in order if (f := assembler.add(m)) is not None]
+    assert [f.time_usec for f in frames] == [5000, 10000]
+    assert np.allclose(frames[1].measurement[1:], y_b[1:], atol=0.01)

@@ -1,0 +1,118 @@
+"""Lockstep protocol without sockets: exactly-once law steps, recovery of packet faults,
+pipelining equals an explicit one-frame uplink delay."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harness.closed_loop import Latency, LinkOptions, fly
+from harness.ground import HostedLaw
+from harness.link.impair import PacketFaults
+from harness.link.latency import ChannelDelay
+from harness.link.lockstep import (
+    AircraftProtocol,
+    GroundProtocol,
+    LinkLost,
+    LocalGround,
+    LockstepClient,
+)
+from tests.link_support import DT, LAW, RateLaw, StandInPlant, doublet, write_design
+
+N = 400
+FAULTS_DOWN = PacketFaults(loss=0.05, duplication=0.02, reorder=0.02, seed=11)
+FAULTS_UP = PacketFaults(loss=0.05, duplication=0.02, reorder=0.02, seed=12)
+
+
+class CountingLaw(RateLaw):
+    def __init__(self) -> None:
+        super().__init__(0.4, 1.5, DT)
+        self.calls: list[float] = []
+
+    def update(self, t, y, cmd):
+        self.calls.append(t)
+        return super().update(t, y, cmd)
+
+
+def _hosted(law: CountingLaw) -> HostedLaw:
+    return HostedLaw("counting", lambda f: law.update(f.time_usec * 1e-6, f.measurement,
+                                                       f.pilot_rates), law.reset)
+
+
+def _fly(tmp_path, link=LinkOptions(), latency=Latency(), law=None):
+    plant = StandInPlant()
+    law = law or CountingLaw()
+    return fly(plant, plant.frame(), N, DT, LAW, write_design(tmp_path), pilot=doublet,
+               link=link, latency=latency, hosted=_hosted(law)), law
+
+
+def test_in_process_run_is_deterministic_and_steps_the_law_once_per_frame(tmp_path):
+    a, law_a = _fly(tmp_path)
+    b, _ = _fly(tmp_path)
+    assert a.completed and len(a.t) == N
+    assert np.array_equal(a.measurements, b.measurements)
+    assert law_a.calls == [k * 5000 * 1e-6 for k in range(N)]
+    assert np.abs(a.measurements[:, 1]).max() > 0.1  # the doublet was flown
+
+
+def test_packet_faults_both_ways_are_recovered_bit_identically(tmp_path):
+    clean, _ = _fly(tmp_path)
+    faulty, law = _fly(tmp_path, LinkOptions(downlink_faults=FAULTS_DOWN, uplink_faults=FAULTS_UP))
+    assert faulty.completed
+    assert np.array_equal(clean.measurements, faulty.measurements)
+    assert np.array_equal(clean.surfaces, faulty.surfaces)
+    assert len(law.calls) == N  # retransmissions never stepped the law twice
+    f = faulty.link["faults"]
+    assert f["downlink_lost"] > 5 and f["uplink_lost"] > 5 and f["downlink_duplicated"] > 0
+    assert faulty.link["aircraft"]["retransmissions"] > 10
+    assert faulty.link["ground"]["answered_again"] > 0
+
+
+def test_pipelining_is_a_one_frame_uplink_delay(tmp_path):
+    piped, _ = _fly(tmp_path, LinkOptions(pipeline=True))
+    delayed, _ = _fly(tmp_path, latency=Latency(uplink=ChannelDelay(delay_frames=1)))
+    strict, _ = _fly(tmp_path)
+    assert np.array_equal(piped.measurements, delayed.measurements)
+    assert not np.array_equal(piped.measurements, strict.measurements)
+    faulty, _ = _fly(tmp_path, LinkOptions(pipeline=True, downlink_faults=FAULTS_DOWN,
+                                           uplink_faults=FAULTS_UP))
+    assert np.array_equal(piped.measurements, faulty.measurements)
+
+
+def test_uplink_latency_changes_the_run_deterministically(tmp_path):
+    lat = Latency(uplink=ChannelDelay(delay_frames=2.5, jitter_frames=2, loss=0.05, seed=3))
+    a, _ = _fly(tmp_path, latency=lat)
+    b, _ = _fly(tmp_path, latency=lat)
+    clean, _ = _fly(tmp_path)
+    assert np.array_equal(a.measurements, b.measurements)
+    assert not np.array_equal(a.measurements, clean.measurements)
+
+
+def test_ground_ignores_frames_out_of_order_and_answers_repeats_from_cache():
+    law = CountingLaw()
+    ground = GroundProtocol(_hosted(law).step, law.reset)
+    aircraft = AircraftProtocol(5000, session=77)
+    assert ground.handle(aircraft.hello())
+    y, pilot = StandInPlant().frame(), np.zeros(3)
+    assert ground.handle(aircraft.frame(5000, y, pilot)) == []  # frame 1 before frame 0
+    assert len(ground.handle(aircraft.frame(0, y, pilot))) == 1
+    assert len(ground.handle(aircraft.frame(0, y, pilot))) == 1  # repeat: from the cache
+    assert len(ground.handle(aircraft.frame(5000, y, pilot))) == 1
+    assert law.calls == [0.0, 0.005]
+    assert ground.stats.answered_again == 1 and ground.stats.ignored == 1
+    ground.handle(aircraft.hello())  # duplicate hello of the same session: no reset
+    assert law.calls == [0.0, 0.005] and ground.stats.frames == 2
+    ground.handle(aircraft.goodbye())
+    assert ground.closed
+
+
+def test_silent_ground_ends_with_link_lost():
+    class Deaf(LocalGround):
+        def send(self, datagram: bytes) -> None:
+            pass
+
+    law = CountingLaw()
+    client = LockstepClient(Deaf(GroundProtocol(_hosted(law).step, law.reset)),
+                            AircraftProtocol(5000), timeout_s=0.1)
+    with pytest.raises(LinkLost, match="link lost at t=0.000 s"):
+        client.connect()

@@ -1,0 +1,175 @@
+"""The link over real loopback sockets with a real `harness ground` subprocess."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from harness.closed_loop import LinkOptions, fly
+from harness.ground import GroundProcess
+from harness.link import codec
+from harness.link import mavlink2 as wire
+from harness.link.impair import PacketFaults
+from harness.paths import REPO_ROOT
+from tests.link_support import DT, LAW, StandInPlant, doublet, write_design
+
+N = 300  # 1.5 s of sim time
+
+
+def _fly(design, n=N, **link):
+    plant = StandInPlant()
+    return fly(plant, plant.frame(), n, DT, LAW, design, pilot=doublet, link=LinkOptions(**link))
+
+
+@pytest.fixture(scope="module")
+def design(tmp_path_factory):
+    return write_design(tmp_path_factory.mktemp("design"))
+
+
+@pytest.fixture(scope="module")
+def reference(design):
+    return _fly(design)
+
+
+def test_udp_lockstep_is_bit_identical_to_in_process(design, reference):
+    over_udp = _fly(design, transport="udp")
+    assert over_udp.completed
+    assert np.array_equal(over_udp.measurements, reference.measurements)
+    assert np.array_equal(over_udp.surfaces, reference.surfaces)
+
+
+def test_udp_with_loss_and_duplication_both_ways_is_bit_identical(design, reference):
+    faulty = _fly(design, transport="udp",
+                  downlink_faults=PacketFaults(loss=0.05, duplication=0.02, seed=1),
+                  uplink_faults=PacketFaults(loss=0.05, duplication=0.02, seed=2))
+    assert faulty.completed
+    assert faulty.link["faults"]["downlink_lost"] > 3 and faulty.link["faults"]["uplink_lost"] > 3
+    assert np.array_equal(faulty.measurements, reference.measurements)
+
+
+def test_killing_the_ground_ends_the_run_within_3_s_with_data_on_disk(design, tmp_path):
+    ground = GroundProcess(LAW, design)
+    killed_at = []
+
+    def kill_midway(k, t, y):
+        if k == 150:
+            os.kill(ground.pid, signal.SIGKILL)
+            killed_at.append(time.monotonic())
+        return None
+
+    plant = StandInPlant()
+    out = tmp_path / "run"
+    result = fly(plant, plant.frame(), N, DT, LAW, design, pilot=doublet, on_frame=kill_midway,
+                 link=LinkOptions(transport="udp", attach=ground.address, timeout_s=1.0,
+                                  tlog=out / "link.tlog"), out_dir=out)
+    elapsed = time.monotonic() - killed_at[0]
+    ground.terminate()
+    assert elapsed < 3.0
+    assert result.verdict.startswith("link lost at t=0.750 s")
+    assert len(result.t) == 150
+    import pandas as pd
+
+    saved = pd.read_parquet(out / "time_history.parquet")
+    assert len(saved) == 150 and saved["t"].iloc[-1] == pytest.approx(149 * DT)
+    assert "link lost at t=0.750 s" in (out / "flight.json").read_text()
+    assert (out / "link.tlog").stat().st_size > 0
+
+
+def _key_file(tmp_path):
+    path = tmp_path / "link.key"
+    path.write_text(os.urandom(32).hex())
+    return path
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_spoofed_actuator_commands_are_ignored_with_signing(design, reference, tmp_path):
+    key_file = tmp_path / "link.key"
+    key_file.write_text(os.urandom(32).hex())
+    ground = GroundProcess(LAW, design, key_file=key_file)
+    aircraft = ("127.0.0.1", _free_udp_port())
+    stop = threading.Event()
+
+    def spoof():  # floods the aircraft's socket with commands for every frame time
+        packer = wire.Packer(codec.GROUND_SYSTEM_ID, codec.GROUND_COMPONENT_ID)
+        evil = np.full(16, 0.3)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as spoofer:
+            while not stop.is_set():
+                for k in range(N):
+                    spoofer.sendto(codec.encode_uplink(packer, k * 5000, evil), aircraft)
+                time.sleep(0.001)
+
+    thread = threading.Thread(target=spoof, daemon=True)
+    thread.start()
+    try:
+        plant = StandInPlant()
+        signed = fly(plant, plant.frame(), N, DT, LAW, design, pilot=doublet,
+                     link=LinkOptions(transport="udp", attach=ground.address, local=aircraft,
+                                      key_file=key_file))
+    finally:
+        stop.set()
+        thread.join()
+        ground.terminate()
+    assert signed.completed
+    assert signed.link["parser"]["unsigned"] > 0  # the spoofs arrived and were dropped
+    assert np.array_equal(signed.measurements, reference.measurements)
+
+
+def test_mavlogdump_lists_the_link_message_types(design, tmp_path):
+    tlog = tmp_path / "run.tlog"
+    result = _fly(design, n=40, transport="udp", tlog=tlog)
+    assert result.completed
+    out = subprocess.run(
+        [sys.executable, "-m", "pymavlink.tools.mavlogdump", "--show-types", str(tlog)],
+        capture_output=True, text=True, timeout=60,
+    )
+    if out.returncode != 0 and "No module named" in out.stderr:
+        out = subprocess.run(["mavlogdump.py", "--show-types", str(tlog)], capture_output=True,
+                             text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    for name in ("HIL_SENSOR", "HIL_STATE_QUATERNION", "AOA_SSA", "SET_ATTITUDE_TARGET",
+                 "HIL_ACTUATOR_CONTROLS", "COMMAND_LONG", "COMMAND_ACK"):
+        assert name in out.stdout, name
+
+
+def test_ground_process_exits_cleanly_on_sigterm_and_sigint(design):
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        ground = GroundProcess(LAW, design)
+        ground.process.send_signal(sig)
+        assert ground.wait(5.0) == 0
+        assert f"stopped by {signal.Signals(sig).name}" in ground.process.stderr.read()
+        ground.terminate()
+
+
+def test_ground_process_exits_when_the_link_closes(design):
+    ground = GroundProcess(LAW, design)
+    plant = StandInPlant()
+    fly(plant, plant.frame(), 20, DT, LAW, design,
+        link=LinkOptions(transport="udp", attach=ground.address))
+    assert ground.wait(5.0) == 0
+    assert "link closed by the aircraft" in ground.process.stderr.read()
+    ground.terminate()
+
+
+def test_ground_cli_reports_bad_input_in_one_line(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
+    out = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "ground", "--law", LAW, "--design",
+         str(tmp_path / "missing.json"), "--listen", "udp:127.0.0.1:0"],
+        capture_output=True, text=True, env=env, timeout=60,
+    )
+    assert out.returncode == 2
+    assert out.stderr.strip().startswith("harness: error: cannot read design")
+    assert len(out.stderr.strip().splitlines()) == 1
