@@ -39,7 +39,8 @@ def _hosted(law: CountingLaw) -> HostedLaw:
                                                        f.pilot_rates), law.reset)
 
 
-def _fly(tmp_path, link=LinkOptions(), latency=Latency(), law=None):
+def _fly(tmp_path, link=None, latency=None, law=None):
+    link, latency = link or LinkOptions(), latency or Latency()
     plant = StandInPlant()
     law = law or CountingLaw()
     return fly(plant, plant.frame(), N, DT, LAW, write_design(tmp_path), pilot=doublet,
