@@ -1,0 +1,342 @@
+"""JSBSim wrapper for the T2: load from the repo, initialise, step at 200 Hz, SI sensor frames.
+
+SI units and radians at this boundary; JSBSim's feet live only inside this module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import astuple, dataclass, fields
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from harness.errors import HarnessError
+from harness.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
+
+FT = 0.3048  # m per ft
+FRAME_DT = 1.0 / 200.0  # s, AirSTAR telemetry and control frame
+
+SEGMENTS: tuple[str, ...] = (
+    "elevator_lo", "elevator_li", "elevator_ri", "elevator_ro",
+    "aileron_l", "aileron_r", "rudder_u", "rudder_l",
+    "spoiler_ib_l", "spoiler_ob_l", "spoiler_ib_r", "spoiler_ob_r",
+    "flap_lo", "flap_li", "flap_ri", "flap_ro",
+)
+DAMAGE_CASES: tuple[str, ...] = (
+    "Rudder Off", "Vertical Tail Off", "Left Outboard Flap Off", "Left Wingtip(25%) Off",
+    "Left Elevator Off", "Left Stabilizer Off",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class SensorFrame:
+    """What the aircraft's sensors report in one frame (true values; noise is added later).
+
+    t [s]; p q r [rad/s] body rates; alpha beta [rad]; V [m/s] true airspeed; u v w [m/s] body
+    velocity; phi theta psi [rad]; ax ay az [m/s^2] body-axis specific force (accelerometer,
+    az ~ -g in level flight); h [m] altitude above sea level.
+    """
+
+    t: float
+    p: float
+    q: float
+    r: float
+    alpha: float
+    beta: float
+    V: float
+    u: float
+    v: float
+    w: float
+    phi: float
+    theta: float
+    psi: float
+    ax: float
+    ay: float
+    az: float
+    h: float
+
+    def as_array(self) -> np.ndarray:
+        """The 17 fields in SENSOR_FIELDS order, float64."""
+        return np.array(astuple(self), dtype=float)
+
+
+SENSOR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SensorFrame))
+
+# JSBSim properties behind each sensor field, with the factor to SI.
+_SENSOR_PROPS: tuple[tuple[str, float], ...] = (
+    ("simulation/sim-time-sec", 1.0),
+    ("velocities/p-rad_sec", 1.0),
+    ("velocities/q-rad_sec", 1.0),
+    ("velocities/r-rad_sec", 1.0),
+    ("aero/alpha-rad", 1.0),
+    ("aero/beta-rad", 1.0),
+    ("velocities/vt-fps", FT),
+    ("velocities/u-fps", FT),
+    ("velocities/v-fps", FT),
+    ("velocities/w-fps", FT),
+    ("attitude/phi-rad", 1.0),
+    ("attitude/theta-rad", 1.0),
+    ("attitude/psi-rad", 1.0),
+    ("forces/fbx-total-lbs", 1.0),  # divided by mass below
+    ("forces/fby-total-lbs", 1.0),
+    ("forces/fbz-total-lbs", 1.0),
+    ("position/h-sl-ft", FT),
+)
+
+
+@dataclass(frozen=True)
+class AircraftState:
+    """Rigid-body state in SI: u v w [m/s], p q r [rad/s], phi theta psi [rad], h [m]."""
+
+    u: float
+    v: float
+    w: float
+    p: float
+    q: float
+    r: float
+    phi: float
+    theta: float
+    psi: float
+    h: float
+
+    def as_array(self) -> np.ndarray:
+        return np.array(astuple(self), dtype=float)
+
+    @classmethod
+    def from_array(cls, x: np.ndarray) -> AircraftState:
+        return cls(*(float(v) for v in x))
+
+
+STATE_NAMES: tuple[str, ...] = tuple(f.name for f in fields(AircraftState))
+
+
+@cache
+def model_params(model_dir: Path = AIRCRAFT_ROOT / T2_MODEL_NAME) -> dict:
+    """The generated run-time parameters of the model (t2_params.json)."""
+    return json.loads((model_dir / "t2_params.json").read_text())
+
+
+def surface_limits_rad() -> tuple[np.ndarray, np.ndarray]:
+    """(min, max) position limits of the 16 segments, radians."""
+    segs = {s["name"]: s for s in model_params()["segments"]}
+    lo = np.radians([segs[n]["min_deg"] for n in SEGMENTS])
+    hi = np.radians([segs[n]["max_deg"] for n in SEGMENTS])
+    return lo, hi
+
+
+def _quiet_jsbsim() -> None:
+    import jsbsim
+
+    jsbsim.FGJSBBase().debug_lvl = 0
+
+
+class T2Sim:
+    """The T2 in JSBSim, stepped at a fixed frame rate.
+
+    Parameters
+    ----------
+    aircraft_dir: folder holding ``<model>/<model>.xml`` (default: the repo's ``aircraft/``).
+    model: aircraft name (default ``gtm_t2``).
+    dt: frame step [s]; the model is generated for 1/200 s (command delay and ECU in frames).
+    """
+
+    def __init__(self, aircraft_dir: Path | None = None, model: str = T2_MODEL_NAME,
+                 dt: float = FRAME_DT) -> None:
+        import jsbsim
+
+        aircraft_dir = Path(aircraft_dir) if aircraft_dir is not None else AIRCRAFT_ROOT
+        xml = aircraft_dir / model / f"{model}.xml"
+        if not xml.is_file():
+            raise HarnessError(f"unknown aircraft: no JSBSim model at {xml}")
+        params_file = aircraft_dir / model / "t2_params.json"
+        generated_dt = (json.loads(params_file.read_text())["frame_dt_s"]
+                        if params_file.is_file() else dt)
+        if not math.isclose(dt, generated_dt, rel_tol=1e-12):
+            raise HarnessError(f"the model {model} was generated for dt = {generated_dt} s, "
+                               f"not {dt} s")
+        _quiet_jsbsim()
+        # JSBSim resolves aircraft as <root>/<aircraft path>/<model>; never its bundled ones.
+        self._fdm = jsbsim.FGFDMExec(str(aircraft_dir.parent), None)
+        self._fdm.set_debug_level(0)
+        self._fdm.set_aircraft_path(aircraft_dir.name)
+        self._fdm.disable_output()
+        with _silenced_stdout():
+            ok = self._fdm.load_model(model)
+        if not ok:
+            raise HarnessError(f"JSBSim could not load the aircraft model {xml}")
+        self._fdm.set_dt(dt)
+        self.dt = dt
+        self.model = model
+        pm = self._fdm.get_property_manager()
+        self._node = lambda name: pm.get_node(name, False)
+        self._sensor_nodes = [(self._node(n), k) for n, k in _SENSOR_PROPS]
+        self._cmd_nodes = [self._node(f"fcs/{s}-cmd-rad") for s in SEGMENTS]
+        self._pos_nodes = [self._node(f"fcs/{s}-pos-rad") for s in SEGMENTS]
+        self._thr_nodes = [self._node("fcs/throttle-cmd-norm[0]"),
+                           self._node("fcs/throttle-cmd-norm[1]")]
+        self._mass_node = self._node("inertia/mass-slugs")
+
+    # ------------------------------------------------------------------ properties
+
+    def __getitem__(self, name: str) -> float:
+        return float(self._fdm[name])
+
+    def __setitem__(self, name: str, value: float) -> None:
+        self._fdm[name] = float(value)
+
+    @property
+    def time(self) -> float:
+        return float(self._fdm.get_sim_time())
+
+    def surface_positions(self) -> np.ndarray:
+        """Actual surface positions (after delay, actuator, stuck faults) [rad], shape (16,)."""
+        return np.array([n.get_double_value() for n in self._pos_nodes])
+
+    # ------------------------------------------------------------------ faults
+
+    def set_damage(self, case: int) -> None:
+        """Select NASA's damage case 1..6 (0 = undamaged); see DAMAGE_CASES."""
+        if not 0 <= int(case) <= len(DAMAGE_CASES):
+            raise HarnessError(f"unknown damage case {case}: use 0..{len(DAMAGE_CASES)}")
+        self._fdm["fault/damage-case"] = int(case)
+
+    def set_aero_increments(self, dCm_alpha: float = 0.0, alpha_ref: float = 0.0,
+                            dCl_p: float = 0.0) -> None:
+        """dCm = dCm_alpha (alpha - alpha_ref) [1/rad, rad]; dCl = dCl_p p b/(2V)."""
+        self._fdm["fault/dCm_alpha"] = dCm_alpha
+        self._fdm["fault/alpha_ref-rad"] = alpha_ref
+        self._fdm["fault/dCl_p"] = dCl_p
+
+    def set_effectiveness(self, segment: str, value: float) -> None:
+        """Aero effectiveness of one segment, 0..1."""
+        if segment not in SEGMENTS:
+            raise HarnessError(f"unknown surface segment {segment!r}; known: {', '.join(SEGMENTS)}")
+        if not 0.0 <= value <= 1.0:
+            raise HarnessError(f"effectiveness of {segment} must be in 0..1, got {value}")
+        self._fdm[f"fault/{segment}/effectiveness"] = value
+
+    def set_stuck(self, segment: str, stuck: bool, position_rad: float | None = None) -> None:
+        """Freeze a segment at position_rad (default: where it is now)."""
+        if segment not in SEGMENTS:
+            raise HarnessError(f"unknown surface segment {segment!r}; known: {', '.join(SEGMENTS)}")
+        if position_rad is None:
+            position_rad = self._fdm[f"fcs/{segment}-pos-rad"]
+        self._fdm[f"fault/{segment}/stuck-rad"] = position_rad
+        self._fdm[f"fault/{segment}/stuck"] = 1.0 if stuck else 0.0
+
+    # ------------------------------------------------------------------ initialise and step
+
+    def _set_inputs(self, surfaces: np.ndarray, throttle: float | np.ndarray) -> None:
+        surfaces = np.asarray(surfaces, dtype=float)
+        if surfaces.shape != (len(SEGMENTS),):
+            raise ValueError(f"surface command must have shape ({len(SEGMENTS)},), "
+                             f"got {surfaces.shape}")
+        for node, v in zip(self._cmd_nodes, surfaces, strict=True):
+            node.set_double_value(float(v))
+        thr = np.broadcast_to(np.asarray(throttle, dtype=float), (2,))
+        for node, v in zip(self._thr_nodes, thr, strict=True):
+            node.set_double_value(float(v))
+
+    def _set_ic(self, state: AircraftState) -> None:
+        if state.h < 0.0:
+            raise HarnessError(f"altitude must be >= 0 ft, got {state.h / FT:.1f} ft")
+        f = self._fdm
+        f["ic/h-sl-ft"] = state.h / FT
+        f["ic/u-fps"], f["ic/v-fps"], f["ic/w-fps"] = state.u / FT, state.v / FT, state.w / FT
+        f["ic/p-rad_sec"], f["ic/q-rad_sec"], f["ic/r-rad_sec"] = state.p, state.q, state.r
+        f["ic/phi-rad"], f["ic/theta-rad"], f["ic/psi-true-rad"] = state.phi, state.theta, state.psi
+        f["ic/lat-geod-deg"], f["ic/long-gc-deg"] = 37.0870, -76.3813  # NASA Wallops-like site
+        f["gear/gear-cmd-norm"] = 0.0
+
+    def _settle_engines(self, throttle: float | np.ndarray) -> None:
+        """Put both spool models at their steady state for the given throttle."""
+        thr = np.broadcast_to(np.asarray(throttle, dtype=float), (2,))
+        for side, t in zip(("left", "right"), thr, strict=True):
+            rpm = float(np.interp(100.0 * np.clip(t, 0.0, 1.0), *_rpm_table()))
+            self._fdm[f"propulsion/{side}/spool-x1"] = 0.0
+            self._fdm[f"propulsion/{side}/spool-x2"] = rpm / 0.7314  # C x = rpm, A x + B u = 0
+
+    def initialize(self, state: AircraftState, surfaces: np.ndarray, throttle: float,
+                   gear_down: bool = False) -> SensorFrame:
+        """Start at `state` with actuators, delays and engines at steady state."""
+        self._set_inputs(surfaces, throttle)
+        self._set_ic(state)
+        self._fdm["gear/gear-cmd-norm"] = 1.0 if gear_down else 0.0
+        self._fdm["gear/gear-pos-norm"] = 1.0 if gear_down else 0.0
+        self._settle_engines(throttle)
+        # Trim status makes JSBSim's actuators and delays start at their inputs.
+        self._fdm.set_trim_status(True)
+        self._fdm.run_ic()
+        self._fdm.set_trim_status(False)
+        return self.frame()
+
+    def step(self, surfaces: np.ndarray, throttle: float | np.ndarray) -> SensorFrame:
+        """Apply the surface commands [rad] (16,) and throttle (0..1) and advance one frame."""
+        self._set_inputs(surfaces, throttle)
+        if not self._fdm.run():
+            raise HarnessError(f"JSBSim stopped at t={self.time:.3f} s")
+        return self.frame()
+
+    def frame(self) -> SensorFrame:
+        vals = [n.get_double_value() * k for n, k in self._sensor_nodes]
+        m = self._mass_node.get_double_value()  # slug; lbf/slug = ft/s^2
+        vals[13] = vals[13] / m * FT
+        vals[14] = vals[14] / m * FT
+        vals[15] = vals[15] / m * FT
+        return SensorFrame(*vals)
+
+    # ------------------------------------------------------------------ equations of motion
+
+    def derivatives(self, state: AircraftState, surfaces: np.ndarray,
+                    throttle: float | np.ndarray) -> np.ndarray:
+        """State derivative (10,) in SI at `state`, surfaces at the given positions [rad].
+
+        Order: u v w p q r phi theta psi h (STATE_NAMES). Engines at steady state for the
+        throttle (the spool lag is not part of the rigid-body state).
+        """
+        self.initialize(state, surfaces, throttle)
+        f = self._fdm
+        udot = f["accelerations/udot-ft_sec2"] * FT
+        vdot = f["accelerations/vdot-ft_sec2"] * FT
+        wdot = f["accelerations/wdot-ft_sec2"] * FT
+        pdot = f["accelerations/pdot-rad_sec2"]
+        qdot = f["accelerations/qdot-rad_sec2"]
+        rdot = f["accelerations/rdot-rad_sec2"]
+        return np.concatenate([[udot, vdot, wdot, pdot, qdot, rdot],
+                               euler_kinematics(state)])
+
+
+def euler_kinematics(s: AircraftState) -> np.ndarray:
+    """phi_dot, theta_dot, psi_dot [rad/s] and h_dot [m/s] of a flat-earth rigid body."""
+    sphi, cphi = math.sin(s.phi), math.cos(s.phi)
+    sth, cth = math.sin(s.theta), math.cos(s.theta)
+    phid = s.p + (s.q * sphi + s.r * cphi) * math.tan(s.theta)
+    thetad = s.q * cphi - s.r * sphi
+    psid = (s.q * sphi + s.r * cphi) / cth
+    hdot = s.u * sth - s.v * sphi * cth - s.w * cphi * cth
+    return np.array([phid, thetad, psid, hdot])
+
+
+@cache
+def _rpm_table() -> tuple[np.ndarray, np.ndarray]:
+    """NASA's throttle % -> RPM % table, as generated into the model parameters."""
+    eng = model_params()["engines"]
+    return np.array(eng["thrust_table_throttle_pct"]), np.array(eng["thrust_table_rpm_pct"])
+
+
+class _silenced_stdout:
+    """JSBSim prints its banner from C++ on fd 1; keep stdout clean for --json users."""
+
+    def __enter__(self) -> None:
+        self._saved = os.dup(1)
+        self._null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(self._null, 1)
+
+    def __exit__(self, *exc: object) -> None:
+        os.dup2(self._saved, 1)
+        os.close(self._saved)
+        os.close(self._null)
