@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -133,8 +134,17 @@ def frame_period_usec(dt: float) -> int:
     return us
 
 
+_MEASUREMENT_GETTER = operator.attrgetter(*codec.MEASUREMENT_FIELDS)
+
+
 def _as_array(frame: object) -> np.ndarray:
-    return frame.as_array() if hasattr(frame, "as_array") else np.asarray(frame, dtype=float)
+    """A sensor frame (`harness.sim.SensorFrame` or array) as the (17,) measurement array."""
+    if isinstance(frame, np.ndarray):
+        return frame
+    try:
+        return np.array(_MEASUREMENT_GETTER(frame), dtype=float)  # 10x faster than astuple
+    except AttributeError:
+        return np.asarray(frame, dtype=float)
 
 
 def fly(

@@ -149,7 +149,7 @@ class GroundProcess:
             cmd += ["--key", str(key_file)]
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(
-            p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p
+            p for p in (env.get("PYTHONPATH", ""), str(REPO_ROOT)) if p
         )
         self.process = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env

@@ -23,7 +23,7 @@ pilot p,q,r cmd     SET_ATTITUDE_TARGET.body_roll/pitch/        float32; ``time_
 HIL_SENSOR also carries ISA static/dynamic pressure and temperature at h (informative, for
 ground stations and .tlogs; the ground does not decode them), HIL_STATE_QUATERNION the
 accelerations in mG, the altitude in mm and a fixed nominal position (the sim has no
-latitude/longitude; `NOMINAL_ORIGIN` is NASA Wallops' runway 04/22).
+latitude/longitude; `NOMINAL_ORIGIN` is the sim's initial position).
 
 The pilot's rate command is sent with the frame because the director (test card) runs on the
 aircraft side; the pilot sits at the ground station, so the command is taken at frame k and
@@ -58,8 +58,8 @@ N_PILOT = 3
 AIRCRAFT_SYSTEM_ID, AIRCRAFT_COMPONENT_ID = 1, 1  # the aircraft (MAV_COMP_ID_AUTOPILOT1)
 GROUND_SYSTEM_ID, GROUND_COMPONENT_ID = 254, 191  # the ground control-law computer
 
-#: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION (NASA Wallops Flight Facility).
-NOMINAL_ORIGIN: tuple[int, int] = (379_402_000, -754_664_000)
+#: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION: the sim's initial position (harness.sim).
+NOMINAL_ORIGIN: tuple[int, int] = (370_870_000, -763_813_000)
 
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 HIL_MODE = 128 | 32  # MAV_MODE_FLAG_SAFETY_ARMED | MAV_MODE_FLAG_HIL_ENABLED
@@ -72,14 +72,26 @@ _G = 9.80665
 
 
 def _isa(h: float) -> tuple[float, float, float]:
-    """ISA troposphere at geometric-ish altitude h (m): pressure (Pa), density, temperature (K)."""
+    """ISA troposphere at altitude h (m, clamped to -1..20 km): pressure (Pa), density, T (K)."""
+    h = min(20_000.0, max(-1_000.0, h)) if h == h else 0.0
     temp = 288.15 - 0.0065 * h
     pressure = 101_325.0 * (temp / 288.15) ** 5.255877
     return pressure, pressure / (287.05287 * temp), temp
 
 
+def _int_field(x: float, lo: int, hi: int) -> int:
+    """Round to an integer field, saturating at its range (NaN -> 0)."""
+    if x != x:
+        return 0
+    if x >= hi:
+        return hi
+    if x <= lo:
+        return lo
+    return round(x)
+
+
 def _clamp16(x: float) -> int:
-    return max(-32768, min(32767, round(x)))
+    return _int_field(x, -32768, 32767)
 
 
 def _euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, ...]:
@@ -121,16 +133,29 @@ class UplinkFrame:
     surfaces: np.ndarray
 
 
+def _pack_saturating(packer: wire.Packer, spec: wire.MessageSpec, *values: object) -> bytes:
+    """Pack; a float beyond float32's range is sent as +-inf (IEEE conversion) instead of
+    raising, so a diverging run is recorded rather than crashing the link."""
+    try:
+        return packer.pack(spec, *values)
+    except OverflowError:
+        with np.errstate(over="ignore"):
+            fixed = [float(np.float32(v)) if isinstance(v, float) else v for v in values]
+        return packer.pack(spec, *fixed)
+
+
 def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> bytes:
     """One datagram with HIL_SENSOR, HIL_STATE_QUATERNION, AOA_SSA and SET_ATTITUDE_TARGET.
 
     `y` is the measurement in `MEASUREMENT_FIELDS` order (y[0] is ignored, `time_usec` is the
     frame time); `pilot` is the pilot's (p, q, r) rate command in rad/s.
     """
-    (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (float(x) for x in y)
+    (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (
+        y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
+    )
     pressure, rho, temp = _isa(h)
-    sensor = packer.pack(
-        wire.HIL_SENSOR, time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0,
+    sensor = _pack_saturating(
+        packer, wire.HIL_SENSOR, time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0,
         pressure * 0.01, 0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0,
     )
     qw, qx, qy, qz = _euler_to_quaternion(phi, theta, psi)
@@ -139,18 +164,18 @@ def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: n
     ve = c[3] * u + c[4] * v + c[5] * w
     vd = c[6] * u + c[7] * v + c[8] * w
     cas = vt * math.sqrt(rho / 1.225)
-    state = packer.pack(
-        wire.HIL_STATE_QUATERNION, time_usec, qw, qx, qy, qz, p, q, r,
-        NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], round(h * 1000.0),
+    state = _pack_saturating(
+        packer, wire.HIL_STATE_QUATERNION, time_usec, qw, qx, qy, qz, p, q, r,
+        NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], _int_field(h * 1000.0, -(2**31), 2**31 - 1),
         _clamp16(vn * 100.0), _clamp16(ve * 100.0), _clamp16(vd * 100.0),
-        max(0, min(65535, round(cas * 100.0))), max(0, min(65535, round(vt * 100.0))),
+        _int_field(cas * 100.0, 0, 65535), _int_field(vt * 100.0, 0, 65535),
         _clamp16(ax / _G * 1000.0), _clamp16(ay / _G * 1000.0), _clamp16(az / _G * 1000.0),
     )
-    air = packer.pack(wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
-    pc = pilot
-    pilot_msg = packer.pack(
-        wire.SET_ATTITUDE_TARGET, (time_usec // 1000) & 0xFFFFFFFF, 1.0, 0.0, 0.0, 0.0,
-        float(pc[0]), float(pc[1]), float(pc[2]), 0.0,
+    air = _pack_saturating(packer, wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
+    pc = pilot.tolist() if isinstance(pilot, np.ndarray) else [float(x) for x in pilot]
+    pilot_msg = _pack_saturating(
+        packer, wire.SET_ATTITUDE_TARGET, (time_usec // 1000) & 0xFFFFFFFF, 1.0, 0.0, 0.0, 0.0,
+        pc[0], pc[1], pc[2], 0.0,
         GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK,
     )
     return sensor + state + air + pilot_msg
@@ -185,8 +210,8 @@ def encode_uplink(packer: wire.Packer, time_usec: int, surfaces: np.ndarray) -> 
     """One datagram with HIL_ACTUATOR_CONTROLS for the frame at `time_usec`."""
     if len(surfaces) != N_SURFACES:
         raise ValueError(f"expected {N_SURFACES} surface commands, got {len(surfaces)}")
-    return packer.pack(
-        wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *surfaces.tolist(), HIL_MODE
+    return _pack_saturating(
+        packer, wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *surfaces.tolist(), HIL_MODE
     )
 
 

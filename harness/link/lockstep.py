@@ -26,7 +26,7 @@ import collections
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -193,84 +193,102 @@ class GroundProtocol:
         return codec.encode_uplink(self.packer, t, surfaces)
 
 
-@dataclass
 class LockstepClient:
     """Aircraft-side driver of `AircraftProtocol` over a transport (wall-clock timers only).
 
-    `timeout_s`: wall-clock silence that ends the run with `LinkLost`.
-    `retransmit_s`: wall-clock wait before resending a frame (0 for instant transports).
+    `timeout_s`: wall-clock time without the awaited answer that ends the run with
+    `LinkLost`. `retransmit_s`: wall-clock wait before resending the pending frames (instant
+    in-memory transports resend as soon as nothing is left to receive).
     """
 
-    transport: Transport
-    protocol: AircraftProtocol
-    timeout_s: float = 2.0
-    retransmit_s: float = 0.005
-    on_datagram: Callable[[bytes, bool], None] | None = None  # (datagram, sent) for the .tlog
-    _pending: set[int] = field(default_factory=set)
-    _answers: dict[int, np.ndarray] = field(default_factory=dict)
-    _frames: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if getattr(self.transport, "instant", False):
-            self.retransmit_s = 0.0
+    def __init__(
+        self, transport: Transport, protocol: AircraftProtocol, timeout_s: float = 2.0,
+        retransmit_s: float = 0.005,
+        on_datagram: Callable[[bytes, bool], None] | None = None,  # (datagram, sent): .tlog
+    ) -> None:
+        self.transport = transport
+        self.protocol = protocol
+        self.timeout_s = timeout_s
+        self.retransmit_s = retransmit_s
+        self.on_datagram = on_datagram
+        self.instant = bool(getattr(transport, "instant", False))
+        self._frames: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # sent, not yet answered
+        self._answers: dict[int, np.ndarray] = {}
 
     def _send(self, datagram: bytes) -> None:
         self.transport.send(datagram)
         if self.on_datagram is not None:
             self.on_datagram(datagram, True)
 
-    def _await(self, resend: Callable[[], bytes], done: Callable[[], bool], t_s: float) -> None:
+    def _receive(self, datagram: bytes) -> None:
+        if self.on_datagram is not None:
+            self.on_datagram(datagram, False)
+        frames = self._frames
+        for answer in self.protocol.receive(datagram, frames.__contains__):
+            del frames[answer.time_usec]
+            self._answers[answer.time_usec] = answer.surfaces
+
+    def _resend(self) -> None:
+        self.protocol.stats.retransmissions += 1
+        if not self.protocol.connected:
+            self._send(self.protocol.hello())
+            return
+        frame = self.protocol.frame
+        self._send(b"".join(frame(t, *self._frames[t]) for t in sorted(self._frames)))
+
+    def _ready(self, time_usec: int | None) -> bool:
+        return self.protocol.connected if time_usec is None else time_usec in self._answers
+
+    def _wait(self, time_usec: int | None) -> None:
+        """Receive until the answer for `time_usec` (None: the session ack) is in."""
+        recv = self.transport.recv
+        t_s = 0.0 if time_usec is None else time_usec * 1e-6
+        if self.instant:
+            polls = 0
+            while not self._ready(time_usec):
+                datagram = recv(0.0)
+                if datagram is not None:
+                    self._receive(datagram)
+                    continue
+                polls += 1
+                if polls > 10_000:
+                    raise LinkLost(t_s, self.timeout_s)
+                self._resend()
+            return
         clock = time.monotonic
         now = clock()
         give_up = now + self.timeout_s
         next_resend = now + self.retransmit_s
-        recv = self.transport.recv
-        receive = self.protocol.receive
-        pending = self._pending.__contains__
-        silent_polls = 0
-        while not done():
-            datagram = recv(max(0.0, min(next_resend, give_up) - now) if self.retransmit_s else 0)
+        while not self._ready(time_usec):
+            datagram = recv(max(0.0, min(next_resend, give_up) - now))
             now = clock()
             if datagram is not None:
-                if self.on_datagram is not None:
-                    self.on_datagram(datagram, False)
-                for answer in receive(datagram, pending):
-                    self._pending.discard(answer.time_usec)
-                    self._answers[answer.time_usec] = answer.surfaces
-                continue
-            silent_polls += 1
-            if now >= give_up or (self.retransmit_s == 0 and silent_polls > 10_000):
+                self._receive(datagram)
+                if self._ready(time_usec):
+                    return
+            if now >= give_up:
                 raise LinkLost(t_s, self.timeout_s)
-            if now >= next_resend or self.retransmit_s == 0:
-                self._send(resend())
-                self.protocol.stats.retransmissions += 1
+            if now >= next_resend:
+                self._resend()
                 next_resend = now + self.retransmit_s
 
     def connect(self) -> None:
         """Start the session (resets the ground law); raises LinkLost at t=0 on silence."""
         self._send(self.protocol.hello())
-        self._await(self.protocol.hello, lambda: self.protocol.connected, 0.0)
+        self._wait(None)
 
     def send_frame(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> None:
         """Send frame k; its commands are collected by `commands(time_usec)`."""
-        self._pending.add(time_usec)
         self._frames[time_usec] = (y, pilot)
         self._send(self.protocol.frame(time_usec, y, pilot))
 
     def commands(self, time_usec: int) -> np.ndarray:
-        """Wait (retransmitting all frames still pending) for the commands of `time_usec`."""
-        frames = self._frames
-
-        def resend() -> bytes:
-            return b"".join(
-                self.protocol.frame(t, *frames[t]) for t in sorted(self._pending)
-            )
-
-        self._await(resend, lambda: time_usec in self._answers, time_usec * 1e-6)
-        for t in [t for t in frames if t <= time_usec]:
-            del frames[t]
+        """The commands of `time_usec`, waiting (and retransmitting) until they arrive."""
+        answers = self._answers
+        if time_usec not in answers:
+            self._wait(time_usec)
         self.protocol.stats.frames += 1
-        return self._answers.pop(time_usec)
+        return answers.pop(time_usec)
 
     def exchange(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
         """Strict lockstep: send frame k and return its surface commands (16,)."""

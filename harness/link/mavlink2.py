@@ -137,15 +137,22 @@ class Packer:
         return buf
 
 
-@dataclass(frozen=True)
 class Message:
     """One accepted packet: header fields and the payload values in wire order."""
 
-    spec: MessageSpec
-    system_id: int
-    component_id: int
-    seq: int
-    values: tuple
+    __slots__ = ("spec", "system_id", "component_id", "seq", "values")
+
+    def __init__(
+        self, spec: MessageSpec, system_id: int, component_id: int, seq: int, values: tuple
+    ) -> None:
+        self.spec = spec
+        self.system_id = system_id
+        self.component_id = component_id
+        self.seq = seq
+        self.values = values
+
+    def __repr__(self) -> str:
+        return f"Message({self.spec.name}, sys={self.system_id}, values={self.values})"
 
 
 @dataclass

@@ -68,6 +68,9 @@ class GroundStationTelemetry:
         self._k += 1
         if k % self.every:
             return
+        if not np.all(np.isfinite(y)):
+            self.status("aircraft state is not finite", "critical")
+            return
         if self._h0 is None:
             self._h0 = float(y[_I["h"]])
         phi, theta, psi = (float(y[_I[n]]) for n in ("phi", "theta", "psi"))

@@ -7,7 +7,6 @@ one interface: ``send(datagram)``, ``recv(timeout_s) -> bytes | None``, ``close(
 from __future__ import annotations
 
 import collections
-import select
 import socket
 from typing import Protocol
 
@@ -46,7 +45,7 @@ class UdpTransport:
     """A UDP socket bound to `local`; sends to `remote`, or (server side, `remote=None`) to the
     address of the last datagram received.
 
-    `recv` uses `select` for the timeout and drains one datagram per call.
+    `recv` waits with the socket's own timeout and returns one datagram per call.
     """
 
     def __init__(
@@ -60,6 +59,7 @@ class UdpTransport:
             raise HarnessError(f"cannot bind UDP {local[0]}:{local[1]}: {exc.strerror}") from None
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self._sock.setblocking(False)
+        self._timeout = 0.0
         self.remote = remote
         self.last_sender: tuple[str, int] | None = None
 
@@ -86,17 +86,15 @@ class UdpTransport:
             pass
 
     def recv(self, timeout_s: float) -> bytes | None:
+        sock = self._sock
+        if timeout_s != self._timeout:
+            sock.settimeout(timeout_s if timeout_s > 0.0 else 0.0)
+            self._timeout = timeout_s
         while True:
             try:
-                data, sender = self._sock.recvfrom(_MAX_DATAGRAM)
-            except BlockingIOError:
-                if timeout_s <= 0:
-                    return None
-                ready, _, _ = select.select([self._sock], [], [], timeout_s)
-                if not ready:
-                    return None
-                timeout_s = 0.0
-                continue
+                data, sender = sock.recvfrom(_MAX_DATAGRAM)
+            except (TimeoutError, BlockingIOError):
+                return None
             except ConnectionRefusedError:
                 continue  # ICMP from an earlier send to a closed port
             self.last_sender = sender

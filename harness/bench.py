@@ -1,0 +1,134 @@
+"""`harness bench`: frames/s of the T2 three ways - raw JSBSim stepping (no controller), the
+law in-process (through the codec), the law over UDP lockstep to a `harness ground` process.
+
+All three fly the same 60 s (default) from the same trim point; the two closed-loop legs fly
+pilot rate doublets with the DF-MRAC + ALR law (`dfmrac_alr`). Setup (trim, linearization,
+design, starting the ground process) is not timed. Ratios are to the raw leg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from harness.closed_loop import LinkOptions, fly
+from harness.errors import HarnessError
+from harness.ground import GroundProcess, host_law
+from harness.sim import FRAME_DT, SENSOR_FIELDS, T2Sim
+from harness.trim import trim
+
+BENCH_ALT_FT = 800.0
+BENCH_ALPHA_DEG = 3.0
+
+
+def t2_design(tp, sim: T2Sim | None = None) -> dict:
+    """The AirSTAR design (plain data) at trim point `tp`: linearize, then controllers."""
+    from harness.linearize import linearize
+
+    try:
+        from controllers.design import design_airstar
+    except ImportError as exc:
+        raise HarnessError(f"the controller design is not available: {exc}") from None
+    lin = linearize(tp, sim)
+    st = tp.state
+    design = design_airstar(
+        lin.A, lin.B, lin.states, lin.inputs,
+        trim_plant=np.array([st.u, st.v, st.w, st.p, st.q, st.r]),
+        trim_surfaces=tp.surfaces_rad, trim_throttle=tp.throttle,
+        sensor_fields=SENSOR_FIELDS,
+        condition={"alt_ft": tp.alt_ft, "alpha_deg": tp.alpha_deg,
+                   "airspeed_ft_s": tp.airspeed_ft_s},
+    )
+    return design.to_dict()
+
+
+def rate_doublets(t: float) -> np.ndarray:
+    """Roll and pitch rate doublets (rad/s), repeating every 10 s."""
+    tau = t % 10.0
+    p = 0.35 if 1.0 <= tau < 2.0 else -0.35 if 2.0 <= tau < 3.0 else 0.0
+    q = 0.10 if 5.0 <= tau < 5.5 else -0.10 if 5.5 <= tau < 6.0 else 0.0
+    return np.array([p, q, 0.0])
+
+
+def _leg(label: str, frames: int, run) -> float:
+    t0 = time.perf_counter()
+    result = run()
+    elapsed = time.perf_counter() - t0
+    if result is not None and not result.completed:
+        raise HarnessError(f"bench leg {label} did not complete: {result.verdict}")
+    return frames / elapsed
+
+
+def main(args: argparse.Namespace) -> int:
+    frames = int(round(args.seconds / FRAME_DT))
+    if frames < 1:
+        raise HarnessError(f"--seconds must give at least one frame, got {args.seconds}")
+    tp = trim(BENCH_ALT_FT, alpha_deg=BENCH_ALPHA_DEG)
+    workdir = Path(tempfile.mkdtemp(prefix="harness-bench-"))
+    design_path = workdir / "design.json"
+    design_path.write_text(json.dumps(t2_design(tp)))
+    surfaces, throttle = tp.surfaces_rad, tp.throttle
+
+    sim = T2Sim()
+    sim.initialize(tp.state, surfaces, throttle)
+
+    def raw() -> None:
+        step = sim.step
+        for _ in range(frames):
+            step(surfaces, throttle)
+
+    def closed_loop(link: LinkOptions, hosted=None):
+        plant = T2Sim()
+        y0 = plant.initialize(tp.state, surfaces, throttle)
+        return fly(plant, y0, frames, FRAME_DT, args.law, design_path, pilot=rate_doublets,
+                   throttle=throttle, initial_surfaces=surfaces, link=link, hosted=hosted)
+
+    hosted = host_law(args.law, design_path)
+    results = {"raw_steps_per_s": _leg("raw", frames, raw)}
+    if args.profile:
+        profiler = cProfile.Profile()
+        profiler.enable()
+    results["in_process_steps_per_s"] = _leg(
+        "in-process", frames, lambda: closed_loop(LinkOptions(), hosted))
+    if args.profile:
+        profiler.disable()
+        profiler.dump_stats(args.profile)
+    legs = [("link_steps_per_s", False)] + ([("link_pipelined_steps_per_s", True)]
+                                            if args.pipeline else [])
+    for key, pipeline in legs:
+        ground = GroundProcess(args.law, design_path)
+        try:
+            results[key] = _leg(key, frames, lambda g=ground, p=pipeline: closed_loop(
+                LinkOptions(transport="udp", attach=g.address, pipeline=p)))
+        finally:
+            ground.wait(2.0)
+            ground.terminate()
+    raw_fps = results["raw_steps_per_s"]
+    results.update({
+        "frames": frames, "law": args.law, "frame_rate_hz": 1.0 / FRAME_DT,
+        "in_process_ratio": results["in_process_steps_per_s"] / raw_fps,
+        "link_ratio": results["link_steps_per_s"] / raw_fps,
+        "link_real_time_factor": results["link_steps_per_s"] * FRAME_DT,
+    })
+    if args.pipeline:
+        results["link_pipelined_ratio"] = results["link_pipelined_steps_per_s"] / raw_fps
+    if args.json:
+        print(json.dumps(results))
+        return 0
+    print(f"T2, {args.seconds:g} s at {1 / FRAME_DT:g} Hz ({frames} frames), law {args.law}")
+    print(f"  raw JSBSim stepping      {raw_fps:9.0f} frames/s  "
+          f"({raw_fps * FRAME_DT:6.1f}x real time)")
+    for key, label in (("in_process_steps_per_s", "law in-process"),
+                       ("link_steps_per_s", "law over UDP lockstep"),
+                       ("link_pipelined_steps_per_s", "UDP, 1-frame pipeline")):
+        if key in results:
+            fps = results[key]
+            print(f"  {label:24s} {fps:9.0f} frames/s  ({fps * FRAME_DT:6.1f}x real time, "
+                  f"{fps / raw_fps:5.1%} of raw)")
+    return 0
