@@ -98,42 +98,46 @@ def host_law(name: str, design_path: str | Path) -> HostedLaw:
     return law_from_registry(name, data)
 
 
-class _Stop:
-    """Set by SIGINT/SIGTERM; the serve loop checks it between datagrams."""
+class StopOnSignals:
+    """Context manager: SIGINT/SIGTERM set `signal` instead of killing the process."""
 
     def __init__(self) -> None:
         self.signal: int | None = None
+        self._previous: dict = {}
 
-    def __call__(self, signum: int, frame: FrameType | None) -> None:
+    def _handler(self, signum: int, frame: FrameType | None) -> None:
         self.signal = signum
+
+    def __enter__(self) -> StopOnSignals:
+        self._previous = {s: signal.signal(s, self._handler)
+                          for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
 
 
 def serve(
-    transport: UdpTransport, protocol: GroundProtocol, idle_timeout_s: float | None = None,
-    poll_s: float = 0.1,
+    transport: UdpTransport, protocol: GroundProtocol, stop: StopOnSignals,
+    idle_timeout_s: float | None = None, poll_s: float = 0.1,
 ) -> str:
-    """Answer the aircraft until the link closes; returns why it stopped (one line)."""
-    stop = _Stop()
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    """Answer the aircraft until the link closes or `stop` is signalled; returns why."""
     last_heard = time.monotonic()
-    try:
-        while True:
-            if stop.signal is not None:
-                return f"stopped by {signal.Signals(stop.signal).name}"
-            if protocol.closed:
-                return "link closed by the aircraft"
-            datagram = transport.recv(poll_s)
-            if datagram is None:
-                if (idle_timeout_s is not None and protocol.session is not None
-                        and time.monotonic() - last_heard > idle_timeout_s):
-                    return f"aircraft silent for {idle_timeout_s:g} s"
-                continue
-            last_heard = time.monotonic()
-            for reply in protocol.handle(datagram):
-                transport.send(reply)
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    while True:
+        if stop.signal is not None:
+            return f"stopped by {signal.Signals(stop.signal).name}"
+        if protocol.closed:
+            return "link closed by the aircraft"
+        datagram = transport.recv(poll_s)
+        if datagram is None:
+            if (idle_timeout_s is not None and protocol.session is not None
+                    and time.monotonic() - last_heard > idle_timeout_s):
+                return f"aircraft silent for {idle_timeout_s:g} s"
+            continue
+        last_heard = time.monotonic()
+        for reply in protocol.handle(datagram):
+            transport.send(reply)
 
 
 class GroundProcess:

@@ -39,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_ground(args: argparse.Namespace) -> int:
-    from harness.ground import host_law, serve
+    from harness.ground import StopOnSignals, host_law, serve
     from harness.link.lockstep import GroundProtocol
     from harness.link.mavlink2 import load_signing_key
     from harness.link.transport import LOOPBACK, UdpTransport, parse_udp_endpoint
@@ -52,14 +52,15 @@ def run_ground(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise HarnessError(str(exc)) from None
     law = host_law(args.law, args.design)
-    transport = UdpTransport((LOOPBACK, port))
-    protocol = GroundProtocol(law.step, law.reset, key=key)
-    bound = transport.local_address
-    print(f"ground: law {law.name} listening on udp:{bound[0]}:{bound[1]}", flush=True)
-    try:
-        reason = serve(transport, protocol, idle_timeout_s=args.idle_timeout)
-    finally:
-        transport.close()
+    with StopOnSignals() as stop:
+        transport = UdpTransport((LOOPBACK, port))
+        protocol = GroundProtocol(law.step, law.reset, key=key)
+        bound = transport.local_address
+        print(f"ground: law {law.name} listening on udp:{bound[0]}:{bound[1]}", flush=True)
+        try:
+            reason = serve(transport, protocol, stop, idle_timeout_s=args.idle_timeout)
+        finally:
+            transport.close()
     stats = protocol.stats
     dropped = protocol.parser.stats.dropped_by_signing
     print(f"ground: {reason}; {stats.frames} frames, {stats.answered_again} answered again, "

@@ -40,7 +40,9 @@ Both an in-process run and a link run pass through this codec, so both see the s
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -150,12 +152,19 @@ def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: n
     `y` is the measurement in `MEASUREMENT_FIELDS` order (y[0] is ignored, `time_usec` is the
     frame time); `pilot` is the pilot's (p, q, r) rate command in rad/s.
     """
+    try:
+        return _encode_downlink(packer.pack, time_usec, y, pilot)
+    except OverflowError:
+        return _encode_downlink(partial(_pack_saturating, packer), time_usec, y, pilot)
+
+
+def _encode_downlink(pack: Callable[..., bytes], time_usec: int, y, pilot) -> bytes:
     (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (
         y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
     )
     pressure, rho, temp = _isa(h)
-    sensor = _pack_saturating(
-        packer, wire.HIL_SENSOR, time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0,
+    sensor = pack(
+        wire.HIL_SENSOR, time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0,
         pressure * 0.01, 0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0,
     )
     qw, qx, qy, qz = _euler_to_quaternion(phi, theta, psi)
@@ -164,17 +173,17 @@ def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: n
     ve = c[3] * u + c[4] * v + c[5] * w
     vd = c[6] * u + c[7] * v + c[8] * w
     cas = vt * math.sqrt(rho / 1.225)
-    state = _pack_saturating(
-        packer, wire.HIL_STATE_QUATERNION, time_usec, qw, qx, qy, qz, p, q, r,
+    state = pack(
+        wire.HIL_STATE_QUATERNION, time_usec, qw, qx, qy, qz, p, q, r,
         NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], _int_field(h * 1000.0, -(2**31), 2**31 - 1),
         _clamp16(vn * 100.0), _clamp16(ve * 100.0), _clamp16(vd * 100.0),
         _int_field(cas * 100.0, 0, 65535), _int_field(vt * 100.0, 0, 65535),
         _clamp16(ax / _G * 1000.0), _clamp16(ay / _G * 1000.0), _clamp16(az / _G * 1000.0),
     )
-    air = _pack_saturating(packer, wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
+    air = pack(wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
     pc = pilot.tolist() if isinstance(pilot, np.ndarray) else [float(x) for x in pilot]
-    pilot_msg = _pack_saturating(
-        packer, wire.SET_ATTITUDE_TARGET, (time_usec // 1000) & 0xFFFFFFFF, 1.0, 0.0, 0.0, 0.0,
+    pilot_msg = pack(
+        wire.SET_ATTITUDE_TARGET, (time_usec // 1000) & 0xFFFFFFFF, 1.0, 0.0, 0.0, 0.0,
         pc[0], pc[1], pc[2], 0.0,
         GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK,
     )
@@ -210,9 +219,13 @@ def encode_uplink(packer: wire.Packer, time_usec: int, surfaces: np.ndarray) -> 
     """One datagram with HIL_ACTUATOR_CONTROLS for the frame at `time_usec`."""
     if len(surfaces) != N_SURFACES:
         raise ValueError(f"expected {N_SURFACES} surface commands, got {len(surfaces)}")
-    return _pack_saturating(
-        packer, wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *surfaces.tolist(), HIL_MODE
-    )
+    values = surfaces.tolist() if isinstance(surfaces, np.ndarray) else list(surfaces)
+    try:
+        return packer.pack(wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *values, HIL_MODE)
+    except OverflowError:
+        return _pack_saturating(
+            packer, wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *values, HIL_MODE
+        )
 
 
 def decode_uplink(values: tuple) -> UplinkFrame:
@@ -235,6 +248,19 @@ class FrameAssembler:
         self._depth = depth
         self._parts: dict[int, dict[int, tuple]] = {}  # time_usec -> msgid -> values
         self._pilot: dict[int, tuple] = {}  # time_boot_ms -> values
+
+    def add_datagram(self, messages: list[wire.Message]) -> list[DownlinkFrame]:
+        """Frames completed by the messages of one datagram (fast path: one whole frame)."""
+        if len(messages) == 4:
+            sensor, state, air, pilot = messages
+            if (sensor.spec is wire.HIL_SENSOR and state.spec is wire.HIL_STATE_QUATERNION
+                    and air.spec is wire.AOA_SSA and pilot.spec is wire.SET_ATTITUDE_TARGET):
+                t = sensor.values[0]
+                if (state.values[0] == t and air.values[0] == t
+                        and pilot.values[0] == (t // 1000) & 0xFFFFFFFF):
+                    return [decode_downlink(sensor.values, state.values, air.values,
+                                            pilot.values)]
+        return [f for m in messages if (f := self.add(m)) is not None]
 
     def add(self, message: wire.Message) -> DownlinkFrame | None:
         msgid = message.spec.msgid

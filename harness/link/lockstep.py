@@ -145,19 +145,20 @@ class GroundProtocol:
 
     def handle(self, datagram: bytes) -> list[bytes]:
         replies = []
+        frame_messages = []
         for m in self.parser.parse(datagram):
             msgid = m.spec.msgid
             if msgid == wire.COMMAND_LONG.msgid:
                 if m.values[7] == MAV_CMD_START_LOCKSTEP:
                     v = m.values
                     replies.append(self._start(int(v[0]), int(v[1]), int(v[2])))
-                continue
-            if msgid == wire.HEARTBEAT.msgid:
+            elif msgid == wire.HEARTBEAT.msgid:
                 if m.values[4] == MAV_STATE_POWEROFF and m.values[0] == self.session:
                     self.closed = True
-                continue
-            frame = self.assembler.add(m)
-            if frame is not None and self.session is not None:
+            else:
+                frame_messages.append(m)
+        if frame_messages and self.session is not None:
+            for frame in self.assembler.add_datagram(frame_messages):
                 reply = self._answer(frame)
                 if reply is not None:
                     replies.append(reply)
