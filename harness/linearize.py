@@ -160,3 +160,24 @@ def modes(lm: LinearModel) -> list[Mode]:
     elif len(real) == 1:
         out.append(_real("spiral" if abs(real[0].real) < 0.5 else "roll", real[0]))
     return out
+
+
+def cm_alpha(tp: TrimPoint, sim: T2Sim | None = None, d_alpha: float = 0.002) -> float:
+    """Pitch stiffness Cm_alpha [1/rad] of the aero moment about the cg at the trim.
+
+    Central difference in alpha at constant airspeed and controls, on JSBSim's aero pitching
+    moment about the cg; faults set on `sim` are included.
+    """
+    sim = sim or T2Sim()
+    st = tp.state
+    V = math.sqrt(st.u**2 + st.v**2 + st.w**2)
+    a0 = math.atan2(st.w, st.u)
+    cm = []
+    for a in (a0 + d_alpha, a0 - d_alpha):
+        s = AircraftState(V * math.cos(a), st.v, V * math.sin(a), 0.0, 0.0, 0.0,
+                          st.phi, st.theta, st.psi, st.h)
+        sim.derivatives(s, tp.surfaces_rad, tp.throttle)
+        q_s_c = sim["aero/qbar-psf"] * sim["metrics/Sw-sqft"] * sim["metrics/cbarw-ft"]
+        cm.append(sim["moments/m-aero-lbsft"] / q_s_c)
+    sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+    return (cm[0] - cm[1]) / (2.0 * d_alpha)

@@ -79,7 +79,8 @@ _SEGMENT_KEYS: tuple[tuple[str, str, str], ...] = (
     ("flap_ri", "flap", "right inboard"),
     ("flap_ro", "flap", "right outboard"),
 )
-_FLAP_TABLE = {"flap_lo": "flaplob", "flap_li": "flaplib", "flap_ri": "flaprib", "flap_ro": "flaprob"}
+_FLAP_TABLE = {"flap_lo": "flaplob", "flap_li": "flaplib", "flap_ri": "flaprib",
+               "flap_ro": "flaprob"}
 # NASA's "surfaces_lost" labels of the damage cases -> harness segment names.
 _LOST_LABELS = {
     "rudder upper": ("rudder_u",),
@@ -132,7 +133,8 @@ def _table2d(rvar: str, cvar: str, rows, cols, data: np.ndarray, indent: str) ->
     )
 
 
-def _table3d(rvar: str, cvar: str, tvar: str, rows, cols, tabs, data: np.ndarray, indent: str) -> str:
+def _table3d(rvar: str, cvar: str, tvar: str, rows, cols, tabs, data: np.ndarray,
+             indent: str) -> str:
     """data[row, col, tab]."""
     parts = [
         f"{indent}<table>",
@@ -146,6 +148,13 @@ def _table3d(rvar: str, cvar: str, tvar: str, rows, cols, tabs, data: np.ndarray
         parts.append(f"{indent}  </tableData>")
     parts.append(f"{indent}</table>")
     return "\n".join(parts)
+
+
+def _location(name: str | None, p: Sequence[float]) -> str:
+    """A JSBSim <location> in inches (structural frame)."""
+    attr = f' name="{name}"' if name else ""
+    return (f'<location{attr} unit="IN"><x>{_num(p[0])}</x><y>{_num(p[1])}</y>'
+            f"<z>{_num(p[2])}</z></location>")
 
 
 def _function(name: str, description: str, body: str, indent: str = "      ") -> str:
@@ -438,7 +447,8 @@ def _aero_xml(src: SourceData, segs: Sequence[Segment]) -> str:
         coeff_fn(i, f"{c}_damage", f"{c} static damage increment (dC6_damage.bas)", t)
 
     # fault injection increments (documented in the file header)
-    coeff_fn(4, "Cm_fault_dCm_alpha", "fault: dCm = fault/dCm_alpha * (alpha - fault/alpha_ref-rad)",
+    coeff_fn(4, "Cm_fault_dCm_alpha",
+             "fault: dCm = fault/dCm_alpha * (alpha - fault/alpha_ref-rad)",
              f"{ind}    <product>\n{ind}      <property>fault/dCm_alpha</property>\n"
              f"{ind}      <difference>\n{ind}        <property>aero/alpha-rad</property>\n"
              f"{ind}        <property>fault/alpha_ref-rad</property>\n{ind}      </difference>\n"
@@ -460,8 +470,10 @@ def _aero_xml(src: SourceData, segs: Sequence[Segment]) -> str:
 
     axes_xml = []
     for ax in AXES:
-        axes_xml.append(f"    <axis name=\"{ax}\">\n" + "\n".join(contributions[ax]) + "\n    </axis>")
-    return "  <aerodynamics>\n" + "\n".join(pre) + "\n" + "\n".join(axes_xml) + "\n  </aerodynamics>"
+        body = "\n".join(contributions[ax])
+        axes_xml.append(f'    <axis name="{ax}">\n{body}\n    </axis>')
+    body = "\n".join(pre + axes_xml)
+    return f"  <aerodynamics>\n{body}\n  </aerodynamics>"
 
 
 # --------------------------------------------------------------------------- systems
@@ -534,7 +546,8 @@ def _fcs_xml(params: dict, segs: Sequence[Segment], dt: float) -> str:
         <output>gear/gear-pos-norm</output>
       </kinematic>
     </channel>"""
-    effch = "    <channel name=\"effective deflections\">\n" + "\n".join(eff + mirrored) + "\n    </channel>"
+    body = "\n".join(eff + mirrored)
+    effch = f'    <channel name="effective deflections">\n{body}\n    </channel>'
     return "\n".join(parts) + "\n" + effch + "\n" + gear
 
 
@@ -673,7 +686,7 @@ def _engine_forces(params: dict) -> str:
         x, y, z = _ars_to_structural_in(pos)
         out.append(f"""    <force name="{side}-engine" frame="BODY">
       <function><property>propulsion/{side}/thrust-lbf</property></function>
-      <location unit="IN"><x>{_num(x)}</x><y>{_num(y)}</y><z>{_num(z)}</z></location>
+      {_location(None, (x, y, z))}
       <direction><x>{_num(d[0])}</x><y>{_num(d[1])}</y><z>{_num(d[2])}</z></direction>
     </force>""")
     return "  <external_reactions>\n" + "\n".join(out) + "\n  </external_reactions>"
@@ -688,7 +701,7 @@ def _gear_xml(params: dict) -> str:
         del spring, damp
         x, y, z = _ars_to_structural_in(g[key])
         out.append(f"""    <contact type="BOGEY" name="{name}">
-      <location unit="IN"><x>{_num(x)}</x><y>{_num(y)}</y><z>{_num(z)}</z></location>
+      {_location(None, (x, y, z))}
       <static_friction>0.8</static_friction>
       <dynamic_friction>0.5</dynamic_friction>
       <rolling_friction>0.02</rolling_friction>
@@ -739,7 +752,7 @@ def generate(data_dir: Path, dt: float = 1.0 / 200.0) -> dict[str, str]:
             x, y, z = pm.location_in
             pm_xml.append(f"""    <pointmass name="{pm.name}">
       <weight unit="LBS">0</weight>
-      <location unit="IN"><x>{_num(x)}</x><y>{_num(y)}</y><z>{_num(z)}</z></location>
+      {_location(None, (x, y, z))}
     </pointmass>""")
     cg, rp = mg.cg_in, mg.aero_rp_in
     doc = HEADER_DOC.format(
@@ -764,9 +777,9 @@ def generate(data_dir: Path, dt: float = 1.0 / 200.0) -> dict[str, str]:
     <wingarea unit="FT2">{_num(mg.S_ft2)}</wingarea>
     <wingspan unit="FT">{_num(mg.b_ft)}</wingspan>
     <chord unit="FT">{_num(mg.cbar_ft)}</chord>
-    <location name="AERORP" unit="IN"><x>{_num(rp[0])}</x><y>{_num(rp[1])}</y><z>{_num(rp[2])}</z></location>
-    <location name="EYEPOINT" unit="IN"><x>{_num(cg[0])}</x><y>0</y><z>{_num(cg[2])}</z></location>
-    <location name="VRP" unit="IN"><x>{_num(cg[0])}</x><y>{_num(cg[1])}</y><z>{_num(cg[2])}</z></location>
+    {_location("AERORP", rp)}
+    {_location("EYEPOINT", (cg[0], 0.0, cg[2]))}
+    {_location("VRP", cg)}
   </metrics>
   <mass_balance negated_crossproduct_inertia="false">
     <ixx unit="SLUG*FT2">{_num(mg.ixx)}</ixx>
@@ -776,7 +789,7 @@ def generate(data_dir: Path, dt: float = 1.0 / 200.0) -> dict[str, str]:
     <ixz unit="SLUG*FT2">{_num(ixz_file)}</ixz>
     <iyz unit="SLUG*FT2">{_num(mg.iyz)}</iyz>
     <emptywt unit="LBS">{_num(mg.weight_lb)}</emptywt>
-    <location name="CG" unit="IN"><x>{_num(cg[0])}</x><y>{_num(cg[1])}</y><z>{_num(cg[2])}</z></location>
+    {_location("CG", cg)}
 {chr(10).join(pm_xml)}
   </mass_balance>
 {_gear_xml(p)}

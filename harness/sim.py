@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from dataclasses import astuple, dataclass, fields
 from functools import cache
 from pathlib import Path
@@ -195,6 +196,12 @@ class T2Sim:
     def surface_positions(self) -> np.ndarray:
         """Actual surface positions (after delay, actuator, stuck faults) [rad], shape (16,)."""
         return np.array([n.get_double_value() for n in self._pos_nodes])
+
+    def inertia_tensor(self) -> np.ndarray:
+        """Current inertia tensor about the cg, body axes [slug ft^2], shape (3, 3)."""
+        with warnings.catch_warnings():  # jsbsim returns a numpy.matrix
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            return np.array(self._fdm.get_mass_balance().get_J(), dtype=float)
 
     # ------------------------------------------------------------------ faults
 

@@ -2,7 +2,8 @@
 
 Six equations (body accelerations udot..rdot = 0) in six unknowns: airspeed or alpha,
 throttle (both engines), elevator (all four segments), aileron (antisymmetric), rudder (both
-segments) and bank angle, with beta = 0 and theta set for zero climb rate. The lateral
+segments) and bank angle, with beta = 0 and theta set for zero climb rate. Without a rudder
+(damage cases that remove it) sideslip takes the rudder's place, rudder held at zero. The lateral
 unknowns absorb the T2's small asymmetries (cg 0.14 in right of the centreline, engine toe
 angles), so the trim is a true equilibrium of the full model.
 """
@@ -43,6 +44,7 @@ class TrimPoint:
     alt_ft: float
     airspeed_ft_s: float
     alpha_deg: float
+    beta_deg: float
     theta_deg: float
     phi_deg: float
     elevator_deg: float
@@ -56,8 +58,9 @@ class TrimPoint:
     @property
     def state(self) -> AircraftState:
         V = self.airspeed_ft_s * FT
-        a = math.radians(self.alpha_deg)
-        return AircraftState(V * math.cos(a), 0.0, V * math.sin(a), 0.0, 0.0, 0.0,
+        a, b = math.radians(self.alpha_deg), math.radians(self.beta_deg)
+        return AircraftState(V * math.cos(a) * math.cos(b), V * math.sin(b),
+                             V * math.sin(a) * math.cos(b), 0.0, 0.0, 0.0,
                              math.radians(self.phi_deg), math.radians(self.theta_deg), 0.0,
                              self.alt_ft * FT)
 
@@ -72,9 +75,16 @@ class TrimPoint:
         return d
 
 
-def _level_theta(alpha: float, phi: float) -> float:
-    """Pitch attitude [rad] for zero climb rate at beta = 0."""
-    return math.atan2(math.sin(alpha) * math.cos(phi), math.cos(alpha))
+def _level_theta(u: float, v: float, w: float, phi: float) -> float:
+    """Pitch attitude [rad] for zero climb rate: u sin(th) = (v sin(phi) + w cos(phi)) cos(th)."""
+    return math.atan2(v * math.sin(phi) + w * math.cos(phi), u)
+
+
+def _rudder_lost(damage: int) -> bool:
+    if damage == 0:
+        return False
+    lost = model_params()["damage"][damage - 1]["surfaces_lost"]
+    return "rudder upper" in lost and "rudder lower" in lost
 
 
 def alpha_limits_deg() -> tuple[float, float]:
@@ -104,6 +114,9 @@ def trim(alt_ft: float, alpha_deg: float | None = None, airspeed_ft_s: float | N
     elev_lo, elev_hi = _limits("elevator")
     ail = _limits("aileron")
     rud = _limits("rudder")
+    no_rudder = _rudder_lost(damage)
+    if no_rudder:
+        rud = (-math.radians(20.0), math.radians(20.0))  # the 5th unknown is beta
     # unknowns: [speed-or-alpha, throttle, elevator, aileron, rudder, phi]
     if alpha_deg is not None:
         x0 = np.array([165.0 * FT, 0.5, math.radians(2.0), 0.0, 0.0, 0.0])
@@ -121,9 +134,11 @@ def trim(alt_ft: float, alpha_deg: float | None = None, airspeed_ft_s: float | N
         else:
             V, a = airspeed_ft_s * FT, x[0]
         phi = x[5]
-        st = AircraftState(V * math.cos(a), 0.0, V * math.sin(a), 0.0, 0.0, 0.0,
-                           phi, _level_theta(a, phi), 0.0, h)
-        return st, surfaces_from_controls(x[2], x[3], x[4]), x[1]
+        beta, rudder = (x[4], 0.0) if no_rudder else (0.0, x[4])
+        u, v, w = (V * math.cos(a) * math.cos(beta), V * math.sin(beta),
+                   V * math.sin(a) * math.cos(beta))
+        st = AircraftState(u, v, w, 0.0, 0.0, 0.0, phi, _level_theta(u, v, w, phi), 0.0, h)
+        return st, surfaces_from_controls(x[2], x[3], rudder), x[1]
 
     scale = np.array([1.0, 1.0, 1.0, 10.0, 10.0, 10.0])  # rad/s^2 weighted like m/s^2 / 0.1 m
 
@@ -138,8 +153,9 @@ def trim(alt_ft: float, alpha_deg: float | None = None, airspeed_ft_s: float | N
     what = f"alpha {alpha_deg} deg" if alpha_deg is not None else f"{airspeed_ft_s} ft/s"
     case = f" with damage case {damage} ({DAMAGE_CASES[damage - 1]})" if damage else ""
     if res > 1e-6:
-        hit = [n for n, v, a, b in zip(("speed/alpha", "throttle", "elevator", "aileron",
-                                         "rudder", "bank"), sol.x, lo, hi, strict=True)
+        names = ("speed/alpha", "throttle", "elevator", "aileron",
+                 "sideslip" if no_rudder else "rudder", "bank")
+        hit = [n for n, v, a, b in zip(names, sol.x, lo, hi, strict=True)
                if min(v - a, b - v) < 1e-6]
         why = f" ({', '.join(hit)} at its limit)" if hit else ""
         raise HarnessError(f"no straight-and-level trim at {alt_ft:g} ft, {what}{case}: "
@@ -147,9 +163,11 @@ def trim(alt_ft: float, alpha_deg: float | None = None, airspeed_ft_s: float | N
     V = math.sqrt(st.u**2 + st.v**2 + st.w**2)
     return TrimPoint(
         alt_ft=alt_ft, airspeed_ft_s=V / FT, alpha_deg=math.degrees(math.atan2(st.w, st.u)),
+        beta_deg=math.degrees(math.asin(st.v / V)),
         theta_deg=math.degrees(st.theta), phi_deg=math.degrees(st.phi),
         elevator_deg=math.degrees(sol.x[2]), aileron_deg=math.degrees(sol.x[3]),
-        rudder_deg=math.degrees(sol.x[4]), throttle=float(thr), damage_case=damage,
+        rudder_deg=0.0 if no_rudder else math.degrees(sol.x[4]), throttle=float(thr),
+        damage_case=damage,
         residual=res, surfaces=tuple(float(v) for v in surf))
 
 
