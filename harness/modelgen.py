@@ -484,7 +484,8 @@ def _fcs_xml(params: dict, segs: Sequence[Segment], dt: float) -> str:
     act = params["actuators"]
     lag = 2.0 * math.pi * act["bandwidth_hz"]
     rate = math.radians(act["rate_limit_deg_s"])
-    delay_frames = round(act["command_delay_s"] / dt)
+    # JSBSim's ring buffer of N frames delays by N - 1 frames (measured, see the actuator test)
+    delay_frames = round(act["command_delay_s"] / dt) + 1
     ind = "      "
     lost = {s.name: [0.0] * 7 for s in segs}
     for k, case in enumerate(params["damage"], start=1):
@@ -503,7 +504,7 @@ def _fcs_xml(params: dict, segs: Sequence[Segment], dt: float) -> str:
           <min>{_num(math.radians(s.min_deg))}</min>
           <max>{_num(math.radians(s.max_deg))}</max>
         </clipto>
-        <delay>{delay_frames}</delay>
+        <delay type="frames">{delay_frames}</delay>
         <output>fcs/{n}-actuator-rad</output>
       </actuator>
       <switch name="fcs/{n}-pos-rad">

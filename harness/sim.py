@@ -165,11 +165,12 @@ class T2Sim:
         self._fdm.set_debug_level(0)
         self._fdm.set_aircraft_path(aircraft_dir.name)
         self._fdm.disable_output()
+        # Before loading: JSBSim discretises filters and delays with the dt of load time.
+        self._fdm.set_dt(dt)
         with _silenced_stdout():
             ok = self._fdm.load_model(model)
         if not ok:
             raise HarnessError(f"JSBSim could not load the aircraft model {xml}")
-        self._fdm.set_dt(dt)
         self.dt = dt
         self.model = model
         pm = self._fdm.get_property_manager()

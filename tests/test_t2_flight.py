@@ -110,3 +110,45 @@ def test_sensor_frame_is_si(sim: T2Sim, trim_800ft_alpha3) -> None:
     assert f.alpha == pytest.approx(math.radians(3.0))
     assert f.az == pytest.approx(-9.80665 * math.cos(f.theta), rel=0.01)  # 1 g, level
     assert len(f.as_array()) == 17
+
+
+def test_effectiveness_and_stuck_surfaces(sim: T2Sim, trim_800ft_alpha3) -> None:
+    """Zero effectiveness removes a segment's moment; a stuck segment ignores its command."""
+    tp = trim_800ft_alpha3
+    lm = linearize(tp, sim=sim)
+    iq, j = lm.states.index("q"), lm.inputs.index("elevator_lo")
+    sim.set_effectiveness("elevator_lo", 0.0)
+    try:
+        dead = linearize(tp, sim=sim)
+    finally:
+        sim.set_effectiveness("elevator_lo", 1.0)
+    assert lm.B[iq, j] < 0.0 and abs(dead.B[iq, j]) < 1e-9 * abs(lm.B[iq, j])
+    sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+    sim.set_stuck("aileron_r", True, math.radians(5.0))
+    try:
+        cmd = tp.surfaces_rad.copy()
+        cmd[5] = math.radians(-10.0)
+        for _ in range(40):
+            sim.step(cmd, tp.throttle)
+        assert math.degrees(sim.surface_positions()[5]) == pytest.approx(5.0)
+        assert sim.surface_positions()[4] == pytest.approx(tp.surfaces[4])  # the other follows
+    finally:
+        sim.set_stuck("aileron_r", False)
+
+
+def test_actuator_delay_rate_limit_and_position_limit(sim: T2Sim, trim_800ft_alpha3) -> None:
+    """10 ms delay (2 frames), 300 deg/s rate limit, NASA's -30..20 deg elevator limits."""
+    tp = trim_800ft_alpha3
+    sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+    cmd = tp.surfaces_rad.copy()
+    cmd[0] = math.radians(40.0)  # beyond the +20 deg limit
+    pos = []
+    for _ in range(60):
+        sim.step(cmd, tp.throttle)
+        pos.append(math.degrees(sim.surface_positions()[0]))
+    trim_deg = tp.elevator_deg
+    assert pos[0] == pytest.approx(trim_deg) and pos[1] == pytest.approx(trim_deg)  # 10 ms
+    assert pos[2] == pytest.approx(trim_deg + 300.0 * sim.dt)  # moves on the third frame
+    rates = np.diff(pos) / sim.dt
+    assert rates.max() == pytest.approx(300.0, rel=1e-6)  # rate limited
+    assert max(pos) == pytest.approx(20.0)  # position limited

@@ -367,7 +367,7 @@
           <min>-0.52359878</min>
           <max>0.34906585</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/elevator_lo-actuator-rad</output>
       </actuator>
       <switch name="fcs/elevator_lo-pos-rad">
@@ -386,7 +386,7 @@
           <min>-0.52359878</min>
           <max>0.34906585</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/elevator_li-actuator-rad</output>
       </actuator>
       <switch name="fcs/elevator_li-pos-rad">
@@ -405,7 +405,7 @@
           <min>-0.52359878</min>
           <max>0.34906585</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/elevator_ri-actuator-rad</output>
       </actuator>
       <switch name="fcs/elevator_ri-pos-rad">
@@ -424,7 +424,7 @@
           <min>-0.52359878</min>
           <max>0.34906585</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/elevator_ro-actuator-rad</output>
       </actuator>
       <switch name="fcs/elevator_ro-pos-rad">
@@ -443,7 +443,7 @@
           <min>-0.34906585</min>
           <max>0.34906585</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/aileron_l-actuator-rad</output>
       </actuator>
       <switch name="fcs/aileron_l-pos-rad">
@@ -462,7 +462,7 @@
           <min>-0.34906585</min>
           <max>0.34906585</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/aileron_r-actuator-rad</output>
       </actuator>
       <switch name="fcs/aileron_r-pos-rad">
@@ -481,7 +481,7 @@
           <min>-0.52359878</min>
           <max>0.52359878</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/rudder_u-actuator-rad</output>
       </actuator>
       <switch name="fcs/rudder_u-pos-rad">
@@ -500,7 +500,7 @@
           <min>-0.52359878</min>
           <max>0.52359878</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/rudder_l-actuator-rad</output>
       </actuator>
       <switch name="fcs/rudder_l-pos-rad">
@@ -519,7 +519,7 @@
           <min>0</min>
           <max>0.26179939</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/spoiler_ib_l-actuator-rad</output>
       </actuator>
       <switch name="fcs/spoiler_ib_l-pos-rad">
@@ -538,7 +538,7 @@
           <min>0</min>
           <max>0.78539816</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/spoiler_ob_l-actuator-rad</output>
       </actuator>
       <switch name="fcs/spoiler_ob_l-pos-rad">
@@ -557,7 +557,7 @@
           <min>0</min>
           <max>0.26179939</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/spoiler_ib_r-actuator-rad</output>
       </actuator>
       <switch name="fcs/spoiler_ib_r-pos-rad">
@@ -576,7 +576,7 @@
           <min>0</min>
           <max>0.78539816</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/spoiler_ob_r-actuator-rad</output>
       </actuator>
       <switch name="fcs/spoiler_ob_r-pos-rad">
@@ -595,7 +595,7 @@
           <min>0</min>
           <max>0.52359878</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/flap_lo-actuator-rad</output>
       </actuator>
       <switch name="fcs/flap_lo-pos-rad">
@@ -614,7 +614,7 @@
           <min>0</min>
           <max>0.52359878</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/flap_li-actuator-rad</output>
       </actuator>
       <switch name="fcs/flap_li-pos-rad">
@@ -633,7 +633,7 @@
           <min>0</min>
           <max>0.52359878</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/flap_ri-actuator-rad</output>
       </actuator>
       <switch name="fcs/flap_ri-pos-rad">
@@ -652,7 +652,7 @@
           <min>0</min>
           <max>0.52359878</max>
         </clipto>
-        <delay>2</delay>
+        <delay type="frames">3</delay>
         <output>fcs/flap_ro-actuator-rad</output>
       </actuator>
       <switch name="fcs/flap_ro-pos-rad">
