@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from dataclasses import astuple, dataclass, fields
 from functools import cache
 from pathlib import Path
@@ -164,11 +165,12 @@ class T2Sim:
         self._fdm.set_debug_level(0)
         self._fdm.set_aircraft_path(aircraft_dir.name)
         self._fdm.disable_output()
+        # Before loading: JSBSim discretises filters and delays with the dt of load time.
+        self._fdm.set_dt(dt)
         with _silenced_stdout():
             ok = self._fdm.load_model(model)
         if not ok:
             raise HarnessError(f"JSBSim could not load the aircraft model {xml}")
-        self._fdm.set_dt(dt)
         self.dt = dt
         self.model = model
         pm = self._fdm.get_property_manager()
@@ -195,6 +197,12 @@ class T2Sim:
     def surface_positions(self) -> np.ndarray:
         """Actual surface positions (after delay, actuator, stuck faults) [rad], shape (16,)."""
         return np.array([n.get_double_value() for n in self._pos_nodes])
+
+    def inertia_tensor(self) -> np.ndarray:
+        """Current inertia tensor about the cg, body axes [slug ft^2], shape (3, 3)."""
+        with warnings.catch_warnings():  # jsbsim returns a numpy.matrix
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            return np.array(self._fdm.get_mass_balance().get_J(), dtype=float)
 
     # ------------------------------------------------------------------ faults
 
