@@ -42,7 +42,7 @@ class StandInPlant:
         s = np.asarray(surfaces, dtype=float)
         roll = s[4] - s[5]
         pitch = -(s[0] + s[1] + s[2] + s[3]) / 4.0
-        yaw = (s[6] + s[7]) / 2.0
+        yaw = -(s[6] + s[7]) / 2.0  # rudder + trailing edge left: nose left, as on the T2
         p, q, r, alpha, beta, phi, theta, psi, h = self.x
         dt = self.dt
         p += dt * (-4.0 * p + 30.0 * roll)
@@ -60,10 +60,12 @@ class StandInPlant:
 
 
 class RateLaw:
-    """PI tracking of the pilot's (p, q, r) command; surfaces in the plant's layout."""
+    """PI tracking of the pilot's (p, q, r) command about trim, in the T2's surface layout and
+    sign conventions (harness.sim.SEGMENTS)."""
 
-    def __init__(self, kp: float, ki: float, dt: float) -> None:
+    def __init__(self, kp: float, ki: float, dt: float, trim: np.ndarray | None = None) -> None:
         self.kp, self.ki, self.dt = kp, ki, dt
+        self.trim = np.zeros(N_SURFACES) if trim is None else np.asarray(trim, dtype=float)
         self.reset()
 
     def reset(self) -> None:
@@ -73,20 +75,25 @@ class RateLaw:
         error = np.asarray(cmd) - y[1:4]
         self.integral = self.integral + self.dt * error
         roll, pitch, yaw = self.kp * error + self.ki * self.integral
-        out = np.zeros(N_SURFACES)
-        out[0:4] = -pitch
-        out[4], out[5] = roll / 2.0, -roll / 2.0
-        out[6] = out[7] = yaw
+        out = self.trim.copy()
+        out[0:4] -= pitch  # elevator + trailing edge down: nose down
+        out[4] += roll / 2.0  # ailerons + trailing edge down each side
+        out[5] -= roll / 2.0
+        out[6:8] -= yaw  # rudder + trailing edge left: nose left
         return out
 
 
 def make_rate_law(design: dict) -> RateLaw:
-    return RateLaw(design["kp"], design["ki"], design["dt"])
+    return RateLaw(design["kp"], design["ki"], design["dt"], design.get("trim_surfaces"))
 
 
-def write_design(directory: Path) -> Path:
+def write_design(directory: Path, trim_surfaces: np.ndarray | None = None, kp: float = 0.4,
+                 ki: float = 1.5) -> Path:
     path = Path(directory) / "design.json"
-    path.write_text(json.dumps({"kp": 0.4, "ki": 1.5, "dt": DT}))
+    data = {"kp": kp, "ki": ki, "dt": DT}
+    if trim_surfaces is not None:
+        data["trim_surfaces"] = [float(x) for x in trim_surfaces]
+    path.write_text(json.dumps(data))
     return path
 
 

@@ -1,4 +1,5 @@
-"""The link over real loopback sockets with a real `harness ground` subprocess."""
+"""The link over real loopback sockets with a real `harness ground` subprocess, flying the T2
+(JSBSim) from trim through pilot rate doublets."""
 
 from __future__ import annotations
 
@@ -19,35 +20,66 @@ from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.impair import PacketFaults
 from harness.paths import REPO_ROOT
-from tests.link_support import DT, LAW, StandInPlant, doublet, write_design
+from harness.sim import FRAME_DT as DT
+from harness.sim import T2Sim
+from harness.trim import trim
+from tests.link_support import LAW, doublet, write_design
 
 N = 300  # 1.5 s of sim time
 
 
-def _fly(design, n=N, **link):
-    plant = StandInPlant()
-    return fly(plant, plant.frame(), n, DT, LAW, design, pilot=doublet, link=LinkOptions(**link))
+@pytest.fixture(scope="module")
+def trim_point():
+    return trim(800.0, alpha_deg=3.0)
+
+
+class _T2:
+    """A T2 at the trim point and the arguments `fly` needs for it."""
+
+    def __init__(self, tp) -> None:
+        self.plant = T2Sim()
+        self.y0 = self.plant.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+        self.kwargs = {"throttle": tp.throttle, "initial_surfaces": tp.surfaces_rad,
+                       "pilot": doublet}
 
 
 @pytest.fixture(scope="module")
-def design(tmp_path_factory):
-    return write_design(tmp_path_factory.mktemp("design"))
+def t2(trim_point):
+    return lambda: _T2(trim_point)
 
 
 @pytest.fixture(scope="module")
-def reference(design):
-    return _fly(design)
+def design(tmp_path_factory, trim_point):
+    return write_design(tmp_path_factory.mktemp("design"), trim_point.surfaces_rad)
 
 
-def test_udp_lockstep_is_bit_identical_to_in_process(design, reference):
-    over_udp = _fly(design, transport="udp")
+@pytest.fixture(scope="module")
+def _fly(t2, design):
+    def run(n=N, on_frame=None, out_dir=None, **link):
+        a = t2()
+        return fly(a.plant, a.y0, n, DT, LAW, design, link=LinkOptions(**link),
+                   on_frame=on_frame, out_dir=out_dir, **a.kwargs)
+
+    return run
+
+
+@pytest.fixture(scope="module")
+def reference(_fly):
+    result = _fly()
+    assert result.completed
+    assert np.abs(result.measurements[:, 1]).max() > 0.05  # the roll doublet was flown
+    return result
+
+
+def test_udp_lockstep_is_bit_identical_to_in_process(_fly, reference):
+    over_udp = _fly(transport="udp")
     assert over_udp.completed
     assert np.array_equal(over_udp.measurements, reference.measurements)
     assert np.array_equal(over_udp.surfaces, reference.surfaces)
 
 
-def test_udp_with_loss_and_duplication_both_ways_is_bit_identical(design, reference):
-    faulty = _fly(design, transport="udp",
+def test_udp_with_loss_and_duplication_both_ways_is_bit_identical(_fly, reference):
+    faulty = _fly(transport="udp",
                   downlink_faults=PacketFaults(loss=0.05, duplication=0.02, seed=1),
                   uplink_faults=PacketFaults(loss=0.05, duplication=0.02, seed=2))
     assert faulty.completed
@@ -55,7 +87,7 @@ def test_udp_with_loss_and_duplication_both_ways_is_bit_identical(design, refere
     assert np.array_equal(faulty.measurements, reference.measurements)
 
 
-def test_killing_the_ground_ends_the_run_within_3_s_with_data_on_disk(design, tmp_path):
+def test_killing_the_ground_ends_the_run_within_3_s_with_data_on_disk(_fly, design, tmp_path):
     ground = GroundProcess(LAW, design)
     killed_at = []
 
@@ -65,11 +97,9 @@ def test_killing_the_ground_ends_the_run_within_3_s_with_data_on_disk(design, tm
             killed_at.append(time.monotonic())
         return None
 
-    plant = StandInPlant()
     out = tmp_path / "run"
-    result = fly(plant, plant.frame(), N, DT, LAW, design, pilot=doublet, on_frame=kill_midway,
-                 link=LinkOptions(transport="udp", attach=ground.address, timeout_s=1.0,
-                                  tlog=out / "link.tlog"), out_dir=out)
+    result = _fly(on_frame=kill_midway, out_dir=out, transport="udp", attach=ground.address,
+                  timeout_s=1.0, tlog=out / "link.tlog")
     elapsed = time.monotonic() - killed_at[0]
     ground.terminate()
     assert elapsed < 3.0
@@ -95,7 +125,7 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def test_spoofed_actuator_commands_are_ignored_with_signing(design, reference, tmp_path):
+def test_spoofed_actuator_commands_are_ignored_with_signing(_fly, design, reference, tmp_path):
     key_file = tmp_path / "link.key"
     key_file.write_text(os.urandom(32).hex())
     ground = GroundProcess(LAW, design, key_file=key_file)
@@ -114,10 +144,8 @@ def test_spoofed_actuator_commands_are_ignored_with_signing(design, reference, t
     thread = threading.Thread(target=spoof, daemon=True)
     thread.start()
     try:
-        plant = StandInPlant()
-        signed = fly(plant, plant.frame(), N, DT, LAW, design, pilot=doublet,
-                     link=LinkOptions(transport="udp", attach=ground.address, local=aircraft,
-                                      key_file=key_file))
+        signed = _fly(transport="udp", attach=ground.address, local=aircraft,
+                      key_file=key_file)
     finally:
         stop.set()
         thread.join()
@@ -127,9 +155,9 @@ def test_spoofed_actuator_commands_are_ignored_with_signing(design, reference, t
     assert np.array_equal(signed.measurements, reference.measurements)
 
 
-def test_mavlogdump_lists_the_link_message_types(design, tmp_path):
+def test_mavlogdump_lists_the_link_message_types(_fly, tmp_path):
     tlog = tmp_path / "run.tlog"
-    result = _fly(design, n=40, transport="udp", tlog=tlog)
+    result = _fly(n=40, transport="udp", tlog=tlog)
     assert result.completed
     out = subprocess.run(
         [sys.executable, "-m", "pymavlink.tools.mavlogdump", "--show-types", str(tlog)],
@@ -153,11 +181,9 @@ def test_ground_process_exits_cleanly_on_sigterm_and_sigint(design):
         ground.terminate()
 
 
-def test_ground_process_exits_when_the_link_closes(design):
+def test_ground_process_exits_when_the_link_closes(_fly, design):
     ground = GroundProcess(LAW, design)
-    plant = StandInPlant()
-    fly(plant, plant.frame(), 20, DT, LAW, design,
-        link=LinkOptions(transport="udp", attach=ground.address))
+    _fly(n=20, transport="udp", attach=ground.address)
     assert ground.wait(5.0) == 0
     assert "link closed by the aircraft" in ground.process.stderr.read()
     ground.terminate()
