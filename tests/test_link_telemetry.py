@@ -1,0 +1,43 @@
+"""Ground-station telemetry: a pymavlink ground station sees the run at >= 10 Hz of sim time."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from harness.closed_loop import LinkOptions, fly
+from harness.link.telemetry import GroundStationTelemetry
+from tests.link_support import DT, LAW, StandInPlant, doublet, write_design
+
+
+def test_ground_station_receives_the_run_at_10_hz_of_sim_time(tmp_path):
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    gcs.settimeout(0.5)
+    plant = StandInPlant()
+    result = fly(plant, plant.frame(), 400, DT, LAW, write_design(tmp_path), pilot=doublet,
+                 link=LinkOptions(telemetry=gcs.getsockname()))
+    assert result.completed
+    mav = mavlink.MAVLink(None)
+    seen: dict[str, list] = {}
+    try:
+        while True:
+            for msg in mav.parse_buffer(gcs.recv(65535)) or []:
+                seen.setdefault(msg.get_type(), []).append(msg)
+    except TimeoutError:
+        pass
+    gcs.close()
+    assert {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "GLOBAL_POSITION_INT", "SYS_STATUS",
+            "STATUSTEXT"} <= set(seen)
+    assert seen["HEARTBEAT"][0].type == mavlink.MAV_TYPE_FIXED_WING
+    stamps = [m.time_boot_ms for m in seen["ATTITUDE"]]
+    assert len(stamps) == 20 and all(b - a == 100 for a, b in zip(stamps, stamps[1:]))  # 10 Hz
+    texts = [m.text for m in seen["STATUSTEXT"]]
+    assert texts[0].startswith("run start") and texts[-1] == "run end: completed"
+
+
+def test_telemetry_below_10_hz_is_refused():
+    with pytest.raises(ValueError, match=">= 10 Hz"):
+        GroundStationTelemetry(DT, rate_hz=5.0)
