@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import collections
 import socket
+import time
 from typing import Protocol
 
 from harness.errors import HarnessError
 
 LOOPBACK = "127.0.0.1"
 _MAX_DATAGRAM = 65_535
+SPIN_S = 0.002  # busy-poll this long before blocking in recv (0 disables)
 
 
 class Transport(Protocol):
@@ -45,11 +47,13 @@ class UdpTransport:
     """A UDP socket bound to `local`; sends to `remote`, or (server side, `remote=None`) to the
     address of the last datagram received.
 
-    `recv` waits with the socket's own timeout and returns one datagram per call.
+    `recv` busy-polls for up to `spin_s` (wall clock), then waits with the socket's own
+    timeout; it returns one datagram per call.
     """
 
     def __init__(
-        self, local: tuple[str, int] = (LOOPBACK, 0), remote: tuple[str, int] | None = None
+        self, local: tuple[str, int] = (LOOPBACK, 0), remote: tuple[str, int] | None = None,
+        spin_s: float = SPIN_S,
     ) -> None:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -60,6 +64,7 @@ class UdpTransport:
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self._sock.setblocking(False)
         self._timeout = 0.0
+        self.spin_s = spin_s
         self.remote = remote
         self.last_sender: tuple[str, int] | None = None
 
@@ -87,6 +92,15 @@ class UdpTransport:
 
     def recv(self, timeout_s: float) -> bytes | None:
         sock = self._sock
+        if self.spin_s > 0.0 and timeout_s > 0.0:
+            # busy-poll first: a lockstep answer usually comes within tens of us, and waking
+            # a blocked process costs ~100 us (more on a virtual machine)
+            data = self._spin(min(self.spin_s, timeout_s))
+            if data is not None:
+                return data
+            timeout_s -= self.spin_s
+            if timeout_s <= 0.0:
+                return None
         if timeout_s != self._timeout:
             sock.settimeout(timeout_s if timeout_s > 0.0 else 0.0)
             self._timeout = timeout_s
@@ -97,6 +111,26 @@ class UdpTransport:
                 return None
             except ConnectionRefusedError:
                 continue  # ICMP from an earlier send to a closed port
+            self.last_sender = sender
+            return data
+
+    def _spin(self, duration_s: float) -> bytes | None:
+        sock = self._sock
+        if self._timeout != 0.0:
+            sock.settimeout(0.0)
+            self._timeout = 0.0
+        recvfrom = sock.recvfrom
+        clock = time.perf_counter
+        end = clock() + duration_s
+        while True:
+            try:
+                data, sender = recvfrom(_MAX_DATAGRAM)
+            except BlockingIOError:
+                if clock() >= end:
+                    return None
+                continue
+            except ConnectionRefusedError:
+                continue
             self.last_sender = sender
             return data
 
