@@ -48,3 +48,13 @@ def test_bad_channel_parameters_are_refused():
         ChannelDelay(delay_frames=-1)
     with pytest.raises(ValueError, match="loss"):
         ChannelDelay(loss=1.0)
+
+
+def test_per_element_delays_delay_each_channel_by_its_own_amount():
+    ch = SimTimeChannel(ChannelDelay(delay_frames=(0.0, 2.0, 1.5)), initial=np.full(3, -1.0))
+    out = np.array([ch.push(np.full(3, float(k))) for k in range(10)])
+    assert np.array_equal(out[:, 0], np.arange(10.0))
+    assert np.array_equal(out[2:, 1], np.arange(8.0)) and np.all(out[:2, 1] == -1.0)
+    assert np.allclose(out[3:, 2], np.arange(3, 10) - 1.5, rtol=0, atol=1e-12)
+    two_s = ChannelDelay.from_seconds((0.0, 0.01, 0.07), 1 / 200)
+    assert two_s.delay_frames == pytest.approx((0.0, 2.0, 14.0))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import socket
 
+import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -33,7 +34,8 @@ def test_ground_station_receives_the_run_at_10_hz_of_sim_time(tmp_path):
             "STATUSTEXT"} <= set(seen)
     assert seen["HEARTBEAT"][0].type == mavlink.MAV_TYPE_FIXED_WING
     stamps = [m.time_boot_ms for m in seen["ATTITUDE"]]
-    assert len(stamps) == 20 and all(b - a == 100 for a, b in zip(stamps, stamps[1:]))  # 10 Hz
+    assert len(stamps) == 20  # 10 Hz of sim time over 2 s
+    assert set(np.diff(stamps)) == {100}
     texts = [m.text for m in seen["STATUSTEXT"]]
     assert texts[0].startswith("run start") and texts[-1] == "run end: completed"
 
