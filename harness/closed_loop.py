@@ -253,7 +253,9 @@ def fly(
             client.close()
         if ground_proc is not None:
             ground_proc.wait(2.0)  # it exits by itself when the link closes
-            ground_proc.terminate()
+            code = ground_proc.terminate()
+            if verdict.startswith("link lost") and code not in (0, None, -15):
+                verdict += f" (ground process exited {code}: {ground_proc.last_message})"
         if tlog is not None:
             tlog.close()
         if telemetry is not None:

@@ -158,6 +158,7 @@ class GroundProcess:
         self.process = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
         )
+        self.last_message = ""
         line = self._read_banner(start_timeout_s)
         # banner: "ground: law NAME listening on udp:127.0.0.1:PORT"
         self.address = ("127.0.0.1", int(line.rsplit(":", 1)[1]))
@@ -190,7 +191,8 @@ class GroundProcess:
             return None
 
     def terminate(self, timeout_s: float = 5.0) -> int:
-        """SIGTERM, then SIGKILL if it does not exit in `timeout_s`; returns the exit code."""
+        """SIGTERM, then SIGKILL if it does not exit in `timeout_s`; returns the exit code.
+        The process's last stderr line stays in `last_message`."""
         if self.process.poll() is None:
             self.process.terminate()
             try:
@@ -198,6 +200,9 @@ class GroundProcess:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+        if self.process.stderr is not None and not self.process.stderr.closed:
+            lines = self.process.stderr.read().strip().splitlines()
+            self.last_message = lines[-1] if lines else ""
         for stream in (self.process.stdout, self.process.stderr):
             if stream is not None:
                 stream.close()

@@ -110,3 +110,16 @@ def doublet(t: float) -> np.ndarray:
 
 
 LAW = "tests.link_support:make_rate_law"
+
+
+class FailingLaw(RateLaw):
+    """Raises from t = 0.25 s of sim time on (a law that breaks mid-run)."""
+
+    def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        if t >= 0.25:
+            raise ValueError("weights are not finite")
+        return super().update(t, y, cmd)
+
+
+def make_failing_law(design: dict) -> FailingLaw:
+    return FailingLaw(design["kp"], design["ki"], design["dt"], design.get("trim_surfaces"))

@@ -199,3 +199,13 @@ def test_ground_cli_reports_bad_input_in_one_line(tmp_path):
     assert out.returncode == 2
     assert out.stderr.strip().startswith("harness: error: cannot read design")
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_a_failing_ground_law_ends_the_run_with_its_one_line_reason(t2, design):
+    a = t2()
+    result = fly(a.plant, a.y0, N, DT, "tests.link_support:make_failing_law", design,
+                 link=LinkOptions(transport="udp", timeout_s=1.0), **a.kwargs)
+    assert result.verdict.startswith("link lost at t=0.250 s")
+    assert "control law tests.link_support:make_failing_law failed: weights are not finite" \
+        in result.verdict
+    assert len(result.t) == 50

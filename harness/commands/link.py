@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 from harness.errors import HarnessError
 
 
@@ -59,6 +61,8 @@ def run_ground(args: argparse.Namespace) -> int:
         print(f"ground: law {law.name} listening on udp:{bound[0]}:{bound[1]}", flush=True)
         try:
             reason = serve(transport, protocol, stop, idle_timeout_s=args.idle_timeout)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            raise HarnessError(f"control law {law.name} failed: {exc}") from None
         finally:
             transport.close()
     stats = protocol.stats
