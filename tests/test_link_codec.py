@@ -161,3 +161,18 @@ def test_assembler_never_mixes_frames_under_reordering_and_duplication():
     frames = [f for m in order if (f := assembler.add(m)) is not None]
     assert [f.time_usec for f in frames] == [5000, 10000]
     assert np.allclose(frames[1].measurement[1:], y_b[1:], atol=0.01)
+
+
+def test_out_of_range_values_saturate_instead_of_breaking_the_link():
+    y = Y.copy()
+    y[1] = 1e39  # p beyond float32
+    y[7] = np.nan  # u
+    y[6] = 1e6  # V beyond uint16 cm/s
+    f = _roundtrip(y, np.array([np.inf, 0.0, 0.0]))
+    i = {n: k for k, n in enumerate(codec.MEASUREMENT_FIELDS)}
+    assert f.measurement[i["p"]] == np.inf
+    assert f.measurement[i["V"]] == 655.35
+    assert f.pilot_rates[0] == np.inf
+    packet = codec.encode_uplink(wire.Packer(254, 191), 0, np.full(16, -1e40))
+    (msg,) = wire.Parser().parse(packet)
+    assert np.all(codec.decode_uplink(msg.values).surfaces == -np.inf)

@@ -40,6 +40,7 @@ Both an in-process run and a link run pass through this codec, so both see the s
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -71,6 +72,7 @@ HIL_SENSOR_FIELDS_UPDATED = 0b1_1110_0011_1111  # acc, gyro, abs/diff pressure, 
 _RAD2DEG = 180.0 / math.pi
 _DEG2RAD = math.pi / 180.0
 _G = 9.80665
+_MG_PER_MS2 = 1000.0 / _G
 
 
 def _isa(h: float) -> tuple[float, float, float]:
@@ -94,6 +96,14 @@ def _int_field(x: float, lo: int, hi: int) -> int:
 
 def _clamp16(x: float) -> int:
     return _int_field(x, -32768, 32767)
+
+
+def _uint16(x: float) -> int:
+    return _int_field(x, 0, 65535)
+
+
+def _int32(x: float) -> int:
+    return _int_field(x, -(2**31), 2**31 - 1)
 
 
 def _euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, ...]:
@@ -152,13 +162,17 @@ def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: n
     `y` is the measurement in `MEASUREMENT_FIELDS` order (y[0] is ignored, `time_usec` is the
     frame time); `pilot` is the pilot's (p, q, r) rate command in rad/s.
     """
-    try:
-        return _encode_downlink(packer.pack, time_usec, y, pilot)
-    except OverflowError:
-        return _encode_downlink(partial(_pack_saturating, packer), time_usec, y, pilot)
+    try:  # fast path: plain rounding; struct refuses anything out of a field's range
+        return _encode_downlink(packer.pack, round, round, round, time_usec, y, pilot)
+    except (OverflowError, ValueError, struct.error):  # inf, NaN, out of range: saturate
+        return _encode_downlink(partial(_pack_saturating, packer), _int32, _clamp16, _uint16,
+                                time_usec, y, pilot)
 
 
-def _encode_downlink(pack: Callable[..., bytes], time_usec: int, y, pilot) -> bytes:
+def _encode_downlink(
+    pack: Callable[..., bytes], i32: Callable[[float], int], i16: Callable[[float], int],
+    u16: Callable[[float], int], time_usec: int, y, pilot,
+) -> bytes:
     (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (
         y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
     )
@@ -175,10 +189,9 @@ def _encode_downlink(pack: Callable[..., bytes], time_usec: int, y, pilot) -> by
     cas = vt * math.sqrt(rho / 1.225)
     state = pack(
         wire.HIL_STATE_QUATERNION, time_usec, qw, qx, qy, qz, p, q, r,
-        NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], _int_field(h * 1000.0, -(2**31), 2**31 - 1),
-        _clamp16(vn * 100.0), _clamp16(ve * 100.0), _clamp16(vd * 100.0),
-        _int_field(cas * 100.0, 0, 65535), _int_field(vt * 100.0, 0, 65535),
-        _clamp16(ax / _G * 1000.0), _clamp16(ay / _G * 1000.0), _clamp16(az / _G * 1000.0),
+        NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], i32(h * 1000.0),
+        i16(vn * 100.0), i16(ve * 100.0), i16(vd * 100.0), u16(cas * 100.0), u16(vt * 100.0),
+        i16(ax * _MG_PER_MS2), i16(ay * _MG_PER_MS2), i16(az * _MG_PER_MS2),
     )
     air = pack(wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
     pc = pilot.tolist() if isinstance(pilot, np.ndarray) else [float(x) for x in pilot]

@@ -23,7 +23,12 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 try:  # pymavlink itself uses fastcrc when present; fall back to pymavlink's own CRC class
     from fastcrc.crc16 import mcrf4xx as _mcrf4xx
 except ImportError:  # pragma: no cover - fastcrc is a declared dependency
-    _mcrf4xx = None
+
+    def _mcrf4xx(data: bytes, crc: int) -> int:
+        x = mavlink.x25crc()
+        x.crc = crc
+        x.accumulate(data)
+        return x.crc
 
 MAGIC_V2 = 0xFD
 IFLAG_SIGNED = mavlink.MAVLINK_IFLAG_SIGNED
@@ -36,9 +41,7 @@ _SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01T00:00:00Z, the MAVLink signing 
 
 def crc_x25(data: bytes) -> int:
     """CRC-16/MCRF4XX of `data` (MAVLink's X.25 checksum)."""
-    if _mcrf4xx is not None:
-        return _mcrf4xx(data, 0xFFFF)
-    return mavlink.x25crc(data).crc  # pragma: no cover
+    return _mcrf4xx(data, 0xFFFF)
 
 
 @dataclass(frozen=True)
@@ -49,14 +52,21 @@ class MessageSpec:
     msgid: int
     crc_extra: int
     payload: struct.Struct
+    msgid_bytes: bytes = b""  # the 3 little-endian msgid bytes of the header
+    crc_extra_byte: bytes = b""
+    padding: tuple[bytes, ...] = ()  # padding[n]: zeros that restore a payload of n bytes
 
     @classmethod
     def from_pymavlink(cls, message_class: type) -> MessageSpec:
+        payload = struct.Struct(message_class.unpacker.format)
         return cls(
             name=message_class.msgname,
             msgid=message_class.id,
             crc_extra=message_class.crc_extra,
-            payload=struct.Struct(message_class.unpacker.format),
+            payload=payload,
+            msgid_bytes=message_class.id.to_bytes(3, "little"),
+            crc_extra_byte=bytes((message_class.crc_extra,)),
+            padding=tuple(bytes(payload.size - n) for n in range(payload.size + 1)),
         )
 
 
@@ -122,17 +132,16 @@ class Packer:
 
     def pack(self, spec: MessageSpec, *wire_values: object) -> bytes:
         payload = spec.payload.pack(*wire_values).rstrip(b"\0") or b"\0"
-        signed = self.key is not None
-        msgid = spec.msgid
-        buf = HEADER.pack(
-            MAGIC_V2, len(payload), IFLAG_SIGNED if signed else 0, 0, self.seq,
-            self.system_id, self.component_id, msgid & 0xFFFF, msgid >> 16,
-        ) + payload
-        buf += crc_x25(buf[1:] + bytes((spec.crc_extra,))).to_bytes(2, "little")
-        self.seq = (self.seq + 1) & 0xFF
-        if signed:
+        seq = self.seq
+        self.seq = (seq + 1) & 0xFF
+        key = self.key
+        head = bytes((MAGIC_V2, len(payload), 0 if key is None else IFLAG_SIGNED, 0, seq,
+                      self.system_id, self.component_id)) + spec.msgid_bytes
+        buf = head + payload
+        buf += _mcrf4xx(spec.crc_extra_byte, _mcrf4xx(buf[1:], 0xFFFF)).to_bytes(2, "little")
+        if key is not None:
             buf += bytes((self.link_id,)) + self.sign_timestamp.to_bytes(6, "little")
-            buf += hashlib.sha256(self.key + buf).digest()[:6]
+            buf += hashlib.sha256(key + buf).digest()[:6]
             self.sign_timestamp += 1
         return buf
 
@@ -190,49 +199,48 @@ class Parser:
         out: list[Message] = []
         n = len(data)
         i = 0
-        stats = self.stats
+        messages = self.messages
+        key = self.key
         while i < n:
             if data[i] != MAGIC_V2:
                 j = data.find(MAGIC_V2, i + 1)
                 j = n if j < 0 else j
-                stats.garbage_bytes += j - i
+                self.stats.garbage_bytes += j - i
                 i = j
                 continue
             if n - i < HEADER_LEN + CRC_LEN:
-                stats.garbage_bytes += n - i
+                self.stats.garbage_bytes += n - i
                 break
             plen = data[i + 1]
-            iflags = data[i + 2]
             end = i + HEADER_LEN + plen + CRC_LEN
-            signed = bool(iflags & IFLAG_SIGNED)
+            signed = data[i + 2] & IFLAG_SIGNED
             total_end = end + SIGNATURE_LEN if signed else end
             if total_end > n:
-                stats.garbage_bytes += n - i
+                self.stats.garbage_bytes += n - i
                 break
-            msgid = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
-            spec = self.messages.get(msgid)
+            spec = messages.get(int.from_bytes(data[i + 7:i + 10], "little"))
             if spec is None:
-                stats.unknown += 1
+                self.stats.unknown += 1
                 i = total_end
                 continue
-            crc = crc_x25(data[i + 1:end - CRC_LEN] + bytes((spec.crc_extra,)))
-            if crc != data[end - 2] | (data[end - 1] << 8):
-                stats.bad_crc += 1
+            crc = _mcrf4xx(spec.crc_extra_byte, _mcrf4xx(data[i + 1:end - CRC_LEN], 0xFFFF))
+            if crc != int.from_bytes(data[end - CRC_LEN:end], "little"):
+                self.stats.bad_crc += 1
                 i += 1  # resynchronise on the next magic byte
                 continue
             sysid, compid = data[i + 5], data[i + 6]
-            if self.key is not None and not self._signature_ok(data, i, end, signed, sysid, compid):
+            if key is not None and not self._signature_ok(data, i, end, signed, sysid, compid):
                 i = total_end
                 continue
-            payload = data[i + HEADER_LEN:i + HEADER_LEN + plen]
+            start = i + HEADER_LEN
             size = spec.payload.size
             if plen < size:
-                payload = payload + bytes(size - plen)
-            elif plen > size:
-                payload = payload[:size]
-            out.append(Message(spec, sysid, compid, data[i + 4], spec.payload.unpack(payload)))
-            stats.accepted += 1
+                values = spec.payload.unpack(data[start:start + plen] + spec.padding[plen])
+            else:
+                values = spec.payload.unpack(data[start:start + size])
+            out.append(Message(spec, sysid, compid, data[i + 4], values))
             i = total_end
+        self.stats.accepted += len(out)
         return out
 
     def _signature_ok(
