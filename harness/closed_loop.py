@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 import operator
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -99,6 +99,7 @@ class FlightResult:
     surfaces: np.ndarray  # (K, 16) rad, applied to the plant in frame k
     verdict: str = COMPLETED
     link: dict = field(default_factory=dict)
+    events: list[tuple[float, str]] = field(default_factory=list)  # (t, text) card events
 
     @property
     def completed(self) -> bool:
@@ -121,7 +122,8 @@ class FlightResult:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         self.table().to_parquet(out / "time_history.parquet", index=False)
-        summary = {"verdict": self.verdict, "frames": len(self.t), "dt": self.dt, "link": self.link}
+        summary = {"verdict": self.verdict, "frames": len(self.t), "dt": self.dt,
+                   "events": self.events, "link": self.link}
         (out / "flight.json").write_text(json.dumps(summary, indent=1, default=str))
         return out
 
@@ -160,14 +162,17 @@ def fly(
     latency: Latency = Latency(),
     link: LinkOptions = LinkOptions(),
     on_frame: Callable[[int, float, np.ndarray], str | None] | None = None,
+    events: Callable[[int, float], Sequence[str]] | None = None,
     out_dir: str | Path | None = None,
     hosted=None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
 
-    `on_frame(k, t, y)` runs before each frame (card events, fault injection, abort limits);
-    returning a string ends the run with that verdict. On a lost link the run ends with the
-    verdict "link lost at t=..."; whatever was flown is returned and, with `out_dir`, saved.
+    `on_frame(k, t, y)` runs before each frame (fault injection, abort limits); returning a
+    string ends the run with that verdict. `events(k, t)` names the card events of frame k:
+    they are recorded in the result and sent to the ground station as STATUSTEXT. On a lost
+    link the run ends with the verdict "link lost at t=..."; whatever was flown is returned
+    and, with `out_dir`, saved.
     `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs.
     """
     from harness.ground import GroundProcess, host_law
@@ -196,6 +201,7 @@ def fly(
     verdict = COMPLETED
     k = 0
     client = None
+    event_log: list[tuple[float, str]] = []
     try:
         if link.transport == "in_process":
             hosted = hosted or host_law(law, design_path)
@@ -226,6 +232,11 @@ def fly(
                 if stop:
                     verdict = stop
                     break
+            if events is not None:
+                for text in events(k, t):
+                    event_log.append((t, text))
+                    if telemetry is not None:
+                        telemetry.status(text, "notice")
             if tlog is not None:
                 tlog.sim_time_usec = t_usec
             pc = pilot_ch.push(np.asarray(pilot_fn(t), dtype=float))
@@ -273,7 +284,7 @@ def fly(
         inner = getattr(client.transport, "inner", client.transport)
         if isinstance(inner, LocalGround):
             stats["ground"] = asdict(inner.ground.stats)
-    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, stats)
+    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, stats, event_log)
     if out_dir is not None:
         result.save(out_dir)
     return result

@@ -120,15 +120,18 @@ class StopOnSignals:
 
 def serve(
     transport: UdpTransport, protocol: GroundProtocol, stop: StopOnSignals,
-    idle_timeout_s: float | None = None, poll_s: float = 0.1,
+    idle_timeout_s: float | None = None, poll_s: float = 0.1, keep_serving: bool = False,
 ) -> str:
-    """Answer the aircraft until the link closes or `stop` is signalled; returns why."""
+    """Answer the aircraft until the link closes (unless `keep_serving`: then wait for the
+    next run's session) or `stop` is signalled; returns why it stopped."""
     last_heard = time.monotonic()
     while True:
         if stop.signal is not None:
             return f"stopped by {signal.Signals(stop.signal).name}"
         if protocol.closed:
-            return "link closed by the aircraft"
+            if not keep_serving:
+                return "link closed by the aircraft"
+            protocol.closed = False
         datagram = transport.recv(poll_s)
         if datagram is None:
             if (idle_timeout_s is not None and protocol.session is not None

@@ -19,8 +19,10 @@ def test_ground_station_receives_the_run_at_10_hz_of_sim_time(tmp_path):
     gcs.settimeout(0.5)
     plant = StandInPlant()
     result = fly(plant, plant.frame(), 400, DT, LAW, write_design(tmp_path), pilot=doublet,
-                 link=LinkOptions(telemetry=gcs.getsockname()))
+                 link=LinkOptions(telemetry=gcs.getsockname()),
+                 events=lambda k, t: ["doublet start"] if k == 40 else [])
     assert result.completed
+    assert result.events == [(40 * 5000 * 1e-6, "doublet start")]
     mav = mavlink.MAVLink(None)
     seen: dict[str, list] = {}
     try:
@@ -38,6 +40,7 @@ def test_ground_station_receives_the_run_at_10_hz_of_sim_time(tmp_path):
     assert set(np.diff(stamps)) == {100}
     texts = [m.text for m in seen["STATUSTEXT"]]
     assert texts[0].startswith("run start") and texts[-1] == "run end: completed"
+    assert "doublet start" in texts
 
 
 def test_telemetry_below_10_hz_is_refused():

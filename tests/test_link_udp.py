@@ -181,6 +181,17 @@ def test_ground_process_exits_cleanly_on_sigterm_and_sigint(design):
         ground.terminate()
 
 
+def test_an_attached_ground_is_reset_between_runs(_fly, design, reference):
+    ground = GroundProcess(LAW, design, extra_args=("--keep-serving",))
+    try:
+        runs = [_fly(transport="udp", attach=ground.address) for _ in range(2)]
+    finally:
+        ground.terminate()
+    for run in runs:
+        assert run.completed
+        assert np.array_equal(run.measurements, reference.measurements)
+
+
 def test_ground_process_exits_when_the_link_closes(_fly, design):
     ground = GroundProcess(LAW, design)
     _fly(n=20, transport="udp", attach=ground.address)

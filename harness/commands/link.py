@@ -25,6 +25,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "or a passphrase); unsigned and wrongly signed packets are dropped")
     p.add_argument("--idle-timeout", type=float, default=None, metavar="S",
                    help="exit when the aircraft has been silent for S seconds of wall clock")
+    p.add_argument("--keep-serving", action="store_true",
+                   help="after the aircraft closes the link, wait for the next run "
+                   "(for runners that attach to this process)")
     p.set_defaults(func=run_ground)
 
     b = subparsers.add_parser(
@@ -60,7 +63,8 @@ def run_ground(args: argparse.Namespace) -> int:
         bound = transport.local_address
         print(f"ground: law {law.name} listening on udp:{bound[0]}:{bound[1]}", flush=True)
         try:
-            reason = serve(transport, protocol, stop, idle_timeout_s=args.idle_timeout)
+            reason = serve(transport, protocol, stop, idle_timeout_s=args.idle_timeout,
+                           keep_serving=args.keep_serving)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             raise HarnessError(f"control law {law.name} failed: {exc}") from None
         finally:
