@@ -197,50 +197,51 @@ class Parser:
 
     def parse(self, data: bytes) -> list[Message]:
         out: list[Message] = []
+        append = out.append
         n = len(data)
         i = 0
-        messages = self.messages
+        get_spec = self.messages.get
         key = self.key
+        stats = self.stats
         while i < n:
             if data[i] != MAGIC_V2:
                 j = data.find(MAGIC_V2, i + 1)
                 j = n if j < 0 else j
-                self.stats.garbage_bytes += j - i
+                stats.garbage_bytes += j - i
                 i = j
                 continue
             if n - i < HEADER_LEN + CRC_LEN:
-                self.stats.garbage_bytes += n - i
+                stats.garbage_bytes += n - i
                 break
             plen = data[i + 1]
             end = i + HEADER_LEN + plen + CRC_LEN
             signed = data[i + 2] & IFLAG_SIGNED
             total_end = end + SIGNATURE_LEN if signed else end
             if total_end > n:
-                self.stats.garbage_bytes += n - i
+                stats.garbage_bytes += n - i
                 break
-            spec = messages.get(int.from_bytes(data[i + 7:i + 10], "little"))
+            spec = get_spec(data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16)
             if spec is None:
-                self.stats.unknown += 1
+                stats.unknown += 1
                 i = total_end
                 continue
-            crc = _mcrf4xx(spec.crc_extra_byte, _mcrf4xx(data[i + 1:end - CRC_LEN], 0xFFFF))
-            if crc != int.from_bytes(data[end - CRC_LEN:end], "little"):
-                self.stats.bad_crc += 1
+            body = data[i + 1:end - CRC_LEN]  # header after the magic byte, then payload
+            if (_mcrf4xx(spec.crc_extra_byte, _mcrf4xx(body, 0xFFFF))
+                    != data[end - 2] | data[end - 1] << 8):
+                stats.bad_crc += 1
                 i += 1  # resynchronise on the next magic byte
                 continue
-            sysid, compid = data[i + 5], data[i + 6]
-            if key is not None and not self._signature_ok(data, i, end, signed, sysid, compid):
+            if key is not None and not self._signature_ok(data, i, end, signed, body[4], body[5]):
                 i = total_end
                 continue
-            start = i + HEADER_LEN
             size = spec.payload.size
-            if plen < size:
-                values = spec.payload.unpack(data[start:start + plen] + spec.padding[plen])
-            else:
-                values = spec.payload.unpack(data[start:start + size])
-            out.append(Message(spec, sysid, compid, data[i + 4], values))
+            payload = body[HEADER_LEN - 1:]
+            values = spec.payload.unpack(
+                payload + spec.padding[plen] if plen < size else payload[:size]
+            )
+            append(Message(spec, body[4], body[5], body[3], values))
             i = total_end
-        self.stats.accepted += len(out)
+        stats.accepted += len(out)
         return out
 
     def _signature_ok(

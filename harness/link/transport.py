@@ -7,6 +7,7 @@ one interface: ``send(datagram)``, ``recv(timeout_s) -> bytes | None``, ``close(
 from __future__ import annotations
 
 import collections
+import os
 import socket
 import time
 from typing import Protocol
@@ -16,6 +17,7 @@ from harness.errors import HarnessError
 LOOPBACK = "127.0.0.1"
 _MAX_DATAGRAM = 65_535
 SPIN_S = 0.002  # busy-poll this long before blocking in recv (0 disables)
+_yield = getattr(os, "sched_yield", lambda: None)
 
 
 class Transport(Protocol):
@@ -128,6 +130,7 @@ class UdpTransport:
             except BlockingIOError:
                 if clock() >= end:
                     return None
+                _yield()  # let the other end (or anyone else) run if it is waiting for a core
                 continue
             except ConnectionRefusedError:
                 continue

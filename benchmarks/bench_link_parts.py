@@ -1,0 +1,90 @@
+"""Where a link frame's time goes: per-frame cost of each part (best of 7 repeats, so other
+load on the machine inflates it least). Run: PYTHONPATH=$PWD python benchmarks/bench_link_parts.py
+[--law dfmrac_alr]. Needs the T2 model; the law line needs the controllers' design.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import tempfile
+import timeit
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from harness.link import codec
+from harness.link import mavlink2 as wire
+from harness.link.lockstep import AircraftProtocol, GroundProtocol, LocalGround, LockstepClient
+from harness.sim import T2Sim
+from harness.trim import trim
+
+
+def best_us(fn, number: int = 4000) -> float:
+    return min(timeit.repeat(fn, number=number, repeat=7)) / number * 1e6
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--law", default="dfmrac_alr")
+    args = ap.parse_args()
+    tp = trim(800.0, alpha_deg=3.0)
+    sim = T2Sim()
+    frame = sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+    y, pilot, surfaces = frame.as_array(), np.array([0.1, 0.0, 0.0]), tp.surfaces_rad
+    rows: list[tuple[str, float]] = []
+
+    mav = mavlink.MAVLink(io.BytesIO(), srcSystem=1, srcComponent=1)
+    msg = mavlink.MAVLink_hil_actuator_controls_message(5000, surfaces.tolist(), 160, 1)
+    packet = msg.pack(mav)
+    rows.append(("pymavlink: pack one HIL_ACTUATOR_CONTROLS", best_us(lambda: msg.pack(mav))))
+    rows.append(("pymavlink: parse it", best_us(lambda: mav.parse_buffer(packet))))
+    packer, parser = wire.Packer(1, 1), wire.Parser()
+    rows.append(("fast path: pack it", best_us(
+        lambda: codec.encode_uplink(packer, 5000, surfaces))))
+    rows.append(("fast path: parse it", best_us(lambda: parser.parse(packet))))
+
+    rows.append(("aircraft: encode downlink (4 messages)", best_us(
+        lambda: codec.encode_downlink(packer, 5000, y, pilot))))
+    datagram = codec.encode_downlink(packer, 5000, y, pilot)
+    assembler = codec.FrameAssembler()
+    rows.append(("ground: parse downlink datagram", best_us(lambda: parser.parse(datagram))))
+    messages = parser.parse(datagram)
+    rows.append(("ground: assemble + decode frame", best_us(
+        lambda: assembler.add_datagram(messages))))
+
+    ground = GroundProtocol(lambda f: surfaces, lambda: None)
+    client = LockstepClient(LocalGround(ground), AircraftProtocol(5000, session=1))
+    client.connect()
+    k = [0]
+
+    def exchange() -> None:
+        client.exchange(k[0] * 5000, y, pilot)
+        k[0] += 1
+
+    rows.append(("in-process lockstep exchange, null law", best_us(exchange)))
+    rows.append(("JSBSim T2 step (harness.sim)", best_us(
+        lambda: sim.step(surfaces, tp.throttle), 2000)))
+    try:
+        from controllers.design import Design
+        from controllers.law import make_law
+
+        from harness.bench import t2_design
+
+        design = Design.from_dict(t2_design(tp))
+        law = make_law(args.law, design)
+        rows.append((f"law {args.law}: update + segment commands", best_us(
+            lambda: design.segment_commands(law.update(0.0, y, pilot)))))
+    except ImportError as exc:
+        rows.append((f"law {args.law} unavailable ({exc})", float("nan")))
+    width = max(len(r[0]) for r in rows)
+    for label, us in rows:
+        print(f"{label:{width}s} {us:8.2f} us")
+    out = Path(tempfile.gettempdir()) / "bench_link_parts.json"
+    out.write_text(json.dumps(dict(rows)))
+
+
+if __name__ == "__main__":
+    main()
