@@ -6,7 +6,8 @@ in-memory call into a `GroundProtocol` in this process, or UDP to a `harness gro
 subprocess or an already running one). That is why an in-process run and a link run give
 bit-identical time histories.
 
-Per frame k (period dt, sim time t_k = k dt):
+`ControlLink` is the per-frame call a runner uses inside its own loop; `fly` is a minimal
+closed loop on top of it. Per frame k (period dt, sim time t_k = k dt):
     y_seen = downlink FIFO(y_k);  pilot = pilot FIFO(pilot(t_k))      (sim-time latency)
     u_k    = ground law(t_k, y_seen, pilot)                           (over the link)
     u_app  = uplink FIFO(u_k)  [or u_(k-1) first with `pipeline`]     (sim-time latency)
@@ -31,7 +32,7 @@ import numpy as np
 
 from harness.link import codec
 from harness.link.impair import FaultyTransport, PacketFaults
-from harness.link.latency import ChannelDelay, SimTimeChannel
+from harness.link.latency import LinkDelay, SimTimeChannel
 from harness.link.lockstep import (
     AircraftProtocol,
     GroundProtocol,
@@ -57,9 +58,9 @@ class Plant(Protocol):
 class Latency:
     """Sim-time latency/jitter/sample loss per direction (see `harness.link.latency`)."""
 
-    downlink: ChannelDelay = ChannelDelay()
-    uplink: ChannelDelay = ChannelDelay()  # AirSTAR Case 3 input-channel latency goes here
-    pilot: ChannelDelay = ChannelDelay()  # the pilot is at the ground station: none by default
+    downlink: LinkDelay = LinkDelay()
+    uplink: LinkDelay = LinkDelay()  # AirSTAR Case 3 input-channel latency goes here
+    pilot: LinkDelay = LinkDelay()  # the pilot is at the ground station: none by default
 
 
 @dataclass(frozen=True)
@@ -149,18 +150,122 @@ def _as_array(frame: object) -> np.ndarray:
         return np.asarray(frame, dtype=float)
 
 
+class ControlLink:
+    """The ground control law as the aircraft side sees it: one call per frame, always
+    through the codec and the lockstep protocol (in-process or over UDP).
+
+    ``with ControlLink(law, design_path, dt, options) as link:`` connects (starting a
+    `harness ground` subprocess unless `options.attach` is given, or hosting the law in this
+    process); ``link(k, y, pilot)`` returns the surface commands (16,) for frame k. With
+    ``options.pipeline`` it returns the commands computed for frame k - 1 (the trim for
+    frame 0): an explicit one-frame transport delay that lets the ground work while the
+    aircraft steps. A silent ground raises `LinkLost`; `close()` ends the session and stops
+    the ground process it started. `stats()` gives the link counters.
+    """
+
+    def __init__(
+        self, law: str, design_path: str | Path | None, dt: float,
+        options: LinkOptions | None = None, initial_surfaces: np.ndarray | None = None,
+        hosted=None,
+    ) -> None:
+        self.law = law
+        self.design_path = design_path
+        self.options = options or LinkOptions()
+        self.frame_usec = frame_period_usec(dt)
+        self.trim = (np.zeros(codec.N_SURFACES) if initial_surfaces is None
+                     else np.asarray(initial_surfaces, dtype=float))
+        self._hosted = hosted
+        self._key = load_signing_key(self.options.key_file) if self.options.key_file else None
+        self._ground_proc = None
+        self._tlog: TlogWriter | None = None
+        self._client: LockstepClient | None = None
+        self.ground_exit: str = ""  # how a ground subprocess ended, if it failed
+
+    def __enter__(self) -> ControlLink:
+        self.open()
+        return self
+
+    def __exit__(self, exc_type: type | None, exc: BaseException | None, tb: object) -> None:
+        self.close(lost=isinstance(exc, LinkLost))
+
+    def open(self) -> None:
+        from harness.ground import GroundProcess, host_law
+
+        o = self.options
+        if o.transport == "in_process":
+            hosted = self._hosted or host_law(self.law, self.design_path)
+            transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=self._key))
+        else:
+            if o.attach is None:
+                self._ground_proc = GroundProcess(self.law, self.design_path,
+                                                  key_file=o.key_file)
+                address = self._ground_proc.address
+            else:
+                address = o.attach
+            transport = UdpTransport(o.local, remote=address)
+        if o.downlink_faults.active or o.uplink_faults.active:
+            transport = FaultyTransport(transport, o.downlink_faults, o.uplink_faults)
+        self._tlog = TlogWriter(o.tlog) if o.tlog else None
+        self._client = LockstepClient(
+            transport, AircraftProtocol(self.frame_usec, key=self._key),
+            timeout_s=o.timeout_s, retransmit_s=o.retransmit_s,
+            on_datagram=self._tlog.record if self._tlog is not None else None,
+        )
+        self._client.connect()
+
+    def __call__(self, k: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
+        """Surface commands (16,) rad for frame k from measurement y (17,), pilot (3,)."""
+        t_usec = k * self.frame_usec
+        if self._tlog is not None:
+            self._tlog.sim_time_usec = t_usec
+        client = self._client
+        if self.options.pipeline:
+            client.send_frame(t_usec, y, pilot)
+            return client.commands(t_usec - self.frame_usec) if k else self.trim
+        return client.exchange(t_usec, y, pilot)
+
+    def close(self, lost: bool = False) -> None:
+        """End the session (not announced if the link is already lost) and clean up."""
+        if self._client is not None and not lost:
+            self._client.close()
+        if self._ground_proc is not None:
+            self._ground_proc.wait(2.0)  # it exits by itself when the link closes
+            code = self._ground_proc.terminate()
+            if code not in (0, None, -15):
+                self.ground_exit = (f"ground process exited {code}: "
+                                    f"{self._ground_proc.last_message}")
+            self._ground_proc = None
+        if self._tlog is not None:
+            self._tlog.close()
+
+    def stats(self) -> dict:
+        client = self._client
+        if client is None:
+            return {}
+        stats = {"aircraft": asdict(client.protocol.stats),
+                 "parser": asdict(client.protocol.parser.stats)}
+        if isinstance(client.transport, FaultyTransport):
+            sp, rp = client.transport.send_pipe, client.transport.recv_pipe
+            stats["faults"] = {"downlink_lost": sp.lost, "downlink_duplicated": sp.duplicated,
+                               "uplink_lost": rp.lost, "uplink_duplicated": rp.duplicated}
+        inner = getattr(client.transport, "inner", client.transport)
+        if isinstance(inner, LocalGround):
+            stats["ground"] = asdict(inner.ground.stats)
+        return stats
+
+
 def fly(
     plant: Plant,
     y0: np.ndarray,
     n_frames: int,
     dt: float,
     law: str,
-    design_path: str | Path,
+    design_path: str | Path | None,
     pilot: Callable[[float], np.ndarray] | None = None,
     throttle: float | Callable[[float], float] = 0.0,
     initial_surfaces: np.ndarray | None = None,
-    latency: Latency = Latency(),
-    link: LinkOptions = LinkOptions(),
+    latency: Latency | None = None,
+    link: LinkOptions | None = None,
     on_frame: Callable[[int, float, np.ndarray], str | None] | None = None,
     events: Callable[[int, float], Sequence[str]] | None = None,
     out_dir: str | Path | None = None,
@@ -175,58 +280,33 @@ def fly(
     and, with `out_dir`, saved.
     `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs.
     """
-    from harness.ground import GroundProcess, host_law
-
-    frame_usec = frame_period_usec(dt)
-    key = load_signing_key(link.key_file) if link.key_file else None
+    latency = latency or Latency()
+    options = link or LinkOptions()
     y = _as_array(y0).copy()
-    trim = np.zeros(codec.N_SURFACES) if initial_surfaces is None else np.asarray(
-        initial_surfaces, dtype=float)
     pilot_fn = pilot or (lambda t: np.zeros(3))
     throttle_fn = throttle if callable(throttle) else (lambda t, c=float(throttle): c)
+    control = ControlLink(law, design_path, dt, options, initial_surfaces, hosted)
 
     down = SimTimeChannel(latency.downlink, y, stream=0)
-    up = SimTimeChannel(latency.uplink, trim, stream=1)
+    up = SimTimeChannel(latency.uplink, control.trim, stream=1)
     pilot_ch = SimTimeChannel(latency.pilot, np.asarray(pilot_fn(0.0), dtype=float), stream=2)
 
     ts = np.zeros(n_frames)
     ys = np.zeros((n_frames, codec.N_MEASUREMENTS))
     ps = np.zeros((n_frames, 3))
     us = np.zeros((n_frames, codec.N_SURFACES))
-
-    ground_proc = None
-    tlog = TlogWriter(link.tlog) if link.tlog else None
-    telemetry = (GroundStationTelemetry(dt, link.telemetry, link.telemetry_rate_hz)
-                 if link.telemetry else None)
+    telemetry = (GroundStationTelemetry(dt, options.telemetry, options.telemetry_rate_hz)
+                 if options.telemetry else None)
     verdict = COMPLETED
     k = 0
-    client = None
     event_log: list[tuple[float, str]] = []
+    lost = False
     try:
-        if link.transport == "in_process":
-            hosted = hosted or host_law(law, design_path)
-            transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=key))
-        else:
-            if link.attach is None:
-                ground_proc = GroundProcess(law, design_path, key_file=link.key_file)
-                address = ground_proc.address
-            else:
-                address = link.attach
-            transport = UdpTransport(link.local, remote=address)
-        if link.downlink_faults.active or link.uplink_faults.active:
-            transport = FaultyTransport(transport, link.downlink_faults, link.uplink_faults)
-        client = LockstepClient(
-            transport, AircraftProtocol(frame_usec, key=key), timeout_s=link.timeout_s,
-            retransmit_s=link.retransmit_s,
-            on_datagram=tlog.record if tlog is not None else None,
-        )
-        client.connect()
+        control.open()
         if telemetry is not None:
             telemetry.status(f"run start: law {law}")
-        pipeline = link.pipeline
         for k in range(n_frames):
-            t_usec = k * frame_usec
-            t = t_usec * 1e-6
+            t = k * control.frame_usec * 1e-6
             if on_frame is not None:
                 stop = on_frame(k, t, y)
                 if stop:
@@ -237,16 +317,8 @@ def fly(
                     event_log.append((t, text))
                     if telemetry is not None:
                         telemetry.status(text, "notice")
-            if tlog is not None:
-                tlog.sim_time_usec = t_usec
             pc = pilot_ch.push(np.asarray(pilot_fn(t), dtype=float))
-            y_seen = down.push(y)
-            if pipeline:
-                client.send_frame(t_usec, y_seen, pc)
-                u = client.commands(t_usec - frame_usec) if k else trim
-            else:
-                u = client.exchange(t_usec, y_seen, pc)
-            u_applied = up.push(u)
+            u_applied = up.push(control(k, down.push(y), pc))
             ts[k] = t
             ys[k] = y
             ps[k] = pc
@@ -259,32 +331,17 @@ def fly(
             k = n_frames
     except LinkLost as exc:
         verdict = str(exc)
+        lost = True
     finally:
-        if client is not None and not verdict.startswith("link lost"):
-            client.close()
-        if ground_proc is not None:
-            ground_proc.wait(2.0)  # it exits by itself when the link closes
-            code = ground_proc.terminate()
-            if verdict.startswith("link lost") and code not in (0, None, -15):
-                verdict += f" (ground process exited {code}: {ground_proc.last_message})"
-        if tlog is not None:
-            tlog.close()
+        control.close(lost=lost)
+        if lost and control.ground_exit:
+            verdict += f" ({control.ground_exit})"
         if telemetry is not None:
             severity = "info" if verdict == COMPLETED else "critical"
             telemetry.status(f"run end: {verdict}", severity)
             telemetry.close()
-    stats = {}
-    if client is not None:
-        stats = {"aircraft": asdict(client.protocol.stats),
-                 "parser": asdict(client.protocol.parser.stats)}
-        if isinstance(client.transport, FaultyTransport):
-            sp, rp = client.transport.send_pipe, client.transport.recv_pipe
-            stats["faults"] = {"downlink_lost": sp.lost, "downlink_duplicated": sp.duplicated,
-                               "uplink_lost": rp.lost, "uplink_duplicated": rp.duplicated}
-        inner = getattr(client.transport, "inner", client.transport)
-        if isinstance(inner, LocalGround):
-            stats["ground"] = asdict(inner.ground.stats)
-    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, stats, event_log)
+    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, control.stats(),
+                          event_log)
     if out_dir is not None:
         result.save(out_dir)
     return result

@@ -9,7 +9,7 @@ import pytest
 from harness.closed_loop import Latency, LinkOptions, fly
 from harness.ground import HostedLaw
 from harness.link.impair import PacketFaults
-from harness.link.latency import ChannelDelay
+from harness.link.latency import LinkDelay
 from harness.link.lockstep import (
     AircraftProtocol,
     GroundProtocol,
@@ -71,7 +71,7 @@ def test_packet_faults_both_ways_are_recovered_bit_identically(tmp_path):
 
 def test_pipelining_is_a_one_frame_uplink_delay(tmp_path):
     piped, _ = _fly(tmp_path, LinkOptions(pipeline=True))
-    delayed, _ = _fly(tmp_path, latency=Latency(uplink=ChannelDelay(delay_frames=1)))
+    delayed, _ = _fly(tmp_path, latency=Latency(uplink=LinkDelay(delay_frames=1)))
     strict, _ = _fly(tmp_path)
     assert np.array_equal(piped.measurements, delayed.measurements)
     assert not np.array_equal(piped.measurements, strict.measurements)
@@ -81,7 +81,7 @@ def test_pipelining_is_a_one_frame_uplink_delay(tmp_path):
 
 
 def test_uplink_latency_changes_the_run_deterministically(tmp_path):
-    lat = Latency(uplink=ChannelDelay(delay_frames=2.5, jitter_frames=2, loss=0.05, seed=3))
+    lat = Latency(uplink=LinkDelay(delay_frames=2.5, jitter_frames=2, loss=0.05, seed=3))
     a, _ = _fly(tmp_path, latency=lat)
     b, _ = _fly(tmp_path, latency=lat)
     clean, _ = _fly(tmp_path)

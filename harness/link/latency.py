@@ -28,7 +28,7 @@ import numpy as np
 
 
 @dataclass(frozen=True)
-class ChannelDelay:
+class LinkDelay:
     """Sim-time impairment of one direction: fixed delay in frames (may be fractional; a
     tuple gives one delay per element, e.g. per surface segment for "0.07 s in the right
     aileron channel"), uniform integer jitter 0..`jitter_frames` extra frames per sample,
@@ -51,7 +51,7 @@ class ChannelDelay:
     @classmethod
     def from_seconds(
         cls, delay_s: float | tuple[float, ...], dt: float, **kwargs: object
-    ) -> ChannelDelay:
+    ) -> LinkDelay:
         """A delay given in seconds (scalar or per element), as frames of `dt`."""
         frames = (tuple(d / dt for d in delay_s) if isinstance(delay_s, tuple | list)
                   else delay_s / dt)
@@ -70,7 +70,7 @@ class SimTimeChannel:
     delay (per element) then reads that held history `m` and `m + 1` frames back.
     """
 
-    def __init__(self, delay: ChannelDelay, initial: np.ndarray, stream: int = 0) -> None:
+    def __init__(self, delay: LinkDelay, initial: np.ndarray, stream: int = 0) -> None:
         self.delay = delay
         self._identity = delay.is_identity
         self._initial = np.array(initial, dtype=float)
