@@ -306,7 +306,7 @@ def fly(
         if telemetry is not None:
             telemetry.status(f"run start: law {law}")
         for k in range(n_frames):
-            t = k * control.frame_usec * 1e-6
+            t = k * dt
             if on_frame is not None:
                 stop = on_frame(k, t, y)
                 if stop:

@@ -22,7 +22,7 @@ def test_ground_station_receives_the_run_at_10_hz_of_sim_time(tmp_path):
                  link=LinkOptions(telemetry=gcs.getsockname()),
                  events=lambda k, t: ["doublet start"] if k == 40 else [])
     assert result.completed
-    assert result.events == [(40 * 5000 * 1e-6, "doublet start")]
+    assert result.events == [(40 * DT, "doublet start")]
     mav = mavlink.MAVLink(None)
     seen: dict[str, list] = {}
     try:

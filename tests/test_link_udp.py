@@ -220,3 +220,27 @@ def test_a_failing_ground_law_ends_the_run_with_its_one_line_reason(t2, design):
     assert "control law tests.link_support:make_failing_law failed: weights are not finite" \
         in result.verdict
     assert len(result.t) == 50
+
+
+def test_pipelined_udp_is_bit_identical_to_pipelined_in_process(_fly):
+    in_process = _fly(pipeline=True)
+    over_udp = _fly(transport="udp", pipeline=True,
+                    downlink_faults=PacketFaults(loss=0.05, duplication=0.02, seed=3),
+                    uplink_faults=PacketFaults(loss=0.05, duplication=0.02, seed=4))
+    assert in_process.completed and over_udp.completed
+    assert np.array_equal(in_process.measurements, over_udp.measurements)
+
+
+def test_control_link_in_a_runner_loop_matches_fly(t2, design, reference):
+    from harness.closed_loop import ControlLink
+
+    a = t2()
+    y = a.y0.as_array()
+    rows = []
+    with ControlLink(LAW, design, DT, LinkOptions(transport="udp"),
+                     initial_surfaces=a.kwargs["initial_surfaces"]) as link:
+        for k in range(N):
+            rows.append(y)
+            u = link(k, y, doublet(k * DT))
+            y = a.plant.step(u, a.kwargs["throttle"]).as_array()
+    assert np.array_equal(np.array(rows), reference.measurements)
