@@ -131,9 +131,9 @@ def test_downlink_wire_precision_is_as_documented():
         assert got[i[name]] == float(np.float32(np.degrees(Y[i[name]]))) * (np.pi / 180)
     for name in ("phi", "theta", "psi"):  # float32 quaternion
         assert abs(got[i[name]] - Y[i[name]]) < 1e-6, name
-    assert abs(got[i["V"]] - Y[i["V"]]) <= 0.005  # cm/s
-    for name in ("u", "v", "w"):  # NED cm/s rotated back to body axes
-        assert abs(got[i[name]] - Y[i[name]]) <= 0.0087, name
+    assert abs(got[i["V"]] / Y[i["V"]] - 1.0) < 1e-7  # float32 dynamic pressure
+    for name in ("u", "v", "w"):  # float32 NED velocity rotated back to body axes
+        assert abs(got[i[name]] - Y[i[name]]) < 1e-5, name
     assert np.array_equal(f.pilot_rates, pilot.astype(np.float32).astype(float))
 
 
@@ -168,10 +168,10 @@ def test_out_of_range_values_saturate_instead_of_breaking_the_link():
     y[1] = 1e39  # p beyond float32
     y[7] = np.nan  # u
     y[6] = 1e6  # V beyond uint16 cm/s
-    f = _roundtrip(y, np.array([np.inf, 0.0, 0.0]))
+    f = _roundtrip(y, np.array([np.inf, 0.0, 0.0]))  # HIL_STATE_QUATERNION's ints saturate
     i = {n: k for k, n in enumerate(codec.MEASUREMENT_FIELDS)}
     assert f.measurement[i["p"]] == np.inf
-    assert f.measurement[i["V"]] == 655.35
+    assert f.measurement[i["V"]] == pytest.approx(1e6, rel=1e-6)  # float32 dynamic pressure
     assert f.pilot_rates[0] == np.inf
     packet = codec.encode_uplink(wire.Packer(254, 191), 0, np.full(16, -1e40))
     (msg,) = wire.Parser().parse(packet)

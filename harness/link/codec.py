@@ -1,29 +1,38 @@
 """Sans-IO codec of the control link: frames <-> MAVLink 2 messages; defines the wire precision.
 
-Downlink (aircraft -> ground), one datagram per frame k, keyed on the frame time ``time_usec``:
+Downlink (aircraft -> ground), one datagram per frame k, keyed on the frame time ``time_usec``
+(messages with only ``time_boot_ms`` carry the frame time in ms; frames must be >= 1 ms apart):
 
-==================  ==========================================  ============================
-measurement         MAVLink field                               wire precision
-==================  ==========================================  ============================
-t                   every message's ``time_usec``               1 us (integer)
-p, q, r             HIL_SENSOR.x/y/zgyro (rad/s)                float32
-ax, ay, az          HIL_SENSOR.x/y/zacc (m/s^2, body)           float32
-h                   HIL_SENSOR.pressure_alt (m)                 float32
-alpha, beta         AOA_SSA.AOA / SSA (deg; ardupilotmega)      float32 of the value in deg
-phi, theta, psi     HIL_STATE_QUATERNION.attitude_quaternion    float32 quaternion (3-2-1)
-V                   HIL_STATE_QUATERNION.true_airspeed (cm/s)   0.01 m/s (uint16)
-u, v, w             HIL_STATE_QUATERNION.vx/vy/vz (NED, cm/s)   ~0.01 m/s (int16 cm/s NED,
-                    rotated back to body axes on the ground      rotated with the wire
-                    with the wire quaternion                     quaternion)
-pilot p,q,r cmd     SET_ATTITUDE_TARGET.body_roll/pitch/        float32; ``time_boot_ms`` =
-                    yaw_rate (rad/s), type_mask ignores          frame time in ms (frames
-                    attitude and thrust                          must be >= 1 ms apart)
-==================  ==========================================  ============================
+================  ===========================================  ==============================
+measurement       MAVLink field                                wire precision
+================  ===========================================  ==============================
+t                 ``time_usec`` of HIL_SENSOR etc.             1 us (integer)
+p, q, r           HIL_SENSOR.x/y/zgyro (rad/s)                 float32
+ax, ay, az        HIL_SENSOR.x/y/zacc (m/s^2, body)            float32
+h                 HIL_SENSOR.pressure_alt (m)                  float32
+V                 HIL_SENSOR.diff_pressure (hPa) = ISA         float32 of the dynamic
+                  density at h x V^2 / 2 (pitot relation,      pressure (V to ~3e-8
+                  decoded with the same density)               relative)
+alpha, beta       AOA_SSA.AOA / SSA (deg; ardupilotmega)       float32 of the value in deg
+phi, theta, psi   HIL_STATE_QUATERNION.attitude_quaternion     float32 quaternion (3-2-1)
+u, v, w           LOCAL_POSITION_NED.vx/vy/vz: the body        float32 of the NED velocity
+                  velocity rotated to NED with the float32     (~2e-6 m/s at 50 m/s)
+                  quaternion on the wire, rotated back on the
+                  ground with the same matrix
+pilot p,q,r cmd   SET_ATTITUDE_TARGET.body_roll/pitch/yaw_     float32
+                  rate (rad/s); type_mask ignores attitude
+                  and thrust
+================  ===========================================  ==============================
 
-HIL_SENSOR also carries ISA static/dynamic pressure and temperature at h (informative, for
-ground stations and .tlogs; the ground does not decode them), HIL_STATE_QUATERNION the
-accelerations in mG, the altitude in mm and a fixed nominal position (the sim has no
-latitude/longitude; `NOMINAL_ORIGIN` is the sim's initial position).
+Why float32 throughout: with the velocities at the 1 cm/s of HIL_STATE_QUATERNION's integer
+fields, DF-MRAC+ALR on the T2 diverged from the float64 run by up to 12 deg/s in yaw rate in
+a 20 s doublet flight; at float32 the difference is ~1e-5 deg/s.
+
+Informative fields (ground stations, .tlogs; not decoded): HIL_SENSOR's ISA static pressure
+and temperature; HIL_STATE_QUATERNION's NED velocity (cm/s), airspeeds (cm/s), accelerations
+(mG), altitude (mm) and a fixed nominal position (the sim has no latitude/longitude;
+`NOMINAL_ORIGIN` is its initial position); LOCAL_POSITION_NED's x, y (NaN: unknown) and
+z = -h.
 
 The pilot's rate command is sent with the frame because the director (test card) runs on the
 aircraft side; the pilot sits at the ground station, so the command is taken at frame k and
@@ -72,6 +81,9 @@ HIL_SENSOR_FIELDS_UPDATED = 0b1_1110_0011_1111  # acc, gyro, abs/diff pressure, 
 _RAD2DEG = 180.0 / math.pi
 _DEG2RAD = math.pi / 180.0
 _G = 9.80665
+_NAN = float("nan")
+_F1 = struct.Struct("<f")
+_F4 = struct.Struct("<4f")
 _MG_PER_MS2 = 1000.0 / _G
 
 
@@ -176,53 +188,60 @@ def _encode_downlink(
     (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (
         y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
     )
-    pressure, rho, temp = _isa(h)
+    (h32,) = _F1.unpack(_F1.pack(h))
+    pressure, rho, temp = _isa(h32)  # the ground decodes V with the same density
     sensor = pack(
         wire.HIL_SENSOR, time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0,
         pressure * 0.01, 0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0,
     )
-    qw, qx, qy, qz = _euler_to_quaternion(phi, theta, psi)
-    c = _rotation_body_to_ned(qw, qx, qy, qz)
+    quat = _euler_to_quaternion(phi, theta, psi)
+    c = _rotation_body_to_ned(*_normalized(_F4.unpack(_F4.pack(*quat))))  # as the ground has it
     vn = c[0] * u + c[1] * v + c[2] * w
     ve = c[3] * u + c[4] * v + c[5] * w
     vd = c[6] * u + c[7] * v + c[8] * w
     cas = vt * math.sqrt(rho / 1.225)
+    t_ms = (time_usec // 1000) & 0xFFFFFFFF
     state = pack(
-        wire.HIL_STATE_QUATERNION, time_usec, qw, qx, qy, qz, p, q, r,
+        wire.HIL_STATE_QUATERNION, time_usec, *quat, p, q, r,
         NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], i32(h * 1000.0),
         i16(vn * 100.0), i16(ve * 100.0), i16(vd * 100.0), u16(cas * 100.0), u16(vt * 100.0),
         i16(ax * _MG_PER_MS2), i16(ay * _MG_PER_MS2), i16(az * _MG_PER_MS2),
     )
     air = pack(wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
+    velocity = pack(wire.LOCAL_POSITION_NED, t_ms, _NAN, _NAN, -h, vn, ve, vd)
     pc = pilot.tolist() if isinstance(pilot, np.ndarray) else [float(x) for x in pilot]
     pilot_msg = pack(
-        wire.SET_ATTITUDE_TARGET, (time_usec // 1000) & 0xFFFFFFFF, 1.0, 0.0, 0.0, 0.0,
-        pc[0], pc[1], pc[2], 0.0,
+        wire.SET_ATTITUDE_TARGET, t_ms, 1.0, 0.0, 0.0, 0.0, pc[0], pc[1], pc[2], 0.0,
         GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK,
     )
-    return sensor + state + air + pilot_msg
+    return sensor + state + air + velocity + pilot_msg
+
+
+def _normalized(q: tuple[float, ...]) -> tuple[float, float, float, float]:
+    qw, qx, qy, qz = q
+    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    return qw / norm, qx / norm, qy / norm, qz / norm
 
 
 def decode_downlink(
-    sensor: tuple, state: tuple, air: tuple, pilot: tuple
+    sensor: tuple, state: tuple, air: tuple, velocity: tuple, pilot: tuple
 ) -> DownlinkFrame:
-    """Rebuild a `DownlinkFrame` from the wire values of its four messages (see module doc)."""
-    time_usec = sensor[0]
-    _, ax, ay, az, p, q, r = sensor[:7]
-    h = sensor[12]
-    qw, qx, qy, qz = state[1:5]
-    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+    """Rebuild a `DownlinkFrame` from the wire values of its five messages (see module doc)."""
+    time_usec, ax, ay, az, p, q, r = sensor[:7]
+    qbar_hpa, h = sensor[11], sensor[12]
+    rho = _isa(h)[1]
+    vt = math.sqrt(max(0.0, 200.0 * qbar_hpa / rho))
+    qw, qx, qy, qz = _normalized(state[1:5])
     phi = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
     theta = math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
     psi = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
     c = _rotation_body_to_ned(qw, qx, qy, qz)
-    vn, ve, vd = state[11] * 0.01, state[12] * 0.01, state[13] * 0.01
+    vn, ve, vd = velocity[4:7]
     u = c[0] * vn + c[3] * ve + c[6] * vd
     v = c[1] * vn + c[4] * ve + c[7] * vd
     w = c[2] * vn + c[5] * ve + c[8] * vd
     y = np.array((
-        time_usec * 1e-6, p, q, r, air[1] * _DEG2RAD, air[2] * _DEG2RAD, state[15] * 0.01,
+        time_usec * 1e-6, p, q, r, air[1] * _DEG2RAD, air[2] * _DEG2RAD, vt,
         u, v, w, phi, theta, psi, ax, ay, az, h,
     ))
     return DownlinkFrame(time_usec, y, np.array(pilot[5:8]))
@@ -247,62 +266,55 @@ def decode_uplink(values: tuple) -> UplinkFrame:
 
 
 class FrameAssembler:
-    """Collects the four downlink messages of a frame on the ground side.
+    """Collects the five downlink messages of a frame on the ground side.
 
-    Parts are kept per frame time (the pilot's message per ms of frame time) for the last
-    `depth` frame times; a frame is yielded once all four parts of the same time are in, so
+    Parts are kept per frame time (messages stamped in ms per ms of frame time) for the last
+    `depth` frames; a frame is yielded once all five parts of the same time are in, so
     reordered or duplicated packets can never mix two frames.
     """
 
-    _HIL = (wire.HIL_SENSOR.msgid, wire.HIL_STATE_QUATERNION.msgid, wire.AOA_SSA.msgid)
-    _PILOT = wire.SET_ATTITUDE_TARGET.msgid
+    _BY_USEC = (wire.HIL_SENSOR, wire.HIL_STATE_QUATERNION, wire.AOA_SSA)
+    _BY_MS = (wire.LOCAL_POSITION_NED, wire.SET_ATTITUDE_TARGET)
+    _ORDER = _BY_USEC + _BY_MS  # the order `encode_downlink` sends them in
 
     def __init__(self, depth: int = 4) -> None:
         self._depth = depth
-        self._parts: dict[int, dict[int, tuple]] = {}  # time_usec -> msgid -> values
-        self._pilot: dict[int, tuple] = {}  # time_boot_ms -> values
+        self._parts: dict[tuple[int, int], tuple] = {}  # (msgid, time key) -> values
+        self._usec_ids = {s.msgid for s in self._BY_USEC}
+        self._ms_ids = {s.msgid for s in self._BY_MS}
 
     def add_datagram(self, messages: list[wire.Message]) -> list[DownlinkFrame]:
         """Frames completed by the messages of one datagram (fast path: one whole frame)."""
-        if len(messages) == 4:
-            sensor, state, air, pilot = messages
-            if (sensor.spec is wire.HIL_SENSOR and state.spec is wire.HIL_STATE_QUATERNION
-                    and air.spec is wire.AOA_SSA and pilot.spec is wire.SET_ATTITUDE_TARGET):
-                t = sensor.values[0]
-                if (state.values[0] == t and air.values[0] == t
-                        and pilot.values[0] == (t // 1000) & 0xFFFFFFFF):
-                    return [decode_downlink(sensor.values, state.values, air.values,
-                                            pilot.values)]
+        if len(messages) == 5 and all(
+            m.spec is spec for m, spec in zip(messages, self._ORDER, strict=True)
+        ):
+            sensor, state, air, velocity, pilot = (m.values for m in messages)
+            t = sensor[0]
+            t_ms = (t // 1000) & 0xFFFFFFFF
+            if state[0] == t and air[0] == t and velocity[0] == t_ms and pilot[0] == t_ms:
+                return [decode_downlink(sensor, state, air, velocity, pilot)]
         return [f for m in messages if (f := self.add(m)) is not None]
 
     def add(self, message: wire.Message) -> DownlinkFrame | None:
         msgid = message.spec.msgid
         values = message.values
-        if msgid == self._PILOT:
-            key_ms = values[0]
-            self._pilot[key_ms] = values
-            if len(self._pilot) > self._depth:
-                del self._pilot[next(iter(self._pilot))]
-            t = next((t for t in self._parts if (t // 1000) & 0xFFFFFFFF == key_ms), None)
-            if t is None:
-                return None
-        elif msgid in self._HIL:
+        if msgid in self._usec_ids:
             t = values[0]
-            parts = self._parts.get(t)
-            if parts is None:
-                parts = self._parts[t] = {}
-                if len(self._parts) > self._depth:
-                    del self._parts[next(iter(self._parts))]
-            parts[msgid] = values
+        elif msgid in self._ms_ids:
+            t = next((key for (mid, key) in self._parts
+                      if mid == wire.HIL_SENSOR.msgid and (key // 1000) & 0xFFFFFFFF == values[0]),
+                     None)
         else:
             return None
-        parts = self._parts[t]
-        pilot = self._pilot.get((t // 1000) & 0xFFFFFFFF)
-        if len(parts) < 3 or pilot is None:
+        self._parts[(msgid, values[0])] = values
+        while len(self._parts) > 5 * self._depth:
+            del self._parts[next(iter(self._parts))]
+        if t is None:
             return None
-        del self._parts[t]
-        del self._pilot[(t // 1000) & 0xFFFFFFFF]
-        return decode_downlink(
-            parts[wire.HIL_SENSOR.msgid], parts[wire.HIL_STATE_QUATERNION.msgid],
-            parts[wire.AOA_SSA.msgid], pilot,
-        )
+        t_ms = (t // 1000) & 0xFFFFFFFF
+        keys = [(s.msgid, t) for s in self._BY_USEC] + [(s.msgid, t_ms) for s in self._BY_MS]
+        parts = self._parts
+        if not all(k in parts for k in keys):
+            return None
+        found = [parts.pop(k) for k in keys]
+        return decode_downlink(*found)
