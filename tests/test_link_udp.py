@@ -167,7 +167,8 @@ def test_mavlogdump_lists_the_link_message_types(_fly, tmp_path):
         out = subprocess.run(["mavlogdump.py", "--show-types", str(tlog)], capture_output=True,
                              text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    for name in ("HIL_SENSOR", "HIL_STATE_QUATERNION", "AOA_SSA", "SET_ATTITUDE_TARGET",
+    for name in ("HIL_SENSOR", "HIL_STATE_QUATERNION", "AOA_SSA", "LOCAL_POSITION_NED",
+                 "SET_ATTITUDE_TARGET",
                  "HIL_ACTUATOR_CONTROLS", "COMMAND_LONG", "COMMAND_ACK"):
         assert name in out.stdout, name
 
