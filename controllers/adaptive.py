@@ -1,0 +1,128 @@
+"""The AirSTAR adaptive laws on top of the baseline (Section 4.7):
+
+* DF-MRAC (+ ALR), eqs 151-155: channels = trim + G u_n - u_ad with
+  u_ad = W^T beta(x) + G K_1e^T x + G K_2e^T r                                       (152)
+  W(t) = Omega_1 W(t-tau) + [beta e^T P B - kappa_m (beta_x beta_x^T W(t) + beta_x K_1e G^T)]
+         Gamma_kappa2                                                                 (153)
+  K_1e(t) = Xi_11 K_1e(t - tau_1e) + kappa_12 x e^T P B G                             (154)
+  K_2e(t) = Xi_21 K_2e(t - tau_2e) + kappa_22 r e^T P B G                             (155)
+* standard MRAC, eq 7 with the sigma, e and ALR modifications (eqs 10, 33): u_ad = W^T beta(x).
+
+Dimensions (consistent choice, the seed's eqs 154-155 write e^T P B): K_1e is (9 x 3) and K_2e
+(3 x 3) because G K^T x must be an M-vector, so their regressor row is e^T P B G (3,) - the
+gradient of e^T P B Lambda G K~^T x with Lambda = I. B is the channel input matrix (9 x M).
+The basis is beta(x) = [1, tanh(x_i/2) for the 6 plant states] (s = 7); x is the deviation
+from trim in SI units.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.baseline import BaselineLaw
+from controllers.basis import SeparableBasis
+from controllers.design import Design, DFMRACParams, MRACParams
+from controllers.dfmrac import DerivativeFreeGain, DerivativeFreeWeights
+from controllers.mrac import GradientWeights
+
+
+def airstar_basis(n_states: int = 9) -> SeparableBasis:
+    """beta(x) = [1, (1 - e^-x_i)/(1 + e^-x_i), i = u v w p q r] (Section 4.7)."""
+    return SeparableBasis(n_states, tuple(range(6)), kind="sigmoid", bias=True)
+
+
+class DFMRACLaw(BaselineLaw):
+    """Baseline + derivative-free adaptive element with ALR modification (eqs 151-155).
+
+    With kappa_m = 0 it is plain DF-MRAC (no ALR). W(t) of the implicit eq 153 is solved
+    exactly every frame (beta_x beta_x^T is diagonal for this basis, see DerivativeFreeWeights).
+    """
+
+    def __init__(self, design: Design, params: DFMRACParams | None = None,
+                 name: str = "dfmrac_alr") -> None:
+        super().__init__(design)
+        self.name = name
+        self.params = params or design.dfmrac
+        p = self.params
+        dt, m = design.dt_s, len(design.channels)
+        n = design.a.shape[0]
+        self.basis = airstar_basis(n)
+        s = self.basis.size
+        self._g = design.allocation
+        self._gt = design.allocation.T.copy()
+        self._pb = design.p @ design.b                   # (n, M)
+        self._pbg = self._pb @ design.allocation         # (n, 3)
+        gamma = np.asarray(p.gamma_kappa2 or design.gamma_kappa2(), dtype=float)
+        self.weights = DerivativeFreeWeights(s, m, p.omega1, gamma, p.tau_s, dt, p.kappa_m)
+        self.k1e = DerivativeFreeGain(n, 3, p.xi11, p.kappa12, p.tau1e_s, dt, "Xi_11")
+        self.k2e = DerivativeFreeGain(3, 3, p.xi21, p.kappa22, p.tau2e_s, dt, "Xi_21")
+        self._bx_k1e = np.zeros((s, 3))
+        self._coupling = np.zeros((s, m))
+        self.u_ad = np.zeros(m)
+
+    def reset(self) -> None:
+        super().reset()
+        self.weights.reset()
+        self.k1e.reset()
+        self.k2e.reset()
+        self.u_ad.fill(0.0)
+
+    def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        cmd = np.asarray(cmd, dtype=float)
+        x = self.servo.measure(y)
+        e = self.servo.e
+        e_pb = e @ self._pb                               # e^T P B      (M,)
+        e_pbg = e_pb @ self._g                            # e^T P B G    (3,)
+        beta = self.basis.evaluate(x)
+        k1e = self.k1e.update(x, e_pbg)                   # eq 154
+        k2e = self.k2e.update(cmd, e_pbg)                 # eq 155
+        if self.weights.kappa_m:
+            d = self.basis.derivative()
+            self.basis.jacobian_times(k1e, self._bx_k1e)  # beta_x K_1e
+            np.matmul(self._bx_k1e, self._gt, out=self._coupling)
+            w = self.weights.update(beta, e_pb, d * d, self._coupling)   # eq 153, exact
+        else:
+            w = self.weights.update(beta, e_pb)                          # eq 76 with eq 78
+        u_ad = self.u_ad
+        np.matmul(beta, w, out=u_ad)                      # W^T beta
+        u_ad += self._g @ (x @ k1e + cmd @ k2e)           # + G (K_1e^T x + K_2e^T r)   (152)
+        out = self.nominal(x, cmd)                        # G u_n
+        out -= u_ad                                       # G u_n - u_ad               (151)
+        out += self._trim
+        self.servo.advance(cmd)
+        return out
+
+
+class MRACLaw(BaselineLaw):
+    """Baseline + standard MRAC element, eq 7 (+ eqs 10, 33), integrated semi-implicitly."""
+
+    name = "mrac"
+
+    def __init__(self, design: Design, params: MRACParams | None = None) -> None:
+        super().__init__(design)
+        self.params = params or design.mrac
+        p = self.params
+        self.basis = airstar_basis(design.a.shape[0])
+        self._pb = design.p @ design.b
+        self.weights = GradientWeights(self.basis.size, len(design.channels), p.gamma,
+                                       design.dt_s, p.sigma, p.e_sigma, p.k_grad)
+        self.u_ad = np.zeros(len(design.channels))
+
+    def reset(self) -> None:
+        super().reset()
+        self.weights.reset()
+        self.u_ad.fill(0.0)
+
+    def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        cmd = np.asarray(cmd, dtype=float)
+        x = self.servo.measure(y)
+        e = self.servo.e
+        beta = self.basis.evaluate(x)
+        d = self.basis.derivative()
+        w = self.weights.update(beta, e @ self._pb, float(np.sqrt(e @ e)), d * d)  # eqs 7, 10, 33
+        np.matmul(beta, w, out=self.u_ad)
+        out = self.nominal(x, cmd)
+        out -= self.u_ad
+        out += self._trim
+        self.servo.advance(cmd)
+        return out

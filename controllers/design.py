@@ -1,0 +1,329 @@
+"""The AirSTAR design (Section 4.7) as data: design model, control allocation, LQR-PI baseline,
+reference model, Lyapunov P, loop margins, and the adaptive laws' parameters.
+
+Design model (9 states, SI units, deviations from trim): x = [u v w p q r p_I q_I r_I] with
+plant states [u v w p q r] (m/s, rad/s) from the linearization (phi, theta, psi, h dropped: "roll
+and pitch attitude are not used in the design") and integrators p_I = int(p_cmd - p) etc. (eq 146
+generalized to three axes). Inputs are M control channels (rad), each driving one or more T2
+surface segments through the mixing matrix; the nominal law acts through the allocation
+G (M x 3) on the effective control u_n (angular acceleration, rad/s^2) of the three axes:
+    dx/dt = A x + B [G u_n - u_ad] + B_c r,   u_n = -K1 x + K2 r,   r = [p_cmd q_cmd r_cmd]
+    A_m = A - B G K1,  B_m = B_c + B G K2  (Assumption 2.2, eqs 147-149),  eq 8 gives P.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
+
+import numpy as np
+import scipy.linalg
+
+from controllers.errors import AllocationError, DesignMismatchError
+from controllers.margins import LoopMargin, loop_margins
+
+SCHEMA = "airstar-design/1"
+AIRCRAFT_ID = "gtm_t2"
+FRAME_DT_S = 1.0 / 200.0
+PLANT_STATES = ("u", "v", "w", "p", "q", "r")
+RATE_STATES = ("p", "q", "r")
+DESIGN_STATES = PLANT_STATES + ("p_int", "q_int", "r_int")
+AXES = ("roll", "pitch", "yaw")
+
+# Six two-sided channels (the spoilers only deflect up, so a design about zero spoiler would be
+# one-sided; they stay at trim). Losing any one keeps roll, pitch and yaw controllable.
+AIRSTAR_CHANNELS: dict[str, tuple[str, ...]] = {
+    "elevator_left": ("elevator_lo", "elevator_li"),
+    "elevator_right": ("elevator_ri", "elevator_ro"),
+    "aileron_left": ("aileron_l",),
+    "aileron_right": ("aileron_r",),
+    "rudder_upper": ("rudder_u",),
+    "rudder_lower": ("rudder_l",),
+}
+# Ganging of the nominal law (M x 3, columns roll pitch yaw): ailerons differential for roll,
+# elevators together for pitch, rudders together for yaw. G = S (B_moment S)^-1 then decouples.
+AIRSTAR_GANGING: dict[str, tuple[float, float, float]] = {
+    "elevator_left": (0.0, 1.0, 0.0),
+    "elevator_right": (0.0, 1.0, 0.0),
+    "aileron_left": (1.0, 0.0, 0.0),
+    "aileron_right": (-1.0, 0.0, 0.0),
+    "rudder_upper": (0.0, 0.0, 1.0),
+    "rudder_lower": (0.0, 0.0, 1.0),
+}
+# Seed Section 4.7, Gamma_kappa2 = diag[10 1 10 10 50 10] over (elevator, aileron, rudder,
+# left spoilers, right spoilers, stabilizer): mapped to the channels by surface type.
+AIRSTAR_GAMMA_KAPPA2 = {"elevator_left": 10.0, "elevator_right": 10.0, "aileron_left": 1.0,
+                        "aileron_right": 1.0, "rudder_upper": 10.0, "rudder_lower": 10.0}
+SEED_Q_M = (1e-4, 1e-2, 1e-3, 60.0, 30.0, 15.0, 10.0, 10.0, 10.0)  # Section 4.7, eq 8
+
+
+@dataclass(frozen=True)
+class LQRWeights:
+    """Baseline LQR weights on the 9 design states and the 3 effective controls (diagonals)."""
+
+    state: tuple[float, ...] = (0.0, 0.0, 0.0, 4.0, 4.0, 2.0, 64.0, 36.0, 9.0)
+    control: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class DFMRACParams:
+    """DF-MRAC + ALR (eqs 153-155) with the seed's Section 4.7 values.
+
+    Xi_11 acts on K_1e (9 x 3) from the left (eq 125: Xi_11 in R^{n x n}) so the seed's
+    "0.1 I_3" is taken as 0.1 I_9; Xi_21 = 0.1 I_3 (three rate commands; the seed had two).
+    kappa_12 (the seed writes both kappa_12 and kappa_21) is the K_1e gain of eq 142.
+    """
+
+    omega1: float = 0.1
+    gamma_kappa2: tuple[float, ...] = ()   # per channel; () -> AIRSTAR_GAMMA_KAPPA2
+    tau_s: float = 0.5
+    xi11: float = 0.1
+    xi21: float = 0.1
+    kappa12: float = 0.05
+    kappa22: float = 0.05
+    tau1e_s: float = 0.5
+    tau2e_s: float = 0.5
+    kappa_m: float = 5.0
+
+
+@dataclass(frozen=True)
+class MRACParams:
+    """Standard MRAC, eq 7 with sigma (eq 36), e (eq 10) and ALR (eq 33) modifications."""
+
+    gamma: float = 10.0
+    sigma: float = 0.0
+    e_sigma: float = 0.01
+    k_grad: float = 5.0
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything a ground process needs to run the AirSTAR laws, as plain arrays (SI, rad)."""
+
+    aircraft: str
+    condition: dict                       # alt_ft, alpha_deg, airspeed_ft_s (provenance)
+    dt_s: float
+    sensor_fields: tuple[str, ...]        # order of the measurement array y
+    channels: tuple[str, ...]             # M channel names
+    segments: tuple[str, ...]             # the aircraft's surface segments
+    mixing: np.ndarray                    # (n_seg, M): segment increment = mixing @ channel incr.
+    trim_surfaces: np.ndarray             # (n_seg,) rad
+    trim_throttle: float
+    trim_plant: np.ndarray                # (6,) u v w (m/s) p q r (rad/s) at trim
+    trim_channels: np.ndarray             # (M,) rad
+    a_plant: np.ndarray                   # (6, 6)
+    b_plant: np.ndarray                   # (6, M) per rad of channel
+    a: np.ndarray                         # (9, 9) design model
+    b: np.ndarray                         # (9, M)
+    b_cmd: np.ndarray                     # (9, 3) integrator inputs
+    ganging: np.ndarray                   # (M, 3)
+    allocation: np.ndarray                # G (M, 3)
+    k1: np.ndarray                        # (3, 9)
+    k2: np.ndarray                        # (3, 3)
+    a_m: np.ndarray                       # (9, 9) reference model
+    b_m: np.ndarray                       # (9, 3)
+    q_m: np.ndarray                       # (9,) diagonal of Q_m
+    p: np.ndarray                         # (9, 9) eq 8
+    lqr: LQRWeights = field(default_factory=LQRWeights)
+    dfmrac: DFMRACParams = field(default_factory=DFMRACParams)
+    mrac: MRACParams = field(default_factory=MRACParams)
+    margins: tuple[LoopMargin, ...] = ()
+    axis_margins: tuple[LoopMargin, ...] = ()
+
+    @property
+    def reference_poles(self) -> np.ndarray:
+        return np.linalg.eigvals(self.a_m)
+
+    def gamma_kappa2(self) -> np.ndarray:
+        """Gamma_kappa2 of eq 153 as a per-channel vector (M,)."""
+        if self.dfmrac.gamma_kappa2:
+            return np.asarray(self.dfmrac.gamma_kappa2, dtype=float)
+        return np.array([AIRSTAR_GAMMA_KAPPA2.get(c, 10.0) for c in self.channels])
+
+    def segment_commands(self, channel_cmd: np.ndarray) -> np.ndarray:
+        """Total segment deflections (n_seg,) rad for total channel deflections (M,) rad."""
+        return self.trim_surfaces + self.mixing @ (np.asarray(channel_cmd) - self.trim_channels)
+
+    def with_params(self, **changes) -> Design:
+        """A copy with adaptive/baseline parameter sets replaced (dfmrac=..., mrac=...)."""
+        return replace(self, **changes)
+
+    # ---- serialization -------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        out: dict = {"schema": SCHEMA}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                out[f.name] = v.tolist()
+            elif f.name in ("margins", "axis_margins"):
+                out[f.name] = [m.to_dict() for m in v]
+            elif f.name in ("lqr", "dfmrac", "mrac"):
+                out[f.name] = asdict(v)
+            elif isinstance(v, tuple):
+                out[f.name] = list(v)
+            else:
+                out[f.name] = v
+        return out
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1)
+
+    @classmethod
+    def from_dict(cls, data: dict, aircraft: str | None = AIRCRAFT_ID) -> Design:
+        """Load a design; refuse one for another aircraft (or schema) with one line."""
+        if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+            got = data.get("schema") if isinstance(data, dict) else type(data).__name__
+            raise DesignMismatchError(
+                f"not an AirSTAR design (schema {got!r}, expected {SCHEMA!r})")
+        if aircraft is not None and data.get("aircraft") != aircraft:
+            raise DesignMismatchError(
+                f"design is for aircraft {data.get('aircraft')!r}, not {aircraft!r}")
+        kw: dict = {}
+        for f in fields(cls):
+            if f.name not in data:
+                if f.default is not MISSING or f.default_factory is not MISSING:
+                    continue
+                raise DesignMismatchError(f"design is missing the field {f.name!r}")
+            v = data[f.name]
+            if f.name in ("margins", "axis_margins"):
+                kw[f.name] = tuple(LoopMargin(**m) for m in v)
+            elif f.name == "lqr":
+                kw[f.name] = LQRWeights(**{k: tuple(x) for k, x in v.items()})
+            elif f.name == "dfmrac":
+                kw[f.name] = DFMRACParams(**{k: tuple(x) if isinstance(x, list) else x
+                                             for k, x in v.items()})
+            elif f.name == "mrac":
+                kw[f.name] = MRACParams(**v)
+            elif f.name in ("sensor_fields", "channels", "segments"):
+                kw[f.name] = tuple(v)
+            elif isinstance(v, list):
+                kw[f.name] = np.asarray(v, dtype=float)
+            else:
+                kw[f.name] = v
+        return cls(**kw)
+
+    @classmethod
+    def from_json(cls, text: str, aircraft: str | None = AIRCRAFT_ID) -> Design:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise DesignMismatchError(f"design is not valid JSON: {exc}") from None
+        return cls.from_dict(data, aircraft)
+
+
+# ---- design steps ------------------------------------------------------------------------
+
+def mixing_matrix(segments: tuple[str, ...], channels: dict[str, tuple[str, ...]]) -> np.ndarray:
+    """(n_seg, M) 0/1 matrix: segment s moves with channel c if s is listed under c."""
+    mix = np.zeros((len(segments), len(channels)))
+    for j, segs in enumerate(channels.values()):
+        for s in segs:
+            if s not in segments:
+                raise AllocationError(f"channel segment {s!r} is not a surface of the model")
+            mix[segments.index(s), j] = 1.0
+    if np.any(mix.sum(axis=1) > 1):
+        raise AllocationError("a surface segment is assigned to more than one channel")
+    return mix
+
+
+def control_allocation(b_moment: np.ndarray, ganging: np.ndarray,
+                       channels: tuple[str, ...] | None = None,
+                       cond_max: float = 1e8) -> np.ndarray:
+    """G = S (B_mom S)^-1 (M x 3), so that B_mom G = I: u_n is the commanded p, q, r acceleration.
+
+    Refuses a singular allocation (B_mom S not invertible) and a channel set that loses 3-axis
+    moment control when any one channel fails (Assumption 4.2 with one zero in Lambda, eq 151).
+    """
+    m = b_moment.shape[1]
+    names = channels or tuple(f"channel {j}" for j in range(m))
+    bs = b_moment @ ganging
+    cond = np.linalg.cond(bs)
+    if not np.isfinite(cond) or cond > cond_max:
+        raise AllocationError(
+            f"control allocation is singular: B_moment G has condition number {cond:.3g}")
+    scale = np.linalg.norm(b_moment, 2)
+    for j in range(m):
+        rest = np.delete(b_moment, j, axis=1)
+        if np.linalg.matrix_rank(rest, tol=1e-6 * scale) < 3:
+            raise AllocationError(
+                f"losing channel {names[j]!r} leaves fewer than 3 controllable moments")
+    return ganging @ np.linalg.inv(bs)
+
+
+def augment_with_integrators(a_plant: np.ndarray, b_plant: np.ndarray,
+                             rate_index: tuple[int, ...] = (3, 4, 5)):
+    """Design model with integrators of the rate errors: returns A (9x9), B (9xM), B_c (9x3)."""
+    n, m = b_plant.shape
+    k = len(rate_index)
+    c = np.zeros((k, n))
+    c[np.arange(k), list(rate_index)] = 1.0
+    a = np.zeros((n + k, n + k))
+    a[:n, :n] = a_plant
+    a[n:, :n] = -c                                  # d(x_I)/dt = r - C x   (eq 146)
+    b = np.vstack([b_plant, np.zeros((k, m))])
+    b_c = np.vstack([np.zeros((n, k)), np.eye(k)])
+    return a, b, b_c
+
+
+def lqr(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """K = R^-1 B^T X with X the stabilizing solution of the continuous algebraic Riccati eq."""
+    x = scipy.linalg.solve_continuous_are(a, b, q, r)
+    return np.linalg.solve(r, b.T @ x)
+
+
+def lyapunov_p(a_m: np.ndarray, q_m: np.ndarray) -> np.ndarray:
+    """P > 0 with 0 = A_m^T P + P A_m + Q_m (eq 8)."""
+    p = scipy.linalg.solve_continuous_lyapunov(a_m.T, -q_m)
+    return 0.5 * (p + p.T)
+
+
+def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ...],
+                   inputs: tuple[str, ...], trim_plant: np.ndarray, trim_surfaces: np.ndarray,
+                   trim_throttle: float, sensor_fields: tuple[str, ...], condition: dict,
+                   aircraft: str = AIRCRAFT_ID, dt_s: float = FRAME_DT_S,
+                   channels: dict[str, tuple[str, ...]] | None = None,
+                   ganging: dict[str, tuple[float, float, float]] | None = None,
+                   weights: LQRWeights | None = None, q_m: tuple[float, ...] = SEED_Q_M,
+                   dfmrac: DFMRACParams | None = None, mrac: MRACParams | None = None) -> Design:
+    """Build the design from a linearization (A, B with state/input names) at a trim point."""
+    channels = dict(channels or AIRSTAR_CHANNELS)
+    ganging = dict(ganging or AIRSTAR_GANGING)
+    weights = weights or LQRWeights()
+    names = tuple(channels)
+    if set(ganging) != set(names):
+        raise AllocationError("the ganging must list exactly the channels")
+    missing = [s for s in PLANT_STATES if s not in states]
+    if missing:
+        raise DesignMismatchError(f"linear model lacks the states {missing}")
+    segments = tuple(i for i in inputs if i != "throttle")
+    si = [states.index(s) for s in PLANT_STATES]
+    seg_cols = [inputs.index(s) for s in segments]
+    mix = mixing_matrix(segments, channels)
+    a_p = np.asarray(a_full, dtype=float)[np.ix_(si, si)]
+    b_p = np.asarray(b_full, dtype=float)[np.ix_(si, seg_cols)] @ mix
+    s_mat = np.array([ganging[c] for c in names], dtype=float)
+    g = control_allocation(b_p[3:6, :], s_mat, names)
+    a, b, b_c = augment_with_integrators(a_p, b_p)
+    bg = b @ g
+    k1 = lqr(a, bg, np.diag(weights.state), np.diag(weights.control))
+    k2 = np.zeros((3, 3))
+    a_m = a - bg @ k1
+    b_m = b_c + bg @ k2
+    if np.max(np.linalg.eigvals(a_m).real) >= 0.0:
+        raise AllocationError("the LQR reference model A_m is not Hurwitz")
+    q_m_arr = np.asarray(q_m, dtype=float)
+    p = lyapunov_p(a_m, np.diag(q_m_arr))
+    trim_surfaces = np.asarray(trim_surfaces, dtype=float)
+    counts = mix.sum(axis=0)
+    trim_channels = (mix.T @ trim_surfaces) / counts
+    design = Design(
+        aircraft=aircraft, condition=dict(condition), dt_s=float(dt_s),
+        sensor_fields=tuple(sensor_fields), channels=names, segments=segments, mixing=mix,
+        trim_surfaces=trim_surfaces, trim_throttle=float(trim_throttle),
+        trim_plant=np.asarray(trim_plant, dtype=float), trim_channels=trim_channels,
+        a_plant=a_p, b_plant=b_p, a=a, b=b, b_cmd=b_c, ganging=s_mat, allocation=g,
+        k1=k1, k2=k2, a_m=a_m, b_m=b_m, q_m=q_m_arr, p=p, lqr=weights,
+        dfmrac=dfmrac or DFMRACParams(), mrac=mrac or MRACParams())
+    return replace(design,
+                   margins=tuple(loop_margins(a, b, g @ k1, names)),
+                   axis_margins=tuple(loop_margins(a, bg, k1, AXES)))
