@@ -11,8 +11,10 @@
 Dimensions (consistent choice, the seed's eqs 154-155 write e^T P B): K_1e is (9 x 3) and K_2e
 (3 x 3) because G K^T x must be an M-vector, so their regressor row is e^T P B G (3,) - the
 gradient of e^T P B Lambda G K~^T x with Lambda = I. B is the channel input matrix (9 x M).
-The basis is beta(x) = [1, tanh(x_i/2) for the 6 plant states] (s = 7); x is the deviation
-from trim in SI units.
+The basis is beta(x) = [1, tanh(x_i/2) for the 6 plant states] (s = 7).
+Units: the adaptive element works in the seed's GTM units (`Design.adaptive_frame`): x_bar with
+u v w in ft/s, e_bar likewise, B_bar and G_bar per degree of channel, P from eq 8 in those
+units; u_ad is computed in degrees and converted to radians at the output.
 """
 
 from __future__ import annotations
@@ -48,16 +50,22 @@ class DFMRACLaw(BaselineLaw):
         n = design.a.shape[0]
         self.basis = airstar_basis(n)
         s = self.basis.size
-        self._g = design.allocation
-        self._gt = design.allocation.T.copy()
-        self._pb = design.p @ design.b                   # (n, M)
-        self._pbg = self._pb @ design.allocation         # (n, 3)
+        self._dx, b_bar, self._g = design.adaptive_frame()
+        self._to_rad = 1.0 / design.adaptive_channel_scale
+        self._gt = self._g.T.copy()
+        self._pb = design.p @ b_bar                      # P B_bar (n, M)
+        self.x_bar, self.e_bar = np.zeros(n), np.zeros(n)
         gamma = np.asarray(p.gamma_kappa2 or design.gamma_kappa2(), dtype=float)
         self.weights = DerivativeFreeWeights(s, m, p.omega1, gamma, p.tau_s, dt, p.kappa_m)
         self.k1e = DerivativeFreeGain(n, 3, p.xi11, p.kappa12, p.tau1e_s, dt, "Xi_11")
         self.k2e = DerivativeFreeGain(3, 3, p.xi21, p.kappa22, p.tau2e_s, dt, "Xi_21")
         self._bx_k1e = np.zeros((s, 3))
         self._coupling = np.zeros((s, m))
+        # beta_x K_1e G^T kappa_m Gamma = (beta_x K_1e) @ (G^T scaled per channel)
+        self._gt_kg = self._gt * self.weights.coupling_scale()[None, :]
+        self._k1, self._k2 = design.k1, design.k2
+        self._trim_deg = self._trim * design.adaptive_channel_scale
+        self._alr = self.weights.kappa_m > 0.0
         self.u_ad = np.zeros(m)
 
     def reset(self) -> None:
@@ -70,25 +78,32 @@ class DFMRACLaw(BaselineLaw):
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)
         x = self.servo.measure(y)
-        e = self.servo.e
-        e_pb = e @ self._pb                               # e^T P B      (M,)
-        e_pbg = e_pb @ self._g                            # e^T P B G    (3,)
-        beta = self.basis.evaluate(x)
-        k1e = self.k1e.update(x, e_pbg)                   # eq 154
+        xb, eb = self.x_bar, self.e_bar
+        np.multiply(self._dx, x, out=xb)                  # seed units
+        np.multiply(self._dx, self.servo.e, out=eb)
+        e_pb = eb.dot(self._pb)                              # e^T P B      (M,)
+        e_pbg = e_pb.dot(self._g)                            # e^T P B G    (3,)
+        beta = self.basis.evaluate(xb)
+        k1e = self.k1e.update(xb, e_pbg)                  # eq 154
         k2e = self.k2e.update(cmd, e_pbg)                 # eq 155
-        if self.weights.kappa_m:
+        if self._alr:
             d = self.basis.derivative()
             self.basis.jacobian_times(k1e, self._bx_k1e)  # beta_x K_1e
-            np.matmul(self._bx_k1e, self._gt, out=self._coupling)
+            np.dot(self._bx_k1e, self._gt_kg, out=self._coupling)
             w = self.weights.update(beta, e_pb, d * d, self._coupling)   # eq 153, exact
         else:
             w = self.weights.update(beta, e_pb)                          # eq 76 with eq 78
-        u_ad = self.u_ad
-        np.matmul(beta, w, out=u_ad)                      # W^T beta
-        u_ad += self._g @ (x @ k1e + cmd @ k2e)           # + G (K_1e^T x + K_2e^T r)   (152)
-        out = self.nominal(x, cmd)                        # G u_n
-        out -= u_ad                                       # G u_n - u_ad               (151)
-        out += self._trim
+        # channels = trim + G u_n - u_ad, u_ad = W^T beta + G (K_1e^T x + K_2e^T r) (151, 152),
+        # evaluated in degrees as  trim + G_bar [u_n - K_1e^T x - K_2e^T r] - W^T beta
+        v = self._k2.dot(cmd)
+        v -= self._k1.dot(x)
+        v -= xb.dot(k1e)
+        v -= cmd.dot(k2e)
+        np.dot(beta, w, out=self.u_ad)                    # W^T beta (deg)
+        out = self._g.dot(v)
+        out -= self.u_ad
+        out += self._trim_deg
+        out *= self._to_rad
         self.servo.advance(cmd)
         return out
 
@@ -103,7 +118,10 @@ class MRACLaw(BaselineLaw):
         self.params = params or design.mrac
         p = self.params
         self.basis = airstar_basis(design.a.shape[0])
-        self._pb = design.p @ design.b
+        self._dx, b_bar, _ = design.adaptive_frame()
+        self._to_rad = 1.0 / design.adaptive_channel_scale
+        self._pb = design.p @ b_bar
+        self.x_bar, self.e_bar = np.zeros(design.a.shape[0]), np.zeros(design.a.shape[0])
         self.weights = GradientWeights(self.basis.size, len(design.channels), p.gamma,
                                        design.dt_s, p.sigma, p.e_sigma, p.k_grad)
         self.u_ad = np.zeros(len(design.channels))
@@ -116,11 +134,15 @@ class MRACLaw(BaselineLaw):
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)
         x = self.servo.measure(y)
-        e = self.servo.e
-        beta = self.basis.evaluate(x)
+        xb, eb = self.x_bar, self.e_bar
+        np.multiply(self._dx, x, out=xb)                  # seed units
+        np.multiply(self._dx, self.servo.e, out=eb)
+        beta = self.basis.evaluate(xb)
         d = self.basis.derivative()
-        w = self.weights.update(beta, e @ self._pb, float(np.sqrt(e @ e)), d * d)  # eqs 7, 10, 33
-        np.matmul(beta, w, out=self.u_ad)
+        e_norm = float(np.sqrt(eb.dot(eb)))
+        w = self.weights.update(beta, eb.dot(self._pb), e_norm, d * d)   # eqs 7, 10, 33
+        np.dot(beta, w, out=self.u_ad)
+        self.u_ad *= self._to_rad
         out = self.nominal(x, cmd)
         out -= self.u_ad
         out += self._trim

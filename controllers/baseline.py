@@ -54,7 +54,7 @@ class RateServo:
 
     def advance(self, cmd: np.ndarray) -> None:
         """Propagate the integrators and the reference model to the next frame."""
-        self.x_m[...] = self._phi @ self.x_m + self._gam @ cmd     # eq 4, exact ZOH
+        self.x_m[...] = self._phi.dot(self.x_m) + self._gam.dot(cmd)  # eq 4, exact ZOH
         self.x[6:] += self.dt * (cmd - self.x[3:6])                 # eq 146: x_I' = r - y
 
 
@@ -75,7 +75,7 @@ class BaselineLaw:
 
     def nominal(self, x: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         """G u_n (M,) rad for state x and command cmd (a new array)."""
-        return self._gk2 @ cmd - self._gk1 @ x
+        return self._gk2.dot(cmd) - self._gk1.dot(x)
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)

@@ -40,6 +40,8 @@ class SeparableBasis:
         self.offset = 1 if bias else 0
         self.size = self.offset + len(idx)
         self._idx = np.array(idx, dtype=np.intp)
+        contiguous = len(idx) > 0 and idx == tuple(range(idx[0], idx[0] + len(idx)))
+        self._sel = slice(idx[0], idx[0] + len(idx)) if contiguous else self._idx
         self._beta = np.zeros(self.size)
         self._deriv = np.zeros(self.size)
         if bias:
@@ -47,7 +49,7 @@ class SeparableBasis:
 
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """beta(x), shape (s,): an internal buffer, copy it to keep it past the next call."""
-        z = x[self._idx]
+        z = x[self._sel]
         if self.kind == "sigmoid":
             np.tanh(0.5 * z, out=self._beta[self.offset:])
         else:
@@ -57,16 +59,20 @@ class SeparableBasis:
     def derivative(self) -> np.ndarray:
         """d beta_i / d x[index_i] at the last evaluated x, shape (s,) (0 for the bias element)."""
         f = self._beta[self.offset:]
+        d = self._deriv[self.offset:]
         if self.kind == "sigmoid":
-            self._deriv[self.offset:] = 0.5 * (1.0 - f * f)
+            np.multiply(f, f, out=d)
+            d *= -0.5
+            d += 0.5
         else:
-            self._deriv[self.offset:] = 1.0
+            d.fill(1.0)
         return self._deriv
 
     def jacobian_times(self, mat: np.ndarray, out: np.ndarray) -> np.ndarray:
         """beta_x @ mat at the last evaluated x, into `out` (s, k); mat is (n, k)."""
-        out[: self.offset] = 0.0
-        np.multiply(self._deriv[self.offset:, None], mat[self._idx], out=out[self.offset:])
+        if self.offset:
+            out[: self.offset] = 0.0
+        np.multiply(self._deriv[self.offset:, None], mat[self._sel], out=out[self.offset:])
         return out
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:

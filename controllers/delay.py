@@ -41,7 +41,14 @@ class DelayLine:
         """The value pushed D frames ago; a view that the next `push` overwrites."""
         return self._buf[self._k]
 
-    def push(self, value: np.ndarray) -> None:
-        """Store this frame's value and advance one frame."""
-        self._buf[self._k] = value
-        self._k = (self._k + 1) % self.frames
+    def push(self, value: np.ndarray, scale: float | np.ndarray | None = None) -> None:
+        """Store this frame's value (times `scale`: a float, or a matrix applied from the left)
+        and advance one frame."""
+        slot = self._buf[self._k]
+        if scale is None:
+            slot[...] = value
+        elif isinstance(scale, float):
+            np.multiply(value, scale, out=slot)
+        else:
+            np.dot(scale, value, out=slot)
+        self._k = self._k + 1 if self._k + 1 < self.frames else 0

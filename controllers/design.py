@@ -9,6 +9,13 @@ surface segments through the mixing matrix; the nominal law acts through the all
 G (M x 3) on the effective control u_n (angular acceleration, rad/s^2) of the three axes:
     dx/dt = A x + B [G u_n - u_ad] + B_c r,   u_n = -K1 x + K2 r,   r = [p_cmd q_cmd r_cmd]
     A_m = A - B G K1,  B_m = B_c + B G K2  (Assumption 2.2, eqs 147-149),  eq 8 gives P.
+
+Units of the adaptive element (a consistent choice; the seed does not state them): the seed's
+gains (Q_m, Gamma_kappa2, kappa_12, ...) belong to NASA's GTM linear model, whose velocities are
+in ft/s, rates in rad/s and surface inputs in degrees. The adaptive laws therefore work in
+x_bar = D_x x (u v w in ft/s, p q r and the integrators in rad/s, rad) with channels in degrees;
+P solves eq 8 for A_m_bar = D_x A_m D_x^-1 with the seed's Q_m. In SI radians the same gains
+give an error-feedback gain B Gamma B^T P near 6e4 rad/s, far beyond a 200 Hz frame.
 """
 
 from __future__ import annotations
@@ -55,6 +62,10 @@ AIRSTAR_GANGING: dict[str, tuple[float, float, float]] = {
 AIRSTAR_GAMMA_KAPPA2 = {"elevator_left": 10.0, "elevator_right": 10.0, "aileron_left": 1.0,
                         "aileron_right": 1.0, "rudder_upper": 10.0, "rudder_lower": 10.0}
 SEED_Q_M = (1e-4, 1e-2, 1e-3, 60.0, 30.0, 15.0, 10.0, 10.0, 10.0)  # Section 4.7, eq 8
+FT_PER_M = 1.0 / 0.3048
+DEG_PER_RAD = 180.0 / np.pi
+# D_x of the adaptive element's coordinates (see module docstring), design-state order.
+SEED_STATE_SCALE = (FT_PER_M, FT_PER_M, FT_PER_M, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -123,7 +134,9 @@ class Design:
     a_m: np.ndarray                       # (9, 9) reference model
     b_m: np.ndarray                       # (9, 3)
     q_m: np.ndarray                       # (9,) diagonal of Q_m
-    p: np.ndarray                         # (9, 9) eq 8
+    adaptive_state_scale: np.ndarray      # (9,) D_x: x_bar = D_x x (seed units)
+    adaptive_channel_scale: float         # channel unit of the adaptive element per rad (deg)
+    p: np.ndarray                         # (9, 9) eq 8 for A_m_bar = D_x A_m D_x^-1, Q_m
     lqr: LQRWeights = field(default_factory=LQRWeights)
     dfmrac: DFMRACParams = field(default_factory=DFMRACParams)
     mrac: MRACParams = field(default_factory=MRACParams)
@@ -139,6 +152,12 @@ class Design:
         if self.dfmrac.gamma_kappa2:
             return np.asarray(self.dfmrac.gamma_kappa2, dtype=float)
         return np.array([AIRSTAR_GAMMA_KAPPA2.get(c, 10.0) for c in self.channels])
+
+    def adaptive_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The adaptive element's coordinates: D_x (n,), B_bar = D_x B / c (n, M) per channel
+        unit (deg), G_bar = c G (M, 3); c = adaptive_channel_scale."""
+        d, c = self.adaptive_state_scale, self.adaptive_channel_scale
+        return d.copy(), d[:, None] * self.b / c, c * self.allocation
 
     def segment_commands(self, channel_cmd: np.ndarray) -> np.ndarray:
         """Total segment deflections (n_seg,) rad for total channel deflections (M,) rad."""
@@ -284,7 +303,9 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
                    channels: dict[str, tuple[str, ...]] | None = None,
                    ganging: dict[str, tuple[float, float, float]] | None = None,
                    weights: LQRWeights | None = None, q_m: tuple[float, ...] = SEED_Q_M,
-                   dfmrac: DFMRACParams | None = None, mrac: MRACParams | None = None) -> Design:
+                   dfmrac: DFMRACParams | None = None, mrac: MRACParams | None = None,
+                   state_scale: tuple[float, ...] = SEED_STATE_SCALE,
+                   channel_scale: float = DEG_PER_RAD) -> Design:
     """Build the design from a linearization (A, B with state/input names) at a trim point."""
     channels = dict(channels or AIRSTAR_CHANNELS)
     ganging = dict(ganging or AIRSTAR_GANGING)
@@ -312,7 +333,8 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
     if np.max(np.linalg.eigvals(a_m).real) >= 0.0:
         raise AllocationError("the LQR reference model A_m is not Hurwitz")
     q_m_arr = np.asarray(q_m, dtype=float)
-    p = lyapunov_p(a_m, np.diag(q_m_arr))
+    d_x = np.asarray(state_scale, dtype=float)
+    p = lyapunov_p(d_x[:, None] * a_m / d_x[None, :], np.diag(q_m_arr))
     trim_surfaces = np.asarray(trim_surfaces, dtype=float)
     counts = mix.sum(axis=0)
     trim_channels = (mix.T @ trim_surfaces) / counts
@@ -322,7 +344,8 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
         trim_surfaces=trim_surfaces, trim_throttle=float(trim_throttle),
         trim_plant=np.asarray(trim_plant, dtype=float), trim_channels=trim_channels,
         a_plant=a_p, b_plant=b_p, a=a, b=b, b_cmd=b_c, ganging=s_mat, allocation=g,
-        k1=k1, k2=k2, a_m=a_m, b_m=b_m, q_m=q_m_arr, p=p, lqr=weights,
+        k1=k1, k2=k2, a_m=a_m, b_m=b_m, q_m=q_m_arr, adaptive_state_scale=d_x,
+        adaptive_channel_scale=float(channel_scale), p=p, lqr=weights,
         dfmrac=dfmrac or DFMRACParams(), mrac=mrac or MRACParams())
     return replace(design,
                    margins=tuple(loop_margins(a, b, g @ k1, names)),

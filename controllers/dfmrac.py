@@ -87,35 +87,40 @@ class DerivativeFreeWeights:
         self._history.reset()
         self.weights.fill(0.0)
 
-    def delayed(self) -> np.ndarray:
-        """W(t - tau) for the coming update (view; valid until `update`)."""
+    def memory_term(self) -> np.ndarray:
+        """Omega_1 W(t - tau) for the coming update (view; valid until `update`). The ring
+        buffer stores Omega_1 W rather than W, which saves a product per frame."""
         return self._history.delayed()
 
-    def update(self, beta: np.ndarray, e_pb: np.ndarray, damping: float | np.ndarray = 0.0,
-               coupling: np.ndarray | None = None) -> np.ndarray:
-        """Advance one frame and return W(t) (s, m) (internal array; copy to keep)."""
+    def update(self, beta: np.ndarray, e_pb: np.ndarray, damping: np.ndarray | None = None,
+               coupling_gamma: np.ndarray | None = None) -> np.ndarray:
+        """Advance one frame and return W(t) (s, m) (internal array; copy to keep).
+
+        damping: the diagonal of S(t) (s,) (or a dense (s, s) S(t)); None for no modification.
+        coupling_gamma: kappa_m C(t) Gamma (s, m), already scaled (see `coupling_scale`).
+        """
         rhs = self._rhs
-        w_del = self._history.delayed()
-        np.multiply.outer(beta, e_pb, out=rhs)                 # beta e^T P B
-        if coupling is not None and self.kappa_m:
-            rhs -= self.kappa_m * coupling                     # - kappa_m beta_x K1e G^T
-        rhs *= self.gain                                       # (...) Gamma (diagonal)
-        if isinstance(self.omega1, float):
-            rhs += self.omega1 * w_del                         # Omega_1 W(t - tau)
-        else:
-            rhs += self.omega1 @ w_del
-        damp = np.asarray(damping, dtype=float)
-        if self.kappa_m == 0.0 or not np.any(damp):
-            self.weights[...] = rhs
-        elif damp.ndim <= 1:                                   # S(t) diagonal: exact, elementwise
-            denom = 1.0 + np.multiply.outer(np.broadcast_to(damp, (self.size,)), self._km_gain)
-            np.divide(rhs, denom, out=self.weights)
+        np.multiply(beta[:, None], e_pb * self.gain, out=rhs)    # beta e^T P B Gamma
+        if coupling_gamma is not None:
+            rhs -= coupling_gamma                              # - kappa_m C Gamma
+        rhs += self._history.delayed()                         # Omega_1 W(t - tau)
+        w = self.weights
+        if damping is None or self.kappa_m == 0.0:
+            w[...] = rhs
+        elif damping.ndim == 1:                                # S(t) diagonal: exact, elementwise
+            denom = damping[:, None] * self._km_gain
+            denom += 1.0
+            np.divide(rhs, denom, out=w)
         else:                                                  # dense S(t): (I + kappa_m g_j S) w_j
             eye = np.eye(self.size)
             for j in range(self.channels):
-                self.weights[:, j] = np.linalg.solve(eye + self._km_gain[j] * damp, rhs[:, j])
-        self._history.push(self.weights)
-        return self.weights
+                w[:, j] = np.linalg.solve(eye + self._km_gain[j] * damping, rhs[:, j])
+        self._history.push(w, self.omega1)
+        return w
+
+    def coupling_scale(self) -> np.ndarray:
+        """kappa_m Gamma (m,): multiply C(t) column-wise by this to get `coupling_gamma`."""
+        return self._km_gain.copy()
 
 
 class DerivativeFreeGain:
@@ -142,11 +147,7 @@ class DerivativeFreeGain:
     def update(self, z: np.ndarray, e_pbg: np.ndarray) -> np.ndarray:
         """Advance one frame and return K(t) (rows, cols) (internal array)."""
         k = self.gains
-        np.multiply.outer(z, e_pbg, out=k)
-        k *= self.kappa
-        if isinstance(self.xi, float):
-            k += self.xi * self._history.delayed()
-        else:
-            k += self.xi @ self._history.delayed()
-        self._history.push(k)
+        np.multiply(z[:, None], self.kappa * e_pbg, out=k)
+        k += self._history.delayed()                           # Xi K(t - tau_e), stored scaled
+        self._history.push(k, self.xi)
         return k

@@ -45,8 +45,7 @@ class GradientWeights:
                gram: float | np.ndarray = 0.0) -> np.ndarray:
         """One frame: returns W_k (internal array; copy to keep). gram = beta_x beta_x^T."""
         w = self.weights
-        np.multiply.outer(beta, e_pb, out=self._step)
-        self._step *= self._dt_gamma
+        np.multiply(beta[:, None], e_pb * self._dt_gamma, out=self._step)
         w += self._step                                           # eq 7 data term (Euler)
         damp = self.sigma + self.e_sigma * float(e_norm)          # eq 36 / eq 10
         g = np.asarray(gram, dtype=float)
@@ -57,5 +56,7 @@ class GradientWeights:
                 w[:, j] = np.linalg.solve(a, w[:, j])
         elif damp or (self.k_grad and np.any(g)):                 # diagonal: exact elementwise
             d = damp + self.k_grad * np.broadcast_to(g, (self.size,))
-            w /= 1.0 + np.multiply.outer(d, self._dt_gamma)
+            den = d[:, None] * self._dt_gamma
+            den += 1.0
+            w /= den
         return w

@@ -74,14 +74,17 @@ def test_implicit_solution_satisfies_the_modified_law_dense_and_diagonal():
     diag = DerivativeFreeWeights(s, m, 0.4, gam, 0.01, 0.005, kappa_m=5.0)
     dense = DerivativeFreeWeights(s, m, 0.4, gam, 0.01, 0.005, kappa_m=5.0)
     worst = 0.0
+    w_prev: list[np.ndarray] = []
     for _ in range(50):
         beta, epb = rng.normal(size=s), rng.normal(size=m)
         d = rng.uniform(0.0, 0.3, size=s)
         coupling = rng.normal(size=(s, m))
-        w_del = diag.delayed().copy()
-        w = diag.update(beta, epb, d, coupling).copy()
-        w2 = dense.update(beta, epb, np.diag(d), coupling)
+        w_del = w_prev[-1] if len(w_prev) >= 2 else np.zeros((s, m))  # tau = 2 frames
+        w = diag.update(beta, epb, d, coupling * diag.coupling_scale()).copy()
+        w2 = dense.update(beta, epb, np.diag(d), coupling * dense.coupling_scale())
         resid = w - (0.4 * w_del + (np.outer(beta, epb) - 5.0 * (np.diag(d) @ w + coupling)) * gam)
+        w_prev.insert(0, w)
+        del w_prev[2:]
         worst = max(worst, np.max(np.abs(resid)), np.max(np.abs(w - w2)))
     assert worst < 1e-9, worst
 
