@@ -27,8 +27,13 @@ def doublet(t: np.ndarray, start: float, width: float, amp: float) -> np.ndarray
 
 
 def run(design: Design, law, cmd: np.ndarray, a_fault: np.ndarray | None = None,
-        t_fault: float = np.inf) -> dict:
-    """Fly cmd (n, 3) rad/s; returns t, x (n, 6), x_ref (n, 9) reference state, channels (n, M)."""
+        t_fault: float = np.inf, fault_on: np.ndarray | None = None,
+        delay_frames: np.ndarray | None = None) -> dict:
+    """Fly cmd (n, 3) rad/s; returns t, x (n, 6), x_ref (n, 9) reference state, channels (n, M).
+
+    The plant matrix is a_fault on frames where fault_on (n,) is True (default: t >= t_fault).
+    delay_frames (M,) delays each channel's command by that many frames (latency emulation).
+    """
     dt = design.dt_s
     n = cmd.shape[0]
     t = np.arange(n) * dt
@@ -41,14 +46,21 @@ def run(design: Design, law, cmd: np.ndarray, a_fault: np.ndarray | None = None,
     xr = np.zeros(design.a_m.shape[0])
     xs, xrs = np.zeros((n, 6)), np.zeros((n, xr.size))
     chans = np.zeros((n, len(design.channels)))
+    on = (t >= t_fault) if fault_on is None else np.asarray(fault_on, dtype=bool)
+    m = len(design.channels)
+    lag = np.zeros(m, dtype=int) if delay_frames is None else np.asarray(delay_frames, dtype=int)
+    fifo = np.tile(design.trim_channels, (int(lag.max()) + 1, 1))
     law.reset()
     for k in range(n):
         y[0] = t[k]
         y[idx] = x + design.trim_plant
         ch = law.update(t[k], y, cmd[k])
         xs[k], xrs[k], chans[k] = x, xr, ch
-        phi, gam = (phi1, gam1) if t[k] >= t_fault else (phi0, gam0)
-        x = phi @ x + gam @ (ch - design.trim_channels)
+        phi, gam = (phi1, gam1) if on[k] else (phi0, gam0)
+        fifo = np.roll(fifo, 1, axis=0)
+        fifo[0] = ch
+        applied = fifo[lag, np.arange(m)]
+        x = phi @ x + gam @ (applied - design.trim_channels)
         xr = phim @ xr + gamm @ cmd[k]
     return {"t": t, "x": xs, "x_ref": xrs, "channels": chans}
 
