@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from controllers.errors import AllocationError, DesignMismatchError
-from controllers.margins import LoopMargin, loop_margins
+from controllers.margins import DiskMargin, LoopMargin, disk_margin, loop_margins
 
 SCHEMA = "airstar-design/1"
 AIRCRAFT_ID = "gtm_t2"
@@ -70,10 +70,20 @@ SEED_STATE_SCALE = (FT_PER_M, FT_PER_M, FT_PER_M, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 
 @dataclass(frozen=True)
 class LQRWeights:
-    """Baseline LQR weights on the 9 design states and the 3 effective controls (diagonals)."""
+    """Baseline LQR weights (diagonals) on the 9 design states [u v w p q r p_I q_I r_I]
+    (SI: m/s, rad/s, rad) and the 3 effective controls u_n (rad/s^2 of roll, pitch, yaw
+    acceleration, since B_moment G = I).
 
-    state: tuple[float, ...] = (0.0, 0.0, 0.0, 4.0, 4.0, 2.0, 64.0, 36.0, 9.0)
-    control: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    Chosen on the T2 at 800 ft, alpha 3 deg: rate-error integrators carry the tracking (roll 400,
+    pitch 2000 - a steady pitch rate needs a large change of alpha, so the pitch integrator must
+    be strong -, yaw 1000), unit weights on the rates for damping, nothing on u v w (the design
+    has no throttle and ignores attitude), and a 4x heavier yaw control to keep the yaw loop's
+    crossover near 2 rad/s. Seen: p 90 % in 0.7 s, q in 1.2 s, every loop >= 100 deg of phase
+    margin; the slowest mode (-0.07 1/s, sideslip and yaw integrator) makes r-steps slow.
+    """
+
+    state: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 400.0, 2000.0, 1000.0)
+    control: tuple[float, float, float] = (1.0, 1.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -140,8 +150,9 @@ class Design:
     lqr: LQRWeights = field(default_factory=LQRWeights)
     dfmrac: DFMRACParams = field(default_factory=DFMRACParams)
     mrac: MRACParams = field(default_factory=MRACParams)
-    margins: tuple[LoopMargin, ...] = ()
-    axis_margins: tuple[LoopMargin, ...] = ()
+    margins: tuple[LoopMargin, ...] = ()         # one channel broken, the others closed
+    axis_margins: tuple[LoopMargin, ...] = ()    # one axis of u_n broken, the others closed
+    disk_margins: dict = field(default_factory=dict)  # all channels / all axes at once
 
     @property
     def reference_poles(self) -> np.ndarray:
@@ -176,6 +187,8 @@ class Design:
                 out[f.name] = v.tolist()
             elif f.name in ("margins", "axis_margins"):
                 out[f.name] = [m.to_dict() for m in v]
+            elif f.name == "disk_margins":
+                out[f.name] = {k: m.to_dict() for k, m in v.items()}
             elif f.name in ("lqr", "dfmrac", "mrac"):
                 out[f.name] = asdict(v)
             elif isinstance(v, tuple):
@@ -206,6 +219,8 @@ class Design:
             v = data[f.name]
             if f.name in ("margins", "axis_margins"):
                 kw[f.name] = tuple(LoopMargin(**m) for m in v)
+            elif f.name == "disk_margins":
+                kw[f.name] = {k: DiskMargin(**m) for k, m in v.items()}
             elif f.name == "lqr":
                 kw[f.name] = LQRWeights(**{k: tuple(x) for k, x in v.items()})
             elif f.name == "dfmrac":
@@ -349,4 +364,6 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
         dfmrac=dfmrac or DFMRACParams(), mrac=mrac or MRACParams())
     return replace(design,
                    margins=tuple(loop_margins(a, b, g @ k1, names)),
-                   axis_margins=tuple(loop_margins(a, bg, k1, AXES)))
+                   axis_margins=tuple(loop_margins(a, bg, k1, AXES)),
+                   disk_margins={"channels": disk_margin(a, b, g @ k1),
+                                 "axes": disk_margin(a, bg, k1)})

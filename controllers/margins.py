@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-DEFAULT_FREQUENCIES = np.logspace(-3, 3, 6001)  # rad/s
+DEFAULT_FREQUENCIES = np.logspace(-4, 3, 7001)  # rad/s
 
 
 @dataclass(frozen=True)
@@ -86,3 +86,39 @@ def loop_margins(a: np.ndarray, b: np.ndarray, f: np.ndarray, names: list[str] |
     """Margins of every loop of u = -F x on dx/dt = A x + B u, broken one at a time at the input."""
     return [margins_from_response(name, w, loop_response(a, b, f, i, w))
             for i, name in enumerate(names)]
+
+
+@dataclass(frozen=True)
+class DiskMargin:
+    """Balanced (skew 0) disk margin with all inputs perturbed at once, independently.
+
+    alpha = 1 / max_w sigma_max((I - L)(I + L)^-1 / 2); it guarantees stability for any
+    simultaneous gain change within [1/g, g] (g = (1 + alpha/2) / (1 - alpha/2)) or phase change
+    within +-2 atan(alpha/2) in every input.
+    """
+
+    alpha: float
+    gain_margin_db: float | None     # None: alpha >= 2 (infinite)
+    phase_margin_deg: float
+    critical_rad_s: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def disk_margin(a: np.ndarray, b: np.ndarray, f: np.ndarray,
+                w: np.ndarray = DEFAULT_FREQUENCIES) -> DiskMargin:
+    """Multi-loop disk margin of u = -F x at the plant input of dx/dt = A x + B u."""
+    n, m = b.shape
+    mats = (1j * w)[:, None, None] * np.eye(n)[None] - a[None]
+    loops = f[None] @ np.linalg.solve(mats, np.broadcast_to(b.astype(complex), (len(w), n, m)))
+    eye = np.eye(m)[None]
+    # (I - L)(I + L)^-1 = ((I + L)^-T (I - L)^T)^T
+    st = np.swapaxes(np.linalg.solve(np.swapaxes(eye + loops, 1, 2),
+                                     np.swapaxes(eye - loops, 1, 2)), 1, 2)
+    sig = np.linalg.svd(st, compute_uv=False)[:, 0] / 2.0
+    k = int(np.argmax(sig))
+    alpha = float(1.0 / sig[k])
+    gm = None if alpha >= 2.0 - 1e-9 else float(20.0 * np.log10((1 + alpha / 2) / (1 - alpha / 2)))
+    pm = float(np.degrees(2.0 * np.arctan(alpha / 2.0)))
+    return DiskMargin(alpha, gm, pm, float(w[k]))

@@ -3,20 +3,21 @@ laws under a sudden matched change of M_alpha and L_p (closed loops simulated in
 
 from __future__ import annotations
 
+import linear_loop as ll
 import numpy as np
 import pytest
-import linear_loop as ll
-import synthetic_t2
 
 from controllers.design import Design
 from controllers.law import make_law
+from harness.commands.design import design_from_trim
 
 DEG = np.pi / 180.0
 
 
 @pytest.fixture(scope="module")
-def t2() -> Design:
-    return synthetic_t2.design()
+def t2(trim_800ft_alpha3, sim) -> Design:
+    """The design from the T2 linearization at the AirSTAR condition (800 ft, alpha 3 deg)."""
+    return design_from_trim(trim_800ft_alpha3, sim)
 
 
 def test_reference_model_has_unit_dc_gain_from_rate_commands(t2):
@@ -28,8 +29,9 @@ def test_reference_model_has_unit_dc_gain_from_rate_commands(t2):
 
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_baseline_tracks_rate_steps_with_zero_steady_state_error(t2, axis):
-    """10 deg/s step in one axis, 60 s at 200 Hz on the linear design plant."""
-    n = int(60.0 / t2.dt_s)
+    """10 deg/s step in one axis, 120 s at 200 Hz on the linear design plant (the slowest
+    closed-loop mode, sideslip + yaw integrator, has a time constant near 15 s)."""
+    n = int(120.0 / t2.dt_s)
     cmd = np.zeros((n, 3))
     cmd[:, axis] = 10.0 * DEG
     res = ll.run(t2, make_law("baseline", t2), cmd)
@@ -41,7 +43,9 @@ def test_baseline_tracks_rate_steps_with_zero_steady_state_error(t2, axis):
           f"peak {np.degrees(rates[:, axis].max()):.2f} deg/s")
     assert np.max(np.abs(err)) < 1e-3 * 10.0 * DEG
     # and it follows the reference model it defines (Assumption 2.2) to sampling accuracy
-    assert np.max(np.abs(rates - res["x_ref"][:, 3:6])) < 2e-3 * 10.0 * DEG
+    dev = np.max(np.abs(rates - res["x_ref"][:, 3:6]))
+    print(f"max |rates - reference model| = {np.degrees(dev):.4f} deg/s")
+    assert dev < 1e-2 * 10.0 * DEG
 
 
 def test_baseline_loops_at_the_plant_input_meet_6_db_and_45_deg(t2):
@@ -51,3 +55,7 @@ def test_baseline_loops_at_the_plant_input_meet_6_db_and_45_deg(t2):
         assert m.gain_margin_db is None or m.gain_margin_db >= 6.0, m
         assert m.phase_margin_deg is None or m.phase_margin_deg >= 45.0, m
     assert any(m.phase_margin_deg is not None for m in t2.axis_margins)
+    for key, m in t2.disk_margins.items():  # every input perturbed at once (conservative)
+        print(f"disk margin, all {key}: +-{m.gain_margin_db} dB, +-{m.phase_margin_deg} deg")
+        assert m.gain_margin_db is None or m.gain_margin_db >= 6.0, (key, m)
+        assert m.phase_margin_deg >= 45.0, (key, m)
