@@ -148,3 +148,4 @@ class MRACLaw(BaselineLaw):
         out += self._trim
         self.servo.advance(cmd)
         return out
+

@@ -3,8 +3,10 @@
 Loop i: all other inputs stay closed (u_j = -F_j x), input i is cut, and the loop transfer is
 L_i(s) = F_i (sI - A_i)^-1 b_i with A_i = A - sum_{j != i} b_j F_j (negative feedback).
 Gain margin: -20 log10|L| at each crossing of the negative real axis (> 0: gain may rise by that
-much, < 0: it may fall); phase margin: 180 deg + arg L at each |L| = 1 crossing; delay margin:
-PM (rad) / omega_c. The smallest of each is reported; None means "no crossing" (infinite).
+much, < 0: it may fall); phase margin: 180 deg - |arg L| (arg in (-180, 180]) at each |L| = 1
+crossing, i.e. the phase change of either sign that reaches -1; delay margin: the extra phase
+lag (180 deg + arg L) / omega_c. The smallest of each is reported; None: no crossing (infinite).
+For all inputs at once: the balanced disk margin, and the common input delay margin.
 """
 
 from __future__ import annotations
@@ -32,33 +34,52 @@ class LoopMargin:
         return asdict(self)
 
 
+def plant_response(a: np.ndarray, b: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES
+                   ) -> np.ndarray:
+    """(j w I - A)^-1 B, shape (len(w), n, m)."""
+    n, m = b.shape
+    mats = (1j * w)[:, None, None] * np.eye(n)[None] - a[None]
+    return np.linalg.solve(mats, np.broadcast_to(b.astype(complex), (len(w), n, m)))
+
+
+def broken_loop(loops: np.ndarray, i: int) -> np.ndarray:
+    """Scalar loop at input i with the other inputs closed, from the M x M loop gain L(jw):
+    l_i = L_ii - L_io (I + L_oo)^-1 L_oi."""
+    o = [j for j in range(loops.shape[1]) if j != i]
+    if not o:
+        return loops[:, 0, 0]
+    l_oo = loops[:, o][:, :, o]
+    l_io = loops[:, i, o][:, None, :]
+    l_oi = loops[:, o, i][:, :, None]
+    eye = np.eye(len(o))[None]
+    return loops[:, i, i] - (l_io @ np.linalg.solve(eye + l_oo, l_oi))[:, 0, 0]
+
+
 def loop_response(a: np.ndarray, b: np.ndarray, f: np.ndarray, i: int,
                   w: np.ndarray = DEFAULT_FREQUENCIES) -> np.ndarray:
-    """L_i(j w) of loop i broken at input i (complex, shape (len(w),))."""
+    """L_i(j w) of loop i of u = -F x broken at input i (complex, shape (len(w),))."""
     others = [j for j in range(b.shape[1]) if j != i]
     a_i = a - b[:, others] @ f[others, :]
-    n = a.shape[0]
-    mats = (1j * w)[:, None, None] * np.eye(n)[None] - a_i[None]
-    rhs = np.broadcast_to(b[:, i].astype(complex), (len(w), n))[..., None]
-    sol = np.linalg.solve(mats, rhs)[..., 0]
-    return sol @ f[i, :]
+    return plant_response(a_i, b[:, i:i + 1], w)[:, :, 0] @ f[i, :]
 
 
 def _crossings(values: np.ndarray) -> np.ndarray:
-    return np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]
+    """Indices k where values changes side of zero between k and k + 1 (0 counts as <= 0)."""
+    return np.nonzero((values[:-1] > 0.0) != (values[1:] > 0.0))[0]
 
 
 def margins_from_response(name: str, w: np.ndarray, loop: np.ndarray) -> LoopMargin:
     """Margins of a sampled loop frequency response (crossings refined by linear interpolation)."""
     mag_db = 20.0 * np.log10(np.maximum(np.abs(loop), 1e-300))
     logw = np.log(w)
-    pms, wcs = [], []
+    pms, lags, wcs = [], [], []
     for k in _crossings(mag_db):
         s = mag_db[k] / (mag_db[k] - mag_db[k + 1])
         wc = float(np.exp(logw[k] + s * (logw[k + 1] - logw[k])))
         lc = loop[k] + s * (loop[k + 1] - loop[k])
-        pm = float(np.degrees(np.angle(-lc)))  # 180 + arg L, wrapped to (-180, 180]
-        pms.append(pm)
+        phase = float(np.degrees(np.angle(lc)))  # (-180, 180]
+        pms.append(180.0 - abs(phase))
+        lags.append(180.0 + phase)
         wcs.append(wc)
     ups, downs = [], []
     im = loop.imag
@@ -74,7 +95,7 @@ def margins_from_response(name: str, w: np.ndarray, loop: np.ndarray) -> LoopMar
     if pms:
         worst = int(np.argmin(pms))
         pm, wc = pms[worst], wcs[worst]
-        dms = [np.radians(p) / c for p, c in zip(pms, wcs, strict=True)]
+        dms = [np.radians(lag) / c for lag, c in zip(lags, wcs, strict=True)]
         dm = float(min(dms))
     else:
         pm = wc = dm = None
@@ -86,6 +107,12 @@ def loop_margins(a: np.ndarray, b: np.ndarray, f: np.ndarray, names: list[str] |
     """Margins of every loop of u = -F x on dx/dt = A x + B u, broken one at a time at the input."""
     return [margins_from_response(name, w, loop_response(a, b, f, i, w))
             for i, name in enumerate(names)]
+
+
+def margins_from_loop_gain(loops: np.ndarray, names: list[str] | tuple[str, ...],
+                           w: np.ndarray = DEFAULT_FREQUENCIES) -> list[LoopMargin]:
+    """Single-loop margins (one input broken, the others closed) of a sampled M x M L(jw)."""
+    return [margins_from_response(name, w, broken_loop(loops, i)) for i, name in enumerate(names)]
 
 
 @dataclass(frozen=True)
@@ -101,6 +128,7 @@ class DiskMargin:
     gain_margin_db: float | None     # None: alpha >= 2 (infinite)
     phase_margin_deg: float
     critical_rad_s: float
+    common_delay_margin_s: float | None = None  # same delay on every input (characteristic loci)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -109,9 +137,13 @@ class DiskMargin:
 def disk_margin(a: np.ndarray, b: np.ndarray, f: np.ndarray,
                 w: np.ndarray = DEFAULT_FREQUENCIES) -> DiskMargin:
     """Multi-loop disk margin of u = -F x at the plant input of dx/dt = A x + B u."""
-    n, m = b.shape
-    mats = (1j * w)[:, None, None] * np.eye(n)[None] - a[None]
-    loops = f[None] @ np.linalg.solve(mats, np.broadcast_to(b.astype(complex), (len(w), n, m)))
+    return disk_margin_from_loop_gain(f[None] @ plant_response(a, b, w), w)
+
+
+def disk_margin_from_loop_gain(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES
+                               ) -> DiskMargin:
+    """Balanced disk margin of a sampled M x M loop gain L(jw) (negative feedback)."""
+    m = loops.shape[1]
     eye = np.eye(m)[None]
     # (I - L)(I + L)^-1 = ((I + L)^-T (I - L)^T)^T
     st = np.swapaxes(np.linalg.solve(np.swapaxes(eye + loops, 1, 2),
@@ -120,5 +152,24 @@ def disk_margin(a: np.ndarray, b: np.ndarray, f: np.ndarray,
     k = int(np.argmax(sig))
     alpha = float(1.0 / sig[k])
     gm = None if alpha >= 2.0 - 1e-9 else float(20.0 * np.log10((1 + alpha / 2) / (1 - alpha / 2)))
-    pm = float(np.degrees(2.0 * np.arctan(alpha / 2.0)))
-    return DiskMargin(alpha, gm, pm, float(w[k]))
+    pm = float(np.degrees(2.0 * np.arctan(min(alpha, 2.0) / 2.0)))
+    return DiskMargin(alpha, gm, pm, float(w[k]), common_delay_margin(loops, w))
+
+
+def common_delay_margin(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES) -> float | None:
+    """Smallest delay, common to all inputs, that puts an eigenvalue locus of L(jw) e^{-jw tau}
+    through -1 (characteristic loci; s). The k-th largest |lambda_k(jw)| is continuous in w, so
+    its crossings of 1 are found per rank. None: no eigenvalue reaches magnitude 1."""
+    lam = np.linalg.eigvals(loops)                              # (N, M)
+    order = np.argsort(-np.abs(lam), axis=1)
+    lam = np.take_along_axis(lam, order, axis=1)
+    mag = np.log(np.maximum(np.abs(lam), 1e-300))
+    best = None
+    for k in range(lam.shape[1]):
+        for j in _crossings(mag[:, k]):
+            s_ = mag[j, k] / (mag[j, k] - mag[j + 1, k])
+            wc = float(np.exp(np.log(w[j]) + s_ * (np.log(w[j + 1]) - np.log(w[j]))))
+            lc = lam[j, k] + s_ * (lam[j + 1, k] - lam[j, k])
+            tau = (np.pi + float(np.angle(lc))) / wc
+            best = tau if best is None else min(best, tau)
+    return best

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.analysis import adaptive_loop_margins
 from controllers.design import AXES, DESIGN_STATES, Design, design_airstar
 from controllers.errors import ControllerInputError
 from harness.errors import HarnessError
@@ -113,6 +114,8 @@ def summary(design: Design) -> dict:
             "axis_margins": [m.to_dict() for m in design.axis_margins],
             "disk_margins": {k: m.to_dict() for k, m in design.disk_margins.items()},
         },
+        "adaptive": {law: {"disk_margin": adaptive_loop_margins(design, law)["disk"].to_dict()}
+                     for law in ("dfmrac_alr", "mrac")},
     }
 
 
@@ -142,11 +145,18 @@ def _print_text(design: Design, out: Path | None) -> None:
               f"{_fmt(m.delay_margin_s, '8.3f'):>8s}")
     print("  (roll/pitch/yaw rows: loops broken at the effective control u_n)")
     for k, m in design.disk_margins.items():
-        print(f"disk margin, all {k} perturbed at once: +-{_fmt(m.gain_margin_db, '.2f')} dB, "
-              f"+-{m.phase_margin_deg:.1f} deg (alpha {m.alpha:.3f} at {m.critical_rad_s:.3g} "
-              "rad/s)")
+        _print_disk(f"all {k} at once", m)
+    print("baseline + adaptive element, linearized about trim (all channels at once):")
+    for law in ("dfmrac_alr", "mrac"):
+        _print_disk(law, adaptive_loop_margins(design, law)["disk"])
     if out is not None:
         print(f"design written to {out}")
+
+
+def _print_disk(label: str, m) -> None:
+    print(f"  {label:20s} disk margin +-{_fmt(m.gain_margin_db, '.2f')} dB, "
+          f"+-{m.phase_margin_deg:.1f} deg (alpha {m.alpha:.3f} at {m.critical_rad_s:.3g} rad/s),"
+          f" common input delay margin {_fmt(m.common_delay_margin_s, '.3f')} s")
 
 
 def run_design(args: argparse.Namespace) -> int:
