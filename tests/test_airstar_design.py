@@ -3,6 +3,8 @@ laws under a sudden matched change of M_alpha and L_p (closed loops simulated in
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import linear_loop as ll
 import numpy as np
 import pytest
@@ -59,3 +61,81 @@ def test_baseline_loops_at_the_plant_input_meet_6_db_and_45_deg(t2):
         print(f"disk margin, all {key}: +-{m.gain_margin_db} dB, +-{m.phase_margin_deg} deg")
         assert m.gain_margin_db is None or m.gain_margin_db >= 6.0, (key, m)
         assert m.phase_margin_deg >= 45.0, (key, m)
+
+
+def _doublets(t2: Design, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """Roll-rate doublets (10 deg/s) and pitch-rate doublets (5 deg/s), every 12 s."""
+    n = int(round(t_end / t2.dt_s))
+    t = np.arange(n) * t2.dt_s
+    cmd = np.zeros((n, 3))
+    for start in np.arange(1.0, t_end, 12.0):
+        cmd[:, 0] += ll.doublet(t, start, 1.5, 10.0 * DEG)
+        cmd[:, 1] += ll.doublet(t, start + 5.0, 1.0, 5.0 * DEG)
+    return t, cmd
+
+
+def _faulted_plant(t2: Design) -> np.ndarray:
+    """M_alpha reversed to half its magnitude (statically unstable) and L_p at 20 %: the
+    matched parameter changes of the AirSTAR cards, made harsh enough to matter."""
+    a = t2.a_plant.copy()
+    a[4, 2] *= -0.5   # M_w (= M_alpha / V)
+    a[3, 3] *= 0.2    # L_p
+    return a
+
+
+def _rms_pq_deg(t2, law, cmd, a_fault, **kw) -> float:
+    res = ll.run(t2, law, cmd, a_fault, **kw)
+    err = res["x"][:, 3:5] - res["x_ref"][:, 3:5]  # model-following error of p and q
+    sel = res["t"] >= kw.get("t_fault", 0.0)
+    return float(np.degrees(ll.rms(err[sel])))
+
+
+@pytest.mark.parametrize("schedule", ["step", "square_wave"])
+def test_dfmrac_alr_beats_baseline_and_mrac_needs_more_gain_and_less_margin(t2, schedule):
+    """Sudden matched change of M_alpha and L_p on the linear T2: a step at 10 s, or switching
+    on/off every 2.5 s (the time-varying ideal weight of Section 4.6.1)."""
+    from controllers.analysis import adaptive_loop_margins
+
+    t, cmd = _doublets(t2, 24.0)
+    a_f = _faulted_plant(t2)
+    kw = {"t_fault": 10.0} if schedule == "step" else {"fault_on": np.mod(t, 5.0) < 2.5}
+    base = _rms_pq_deg(t2, make_law("baseline", t2), cmd, a_f, **kw)
+    df = _rms_pq_deg(t2, make_law("dfmrac_alr", t2), cmd, a_f, **kw)
+    df_dm = adaptive_loop_margins(t2, "dfmrac_alr")["disk"].common_delay_margin_s
+    mrac = {}
+    for gamma in (10.0, 20.0, 50.0, 100.0):
+        dm = adaptive_loop_margins(t2, "mrac", params=replace(t2.mrac, gamma=gamma))["disk"]
+        mrac[gamma] = (_rms_pq_deg(t2, make_law("mrac", t2, gamma=gamma), cmd, a_f, **kw),
+                       dm.common_delay_margin_s)
+    match = min((g for g, (r, _) in mrac.items() if r <= df), default=None)
+    print(f"{schedule}: RMS p,q error (deg/s) baseline {base:.3f}, DF-MRAC+ALR {df:.3f} "
+          f"(frozen delay margin {df_dm:.3f} s); MRAC "
+          + ", ".join(f"gamma {g:g}: {r:.3f} ({dm:.3f} s)" for g, (r, dm) in mrac.items())
+          + f"; MRAC matches DF-MRAC from gamma {match}")
+    assert df < 0.5 * base                 # seen: step 1.58 vs 10.2, square wave 0.94 vs 2.91
+    assert mrac[10.0][0] > df              # MRAC at its default gain does worse
+    assert match is not None and match >= 20.0
+    assert mrac[match][1] < df_dm          # and the gain that matches costs delay margin
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the divergent case overflows
+def test_frozen_delay_margins_predict_the_loop_with_input_latency(t2):
+    """The linear analysis (controllers.analysis) against the simulated loop with the same
+    delay on every channel: stable below the predicted common delay margin, divergent above."""
+    from controllers.analysis import adaptive_loop_margins
+
+    t, cmd = _doublets(t2, 12.0)
+    for name in ("baseline", "dfmrac_alr"):
+        if name == "baseline":
+            dm = t2.disk_margins["channels"].common_delay_margin_s
+        else:
+            dm = adaptive_loop_margins(t2, name)["disk"].common_delay_margin_s
+        peaks = []
+        for factor in (0.5, 1.5):
+            frames = int(round(factor * dm / t2.dt_s))
+            res = ll.run(t2, make_law(name, t2), cmd,
+                         delay_frames=np.full(len(t2.channels), frames))
+            peaks.append(float(np.max(np.abs(res["x"][:, 3:6]))))
+        print(f"{name}: predicted delay margin {dm:.3f} s; peak |rate| at 0.5x {peaks[0]:.3g}, "
+              f"at 1.5x {peaks[1]:.3g} rad/s")
+        assert peaks[0] < 0.5 and not (peaks[1] < 5.0)

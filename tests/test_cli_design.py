@@ -1,0 +1,71 @@
+"""`harness design`: the design file, the --json summary, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from controllers.design import Design
+from controllers.law import make_law
+from harness.cli import main
+from harness.commands.design import load_design
+from harness.errors import HarnessError
+
+
+@pytest.fixture(scope="module")
+def design_run(tmp_path_factory):
+    """A design file written by `harness design` at the AirSTAR condition."""
+    out = tmp_path_factory.mktemp("design") / "design.json"
+    assert main(["design", "--alt-ft", "800", "--alpha-deg", "3", "--out", str(out)]) == 0
+    return out
+
+
+def test_design_json_summary_and_file(tmp_path, capsys):
+    design_run = tmp_path / "design.json"
+    assert main(["design", "--alt-ft", "800", "--alpha-deg", "3", "--out", str(design_run),
+                 "--json"]) == 0
+    text = capsys.readouterr().out
+    summary = json.loads(text)  # exactly one JSON object
+    assert text.strip().count("\n") == 0
+    poles = summary["reference_model"]["poles"]
+    assert len(poles) == 9 and all(len(p) == 2 and p[0] < 0.0 for p in poles)
+    margins = summary["baseline"]["margins"]
+    assert [m["loop"] for m in margins] == ["elevator_left", "elevator_right", "aileron_left",
+                                            "aileron_right", "rudder_upper", "rudder_lower"]
+    for m in margins:
+        assert set(m) >= {"loop", "gain_margin_db", "phase_margin_deg", "delay_margin_s"}
+    design = load_design(design_run)
+    assert design.condition["alt_ft"] == 800.0 and abs(design.condition["alpha_deg"] - 3.0) < 1e-6
+    assert np.allclose(sorted(np.linalg.eigvals(design.a_m).real), sorted(p[0] for p in poles))
+    # a ground process can build every law from the file alone
+    for name in ("baseline", "dfmrac_alr", "dfmrac", "mrac"):
+        make_law(name, design)
+
+
+def test_text_summary_names_gains_poles_and_margins(capsys):
+    assert main(["design"]) == 0
+    out = capsys.readouterr().out
+    for word in ("gains K1", "reference model poles", "GM dB", "PM deg", "delay s",
+                 "elevator_left", "disk margin", "dfmrac_alr"):
+        assert word in out, word
+
+
+def test_design_for_another_aircraft_is_refused_in_one_line(design_run, tmp_path):
+    data = json.loads(design_run.read_text())
+    data["aircraft"] = "b737"
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps(data))
+    with pytest.raises(HarnessError, match="design is for aircraft 'b737', not 'gtm_t2'") as exc:
+        load_design(other)
+    assert "\n" not in str(exc.value)
+    with pytest.raises(HarnessError, match="cannot read design"):
+        load_design(tmp_path / "missing.json")
+    assert isinstance(Design.from_json(design_run.read_text()), Design)
+
+
+def test_bad_flight_condition_is_one_line_exit_2(capsys):
+    assert main(["design", "--alt-ft", "-100"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("harness: error:") and "\n" not in err
