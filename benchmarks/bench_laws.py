@@ -1,5 +1,6 @@
 """Per-frame cost of each AirSTAR law (200 Hz for 60 s = 12000 frames), as a ratio to the
-50 us budget. Run: PYTHONPATH=$PWD python benchmarks/bench_laws.py [design.json]"""
+50 us budget, on the T2 design at 800 ft / alpha 3 deg (or a design file).
+Run: PYTHONPATH=$PWD python benchmarks/bench_laws.py [design.json]"""
 
 from __future__ import annotations
 
@@ -18,10 +19,9 @@ BUDGET_S = 50e-6
 def load_design(argv: list[str]) -> Design:
     if len(argv) > 1:
         return Design.from_json(Path(argv[1]).read_text())
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-    import synthetic_t2
+    from harness.commands.design import t2_design
 
-    return synthetic_t2.design()
+    return t2_design()
 
 
 def main(argv: list[str]) -> int:

@@ -7,16 +7,18 @@ import json
 
 import numpy as np
 import pytest
-import synthetic_t2
 
-from controllers.design import PLANT_STATES, Design
+from controllers.design import AIRSTAR_CHANNELS, PLANT_STATES, Design
 from controllers.errors import AllocationError, ControllerInputError, DesignMismatchError
 from controllers.law import LAW_NAMES, ControlLaw, make_law
+from harness.commands.design import design_from_trim
+from harness.errors import HarnessError
 
 
 @pytest.fixture(scope="module")
-def design() -> Design:
-    return synthetic_t2.design()
+def design(trim_800ft_alpha3, sim) -> Design:
+    """The AirSTAR design from the T2 linearization at 800 ft, alpha 3 deg."""
+    return design_from_trim(trim_800ft_alpha3, sim)
 
 
 def _inputs(design: Design, frames: int = 600, seed: int = 1):
@@ -110,19 +112,22 @@ def test_a_design_for_another_aircraft_is_refused(design):
         Design.from_dict({"hello": 1})
 
 
-def test_singular_or_non_redundant_allocation_is_refused():
-    with pytest.raises(AllocationError, match="singular") as exc:
-        synthetic_t2.design(ganging={c: (0.0, 1.0, 0.0) for c in
-                                     ("elevator_left", "elevator_right", "aileron_left",
-                                      "aileron_right", "rudder_upper", "rudder_lower")})
+def test_singular_or_non_redundant_allocation_is_refused(trim_800ft_alpha3, sim):
+    with pytest.raises(HarnessError, match="control allocation is singular") as exc:
+        design_from_trim(trim_800ft_alpha3, sim,
+                         ganging={c: (0.0, 1.0, 0.0) for c in AIRSTAR_CHANNELS})
     assert "\n" not in str(exc.value)
-    with pytest.raises(AllocationError, match="losing channel 'elevator'"):
-        synthetic_t2.design(
+    with pytest.raises(HarnessError, match="losing channel 'elevator' leaves fewer than 3"):
+        design_from_trim(
+            trim_800ft_alpha3, sim,
             channels={"elevator": ("elevator_lo", "elevator_li", "elevator_ri", "elevator_ro"),
-                      "aileron_left": ("aileron_l",), "aileron_right": ("aileron_r",),
-                      "rudder": ("rudder_u", "rudder_l")},
-            ganging={"elevator": (0.0, 1.0, 0.0), "aileron_left": (1.0, 0.0, 0.0),
-                     "aileron_right": (-1.0, 0.0, 0.0), "rudder": (0.0, 0.0, 1.0)})
+                      "ailerons": ("aileron_l", "aileron_r"), "rudder": ("rudder_u", "rudder_l")},
+            ganging={"elevator": (0.0, 1.0, 0.0), "ailerons": (1.0, 0.0, 0.0),
+                     "rudder": (0.0, 0.0, 1.0)})  # 3 channels: no redundancy at all
+    with pytest.raises(AllocationError):  # the same refusal, from controllers directly
+        from controllers.design import control_allocation
+
+        control_allocation(np.ones((3, 6)), np.ones((6, 3)))
 
 
 def test_gains_outside_the_seeds_conditions_are_refused(design):

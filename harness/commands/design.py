@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="trim angle of attack, deg (default 3)")
     p.add_argument("--airspeed-ft-s", type=float, default=None,
                    help="trim airspeed, ft/s (instead of --alpha-deg)")
+    p.add_argument("--gamma-scale", type=float, default=1.0,
+                   help="multiply the seed's Gamma_kappa2 of DF-MRAC (eq 153) by this (default 1; "
+                        "0.1 buys a ~0.15 s delay margin, see the printed analysis)")
     p.add_argument("--out", type=Path, default=None, help="write the design JSON here")
     p.add_argument("--json", action="store_true",
                    help="print exactly one JSON object (reference_model, baseline) instead")
@@ -42,30 +46,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def t2_design(alt_ft: float = AIRSTAR_ALT_FT, alpha_deg: float | None = AIRSTAR_ALPHA_DEG,
-              airspeed_ft_s: float | None = None, sim=None) -> Design:
+              airspeed_ft_s: float | None = None, sim=None, gamma_scale: float = 1.0) -> Design:
     """Trim the T2, linearize it and build the design (raises HarnessError on bad input)."""
     from harness.trim import trim
 
     if airspeed_ft_s is not None:
         alpha_deg = None
     return design_from_trim(trim(alt_ft, alpha_deg=alpha_deg, airspeed_ft_s=airspeed_ft_s,
-                                 sim=sim), sim)
+                                 sim=sim), sim, gamma_scale)
 
 
-def design_from_trim(tp, sim=None) -> Design:
-    """The design at a harness.trim.TrimPoint, from harness.linearize (HarnessError on failure)."""
+def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, **design_options) -> Design:
+    """The design at a harness.trim.TrimPoint, from harness.linearize (HarnessError on failure).
+
+    design_options go to controllers.design.design_airstar (channels, ganging, weights, ...).
+    """
     from harness.linearize import linearize
     from harness.sim import SENSOR_FIELDS
 
+    if not (gamma_scale > 0.0 and math.isfinite(gamma_scale)):
+        raise HarnessError(f"--gamma-scale must be > 0, got {gamma_scale}")
     lm = linearize(tp, sim)
     condition = {"alt_ft": float(tp.alt_ft), "alpha_deg": float(tp.alpha_deg),
                  "airspeed_ft_s": float(tp.airspeed_ft_s), "theta_deg": float(tp.theta_deg),
                  "damage_case": int(tp.damage_case)}
     try:
-        return design_airstar(np.asarray(lm.A), np.asarray(lm.B), tuple(lm.states),
-                              tuple(lm.inputs), _trim_plant(tp),
-                              np.asarray(tp.surfaces, dtype=float), float(tp.throttle),
-                              tuple(SENSOR_FIELDS), condition)
+        design = design_airstar(np.asarray(lm.A), np.asarray(lm.B), tuple(lm.states),
+                                tuple(lm.inputs), _trim_plant(tp),
+                                np.asarray(tp.surfaces, dtype=float), float(tp.throttle),
+                                tuple(SENSOR_FIELDS), condition, **design_options)
+        if gamma_scale != 1.0:
+            gam = tuple(float(g) for g in gamma_scale * design.gamma_kappa2())
+            design = design.with_params(dfmrac=replace(design.dfmrac, gamma_kappa2=gam))
+        return design
     except ControllerInputError as exc:
         raise HarnessError(f"design at {tp.alt_ft:g} ft: {exc}") from None
 
@@ -160,7 +173,8 @@ def _print_disk(label: str, m) -> None:
 
 
 def run_design(args: argparse.Namespace) -> int:
-    design = t2_design(args.alt_ft, args.alpha_deg, args.airspeed_ft_s)
+    design = t2_design(args.alt_ft, args.alpha_deg, args.airspeed_ft_s,
+                       gamma_scale=args.gamma_scale)
     if args.out is not None:
         try:
             Path(args.out).write_text(design.to_json())
