@@ -109,7 +109,12 @@ class DFMRACParams:
 
 @dataclass(frozen=True)
 class MRACParams:
-    """Standard MRAC, eq 7 with sigma (eq 36), e (eq 10) and ALR (eq 33) modifications."""
+    """Standard MRAC, eq 7 with sigma (eq 36), e (eq 10) and ALR (eq 33) modifications.
+
+    The seed gives no MRAC gains for the GTM; these defaults are ours: gamma = 10 (the size of
+    DF-MRAC's Gamma_kappa2), a light e-modification sigma_e = 0.01 to bound the weights, and
+    k_grad = kappa_m = 5 so the ALR term matches DF-MRAC's. Same basis, P and units as DF-MRAC.
+    """
 
     gamma: float = 10.0
     sigma: float = 0.0

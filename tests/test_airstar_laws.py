@@ -139,3 +139,19 @@ def test_gains_outside_the_seeds_conditions_are_refused(design):
         make_law("pid", design)
     with pytest.raises(ControllerInputError, match="bad parameters"):
         make_law("mrac", design, omega1=0.2)
+
+
+def test_alr_damps_the_state_dependent_weights_but_not_the_bias_row(design):
+    """Eq 153's ALR term kappa_m beta_x beta_x^T W acts on the sigmoid rows of W (beta_x has
+    no row for the constant element), so it shrinks those and leaves the bias row alone
+    (same open-loop inputs to both laws)."""
+    ys, cmds = _inputs(design, frames=300)
+    alr, plain = make_law("dfmrac_alr", design), make_law("dfmrac", design)
+    _fly(alr, ys, cmds)
+    _fly(plain, ys, cmds)
+    w_alr, w_plain = alr.weights.weights, plain.weights.weights
+    ratio = np.linalg.norm(w_alr[1:]) / np.linalg.norm(w_plain[1:])
+    print(f"|W sigmoid rows| with ALR / without = {ratio:.3f}; bias rows "
+          f"{np.linalg.norm(w_alr[0]):.4g} vs {np.linalg.norm(w_plain[0]):.4g}")
+    assert ratio < 0.9                                  # seen: 0.82
+    assert np.allclose(w_alr[0], w_plain[0], rtol=1e-12, atol=0.0)

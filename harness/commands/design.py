@@ -124,6 +124,7 @@ def summary(design: Design) -> dict:
                          "delay_margin_s": _finite(m.delay_margin_s),
                          "crossover_rad_s": _finite(m.crossover_rad_s)}
                         for m in design.margins],
+            "margins_null_means": "no crossing: that margin is infinite",
             "axis_margins": [m.to_dict() for m in design.axis_margins],
             "disk_margins": {k: m.to_dict() for k, m in design.disk_margins.items()},
         },
