@@ -93,6 +93,12 @@ class DFMRACParams:
     Xi_11 acts on K_1e (9 x 3) from the left (eq 125: Xi_11 in R^{n x n}) so the seed's
     "0.1 I_3" is taken as 0.1 I_9; Xi_21 = 0.1 I_3 (three rate commands; the seed had two).
     kappa_12 (the seed writes both kappa_12 and kappa_21) is the K_1e gain of eq 142.
+
+    Robustness (measured on the T2 at 800 ft, alpha 3 deg; see controllers.analysis): with these
+    gains the adaptive element adds an error feedback whose yaw loop crosses near 35 rad/s, so
+    the common input delay margin drops from 0.47 s (baseline) to 0.038 s; Gamma_kappa2 x 0.1
+    gives 0.15 s. The K_1e term grows like kappa_12 |x_bar|^2 (u v w in ft/s) in large
+    sideslip, and with 0.1 s of input latency the law diverges in JSBSim even at small Gamma.
     """
 
     omega1: float = 0.1
