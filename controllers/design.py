@@ -98,7 +98,10 @@ class DFMRACParams:
     gains the adaptive element adds an error feedback whose yaw loop crosses near 35 rad/s, so
     the common input delay margin drops from 0.47 s (baseline) to 0.038 s; Gamma_kappa2 x 0.1
     gives 0.15 s. The K_1e term grows like kappa_12 |x_bar|^2 (u v w in ft/s) in large
-    sideslip, and with 0.1 s of input latency the law diverges in JSBSim even at small Gamma.
+    sideslip. In JSBSim (T2 with its 5 Hz servos and 3-frame delay, roll/pitch doublets) these
+    gains fly, but 20 ms of extra input latency makes the law diverge (plain DF-MRAC without
+    ALR diverges with none); Gamma_kappa2 x 0.03 with kappa_12 = kappa_22 = 0.005 survives
+    0.1 s (`harness design --gamma-scale 0.03 --kappa-e 0.005`).
     """
 
     omega1: float = 0.1

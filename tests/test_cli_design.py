@@ -69,3 +69,14 @@ def test_bad_flight_condition_is_one_line_exit_2(capsys):
     assert main(["design", "--alt-ft", "-100"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("harness: error:") and "\n" not in err
+
+
+def test_adaptive_gain_options_reach_the_design_file(tmp_path, capsys):
+    out = tmp_path / "robust.json"
+    assert main(["design", "--gamma-scale", "0.03", "--kappa-e", "0.005", "--out", str(out)]) == 0
+    d = load_design(out)
+    seed = Design.from_json(out.read_text()).with_params(dfmrac=type(d.dfmrac)()).gamma_kappa2()
+    assert np.allclose(d.gamma_kappa2(), 0.03 * seed)
+    assert d.dfmrac.kappa12 == d.dfmrac.kappa22 == 0.005
+    assert "common input delay margin" in capsys.readouterr().out
+    assert main(["design", "--kappa-e", "0"]) == 2

@@ -39,6 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--gamma-scale", type=float, default=1.0,
                    help="multiply the seed's Gamma_kappa2 of DF-MRAC (eq 153) by this (default 1; "
                         "0.1 buys a ~0.15 s delay margin, see the printed analysis)")
+    p.add_argument("--kappa-e", type=float, default=None,
+                   help="kappa_12 = kappa_22 of eqs 154-155 (default: the seed's 0.05)")
     p.add_argument("--out", type=Path, default=None, help="write the design JSON here")
     p.add_argument("--json", action="store_true",
                    help="print exactly one JSON object (reference_model, baseline) instead")
@@ -46,17 +48,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def t2_design(alt_ft: float = AIRSTAR_ALT_FT, alpha_deg: float | None = AIRSTAR_ALPHA_DEG,
-              airspeed_ft_s: float | None = None, sim=None, gamma_scale: float = 1.0) -> Design:
+              airspeed_ft_s: float | None = None, sim=None, gamma_scale: float = 1.0,
+              kappa_e: float | None = None) -> Design:
     """Trim the T2, linearize it and build the design (raises HarnessError on bad input)."""
     from harness.trim import trim
 
     if airspeed_ft_s is not None:
         alpha_deg = None
     return design_from_trim(trim(alt_ft, alpha_deg=alpha_deg, airspeed_ft_s=airspeed_ft_s,
-                                 sim=sim), sim, gamma_scale)
+                                 sim=sim), sim, gamma_scale, kappa_e)
 
 
-def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, **design_options) -> Design:
+def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | None = None,
+                     **design_options) -> Design:
     """The design at a harness.trim.TrimPoint, from harness.linearize (HarnessError on failure).
 
     design_options go to controllers.design.design_airstar (channels, ganging, weights, ...).
@@ -66,6 +70,8 @@ def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, **design_options) -
 
     if not (gamma_scale > 0.0 and math.isfinite(gamma_scale)):
         raise HarnessError(f"--gamma-scale must be > 0, got {gamma_scale}")
+    if kappa_e is not None and not (kappa_e > 0.0 and math.isfinite(kappa_e)):
+        raise HarnessError(f"--kappa-e must be > 0 (eqs 142-143), got {kappa_e}")
     lm = linearize(tp, sim)
     condition = {"alt_ft": float(tp.alt_ft), "alpha_deg": float(tp.alpha_deg),
                  "airspeed_ft_s": float(tp.airspeed_ft_s), "theta_deg": float(tp.theta_deg),
@@ -78,6 +84,9 @@ def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, **design_options) -
         if gamma_scale != 1.0:
             gam = tuple(float(g) for g in gamma_scale * design.gamma_kappa2())
             design = design.with_params(dfmrac=replace(design.dfmrac, gamma_kappa2=gam))
+        if kappa_e is not None:
+            design = design.with_params(dfmrac=replace(design.dfmrac, kappa12=float(kappa_e),
+                                                       kappa22=float(kappa_e)))
         return design
     except ControllerInputError as exc:
         raise HarnessError(f"design at {tp.alt_ft:g} ft: {exc}") from None
@@ -175,7 +184,7 @@ def _print_disk(label: str, m) -> None:
 
 def run_design(args: argparse.Namespace) -> int:
     design = t2_design(args.alt_ft, args.alpha_deg, args.airspeed_ft_s,
-                       gamma_scale=args.gamma_scale)
+                       gamma_scale=args.gamma_scale, kappa_e=args.kappa_e)
     if args.out is not None:
         try:
             Path(args.out).write_text(design.to_json())
