@@ -44,7 +44,7 @@ class RateServo:
 
     def measure(self, y: np.ndarray) -> np.ndarray:
         """Set x from the measurement y and the error e = x - x_m; returns x (internal)."""
-        self.x[:6] = y[self._idx]
+        self.x[:6] = np.asarray(y, dtype=float)[self._idx]
         self.x[:6] -= self._trim
         if not self._started:
             self.x_m[...] = self.x
