@@ -20,7 +20,7 @@ import numpy as np
 from harness.closed_loop import LinkOptions, fly
 from harness.errors import HarnessError
 from harness.ground import GroundProcess, host_law
-from harness.sim import FRAME_DT, SENSOR_FIELDS, T2Sim
+from harness.sim import FRAME_DT, T2Sim
 from harness.trim import trim
 
 BENCH_ALT_FT = 800.0
@@ -28,24 +28,10 @@ BENCH_ALPHA_DEG = 3.0
 
 
 def t2_design(tp, sim: T2Sim | None = None) -> dict:
-    """The AirSTAR design (plain data) at trim point `tp`: linearize, then controllers."""
-    from harness.linearize import linearize
+    """The AirSTAR design (plain data) at trim point `tp` (`harness design`'s recipe)."""
+    from harness.commands.design import design_from_trim
 
-    try:
-        from controllers.design import design_airstar
-    except ImportError as exc:
-        raise HarnessError(f"the controller design is not available: {exc}") from None
-    lin = linearize(tp, sim)
-    st = tp.state
-    design = design_airstar(
-        lin.A, lin.B, lin.states, lin.inputs,
-        trim_plant=np.array([st.u, st.v, st.w, st.p, st.q, st.r]),
-        trim_surfaces=tp.surfaces_rad, trim_throttle=tp.throttle,
-        sensor_fields=SENSOR_FIELDS,
-        condition={"alt_ft": tp.alt_ft, "alpha_deg": tp.alpha_deg,
-                   "airspeed_ft_s": tp.airspeed_ft_s},
-    )
-    return design.to_dict()
+    return design_from_trim(tp, sim).to_dict()
 
 
 def rate_doublets(t: float) -> np.ndarray:

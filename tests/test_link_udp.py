@@ -1,4 +1,5 @@
-"""The link over real loopback sockets with a real `harness ground` subprocess, flying the T2
+"""The link over real loopback sockets with a real `harness ground` subprocess hosting the
+DF-MRAC + ALR law (controllers registry, design from the T2 linearization), flying the T2
 (JSBSim) from trim through pilot rate doublets."""
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ from harness.paths import REPO_ROOT
 from harness.sim import FRAME_DT as DT
 from harness.sim import T2Sim
 from harness.trim import trim
-from tests.link_support import LAW, doublet, write_design
+from tests.link_support import doublet, write_design
 
 N = 300  # 1.5 s of sim time
+LAW = "dfmrac_alr"
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +52,11 @@ def t2(trim_point):
 
 @pytest.fixture(scope="module")
 def design(tmp_path_factory, trim_point):
-    return write_design(tmp_path_factory.mktemp("design"), trim_point.surfaces_rad)
+    from harness.commands.design import design_from_trim
+
+    path = tmp_path_factory.mktemp("design") / "design.json"
+    path.write_text(design_from_trim(trim_point).to_json())
+    return path
 
 
 @pytest.fixture(scope="module")
@@ -213,7 +219,8 @@ def test_ground_cli_reports_bad_input_in_one_line(tmp_path):
     assert len(out.stderr.strip().splitlines()) == 1
 
 
-def test_a_failing_ground_law_ends_the_run_with_its_one_line_reason(t2, design):
+def test_a_failing_ground_law_ends_the_run_with_its_one_line_reason(t2, trim_point, tmp_path):
+    design = write_design(tmp_path, trim_point.surfaces_rad)
     a = t2()
     result = fly(a.plant, a.y0, N, DT, "tests.link_support:make_failing_law", design,
                  link=LinkOptions(transport="udp", timeout_s=1.0), **a.kwargs)
