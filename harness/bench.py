@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
+import math
 import tempfile
 import time
 from pathlib import Path
@@ -34,11 +35,19 @@ def t2_design(tp, sim: T2Sim | None = None) -> dict:
     return design_from_trim(tp, sim).to_dict()
 
 
+ROLL_DOUBLET_RAD_S = math.radians(10.0)
+PITCH_DOUBLET_RAD_S = math.radians(5.0)
+
+
 def rate_doublets(t: float) -> np.ndarray:
-    """Roll and pitch rate doublets (rad/s), repeating every 10 s."""
+    """A 10 deg/s roll-rate doublet (1 s + 1 s) and a 5 deg/s pitch-rate doublet
+    (0.5 s + 0.5 s), repeating every 10 s. (With 20 deg/s roll doublets the seed's DF-MRAC
+    gains diverge after ~24 s on the T2, which would make the timing meaningless.)"""
     tau = t % 10.0
-    p = 0.35 if 1.0 <= tau < 2.0 else -0.35 if 2.0 <= tau < 3.0 else 0.0
-    q = 0.10 if 5.0 <= tau < 5.5 else -0.10 if 5.5 <= tau < 6.0 else 0.0
+    a = ROLL_DOUBLET_RAD_S
+    p = a if 1.0 <= tau < 2.0 else -a if 2.0 <= tau < 3.0 else 0.0
+    b = PITCH_DOUBLET_RAD_S
+    q = b if 5.0 <= tau < 5.5 else -b if 5.5 <= tau < 6.0 else 0.0
     return np.array([p, q, 0.0])
 
 
@@ -46,8 +55,11 @@ def _leg(label: str, frames: int, run) -> float:
     t0 = time.perf_counter()
     result = run()
     elapsed = time.perf_counter() - t0
-    if result is not None and not result.completed:
-        raise HarnessError(f"bench leg {label} did not complete: {result.verdict}")
+    if result is not None:
+        if not result.completed:
+            raise HarnessError(f"bench leg {label} did not complete: {result.verdict}")
+        if not np.all(np.isfinite(result.measurements)):
+            raise HarnessError(f"bench leg {label}: the flight diverged, timing is meaningless")
     return frames / elapsed
 
 
