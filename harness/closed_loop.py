@@ -30,6 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
+from harness.errors import HarnessError
 from harness.link import codec
 from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.latency import LinkDelay, SimTimeChannel
@@ -332,6 +333,8 @@ def fly(
     except LinkLost as exc:
         verdict = str(exc)
         lost = True
+    except HarnessError as exc:  # e.g. JSBSim stopped: end the run, keep what was flown
+        verdict = f"aborted at t={k * dt:.3f} s: {exc}"
     finally:
         control.close(lost=lost)
         if lost and control.ground_exit:

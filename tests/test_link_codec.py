@@ -55,8 +55,9 @@ def _wire_values(msg) -> list:
 @pytest.mark.parametrize("key", [None, KEY], ids=["unsigned", "signed"])
 def test_packer_is_byte_identical_to_pymavlink(key):
     rng = np.random.default_rng(7)
-    mav = _pymav(key, seq=250, stamp=123456789)
-    packer = wire.Packer(1, 1, key=key, link_id=3, seq=250, sign_timestamp=123456789)
+    stamp = wire.signing_timestamp_now() + 10**9  # ahead of the clock: stays deterministic
+    mav = _pymav(key, seq=250, stamp=stamp)
+    packer = wire.Packer(1, 1, key=key, link_id=3, seq=250, sign_timestamp=stamp)
     for _ in range(20):  # wraps the 8-bit sequence number
         for msg in _messages(rng):
             spec = wire.LINK_MESSAGES[msg.get_msgId()]

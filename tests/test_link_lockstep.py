@@ -117,3 +117,20 @@ def test_silent_ground_ends_with_link_lost():
                             AircraftProtocol(5000), timeout_s=0.1)
     with pytest.raises(LinkLost, match="link lost at t=0.000 s"):
         client.connect()
+
+
+def test_a_plant_error_ends_the_run_and_keeps_what_was_flown(tmp_path):
+    from harness.errors import HarnessError
+
+    class Stalling(StandInPlant):
+        def step(self, surfaces, throttle):
+            if self.t >= 0.5 - 1e-9:
+                raise HarnessError("JSBSim stopped at t=0.500 s")
+            return super().step(surfaces, throttle)
+
+    plant = Stalling()
+    out = tmp_path / "run"
+    result = fly(plant, plant.frame(), N, DT, LAW, write_design(tmp_path), pilot=doublet,
+                 out_dir=out)
+    assert result.verdict == "aborted at t=0.500 s: JSBSim stopped at t=0.500 s"
+    assert len(result.t) == 100 and (out / "time_history.parquet").exists()

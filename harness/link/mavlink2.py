@@ -141,9 +141,12 @@ class Packer:
         buf = head + payload
         buf += _mcrf4xx(spec.crc_extra_byte, _mcrf4xx(buf[1:], 0xFFFF)).to_bytes(2, "little")
         if key is not None:
-            buf += bytes((self.link_id,)) + self.sign_timestamp.to_bytes(6, "little")
+            # MAVLink 2 signing: the timestamp never repeats and never falls behind the clock,
+            # so a receiver's replay check also accepts the next session of the same sender
+            stamp = max(self.sign_timestamp, signing_timestamp_now())
+            buf += bytes((self.link_id,)) + stamp.to_bytes(6, "little")
             buf += hashlib.sha256(key + buf).digest()[:6]
-            self.sign_timestamp += 1
+            self.sign_timestamp = stamp + 1
         return buf
 
 
