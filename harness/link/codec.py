@@ -51,8 +51,8 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import partial
+from typing import NamedTuple
 
 import numpy as np
 
@@ -140,8 +140,7 @@ def _rotation_body_to_ned(qw: float, qx: float, qy: float, qz: float) -> tuple[f
     )
 
 
-@dataclass(frozen=True)
-class DownlinkFrame:
+class DownlinkFrame(NamedTuple):
     """What the ground receives for frame k: sim time (us), measurement (17,), pilot rates (3,)."""
 
     time_usec: int
@@ -149,8 +148,7 @@ class DownlinkFrame:
     pilot_rates: np.ndarray
 
 
-@dataclass(frozen=True)
-class UplinkFrame:
+class UplinkFrame(NamedTuple):
     """Surface commands (16,) in radians for the frame at `time_usec`."""
 
     time_usec: int
@@ -275,7 +273,6 @@ class FrameAssembler:
 
     _BY_USEC = (wire.HIL_SENSOR, wire.HIL_STATE_QUATERNION, wire.AOA_SSA)
     _BY_MS = (wire.LOCAL_POSITION_NED, wire.SET_ATTITUDE_TARGET)
-    _ORDER = _BY_USEC + _BY_MS  # the order `encode_downlink` sends them in
 
     def __init__(self, depth: int = 4) -> None:
         self._depth = depth
@@ -285,14 +282,17 @@ class FrameAssembler:
 
     def add_datagram(self, messages: list[wire.Message]) -> list[DownlinkFrame]:
         """Frames completed by the messages of one datagram (fast path: one whole frame)."""
-        if len(messages) == 5 and all(
-            m.spec is spec for m, spec in zip(messages, self._ORDER, strict=True)
-        ):
-            sensor, state, air, velocity, pilot = (m.values for m in messages)
-            t = sensor[0]
-            t_ms = (t // 1000) & 0xFFFFFFFF
-            if state[0] == t and air[0] == t and velocity[0] == t_ms and pilot[0] == t_ms:
-                return [decode_downlink(sensor, state, air, velocity, pilot)]
+        if len(messages) == 5:
+            m0, m1, m2, m3, m4 = messages
+            if (m0.spec is wire.HIL_SENSOR and m1.spec is wire.HIL_STATE_QUATERNION
+                    and m2.spec is wire.AOA_SSA and m3.spec is wire.LOCAL_POSITION_NED
+                    and m4.spec is wire.SET_ATTITUDE_TARGET):
+                t = m0.values[0]
+                t_ms = (t // 1000) & 0xFFFFFFFF
+                if (m1.values[0] == t and m2.values[0] == t and m3.values[0] == t_ms
+                        and m4.values[0] == t_ms):
+                    return [decode_downlink(m0.values, m1.values, m2.values, m3.values,
+                                            m4.values)]
         return [f for m in messages if (f := self.add(m)) is not None]
 
     def add(self, message: wire.Message) -> DownlinkFrame | None:
