@@ -2,8 +2,9 @@
 law in-process (through the codec), the law over UDP lockstep to a `harness ground` process.
 
 All three fly the same 60 s (default) from the same trim point; the two closed-loop legs fly
-pilot rate doublets with the DF-MRAC + ALR law (`dfmrac_alr`). Setup (trim, linearization,
-design, starting the ground process) is not timed. Ratios are to the raw leg.
+pilot rate doublets with the DF-MRAC + ALR law (`dfmrac_alr`), without ground-station
+telemetry or .tlog. Setup (trim, linearization, design, starting the ground process) is not
+timed. Ratios are to the raw leg.
 """
 
 from __future__ import annotations
@@ -93,7 +94,7 @@ def main(args: argparse.Namespace) -> int:
         profiler = cProfile.Profile()
         profiler.enable()
     results["in_process_steps_per_s"] = _leg(
-        "in-process", frames, lambda: closed_loop(LinkOptions(), hosted))
+        "in-process", frames, lambda: closed_loop(LinkOptions(telemetry=None), hosted))
     if args.profile:
         profiler.disable()
         profiler.dump_stats(args.profile)
@@ -103,7 +104,7 @@ def main(args: argparse.Namespace) -> int:
         ground = GroundProcess(args.law, design_path)
         try:
             results[key] = _leg(key, frames, lambda g=ground, p=pipeline: closed_loop(
-                LinkOptions(transport="udp", attach=g.address, pipeline=p)))
+                LinkOptions(transport="udp", attach=g.address, pipeline=p, telemetry=None)))
         finally:
             ground.wait(2.0)
             ground.terminate()

@@ -42,6 +42,7 @@ from harness.link.lockstep import (
     LockstepClient,
 )
 from harness.link.mavlink2 import load_signing_key
+from harness.link.telemetry import DEFAULT_ENDPOINT as TELEMETRY_ENDPOINT
 from harness.link.telemetry import GroundStationTelemetry
 from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
@@ -82,7 +83,7 @@ class LinkOptions:
     uplink_faults: PacketFaults = PacketFaults()
     pipeline: bool = False
     tlog: str | Path | None = None
-    telemetry: tuple[str, int] | None = None  # e.g. ("127.0.0.1", 14550)
+    telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT  # ground station; None: off
     telemetry_rate_hz: float = 10.0
 
     def __post_init__(self) -> None:
