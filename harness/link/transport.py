@@ -16,7 +16,7 @@ from harness.errors import HarnessError
 
 LOOPBACK = "127.0.0.1"
 _MAX_DATAGRAM = 65_535
-SPIN_S = 0.002  # busy-poll this long before blocking in recv (0 disables)
+SPIN_S = float(os.environ.get("HARNESS_LINK_SPIN_S", "0.002"))  # busy-poll before blocking
 _yield = getattr(os, "sched_yield", lambda: None)
 
 
@@ -49,8 +49,9 @@ class UdpTransport:
     """A UDP socket bound to `local`; sends to `remote`, or (server side, `remote=None`) to the
     address of the last datagram received.
 
-    `recv` busy-polls for up to `spin_s` (wall clock), then waits with the socket's own
-    timeout; it returns one datagram per call.
+    `recv` busy-polls for up to `spin_s` (wall clock; default `SPIN_S`, which the environment
+    variable HARNESS_LINK_SPIN_S overrides, 0 disables), yielding the core between polls, then
+    waits with the socket's own timeout; it returns one datagram per call.
     """
 
     def __init__(
