@@ -53,6 +53,7 @@ def rate_doublets(t: float) -> np.ndarray:
 
 
 def _leg(label: str, frames: int, run) -> float:
+    """frames/s of `run()` (a closed-loop flight that must complete without diverging)."""
     t0 = time.perf_counter()
     result = run()
     elapsed = time.perf_counter() - t0
@@ -68,49 +69,59 @@ def main(args: argparse.Namespace) -> int:
     frames = int(round(args.seconds / FRAME_DT))
     if frames < 1:
         raise HarnessError(f"--seconds must give at least one frame, got {args.seconds}")
+    if args.repeat < 1:
+        raise HarnessError(f"--repeat must be >= 1, got {args.repeat}")
     tp = trim(BENCH_ALT_FT, alpha_deg=BENCH_ALPHA_DEG)
     workdir = Path(tempfile.mkdtemp(prefix="harness-bench-"))
     design_path = workdir / "design.json"
     design_path.write_text(json.dumps(t2_design(tp)))
     surfaces, throttle = tp.surfaces_rad, tp.throttle
 
-    sim = T2Sim()
-    sim.initialize(tp.state, surfaces, throttle)
-
     def raw() -> None:
+        sim = T2Sim()
+        sim.initialize(tp.state, surfaces, throttle)
         step = sim.step
+        t0 = time.perf_counter()
         for _ in range(frames):
             step(surfaces, throttle)
+        return frames / (time.perf_counter() - t0)
 
     def closed_loop(link: LinkOptions, hosted=None):
         plant = T2Sim()
         y0 = plant.initialize(tp.state, surfaces, throttle)
-        return fly(plant, y0, frames, FRAME_DT, args.law, design_path, pilot=rate_doublets,
-                   throttle=throttle, initial_surfaces=surfaces, link=link, hosted=hosted)
+        return _leg(link.transport, frames, lambda: fly(
+            plant, y0, frames, FRAME_DT, args.law, design_path, pilot=rate_doublets,
+            throttle=throttle, initial_surfaces=surfaces, link=link, hosted=hosted))
 
     hosted = host_law(args.law, design_path)
-    results = {"raw_steps_per_s": _leg("raw", frames, raw)}
-    if args.profile:
-        profiler = cProfile.Profile()
-        profiler.enable()
-    results["in_process_steps_per_s"] = _leg(
-        "in-process", frames, lambda: closed_loop(LinkOptions(telemetry=None), hosted))
-    if args.profile:
-        profiler.disable()
+    ground = GroundProcess(args.law, design_path, extra_args=("--keep-serving",))
+    udp = {"transport": "udp", "attach": ground.address, "telemetry": None}
+    legs = {
+        "raw_steps_per_s": raw,
+        "in_process_steps_per_s": lambda: closed_loop(LinkOptions(telemetry=None), hosted),
+        "link_steps_per_s": lambda: closed_loop(LinkOptions(**udp)),
+    }
+    if args.pipeline:
+        legs["link_pipelined_steps_per_s"] = lambda: closed_loop(
+            LinkOptions(pipeline=True, **udp))
+    results: dict = {key: 0.0 for key in legs}
+    profiler = cProfile.Profile() if args.profile else None
+    try:
+        for _ in range(args.repeat):  # legs interleaved; the best of the repeats is kept
+            for key, leg in legs.items():
+                if profiler is not None and key == "in_process_steps_per_s":
+                    profiler.enable()
+                results[key] = max(results[key], leg())
+                if profiler is not None:
+                    profiler.disable()
+    finally:
+        ground.terminate()
+    if profiler is not None:
         profiler.dump_stats(args.profile)
-    legs = [("link_steps_per_s", False)] + ([("link_pipelined_steps_per_s", True)]
-                                            if args.pipeline else [])
-    for key, pipeline in legs:
-        ground = GroundProcess(args.law, design_path)
-        try:
-            results[key] = _leg(key, frames, lambda g=ground, p=pipeline: closed_loop(
-                LinkOptions(transport="udp", attach=g.address, pipeline=p, telemetry=None)))
-        finally:
-            ground.wait(2.0)
-            ground.terminate()
     raw_fps = results["raw_steps_per_s"]
     results.update({
         "frames": frames, "law": args.law, "frame_rate_hz": 1.0 / FRAME_DT,
+        "repeats": args.repeat,
         "in_process_ratio": results["in_process_steps_per_s"] / raw_fps,
         "link_ratio": results["link_steps_per_s"] / raw_fps,
         "link_real_time_factor": results["link_steps_per_s"] * FRAME_DT,
@@ -120,7 +131,8 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(results))
         return 0
-    print(f"T2, {args.seconds:g} s at {1 / FRAME_DT:g} Hz ({frames} frames), law {args.law}")
+    print(f"T2, {args.seconds:g} s at {1 / FRAME_DT:g} Hz ({frames} frames), law {args.law}, "
+          f"best of {args.repeat}")
     print(f"  raw JSBSim stepping      {raw_fps:9.0f} frames/s  "
           f"({raw_fps * FRAME_DT:6.1f}x real time)")
     for key, label in (("in_process_steps_per_s", "law in-process"),

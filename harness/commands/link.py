@@ -37,6 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b.add_argument("--law", default="dfmrac_alr", help="control law (dfmrac_alr)")
     b.add_argument("--pipeline", action="store_true",
                    help="also fly the link with a deterministic one-frame transport delay")
+    b.add_argument("--repeat", type=int, default=1, metavar="N",
+                   help="fly the legs N times, interleaved, and keep each leg's best (a busy "
+                   "machine slows some runs)")
     b.add_argument("--profile", default=None, metavar="FILE",
                    help="write a cProfile of the in-process leg to FILE")
     b.add_argument("--json", action="store_true", help="print one JSON object")
