@@ -179,3 +179,20 @@ def test_out_of_range_values_saturate_instead_of_breaking_the_link():
     packet = codec.encode_uplink(wire.Packer(254, 191), 0, np.full(16, -1e40))
     (msg,) = wire.Parser().parse(packet)
     assert np.all(codec.decode_uplink(msg.values).surfaces == -np.inf)
+
+
+def test_signing_key_files_hex_or_passphrase(tmp_path):
+    import hashlib
+
+    hex_file = tmp_path / "hex.key"
+    hex_file.write_text(KEY.hex() + "\n")
+    assert wire.load_signing_key(hex_file) == KEY
+    phrase = tmp_path / "phrase.key"
+    phrase.write_text("correct horse battery staple\n")
+    assert wire.load_signing_key(phrase) == hashlib.sha256(b"correct horse battery staple").digest()
+    empty = tmp_path / "empty.key"
+    empty.write_text("")
+    with pytest.raises(ValueError, match="is empty"):
+        wire.load_signing_key(empty)
+    with pytest.raises(ValueError, match="cannot read signing key file"):
+        wire.load_signing_key(tmp_path / "missing.key")
