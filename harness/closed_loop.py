@@ -177,7 +177,11 @@ class ControlLink:
         self.trim = (np.zeros(codec.N_SURFACES) if initial_surfaces is None
                      else np.asarray(initial_surfaces, dtype=float))
         self._hosted = hosted
-        self._key = load_signing_key(self.options.key_file) if self.options.key_file else None
+        try:
+            self._key = (load_signing_key(self.options.key_file) if self.options.key_file
+                         else None)
+        except ValueError as exc:
+            raise HarnessError(str(exc)) from None
         self._ground_proc = None
         self._tlog: TlogWriter | None = None
         self._client: LockstepClient | None = None
