@@ -105,6 +105,10 @@ def test_ground_ignores_frames_out_of_order_and_answers_repeats_from_cache():
     assert law.calls == [0.0, 0.005] and ground.stats.frames == 2
     ground.handle(aircraft.goodbye())
     assert ground.closed
+    second = AircraftProtocol(5000, session=78)
+    assert ground.handle(second.hello())  # the next run
+    assert ground.handle(aircraft.hello()) == []  # a late hello of the first run: ignored
+    assert ground.session == 78
 
 
 def test_silent_ground_ends_with_link_lost():

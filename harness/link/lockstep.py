@@ -142,6 +142,7 @@ class GroundProtocol:
         self._last_usec = 0
         self._cache: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
         self._cache_frames = cache_frames
+        self._retired: set[int] = set()  # sessions replaced by a newer one
 
     def handle(self, datagram: bytes) -> list[bytes]:
         replies = []
@@ -151,7 +152,9 @@ class GroundProtocol:
             if msgid == wire.COMMAND_LONG.msgid:
                 if m.values[7] == MAV_CMD_START_LOCKSTEP:
                     v = m.values
-                    replies.append(self._start(int(v[0]), int(v[1]), int(v[2])))
+                    ack = self._start(int(v[0]), int(v[1]), int(v[2]))
+                    if ack is not None:
+                        replies.append(ack)
             elif msgid == wire.HEARTBEAT.msgid:
                 if m.values[4] == MAV_STATE_POWEROFF and m.values[0] == self.session:
                     self.closed = True
@@ -164,8 +167,12 @@ class GroundProtocol:
                     replies.append(reply)
         return replies
 
-    def _start(self, session: int, frame_usec: int, first_frame: int) -> bytes:
+    def _start(self, session: int, frame_usec: int, first_frame: int) -> bytes | None:
+        if session in self._retired:
+            return None  # a late duplicate of an earlier run's hello must not reset this run
         if session != self.session:
+            if self.session is not None:
+                self._retired.add(self.session)
             self._reset()
             self.session, self.frame_usec = session, frame_usec
             self._last_usec = (first_frame - 1) * frame_usec
