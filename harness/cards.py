@@ -1,0 +1,466 @@
+"""Flight test cards: the YAML format, its schema, and loading with precise problem reports.
+
+A card says what to fly (flight condition, controllers, duration), what the pilot does
+(programmed test inputs per axis, `harness.inputs`), what the test conductor injects (fault
+schedule, `harness.faults`), the air and sensors (`harness.disturbances`, seeded from the
+card), when to knock it off (`harness.limits`) and how to judge the runs (pass criteria,
+`harness.criteria`, on `harness.metrics`). Units are in the field names (``alt_ft``,
+``amplitude_deg_s``); everything a `Card` method returns is SI / radians.
+
+`load_card` reports every problem as one line ``file:line: field.path: message``; the
+runner needs only the `Card` methods: `controllers`, `duration_s`, `pilot_command(t)`,
+`fault_state(t)`, `knock_it_off(frame)`, `random_stream(name)`, `sensor_errors()`,
+`turbulence(...)`, `evaluate_criteria(runs)`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from harness import disturbances
+from harness import faults as fault_schedule
+from harness import inputs as test_inputs
+from harness import metrics as run_metrics
+from harness.criteria import Criterion, CriterionError, CriterionResult
+from harness.errors import HarnessError
+from harness.limits import KnockItOff, Limits
+
+CARD_SUFFIXES = (".yaml", ".yml")
+# Control laws a card may name; the runner maps them onto `controllers` classes.
+LAWS = ("lqr_pi", "dfmrac", "dfmrac_alr", "mrac")
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class Condition(_Model):
+    """Trim flight condition: altitude and either alpha or true airspeed; configuration."""
+
+    alt_ft: float = Field(gt=0.0, le=40000.0, description="pressure altitude (ft)")
+    alpha_deg: float | None = Field(default=None, ge=-5.0, le=15.0,
+                                    description="trim angle of attack (deg)")
+    airspeed_ft_s: float | None = Field(default=None, gt=0.0, le=400.0,
+                                        description="trim true airspeed (ft/s)")
+    flaps_deg: float = Field(default=0.0, ge=0.0, le=30.0)
+    gear: Literal["up", "down"] = "up"
+
+    @model_validator(mode="after")
+    def _one_trim_target(self) -> Condition:
+        if (self.alpha_deg is None) == (self.airspeed_ft_s is None):
+            raise ValueError("give exactly one of alpha_deg and airspeed_ft_s")
+        return self
+
+
+class ControllerSpec(_Model):
+    """A controller to fly: a run name (used in criteria and reports), its law, overrides."""
+
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    law: Literal["lqr_pi", "dfmrac", "dfmrac_alr", "mrac"]
+    description: str = ""
+    design: dict[str, Any] = Field(default_factory=dict,
+                                   description="design overrides (weights, reference model)")
+    gains: dict[str, Any] = Field(default_factory=dict,
+                                  description="gain overrides of the adaptive law")
+
+
+class Inputs(_Model):
+    """Programmed test inputs per rate axis (summed on an axis)."""
+
+    p: list[test_inputs.TestInput] = Field(default_factory=list, description="roll rate")
+    q: list[test_inputs.TestInput] = Field(default_factory=list, description="pitch rate")
+    r: list[test_inputs.TestInput] = Field(default_factory=list, description="yaw rate")
+
+
+class SensorSettings(_Model):
+    """Scales on NASA's T2 sensor noise and bias (1 = as estimated from flight data)."""
+
+    noise_scale: float = Field(default=1.0, ge=0.0, le=10.0)
+    bias_scale: float = Field(default=1.0, ge=0.0, le=10.0)
+
+
+class TurbulenceSettings(_Model):
+    """Dryden turbulence: a named intensity or W20 (kt), optional explicit sigma (ft/s)."""
+
+    intensity: Literal["none", "light", "moderate", "severe"] = "none"
+    w20_kt: float | None = Field(default=None, gt=0.0, le=100.0)
+    sigma_ft_s: float | None = Field(default=None, gt=0.0, le=50.0)
+
+    @property
+    def enabled(self) -> bool:
+        return self.intensity != "none" or self.w20_kt is not None or self.sigma_ft_s is not None
+
+
+class Environment(_Model):
+    """Random disturbances; every stream is seeded from `seed`."""
+
+    seed: int = Field(ge=0, lt=2**63)
+    sensors: SensorSettings = SensorSettings()
+    turbulence: TurbulenceSettings = TurbulenceSettings()
+
+
+class MetricOptions(_Model):
+    """Card-level thresholds of the recovery and saturation metrics."""
+
+    recovery_band_deg_s: float = Field(default=2.0, gt=0.0)
+    recovery_band_fraction: float = Field(default=0.1, ge=0.0, le=1.0)
+    recovery_hold_s: float = Field(default=1.0, gt=0.0)
+    saturation_tolerance_deg: float = Field(default=0.1, ge=0.0)
+
+
+class PassCriterion(_Model):
+    """An expression on metrics that must hold, and the finding it encodes."""
+
+    expr: str
+    why: str = Field(min_length=1, description="the source of the criterion (seed finding)")
+
+    @field_validator("expr")
+    @classmethod
+    def _parses(cls, value: str) -> str:
+        try:
+            Criterion.parse(value)
+        except CriterionError as exc:
+            raise ValueError(f"bad criterion {value!r}: {exc}") from None
+        return value
+
+    @property
+    def criterion(self) -> Criterion:
+        return Criterion.parse(self.expr)
+
+
+class Card(_Model):
+    """A flight test card (see the module docstring and test_cards/README.md)."""
+
+    id: str = Field(pattern=r"^[a-z0-9][a-z0-9._-]*$")
+    title: str = Field(min_length=1)
+    objective: str = Field(min_length=1)
+    source: str = Field(default="", description="where the case comes from (seed section)")
+    notes: str = Field(default="", description="why the values the source leaves open were chosen")
+    condition: Condition
+    controllers: list[ControllerSpec] = Field(min_length=1)
+    duration_s: float = Field(gt=0.0, le=600.0)
+    inputs: Inputs = Inputs()
+    faults: list[fault_schedule.Fault] = Field(default_factory=list)
+    environment: Environment
+    limits: Limits = Limits()
+    metrics: MetricOptions = MetricOptions()
+    pass_criteria: list[PassCriterion] = Field(default_factory=list)
+
+    _path: Path | None = PrivateAttr(default=None)
+    _sha256: str = PrivateAttr(default="")
+
+    # ----- what the runner needs -------------------------------------------------------
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.controllers)
+
+    @property
+    def path(self) -> Path | None:
+        """File the card was loaded from."""
+        return self._path
+
+    @property
+    def sha256(self) -> str:
+        """SHA-256 of the card file and any trace files it reads (hex)."""
+        return self._sha256
+
+    @property
+    def seed(self) -> int:
+        return self.environment.seed
+
+    def pilot_command(self, t: float | np.ndarray) -> np.ndarray:
+        """Pilot rate command [p, q, r] (rad/s) at sim time t (s): (3,) or t.shape + (3,)."""
+        return test_inputs.rate_command(
+            {"p": self.inputs.p, "q": self.inputs.q, "r": self.inputs.r}, t)
+
+    def fault_state(self, t: float) -> fault_schedule.FaultState:
+        """Faults in force at sim time t (s)."""
+        return fault_schedule.fault_state(self.faults, t)
+
+    @property
+    def fault_onsets_s(self) -> tuple[float, ...]:
+        """Distinct fault start times (s): the metric window boundaries."""
+        return fault_schedule.onset_times(self.faults)
+
+    def knock_it_off(self, frame) -> KnockItOff | None:
+        """The knock-it-off limit `frame` (SensorFrame-like, SI) exceeds, or None."""
+        return self.limits.check(frame)
+
+    def random_stream(self, name: str) -> np.random.Generator:
+        """The card's seeded random stream `name` (e.g. 'sensor_noise', 'turbulence')."""
+        return disturbances.random_stream(self.environment.seed, name)
+
+    def sensor_errors(self) -> disturbances.SensorErrors:
+        """T2 sensor noise and bias on the 'sensor_noise' stream."""
+        s = self.environment.sensors
+        return disturbances.SensorErrors(self.random_stream("sensor_noise"),
+                                         s.noise_scale, s.bias_scale)
+
+    def turbulence(self, dt: float, airspeed_m_s: float, h_m: float,
+                   span_m: float) -> disturbances.DrydenTurbulence | None:
+        """Dryden gusts on the 'turbulence' stream at the trim condition, or None if calm."""
+        tb = self.environment.turbulence
+        if not tb.enabled:
+            return None
+        w20 = tb.w20_kt if tb.w20_kt is not None else disturbances.W20_KT.get(tb.intensity, 15.0)
+        sigma = tb.sigma_ft_s * disturbances.FT if tb.sigma_ft_s is not None else None
+        return disturbances.DrydenTurbulence(self.random_stream("turbulence"), dt,
+                                             airspeed_m_s, h_m, span_m, w20, sigma)
+
+    @property
+    def metric_settings(self) -> run_metrics.MetricSettings:
+        return run_metrics.MetricSettings(**self.metrics.model_dump())
+
+    def evaluate_criteria(self, runs: Mapping[str, Mapping]) -> list[CriterionResult]:
+        """Evaluate every pass criterion on {controller name: metrics dict}."""
+        return [pc.criterion.evaluate(runs) for pc in self.pass_criteria]
+
+
+# ----- problems and loading -----------------------------------------------------------
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with a card: where (file, line, field path) and what."""
+
+    file: str
+    line: int | None
+    field: str
+    message: str
+
+    def __str__(self) -> str:
+        where = f"{self.file}:{self.line}" if self.line else self.file
+        return f"{where}: {self.field}: {self.message}" if self.field else f"{where}: {self.message}"
+
+
+class CardError(HarnessError):
+    """A card that cannot be flown; one line per problem."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        super().__init__("\n".join(str(p) for p in problems))
+        self.problems = problems
+
+
+def _format_path(path: Iterable) -> str:
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+class _LineMap:
+    """Line numbers (1-based) of every key/item of a composed YAML document."""
+
+    def __init__(self, node: yaml.Node | None) -> None:
+        self.lines: dict[tuple, int] = {}
+        self.duplicates: list[tuple[tuple, int]] = []
+        if node is not None:
+            self.lines[()] = node.start_mark.line + 1
+            self._walk(node, ())
+
+    def _walk(self, node: yaml.Node, path: tuple) -> None:
+        if isinstance(node, yaml.MappingNode):
+            seen: set = set()
+            for key, value in node.value:
+                k = key.value
+                if k in seen:
+                    self.duplicates.append((path + (k,), key.start_mark.line + 1))
+                seen.add(k)
+                self.lines[path + (k,)] = key.start_mark.line + 1
+                self._walk(value, path + (k,))
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                self.lines[path + (i,)] = item.start_mark.line + 1
+                self._walk(item, path + (i,))
+
+    def line(self, path: tuple) -> int | None:
+        """Line of `path`, or of its nearest ancestor present in the file."""
+        while path not in self.lines and path:
+            path = path[:-1]
+        return self.lines.get(path)
+
+
+def _data_path(data: Any, loc: tuple) -> tuple:
+    """Keep the parts of a pydantic `loc` that exist in the data (drop union/tag labels)."""
+    path: list = []
+    node = data
+    for i, part in enumerate(loc):
+        if isinstance(node, Mapping) and part in node:
+            node = node[part]
+            path.append(part)
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+            path.append(part)
+        elif i == len(loc) - 1 and isinstance(part, str) and isinstance(node, Mapping):
+            path.append(part)  # a missing or unknown field: name it
+    return tuple(path)
+
+
+def _message(err: Mapping) -> str:
+    kind, msg, ctx = err["type"], err["msg"], err.get("ctx") or {}
+    if kind == "missing":
+        return "required field is missing"
+    if kind == "extra_forbidden":
+        return "unknown field"
+    if kind == "union_tag_invalid":
+        return f"unknown kind {ctx.get('tag')!r} (expected one of: {ctx.get('expected_tags')})"
+    if kind == "union_tag_not_found":
+        return f"needs a 'kind' field (one of: {ctx.get('expected_tags')})"
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if isinstance(err.get("input"), (str, int, float, bool)) and kind not in ("value_error",):
+        msg += f" (got {err['input']!r})"
+    return msg
+
+
+def _semantic_problems(card: Card) -> list[tuple[tuple, str]]:
+    """Cross-field checks pydantic cannot express field by field: (path, message)."""
+    out: list[tuple[tuple, str]] = []
+    names = [c.name for c in card.controllers]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            out.append((("controllers", i, "name"), f"controller name {name!r} used twice"))
+    for axis in test_inputs.AXES:
+        for i, pti in enumerate(getattr(card.inputs, axis)):
+            if pti.start_s >= card.duration_s:
+                out.append((("inputs", axis, i, "start_s"),
+                            f"input starts at {pti.start_s:g} s, at or after the end of the "
+                            f"card (duration_s = {card.duration_s:g} s)"))
+            elif pti.end_s > card.duration_s + 1e-9:
+                out.append((("inputs", axis, i),
+                            f"input ends at {pti.end_s:g} s, after the end of the card "
+                            f"(duration_s = {card.duration_s:g} s)"))
+    for i, fault in enumerate(card.faults):
+        if fault.start_s >= card.duration_s:
+            out.append((("faults", i, "start_s"),
+                        f"fault at {fault.start_s:g} s is at or after the end of the card "
+                        f"(duration_s = {card.duration_s:g} s)"))
+    n_onsets = len(card.fault_onsets_s)
+    for i, pc in enumerate(card.pass_criteria):
+        for ref in pc.criterion.references:
+            if ref[0] not in names:
+                out.append((("pass_criteria", i, "expr"),
+                            f"unknown controller {ref[0]!r} (card flies {', '.join(names)})"))
+            elif not run_metrics.is_known_metric(ref[1:], n_onsets):
+                out.append((("pass_criteria", i, "expr"),
+                            f"unknown metric {'.'.join(ref[1:])!r} for this card"))
+    return out
+
+
+def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) -> Card:
+    """Parse and validate card text; CardError lists every problem (file:line: path: msg)."""
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise CardError([Problem(file, mark.line + 1 if mark else None, "",
+                                 f"not valid YAML: {what}")]) from None
+    except ValueError as exc:  # e.g. binary junk PyYAML rejects while reading
+        raise CardError([Problem(file, None, "", f"not valid YAML: {exc}")]) from None
+    if not isinstance(data, dict):
+        got = "an empty file" if data is None else f"a {type(data).__name__}"
+        raise CardError([Problem(file, 1, "", f"a card must be a YAML mapping, got {got}")])
+    lines = _LineMap(node)
+    problems = [Problem(file, ln, _format_path(p), "key given twice")
+                for p, ln in lines.duplicates]
+    try:
+        card = Card.model_validate(data, context={"base_dir": base_dir or Path(".")})
+    except ValidationError as exc:
+        seen: set = set()
+        for err in exc.errors():
+            path = _data_path(data, tuple(err["loc"]))
+            if path in seen:
+                continue  # one line per field (unions report every branch)
+            seen.add(path)
+            problems.append(Problem(file, lines.line(path), _format_path(path), _message(err)))
+        raise CardError(problems) from None
+    problems += [Problem(file, lines.line(p), _format_path(p), m)
+                 for p, m in _semantic_problems(card)]
+    if problems:
+        raise CardError(problems)
+    return card
+
+
+def load_card(path: str | Path) -> Card:
+    """Load and validate a card file; CardError (a HarnessError) lists every problem."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise CardError([Problem(str(path), None, "", f"cannot read card: {exc.strerror}")]) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise CardError([Problem(str(path), None, "", "not valid YAML: not UTF-8 text")]) from None
+    card = parse_card(text, str(path), path.parent)
+    digest = hashlib.sha256(raw)
+    for axis in test_inputs.AXES:
+        for pti in getattr(card.inputs, axis):
+            if isinstance(pti, test_inputs.Trace):
+                digest.update((path.parent / pti.file).read_bytes())
+    card._path = path
+    card._sha256 = digest.hexdigest()
+    return card
+
+
+def card_files(paths: Iterable[str | Path]) -> list[Path]:
+    """Expand directories into their card files (sorted); files are kept as given."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted(f for f in p.rglob("*") if f.suffix in CARD_SUFFIXES)
+            if not found:
+                raise HarnessError(f"no card files (*.yaml) in {p}")
+            out += found
+        else:
+            out.append(p)
+    return out
+
+
+def load_cards(paths: Iterable[str | Path]) -> list[Card]:
+    """Load every card under `paths`; CardError lists the problems of all of them."""
+    cards, problems = [], []
+    for f in card_files(paths):
+        try:
+            cards.append(load_card(f))
+        except CardError as exc:
+            problems += exc.problems
+    first_file: dict[str, Path] = {}
+    for card in cards:
+        if card.id in first_file:
+            problems.append(Problem(str(card.path), None, "id",
+                                    f"card id {card.id!r} also used by {first_file[card.id]}"))
+        first_file.setdefault(card.id, card.path)
+    if problems:
+        raise CardError(problems)
+    return cards
+
+
+def card_json_schema() -> dict:
+    """JSON Schema (draft 2020-12) of the card format, for editors."""
+    schema = Card.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "Flight test card (airstar-harness)"
+    return schema
+
+
+def card_json_schema_text() -> str:
+    return json.dumps(card_json_schema(), indent=2, sort_keys=True) + "\n"

@@ -1,0 +1,53 @@
+"""Card sub-commands: ``card-schema`` (JSON Schema for editors) and ``validate CARD...``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from harness.cards import CardError, card_files, card_json_schema_text, load_card
+from harness.errors import HarnessError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Register the card sub-commands."""
+    p = subparsers.add_parser("card-schema", help="print the JSON Schema of test cards")
+    p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
+    p.set_defaults(func=_schema)
+
+    p = subparsers.add_parser("validate", help="check test cards; one line per problem")
+    p.add_argument("cards", nargs="+", help="card files or folders of cards")
+    p.set_defaults(func=_validate)
+
+
+def _schema(args: argparse.Namespace) -> int:
+    text = card_json_schema_text()
+    if args.output:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    """Print ``ok FILE (id)`` per good card; every problem of the bad ones; exit 2 if any."""
+    problems: list[str] = []
+    ids: dict[str, Path] = {}
+    for path in card_files(args.cards):
+        try:
+            card = load_card(path)
+        except CardError as exc:
+            problems += [str(p) for p in exc.problems]
+            continue
+        if card.id in ids:
+            problems.append(f"{path}: id: card id {card.id!r} also used by {ids[card.id]}")
+            continue
+        ids[card.id] = path
+        print(f"ok {path} ({card.id}: {len(card.controllers)} controllers, "
+              f"{card.duration_s:g} s, {len(card.faults)} faults)")
+    if not problems:
+        return 0
+    for line in problems[:-1]:
+        print(f"harness: error: {line}", file=sys.stderr)
+    raise HarnessError(problems[-1])

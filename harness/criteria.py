@@ -1,0 +1,186 @@
+"""Pass criteria: safe expressions on run metrics, parsed with `ast` (never `eval`).
+
+Grammar (Python syntax, a small subset): names are controller names; attribute chains below
+them are metric paths (``adaptive.rms_error.p``, ``baseline.windows.fault_1.peak_error.q``,
+``adaptive.verdict``); numbers and strings; ``+ - * /``, unary ``-``/``not``; comparisons
+``< <= > >= == !=`` (chained allowed); ``and``/``or``; calls to ``abs``, ``min``, ``max``.
+Anything else (subscripts, other calls, lambdas, dunder attributes) is rejected at load time.
+A comparison involving a missing or NaN metric is false, and the result says which.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+_CMP = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
+        ast.Eq: operator.eq, ast.NotEq: operator.ne}
+_BIN = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+        ast.Div: operator.truediv}
+_FUNCS = {"abs": abs, "min": min, "max": max}
+
+
+class CriterionError(ValueError):
+    """A pass criterion that is not a valid expression of the allowed form."""
+
+
+class _Missing(Exception):
+    def __init__(self, path: str) -> None:
+        super().__init__(path)
+        self.path = path
+
+
+def _path(node: ast.AST) -> tuple[str, ...] | None:
+    """('adaptive', 'rms_error', 'p') for an attribute chain rooted in a Name, else None."""
+    parts: list[str] = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if isinstance(node, ast.Name):
+        parts.append(node.id)
+        return tuple(reversed(parts))
+    return None
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """A parsed pass criterion: its text, syntax tree and the metric paths it reads."""
+
+    text: str
+    tree: ast.Expression
+    references: tuple[tuple[str, ...], ...]
+
+    @classmethod
+    def parse(cls, text: str) -> Criterion:
+        """Parse and check `text`; CriterionError names the first disallowed construct."""
+        try:
+            tree = ast.parse(text.strip(), mode="eval")
+        except SyntaxError as exc:
+            raise CriterionError(f"not an expression: {exc.msg}") from None
+        refs: list[tuple[str, ...]] = []
+        cls._check(tree.body, refs)
+        if not isinstance(tree.body, (ast.Compare, ast.BoolOp)) and not (
+                isinstance(tree.body, ast.UnaryOp) and isinstance(tree.body.op, ast.Not)):
+            raise CriterionError("a criterion must be a comparison (e.g. a <= 0.5 * b)")
+        return cls(text=text.strip(), tree=tree, references=tuple(dict.fromkeys(refs)))
+
+    @classmethod
+    def _check(cls, node: ast.AST, refs: list) -> None:
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, (int, float, str)) and not isinstance(node.value, complex):
+                return
+            raise CriterionError(f"constant {node.value!r} not allowed")
+        if isinstance(node, (ast.Attribute, ast.Name)):
+            path = _path(node)
+            if path is None or len(path) < 2:
+                raise CriterionError(f"{ast.unparse(node)!r} is not controller.metric")
+            if any(p.startswith("_") for p in path):
+                raise CriterionError(f"{ast.unparse(node)!r}: private names not allowed")
+            refs.append(path)
+            return
+        if isinstance(node, ast.Compare):
+            if not all(type(op) in _CMP for op in node.ops):
+                raise CriterionError("only < <= > >= == != comparisons are allowed")
+            for sub in (node.left, *node.comparators):
+                cls._check(sub, refs)
+            return
+        if isinstance(node, ast.BoolOp):
+            for sub in node.values:
+                cls._check(sub, refs)
+            return
+        if isinstance(node, ast.BinOp) and type(node.op) in _BIN:
+            cls._check(node.left, refs)
+            cls._check(node.right, refs)
+            return
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd, ast.Not)):
+            cls._check(node.operand, refs)
+            return
+        if isinstance(node, ast.Call):
+            if not (isinstance(node.func, ast.Name) and node.func.id in _FUNCS) or node.keywords:
+                raise CriterionError(f"call {ast.unparse(node.func)!r} not allowed "
+                                     f"(allowed: {', '.join(_FUNCS)})")
+            for sub in node.args:
+                cls._check(sub, refs)
+            return
+        raise CriterionError(f"{type(node).__name__} ({ast.unparse(node)!r}) not allowed")
+
+    def evaluate(self, runs: Mapping[str, Mapping]) -> CriterionResult:
+        """Evaluate against `runs` = {controller: nested metrics dict (with 'verdict')}."""
+        try:
+            value = _eval(self.tree.body, runs)
+        except _Missing as exc:
+            return CriterionResult(self.text, False, f"metric {exc.path} not available")
+        except ZeroDivisionError:
+            return CriterionResult(self.text, False, "division by zero")
+        detail = "; ".join(f"{'.'.join(p)} = {_fmt(_lookup(runs, p))}"
+                           for p in self.references if _has(runs, p))
+        return CriterionResult(self.text, bool(value), detail)
+
+
+@dataclass(frozen=True)
+class CriterionResult:
+    """Outcome of one criterion: its text, pass/fail, and the values it read."""
+
+    text: str
+    passed: bool
+    detail: str
+
+
+def _lookup(runs: Mapping, path: tuple[str, ...]):
+    node = runs
+    for i, key in enumerate(path):
+        if not isinstance(node, Mapping) or key not in node:
+            raise _Missing(".".join(path[: i + 1]))
+        node = node[key]
+    if isinstance(node, Mapping):
+        raise _Missing(".".join(path) + " (a group, not a metric)")
+    if node is None:
+        raise _Missing(".".join(path))
+    return node
+
+
+def _has(runs: Mapping, path: tuple[str, ...]) -> bool:
+    try:
+        _lookup(runs, path)
+    except _Missing:
+        return False
+    return True
+
+
+def _fmt(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else repr(value)
+
+
+def _is_nan(x) -> bool:
+    return isinstance(x, float) and math.isnan(x)
+
+
+def _eval(node: ast.AST, runs: Mapping):
+    if isinstance(node, ast.Constant):
+        return node.value
+    if isinstance(node, (ast.Attribute, ast.Name)):
+        return _lookup(runs, _path(node))
+    if isinstance(node, ast.Compare):
+        left = _eval(node.left, runs)
+        for op, comp in zip(node.ops, node.comparators, strict=True):
+            right = _eval(comp, runs)
+            if _is_nan(left) or _is_nan(right) or not _CMP[type(op)](left, right):
+                return False
+            left = right
+        return True
+    if isinstance(node, ast.BoolOp):
+        values = (_eval(v, runs) for v in node.values)
+        return all(values) if isinstance(node.op, ast.And) else any(values)
+    if isinstance(node, ast.BinOp):
+        return _BIN[type(node.op)](_eval(node.left, runs), _eval(node.right, runs))
+    if isinstance(node, ast.UnaryOp):
+        operand = _eval(node.operand, runs)
+        if isinstance(node.op, ast.Not):
+            return not operand
+        return -operand if isinstance(node.op, ast.USub) else +operand
+    if isinstance(node, ast.Call):
+        return _FUNCS[node.func.id](*(_eval(a, runs) for a in node.args))
+    raise CriterionError(f"{type(node).__name__} not allowed")  # unreachable after parse

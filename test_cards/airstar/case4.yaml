@@ -1,0 +1,41 @@
+# AirSTAR flight-test case 4 (seed Section 4.8.4, Figure 59).
+id: airstar-case-4
+title: "Case 4: Cm_alpha -50 % and C_l_p +0.2 under a pitch-rate doublet, roll pulse near the end"
+objective: >
+  Induce destabilizing changes of pitch stiffness (C_m_alpha reduced by 50 %) and roll
+  damping (C_l_p + 0.2) by added alpha and p feedback through the surfaces, as AirSTAR did,
+  then fly a pitch-rate doublet and, near the end, a roll-rate pulse. The seed reports the
+  adaptive roll-rate response better than the baseline's by more than a factor of 2, pitch
+  nearly the same.
+source: "Yucelen (2012), Section 4.8.4, Figure 59"
+notes: >
+  Uncertainty injected at 2 s, AirSTAR-style (method: feedback), and held to the end. Pitch
+  doublet 10 deg/s, 1 s halves, at 5 s; roll pulse 15 deg/s for 1 s at 14 s ("near the end";
+  the baseline's roll rate in Figure 59 spans about -15 to +20 deg/s, consistent with a
+  pulse of this size on a lightly damped roll mode), and 6 s after it to see the roll
+  oscillation. Light turbulence excites the lightly damped roll mode as real air did.
+condition: {alt_ft: 800, alpha_deg: 3.0}
+controllers:
+  - {name: baseline, law: lqr_pi}
+  - {name: adaptive, law: dfmrac_alr}
+duration_s: 21
+inputs:
+  q:
+    - {kind: doublet, start_s: 5.0, width_s: 1.0, amplitude_deg_s: 10.0}
+  p:
+    - {kind: pulse, start_s: 14.0, width_s: 1.0, amplitude_deg_s: 15.0}
+faults:
+  - {kind: cm_alpha, start_s: 2.0, fraction: -0.5, method: feedback}
+  - {kind: cl_p, start_s: 2.0, increment: 0.2, method: feedback}
+environment:
+  seed: 4804
+  turbulence: {intensity: light}
+limits:
+  bank_deg: 60
+  alpha_deg: {min: -4, max: 12}
+  alt_ft: {min: 400, max: 2000}
+pass_criteria:
+  - expr: "adaptive.rms_error.p <= 0.5 * baseline.rms_error.p"
+    why: "4.8.4: adaptive roll-rate response better by more than a factor of 2"
+  - expr: "adaptive.rms_error.q <= 1.1 * baseline.rms_error.q"
+    why: "4.8.4: pitch-rate responses nearly the same"

@@ -1,0 +1,36 @@
+# AirSTAR flight-test case 6 (seed Section 4.8.6, Figure 61).
+id: airstar-case-6
+title: "Case 6: Cm_alpha -75 % and C_l_p +0.3 under a pitch-rate doublet"
+objective: >
+  A harsher uncertainty (C_m_alpha reduced by 75 %, C_l_p + 0.3) under a pitch-rate doublet;
+  the seed reports the tracking error in both pitch and roll rate reduced by at least a
+  factor of 2 with the adaptive controller.
+source: "Yucelen (2012), Section 4.8.6, Figure 61"
+notes: >
+  Uncertainty injected at 2 s by added alpha and p feedback (method: feedback). Pitch doublet
+  10 deg/s with 1 s halves at 5 s as in case 4, then 8 s of hands-off flight in which the
+  degraded pitch stiffness and roll damping show up. The roll axis is excited by pitch-roll
+  coupling and light turbulence, as in flight.
+condition: {alt_ft: 800, alpha_deg: 3.0}
+controllers:
+  - {name: baseline, law: lqr_pi}
+  - {name: adaptive, law: dfmrac_alr}
+duration_s: 15
+inputs:
+  q:
+    - {kind: doublet, start_s: 5.0, width_s: 1.0, amplitude_deg_s: 10.0}
+faults:
+  - {kind: cm_alpha, start_s: 2.0, fraction: -0.75, method: feedback}
+  - {kind: cl_p, start_s: 2.0, increment: 0.3, method: feedback}
+environment:
+  seed: 4806
+  turbulence: {intensity: light}
+limits:
+  bank_deg: 60
+  alpha_deg: {min: -4, max: 12}
+  alt_ft: {min: 400, max: 2000}
+pass_criteria:
+  - expr: "adaptive.rms_error.q <= 0.5 * baseline.rms_error.q"
+    why: "4.8.6: pitch-rate tracking error reduced by at least a factor of 2"
+  - expr: "adaptive.rms_error.p <= 0.5 * baseline.rms_error.p"
+    why: "4.8.6: roll-rate tracking error reduced by at least a factor of 2"
