@@ -246,7 +246,8 @@ class Problem:
 
     def __str__(self) -> str:
         where = f"{self.file}:{self.line}" if self.line else self.file
-        return f"{where}: {self.field}: {self.message}" if self.field else f"{where}: {self.message}"
+        return f"{where}: {self.field}: {self.message}" if self.field else \
+            f"{where}: {self.message}"
 
 
 class CardError(HarnessError):
@@ -321,7 +322,7 @@ def _message(err: Mapping) -> str:
     if kind == "union_tag_invalid":
         return f"unknown kind {ctx.get('tag')!r} (expected one of: {ctx.get('expected_tags')})"
     if kind == "union_tag_not_found":
-        return f"needs a 'kind' field (one of: {ctx.get('expected_tags')})"
+        return "needs a 'kind' field"
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
     if isinstance(err.get("input"), (str, int, float, bool)) and kind not in ("value_error",):
@@ -405,7 +406,8 @@ def load_card(path: str | Path) -> Card:
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise CardError([Problem(str(path), None, "", f"cannot read card: {exc.strerror}")]) from None
+        problem = Problem(str(path), None, "", f"cannot read card: {exc.strerror}")
+        raise CardError([problem]) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

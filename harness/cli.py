@@ -14,6 +14,7 @@ from harness.errors import HarnessError
 COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.aircraft",
     "harness.commands.cards",
+    "harness.commands.report",
 )
 
 

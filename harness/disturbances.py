@@ -90,10 +90,11 @@ class DrydenTurbulence:
         if sigma_m_s is not None:
             sigmas = np.full(3, float(sigma_m_s))
         v = float(airspeed_m_s)
-        blocks = [self._first_order(lengths[0] / v, sigmas[0] * np.sqrt(2 * lengths[0] / (np.pi * v)))]
-        for i in (1, 2):
-            blocks.append(self._second_order(lengths[i] / v, sigmas[i] * np.sqrt(lengths[i] / (np.pi * v))))
-        k_p = sigmas[2] * np.sqrt(0.8 / v) * (np.pi / (4 * span_m)) ** (1 / 6) / lengths[2] ** (1 / 3)
+        lu, lv, lw = lengths
+        blocks = [self._first_order(lu / v, sigmas[0] * np.sqrt(2 * lu / (np.pi * v))),
+                  self._second_order(lv / v, sigmas[1] * np.sqrt(lv / (np.pi * v))),
+                  self._second_order(lw / v, sigmas[2] * np.sqrt(lw / (np.pi * v)))]
+        k_p = sigmas[2] * np.sqrt(0.8 / v) * (np.pi / (4 * span_m)) ** (1 / 6) / lw ** (1 / 3)
         blocks.append(self._first_order(4 * span_m / (np.pi * v), k_p))
         a = block_diag(*[b[0] for b in blocks])
         b = block_diag(*[b[1] for b in blocks])

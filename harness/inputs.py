@@ -8,7 +8,7 @@ sampled at a frame rate whose period divides ``width_s`` sums to exactly zero.
 
 Shapes (A = amplitude, w = width):
 - ``doublet``:  +A for w, then -A for w (total 2w).
-- ``3211``:     +A 3w, -A 2w, +A w, -A w (total 7w), the classic 3-2-1-1 with unit w.
+- ``3-2-1-1``:  +A 3w, -A 2w, +A w, -A w (total 7w), the classic 3-2-1-1 with unit w.
 - ``pulse``:    +A for w.
 - ``sine``:     A sin(2 pi f tau + phase), tau = t - start, for duration_s.
 - ``chirp``:    A sin(phi(tau)), instantaneous frequency swept f0 -> f1 (linear or log).
@@ -80,7 +80,7 @@ class Doublet(_Input):
 class ThreeTwoOneOne(_Input):
     """3-2-1-1: +A for 3w, -A for 2w, +A for w, -A for w."""
 
-    kind: Literal["3211"]
+    kind: Literal["3-2-1-1"]
     width_s: float = Field(gt=0.0, description="unit pulse width w (s); total length 7 w")
     amplitude_deg_s: float = Field(description="rate command of the first step (deg/s), signed")
 
@@ -254,7 +254,8 @@ class Trace(_Input):
         return np.where(inside, y, 0.0)
 
 
-def read_trace_csv(path: Path, time_column: str, value_column: str) -> tuple[np.ndarray, np.ndarray]:
+def read_trace_csv(path: Path, time_column: str,
+                   value_column: str) -> tuple[np.ndarray, np.ndarray]:
     """Read (t_s, value) columns of a CSV trace; ValueError naming the problem."""
     try:
         with open(path, newline="") as fh:

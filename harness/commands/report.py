@@ -1,0 +1,106 @@
+"""Report sub-commands: ``report``, ``check`` (golden, JUnit XML), ``golden-update``, ``compare``.
+
+Goldens change only through ``harness golden-update``; ``harness check`` never writes them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from harness import record, report
+from harness.errors import HarnessError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Register the report sub-commands."""
+    p = subparsers.add_parser("report", help="rebuild reports from a saved result set")
+    p.add_argument("results", type=Path, help="results folder (with results.json) or JSON file")
+    p.add_argument("--out", type=Path, help="report folder (default RESULTS/report)")
+    p.add_argument("--json", action="store_true", help="print the results JSON instead")
+    p.set_defaults(func=_report)
+
+    p = subparsers.add_parser("check", help="compare results with a golden file; JUnit XML")
+    p.add_argument("results", type=Path)
+    p.add_argument("--golden", type=Path, required=True)
+    p.add_argument("--junit", type=Path, help="JUnit XML path (default RESULTS/junit.xml)")
+    p.add_argument("--criteria", action="store_true",
+                   help="also report each card's pass criteria as test cases")
+    p.set_defaults(func=_check)
+
+    p = subparsers.add_parser("golden-update",
+                              help="write a golden file from results (the only way goldens change)")
+    p.add_argument("results", type=Path)
+    p.add_argument("--golden", type=Path, required=True)
+    p.set_defaults(func=_golden_update)
+
+    p = subparsers.add_parser("compare", help="diff the metrics of two result sets")
+    p.add_argument("a", type=Path)
+    p.add_argument("b", type=Path)
+    p.set_defaults(func=_compare)
+
+
+def _histories(results_dir: Path, result: report.CardResult) -> None:
+    """Attach recorded time histories (if the result set has them) for the plots."""
+    for name in result.controllers:
+        folder = record.run_dir(results_dir, result.card_id, name)
+        if (folder / record.MANIFEST_FILE).exists():
+            result.histories[name] = record.read_run(folder)[1]
+
+
+def _report(args: argparse.Namespace) -> int:
+    data = report.load_results_json(args.results)
+    results = report.results_from_json(data)
+    if args.json:
+        print(json.dumps(report.results_to_json(results), indent=2))
+        return 0
+    base = args.results if args.results.is_dir() else args.results.parent
+    for r in results:
+        _histories(base, r)
+    out = args.out or base / "report"
+    report.write_reports(results, out)
+    sys.stdout.write(report.summary_markdown(results))
+    print(f"reports in {out}")
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    results = report.load_results_json(args.results)
+    golden = report.load_results_json(args.golden)
+    cases = report.check_against_golden(results, golden, args.criteria)
+    base = args.results if args.results.is_dir() else args.results.parent
+    junit = args.junit or base / "junit.xml"
+    junit.write_text(report.junit_xml(cases))
+    failed = [c for c in cases if c.failures]
+    for c in failed:
+        print(f"FAIL {c.classname}/{c.name}: {c.failures[0]}"
+              + (f" (+{len(c.failures) - 1} more)" if len(c.failures) > 1 else ""))
+    print(f"{len(cases) - len(failed)}/{len(cases)} checks pass "
+          f"({sum(c.compared for c in cases)} metrics compared); JUnit XML in {junit}")
+    if failed:
+        raise HarnessError(f"{len(failed)} of {len(cases)} checks fail against {args.golden}",
+                           exit_code=1)
+    return 0
+
+
+def _golden_update(args: argparse.Namespace) -> int:
+    results = report.load_results_json(args.results)
+    tolerances = None
+    if args.golden.exists():
+        tolerances = report.load_results_json(args.golden).get("tolerances")
+    golden = report.make_golden(results, tolerances)
+    args.golden.write_text(json.dumps(golden, indent=2, sort_keys=True) + "\n")
+    print(f"wrote {args.golden} ({len(golden['cards'])} cards)")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    header, rows = report.compare_results(report.load_results_json(args.a),
+                                          report.load_results_json(args.b))
+    if not rows:
+        print("no differences")
+        return 0
+    print(report.markdown_table(header, rows))
+    return 0

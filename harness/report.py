@@ -1,0 +1,482 @@
+"""Reports of a result set: per-card tables, suite summary, plots, JSON; golden checks.
+
+A result set is a list of `CardResult` (one per card: every controller's metrics and the
+pass-criteria outcomes). From it this module renders
+
+- per card, a table with rows = metrics, columns = controllers then ratios to the first
+  controller (the reference, ``baseline``): Markdown and CSV;
+- a suite summary, one row per card (verdicts, RMS tracking-error ratios, criteria);
+- HTML with the seed's four-panel plots (Figures 56-61: roll rate left, pitch rate right,
+  one row per controller with baseline on top; command dashed red, response solid blue);
+- JSON: ``{"cards": [{"id", "runs": {"<controller>": {"verdict", "metrics"}}, ...}]}``
+  with rates in deg/s;
+
+and compares a result set with a golden file within stated tolerances (JUnit XML out).
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from harness.criteria import Criterion
+from harness.errors import HarnessError
+from harness.metrics import AXES, ERROR_GROUPS, flatten
+from harness.surfaces import SURFACE_GROUPS
+
+RESULTS_FORMAT = "airstar-harness-results/1"
+GOLDEN_FORMAT = "airstar-harness-golden/1"
+RAD2DEG = 180.0 / math.pi
+
+
+@dataclass
+class CardResult:
+    """Everything reported about one card: its runs' metrics and the criteria outcomes.
+
+    runs: {controller: metrics dict (with 'verdict')}, in the card's controller order;
+    criteria: [{'expr', 'why', 'passed', 'detail'}]; histories: optional time histories
+    (the `harness.metrics` columns) for the plots, not serialized.
+    """
+
+    card_id: str
+    title: str
+    runs: dict[str, dict]
+    criteria: list[dict] = field(default_factory=list)
+    source: str = ""
+    card_sha256: str = ""
+    seed: int | None = None
+    histories: dict[str, pd.DataFrame] = field(default_factory=dict)
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        return tuple(self.runs)
+
+    @property
+    def passed(self) -> bool:
+        return all(c["passed"] for c in self.criteria)
+
+
+def evaluate_criteria(criteria: Sequence[Mapping], runs: Mapping[str, Mapping]) -> list[dict]:
+    """[{'expr', 'why', 'passed', 'detail'}] for criteria [{'expr', 'why'}] on `runs`."""
+    out = []
+    for c in criteria:
+        res = Criterion.parse(c["expr"]).evaluate(runs)
+        out.append({"expr": c["expr"], "why": c.get("why", ""), "passed": res.passed,
+                    "detail": res.detail})
+    return out
+
+
+def card_result(card, runs: Mapping[str, Mapping],
+                histories: Mapping[str, pd.DataFrame] | None = None) -> CardResult:
+    """Assemble a `CardResult` for `card` (a `harness.cards.Card`) and its runs' metrics."""
+    missing = [n for n in card.controller_names if n not in runs]
+    if missing:
+        raise HarnessError(f"card {card.id}: no run for controller(s) {', '.join(missing)}")
+    ordered = {n: dict(runs[n]) for n in card.controller_names}
+    crit = evaluate_criteria([{"expr": p.expr, "why": p.why} for p in card.pass_criteria], ordered)
+    return CardResult(card.id, card.title, ordered, crit, card.source, card.sha256, card.seed,
+                      dict(histories or {}))
+
+
+# ----- JSON --------------------------------------------------------------------------------
+
+def _clean(value):
+    """JSON-safe copy: NaN/inf -> None, tuples -> lists."""
+    if isinstance(value, Mapping):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def results_to_json(results: Sequence[CardResult]) -> dict:
+    """The result-set JSON (the ``--json`` shape plus provenance and criteria)."""
+    cards = []
+    for r in results:
+        runs = {}
+        for name, m in r.runs.items():
+            metrics = {k: v for k, v in m.items() if k != "verdict"}
+            runs[name] = {"verdict": m.get("verdict"), "metrics": metrics}
+        cards.append({"id": r.card_id, "title": r.title, "source": r.source,
+                      "card_sha256": r.card_sha256, "seed": r.seed, "runs": runs,
+                      "criteria": r.criteria, "passed": r.passed})
+    return _clean({"format": RESULTS_FORMAT, "cards": cards})
+
+
+def results_from_json(data: Mapping) -> list[CardResult]:
+    """Result set from its JSON; criteria are re-evaluated from their expressions."""
+    try:
+        out = []
+        for c in data["cards"]:
+            runs = {name: {"verdict": run["verdict"], **run["metrics"]}
+                    for name, run in c["runs"].items()}
+            crit = evaluate_criteria(c.get("criteria", []), runs)
+            out.append(CardResult(c["id"], c.get("title", c["id"]), runs, crit,
+                                  c.get("source", ""), c.get("card_sha256", ""), c.get("seed")))
+        return out
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise HarnessError(f"not a result set: missing or malformed field {exc}") from None
+
+
+def load_results_json(path: str | Path) -> dict:
+    """The result-set JSON of a results folder (its results.json) or of a JSON file."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "results.json"
+    try:
+        return json.loads(path.read_text())
+    except OSError as exc:
+        raise HarnessError(f"cannot read results {path}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise HarnessError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+
+
+# ----- tables ------------------------------------------------------------------------------
+
+def _table_paths(runs: Mapping[str, Mapping]) -> list[str]:
+    """Metric rows of a card table, in a reading order; per-segment surface rows omitted."""
+    seen: dict[str, None] = {}
+    for m in runs.values():
+        for path in flatten(m):
+            parts = path.split(".")
+            if parts[0] in ("rms_surface_rate", "saturated_s") and parts[1] not in SURFACE_GROUPS:
+                continue
+            seen.setdefault(path)
+    order = ["verdict", "flown_s", *(f"{g}.{a}" for g in ERROR_GROUPS for a in AXES)]
+    head = [p for p in order if p in seen]
+    return head + [p for p in seen if p not in head]
+
+
+def fmt(value) -> str:
+    """Table cell text: 4 significant digits, '-' for no value."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def ratio(a, b) -> float | None:
+    """a / b for numbers with b != 0, else None."""
+    if isinstance(a, bool) or isinstance(b, bool):
+        return None
+    if not isinstance(a, (int, float)) or not isinstance(b, (int, float)) or b == 0:
+        return None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return None
+    return a / b
+
+
+def card_table(result: CardResult) -> tuple[list[str], list[list]]:
+    """Header and rows (raw values) of a card's table: metric | controllers | ratios."""
+    names = result.controllers
+    ref, others = names[0], names[1:]
+    flat = {n: flatten(result.runs[n]) for n in names}
+    header = ["metric", *names, *(f"{o}/{ref}" for o in others)]
+    rows = []
+    for path in _table_paths(result.runs):
+        values = [flat[n].get(path) for n in names]
+        if all(v is None for v in values):
+            continue
+        ratios = [ratio(flat[o].get(path), flat[ref].get(path)) for o in others]
+        rows.append([path, *values, *ratios])
+    return header, rows
+
+
+def summary_table(results: Sequence[CardResult]) -> tuple[list[str], list[list]]:
+    """Header and rows of the suite summary: one row per card."""
+    controllers: list[str] = []
+    pairs: list[tuple[str, str]] = []
+    for r in results:
+        for n in r.controllers:
+            if n not in controllers:
+                controllers.append(n)
+        for o in r.controllers[1:]:
+            if (o, r.controllers[0]) not in pairs:
+                pairs.append((o, r.controllers[0]))
+    header = ["card", *(f"{n} verdict" for n in controllers),
+              *(f"{o}/{ref} rms {a}" for o, ref in pairs for a in AXES), "criteria"]
+    rows = []
+    for r in results:
+        row: list = [r.card_id]
+        row += [r.runs[n].get("verdict") if n in r.runs else None for n in controllers]
+        for o, ref in pairs:
+            for a in AXES:
+                if o in r.runs and ref in r.runs:
+                    row.append(ratio(r.runs[o].get("rms_error", {}).get(a),
+                                     r.runs[ref].get("rms_error", {}).get(a)))
+                else:
+                    row.append(None)
+        n_pass = sum(c["passed"] for c in r.criteria)
+        row.append(f"{'PASS' if r.passed else 'FAIL'} {n_pass}/{len(r.criteria)}")
+        rows.append(row)
+    return header, rows
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
+    """GitHub-flavoured Markdown table; numbers right-aligned."""
+    cells = [[fmt(v) for v in row] for row in rows]
+    widths = [max(len(h), *(len(c[i]) for c in cells)) if cells else len(h)
+              for i, h in enumerate(header)]
+    numeric = [i > 0 and all(isinstance(r[i], (int, float)) or r[i] is None for r in rows)
+               for i in range(len(header))]
+
+    def line(items):
+        return "| " + " | ".join(s.rjust(w) if num else s.ljust(w)
+                                 for s, w, num in zip(items, widths, numeric, strict=True)) + " |"
+
+    sep = "|" + "|".join(("-" * (w + 1) + ":") if num else ("-" * (w + 2))
+                         for w, num in zip(widths, numeric, strict=True)) + "|"
+    return "\n".join([line(header), sep, *(line(c) for c in cells)])
+
+
+def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence]) -> None:
+    """CSV with raw values (empty cell for no value)."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in rows:
+            w.writerow(["" if v is None else v for v in row])
+
+
+def card_markdown(result: CardResult) -> str:
+    """A card's section: title, criteria outcomes and its metrics table."""
+    lines = [f"## {result.card_id}: {result.title}", ""]
+    if result.source:
+        lines += [f"Source: {result.source}", ""]
+    for c in result.criteria:
+        mark = "PASS" if c["passed"] else "FAIL"
+        detail = f": {c['detail']}" if c["detail"] else ""
+        lines.append(f"- **{mark}** `{c['expr']}` ({c['why']}){detail}")
+    if result.criteria:
+        lines.append("")
+    lines.append(markdown_table(*card_table(result)))
+    return "\n".join(lines) + "\n"
+
+
+def summary_markdown(results: Sequence[CardResult]) -> str:
+    """The suite summary table (what `harness run` prints)."""
+    return markdown_table(*summary_table(results)) + "\n"
+
+
+# ----- plots and HTML ----------------------------------------------------------------------
+
+def four_panel_png(histories: Mapping[str, pd.DataFrame], title: str = "") -> bytes:
+    """The seed's figure layout as PNG: rows = controllers, columns = roll / pitch rate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(histories)
+    fig, axes = plt.subplots(len(names), 2, figsize=(10, 2.6 * len(names)), squeeze=False,
+                             sharex=True)
+    for i, name in enumerate(names):
+        df = histories[name]
+        for j, (axis, label) in enumerate((("p", "roll rate"), ("q", "pitch rate"))):
+            ax = axes[i][j]
+            ax.plot(df["t"], df[f"{axis}_cmd"] * RAD2DEG, "r--", lw=1.2, label="command")
+            ax.plot(df["t"], df[axis] * RAD2DEG, "b-", lw=1.0, label="response")
+            ax.set_title(f"{name}: {label}", fontsize=10)
+            ax.set_ylabel(f"{axis} (deg/s)")
+            ax.grid(True, alpha=0.3)
+            if i == len(names) - 1:
+                ax.set_xlabel("time (s)")
+    axes[0][0].legend(loc="upper right", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _html_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(fmt(v))}</td>" for v in row) + "</tr>"
+                   for row in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def html_report(results: Sequence[CardResult], title: str = "Flight test results") -> str:
+    """Self-contained HTML: summary, then per card criteria, table and four-panel plot."""
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+             "</title><style>body{font-family:sans-serif;margin:2em}table{border-collapse:"
+             "collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 8px;text-align:"
+             "right}td:first-child,th:first-child{text-align:left}.pass{color:#060}.fail{color:"
+             "#a00}</style></head><body>", f"<h1>{html.escape(title)}</h1>",
+             _html_table(*summary_table(results))]
+    for r in results:
+        parts.append(f"<h2 id='{html.escape(r.card_id)}'>{html.escape(r.card_id)}: "
+                     f"{html.escape(r.title)}</h2>")
+        if r.source:
+            parts.append(f"<p>Source: {html.escape(r.source)}</p>")
+        items = "".join(
+            f"<li class='{'pass' if c['passed'] else 'fail'}'>"
+            f"<b>{'PASS' if c['passed'] else 'FAIL'}</b> <code>{html.escape(c['expr'])}</code> "
+            f"({html.escape(c['why'])}) "
+            f"{html.escape(c['detail'])}</li>" for c in r.criteria)
+        parts.append(f"<ul>{items}</ul>")
+        plotted = {n: r.histories[n] for n in r.controllers if n in r.histories}
+        if plotted:
+            png = base64.b64encode(four_panel_png(plotted, r.card_id)).decode()
+            parts.append(f"<img alt='{html.escape(r.card_id)} roll and pitch rate' "
+                         f"src='data:image/png;base64,{png}'>")
+        parts.append(_html_table(*card_table(r)))
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_reports(results: Sequence[CardResult], out_dir: str | Path,
+                  title: str = "Flight test results") -> list[Path]:
+    """Write summary.md/.csv, report.html, results.json and <card>.md/.csv; return paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    md = [f"# {title}", "", summary_markdown(results)] + [card_markdown(r) for r in results]
+    for name, text in (("summary.md", "\n".join(md)), ("report.html", html_report(results, title)),
+                       ("results.json", json.dumps(results_to_json(results), indent=2) + "\n")):
+        (out / name).write_text(text)
+        written.append(out / name)
+    write_csv(out / "summary.csv", *summary_table(results))
+    written.append(out / "summary.csv")
+    for r in results:
+        (out / f"{r.card_id}.md").write_text(card_markdown(r))
+        write_csv(out / f"{r.card_id}.csv", *card_table(r))
+        written += [out / f"{r.card_id}.md", out / f"{r.card_id}.csv"]
+    return written
+
+
+# ----- goldens -----------------------------------------------------------------------------
+
+DEFAULT_TOLERANCES: dict = {
+    # |value - golden| <= abs + rel * |golden|, per metric group (first path element,
+    # or the error group for windows.*); units of the metric (deg/s, s).
+    "default": {"rel": 0.05, "abs": 0.05},
+    "groups": {
+        "recovery_time_s": {"rel": 0.10, "abs": 0.25},
+        "saturated_s": {"rel": 0.10, "abs": 0.05},
+        "flown_s": {"rel": 0.0, "abs": 1e-6},
+    },
+}
+
+
+def make_golden(results: Mapping, tolerances: Mapping | None = None) -> dict:
+    """Golden file content from a result-set JSON (keeps only ids, verdicts and metrics)."""
+    cards = [{"id": c["id"], "card_sha256": c.get("card_sha256", ""),
+              "runs": {n: {"verdict": r["verdict"], "metrics": r["metrics"]}
+                       for n, r in c["runs"].items()}}
+             for c in results["cards"]]
+    return _clean({"format": GOLDEN_FORMAT, "tolerances": dict(tolerances or DEFAULT_TOLERANCES),
+                   "cards": cards})
+
+
+def _tolerance(tolerances: Mapping, path: str) -> tuple[float, float]:
+    parts = path.split(".")
+    group = parts[2] if parts[0] == "windows" and len(parts) > 2 else parts[0]
+    t = {**tolerances.get("default", {}), **tolerances.get("groups", {}).get(group, {})}
+    return float(t.get("rel", 0.0)), float(t.get("abs", 0.0))
+
+
+@dataclass
+class CheckCase:
+    """One JUnit test case: a card's run compared with its golden (or a criterion)."""
+
+    classname: str
+    name: str
+    failures: list[str] = field(default_factory=list)
+    compared: int = 0
+
+
+def check_against_golden(results: Mapping, golden: Mapping,
+                         with_criteria: bool = False) -> list[CheckCase]:
+    """Compare every golden card/run/metric with the result set, within the tolerances."""
+    if golden.get("format") != GOLDEN_FORMAT:
+        raise HarnessError(f"golden file has format {golden.get('format')!r}, "
+                           f"expected {GOLDEN_FORMAT!r}")
+    tolerances = golden.get("tolerances", DEFAULT_TOLERANCES)
+    by_id = {c["id"]: c for c in results.get("cards", [])}
+    cases: list[CheckCase] = []
+    for gcard in golden["cards"]:
+        card = by_id.get(gcard["id"])
+        for name, grun in gcard["runs"].items():
+            case = CheckCase(f"golden.{gcard['id']}", name)
+            cases.append(case)
+            run = (card or {}).get("runs", {}).get(name)
+            if run is None:
+                case.failures.append(f"no run {gcard['id']}/{name} in the results")
+                continue
+            if run["verdict"] != grun["verdict"]:
+                case.failures.append(f"verdict {run['verdict']!r}, golden {grun['verdict']!r}")
+            got = flatten(run["metrics"])
+            for path, want in flatten(grun["metrics"]).items():
+                case.compared += 1
+                have = got.get(path)
+                if want is None or have is None or isinstance(want, str):
+                    if have != want:
+                        case.failures.append(f"{path}: {fmt(have)}, golden {fmt(want)}")
+                    continue
+                rel, tol_abs = _tolerance(tolerances, path)
+                allowed = tol_abs + rel * abs(want)
+                if not abs(have - want) <= allowed:
+                    case.failures.append(f"{path}: {have:.6g}, golden {want:.6g} "
+                                         f"(|diff| {abs(have - want):.3g} > {allowed:.3g})")
+    if with_criteria:
+        for r in results_from_json(results):
+            for c in r.criteria:
+                case = CheckCase(f"criteria.{r.card_id}", c["expr"])
+                if not c["passed"]:
+                    case.failures.append(f"criterion failed: {c['detail']} ({c['why']})")
+                cases.append(case)
+    return cases
+
+
+def junit_xml(cases: Sequence[CheckCase], suite: str = "harness-check") -> str:
+    """JUnit XML (one testsuite) for the check cases."""
+    failures = sum(bool(c.failures) for c in cases)
+    root = ET.Element("testsuites", name=suite, tests=str(len(cases)), failures=str(failures))
+    ts = ET.SubElement(root, "testsuite", name=suite, tests=str(len(cases)),
+                       failures=str(failures), errors="0", skipped="0")
+    for c in cases:
+        tc = ET.SubElement(ts, "testcase", classname=c.classname, name=c.name)
+        if c.failures:
+            f = ET.SubElement(tc, "failure", message=c.failures[0],
+                              type="MetricOutOfTolerance")
+            f.text = "\n".join(c.failures)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
+
+
+def compare_results(a: Mapping, b: Mapping) -> tuple[list[str], list[list]]:
+    """Rows (card, controller, metric, A, B, B/A) of every numeric metric differing."""
+    header = ["card", "controller", "metric", "A", "B", "B/A"]
+    rows = []
+    b_cards = {c["id"]: c for c in b.get("cards", [])}
+    for ca in a.get("cards", []):
+        cb = b_cards.get(ca["id"])
+        for name, ra in ca["runs"].items():
+            rb = (cb or {}).get("runs", {}).get(name)
+            if rb is None:
+                rows.append([ca["id"], name, "(run)", "present", "missing", None])
+                continue
+            if ra["verdict"] != rb["verdict"]:
+                rows.append([ca["id"], name, "verdict", ra["verdict"], rb["verdict"], None])
+            fa, fb = flatten(ra["metrics"]), flatten(rb["metrics"])
+            for path in fa:
+                if fa[path] != fb.get(path):
+                    rows.append([ca["id"], name, path, fa[path], fb.get(path),
+                                 ratio(fb.get(path), fa[path])])
+    return header, rows
