@@ -1,0 +1,188 @@
+"""Card format: shipped cards, malformed cards through the CLI, the runner-facing API."""
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import jsonschema
+import numpy as np
+import pytest
+import yaml
+
+from harness.cards import CardError, card_json_schema, load_card, load_cards
+from harness.cli import main
+from harness.paths import REPO_ROOT
+from harness.surfaces import SEGMENT_INDEX
+
+CARDS = REPO_ROOT / "test_cards"
+DEG = np.pi / 180
+MINIMAL = (CARDS / "examples" / "minimal.yaml").read_text()
+
+
+def all_card_files():
+    return sorted(CARDS.rglob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", all_card_files(), ids=lambda p: p.stem)
+def test_shipped_cards_load_and_match_json_schema(path):
+    card = load_card(path)
+    assert len(card.sha256) == 64
+    jsonschema.validate(yaml.safe_load(path.read_text()), card_json_schema())
+
+
+def test_airstar_cards_follow_section_4_8():
+    cards = {c.id: c for c in load_cards([CARDS / "airstar"])}
+    assert sorted(cards) == [f"airstar-case-{k}" for k in range(1, 7)]
+    for c in cards.values():
+        assert c.controller_names == ("baseline", "adaptive")
+        assert [s.law for s in c.controllers] == ["lqr_pi", "dfmrac_alr"]
+        assert (c.condition.alt_ft, c.condition.alpha_deg) == (800, 3.0)
+        assert c.pass_criteria and c.notes and c.source.startswith("Yucelen (2012), Section 4.8")
+    assert cards["airstar-case-1"].faults == [] and cards["airstar-case-1"].inputs.q
+    c2 = cards["airstar-case-2"]
+    assert c2.inputs.p[0].kind == "doublet" and c2.inputs.q[0].kind == "sine"
+    assert c2.inputs.q[0].start_s <= c2.inputs.p[0].start_s < c2.inputs.p[0].end_s <= \
+        c2.inputs.q[0].end_s  # simultaneous
+    c3 = cards["airstar-case-3"]
+    assert np.all(c3.fault_state(c3.duration_s - 0.01).latency_s == pytest.approx(0.1))
+    assert max(f.delay_s for f in c3.faults) == 0.1
+    for cid, frac, inc in (("airstar-case-4", -0.5, 0.2), ("airstar-case-5", -0.5, 0.2),
+                           ("airstar-case-6", -0.75, 0.3)):
+        c = cards[cid]
+        st = c.fault_state(c.duration_s - 0.01)
+        assert (st.cm_alpha_fraction, st.cl_p_increment) == (frac, inc)
+        assert st.cm_alpha_method == st.cl_p_method == "feedback"
+    c4 = cards["airstar-case-4"]
+    assert c4.inputs.q[0].kind == "doublet" and c4.inputs.p[0].kind == "pulse"
+    assert c4.inputs.p[0].start_s > c4.inputs.q[0].end_s  # roll pulse near the end
+    assert cards["airstar-case-5"].inputs.p[0].kind == "doublet"
+    assert cards["airstar-case-6"].inputs.q[0].kind == "doublet"
+
+
+def test_gtm_damage_cards_follow_section_4_7():
+    cards = {c.id: c for c in load_cards([CARDS / "gtm_damage"])}
+    assert len(cards) == 4
+    for c in cards.values():
+        assert (c.condition.alt_ft, c.condition.alpha_deg) == (10000, 2.0)
+        assert [s.law for s in c.controllers] == ["lqr_pi", "dfmrac", "dfmrac_alr"]
+    end = {k: c.fault_state(c.duration_s - 0.01) for k, c in cards.items()}
+    assert end["gtm-damage-wingtip"].damage_case == 4
+    assert end["gtm-damage-vtail"].damage_case == 2
+    lat = end["gtm-damage-wingtip-rudder-delay"].latency_s
+    assert lat[SEGMENT_INDEX["rudder_u"]] == lat[SEGMENT_INDEX["rudder_l"]] == 0.01
+    assert np.count_nonzero(lat) == 2
+    lat = end["gtm-damage-vtail-aileron-delay"].latency_s
+    assert lat[SEGMENT_INDEX["aileron_r"]] == 0.07 and np.count_nonzero(lat) == 1
+
+
+MALFORMED = {
+    "missing_field": (MINIMAL.replace("duration_s: 10\n", ""), 2,
+                      "duration_s: required field is missing"),
+    "wrong_type": (MINIMAL.replace("duration_s: 10", "duration_s: ten"), 8,
+                   "duration_s: Input should be a valid number"),
+    "unknown_input_kind": (MINIMAL.replace("kind: doublet", "kind: wobble"), 11,
+                           "inputs.q[0]: unknown kind 'wobble'"),
+    "negative_duration": (MINIMAL.replace("duration_s: 10", "duration_s: -3"), 8,
+                          "duration_s: Input should be greater than 0"),
+    "fault_after_end": (MINIMAL + "faults:\n  - {kind: cm_alpha, start_s: 12, fraction: -0.5,"
+                        " method: aero}\n", 14, "faults[0].start_s: fault at 12 s is at or after"),
+    "not_yaml": ("id: [unclosed\n  title: x: y\n", 2, "not valid YAML"),
+    "yaml_not_mapping": ("- just\n- a list\n", 1, "a card must be a YAML mapping"),
+    "unknown_field": (MINIMAL.replace("duration_s: 10", "duration_s: 10\nduraton_s: 4"), 9,
+                      "duraton_s: unknown field"),
+    "duplicate_key": (MINIMAL.replace("duration_s: 10", "duration_s: 10\nduration_s: 12"), 9,
+                      "duration_s: key given twice"),
+    "input_after_end": (MINIMAL.replace("start_s: 2.0, width_s", "start_s: 9.0, width_s"), 11,
+                        "inputs.q[0]: input ends at 11 s, after the end of the card"),
+    "unknown_channel": (MINIMAL + "faults:\n  - {kind: latency, start_s: 1, delay_s: 0.1,"
+                        " channels: [rudr]}\n", 14, "faults[0].channels: unknown channel 'rudr'"),
+    "unknown_damage": (MINIMAL + "faults:\n  - {kind: damage, start_s: 1, case: 9}\n", 14,
+                       "faults[0].case: unknown damage case 9"),
+    "unsafe_criterion": (MINIMAL + "pass_criteria:\n  - {expr: \"baseline.rms_error.p <= "
+                         "__import__('os')\", why: x}\n", 14, "call '__import__' not allowed"),
+    "criterion_unknown_controller": (MINIMAL + "pass_criteria:\n  - {expr: \"adaptive.rms_error.p"
+                                     " <= 1\", why: x}\n", 14, "unknown controller 'adaptive'"),
+    "criterion_unknown_metric": (MINIMAL + "pass_criteria:\n  - {expr: \"baseline.rms_eror.p <="
+                                 " 1\", why: x}\n", 14, "unknown metric 'rms_eror.p'"),
+    "no_trim_target": (MINIMAL.replace("alpha_deg: 3.0", "flaps_deg: 0"), 5,
+                       "condition: give exactly one of alpha_deg and airspeed_ft_s"),
+    "string_for_number": (MINIMAL.replace("amplitude_deg_s: 5.0", "amplitude_deg_s: '5'"), 11,
+                          "amplitude_deg_s: Input should be a valid number (got '5')"),
+    "negative_delay": (MINIMAL + "faults:\n  - {kind: latency, start_s: 1, delay_s: -0.1}\n", 14,
+                       "faults[0].delay_s: Input should be greater than or equal to 0"),
+    "empty_file": ("", 1, "a card must be a YAML mapping, got an empty file"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MALFORMED))
+def test_malformed_card_one_line_exit_2(name, tmp_path, capsys):
+    text, line, expected = MALFORMED[name]
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith(f"harness: error: {path}:{line}: "), err[0]
+    assert expected in err[0]
+
+
+def test_binary_file_is_not_yaml(tmp_path, capsys):
+    path = tmp_path / "junk.yaml"
+    path.write_bytes(bytes(range(256)))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not valid YAML" in err[0]
+
+
+def test_every_problem_reported_with_its_line(tmp_path):
+    text = MINIMAL.replace("duration_s: 10", "duration_s: -1").replace(
+        "kind: doublet", "kind: wobble").replace("alt_ft: 800", "alt_ft: high")
+    with pytest.raises(CardError) as exc:
+        load_card(_write(tmp_path, text))
+    fields = [(p.field, p.line) for p in exc.value.problems]
+    assert fields == [("condition.alt_ft", 5), ("duration_s", 8), ("inputs.q[0]", 11)]
+
+
+def test_duplicate_ids_and_missing_file(tmp_path, capsys):
+    _write(tmp_path, MINIMAL, "a.yaml")
+    _write(tmp_path, MINIMAL, "b.yaml")
+    assert main(["validate", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "card id 'example-minimal' also used by" in err
+    assert main(["validate", str(tmp_path / "nope.yaml")]) == 2
+    assert "cannot read card" in capsys.readouterr().err
+
+
+def test_card_schema_command(capsys):
+    assert main(["card-schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert schema["$schema"].endswith("2020-12/schema")
+    assert {"id", "inputs", "faults", "pass_criteria"} <= set(schema["properties"])
+
+
+def test_runner_facing_api():
+    card = load_card(CARDS / "airstar" / "case4.yaml")
+    assert card.duration_s == 21 and card.controller_names == ("baseline", "adaptive")
+    cmd = card.pilot_command(5.5)
+    assert cmd.shape == (3,) and cmd[1] == pytest.approx(10 * DEG) and cmd[0] == 0
+    assert card.pilot_command(np.arange(0, 21, 0.005)).shape == (4200, 3)
+    assert card.pilot_command(14.5)[0] == pytest.approx(15 * DEG)
+    assert card.fault_state(1.0).active == () and len(card.fault_state(3.0).active) == 2
+    assert card.fault_onsets_s == (2.0,)
+    ok = SimpleNamespace(t=3.0, phi=0.1, alpha=0.05, az=-9.8, h=244.0, p=0.0, q=0.0, r=0.0)
+    assert card.knock_it_off(ok) is None
+    bad = SimpleNamespace(**{**vars(ok), "alpha": 13 * DEG})
+    assert card.knock_it_off(bad).verdict == "knock-it-off:alpha"
+    assert card.sensor_errors().apply(np.zeros(17)).shape == (17,)
+    turb = card.turbulence(0.005, 50.0, 244.0, 2.09)
+    assert turb is not None and turb.step().shape == (4,)
+    assert load_card(CARDS / "gtm_damage" / "vtail.yaml").turbulence(0.005, 60, 3048, 2.09) is None
+    runs = {"baseline": {"verdict": "completed", "rms_error": {"p": 4.0, "q": 2.0}},
+            "adaptive": {"verdict": "completed", "rms_error": {"p": 1.0, "q": 2.1}}}
+    assert [r.passed for r in card.evaluate_criteria(runs)] == [True, True]
+
+
+def _write(folder: Path, text: str, name: str = "card.yaml") -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path

@@ -1,0 +1,50 @@
+"""Seeded random streams, T2 sensor errors, Dryden turbulence statistics."""
+
+import numpy as np
+import pytest
+
+from harness import t2_data
+from harness.disturbances import (
+    SENSOR_FIELDS,
+    DrydenTurbulence,
+    SensorErrors,
+    dryden_scales,
+    random_stream,
+)
+
+
+def test_streams_reproducible_and_independent():
+    a = random_stream(5, "turbulence").standard_normal(5)
+    assert np.array_equal(a, random_stream(5, "turbulence").standard_normal(5))
+    assert not np.array_equal(a, random_stream(5, "sensor_noise").standard_normal(5))
+    assert not np.array_equal(a, random_stream(6, "turbulence").standard_normal(5))
+
+
+def test_sensor_errors_match_nasa_table():
+    se = SensorErrors(random_stream(1, "sensor_noise"))
+    truth = np.arange(len(SENSOR_FIELDS), dtype=float)
+    meas = np.array([se.apply(truth) for _ in range(20000)])
+    err = meas - truth
+    ip, iu, it = SENSOR_FIELDS.index("p"), SENSOR_FIELDS.index("u"), SENSOR_FIELDS.index("t")
+    assert np.std(err[:, ip]) == pytest.approx(np.deg2rad(0.535), rel=0.03)
+    assert np.mean(err[:, ip]) == pytest.approx(t2_data.SENSOR_BIAS["p"], abs=4e-4)
+    assert np.all(err[:, iu] == 0) and np.all(err[:, it] == 0)
+    off = SensorErrors(random_stream(1, "x"), noise_scale=0.0, bias_scale=0.0)
+    assert np.array_equal(off.apply(truth), truth)
+
+
+def test_dryden_variance_matches_mil_spec():
+    dt, v, h = 0.01, 50.0, 800 * 0.3048
+    turb = DrydenTurbulence(random_stream(3, "turbulence"), dt, v, h, 2.0875, w20_kt=15.0)
+    y = np.array([turb.step() for _ in range(150_000)])
+    _, sigmas = dryden_scales(h, 15.0)
+    assert np.std(y[:, 0]) == pytest.approx(sigmas[0], rel=0.12)
+    assert np.std(y[:, 2]) == pytest.approx(sigmas[2], rel=0.12)
+    again = DrydenTurbulence(random_stream(3, "turbulence"), dt, v, h, 2.0875, w20_kt=15.0)
+    assert np.array_equal(np.array([again.step() for _ in range(100)]), y[:100])
+
+
+def test_dryden_low_altitude_scales():
+    lengths, sigmas = dryden_scales(1000 * 0.3048, 30.0)  # isotropic at 1000 ft
+    assert np.allclose(lengths, 1000 * 0.3048)
+    assert np.allclose(sigmas, 3.0 * 1852 / 3600)

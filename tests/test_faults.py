@@ -1,0 +1,88 @@
+"""Fault schedule in sim time, sim properties, AirSTAR-style feedback, channel FIFO."""
+
+import numpy as np
+import pytest
+from pydantic import TypeAdapter
+
+from harness.faults import ChannelDelay, Fault, FeedbackDerivatives, fault_state, onset_times
+from harness.surfaces import SEGMENT_INDEX, SEGMENTS
+
+ADAPTER = TypeAdapter(list[Fault])
+
+
+def schedule(*faults):
+    return ADAPTER.validate_python(list(faults))
+
+
+def test_latency_steps_latest_wins():
+    f = schedule({"kind": "latency", "start_s": 4, "delay_s": 0.02},
+                 {"kind": "latency", "start_s": 14, "delay_s": 0.05},
+                 {"kind": "latency", "start_s": 24, "delay_s": 0.1, "channels": ["rudder"]})
+    assert np.all(fault_state(f, 3.99).latency_s == 0)
+    assert np.all(fault_state(f, 4.0).latency_s == 0.02)
+    assert np.all(fault_state(f, 20.0).latency_s == 0.05)
+    late = fault_state(f, 30.0).latency_s
+    assert late[SEGMENT_INDEX["rudder_u"]] == 0.1 and late[SEGMENT_INDEX["rudder_l"]] == 0.1
+    assert late[SEGMENT_INDEX["aileron_r"]] == 0.05
+    assert onset_times(f) == (4.0, 14.0, 24.0)
+
+
+def test_derivative_faults_end_and_sim_properties():
+    f = schedule({"kind": "cm_alpha", "start_s": 2, "end_s": 8, "fraction": -0.5,
+                  "method": "aero"},
+                 {"kind": "cl_p", "start_s": 2, "increment": 0.2, "method": "aero"})
+    st = fault_state(f, 5.0)
+    props = st.sim_properties(cm_alpha_nominal=-1.2, alpha_ref_rad=0.05)
+    assert props["fault/dCm_alpha"] == pytest.approx(0.6)  # -50 % of -1.2 per rad
+    assert props["fault/dCl_p"] == pytest.approx(0.2)
+    assert props["fault/alpha_ref-rad"] == 0.05
+    assert props["fault/damage-case"] == 0.0
+    assert all(props[f"fault/{s}/effectiveness"] == 1.0 for s in SEGMENTS)
+    after = fault_state(f, 8.0)
+    assert after.cm_alpha_fraction == 0.0 and after.cl_p_increment == 0.2
+    assert fault_state(f, 1.0).active == ()
+
+
+def test_feedback_method_moves_surfaces_not_aero():
+    f = schedule({"kind": "cm_alpha", "start_s": 0, "fraction": -0.5, "method": "feedback"},
+                 {"kind": "cl_p", "start_s": 0, "increment": 0.2, "method": "feedback"})
+    st = fault_state(f, 1.0)
+    props = st.sim_properties(cm_alpha_nominal=-1.0, alpha_ref_rad=0.05)
+    assert props["fault/dCm_alpha"] == 0.0 and props["fault/dCl_p"] == 0.0
+    d = FeedbackDerivatives(cm_delta_e=-2.0, cl_delta_a=0.1, span_m=2.0)
+    du = st.feedback_surfaces(alpha_rad=0.15, p_rad_s=0.5, airspeed_m_s=50.0,
+                              alpha_ref_rad=0.05, cm_alpha_nominal=-1.0, derivs=d)
+    # dCm = +0.5 * 0.1 = 0.05 -> elevator -0.025 rad (trailing edge up, nose up: destabilizing)
+    for seg in ("elevator_lo", "elevator_li", "elevator_ri", "elevator_ro"):
+        assert du[SEGMENT_INDEX[seg]] == pytest.approx(-0.025)
+    # dCl = 0.2 * 0.5 * 2 / 100 = 0.002 -> antisymmetric aileron 0.02 rad (rolls with p)
+    assert du[SEGMENT_INDEX["aileron_l"]] == pytest.approx(0.02)
+    assert du[SEGMENT_INDEX["aileron_r"]] == pytest.approx(-0.02)
+    assert np.count_nonzero(du) == 6
+
+
+def test_surface_failures_and_damage():
+    f = schedule({"kind": "surface", "start_s": 1, "channels": "aileron_r", "mode": "stuck",
+                  "stuck_deg": 2.0},
+                 {"kind": "surface", "start_s": 1, "channels": ["flap"], "mode": "effectiveness",
+                  "effectiveness": 0.5},
+                 {"kind": "damage", "start_s": 3, "case": "Left Wingtip(25%) Off"})
+    st = fault_state(f, 4.0)
+    i = SEGMENT_INDEX["aileron_r"]
+    assert st.stuck[i] and st.stuck_rad[i] == pytest.approx(np.deg2rad(2.0))
+    assert st.effectiveness[SEGMENT_INDEX["flap_ro"]] == 0.5
+    assert st.damage_case == 4 and st.effectiveness[SEGMENT_INDEX["aileron_l"]] == 0.0
+    assert st.record()["fault_surfaces_failed"] == 6.0
+    assert fault_state(schedule({"kind": "damage", "start_s": 0, "case": 2}), 0).damage_case == 2
+
+
+def test_channel_delay_fifo():
+    cd = ChannelDelay(dt=0.005, n_channels=2, max_delay_s=0.2)
+    cd.reset(np.array([1.0, 1.0]))
+    delays = np.array([0.1, 0.0])  # 20 frames, none
+    outs = np.array([cd.push(np.array([float(k), float(k)]), delays) for k in range(40)])
+    assert np.all(outs[:20, 0] == 1.0)  # trim value until the delay has elapsed
+    assert np.array_equal(outs[20:, 0], np.arange(20.0))
+    assert np.array_equal(outs[:, 1], np.arange(40.0))
+    with pytest.raises(ValueError, match="delay outside"):
+        cd.push(np.zeros(2), np.array([0.5, 0.0]))

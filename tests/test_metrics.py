@@ -1,0 +1,85 @@
+"""Metrics on synthetic time histories with known answers."""
+
+import numpy as np
+import pytest
+
+from harness.metrics import flatten, is_known_metric, recovery_time, run_metrics
+from tests.conftest import DEG, synthetic_history
+
+
+def test_constant_and_sine_errors():
+    h = synthetic_history(error_deg_s=(1.0, -2.0, 0.0))
+    t = h["t"].to_numpy()
+    h["r"] = 3.0 * DEG * np.sin(2 * np.pi * 1.0 * t)  # 10 whole periods
+    m = run_metrics(h)
+    assert m["rms_error"]["p"] == pytest.approx(1.0)
+    assert m["peak_error"]["q"] == pytest.approx(2.0)
+    assert m["rms_error"]["r"] == pytest.approx(3.0 / np.sqrt(2), rel=1e-6)
+    assert m["peak_error"]["r"] == pytest.approx(3.0, rel=1e-4)
+    assert m["rms_ref_error"]["p"] is None
+    assert m["flown_s"] == pytest.approx(9.995) and m["verdict"] == "completed"
+    assert m["windows"] == {} and m["recovery_time_s"] == {}
+
+
+def test_reference_model_error_and_windows():
+    h = synthetic_history(duration_s=10.0)
+    t = h["t"].to_numpy()
+    h["p"] = np.where(t < 4.0, 1.0, 3.0) * DEG
+    for a in "pqr":
+        h[f"{a}_ref"] = 0.5 * DEG
+    m = run_metrics(h, fault_onsets_s=[4.0, 4.0])
+    assert set(m["windows"]) == {"pre_fault", "fault_1"}
+    assert m["windows"]["pre_fault"]["rms_error"]["p"] == pytest.approx(1.0)
+    assert m["windows"]["fault_1"]["rms_error"]["p"] == pytest.approx(3.0)
+    assert m["windows"]["fault_1"]["rms_ref_error"]["p"] == pytest.approx(2.5)
+    assert m["rms_ref_error"]["q"] == pytest.approx(0.5)
+    expected = np.sqrt((800 * 1.0 + 1200 * 9.0) / 2000)
+    assert m["rms_error"]["p"] == pytest.approx(expected)
+
+
+def test_surface_rate_and_saturation():
+    h = synthetic_history(duration_s=4.0)
+    t = h["t"].to_numpy()
+    h["aileron_r_pos"] = 10.0 * DEG * t  # 10 deg/s ramp
+    h["aileron_r_cmd"] = np.where((t >= 1.0) & (t < 3.0), 25.0, 0.0) * DEG  # limit is 20 deg
+    m = run_metrics(h)
+    assert m["rms_surface_rate"]["aileron_r"] == pytest.approx(10.0)
+    assert m["rms_surface_rate"]["aileron"] == pytest.approx(10.0 / np.sqrt(2))
+    assert m["saturated_s"]["aileron_r"] == pytest.approx(2.0)
+    assert m["saturated_s"]["aileron"] == pytest.approx(2.0)
+    assert m["saturated_s"]["spoiler"] == 0.0  # at its 0 deg stop, not commanded beyond it
+
+
+def test_recovery_time_known_answers():
+    t = np.arange(0.0, 10.0, 0.01)
+    err = np.where((t > 0.5) & (t < 2.0), 5.0, 0.0)
+    assert recovery_time(t, err, band=2.0, hold_s=1.0) == pytest.approx(2.0)
+    assert recovery_time(t, np.zeros_like(t), 2.0, 1.0) == 0.0
+    assert recovery_time(t, np.where(t > 0.5, 5.0, 0.0), 2.0, 1.0) is None
+    # Recovery in a fault window, against the reference model
+    h = synthetic_history(duration_s=10.0)
+    tt = h["t"].to_numpy()
+    h["q"] = np.where((tt > 3.5) & (tt < 5.0), 8.0, 0.0) * DEG
+    for a in "pqr":
+        h[f"{a}_ref"] = 0.0
+    m = run_metrics(h, fault_onsets_s=[3.0])
+    assert m["recovery_time_s"]["fault_1"]["q"] == pytest.approx(2.0)
+    assert m["recovery_time_s"]["fault_1"]["p"] == 0.0
+
+
+def test_known_metric_names_and_flatten():
+    assert is_known_metric(("rms_error", "p"), 0)
+    assert is_known_metric(("windows", "fault_2", "peak_ref_error", "r"), 2)
+    assert not is_known_metric(("windows", "fault_3", "rms_error", "p"), 2)
+    assert is_known_metric(("recovery_time_s", "fault_1", "q"), 1)
+    assert not is_known_metric(("recovery_time_s", "pre_fault", "q"), 1)
+    assert is_known_metric(("saturated_s", "aileron_r"), 0) and is_known_metric(("verdict",), 0)
+    assert flatten({"a": {"b": 1, "c": {"d": 2}}, "e": 3}) == {"a.b": 1, "a.c.d": 2, "e": 3}
+
+
+def test_bad_histories():
+    h = synthetic_history()
+    with pytest.raises(ValueError, match="lacks columns"):
+        run_metrics(h.drop(columns=["q_cmd"]))
+    with pytest.raises(ValueError, match="at least two frames"):
+        run_metrics(h.iloc[:1])

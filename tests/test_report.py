@@ -1,0 +1,117 @@
+"""Report rendering, JSON shape, golden check with JUnit XML, the report CLI verbs."""
+
+import json
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from harness import report
+from harness.cards import load_card
+from harness.cli import main
+from harness.metrics import run_metrics
+from harness.paths import REPO_ROOT
+from tests.conftest import synthetic_history
+
+CASE4 = REPO_ROOT / "test_cards" / "airstar" / "case4.yaml"
+
+
+def case4_result(adaptive_err=(1.0, 1.0, 0.2), with_histories=True):
+    card = load_card(CASE4)
+    hb = synthetic_history(duration_s=21.0, error_deg_s=(4.0, 1.0, 0.2))
+    ha = synthetic_history(duration_s=21.0, error_deg_s=adaptive_err)
+    runs = {"baseline": run_metrics(hb, card.fault_onsets_s),
+            "adaptive": run_metrics(ha, card.fault_onsets_s)}
+    hist = {"baseline": hb, "adaptive": ha} if with_histories else None
+    return report.card_result(card, runs, hist)
+
+
+def test_card_table_rows_columns_and_ratio():
+    r = case4_result()
+    header, rows = report.card_table(r)
+    assert header == ["metric", "baseline", "adaptive", "adaptive/baseline"]
+    by_metric = {row[0]: row for row in rows}
+    assert by_metric["rms_error.p"][1:] == pytest.approx([4.0, 1.0, 0.25])
+    assert by_metric["verdict"][1:3] == ["completed", "completed"]
+    assert "windows.fault_1.rms_error.p" in by_metric and "rms_ref_error.p" not in by_metric
+    assert "rms_surface_rate.aileron_r" not in by_metric  # groups only in the table
+    assert [c["passed"] for c in r.criteria] == [True, True]
+
+
+def test_summary_markdown_and_failures():
+    good, bad = case4_result(), case4_result(adaptive_err=(3.0, 1.0, 0.2))
+    bad.card_id = "airstar-case-4-bad"
+    header, rows = report.summary_table([good, bad])
+    assert header[:3] == ["card", "baseline verdict", "adaptive verdict"]
+    assert rows[0][header.index("adaptive/baseline rms p")] == pytest.approx(0.25)
+    assert rows[0][-1] == "PASS 2/2" and rows[1][-1] == "FAIL 1/2"
+    md = report.summary_markdown([good, bad])
+    lines = md.strip().splitlines()
+    assert len(lines) == 4 and lines[1].startswith("|--") and " 0.25 |" in lines[2]
+
+
+def test_json_shape_and_round_trip():
+    r = case4_result()
+    data = json.loads(json.dumps(report.results_to_json([r])))
+    run = data["cards"][0]["runs"]["adaptive"]
+    assert data["cards"][0]["id"] == "airstar-case-4"
+    assert run["verdict"] == "completed"
+    assert set(run["metrics"]["rms_error"]) == {"p", "q", "r"}
+    assert run["metrics"]["rms_error"]["p"] == pytest.approx(1.0)  # deg/s
+    back = report.results_from_json(data)[0]
+    assert back.passed and back.runs["adaptive"]["verdict"] == "completed"
+
+
+def test_html_png_and_written_files(tmp_path):
+    r = case4_result()
+    png = report.four_panel_png(r.histories, "case 4")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    paths = report.write_reports([r], tmp_path)
+    html = (tmp_path / "report.html").read_text()
+    assert "data:image/png;base64," in html and "airstar-case-4" in html
+    csv_lines = (tmp_path / "airstar-case-4.csv").read_text().splitlines()
+    assert csv_lines[0] == "metric,baseline,adaptive,adaptive/baseline"
+    assert {p.name for p in paths} >= {"summary.md", "summary.csv", "results.json",
+                                       "airstar-case-4.md"}
+
+
+def test_golden_check_tolerances_and_junit(tmp_path, capsys):
+    res_dir = tmp_path / "results"
+    report.write_reports([case4_result()], res_dir)
+    golden = tmp_path / "golden.json"
+    assert main(["golden-update", str(res_dir), "--golden", str(golden)]) == 0
+    assert main(["check", str(res_dir), "--golden", str(golden)]) == 0
+    suite = ET.parse(res_dir / "junit.xml").getroot()
+    assert suite.get("tests") == "2" and suite.get("failures") == "0"
+    # Within tolerance (abs 0.05 + 5 %): passes; beyond: fails with exit 1 and a JUnit failure.
+    near = tmp_path / "near"
+    report.write_reports([case4_result(adaptive_err=(1.05, 1.0, 0.2))], near)
+    assert main(["check", str(near), "--golden", str(golden)]) == 0
+    far = tmp_path / "far"
+    report.write_reports([case4_result(adaptive_err=(1.5, 1.0, 0.2))], far)
+    capsys.readouterr()
+    assert main(["check", str(far), "--golden", str(golden)]) == 1
+    out = capsys.readouterr()
+    assert out.out.startswith("FAIL golden.airstar-case-4/adaptive: ")
+    failures = list(ET.parse(far / "junit.xml").getroot().iter("failure"))
+    assert len(failures) == 1 and "rms_error.p: 1.5, golden 1 " in failures[0].text
+    # check never rewrites the golden
+    assert json.loads(golden.read_text())["cards"][0]["runs"]["adaptive"]["metrics"][
+        "rms_error"]["p"] == pytest.approx(1.0)
+    assert main(["check", str(far), "--golden", str(golden), "--criteria"]) == 1
+    names = [tc.get("name") for tc in ET.parse(far / "junit.xml").getroot().iter("testcase")]
+    assert "adaptive.rms_error.p <= 0.5 * baseline.rms_error.p" in names
+
+
+def test_report_and_compare_commands(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    report.write_reports([case4_result(with_histories=False)], a)
+    report.write_reports([case4_result(adaptive_err=(1.5, 1.0, 0.2), with_histories=False)], b)
+    assert main(["report", str(a)]) == 0
+    out = capsys.readouterr().out
+    assert "airstar-case-4" in out and (a / "report" / "report.html").exists()
+    assert main(["report", str(a), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["cards"][0]["id"] == "airstar-case-4"
+    assert main(["compare", str(a), str(b)]) == 0
+    out = capsys.readouterr().out
+    assert "rms_error.p" in out and "| 1.5 |" in out
+    assert main(["report", str(tmp_path / "missing")]) == 2
