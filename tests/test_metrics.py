@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from harness.metrics import flatten, is_known_metric, recovery_time, run_metrics
-from tests.conftest import DEG, synthetic_history
+from tests.synthetic import DEG, synthetic_history
 
 
 def test_constant_and_sine_errors():

@@ -10,7 +10,7 @@ from harness.cards import load_card
 from harness.cli import main
 from harness.metrics import run_metrics
 from harness.paths import REPO_ROOT
-from tests.conftest import synthetic_history
+from tests.synthetic import synthetic_history
 
 CASE4 = REPO_ROOT / "test_cards" / "airstar" / "case4.yaml"
 
