@@ -199,6 +199,11 @@ class Card(_Model):
         """Distinct fault start times (s): the metric window boundaries."""
         return fault_schedule.onset_times(self.faults)
 
+    @property
+    def fault_change_times_s(self) -> tuple[float, ...]:
+        """Sim times (s) at which the fault state changes (apply it to the sim then)."""
+        return fault_schedule.change_times(self.faults)
+
     def knock_it_off(self, frame) -> KnockItOff | None:
         """The knock-it-off limit `frame` (SensorFrame-like, SI) exceeds, or None."""
         return self.limits.check(frame)

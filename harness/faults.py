@@ -11,7 +11,7 @@ Fault kinds (each with ``start_s`` and an optional ``end_s``; active on [start_s
 - ``cl_p``: ``increment`` added to the roll damping C_l_p (per unit p b / (2V)); +0.2 with a
   negative nominal C_l_p removes roll damping.
 - ``surface``: segment failure: ``missing`` (effectiveness 0), ``effectiveness`` (0..1) or
-  ``stuck`` at ``stuck_deg``.
+  ``stuck`` at ``stuck_deg`` (omitted: where the surface is at the onset).
 - ``damage``: one of NASA's six `dC6_damage` cases (number 1..6 or its name); its lost
   surfaces get effectiveness 0.
 
@@ -110,8 +110,11 @@ class SurfaceFailure(_Fault):
     def _mode_fields(self) -> SurfaceFailure:
         if self.mode == "effectiveness" and self.effectiveness is None:
             raise ValueError("mode 'effectiveness' needs the field effectiveness (0..1)")
-        if self.mode == "stuck" and self.stuck_deg is None:
-            raise ValueError("mode 'stuck' needs the field stuck_deg")
+        if self.mode != "effectiveness" and self.effectiveness is not None:
+            raise ValueError(f"effectiveness is only used with mode 'effectiveness', "
+                             f"not {self.mode!r}")
+        if self.mode != "stuck" and self.stuck_deg is not None:
+            raise ValueError(f"stuck_deg is only used with mode 'stuck', not {self.mode!r}")
         return self
 
 
@@ -168,7 +171,7 @@ class FaultState:
     cl_p_method: str = "aero"
     effectiveness: np.ndarray = field(default_factory=lambda: np.ones(N_SEG))
     stuck: np.ndarray = field(default_factory=lambda: np.zeros(N_SEG, dtype=bool))
-    stuck_rad: np.ndarray = field(default_factory=lambda: np.zeros(N_SEG))
+    stuck_rad: np.ndarray = field(default_factory=lambda: np.zeros(N_SEG))  # NaN: at onset
     damage_case: int = 0
     active: tuple[int, ...] = ()  # indices into the card's fault list
 
@@ -188,8 +191,22 @@ class FaultState:
         for i, seg in enumerate(SEGMENTS):
             props[f"fault/{seg}/effectiveness"] = float(self.effectiveness[i])
             props[f"fault/{seg}/stuck"] = 1.0 if self.stuck[i] else 0.0
-            props[f"fault/{seg}/stuck-rad"] = float(self.stuck_rad[i])
+            if not np.isnan(self.stuck_rad[i]):  # NaN = stuck where it is: the sim fills it
+                props[f"fault/{seg}/stuck-rad"] = float(self.stuck_rad[i])
         return props
+
+    def apply_to(self, sim, cm_alpha_nominal: float, alpha_ref_rad: float) -> None:
+        """Set this state on a `harness.sim.T2Sim` (idempotent; call when the state changes).
+
+        A segment stuck without ``stuck_deg`` is frozen where the sim has it at that call.
+        """
+        p = self.sim_properties(cm_alpha_nominal, alpha_ref_rad)
+        sim.set_damage(self.damage_case)
+        sim.set_aero_increments(p["fault/dCm_alpha"], alpha_ref_rad, p["fault/dCl_p"])
+        for i, seg in enumerate(SEGMENTS):
+            sim.set_effectiveness(seg, float(self.effectiveness[i]))
+            pos = None if np.isnan(self.stuck_rad[i]) else float(self.stuck_rad[i])
+            sim.set_stuck(seg, bool(self.stuck[i]), pos if self.stuck[i] else 0.0)
 
     def feedback_surfaces(self, alpha_rad: float, p_rad_s: float, airspeed_m_s: float,
                           alpha_ref_rad: float, cm_alpha_nominal: float,
@@ -241,7 +258,10 @@ def fault_state(faults: list, t: float) -> FaultState:
             for seg in expand_channels(f.channels):
                 j = SEGMENT_INDEX[seg]
                 stuck[j] = f.mode == "stuck"
-                stuck_rad[j] = (f.stuck_deg or 0.0) * DEG if f.mode == "stuck" else 0.0
+                if f.mode == "stuck":
+                    stuck_rad[j] = np.nan if f.stuck_deg is None else f.stuck_deg * DEG
+                else:
+                    stuck_rad[j] = 0.0
                 eff[j] = {"missing": 0.0, "effectiveness": f.effectiveness, "stuck": 1.0}[f.mode]
         elif isinstance(f, Damage):
             kw["damage_case"] = f.case_number
@@ -254,6 +274,12 @@ def fault_state(faults: list, t: float) -> FaultState:
 def onset_times(faults: list) -> tuple[float, ...]:
     """Distinct fault start times (s), ascending: the boundaries of the metric windows."""
     return tuple(sorted({f.start_s for f in faults}))
+
+
+def change_times(faults: list) -> tuple[float, ...]:
+    """Distinct start and end times (s), ascending: when the fault state can change."""
+    ends = {f.end_s for f in faults if f.end_s is not None}
+    return tuple(sorted({f.start_s for f in faults} | ends))
 
 
 class ChannelDelay:

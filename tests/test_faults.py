@@ -86,3 +86,29 @@ def test_channel_delay_fifo():
     assert np.array_equal(outs[:, 1], np.arange(40.0))
     with pytest.raises(ValueError, match="delay outside"):
         cd.push(np.zeros(2), np.array([0.5, 0.0]))
+
+
+def test_apply_to_the_t2_sim(sim, trim_800ft_alpha3):
+    f = schedule({"kind": "cm_alpha", "start_s": 0, "fraction": -0.5, "method": "aero"},
+                 {"kind": "cl_p", "start_s": 0, "increment": 0.2, "method": "aero"},
+                 {"kind": "surface", "start_s": 0, "channels": "aileron_r", "mode": "stuck",
+                  "stuck_deg": 3.0},
+                 {"kind": "surface", "start_s": 0, "channels": "elevator_lo", "mode": "stuck"},
+                 {"kind": "damage", "start_s": 0, "case": 4})
+    tp = trim_800ft_alpha3
+    sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+    alpha_ref = np.deg2rad(tp.alpha_deg)
+    try:
+        fault_state(f, 1.0).apply_to(sim, cm_alpha_nominal=-1.0, alpha_ref_rad=alpha_ref)
+        assert sim["fault/dCm_alpha"] == pytest.approx(0.5)
+        assert sim["fault/dCl_p"] == pytest.approx(0.2)
+        assert sim["fault/alpha_ref-rad"] == pytest.approx(alpha_ref)
+        assert sim["fault/damage-case"] == 4
+        assert sim["fault/aileron_l/effectiveness"] == 0.0
+        assert sim["fault/aileron_r/stuck"] == 1.0
+        assert sim["fault/aileron_r/stuck-rad"] == pytest.approx(np.deg2rad(3.0))
+        assert sim["fault/elevator_lo/stuck-rad"] == pytest.approx(
+            sim["fcs/elevator_lo-pos-rad"])  # stuck where it was
+    finally:
+        fault_state([], 0.0).apply_to(sim, cm_alpha_nominal=-1.0, alpha_ref_rad=0.0)
+    assert sim["fault/damage-case"] == 0 and sim["fault/aileron_r/stuck"] == 0.0
