@@ -10,6 +10,7 @@ notes: >
   Uncertainty injected at 2 s by added alpha and p feedback (method: feedback), as in case 4.
   Roll doublet 20 deg/s with 1.5 s halves at 5 s, as in case 2, then 9 s to watch the lightly
   damped roll mode settle. Light turbulence and sensor noise.
+  With the T2's C_m_alpha = -1.72 /rad and C_l_p = -0.363 at this condition, the card leaves -0.86 /rad and -0.163.
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
   - {name: baseline, law: lqr_pi}

@@ -11,6 +11,7 @@ notes: >
   10 deg/s with 1 s halves at 5 s as in case 4, then 8 s of hands-off flight in which the
   degraded pitch stiffness and roll damping show up. The roll axis is excited by pitch-roll
   coupling and light turbulence, as in flight.
+  With the T2's C_m_alpha = -1.72 /rad and C_l_p = -0.363 at this condition, the card leaves -0.43 /rad and -0.063: a nearly neutral roll mode, as harsh as the seed says.
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
   - {name: baseline, law: lqr_pi}
