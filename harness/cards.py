@@ -10,7 +10,22 @@ card), when to knock it off (`harness.limits`) and how to judge the runs (pass c
 `load_card` reports every problem as one line ``file:line: field.path: message``; the
 runner needs only the `Card` methods: `controllers`, `duration_s`, `pilot_command(t)`,
 `fault_state(t)`, `knock_it_off(frame)`, `random_stream(name)`, `sensor_errors()`,
-`turbulence(...)`, `evaluate_criteria(runs)`.
+`turbulence(...)`, `evaluate_criteria(runs)`. Flying a card is then, per frame of `dt`::
+
+    tp = trim(card.condition.alt_ft, alpha_deg=..., airspeed_ft_s=...)  # card.condition
+    cm_a, alpha_ref = linearize.cm_alpha(tp), radians(tp.alpha_deg)
+    fifo = ChannelDelay(dt); fifo.reset(tp.surfaces_rad)
+    sensors, turb = card.sensor_errors(), card.turbulence(dt, V_trim, h_trim, span)
+    for k in range(round(card.duration_s / dt)):
+        t = k * dt
+        faults = card.fault_state(t)      # apply_to(sim, cm_a, alpha_ref) when it changes
+        meas = sensors.apply(frame.as_array())
+        u = law(t, meas, card.pilot_command(t))          # over the link
+        u = fifo.push(u, faults.latency_s) + faults.feedback_surfaces(...)  # method: feedback
+        frame = sim.step(u, throttle)     # gusts from turb.step() into the atmosphere
+        record the row (harness.metrics columns)
+        if (koi := card.knock_it_off(frame)): verdict = koi.verdict; break
+    metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
 """
 
 from __future__ import annotations

@@ -186,3 +186,9 @@ def _write(folder: Path, text: str, name: str = "card.yaml") -> Path:
     path = folder / name
     path.write_text(text)
     return path
+
+
+def test_committed_json_schema_is_current():
+    committed = json.loads((CARDS / "card.schema.json").read_text())
+    hint = "regenerate: harness card-schema -o test_cards/card.schema.json"
+    assert committed == card_json_schema(), hint
