@@ -22,7 +22,7 @@ runner needs only the `Card` methods: `controllers`, `duration_s`, `pilot_comman
         meas = sensors.apply(frame.as_array())
         u = law(t, meas, card.pilot_command(t))          # over the link
         u = fifo.push(u, faults.latency_s) + faults.feedback_surfaces(...)  # method: feedback
-        frame = sim.step(u, throttle)     # gusts from turb.step() into the atmosphere
+        frame = sim.step(u, throttle)     # before: gust_properties(turb.step(), ...) to sim
         record the row (harness.metrics columns)
         if (koi := card.knock_it_off(frame)): verdict = koi.verdict; break
     metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
@@ -112,15 +112,41 @@ class SensorSettings(_Model):
 
 
 class TurbulenceSettings(_Model):
-    """Dryden turbulence: a named intensity or W20 (kt), optional explicit sigma (ft/s)."""
+    """Dryden turbulence: a named intensity or W20 (kt), optional explicit sigma (ft/s).
+
+    model ``dryden``: the harness's seeded Dryden gusts (`Card.turbulence`), linear gusts fed
+    to the sim each frame; ``jsbsim``: JSBSim's own seeded milspec Dryden model, which also
+    gives rotational gusts (`Card.jsbsim_turbulence_properties`, set once per run).
+    """
 
     intensity: Literal["none", "light", "moderate", "severe"] = "none"
     w20_kt: float | None = Field(default=None, gt=0.0, le=100.0)
     sigma_ft_s: float | None = Field(default=None, gt=0.0, le=50.0)
+    model: Literal["dryden", "jsbsim"] = "dryden"
+
+    @model_validator(mode="after")
+    def _jsbsim_fields(self) -> TurbulenceSettings:
+        if self.model == "jsbsim" and self.sigma_ft_s is not None:
+            raise ValueError("sigma_ft_s is not an input of JSBSim's model (use model: dryden)")
+        return self
 
     @property
     def enabled(self) -> bool:
         return self.intensity != "none" or self.w20_kt is not None or self.sigma_ft_s is not None
+
+    @property
+    def w20(self) -> float:
+        """Wind speed at 20 ft (kt): given, or the standard's value for the intensity."""
+        if self.w20_kt is not None:
+            return self.w20_kt
+        return disturbances.W20_KT.get(self.intensity, disturbances.W20_KT["light"])
+
+    @property
+    def severity(self) -> int:
+        """JSBSim's exceedance-curve index: the intensity's, else from W20 (kt)."""
+        if self.intensity in disturbances.JSBSIM_SEVERITY:
+            return disturbances.JSBSIM_SEVERITY[self.intensity]
+        return 3 if self.w20 <= 15.0 else (4 if self.w20 <= 30.0 else 6)
 
 
 class Environment(_Model):
@@ -235,14 +261,25 @@ class Card(_Model):
 
     def turbulence(self, dt: float, airspeed_m_s: float, h_m: float,
                    span_m: float) -> disturbances.DrydenTurbulence | None:
-        """Dryden gusts on the 'turbulence' stream at the trim condition, or None if calm."""
+        """Harness Dryden gusts ('turbulence' stream) at the trim condition; None if calm or
+        if the card uses JSBSim's model."""
         tb = self.environment.turbulence
-        if not tb.enabled:
+        if not tb.enabled or tb.model != "dryden":
             return None
-        w20 = tb.w20_kt if tb.w20_kt is not None else disturbances.W20_KT.get(tb.intensity, 15.0)
         sigma = tb.sigma_ft_s * disturbances.FT if tb.sigma_ft_s is not None else None
         return disturbances.DrydenTurbulence(self.random_stream("turbulence"), dt,
-                                             airspeed_m_s, h_m, span_m, w20, sigma)
+                                             airspeed_m_s, h_m, span_m, tb.w20, sigma)
+
+    def jsbsim_turbulence_properties(self) -> dict[str, float]:
+        """JSBSim properties for its seeded turbulence (model: jsbsim), else {}.
+
+        Set once after the sim is initialised; the seed comes from the 'turbulence' stream.
+        """
+        tb = self.environment.turbulence
+        if not tb.enabled or tb.model != "jsbsim":
+            return {}
+        return disturbances.jsbsim_turbulence_properties(self.random_stream("turbulence"),
+                                                         tb.w20, tb.severity)
 
     @property
     def metric_settings(self) -> run_metrics.MetricSettings:

@@ -5,7 +5,11 @@
 - `SensorErrors`: T2 sensor white noise (1 sigma) and constant bias from NASA's flight-data
   estimates (`harness.t2_data`, generated from t2_params.toml [sensors.*]).
 - `DrydenTurbulence`: MIL-F-8785C Dryden gusts (u, v, w linear, p rotational) in body axes,
-  discretized exactly (Van Loan) and started from the stationary distribution.
+  discretized exactly (Van Loan) and started from the stationary distribution; the linear
+  gusts enter JSBSim through `gust_properties` (``atmosphere/gust-*-fps``, NED; JSBSim zeroes
+  ``turb-*`` itself when its own turbulence is off, and has no input for rotational gusts).
+- `jsbsim_turbulence_properties`: JSBSim's own MIL-F-8785C Dryden model (turb-type 3), which
+  also drives p, q, r gusts into the aero rates, seeded through ``atmosphere/randomseed``.
 """
 
 from __future__ import annotations
@@ -24,8 +28,11 @@ SENSOR_FIELDS: tuple[str, ...] = (
 )
 FT = 0.3048
 KT = 1852.0 / 3600.0
-# MIL-F-8785C wind speed at 20 ft (kt) for the named low-altitude intensities.
+# MIL-F-8785C wind speed at 20 ft (kt) for the named low-altitude intensities, and the
+# probability-of-exceedance curve index JSBSim's milspec model takes for each (3 = 1e-2,
+# 4 = 1e-3, 6 = 1e-5).
 W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
+JSBSIM_SEVERITY = {"light": 3, "moderate": 4, "severe": 6}
 
 
 def random_stream(seed: int, name: str) -> np.random.Generator:
@@ -127,3 +134,42 @@ class DrydenTurbulence:
         y = self._c @ self._x
         self._x = self._phi @ self._x + self._qd_chol @ self._rng.standard_normal(len(self._x))
         return y
+
+
+def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> np.ndarray:
+    """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad)."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    c_bn = np.array([  # body <- NED
+        [ct * cp, ct * sp, -st],
+        [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],
+        [cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct],
+    ])
+    return c_bn.T @ np.asarray(vec_body, dtype=float)
+
+
+def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,
+                    psi: float) -> dict[str, float]:
+    """JSBSim gust inputs (ft/s, NED) for body-axis linear gusts [u_g, v_g, w_g] (m/s)."""
+    n, e, d = body_to_ned(gust_body_m_s[:3], phi, theta, psi) / FT
+    return {"atmosphere/gust-north-fps": float(n), "atmosphere/gust-east-fps": float(e),
+            "atmosphere/gust-down-fps": float(d)}
+
+
+def jsbsim_turbulence_properties(rng: np.random.Generator, w20_kt: float,
+                                 severity: int) -> dict[str, float]:
+    """Properties that switch on JSBSim's seeded milspec Dryden turbulence.
+
+    Set them once after `initialize` and never again during the run: writing
+    ``atmosphere/randomseed`` restarts JSBSim's generator. The seed is drawn from `rng`.
+    Measured with JSBSim 1.3.3: the realisation repeats bit for bit in a fresh FDM (a new
+    `T2Sim`) given the same calls, but not in an FDM re-initialised after earlier use (even
+    one only used to trim), so fly each run in a new `T2Sim`.
+    """
+    return {
+        "atmosphere/turb-type": 3.0,
+        "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps": w20_kt * KT / FT,
+        "atmosphere/turbulence/milspec/severity": float(severity),
+        "atmosphere/randomseed": float(rng.integers(1, 2**31 - 1)),
+    }

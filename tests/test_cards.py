@@ -175,7 +175,14 @@ def test_runner_facing_api():
     assert card.knock_it_off(bad).verdict == "knock-it-off:alpha"
     assert card.sensor_errors().apply(np.zeros(17)).shape == (17,)
     turb = card.turbulence(0.005, 50.0, 244.0, 2.09)
-    assert turb is not None and turb.step().shape == (4,)
+    assert turb is None  # AirSTAR cards use JSBSim's own seeded turbulence
+    props = card.jsbsim_turbulence_properties()
+    assert props["atmosphere/turb-type"] == 3
+    assert props["atmosphere/turbulence/milspec/severity"] == 3
+    assert props == card.jsbsim_turbulence_properties()  # same seed, same JSBSim seed
+    catalog = load_card(CARDS / "examples" / "pti_catalog.yaml")
+    assert catalog.turbulence(0.005, 50.0, 244.0, 2.09).step().shape == (4,)
+    assert catalog.jsbsim_turbulence_properties() == {}
     assert load_card(CARDS / "gtm_damage" / "vtail.yaml").turbulence(0.005, 60, 3048, 2.09) is None
     runs = {"baseline": {"verdict": "completed", "rms_error": {"p": 4.0, "q": 2.0}},
             "adaptive": {"verdict": "completed", "rms_error": {"p": 1.0, "q": 2.1}}}

@@ -8,7 +8,10 @@ from harness.disturbances import (
     SENSOR_FIELDS,
     DrydenTurbulence,
     SensorErrors,
+    body_to_ned,
     dryden_scales,
+    gust_properties,
+    jsbsim_turbulence_properties,
     random_stream,
 )
 
@@ -48,3 +51,31 @@ def test_dryden_low_altitude_scales():
     lengths, sigmas = dryden_scales(1000 * 0.3048, 30.0)  # isotropic at 1000 ft
     assert np.allclose(lengths, 1000 * 0.3048)
     assert np.allclose(sigmas, 3.0 * 1852 / 3600)
+
+
+def test_body_to_ned_and_gust_properties():
+    v = np.array([1.0, 2.0, 3.0])
+    assert np.allclose(body_to_ned(v, 0.0, 0.0, 0.0), v)
+    assert np.allclose(body_to_ned([1.0, 0, 0], 0.0, 0.0, np.pi / 2), [0, 1, 0])  # heading east
+    assert np.allclose(body_to_ned([1.0, 0, 0], 0.0, np.pi / 2, 0.0), [0, 0, -1])  # nose up
+    assert np.allclose(body_to_ned([0, 1.0, 0], np.pi / 2, 0.0, 0.0), [0, 0, 1])  # right wing down
+    props = gust_properties(np.array([0.3048, 0.0, 0.0, 9.9]), 0.0, 0.0, 0.0)
+    assert props["atmosphere/gust-north-fps"] == pytest.approx(1.0)
+
+
+def test_jsbsim_turbulence_seeded_in_the_t2(trim_800ft_alpha3):
+    from harness.sim import T2Sim
+
+    props = jsbsim_turbulence_properties(random_stream(9, "turbulence"), 15.0, 3)
+    assert props == jsbsim_turbulence_properties(random_stream(9, "turbulence"), 15.0, 3)
+    assert props["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] == pytest.approx(
+        25.317, rel=1e-4)
+    tp = trim_800ft_alpha3
+    runs = []
+    for _ in range(2):  # JSBSim's realisation repeats only in a fresh FDM (measured)
+        sim = T2Sim()
+        sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+        for name, value in props.items():
+            sim[name] = value
+        runs.append([sim.step(tp.surfaces_rad, tp.throttle).p for _ in range(200)])
+    assert runs[0] == runs[1] and np.std(runs[0]) > 1e-3

@@ -10,8 +10,11 @@ notes: >
   The seed gives no amplitudes or times. Two pitch-rate doublets of 10 deg/s with 1 s halves
   (0.5 Hz, below the 1.2-1.6 Hz short period, the kind a pilot flies for rate tracking),
   the second of opposite sign, 3 s of trimmed flight before the first so the engage transient
-  is visible, and 7 s after the last to see it settle. Light Dryden turbulence and T2 sensor
-  noise because the flight test was flown in real air. The roll axis is not commanded, so its
+  is visible, and 7 s after the last to see it settle. Light turbulence and T2 sensor noise
+  because the flight test was flown in real air; the turbulence is JSBSim's MIL-F-8785C
+  Dryden model (seeded from the card) because it also drives rotational gusts into the aero
+  rates, and roll-rate tracking is what these cards measure (about 3.4 deg/s RMS of p gust on
+  the T2 at this condition). The roll axis is not commanded, so its
   criterion has a 0.5 deg/s floor: the T2 roll-gyro noise is 0.535 deg/s (1 sigma), and a
   ratio of two noise-level errors says nothing.
 condition: {alt_ft: 800, alpha_deg: 3.0}
@@ -26,7 +29,7 @@ inputs:
 faults: []
 environment:
   seed: 4801
-  turbulence: {intensity: light}
+  turbulence: {intensity: light, model: jsbsim}
 limits:
   bank_deg: 60
   alpha_deg: {min: -4, max: 12}

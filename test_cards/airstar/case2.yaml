@@ -25,7 +25,7 @@ inputs:
 faults: []
 environment:
   seed: 4802
-  turbulence: {intensity: light}
+  turbulence: {intensity: light, model: jsbsim}
 limits:
   bank_deg: 60
   alpha_deg: {min: -4, max: 12}

@@ -34,7 +34,7 @@ faults:
   - {kind: latency, start_s: 24.0, delay_s: 0.10, channels: all}
 environment:
   seed: 4803
-  turbulence: {intensity: light}
+  turbulence: {intensity: light, model: jsbsim}
 limits:
   bank_deg: 60
   alpha_deg: {min: -4, max: 12}

@@ -24,7 +24,7 @@ faults:
   - {kind: cl_p, start_s: 2.0, increment: 0.2, method: feedback}
 environment:
   seed: 4805
-  turbulence: {intensity: light}
+  turbulence: {intensity: light, model: jsbsim}
 limits:
   bank_deg: 60
   alpha_deg: {min: -4, max: 12}
