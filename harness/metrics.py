@@ -23,6 +23,8 @@ Metrics (a nested dict whose dotted paths the pass criteria use), deg/s, deg and
 - ``rms_surface_rate.<seg|group>`` (deg/s): RMS rate of the actual surface;
 - ``saturated_s.<seg|group>`` (s): time the command lies beyond a position limit by more than
   ``saturation_tolerance_deg`` (for a group: any of its segments);
+- ``rate_saturated_s.<seg|group>`` (s): time the surface moves at 99 % or more of the actuator
+  rate limit (300 deg/s on T2), from the position (the command when no position is recorded);
 - ``recovery_time_s.fault_k.<axis>`` (s): from the onset to the start of the first
   ``recovery_hold_s`` of in-band error following the error's first exit from the band
   (0 if it never leaves; None if it does not recover inside the window). Error against the
@@ -46,7 +48,7 @@ AXES: tuple[str, ...] = ("p", "q", "r")
 RAD2DEG = 180.0 / np.pi
 ERROR_GROUPS: tuple[str, ...] = ("rms_error", "peak_error", "rms_ref_error", "peak_ref_error")
 PER_AXIS_GROUPS = ERROR_GROUPS
-SURFACE_METRIC_GROUPS: tuple[str, ...] = ("rms_surface_rate", "saturated_s")
+SURFACE_METRIC_GROUPS: tuple[str, ...] = ("rms_surface_rate", "saturated_s", "rate_saturated_s")
 SCALARS: tuple[str, ...] = ("flown_s", "verdict")
 
 
@@ -124,10 +126,12 @@ def recovery_time(t: np.ndarray, err: np.ndarray, band: float, hold_s: float) ->
 
 
 def _surface_metrics(df: pd.DataFrame, dt: float, limits: Mapping[str, tuple[float, float]],
-                     tol_rad: float) -> dict[str, dict[str, float]]:
+                     tol_rad: float, rate_limit_rad_s: float) -> dict[str, dict[str, float]]:
     rate_rms: dict[str, float] = {}
     saturated: dict[str, np.ndarray] = {}
+    rate_sat: dict[str, np.ndarray] = {}
     rates: dict[str, np.ndarray] = {}
+    rate_limit = 0.99 * rate_limit_rad_s * RAD2DEG
     for seg in SEGMENTS:
         cmd_col = f"{seg}_cmd"
         if cmd_col not in df:
@@ -136,16 +140,19 @@ def _surface_metrics(df: pd.DataFrame, dt: float, limits: Mapping[str, tuple[flo
         pos = df[f"{seg}_pos"].to_numpy() if f"{seg}_pos" in df else cmd
         rates[seg] = np.diff(pos) / dt * RAD2DEG
         rate_rms[seg] = _rms(rates[seg]) or 0.0
+        rate_sat[seg] = np.abs(rates[seg]) >= rate_limit
         lo, hi = limits[seg]
         saturated[seg] = (cmd < lo - tol_rad) | (cmd > hi + tol_rad)
     sat_s = {seg: float(m.sum() * dt) for seg, m in saturated.items()}
+    rate_sat_s = {seg: float(m.sum() * dt) for seg, m in rate_sat.items()}
     for group, segs in SURFACE_GROUPS.items():
         present = [s for s in segs if s in rates]
         if not present:
             continue
         rate_rms[group] = _rms(np.concatenate([rates[s] for s in present])) or 0.0
         sat_s[group] = float(np.any([saturated[s] for s in present], axis=0).sum() * dt)
-    return {"rms_surface_rate": rate_rms, "saturated_s": sat_s}
+        rate_sat_s[group] = float(np.any([rate_sat[s] for s in present], axis=0).sum() * dt)
+    return {"rms_surface_rate": rate_rms, "saturated_s": sat_s, "rate_saturated_s": rate_sat_s}
 
 
 def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
@@ -164,7 +171,8 @@ def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
     limits = surface_limits_rad or t2_data.SURFACE_LIMITS_RAD
     out: dict = {"verdict": verdict, "flown_s": float(t[-1] - t[0])}
     out.update(_axis_errors(history, np.ones(len(t), dtype=bool)))
-    out.update(_surface_metrics(history, dt, limits, settings.saturation_tolerance_deg / RAD2DEG))
+    out.update(_surface_metrics(history, dt, limits, settings.saturation_tolerance_deg / RAD2DEG,
+                                t2_data.SURFACE_RATE_LIMIT_RAD_S))
 
     onsets = sorted(set(float(x) for x in fault_onsets_s))
     bounds = [t[0] - 1.0, *onsets, np.inf]

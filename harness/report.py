@@ -31,7 +31,7 @@ import pandas as pd
 
 from harness.criteria import Criterion
 from harness.errors import HarnessError
-from harness.metrics import AXES, ERROR_GROUPS, flatten
+from harness.metrics import AXES, ERROR_GROUPS, SURFACE_METRIC_GROUPS, flatten
 from harness.surfaces import SURFACE_GROUPS
 
 RESULTS_FORMAT = "airstar-harness-results/1"
@@ -151,7 +151,7 @@ def _table_paths(runs: Mapping[str, Mapping]) -> list[str]:
     for m in runs.values():
         for path in flatten(m):
             parts = path.split(".")
-            if parts[0] in ("rms_surface_rate", "saturated_s") and parts[1] not in SURFACE_GROUPS:
+            if parts[0] in SURFACE_METRIC_GROUPS and parts[1] not in SURFACE_GROUPS:
                 continue
             seen.setdefault(path)
     order = ["verdict", "flown_s", *(f"{g}.{a}" for g in ERROR_GROUPS for a in AXES)]
@@ -230,8 +230,7 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
     cells = [[fmt(v) for v in row] for row in rows]
     widths = [max(len(h), *(len(c[i]) for c in cells)) if cells else len(h)
               for i, h in enumerate(header)]
-    numeric = [i > 0 and all(isinstance(r[i], (int, float)) or r[i] is None for r in rows)
-               for i in range(len(header))]
+    numeric = [i > 0 for i in range(len(header))]  # first column labels, the rest values
 
     def line(items):
         return "| " + " | ".join(s.rjust(w) if num else s.ljust(w)
@@ -369,6 +368,7 @@ DEFAULT_TOLERANCES: dict = {
     "groups": {
         "recovery_time_s": {"rel": 0.10, "abs": 0.25},
         "saturated_s": {"rel": 0.10, "abs": 0.05},
+        "rate_saturated_s": {"rel": 0.10, "abs": 0.05},
         "flown_s": {"rel": 0.0, "abs": 1e-6},
     },
 }

@@ -48,6 +48,11 @@ def test_surface_rate_and_saturation():
     assert m["saturated_s"]["aileron_r"] == pytest.approx(2.0)
     assert m["saturated_s"]["aileron"] == pytest.approx(2.0)
     assert m["saturated_s"]["spoiler"] == 0.0  # at its 0 deg stop, not commanded beyond it
+    assert m["rate_saturated_s"]["aileron"] == 0.0  # 10 deg/s, far below 300 deg/s
+    h["elevator_li_pos"] = np.where(t < 2.0, 0.0, 400.0 * DEG * (t - 2.0)).clip(max=200 * DEG)
+    m = run_metrics(h)  # 400 deg/s demanded of a 300 deg/s actuator for 0.5 s
+    assert m["rate_saturated_s"]["elevator_li"] == pytest.approx(0.5, abs=0.011)
+    assert m["rate_saturated_s"]["elevator"] == m["rate_saturated_s"]["elevator_li"]
 
 
 def test_recovery_time_known_answers():
