@@ -58,8 +58,6 @@ from harness.errors import HarnessError
 from harness.limits import KnockItOff, Limits
 
 CARD_SUFFIXES = (".yaml", ".yml")
-# Control laws a card may name; the runner maps them onto `controllers` classes.
-LAWS = ("lqr_pi", "dfmrac", "dfmrac_alr", "mrac")
 
 
 class _Model(BaseModel):
@@ -88,6 +86,8 @@ class ControllerSpec(_Model):
     """A controller to fly: a run name (used in criteria and reports), its law, overrides."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    # The runner maps these onto `controllers`: robust-servo LQR-PI, DF-MRAC (eq. 153-155
+    # without the ALR term), DF-MRAC with ALR (kappa_m > 0), standard MRAC.
     law: Literal["lqr_pi", "dfmrac", "dfmrac_alr", "mrac"]
     description: str = ""
     design: dict[str, Any] = Field(default_factory=dict,
@@ -454,6 +454,7 @@ def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) ->
                  for p, m in _semantic_problems(card)]
     if problems:
         raise CardError(problems)
+    card._sha256 = hashlib.sha256(text.encode()).hexdigest()
     return card
 
 

@@ -115,3 +115,20 @@ def test_report_and_compare_commands(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "rms_error.p" in out and "| 1.5 |" in out
     assert main(["report", str(tmp_path / "missing")]) == 2
+
+
+def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
+    from harness import record
+    from tests.synthetic import fly_toy
+
+    card = load_card(REPO_ROOT / "test_cards" / "airstar" / "case2.yaml")
+    runs, hists = {}, {}
+    for name, tau in (("baseline", 0.3), ("adaptive", 0.15)):
+        hist, verdict, detail = fly_toy(card, tau_s=tau)
+        record.write_run(tmp_path, card, name, hist, verdict, detail)
+        runs[name], hists[name] = run_metrics(hist, card.fault_onsets_s, verdict), hist
+    report.write_reports([report.card_result(card, runs)], tmp_path)  # what the runner does
+    assert main(["report", str(tmp_path)]) == 0
+    assert "airstar-case-2" in capsys.readouterr().out
+    html = (tmp_path / "report" / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 1
