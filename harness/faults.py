@@ -27,6 +27,11 @@ Each of ``cm_alpha`` and ``cl_p`` is applied with ``method``:
   d_ail = dCl_p (p b / 2V) / Cl_delta_a antisymmetric (left + d_ail, right - d_ail), from the
   sensed alpha and p. The runner adds them to the surface commands after the input-channel
   FIFO, at the actuator input (they emulate a change of the airframe, not of the law).
+  `FeedbackDerivatives.from_trim` gives the derivatives at the card's trim. Measured on the T2
+  at 800 ft, alpha 3 deg (tests/test_faults.py): the elevator loop reproduces dCm within 1 %;
+  the aileron loop gives 93 % of dCl and a pitch cross-coupling (dCm = -0.006 at 30 deg/s of
+  roll rate) that the aero-model method does not have, as flying it through real ailerons
+  would.
 """
 
 from __future__ import annotations
@@ -157,6 +162,36 @@ class FeedbackDerivatives:
     cm_delta_e: float
     cl_delta_a: float
     span_m: float
+
+    @classmethod
+    def from_trim(cls, trim_point, sim, delta_rad: float = 0.02) -> FeedbackDerivatives:
+        """Central differences of the aero moments about `trim_point` on a `T2Sim`.
+
+        Cm per rad of all four elevator segments together and Cl per rad of antisymmetric
+        aileron, from JSBSim's aero moments (``moments/m-aero-lbsft``, ``l-aero-lbsft``) at
+        the trim state; re-initialises `sim` at the trim point afterwards.
+        """
+        state, base, thr = trim_point.state, trim_point.surfaces_rad, trim_point.throttle
+
+        def coefficient(surfaces: np.ndarray, moment: str, length: str) -> float:
+            sim.derivatives(state, surfaces, thr)
+            return sim[moment] / (sim["aero/qbar-psf"] * sim["metrics/Sw-sqft"] * sim[length])
+
+        def central(direction: np.ndarray, moment: str, length: str) -> float:
+            plus = coefficient(base + delta_rad * direction, moment, length)
+            minus = coefficient(base - delta_rad * direction, moment, length)
+            return (plus - minus) / (2.0 * delta_rad)
+
+        elev = np.zeros(N_SEG)
+        for seg in SURFACE_GROUPS["elevator"]:
+            elev[SEGMENT_INDEX[seg]] = 1.0
+        ail = np.zeros(N_SEG)
+        ail[SEGMENT_INDEX["aileron_l"]], ail[SEGMENT_INDEX["aileron_r"]] = 1.0, -1.0
+        cm_de = central(elev, "moments/m-aero-lbsft", "metrics/cbarw-ft")
+        cl_da = central(ail, "moments/l-aero-lbsft", "metrics/bw-ft")
+        span_m = sim["metrics/bw-ft"] * 0.3048
+        sim.initialize(state, base, thr)
+        return cls(cm_delta_e=cm_de, cl_delta_a=cl_da, span_m=span_m)
 
 
 @dataclass(frozen=True)

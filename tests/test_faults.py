@@ -112,3 +112,56 @@ def test_apply_to_the_t2_sim(sim, trim_800ft_alpha3):
     finally:
         fault_state([], 0.0).apply_to(sim, cm_alpha_nominal=-1.0, alpha_ref_rad=0.0)
     assert sim["fault/damage-case"] == 0 and sim["fault/aileron_r/stuck"] == 0.0
+
+
+def test_airstar_feedback_reproduces_the_aero_increments(sim, trim_800ft_alpha3):
+    """Surface feedback gives the moment change of the aero-model fault (T2 at 800 ft, 3 deg).
+
+    Measured: the elevator loop gives dCm within 1 %; the aileron loop gives 93 % of dCl
+    (the T2's aileron tables are not linear through zero deflection) and, as a cross-coupling
+    the aero-model fault does not have, dCm = -0.006 at p = 30 deg/s (a down-going aileron
+    pitches the T2 nose down more than an up-going one pitches it up).
+    """
+    from harness.linearize import cm_alpha
+    from harness.sim import AircraftState
+
+    tp = trim_800ft_alpha3
+    d = FeedbackDerivatives.from_trim(tp, sim)
+    assert d.cm_delta_e == pytest.approx(-1.80, abs=0.05)
+    assert d.cl_delta_a == pytest.approx(0.079, abs=0.005)
+    cma = cm_alpha(tp, sim)
+    st = tp.state
+    V = float(np.hypot(st.u, st.w))
+    a0 = np.arctan2(st.w, st.u)
+    a1, p1 = a0 + np.deg2rad(2.0), np.deg2rad(30.0)
+    perturbed = AircraftState(V * np.cos(a1), st.v, V * np.sin(a1), p1, 0.0, 0.0,
+                              st.phi, st.theta, st.psi, st.h)
+
+    def coeffs(surfaces):
+        sim.derivatives(perturbed, surfaces, tp.throttle)
+        qs = sim["aero/qbar-psf"] * sim["metrics/Sw-sqft"]
+        return np.array([sim["moments/m-aero-lbsft"] / (qs * sim["metrics/cbarw-ft"]),
+                         sim["moments/l-aero-lbsft"] / (qs * sim["metrics/bw-ft"])])
+
+    def faults(method):
+        return fault_state(schedule(
+            {"kind": "cm_alpha", "start_s": 0, "fraction": -0.5, "method": method},
+            {"kind": "cl_p", "start_s": 0, "increment": 0.2, "method": method}), 0.0)
+
+    nominal = coeffs(tp.surfaces_rad)
+    try:
+        faults("aero").apply_to(sim, cma, a0)
+        with_aero = coeffs(tp.surfaces_rad) - nominal
+    finally:
+        fault_state([], 0.0).apply_to(sim, cma, a0)
+    expected = np.array([-0.5 * cma * np.deg2rad(2.0), 0.2 * p1 * d.span_m / (2 * V)])
+    assert with_aero == pytest.approx(expected, rel=0.02)
+    du = faults("feedback").feedback_surfaces(a1, p1, V, a0, cma, d)
+    elevator_only, aileron_only = du.copy(), du.copy()
+    elevator_only[4:6] = 0.0
+    aileron_only[:4] = 0.0
+    assert (coeffs(tp.surfaces_rad + elevator_only) - nominal)[0] == pytest.approx(
+        expected[0], rel=0.02)
+    from_ailerons = coeffs(tp.surfaces_rad + aileron_only) - nominal
+    assert from_ailerons[1] == pytest.approx(expected[1], rel=0.10)
+    assert from_ailerons[0] == pytest.approx(-0.0057, abs=0.001)
