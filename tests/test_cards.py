@@ -199,3 +199,13 @@ def test_committed_json_schema_is_current():
     committed = json.loads((CARDS / "card.schema.json").read_text())
     hint = "regenerate: harness card-schema -o test_cards/card.schema.json"
     assert committed == card_json_schema(), hint
+
+
+def test_validate_with_trim(tmp_path, capsys):
+    assert main(["validate", "--trim", str(CARDS / "airstar" / "case1.yaml")]) == 0
+    assert "trim 164.1 ft/s alpha 3.00 deg" in capsys.readouterr().out
+    path = _write(tmp_path, MINIMAL.replace("alt_ft: 800, alpha_deg: 3.0",
+                                            "alt_ft: 800, alpha_deg: -4.9"))
+    assert main(["validate", "--trim", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "condition: no trim:" in err[0]

@@ -18,6 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser("validate", help="check test cards; one line per problem")
     p.add_argument("cards", nargs="+", help="card files or folders of cards")
+    p.add_argument("--trim", action="store_true",
+                   help="also trim the T2 at each card's flight condition")
     p.set_defaults(func=_validate)
 
 
@@ -28,6 +30,13 @@ def _schema(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(text)
     return 0
+
+
+def _trim(card):
+    from harness.trim import trim
+
+    c = card.condition
+    return trim(c.alt_ft, alpha_deg=c.alpha_deg, airspeed_ft_s=c.airspeed_ft_s)
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -44,8 +53,17 @@ def _validate(args: argparse.Namespace) -> int:
             problems.append(f"{path}: id: card id {card.id!r} also used by {ids[card.id]}")
             continue
         ids[card.id] = path
+        trimmed = ""
+        if args.trim:
+            try:
+                tp = _trim(card)
+            except HarnessError as exc:
+                problems.append(f"{path}: condition: no trim: {exc}")
+                continue
+            trimmed = (f", trim {tp.airspeed_ft_s:.1f} ft/s alpha {tp.alpha_deg:.2f} deg "
+                       f"elevator {tp.elevator_deg:.2f} deg")
         print(f"ok {path} ({card.id}: {len(card.controllers)} controllers, "
-              f"{card.duration_s:g} s, {len(card.faults)} faults)")
+              f"{card.duration_s:g} s, {len(card.faults)} faults{trimmed})")
     if not problems:
         return 0
     for line in problems[:-1]:
