@@ -4,7 +4,6 @@ import json
 from pathlib import Path
 from types import SimpleNamespace
 
-import jsonschema
 import numpy as np
 import pytest
 import yaml
@@ -27,6 +26,7 @@ def all_card_files():
 def test_shipped_cards_load_and_match_json_schema(path):
     card = load_card(path)
     assert len(card.sha256) == 64
+    jsonschema = pytest.importorskip("jsonschema")  # not a project dependency
     jsonschema.validate(yaml.safe_load(path.read_text()), card_json_schema())
 
 

@@ -74,6 +74,10 @@ def _check(args: argparse.Namespace) -> int:
     junit = args.junit or base / "junit.xml"
     junit.write_text(report.junit_xml(cases))
     failed = [c for c in cases if c.failures]
+    golden_ids = {c["id"] for c in golden.get("cards", [])}
+    unchecked = [c["id"] for c in results.get("cards", []) if c["id"] not in golden_ids]
+    if unchecked:
+        print(f"not in the golden (not checked): {', '.join(unchecked)}")
     for c in failed:
         print(f"FAIL {c.classname}/{c.name}: {c.failures[0]}"
               + (f" (+{len(c.failures) - 1} more)" if len(c.failures) > 1 else ""))
