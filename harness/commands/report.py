@@ -22,9 +22,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the results JSON instead")
     p.set_defaults(func=_report)
 
-    p = subparsers.add_parser("check", help="compare results with a golden file; JUnit XML")
-    p.add_argument("results", type=Path)
-    p.add_argument("--golden", type=Path, required=True)
+    p = subparsers.add_parser(
+        "check", help="compare results with a golden file; JUnit XML",
+        description="A metric passes when |value - golden| <= abs + rel * |golden|, with the "
+                    "tolerances stored in the golden file per metric group (defaults: rel 0.05, "
+                    "abs 0.05 deg/s; recovery_time_s rel 0.1, abs 0.25 s; saturated_s and "
+                    "rate_saturated_s rel 0.1, abs 0.05 s; flown_s exact); verdicts and "
+                    "missing values must match exactly. Exit 0 all pass, 1 any fail.")
+    p.add_argument("results", type=Path, help="results folder (results.json) or JSON file")
+    p.add_argument("--golden", type=Path, required=True, help="golden JSON (golden-update)")
     p.add_argument("--junit", type=Path, help="JUnit XML path (default RESULTS/junit.xml)")
     p.add_argument("--criteria", action="store_true",
                    help="also report each card's pass criteria as test cases")
@@ -32,8 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser("golden-update",
                               help="write a golden file from results (the only way goldens change)")
-    p.add_argument("results", type=Path)
-    p.add_argument("--golden", type=Path, required=True)
+    p.add_argument("results", type=Path, help="results folder (results.json) or JSON file")
+    p.add_argument("--golden", type=Path, required=True,
+                   help="golden JSON to write (its tolerances are kept if it exists)")
     p.set_defaults(func=_golden_update)
 
     p = subparsers.add_parser("compare", help="diff the metrics of two result sets")
