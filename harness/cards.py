@@ -164,6 +164,7 @@ class MetricOptions(_Model):
     recovery_band_fraction: float = Field(default=0.1, ge=0.0, le=1.0)
     recovery_hold_s: float = Field(default=1.0, gt=0.0)
     saturation_tolerance_deg: float = Field(default=0.1, ge=0.0)
+    settle_window_s: float = Field(default=2.0, gt=0.0)
 
 
 class PassCriterion(_Model):

@@ -18,6 +18,8 @@ Metrics (a nested dict whose dotted paths the pass criteria use), deg/s, deg and
 
 - ``rms_error.<axis>``, ``peak_error.<axis>``: actual minus command over the whole run;
 - ``rms_ref_error.<axis>``, ``peak_ref_error.<axis>``: actual minus reference model;
+- ``final_rms_error.<axis>``: RMS error against the command over the last ``settle_window_s``
+  of the run (whether the run settled: a sustained or growing oscillation shows here);
 - ``windows.<w>.<any of the four above>.<axis>``: the same in each window, ``pre_fault`` =
   [0, first onset) and ``fault_k`` = [k-th distinct fault onset, next onset or end);
 - ``rms_surface_rate.<seg|group>`` (deg/s): RMS rate of the actual surface;
@@ -47,7 +49,7 @@ from harness.surfaces import SEGMENTS, SURFACE_GROUPS
 AXES: tuple[str, ...] = ("p", "q", "r")
 RAD2DEG = 180.0 / np.pi
 ERROR_GROUPS: tuple[str, ...] = ("rms_error", "peak_error", "rms_ref_error", "peak_ref_error")
-PER_AXIS_GROUPS = ERROR_GROUPS
+PER_AXIS_GROUPS: tuple[str, ...] = (*ERROR_GROUPS, "final_rms_error")
 SURFACE_METRIC_GROUPS: tuple[str, ...] = ("rms_surface_rate", "saturated_s", "rate_saturated_s")
 SCALARS: tuple[str, ...] = ("flown_s", "verdict")
 
@@ -60,6 +62,7 @@ class MetricSettings:
     recovery_band_fraction: float = 0.1
     recovery_hold_s: float = 1.0
     saturation_tolerance_deg: float = 0.1
+    settle_window_s: float = 2.0
 
 
 def window_names(n_onsets: int) -> tuple[str, ...]:
@@ -74,7 +77,7 @@ def is_known_metric(path: Sequence[str], n_onsets: int) -> bool:
     if len(path) == 1:
         return path[0] in SCALARS
     if len(path) == 2:
-        return ((path[0] in ERROR_GROUPS and path[1] in AXES)
+        return ((path[0] in PER_AXIS_GROUPS and path[1] in AXES)
                 or (path[0] in SURFACE_METRIC_GROUPS and path[1] in members))
     if len(path) == 3 and path[0] == "recovery_time_s":
         return path[1] in window_names(n_onsets)[1:] and path[2] in AXES
@@ -171,6 +174,8 @@ def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
     limits = surface_limits_rad or t2_data.SURFACE_LIMITS_RAD
     out: dict = {"verdict": verdict, "flown_s": float(t[-1] - t[0])}
     out.update(_axis_errors(history, np.ones(len(t), dtype=bool)))
+    tail = t >= t[-1] - settings.settle_window_s + 1e-9
+    out["final_rms_error"] = {a: _axis_errors(history, tail)["rms_error"][a] for a in AXES}
     out.update(_surface_metrics(history, dt, limits, settings.saturation_tolerance_deg / RAD2DEG,
                                 t2_data.SURFACE_RATE_LIMIT_RAD_S))
 

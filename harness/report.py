@@ -31,7 +31,7 @@ import pandas as pd
 
 from harness.criteria import Criterion
 from harness.errors import HarnessError
-from harness.metrics import AXES, ERROR_GROUPS, SURFACE_METRIC_GROUPS, flatten
+from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten
 from harness.surfaces import SURFACE_GROUPS
 
 RESULTS_FORMAT = "airstar-harness-results/1"
@@ -154,7 +154,7 @@ def _table_paths(runs: Mapping[str, Mapping]) -> list[str]:
             if parts[0] in SURFACE_METRIC_GROUPS and parts[1] not in SURFACE_GROUPS:
                 continue
             seen.setdefault(path)
-    order = ["verdict", "flown_s", *(f"{g}.{a}" for g in ERROR_GROUPS for a in AXES)]
+    order = ["verdict", "flown_s", *(f"{g}.{a}" for g in PER_AXIS_GROUPS for a in AXES)]
     head = [p for p in order if p in seen]
     return head + [p for p in seen if p not in head]
 

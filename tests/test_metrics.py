@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from harness.metrics import flatten, is_known_metric, recovery_time, run_metrics
+from harness.metrics import (
+    MetricSettings,
+    flatten,
+    is_known_metric,
+    recovery_time,
+    run_metrics,
+)
 from tests.synthetic import DEG, synthetic_history
 
 
@@ -18,6 +24,11 @@ def test_constant_and_sine_errors():
     assert m["peak_error"]["r"] == pytest.approx(3.0, rel=1e-4)
     assert m["rms_ref_error"]["p"] is None
     assert m["flown_s"] == pytest.approx(9.995) and m["verdict"] == "completed"
+    assert m["final_rms_error"]["p"] == pytest.approx(1.0)
+    h["q"] = np.where(t >= 8.0, 5.0, 0.0) * DEG  # an error only in the last 2 s
+    assert run_metrics(h)["final_rms_error"]["q"] == pytest.approx(5.0)
+    assert run_metrics(h, settings=MetricSettings(settle_window_s=4.0))["final_rms_error"][
+        "q"] == pytest.approx(5.0 / np.sqrt(2), rel=1e-3)
     assert m["windows"] == {} and m["recovery_time_s"] == {}
 
 

@@ -13,7 +13,11 @@ notes: >
   it, so each level's window sees both axes excited and 2 s to settle. The same commands are
   flown for both controllers (in flight the adaptive run got harsher roll commands and
   rougher air, which a paired emulation does not reproduce). The seed gives no comparison of
-  tracking here, only stability, so that is the criterion.
+  tracking here, only stability, so that is what the criteria test: the run ends without a
+  knock-it-off, and it settles: over the last 2 s (after the last doublet, 0.1 s of delay)
+  the adaptive roll- and pitch-rate error stays within twice the baseline's, or 1 deg/s
+  (twice the roll-gyro noise) when the baseline's is smaller; a limit cycle or a growing
+  oscillation fails it.
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
   - {name: baseline, law: lqr_pi}
@@ -42,3 +46,5 @@ limits:
 pass_criteria:
   - expr: "adaptive.verdict == 'completed'"
     why: "4.8.3: DF-MRAC with ALR preserves the baseline's time-delay margin (stable at 0.1 s)"
+  - expr: "adaptive.final_rms_error.p <= max(2 * baseline.final_rms_error.p, 1.0) and adaptive.final_rms_error.q <= max(2 * baseline.final_rms_error.q, 1.0)"
+    why: "4.8.3: stable at 0.1 s of delay means it settles like the baseline, no sustained oscillation"
