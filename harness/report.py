@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from harness.criteria import Criterion
+from harness.criteria import Criterion, CriterionError
 from harness.errors import HarnessError
 from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten
 from harness.surfaces import SURFACE_GROUPS
@@ -122,7 +122,10 @@ def results_from_json(data: Mapping) -> list[CardResult]:
         for c in data["cards"]:
             runs = {name: {"verdict": run["verdict"], **run["metrics"]}
                     for name, run in c["runs"].items()}
-            crit = evaluate_criteria(c.get("criteria", []), runs)
+            try:
+                crit = evaluate_criteria(c.get("criteria", []), runs)
+            except CriterionError as exc:
+                raise HarnessError(f"card {c['id']}: bad pass criterion: {exc}") from None
             out.append(CardResult(c["id"], c.get("title", c["id"]), runs, crit,
                                   c.get("source", ""), c.get("card_sha256", ""), c.get("seed")))
         return out

@@ -132,3 +132,22 @@ def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
     assert "airstar-case-2" in capsys.readouterr().out
     html = (tmp_path / "report" / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 1
+
+
+def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
+    data = report.results_to_json([case4_result(with_histories=False)])
+    data["cards"][0]["criteria"][0]["expr"] = "adaptive.rms_error.p <= open('x')"
+    (tmp_path / "results.json").write_text(json.dumps(data))
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad pass criterion" in err[0]
+    (tmp_path / "results.json").write_text("{not json")
+    assert main(["report", str(tmp_path)]) == 2
+    assert "not JSON" in capsys.readouterr().err
+    (tmp_path / "results.json").write_text(json.dumps({"cards": [{"id": "x"}]}))
+    assert main(["report", str(tmp_path)]) == 2
+    assert "not a result set" in capsys.readouterr().err
+    golden = tmp_path / "g.json"
+    golden.write_text(json.dumps({"format": "something-else", "cards": []}))
+    assert main(["check", str(tmp_path), "--golden", str(golden)]) == 2
+    assert "golden file has format" in capsys.readouterr().err
