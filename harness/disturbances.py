@@ -20,12 +20,8 @@ import numpy as np
 from scipy.linalg import block_diag, expm, solve_discrete_lyapunov
 
 from harness import t2_data
+from harness.sim import SENSOR_FIELDS  # order of SensorFrame.as_array()
 
-# Same order as harness.sim.SENSOR_FIELDS / SensorFrame.as_array().
-SENSOR_FIELDS: tuple[str, ...] = (
-    "t", "p", "q", "r", "alpha", "beta", "V", "u", "v", "w",
-    "phi", "theta", "psi", "ax", "ay", "az", "h",
-)
 FT = 0.3048
 KT = 1852.0 / 3600.0
 # MIL-F-8785C wind speed at 20 ft (kt) for the named low-altitude intensities, and the

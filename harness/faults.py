@@ -12,8 +12,8 @@ Fault kinds (each with ``start_s`` and an optional ``end_s``; active on [start_s
   negative nominal C_l_p removes roll damping.
 - ``surface``: segment failure: ``missing`` (effectiveness 0), ``effectiveness`` (0..1) or
   ``stuck`` at ``stuck_deg`` (omitted: where the surface is at the onset).
-- ``damage``: one of NASA's six `dC6_damage` cases (number 1..6 or its name); its lost
-  surfaces get effectiveness 0.
+- ``damage``: one of NASA's six `dC6_damage` cases (number 1..6 or its name); the T2 model
+  itself removes the case's lost surfaces, changes mass, cg and inertia.
 
 Each of ``cm_alpha`` and ``cl_p`` is applied with ``method``:
 
@@ -42,14 +42,12 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from harness import t2_data
+from harness.sim import DAMAGE_CASES
 from harness.surfaces import SEGMENT_INDEX, SEGMENTS, SURFACE_GROUPS, expand_channels
 
 DEG = np.pi / 180.0
 N_SEG = len(SEGMENTS)
-DAMAGE_CASE_NAMES: dict[int, str] = {c["case"]: c["name"] for c in t2_data.DAMAGE_CASES}
-DAMAGE_SEGMENTS_LOST: dict[int, tuple[str, ...]] = {
-    c["case"]: tuple(c["segments_lost"]) for c in t2_data.DAMAGE_CASES}
+DAMAGE_CASE_NAMES: dict[int, str] = dict(enumerate(DAMAGE_CASES, start=1))
 
 
 class _Fault(BaseModel):
@@ -300,8 +298,6 @@ def fault_state(faults: list, t: float) -> FaultState:
                 eff[j] = {"missing": 0.0, "effectiveness": f.effectiveness, "stuck": 1.0}[f.mode]
         elif isinstance(f, Damage):
             kw["damage_case"] = f.case_number
-            for seg in DAMAGE_SEGMENTS_LOST[f.case_number]:
-                eff[SEGMENT_INDEX[seg]] = 0.0
     return FaultState(t=float(t), latency_s=latency, effectiveness=eff, stuck=stuck,
                       stuck_rad=stuck_rad, active=active, **kw)
 

@@ -1,6 +1,6 @@
-"""T2 control-surface segments: names, order and groups shared by cards, faults and metrics.
+"""T2 control-surface segments: groups and channel names for cards, faults and metrics.
 
-The order is the one of `harness.sim` surface command vectors (16 segments, radians). Sign
+`SEGMENTS` is `harness.sim`'s order of the surface command vector (16 segments, radians). Sign
 convention (from the sim contract): elevator + trailing edge down (nose-down moment), ailerons
 + trailing edge down each side, rudder + trailing edge left (nose-left), spoilers + up,
 flaps + down.
@@ -8,13 +8,9 @@ flaps + down.
 
 from __future__ import annotations
 
-SEGMENTS: tuple[str, ...] = (
-    "elevator_lo", "elevator_li", "elevator_ri", "elevator_ro",
-    "aileron_l", "aileron_r",
-    "rudder_u", "rudder_l",
-    "spoiler_ib_l", "spoiler_ob_l", "spoiler_ib_r", "spoiler_ob_r",
-    "flap_lo", "flap_li", "flap_ri", "flap_ro",
-)
+from harness.sim import SEGMENTS
+
+__all__ = ["SEGMENTS", "SEGMENT_INDEX", "SURFACE_GROUPS", "expand_channels"]
 
 SEGMENT_INDEX: dict[str, int] = {name: i for i, name in enumerate(SEGMENTS)}
 

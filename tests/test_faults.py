@@ -71,8 +71,9 @@ def test_surface_failures_and_damage():
     i = SEGMENT_INDEX["aileron_r"]
     assert st.stuck[i] and st.stuck_rad[i] == pytest.approx(np.deg2rad(2.0))
     assert st.effectiveness[SEGMENT_INDEX["flap_ro"]] == 0.5
-    assert st.damage_case == 4 and st.effectiveness[SEGMENT_INDEX["aileron_l"]] == 0.0
-    assert st.record()["fault_surfaces_failed"] == 6.0
+    assert st.damage_case == 4  # the T2 model removes the damage case's surfaces itself
+    assert st.effectiveness[SEGMENT_INDEX["aileron_l"]] == 1.0
+    assert st.record()["fault_surfaces_failed"] == 5.0
     assert fault_state(schedule({"kind": "damage", "start_s": 0, "case": 2}), 0).damage_case == 2
 
 
@@ -104,7 +105,6 @@ def test_apply_to_the_t2_sim(sim, trim_800ft_alpha3):
         assert sim["fault/dCl_p"] == pytest.approx(0.2)
         assert sim["fault/alpha_ref-rad"] == pytest.approx(alpha_ref)
         assert sim["fault/damage-case"] == 4
-        assert sim["fault/aileron_l/effectiveness"] == 0.0
         assert sim["fault/aileron_r/stuck"] == 1.0
         assert sim["fault/aileron_r/stuck-rad"] == pytest.approx(np.deg2rad(3.0))
         assert sim["fault/elevator_lo/stuck-rad"] == pytest.approx(
