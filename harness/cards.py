@@ -12,7 +12,7 @@ runner needs only the `Card` methods: `controllers`, `duration_s`, `pilot_comman
 `fault_state(t)`, `knock_it_off(frame)`, `random_stream(name)`, `sensor_errors()`,
 `turbulence(...)`, `evaluate_criteria(runs)`. Flying a card is then, per frame of `dt`::
 
-    tp = trim(card.condition.alt_ft, alpha_deg=..., airspeed_ft_s=...)  # card.condition
+    tp = trim(**card.condition.trim_kwargs())
     cm_a, alpha_ref = linearize.cm_alpha(tp), radians(tp.alpha_deg)
     fifo = ChannelDelay(dt); fifo.reset(tp.surfaces_rad)
     sensors, turb = card.sensor_errors(), card.turbulence(dt, V_trim, h_trim, span)
@@ -80,6 +80,11 @@ class Condition(_Model):
         if (self.alpha_deg is None) == (self.airspeed_ft_s is None):
             raise ValueError("give exactly one of alpha_deg and airspeed_ft_s")
         return self
+
+    def trim_kwargs(self) -> dict[str, float | None]:
+        """Keyword arguments of `harness.trim.trim` for this condition."""
+        return {"alt_ft": self.alt_ft, "alpha_deg": self.alpha_deg,
+                "airspeed_ft_s": self.airspeed_ft_s}
 
 
 class ControllerSpec(_Model):
@@ -391,6 +396,11 @@ def _message(err: Mapping) -> str:
 def _semantic_problems(card: Card) -> list[tuple[tuple, str]]:
     """Cross-field checks pydantic cannot express field by field: (path, message)."""
     out: list[tuple[tuple, str]] = []
+    # harness.trim trims the clean configuration only (flaps 0, gear up).
+    if card.condition.flaps_deg != 0.0:
+        out.append((("condition", "flaps_deg"), "only flaps_deg: 0 can be trimmed (harness.trim)"))
+    if card.condition.gear != "up":
+        out.append((("condition", "gear"), "only gear: up can be trimmed (harness.trim)"))
     names = [c.name for c in card.controllers]
     for i, name in enumerate(names):
         if name in names[:i]:

@@ -111,6 +111,8 @@ MALFORMED = {
     "negative_delay": (MINIMAL + "faults:\n  - {kind: latency, start_s: 1, delay_s: -0.1}\n", 14,
                        "faults[0].delay_s: Input should be greater than or equal to 0"),
     "empty_file": ("", 1, "a card must be a YAML mapping, got an empty file"),
+    "flaps_not_trimmable": (MINIMAL.replace("alpha_deg: 3.0", "alpha_deg: 3.0, flaps_deg: 15"),
+                            5, "condition.flaps_deg: only flaps_deg: 0 can be trimmed"),
 }
 
 

@@ -35,8 +35,7 @@ def _schema(args: argparse.Namespace) -> int:
 def _trim(card):
     from harness.trim import trim
 
-    c = card.condition
-    return trim(c.alt_ft, alpha_deg=c.alpha_deg, airspeed_ft_s=c.airspeed_ft_s)
+    return trim(**card.condition.trim_kwargs())
 
 
 def _validate(args: argparse.Namespace) -> int:
