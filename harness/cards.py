@@ -360,8 +360,11 @@ class _LineMap:
         return self.lines.get(path)
 
 
-def _data_path(data: Any, loc: tuple) -> tuple:
-    """Keep the parts of a pydantic `loc` that exist in the data (drop union/tag labels)."""
+def _data_path(data: Any, loc: tuple, names_field: bool) -> tuple:
+    """Keep the parts of a pydantic `loc` that exist in the data (drop union/tag labels).
+
+    names_field: the error is about a missing or unknown field, whose name ends the path.
+    """
     path: list = []
     node = data
     for i, part in enumerate(loc):
@@ -371,8 +374,8 @@ def _data_path(data: Any, loc: tuple) -> tuple:
         elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
             node = node[part]
             path.append(part)
-        elif i == len(loc) - 1 and isinstance(part, str) and isinstance(node, Mapping):
-            path.append(part)  # a missing or unknown field: name it
+        elif names_field and i == len(loc) - 1 and isinstance(node, Mapping):
+            path.append(part)
     return tuple(path)
 
 
@@ -453,13 +456,19 @@ def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) ->
     try:
         card = Card.model_validate(data, context={"base_dir": base_dir or Path(".")})
     except ValidationError as exc:
-        seen: set = set()
+        found: list[tuple[tuple, dict]] = []
         for err in exc.errors():
-            path = _data_path(data, tuple(err["loc"]))
-            if path in seen:
-                continue  # one line per field (unions report every branch)
-            seen.add(path)
-            problems.append(Problem(file, lines.line(path), _format_path(path), _message(err)))
+            names_field = err["type"] in ("missing", "extra_forbidden")
+            found.append((_data_path(data, tuple(err["loc"]), names_field), err))
+        # One line per field: a union reports each of its branches; keep the deepest.
+        kept: list[tuple[tuple, dict]] = []
+        for path, err in found:
+            if any(p[:len(path)] == path for p, _ in found if len(p) > len(path)):
+                continue
+            if any(p == path for p, _ in kept):
+                continue
+            kept.append((path, err))
+        problems += [Problem(file, lines.line(p), _format_path(p), _message(e)) for p, e in kept]
         raise CardError(problems) from None
     problems += [Problem(file, lines.line(p), _format_path(p), m)
                  for p, m in _semantic_problems(card)]

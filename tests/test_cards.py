@@ -111,6 +111,16 @@ MALFORMED = {
     "negative_delay": (MINIMAL + "faults:\n  - {kind: latency, start_s: 1, delay_s: -0.1}\n", 14,
                        "faults[0].delay_s: Input should be greater than or equal to 0"),
     "empty_file": ("", 1, "a card must be a YAML mapping, got an empty file"),
+    "union_branch_once": (MINIMAL + "faults:\n  - {kind: latency, start_s: 1, delay_s: 0.1,"
+                          " channels: [5]}\n", 14, "faults[0].channels[0]: Input should be a valid"
+                          " string (got 5)"),
+    "fault_ends_before_start": (MINIMAL + "faults:\n  - {kind: cl_p, start_s: 3, end_s: 2,"
+                                " increment: 0.1, method: aero}\n", 14,
+                                "faults[0]: end_s (2.0) must be after start_s (3.0)"),
+    "missing_trace_file": (MINIMAL.replace("{kind: doublet, start_s: 2.0, width_s: 1.0, "
+                                           "amplitude_deg_s: 5.0}",
+                                           "{kind: trace, start_s: 1.0, file: nope.csv}"), 11,
+                           "inputs.q[0]: cannot read trace file 'nope.csv'"),
     "flaps_not_trimmable": (MINIMAL.replace("alpha_deg: 3.0", "alpha_deg: 3.0, flaps_deg: 15"),
                             5, "condition.flaps_deg: only flaps_deg: 0 can be trimmed"),
 }
