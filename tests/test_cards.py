@@ -120,7 +120,7 @@ MALFORMED = {
     "missing_trace_file": (MINIMAL.replace("{kind: doublet, start_s: 2.0, width_s: 1.0, "
                                            "amplitude_deg_s: 5.0}",
                                            "{kind: trace, start_s: 1.0, file: nope.csv}"), 11,
-                           "inputs.q[0]: cannot read trace file 'nope.csv'"),
+                           "nope.csv': No such file or directory"),
     "flaps_not_trimmable": (MINIMAL.replace("alpha_deg: 3.0", "alpha_deg: 3.0, flaps_deg: 15"),
                             5, "condition.flaps_deg: only flaps_deg: 0 can be trimmed"),
 }
