@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from synthetic import DEG, synthetic_history
 
 from harness.metrics import (
     MetricSettings,
@@ -10,7 +11,6 @@ from harness.metrics import (
     recovery_time,
     run_metrics,
 )
-from tests.synthetic import DEG, synthetic_history
 
 
 def test_constant_and_sine_errors():

@@ -4,12 +4,12 @@ import json
 
 import numpy as np
 import pytest
+from synthetic import fly_toy
 
 from harness import record
 from harness.cards import load_card, parse_card
 from harness.errors import HarnessError
 from harness.paths import REPO_ROOT
-from tests.synthetic import fly_toy
 
 CASE3 = REPO_ROOT / "test_cards" / "airstar" / "case3.yaml"
 

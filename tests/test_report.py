@@ -4,13 +4,13 @@ import json
 import xml.etree.ElementTree as ET
 
 import pytest
+from synthetic import synthetic_history
 
 from harness import report
 from harness.cards import load_card
 from harness.cli import main
 from harness.metrics import run_metrics
 from harness.paths import REPO_ROOT
-from tests.synthetic import synthetic_history
 
 CASE4 = REPO_ROOT / "test_cards" / "airstar" / "case4.yaml"
 
@@ -118,8 +118,9 @@ def test_report_and_compare_commands(tmp_path, capsys):
 
 
 def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
+    from synthetic import fly_toy
+
     from harness import record
-    from tests.synthetic import fly_toy
 
     card = load_card(REPO_ROOT / "test_cards" / "airstar" / "case2.yaml")
     runs, hists = {}, {}
