@@ -34,6 +34,7 @@ import hashlib
 import json
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any, Literal
 
@@ -49,6 +50,8 @@ from pydantic import (
     model_validator,
 )
 
+from controllers.design import DFMRACParams, MRACParams
+from controllers.law import LAW_NAMES
 from harness import disturbances
 from harness import faults as fault_schedule
 from harness import inputs as test_inputs
@@ -88,17 +91,43 @@ class Condition(_Model):
 
 
 class ControllerSpec(_Model):
-    """A controller to fly: a run name (used in criteria and reports), its law, overrides."""
+    """A controller to fly: a run name (used in criteria and reports), its law, overrides.
+
+    `law` is a `controllers.law` name: ``baseline`` (robust-servo LQR-PI), ``dfmrac_alr``
+    (DF-MRAC with ALR, eqs 153-155), ``dfmrac`` (the same with kappa_m = 0), ``mrac``
+    (eq 7). `gains` override fields of the law's parameter set (`DFMRACParams` or
+    `MRACParams`, e.g. ``kappa_m``, ``tau_s``), passed to `controllers.law.make_law`.
+    """
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
-    # The runner maps these onto `controllers`: robust-servo LQR-PI, DF-MRAC (eq. 153-155
-    # without the ALR term), DF-MRAC with ALR (kappa_m > 0), standard MRAC.
-    law: Literal["lqr_pi", "dfmrac", "dfmrac_alr", "mrac"]
+    law: Literal[LAW_NAMES]
     description: str = ""
     design: dict[str, Any] = Field(default_factory=dict,
-                                   description="design overrides (weights, reference model)")
-    gains: dict[str, Any] = Field(default_factory=dict,
-                                  description="gain overrides of the adaptive law")
+                                   description="overrides of the design step (free form)")
+    gains: dict[str, float | list[float]] = Field(
+        default_factory=dict, description="fields of the law's parameter set")
+
+    @model_validator(mode="after")
+    def _known_gains(self) -> ControllerSpec:
+        allowed = _law_param_names(self.law)
+        unknown = sorted(set(self.gains) - set(allowed))
+        if unknown:
+            known = ", ".join(allowed) if allowed else "none"
+            raise ValueError(f"law {self.law!r} has no gain(s) {', '.join(unknown)} "
+                             f"(its gains: {known})")
+        return self
+
+    def law_params(self) -> dict[str, float | tuple[float, ...]]:
+        """`gains` as keyword arguments of `controllers.law.make_law` (lists as tuples)."""
+        return {k: tuple(v) if isinstance(v, list) else v for k, v in self.gains.items()}
+
+
+def _law_param_names(law: str) -> tuple[str, ...]:
+    """Field names of the parameter set of `law` (none for the baseline)."""
+    if law == "baseline":
+        return ()
+    params = MRACParams if law == "mrac" else DFMRACParams
+    return tuple(f.name for f in dataclass_fields(params))
 
 
 class Inputs(_Model):

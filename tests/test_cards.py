@@ -35,7 +35,7 @@ def test_airstar_cards_follow_section_4_8():
     assert sorted(cards) == [f"airstar-case-{k}" for k in range(1, 7)]
     for c in cards.values():
         assert c.controller_names == ("baseline", "adaptive")
-        assert [s.law for s in c.controllers] == ["lqr_pi", "dfmrac_alr"]
+        assert [s.law for s in c.controllers] == ["baseline", "dfmrac_alr"]
         assert (c.condition.alt_ft, c.condition.alpha_deg) == (800, 3.0)
         assert c.pass_criteria and c.notes and c.source.startswith("Yucelen (2012), Section 4.8")
     assert cards["airstar-case-1"].faults == [] and cards["airstar-case-1"].inputs.q
@@ -64,7 +64,7 @@ def test_gtm_damage_cards_follow_section_4_7():
     assert len(cards) == 4
     for c in cards.values():
         assert (c.condition.alt_ft, c.condition.alpha_deg) == (10000, 2.0)
-        assert [s.law for s in c.controllers] == ["lqr_pi", "dfmrac", "dfmrac_alr"]
+        assert [s.law for s in c.controllers] == ["baseline", "dfmrac", "dfmrac_alr"]
     end = {k: c.fault_state(c.duration_s - 0.01) for k, c in cards.items()}
     assert end["gtm-damage-wingtip"].damage_case == 4
     assert end["gtm-damage-vtail"].damage_case == 2
@@ -121,6 +121,11 @@ MALFORMED = {
                                            "amplitude_deg_s: 5.0}",
                                            "{kind: trace, start_s: 1.0, file: nope.csv}"), 11,
                            "nope.csv': No such file or directory"),
+    "unknown_gain": (MINIMAL.replace("{name: baseline, law: baseline}",
+                                     "{name: baseline, law: baseline, gains: {kappa_m: 1}}"), 7,
+                     "controllers[0]: law 'baseline' has no gain(s) kappa_m"),
+    "unknown_law": (MINIMAL.replace("law: baseline", "law: pid"), 7,
+                    "controllers[0].law: Input should be 'baseline', 'dfmrac_alr'"),
     "flaps_not_trimmable": (MINIMAL.replace("alpha_deg: 3.0", "alpha_deg: 3.0, flaps_deg: 15"),
                             5, "condition.flaps_deg: only flaps_deg: 0 can be trimmed"),
 }
@@ -221,3 +226,15 @@ def test_validate_with_trim(tmp_path, capsys):
     assert main(["validate", "--trim", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "condition: no trim:" in err[0]
+
+
+def test_every_card_controller_builds_with_controllers_make_law(sim, trim_800ft_alpha3):
+    from controllers.law import make_law
+    from harness.commands.design import design_from_trim
+
+    design = design_from_trim(trim_800ft_alpha3, sim)
+    for card in load_cards([CARDS]):
+        for spec in card.controllers:
+            law = make_law(spec.law, design, **spec.law_params())
+            assert law.update(0.0, np.zeros(len(design.sensor_fields)), np.zeros(3)).shape == (
+                len(design.channels),)

@@ -19,7 +19,7 @@ notes: >
   ratio of two noise-level errors says nothing.
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
-  - {name: baseline, law: lqr_pi, description: "robust servomechanism LQR with integral action"}
+  - {name: baseline, law: baseline, description: "robust servomechanism LQR with integral action"}
   - {name: adaptive, law: dfmrac_alr, description: "DF-MRAC with ALR modification (seed eq. 153-155)"}
 duration_s: 20
 inputs:

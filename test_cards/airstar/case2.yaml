@@ -14,7 +14,7 @@ notes: >
   sensor noise as in case 1.
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
-  - {name: baseline, law: lqr_pi}
+  - {name: baseline, law: baseline}
   - {name: adaptive, law: dfmrac_alr}
 duration_s: 20
 inputs:

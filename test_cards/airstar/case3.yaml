@@ -20,7 +20,7 @@ notes: >
   oscillation fails it.
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
-  - {name: baseline, law: lqr_pi}
+  - {name: baseline, law: baseline}
   - {name: adaptive, law: dfmrac_alr}
 duration_s: 34
 inputs:

@@ -17,7 +17,7 @@ notes: >
   On the emulated T2 at this condition C_m_alpha = -1.72 /rad and C_l_p = -0.363 (harness.linearize.cm_alpha; central difference in p), so the card leaves C_m_alpha = -0.86 /rad and C_l_p = -0.163; the added feedback needs about 0.5 deg of elevator per deg of alpha change (C_m_delta_e = -1.80 /rad, four segments) and 1.6 deg of antisymmetric aileron at 30 deg/s of roll rate (C_l_delta_a = 0.079 /rad).
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
-  - {name: baseline, law: lqr_pi}
+  - {name: baseline, law: baseline}
   - {name: adaptive, law: dfmrac_alr}
 duration_s: 21
 inputs:

@@ -14,7 +14,7 @@ notes: >
   With the T2's C_m_alpha = -1.72 /rad and C_l_p = -0.363 at this condition, the card leaves -0.43 /rad and -0.063: a nearly neutral roll mode, as harsh as the seed says.
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
-  - {name: baseline, law: lqr_pi}
+  - {name: baseline, law: baseline}
   - {name: adaptive, law: dfmrac_alr}
 duration_s: 15
 inputs:

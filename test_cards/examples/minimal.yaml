@@ -4,7 +4,7 @@ title: "Minimal card: baseline pitch-rate doublet"
 objective: "Show the fields a card cannot do without."
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
-  - {name: baseline, law: lqr_pi}
+  - {name: baseline, law: baseline}
 duration_s: 10
 inputs:
   q:

@@ -12,11 +12,10 @@ notes: >
   0.5-2 Hz, bracketing the T2 short period; the chirp sweeps 0.2-3 Hz logarithmically.
 condition: {alt_ft: 800, airspeed_ft_s: 165.0, flaps_deg: 0, gear: up}
 controllers:
-  - {name: baseline, law: lqr_pi}
+  - {name: baseline, law: baseline}
   - name: adaptive
     law: dfmrac_alr
-    gains: {kappa_m: 5.0, tau_s: 0.5}
-    design: {reference_model: lqr_pi_closed_loop}
+    gains: {kappa_m: 5.0, tau_s: 0.5, gamma_kappa2: [10, 10, 1, 1, 10, 10]}
 duration_s: 60
 inputs:
   q:

@@ -8,7 +8,7 @@ notes: >
   Section 4.7 gives the flight condition (alpha 2 deg, 10,000 ft, the design point of the linearized model) and that roll- and pitch-rate commands are tracked with zero yaw-rate command, but no amplitudes or times. The damage is injected in flight at 2 s from trimmed, undamaged flight (the design is for the undamaged aircraft; the damage is the uncertainty), then a 5 deg/s pitch-rate doublet (1 s halves) at 5 s and a 20 deg/s roll-rate doublet (1.5 s halves) at 10 s, and 7 s to settle. The mass, cg and inertia changes of the damage case belong to the damage case in the sim. No turbulence and no sensor noise (the seed mentions neither for its GTM simulations), so the comparison is of the control laws alone.
 condition: {alt_ft: 10000, alpha_deg: 2.0}
 controllers:
-  - {name: baseline, law: lqr_pi, description: "robust servomechanism LQR-PI, designed with BG (Section 4.7)"}
+  - {name: baseline, law: baseline, description: "robust servomechanism LQR-PI, designed with BG (Section 4.7)"}
   - {name: dfmrac, law: dfmrac, description: "DF-MRAC without ALR (seed eq. 153-155 with kappa_m = 0)"}
   - {name: adaptive, law: dfmrac_alr, description: "DF-MRAC with ALR modification, kappa_m = 5 (seed eq. 153)"}
 duration_s: 20
