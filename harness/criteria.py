@@ -6,6 +6,10 @@ them are metric paths (``adaptive.rms_error.p``, ``baseline.windows.fault_1.peak
 ``< <= > >= == !=`` (chained allowed); ``and``/``or``; calls to ``abs``, ``min``, ``max``.
 Anything else (subscripts, other calls, lambdas, dunder attributes) is rejected at load time.
 A comparison involving a missing or NaN metric is false, and the result says which.
+
+The metrics of a run that did not complete (knock-it-off) are not comparable with a full
+run's (an RMS over 3 s is not an RMS over 20 s): a criterion that reads such a run's metrics
+fails, unless it also reads that run's ``verdict`` or ``flown_s`` (then it handles it).
 """
 
 from __future__ import annotations
@@ -109,6 +113,14 @@ class Criterion:
 
     def evaluate(self, runs: Mapping[str, Mapping]) -> CriterionResult:
         """Evaluate against `runs` = {controller: nested metrics dict (with 'verdict')}."""
+        for name in dict.fromkeys(ref[0] for ref in self.references):
+            verdict = runs.get(name, {}).get("verdict", "completed")
+            handled = any(ref[0] == name and ref[1] in ("verdict", "flown_s")
+                          for ref in self.references)
+            if verdict != "completed" and not handled:
+                return CriterionResult(self.text, False,
+                                       f"run {name} did not complete ({verdict}): its metrics "
+                                       f"are not comparable")
         try:
             value = _eval(self.tree.body, runs)
         except _Missing as exc:

@@ -56,6 +56,11 @@ def test_criteria_evaluate():
     assert not missing.passed and "not available" in missing.detail
     assert Criterion.parse("adaptive.verdict == 'completed' and "
                            "0 < adaptive.rms_error.p < max(2, abs(-1))").evaluate(runs).passed
+    aborted = {**runs, "adaptive": {**runs["adaptive"], "verdict": "knock-it-off:r_rate"}}
+    res = ok.evaluate(aborted)
+    assert not res.passed and "did not complete (knock-it-off:r_rate)" in res.detail
+    assert Criterion.parse("adaptive.verdict != 'completed' or adaptive.rms_error.p < 2").evaluate(
+        aborted).passed  # a criterion that reads the verdict decides for itself
     nan_runs = {"adaptive": {"rms_error": {"p": float("nan")}}}
     assert not Criterion.parse("adaptive.rms_error.p <= 1").evaluate(nan_runs).passed
     assert not Criterion.parse("adaptive.rms_error.p > 1").evaluate(nan_runs).passed

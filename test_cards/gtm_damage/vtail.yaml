@@ -30,5 +30,5 @@ limits:
 pass_criteria:
   - expr: "dfmrac.verdict == 'completed'"
     why: "4.7.2, Figure 52: DF-MRAC recovers the upset and flies the case to the end"
-  - expr: "dfmrac.rms_error.p < baseline.rms_error.p"
-    why: "4.7.2, Figures 51-52: the nominal controller is unstable, DF-MRAC tracks"
+  - expr: "baseline.verdict != 'completed' or dfmrac.rms_error.p < baseline.rms_error.p"
+    why: "4.7.2, Figures 51-52: the nominal controller is unstable (knocked off), DF-MRAC tracks"
