@@ -268,9 +268,32 @@ def card_markdown(result: CardResult) -> str:
     return "\n".join(lines) + "\n"
 
 
+INCOMPLETE_MARK = " (ko)"
+INCOMPLETE_NOTE = "(ko): a run of the pair did not complete (knock-it-off); not comparable."
+
+
+def _marked_summary(results: Sequence[CardResult]) -> tuple[list[str], list[list]]:
+    """The summary with ratio cells marked where a run of the pair did not complete."""
+    header, rows = summary_table(results)
+    out = []
+    for r, row in zip(results, rows, strict=True):
+        row = list(row)
+        for i, name in enumerate(header):
+            if "/" not in name or row[i] is None:
+                continue
+            pair = name.split(" ")[0].split("/")
+            if any(r.runs.get(n, {}).get("verdict", "completed") != "completed" for n in pair):
+                row[i] = fmt(row[i]) + INCOMPLETE_MARK
+        out.append(row)
+    return header, out
+
+
 def summary_markdown(results: Sequence[CardResult]) -> str:
     """The suite summary table (what `harness run` prints)."""
-    return markdown_table(*summary_table(results)) + "\n"
+    header, rows = _marked_summary(results)
+    note = f"\n{INCOMPLETE_NOTE}\n" if any(
+        isinstance(v, str) and v.endswith(INCOMPLETE_MARK) for row in rows for v in row) else ""
+    return markdown_table(header, rows) + "\n" + note
 
 
 # ----- plots and HTML ----------------------------------------------------------------------
@@ -320,7 +343,7 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
              "collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 8px;text-align:"
              "right}td:first-child,th:first-child{text-align:left}.pass{color:#060}.fail{color:"
              "#a00}</style></head><body>", f"<h1>{html.escape(title)}</h1>",
-             _html_table(*summary_table(results))]
+             _html_table(*_marked_summary(results)), f"<p>{html.escape(INCOMPLETE_NOTE)}</p>"]
     for r in results:
         parts.append(f"<h2 id='{html.escape(r.card_id)}'>{html.escape(r.card_id)}: "
                      f"{html.escape(r.title)}</h2>")

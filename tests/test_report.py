@@ -44,6 +44,11 @@ def test_summary_markdown_and_failures():
     assert header[:3] == ["card", "baseline verdict", "adaptive verdict"]
     assert rows[0][header.index("adaptive/baseline rms p")] == pytest.approx(0.25)
     assert rows[0][-1] == "PASS 2/2" and rows[1][-1] == "FAIL 1/2"
+    aborted = case4_result()
+    aborted.runs["adaptive"]["verdict"] = "knock-it-off:r_rate"
+    assert "0.25 (ko)" in report.summary_markdown([aborted])
+    assert report.INCOMPLETE_NOTE in report.summary_markdown([aborted])
+    assert "(ko)" not in report.summary_markdown([good])
     md = report.summary_markdown([good, bad])
     lines = md.strip().splitlines()
     assert len(lines) == 4 and lines[1].startswith("|--") and " 0.25 |" in lines[2]
