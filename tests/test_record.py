@@ -14,8 +14,16 @@ from harness.paths import REPO_ROOT
 CASE3 = REPO_ROOT / "test_cards" / "airstar" / "case3.yaml"
 
 
+def with_harness_dryden(card):
+    """The card with its turbulence on the harness's Dryden model (the toy has no JSBSim)."""
+    env = card.environment
+    turb = env.turbulence.model_copy(update={"model": "dryden"})
+    return card.model_copy(update={"environment": env.model_copy(update={"turbulence": turb})})
+
+
 def test_same_card_and_seed_give_identical_manifests(tmp_path):
-    card = load_card(CASE3)  # latency steps, turbulence and sensor noise all in play
+    card = with_harness_dryden(load_card(CASE3))  # latency steps, turbulence, sensor noise
+    assert card.turbulence(0.005, 50.0, 244.0, 2.09) is not None
     manifests = []
     for out in ("a", "b"):
         hist, verdict, detail = fly_toy(card)
@@ -32,9 +40,9 @@ def test_same_card_and_seed_give_identical_manifests(tmp_path):
 
 
 def test_seed_changes_the_history(tmp_path):
-    card = load_card(CASE3)
+    card = with_harness_dryden(load_card(CASE3))
     text = CASE3.read_text().replace("seed: 4803", "seed: 4804")
-    other = parse_card(text, "other.yaml", CASE3.parent)
+    other = with_harness_dryden(parse_card(text, "other.yaml", CASE3.parent))
     h1, _, _ = fly_toy(card)
     h2, _, _ = fly_toy(other)
     assert record.history_sha256(h1) != record.history_sha256(h2)
