@@ -1,0 +1,223 @@
+"""Chapter V scenarios: `wing-rock-output-feedback` (5.5) and `aeroelastic-gtm` (5.6)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.output_feedback import OutputFeedbackDFMRAC
+from controllers.plants import (
+    AEROELASTIC_AP,
+    AEROELASTIC_BP,
+    AEROELASTIC_CM_ALPHA_ENTRY,
+    AEROELASTIC_CP,
+    FirstOrderActuator,
+    aeroelastic_plant,
+    aeroelastic_uncertainty,
+    wing_rock_matrices,
+    wing_rock_uncertainty,
+)
+from harness.reproduce import chapter5 as c5
+from harness.reproduce.runner import Case, band_limited_noise, square_wave
+from harness.reproduce.scenario import ClaimCheck, Results, Scenario
+
+# --- wing rock, Section 5.5 ----------------------------------------------------------------------
+WR_DT = 1e-3
+WR_COMMAND_AMPLITUDE = 0.5      # rad, chosen (the seed does not print r(t))
+WR_COMMAND_PERIOD = 10.0        # s, chosen
+
+
+def _wr_command(t: float) -> np.ndarray:
+    return np.array([square_wave(t, WR_COMMAND_AMPLITUDE, WR_COMMAND_PERIOD)])
+
+
+def _wing_rock_case(label: str, time_varying: bool, disturbed: bool) -> Case:
+    A, B = wing_rock_matrices()
+    A_m = A - B @ c5.WING_ROCK_K1
+    B_m = B @ c5.WING_ROCK_K2
+
+    def deriv(t: float, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        x, x_m = z[:2], z[2:]
+        f1 = square_wave(t, 0.5, 15.0) if time_varying else 0.0
+        f2 = 0.5 * np.sin(1.5 * t) if time_varying else 0.0
+        d = square_wave(t, 0.1, 6.0) if disturbed else 0.0
+        delta = wing_rock_uncertainty(x, f1, f2, d)                     # (212)
+        x_dot = A @ x + B[:, 0] * (u[0] + delta)                        # (32)
+        x_m_dot = A_m @ x_m + B_m[:, 0] * _wr_command(t)[0]             # (4)
+        return np.concatenate([x_dot, x_m_dot])
+
+    def measure(t: float, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return np.array([z[0] + (w[0] if disturbed else 0.0)])         # (211)
+
+    return Case(label=label, z0=np.zeros(4), deriv=deriv, measure=measure, command=_wr_command,
+                tracked=lambda z: float(z[0]), reference=lambda z: float(z[2]),
+                exogenous=band_limited_noise([1e-4], 0.01), seed=55)
+
+
+def _wr_cases() -> list[Case]:
+    return [_wing_rock_case("constant weights", False, False),
+            _wing_rock_case("time-varying weights", True, False),
+            _wing_rock_case("time-varying + d(t) + noise", True, True)]
+
+
+def _wr_law(adaptive: bool):
+    return lambda: OutputFeedbackDFMRAC(c5.wing_rock_output_feedback_design(WR_DT, adaptive))
+
+
+def _adaptive_beats_nominal(results: Results, cases: list[str], factor: float,
+                            what: str) -> list[ClaimCheck]:
+    checks = []
+    for case in cases:
+        nom = results[(case, "nominal")].metrics["rms_error"]
+        ada = results[(case, "DF-MRAC output feedback")].metrics["rms_error"]
+        checks.append(ClaimCheck(
+            claim=f"{case}: {what}",
+            holds=bool(ada * factor < nom),
+            evidence=f"RMS error nominal {nom:.4g}, adaptive {ada:.4g} (ratio {nom / ada:.3g})"))
+    return checks
+
+
+def _wr_check(results: Results) -> list[ClaimCheck]:
+    checks = _adaptive_beats_nominal(
+        results, ["constant weights", "time-varying weights", "time-varying + d(t) + noise"],
+        2.0, "adaptation significantly improves tracking of y_m (by at least 2x)")
+    const = results[("constant weights", "nominal")].metrics["rms_error"] / \
+        results[("constant weights", "DF-MRAC output feedback")].metrics["rms_error"]
+    tv = results[("time-varying weights", "nominal")].metrics["rms_error"] / \
+        results[("time-varying weights", "DF-MRAC output feedback")].metrics["rms_error"]
+    checks.append(ClaimCheck(
+        claim="improvement with time-varying weights is greater than with constant weights",
+        holds=bool(tv > const), evidence=f"improvement ratios {tv:.3g} vs {const:.3g}"))
+    noisy = results[("time-varying + d(t) + noise", "DF-MRAC output feedback")].metrics
+    nom_noisy = results[("time-varying + d(t) + noise", "nominal")].metrics
+    checks.append(ClaimCheck(
+        claim="with noise the control history is well behaved (sensor noise not amplified)",
+        holds=bool(noisy["rms_du"] < 1.5 * nom_noisy["rms_du"]),
+        evidence=f"RMS du/dt adaptive {noisy['rms_du']:.4g} vs nominal {nom_noisy['rms_du']:.4g}"))
+    return checks
+
+
+WING_ROCK_OUTPUT_FEEDBACK = Scenario(
+    name="wing-rock-output-feedback", section="5.5",
+    summary="Output-feedback DF-MRAC on wing rock (eqs 160-170, 211-212)",
+    dt=WR_DT, duration=40.0, cases=_wr_cases,
+    laws=[("nominal", _wr_law(False)), ("DF-MRAC output feedback", _wr_law(True))],
+    check=_wr_check,
+    choices=(f"r(t): square wave {WR_COMMAND_AMPLITUDE} rad, period {WR_COMMAND_PERIOD} s",
+             "noise w(t): N(0, 1e-4/0.01) held 0.01 s (Simulink band-limited white noise), "
+             "seed 55", "duration 40 s"))
+
+# --- aeroelastic GTM, Section 5.6 ----------------------------------------------------------------
+AE_DT = 1e-3
+AE_COMMAND_AMPLITUDE = 0.05     # rad/s pitch-rate command, chosen (seed prints no q_cmd)
+AE_COMMAND_PERIOD = 8.0         # s, chosen
+AE_DISTURBANCE_AMPLITUDE = np.deg2rad(4.0)  # d = 4 sin(3t), read as degrees of elevator
+AE_ACTUATOR = FirstOrderActuator(bandwidth=2 * np.pi * 12.0, rate_limit=np.deg2rad(100.0),
+                                 amplitude_limit=np.deg2rad(30.0))
+AE_PREFILTER = 2 * np.pi * 8.0  # rad/s, first-order pre-filters on q and A_z
+AE_CHANGE_TIME = 6.0
+
+AE_CASES = ("no uncertainty", "nonlinear (233)", "disturbance", "nonlinear + disturbance",
+            "A_p row 2 sign change", "C_m_alpha -> 0", "C_m_alpha sign change")
+
+
+def _ae_command(t: float) -> np.ndarray:
+    return np.array([square_wave(t, AE_COMMAND_AMPLITUDE, AE_COMMAND_PERIOD)])
+
+
+def _changed_Ap(label: str) -> np.ndarray:
+    A = AEROELASTIC_AP.copy()
+    i, j = AEROELASTIC_CM_ALPHA_ENTRY
+    if label == "A_p row 2 sign change":
+        A[1, :] = -A[1, :]
+    elif label == "C_m_alpha -> 0":
+        A[i, j] = 0.0
+    elif label == "C_m_alpha sign change":
+        A[i, j] = -A[i, j]
+    return A
+
+
+def _aeroelastic_case(label: str) -> Case:
+    plant = aeroelastic_plant()
+    lqg = c5.aeroelastic_lqg_ltr()
+    A_m = plant.A - plant.B @ lqg.K
+    B_m = plant.B_m[:, 0]
+    A_after = _changed_Ap(label)
+    nonlinear = label in ("nonlinear (233)", "nonlinear + disturbance")
+    disturbed = label in ("disturbance", "nonlinear + disturbance")
+    Bp = AEROELASTIC_BP[:, 0]
+
+    def deriv(t: float, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        x_p, delta_e, filt, x_m = z[:6], z[6], z[7:9], z[9:]
+        A_p = A_after if t >= AE_CHANGE_TIME else AEROELASTIC_AP
+        uncertainty = aeroelastic_uncertainty(x_p) if nonlinear else 0.0
+        d = AE_DISTURBANCE_AMPLITUDE * np.sin(3.0 * t) if disturbed else 0.0
+        x_p_dot = A_p @ x_p + Bp * (delta_e + uncertainty + d)          # (213)
+        delta_dot = AE_ACTUATOR.rate(delta_e, u[0])
+        y_s = AEROELASTIC_CP @ x_p                                      # (215), (229)
+        filt_dot = AE_PREFILTER * (y_s + w - filt)
+        x_m_dot = A_m @ x_m + B_m * _ae_command(t)[0]                   # (4)
+        return np.concatenate([x_p_dot, [delta_dot], filt_dot, x_m_dot])
+
+    return Case(label=label, z0=np.zeros(16), deriv=deriv,
+                measure=lambda t, z, w: z[7:9].copy(), command=_ae_command,
+                tracked=lambda z: float(z[1]), reference=lambda z: float(z[10]),
+                exogenous=band_limited_noise([1.5e-8, 1e-6], 0.001), seed=56,
+                applied=lambda z, u: float(z[6]))
+
+
+def _ae_law(adaptive: bool):
+    return lambda: OutputFeedbackDFMRAC(c5.aeroelastic_output_feedback_design(AE_DT, adaptive))
+
+
+def _ae_check(results: Results) -> list[ClaimCheck]:
+    def m(case: str, law: str) -> dict[str, float]:
+        return results[(case, law)].metrics
+
+    ref = m("no uncertainty", "nominal")["rms_error"]
+    checks = []
+    for case in ("nonlinear (233)", "A_p row 2 sign change", "C_m_alpha sign change"):
+        nom = results[(case, "nominal")]
+        ada = m(case, "DF-MRAC output feedback")
+        if nom.diverged_at is not None:
+            nominal_text = f"nominal diverged at {nom.diverged_at:.2f} s"
+        else:
+            nominal_text = f"nominal RMS {nom.metrics['rms_error']:.4g}"
+        checks.append(ClaimCheck(
+            claim=f"{case}: nominal control goes unstable, adaptive stays stable",
+            holds=bool(nom.diverged_at is not None or nom.metrics["rms_error"] > 10 * ref)
+            and bool(np.isfinite(ada["rms_error"])),
+            evidence=f"{nominal_text}, adaptive RMS {ada['rms_error']:.4g} "
+                     f"(no-uncertainty nominal {ref:.4g})"))
+    for case in ("nonlinear (233)", "A_p row 2 sign change", "C_m_alpha -> 0",
+                 "C_m_alpha sign change", "nonlinear + disturbance"):
+        ada = m(case, "DF-MRAC output feedback")["rms_error"]
+        checks.append(ClaimCheck(
+            claim=f"{case}: adaptive tracking nearly as good as nominal without uncertainty "
+                  "(within 2x)",
+            holds=bool(ada < 2.0 * ref), evidence=f"adaptive {ada:.4g} vs {ref:.4g}"))
+    nom = m("disturbance", "nominal")["rms_error"]
+    ada = m("disturbance", "DF-MRAC output feedback")["rms_error"]
+    checks.append(ClaimCheck(claim="disturbance: tracking significantly improved (2x)",
+                             holds=bool(2.0 * ada < nom),
+                             evidence=f"nominal {nom:.4g}, adaptive {ada:.4g}"))
+    nom_u = m("no uncertainty", "nominal")["rms_du"]
+    ada_u = m("nonlinear (233)", "DF-MRAC output feedback")["rms_du"]
+    checks.append(ClaimCheck(
+        claim="elevator noise with adaptation comparable to nominal without uncertainty (2x)",
+        holds=bool(ada_u < 2.0 * nom_u),
+        evidence=f"RMS elevator rate {ada_u:.4g} vs {nom_u:.4g} rad/s"))
+    return checks
+
+
+AEROELASTIC_GTM = Scenario(
+    name="aeroelastic-gtm", section="5.6",
+    summary="Output-feedback DF-MRAC on the aeroelastic GTM (eqs 213-233), LQG/LTR nominal",
+    dt=AE_DT, duration=20.0, cases=lambda: [_aeroelastic_case(c) for c in AE_CASES],
+    laws=[("nominal", _ae_law(False)), ("DF-MRAC output feedback", _ae_law(True))],
+    check=_ae_check,
+    choices=(f"q_cmd: square wave {AE_COMMAND_AMPLITUDE} rad/s, period {AE_COMMAND_PERIOD} s",
+             "d(t) = 4 sin(3t) read as degrees of elevator (4 rad exceeds the +-30 deg "
+             "actuator)", "actuator: first-order 12 Hz (75.4 rad/s), rate/amplitude limits",
+             "pre-filters: first order 8 Hz; noise N(0, P/0.001) held 1 ms, seed 56",
+             "C_m_alpha change acts on A_p[q_dot, alpha] only; change at t = 6 s",
+             "duration 20 s"))
