@@ -13,6 +13,7 @@ from harness.errors import HarnessError
 # Each module registers its sub-commands with `register(subparsers)`.
 COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.aircraft",
+    "harness.commands.reproduce",
 )
 
 

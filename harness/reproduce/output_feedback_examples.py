@@ -108,7 +108,7 @@ WING_ROCK_OUTPUT_FEEDBACK = Scenario(
 
 # --- aeroelastic GTM, Section 5.6 ----------------------------------------------------------------
 AE_DT = 1e-3
-AE_COMMAND_AMPLITUDE = 0.05     # rad/s pitch-rate command, chosen (seed prints no q_cmd)
+AE_COMMAND_AMPLITUDE = 0.1      # rad/s pitch-rate command, chosen (seed prints no q_cmd)
 AE_COMMAND_PERIOD = 8.0         # s, chosen
 AE_DISTURBANCE_AMPLITUDE = np.deg2rad(4.0)  # d = 4 sin(3t), read as degrees of elevator
 AE_ACTUATOR = FirstOrderActuator(bandwidth=2 * np.pi * 12.0, rate_limit=np.deg2rad(100.0),

@@ -1,0 +1,97 @@
+"""`harness reproduce NAME|all|riccati`: re-run the seed's examples and check its claims."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from harness.errors import HarnessError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Register `reproduce`."""
+    from harness.reproduce.registry import SCENARIOS
+
+    p = subparsers.add_parser(
+        "reproduce", help="re-run the dissertation's examples and check its claims",
+        description="Names: riccati, all, " + ", ".join(SCENARIOS))
+    p.add_argument("name", help="riccati | all | " + " | ".join(SCENARIOS))
+    p.add_argument("--json", action="store_true",
+                   help="riccati: print the JSON object only; scenarios: print metrics as JSON")
+    p.add_argument("--out", type=Path, default=Path("results/reproduce"),
+                   help="directory for plots (default results/reproduce)")
+    p.add_argument("--no-plots", action="store_true", help="do not draw plots")
+    p.add_argument("--short", type=float, default=1.0, metavar="FRACTION",
+                   help="fly only this fraction of each scenario's duration (0 < f <= 1)")
+    p.set_defaults(func=_run)
+
+
+def _riccati_text() -> str:
+    from harness.reproduce import chapter5 as c5
+
+    rep = c5.riccati_report()
+    wr, ae = rep["wing_rock"], rep["aeroelastic_gtm"]
+    lines = ["== riccati (seed Sections 5.3, 5.5, 5.6): nu_bar by Lemma 5.2",
+             f"wing rock:      nu_bar {wr['nu_bar']:.4g} (seed 124.6), "
+             f"kappa2_bar {wr['kappa2_bar']:.4g} (seed 35.4)",
+             f"aeroelastic:    nu_bar {ae['nu_bar']:.4g} (seed 228.7), "
+             f"kappa1_bar {ae['kappa1_bar']:.3g} (seed 0.51), "
+             f"kappa2_bar {ae['kappa2_bar']:.4g} (seed 31.6)",
+             "K (231): " + " ".join(f"{v:.2f}" for v in ae["K"]),
+             "L^T (232):"]
+    for col in zip(*ae["L"], strict=True):
+        lines.append("   " + " ".join(f"{v:8.2f}" for v in col))
+    lines.append("spectrum of A_p: " + ", ".join(f"{re:.2f}{im:+.2f}j"
+                                                 for re, im in ae["Ap_eigenvalues"]))
+    lines.append("nu_bar sensitivity to the observer gain L:")
+    for row in c5.nu_bar_sensitivity():
+        lines.append(f"   {row['case']:<38} nu_bar {row['nu_bar']:>12.4g}   kappa2_bar "
+                     f"{row['kappa2_bar']:>10.4g}   max|L - own L| {row['max_abs_dL']:.3g}")
+    return "\n".join(lines)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from harness.reproduce.registry import SCENARIOS
+    from harness.reproduce.report import plot_scenario, scenario_text
+
+    if not 0.0 < args.short <= 1.0:
+        raise HarnessError(f"--short must be in (0, 1], got {args.short}")
+    if args.name == "riccati":
+        if args.json:
+            from harness.reproduce.chapter5 import riccati_report
+
+            print(json.dumps(riccati_report()))
+        else:
+            print(_riccati_text())
+        return 0
+    if args.name == "all":
+        names = list(SCENARIOS)
+        if not args.json:
+            print(_riccati_text())
+    elif args.name in SCENARIOS:
+        names = [args.name]
+    else:
+        raise HarnessError(f"unknown example {args.name!r}; choose riccati, all, or one of: "
+                           + ", ".join(SCENARIOS))
+    summary = {}
+    for name in names:
+        scenario = SCENARIOS[name]
+        results = scenario.run(args.short)
+        checks = scenario.check(results)
+        if args.json:
+            summary[name] = {
+                "results": [{"case": c, "law": law, **r.metrics, "diverged_at": r.diverged_at}
+                            for (c, law), r in results.items()],
+                "claims": [{"claim": c.claim, "holds": c.holds, "evidence": c.evidence}
+                           for c in checks]}
+        else:
+            print()
+            print(scenario_text(scenario, results, checks))
+        if not args.no_plots:
+            path = plot_scenario(scenario, results, args.out)
+            if not args.json:
+                print(f"   plot: {path}")
+    if args.json:
+        print(json.dumps(summary, allow_nan=False, default=str))
+    return 0
