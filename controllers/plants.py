@@ -14,6 +14,9 @@ import numpy as np
 # --- Wing rock (eq 32; coefficients of Delta in eqs 32 and 212) ---------------------------------
 WING_ROCK_ALPHA: tuple[float, float, float, float, float] = (0.2314, 0.6918, -0.6245, 0.0095,
                                                                0.0214)
+# Section 3.6 uses a stronger wing rock (alpha_1, alpha_2, alpha_5 differ)
+WING_ROCK_ALPHA_CH3: tuple[float, float, float, float, float] = (0.9814, 1.5848, -0.6245, 0.0095,
+                                                                   0.0215)
 
 
 def wing_rock_matrices() -> tuple[np.ndarray, np.ndarray]:
@@ -23,10 +26,10 @@ def wing_rock_matrices() -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-def wing_rock_uncertainty(x: np.ndarray, f1: float = 0.0, f2: float = 0.0,
-                          d: float = 0.0) -> float:
-    """Delta(t, x) of eq (212) (eq 32 when f1 = f2 = d = 0)."""
-    a1, a2, a3, a4, a5 = WING_ROCK_ALPHA
+def wing_rock_uncertainty(x: np.ndarray, f1: float = 0.0, f2: float = 0.0, d: float = 0.0,
+                          alpha: tuple[float, ...] = WING_ROCK_ALPHA) -> float:
+    """Delta(t, x) of eq (212) (eq 32 when f1 = f2 = d = 0); `alpha` the five coefficients."""
+    a1, a2, a3, a4, a5 = alpha
     x1, x2 = float(x[0]), float(x[1])
     return ((a1 + f1) * x1 + (a2 + f2) * x2 + a3 * abs(x1) * x2 + a4 * abs(x2) * x2
             + a5 * x1**3 + d)

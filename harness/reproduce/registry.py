@@ -4,9 +4,19 @@ from __future__ import annotations
 
 from harness.reproduce.output_feedback_examples import AEROELASTIC_GTM, WING_ROCK_OUTPUT_FEEDBACK
 from harness.reproduce.scenario import Scenario
+from harness.reproduce.wing_rock_examples import (
+    WING_ROCK_KF_AC,
+    WING_ROCK_KF_ALR,
+    WING_ROCK_KF_EMOD,
+    WING_ROCK_UE_MOD,
+)
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s for s in (
+        WING_ROCK_KF_EMOD,
+        WING_ROCK_KF_ALR,
+        WING_ROCK_UE_MOD,
+        WING_ROCK_KF_AC,
         WING_ROCK_OUTPUT_FEEDBACK,
         AEROELASTIC_GTM,
     )

@@ -49,6 +49,7 @@ class Case:
     exogenous: Callable[[np.random.Generator, int, float], np.ndarray] | None = None
     seed: int = 0
     applied: Callable[[np.ndarray, np.ndarray], float] | None = None  # actuator output of z
+    input_delay_frames: int = 0       # the plant receives the law's output this many frames late
 
 
 @dataclass
@@ -102,6 +103,7 @@ def run_case(case: Case, law_name: str, law: SampledLaw, duration: float, dt: fl
     r_hist = np.full(n, np.nan)
     u_hist = np.full(n, np.nan)
     diverged_at = None
+    fifo: list[np.ndarray] = []
     for k in range(n):
         t = k * dt
         w = w_all[k]
@@ -111,6 +113,9 @@ def run_case(case: Case, law_name: str, law: SampledLaw, duration: float, dt: fl
         y_ref[k] = case.reference(z)
         r_hist[k] = r[0]
         u_hist[k] = case.applied(z, u) if case.applied is not None else u[0]
+        if case.input_delay_frames:
+            fifo.append(u)
+            u = fifo.pop(0) if len(fifo) > case.input_delay_frames else np.zeros_like(u)
         z = _rk4(case.deriv, t, z, u, w, dt)
         if not np.all(np.isfinite(z)) or np.abs(z).max() > DIVERGENCE_LIMIT or \
                 not np.all(np.isfinite(u)):

@@ -1,0 +1,312 @@
+"""Chapter II and III scenarios on wing rock (eq 32): `wing-rock-kf-emod` (2.4.1),
+`wing-rock-kf-alr` (2.4.2), `wing-rock-ue-mod` (2.4.3) and `wing-rock-kf-ac` (3.6)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from controllers.kalman_modification import (
+    ActuatorModel,
+    AugmentingAdaptiveLaw,
+    GradientUpdate,
+    KFAdaptiveGain,
+    KFALR,
+    KFeModification,
+    LogisticBasis,
+    StateFeedbackDesign,
+    UeModification,
+)
+from controllers.plants import (
+    WING_ROCK_ALPHA,
+    WING_ROCK_ALPHA_CH3,
+    FirstOrderActuator,
+    wing_rock_matrices,
+    wing_rock_uncertainty,
+)
+from harness.reproduce.runner import Case
+from harness.reproduce.scenario import ClaimCheck, Results, Scenario
+
+DT = 2e-3
+CH2_X0 = np.deg2rad([6.0, 3.0])                       # Section 2.4.1
+CH2_K1, CH2_K2 = np.array([[0.25, 0.707]]), np.array([[0.25]])
+CH3_X0 = np.deg2rad([15.0, 5.0])                      # Section 3.6
+CH3_K1, CH3_K2 = np.array([[1.0, 1.6]]), np.array([[1.0]])
+ACTUATOR_RATE = 1.0 / 3.0                             # tau of eq (40)
+AMPLITUDE_LIMIT = 0.25                                # Figure 21
+INPUT_DELAY = 0.1                                     # s, Figure 22
+REGULATION = ("r(t) = 0: regulation from the seed's initial state (the seed's wing rock examples "
+              "stabilize the zero trim); x_m(0) = x(0)")
+
+
+def _command(t: float) -> np.ndarray:
+    return np.zeros(1)
+
+
+def wing_rock_case(label: str, x0: np.ndarray, K1: np.ndarray, K2: np.ndarray,
+                   alpha: tuple[float, ...] = WING_ROCK_ALPHA,
+                   actuator: FirstOrderActuator | None = None, delay_frames: int = 0) -> Case:
+    """Wing rock (32) with Delta of eq (32), optional actuator (40), scored against (4)."""
+    A, B = wing_rock_matrices()
+    A_m = A - B @ K1
+    b = B[:, 0]
+
+    def deriv(t: float, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        x, u_s, x_m = z[:2], z[2], z[3:]
+        applied = u_s if actuator is not None else u[0]
+        x_dot = A @ x + b * (applied + wing_rock_uncertainty(x, alpha=alpha))      # (32)
+        u_s_dot = actuator.rate(u_s, u[0]) if actuator is not None else 0.0        # (40)
+        x_m_dot = A_m @ x_m                                                        # (4), r = 0
+        return np.concatenate([x_dot, [u_s_dot], x_m_dot])
+
+    return Case(label=label, z0=np.concatenate([x0, [0.0], x0]), deriv=deriv,
+                measure=lambda t, z, w: z[:2].copy(), command=_command,
+                tracked=lambda z: float(z[0]), reference=lambda z: float(z[3]),
+                input_delay_frames=delay_frames)
+
+
+def _design(x0: np.ndarray, K1: np.ndarray, K2: np.ndarray, bias: bool = True,
+            actuator: ActuatorModel | None = None) -> StateFeedbackDesign:
+    A, B = wing_rock_matrices()
+    return StateFeedbackDesign(A=A, B=B, K1=K1, K2=K2, Q_m=np.eye(2),
+                               basis=LogisticBasis(2, bias=bias), dt=DT, x_m0=x0,
+                               actuator=actuator)
+
+
+def _law(rule_factory: Callable[[], object] | None, **design_kw) -> Callable[[], object]:
+    hedge = design_kw.pop("hedge", False)
+    return lambda: AugmentingAdaptiveLaw(_design(**design_kw),
+                                         rule_factory() if rule_factory else None, hedge=hedge)
+
+
+def _rms(results: Results, case: str, law: str, key: str = "rms_error") -> float:
+    return results[(case, law)].metrics[key]
+
+
+# --- 2.4.1 KF e-modification --------------------------------------------------------------------
+EMOD_GAINS = (1.0, 25.0, 100.0, 250.0)      # Figures 4-7: "all gains set to" 1, 25, 100, 250
+
+
+def _kf_emod_laws():
+    ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
+    laws = [("nominal", _law(None, **ch2))]
+    for g in EMOD_GAINS:
+        laws += [
+            (f"no mod g={g:g}", _law(lambda g=g: GradientUpdate(g), **ch2)),
+            (f"e-mod g={g:g}", _law(lambda g=g: GradientUpdate(g, e_sigma=g), **ch2)),   # (10)
+            (f"KF e-mod g={g:g}", _law(lambda g=g: KFeModification(g, g), **ch2)),       # (29)
+        ]
+    return laws
+
+
+def _kf_emod_check(results: Results) -> list[ClaimCheck]:
+    case = "wing rock (32)"
+    checks = []
+    for g in EMOD_GAINS:
+        e_mod, kf = _rms(results, case, f"e-mod g={g:g}"), _rms(results, case, f"KF e-mod g={g:g}")
+        du_e = _rms(results, case, f"e-mod g={g:g}", "rms_du")
+        du_kf = _rms(results, case, f"KF e-mod g={g:g}", "rms_du")
+        checks.append(ClaimCheck(
+            claim=f"gain {g:g}: KF e-modification beats e-modification (RMS error)",
+            holds=bool(kf < e_mod), evidence=f"RMS e: KF {kf:.4g}, e-mod {e_mod:.4g}"))
+        checks.append(ClaimCheck(
+            claim=f"gain {g:g}: KF e-modification needs smoother control (RMS du/dt)",
+            holds=bool(du_kf < du_e), evidence=f"RMS du/dt: KF {du_kf:.4g}, e-mod {du_e:.4g}"))
+    kfs = [_rms(results, case, f"KF e-mod g={g:g}") for g in EMOD_GAINS[1:]]
+    checks.append(ClaimCheck(
+        claim="KF e-mod performance nearly independent of the gain (25..250 within 2x)",
+        holds=bool(max(kfs) < 2.0 * min(kfs)),
+        evidence="RMS e " + ", ".join(f"{v:.4g}" for v in kfs)))
+    return checks
+
+
+WING_ROCK_KF_EMOD = Scenario(
+    name="wing-rock-kf-emod", section="2.4.1",
+    summary="KF e-modification (eqs 27-29) vs e-modification (10) vs no modification (7)",
+    dt=DT, duration=40.0,
+    cases=lambda: [wing_rock_case("wing rock (32)", CH2_X0, CH2_K1, CH2_K2)],
+    laws=_kf_emod_laws(), check=_kf_emod_check,
+    choices=(REGULATION, "gamma = sigma = sigma_kf = g for g in 1, 25, 100, 250; Q_m = I, "
+             "q = 1, r = 1e-3, s0 = 1", "duration 40 s", "no sensor-noise runs (Figs 9-10)"))
+
+# --- 2.4.2 KF-ALR ------------------------------------------------------------------------------
+ALR_SETTINGS = ((10.0, 10.0), (100.0, 10.0), (100.0, 100.0))   # (gamma, k) of Figures 11-16
+ALR_SIGMA = 0.001
+
+
+def _alr_laws():
+    ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
+    laws = [("nominal", _law(None, **ch2))]
+    for g, k in ALR_SETTINGS:
+        laws += [
+            (f"ALR g={g:g} k={k:g}",
+             _law(lambda g=g, k=k: GradientUpdate(g, e_sigma=ALR_SIGMA, k_grad=k), **ch2)),  # (33)
+            (f"KF-ALR g={g:g} k={k:g}",
+             _law(lambda g=g, k=k: KFALR(g, k, sigma=ALR_SIGMA), **ch2)),                    # (34)
+        ]
+    return laws
+
+
+def _alr_check(results: Results) -> list[ClaimCheck]:
+    case = "wing rock (32)"
+    nominal = _rms(results, case, "nominal")
+    alr = {s: _rms(results, case, f"ALR g={s[0]:g} k={s[1]:g}") for s in ALR_SETTINGS}
+    kf = {s: _rms(results, case, f"KF-ALR g={s[0]:g} k={s[1]:g}") for s in ALR_SETTINGS}
+    best = min(alr[(100.0, 100.0)], min(kf.values()))
+    checks = [ClaimCheck(
+        claim="standard ALR is reasonable only at gamma = 100, k = 100",
+        holds=bool(alr[(100.0, 100.0)] < min(alr[(10.0, 10.0)], alr[(100.0, 10.0)])),
+        evidence="RMS e ALR " + ", ".join(f"{s}: {v:.4g}" for s, v in alr.items()))]
+    for s in ALR_SETTINGS:
+        checks.append(ClaimCheck(
+            claim=f"KF-ALR suppresses the uncertainty at gamma = {s[0]:g}, k = {s[1]:g} "
+                  "(better than nominal and within 2x of the best)",
+            holds=bool(kf[s] < nominal and kf[s] < 2.0 * best),
+            evidence=f"RMS e KF-ALR {kf[s]:.4g}, ALR {alr[s]:.4g}, nominal {nominal:.4g}"))
+    return checks
+
+
+WING_ROCK_KF_ALR = Scenario(
+    name="wing-rock-kf-alr", section="2.4.2",
+    summary="KF-ALR (eq 34) vs ALR-modification (eq 33), sigma = 0.001",
+    dt=DT, duration=40.0,
+    cases=lambda: [wing_rock_case("wing rock (32)", CH2_X0, CH2_K1, CH2_K2)],
+    laws=_alr_laws(), check=_alr_check,
+    choices=(REGULATION, "the sigma = 0.001 term is the e-modification of (10) as in (33)",
+             "KF: Q = I_3, R = 1e-3 I (n x n, see KFALR), S_0 = I_3", "duration 40 s"))
+
+# --- 2.4.3 u_e-modification vs hedging ----------------------------------------------------------
+UE_GAMMA, UE_SIGMA, UE_SIGMA_UE = 1.0, 3.0, 50.0
+
+
+def _ue_cases() -> list[Case]:
+    delay = int(round(INPUT_DELAY / DT))
+    lag = FirstOrderActuator(bandwidth=ACTUATOR_RATE)
+    limited = FirstOrderActuator(bandwidth=ACTUATOR_RATE, amplitude_limit=AMPLITUDE_LIMIT)
+    return [
+        wing_rock_case("no actuator", CH2_X0, CH2_K1, CH2_K2),
+        wing_rock_case("actuator (40)", CH2_X0, CH2_K1, CH2_K2, actuator=lag),
+        wing_rock_case("actuator + limit 0.25", CH2_X0, CH2_K1, CH2_K2, actuator=limited),
+        wing_rock_case("actuator + delay 0.1 s", CH2_X0, CH2_K1, CH2_K2, actuator=lag,
+                       delay_frames=delay),
+    ]
+
+
+def _ue_laws():
+    delay = int(round(INPUT_DELAY / DT))
+    models = {
+        "lag": ActuatorModel(ACTUATOR_RATE),
+        "limit": ActuatorModel(ACTUATOR_RATE, amplitude_limit=AMPLITUDE_LIMIT),
+        "delay": ActuatorModel(ACTUATOR_RATE, delay_frames=delay),
+    }
+    ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
+
+    def sigma_mod():
+        return GradientUpdate(UE_GAMMA, sigma=UE_SIGMA)                              # (36)
+
+    def ue_mod():
+        return UeModification(UE_GAMMA, UE_SIGMA, UE_SIGMA_UE)                      # (39)
+
+    laws = [("sigma-mod (36)", _law(sigma_mod, **ch2))]
+    for key, model in models.items():
+        laws += [(f"hedging [{key} model]", _law(sigma_mod, actuator=model, hedge=True, **ch2)),
+                 (f"u_e-mod [{key} model]", _law(ue_mod, actuator=model, **ch2))]
+    return laws
+
+
+def _ue_pairs(case: str, law: str) -> bool:
+    if law == "sigma-mod (36)":
+        return True
+    model = {"no actuator": None, "actuator (40)": "lag", "actuator + limit 0.25": "limit",
+             "actuator + delay 0.1 s": "delay"}[case]
+    return model is not None and f"[{model} model]" in law
+
+
+def _ue_check(results: Results) -> list[ClaimCheck]:
+    def rms(case: str, law: str) -> float:
+        return _rms(results, case, law)
+
+    ideal = rms("no actuator", "sigma-mod (36)")
+    lag = rms("actuator (40)", "sigma-mod (36)")
+    checks = [ClaimCheck(claim="actuator dynamics significantly degrade eq (36) (2x)",
+                         holds=bool(lag > 2.0 * ideal),
+                         evidence=f"RMS e without {ideal:.4g}, with actuator {lag:.4g}")]
+    ue = rms("actuator (40)", "u_e-mod [lag model]")
+    checks.append(ClaimCheck(claim="u_e-modification improves the response with actuator "
+                                   "dynamics", holds=bool(ue < lag),
+                             evidence=f"RMS e u_e-mod {ue:.4g} vs eq 36 {lag:.4g}"))
+    hedge = rms("actuator (40)", "hedging [lag model]")
+    checks.append(ClaimCheck(claim="hedging improves the response (less oscillatory)",
+                             holds=bool(hedge < lag),
+                             evidence=f"RMS e (vs unhedged reference) hedging {hedge:.4g} vs "
+                                      f"eq 36 {lag:.4g}"))
+    lim = rms("actuator + limit 0.25", "sigma-mod (36)")
+    h_lim = rms("actuator + limit 0.25", "hedging [limit model]")
+    u_lim = rms("actuator + limit 0.25", "u_e-mod [limit model]")
+    checks.append(ClaimCheck(claim="with the 0.25 limit both hedging and u_e-mod improve "
+                                   "significantly", holds=bool(h_lim < lim and u_lim < lim),
+                             evidence=f"RMS e eq 36 {lim:.4g}, hedging {h_lim:.4g}, "
+                                      f"u_e-mod {u_lim:.4g}"))
+    dl = results[("actuator + delay 0.1 s", "sigma-mod (36)")]
+    u_dl = rms("actuator + delay 0.1 s", "u_e-mod [delay model]")
+    unstable = dl.diverged_at is not None or dl.metrics["max_error"] > 10 * np.abs(CH2_X0).max()
+    checks.append(ClaimCheck(claim="with 0.1 s delay eq 36 is unstable and u_e-mod improves it",
+                             holds=bool(unstable and u_dl < dl.metrics["rms_error"]),
+                             evidence=f"eq 36 RMS {dl.metrics['rms_error']:.4g} max "
+                                      f"{dl.metrics['max_error']:.4g}, u_e-mod RMS {u_dl:.4g}"))
+    return checks
+
+
+WING_ROCK_UE_MOD = Scenario(
+    name="wing-rock-ue-mod", section="2.4.3",
+    summary="u_e-modification (eqs 37-39) vs hedging with the actuator of eq (40)",
+    dt=DT, duration=40.0, cases=_ue_cases, laws=_ue_laws(), check=_ue_check, pairs=_ue_pairs,
+    choices=(REGULATION, "gamma = 1, sigma = 3, sigma_ue = 50; KF q = 1, r = 1e-3, s0 = 1",
+             "the law's actuator model equals the true actuator (eq 40, limit, delay)",
+             "hedging: x_m_dot = A_m x_m + B_m r + B (u_s - u); scored against the unhedged "
+             "reference model", "duration 40 s"))
+
+# --- 3.6 KF-AC ------------------------------------------------------------------------------------
+KFAC_SIGMA = 40.0
+KFAC_GAMMAS = (1.0, 10.0, 100.0, 1000.0)    # Figures 25-28, gamma x sigma = 40
+
+
+def _kfac_laws():
+    ch3 = {"x0": CH3_X0, "K1": CH3_K1, "K2": CH3_K2, "bias": False}
+    laws = [("nominal", _law(None, **ch3))]
+    for g in KFAC_GAMMAS:
+        laws.append((f"e-mod g={g:g}", _law(lambda g=g: GradientUpdate(g, e_sigma=KFAC_SIGMA / g),
+                                            **ch3)))
+    laws.append(("KF_e-AC", _law(lambda: KFAdaptiveGain(KFAC_SIGMA, e_mod=True), **ch3)))
+    laws.append(("KF_sigma-AC", _law(lambda: KFAdaptiveGain(KFAC_SIGMA, e_mod=False), **ch3)))
+    return laws
+
+
+def _kfac_check(results: Results) -> list[ClaimCheck]:
+    case = "wing rock (32), Section 3.6"
+    kf = results[(case, "KF_e-AC")].metrics
+    checks = []
+    for g in KFAC_GAMMAS:
+        m = results[(case, f"e-mod g={g:g}")].metrics
+        checks.append(ClaimCheck(
+            claim=f"KF_e-AC: smaller tracking error than e-mod gamma = {g:g}",
+            holds=bool(kf["rms_error"] < m["rms_error"]),
+            evidence=f"RMS e {kf['rms_error']:.4g} vs {m['rms_error']:.4g}"))
+    worst_du = max(results[(case, f"e-mod g={g:g}")].metrics["rms_du"] for g in KFAC_GAMMAS)
+    checks.append(ClaimCheck(
+        claim="KF_e-AC avoids the high-frequency oscillations of e-mod (RMS du/dt below the "
+              "worst e-mod)", holds=bool(kf["rms_du"] < worst_du),
+        evidence=f"RMS du/dt {kf['rms_du']:.4g} vs worst e-mod {worst_du:.4g}"))
+    return checks
+
+
+WING_ROCK_KF_AC = Scenario(
+    name="wing-rock-kf-ac", section="3.6",
+    summary="KF_e-AC (eqs 66-67) and KF_sigma-AC (64-65) vs e-modification, gamma sigma = 40",
+    dt=DT, duration=40.0,
+    cases=lambda: [wing_rock_case("wing rock (32), Section 3.6", CH3_X0, CH3_K1, CH3_K2,
+                                  alpha=WING_ROCK_ALPHA_CH3)],
+    laws=_kfac_laws(), check=_kfac_check,
+    choices=(REGULATION, "KF_sigma-AC flown with the same sigma = 40 (the seed shows no run)",
+             "Q = I_2, R = 0.01 I_2, S_0 = I_2; beta without bias", "duration 40 s"))
