@@ -29,11 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.special import expit
 
 
 def logistic(x: np.ndarray) -> np.ndarray:
     """1 / (1 + e^-x), the sigmoid of Sections 2.4 and 3.6."""
-    return 1.0 / (1.0 + np.exp(-np.asarray(x, dtype=float)))
+    return expit(np.asarray(x, dtype=float))
 
 
 @dataclass(frozen=True)

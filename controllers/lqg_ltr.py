@@ -40,8 +40,8 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.n
 def kalman_gain(A: np.ndarray, C: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Steady-state Kalman-Bucy gain L (n x l) for process noise Q (n x n), sensor noise R."""
     A, C, Q, R = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (A, C, Q, R))
-    l, n = C.shape
-    if A.shape != (n, n) or Q.shape != (n, n) or R.shape != (l, l):
+    n_out, n = C.shape
+    if A.shape != (n, n) or Q.shape != (n, n) or R.shape != (n_out, n_out):
         raise ValueError(f"kalman_gain: shapes A {A.shape}, C {C.shape}, Q {Q.shape}, "
                          f"R {R.shape} do not agree")
     Y = sla.solve_continuous_are(A.T, C.T, Q, R)

@@ -35,7 +35,7 @@ SEED_L_232 = np.array([
 SEED_AP_SPECTRUM = (complex(-4.53, 8.07), complex(-4.53, -8.07), complex(0.71, 13.08),
                     complex(0.71, -13.08), complex(-2.63, 0.0), complex(1.56, 0.0))
 
-# --- Section 5.5: wing rock ------------------------------------------------------------------------
+# --- Section 5.5: wing rock ---------------------------------------------------------------------
 WING_ROCK_K1 = np.array([[2.56, 2.56]])
 WING_ROCK_K2 = np.array([[2.56]])
 WING_ROCK_L = np.array([[12.8], [64.0]])             # k = 5 in (176)
@@ -48,7 +48,7 @@ WING_ROCK_OMEGA1 = 0.95
 WING_ROCK_KAPPA2 = 35.0
 WING_ROCK_TAU = 0.01
 
-# --- Section 5.6: aeroelastic GTM ------------------------------------------------------------------
+# --- Section 5.6: aeroelastic GTM ---------------------------------------------------------------
 AERO_MU = 0.95
 AERO_Q0 = 1.2 * np.eye(7)
 AERO_BIAS = 1.0

@@ -8,11 +8,11 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers.kalman_modification import (
+    KFALR,
     ActuatorModel,
     AugmentingAdaptiveLaw,
     GradientUpdate,
     KFAdaptiveGain,
-    KFALR,
     KFeModification,
     LogisticBasis,
     StateFeedbackDesign,
