@@ -31,6 +31,9 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.special import expit
 
+from controllers.dfmrac import DerivativeFreeGain
+from controllers.mrac import GradientWeights
+
 
 def logistic(x: np.ndarray) -> np.ndarray:
     """1 / (1 + e^-x), the sigmoid of Sections 2.4 and 3.6."""
@@ -77,11 +80,16 @@ class StepInput:
     e_norm: float             # |e|
     beta_x: np.ndarray        # (s, n)
     u_e: float                # |u_s - u| (estimated actuator output minus command)
+    e_vec: np.ndarray | None = None   # e = x - x_m, (n,)
 
 
 class GradientUpdate:
     """Eq 7 with the sigma (36), e (10) and ALR (33) modifications:
-    W_dot = gamma [beta e^T P B - sigma W - sigma_e |e| W - k_grad beta_x beta_x^T W]."""
+    W_dot = gamma [beta e^T P B - sigma W - sigma_e |e| W - k_grad beta_x beta_x^T W].
+
+    A thin adapter onto the project's standard MRAC core `controllers.mrac.GradientWeights`
+    (same semi-implicit Euler: data term explicit, damping implicit).
+    """
 
     def __init__(self, gamma: float, sigma: float = 0.0, e_sigma: float = 0.0,
                  k_grad: float = 0.0) -> None:
@@ -90,16 +98,20 @@ class GradientUpdate:
             if not (np.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
         self.gamma, self.sigma, self.e_sigma, self.k_grad = gamma, sigma, e_sigma, k_grad
+        self._core: GradientWeights | None = None
 
     def reset(self) -> None:
-        pass
+        if self._core is not None:
+            self._core.reset()
 
     def step(self, W: np.ndarray, z: StepInput, dt: float) -> np.ndarray:
-        g = self.gamma
-        rhs = W + dt * g * np.outer(z.beta, z.e_pb)                      # (7) data term
-        damp = (self.sigma + self.e_sigma * z.e_norm) * np.eye(len(z.beta))  # (36), (10)
-        damp = damp + self.k_grad * z.beta_x @ z.beta_x.T                 # (33)
-        return np.linalg.solve(np.eye(len(z.beta)) + dt * g * damp, rhs)
+        if self._core is None or self._core.weights.shape != W.shape:
+            self._core = GradientWeights(W.shape[0], W.shape[1], self.gamma, dt,
+                                         sigma=self.sigma, e_sigma=self.e_sigma,
+                                         k_grad=self.k_grad)
+        self._core.weights[...] = W
+        gram = z.beta_x @ z.beta_x.T if self.k_grad else 0.0                # (33)
+        return self._core.update(z.beta, z.e_pb, z.e_norm, gram).copy()     # (7), (10), (36)
 
 
 class KFeModification:
@@ -215,9 +227,25 @@ class ActuatorModel:
 
 
 @dataclass(frozen=True)
+class InputGainUpdate:
+    """Delayed-gain laws for input uncertainty, eqs 140-143 (125-126 when the taus and kappas
+    equal those of eq 76): K_1e(t) = Xi_11 K_1e(t - tau_1e) + kappa_12 x e^T P B, and likewise
+    K_2e with r; u_ad gains + K_1e^T x + K_2e^T r (eq 121)."""
+
+    xi11: float
+    xi21: float
+    kappa12: float
+    kappa22: float
+    tau1e: float
+    tau2e: float
+
+
+@dataclass(frozen=True)
 class StateFeedbackDesign:
-    """A, B (n x n, n x m), K1 (m x n), K2 (m x r), Q_m (n x n), basis, dt (s), x0 the
-    initial reference state; actuator: the law's actuator model (needed by u_e-mod/hedging)."""
+    """A, B (n x n, n x m), K1 (m x n), K2 (m x r), Q_m (n x n), basis, dt (s), x_m0 the
+    initial reference state; actuator: the law's actuator model (needed by u_e-mod/hedging);
+    B_r (n x r): a command input of the plant itself (the integrator of eq 147), so that
+    B_m = B K2 + B_r (eq 149); input_gains: eqs 121, 125-126 / 140-143."""
 
     A: np.ndarray
     B: np.ndarray
@@ -228,6 +256,8 @@ class StateFeedbackDesign:
     dt: float
     x_m0: np.ndarray
     actuator: ActuatorModel | None = None
+    B_r: np.ndarray | None = None
+    input_gains: InputGainUpdate | None = None
 
 
 class AugmentingAdaptiveLaw:
@@ -242,7 +272,7 @@ class AugmentingAdaptiveLaw:
         d = design
         self.design, self.rule, self.hedge = d, rule, hedge
         self.A_m = d.A - d.B @ d.K1                                     # Assumption 2.2
-        self.B_m = d.B @ d.K2
+        self.B_m = d.B @ d.K2 + (d.B_r if d.B_r is not None else 0.0)   # (4) / (149)
         self.P = sla.solve_continuous_lyapunov(self.A_m.T, -d.Q_m)     # (8)
         self.PB = self.P @ d.B
         n, m = d.B.shape
@@ -257,8 +287,24 @@ class AugmentingAdaptiveLaw:
             raise ValueError("hedging and u_e-modification need the design's actuator model")
         if d.actuator is not None:
             self._act_decay = float(np.exp(-d.actuator.bandwidth * d.dt))
-        self._s = len(d.basis(np.zeros(n)))
+        self._s = len(self._basis(np.zeros(n)))
+        if hasattr(rule, "bind"):
+            rule.bind(self.P, d.B, self.A_m)
+        self._gains = None
+        if d.input_gains is not None:
+            g = d.input_gains
+            self._gains = (
+                DerivativeFreeGain(n, m, g.xi11, g.kappa12, g.tau1e, d.dt, "Xi_11"),   # (140)
+                DerivativeFreeGain(r, m, g.xi21, g.kappa22, g.tau2e, d.dt, "Xi_21"))   # (141)
         self.reset()
+
+    def _basis(self, x: np.ndarray) -> np.ndarray:
+        b = self.design.basis
+        return b.evaluate(x).copy() if hasattr(b, "evaluate") else b(x)
+
+    def _jacobian(self, x: np.ndarray, size: int) -> np.ndarray:
+        b = self.design.basis
+        return b.jacobian(x) if hasattr(b, "jacobian") else np.zeros((size, len(x)))
 
     def reset(self) -> None:
         d = self.design
@@ -272,6 +318,9 @@ class AugmentingAdaptiveLaw:
         self.u_e = np.zeros(m)
         if self.rule is not None:
             self.rule.reset()
+        if self._gains is not None:
+            for g in self._gains:
+                g.reset()
 
     def update(self, t: float, x: np.ndarray, r: np.ndarray) -> np.ndarray:
         d = self.design
@@ -281,14 +330,17 @@ class AugmentingAdaptiveLaw:
         u_n = -d.K1 @ x + d.K2 @ r                                      # (2)
         u = u_n
         if self.rule is not None:
-            basis = d.basis
-            beta = basis(x)
-            jac = basis.jacobian(x) if hasattr(basis, "jacobian") else np.zeros((len(beta),
-                                                                                  len(x)))
+            beta = self._basis(x)
             z = StepInput(beta=beta, e_pb=e @ self.PB, e_norm=float(np.linalg.norm(e)),
-                          beta_x=jac, u_e=float(np.abs(self.u_e).sum()))
+                          beta_x=self._jacobian(x, len(beta)),
+                          u_e=float(np.abs(self.u_e).sum()), e_vec=e)
             self.W_hat = self.rule.step(self.W_hat, z, d.dt)
-            u = u_n - self.W_hat.T @ beta                               # (5), (6)
+            u_ad = self.W_hat.T @ beta                                  # (6)
+            if self._gains is not None:
+                K1e = self._gains[0].update(x, z.e_pb)                  # (125) / (140)
+                K2e = self._gains[1].update(r, z.e_pb)                  # (126) / (141)
+                u_ad = u_ad + K1e.T @ x + K2e.T @ r                     # (121)
+            u = u_n - u_ad                                              # (5)
         if d.actuator is not None:
             self._propagate_actuator(u)
         hedge_input = self.u_e if self.hedge else np.zeros_like(u)

@@ -9,6 +9,8 @@ from harness.cli import main
 from harness.reproduce.registry import SCENARIOS
 
 ISSUE_NAMES = {"wing-rock-kf-emod", "wing-rock-kf-alr", "wing-rock-ue-mod", "wing-rock-kf-ac",
+               "roll-square-wave", "roll-sinusoid", "roll-noise-weight", "roll-integral-action",
+               "roll-input-uncertainty",
                "wing-rock-output-feedback", "aeroelastic-gtm"}
 
 

@@ -15,8 +15,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser(
         "reproduce", help="re-run the dissertation's examples and check its claims",
-        description="Names: riccati, all, " + ", ".join(SCENARIOS))
-    p.add_argument("name", help="riccati | all | " + " | ".join(SCENARIOS))
+        description="Names: riccati, design-aids, all, " + ", ".join(SCENARIOS))
+    p.add_argument("name", help="riccati | design-aids | all | " + " | ".join(SCENARIOS))
     p.add_argument("--json", action="store_true",
                    help="riccati: print the JSON object only; scenarios: print metrics as JSON")
     p.add_argument("--out", type=Path, default=Path("results/reproduce"),
@@ -65,14 +65,33 @@ def _run(args: argparse.Namespace) -> int:
         else:
             print(_riccati_text())
         return 0
+    if args.name in ("design-aids", "all") and not args.json:
+        from harness.reproduce import design_aids
+
+        curves = design_aids.curves()
+        print(design_aids.text(curves, design_aids.checks(curves)))
+        if not args.no_plots:
+            print(f"   plot: {design_aids.plot(curves, args.out)}")
+        if args.name == "design-aids":
+            return 0
+    if args.name == "design-aids":
+        from harness.reproduce import design_aids
+
+        curves = design_aids.curves()
+        print(json.dumps({"claims": [{"claim": c.claim, "holds": c.holds, "evidence": c.evidence}
+                                     for c in design_aids.checks(curves)],
+                          "curves": {str(k): [p.__dict__ for p in v] for k, v in curves.items()}}))
+        return 0
     if args.name == "all":
         names = list(SCENARIOS)
         if not args.json:
+            print()
             print(_riccati_text())
     elif args.name in SCENARIOS:
         names = [args.name]
     else:
-        raise HarnessError(f"unknown example {args.name!r}; choose riccati, all, or one of: "
+        raise HarnessError(f"unknown example {args.name!r}; choose riccati, design-aids, all, "
+                           "or one of: "
                            + ", ".join(SCENARIOS))
     summary = {}
     for name in names:

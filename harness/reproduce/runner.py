@@ -76,10 +76,15 @@ def _rk4(f: Deriv, t: float, z: np.ndarray, u: np.ndarray, w: np.ndarray, h: flo
 
 
 def score(result: RunResult, dt: float) -> dict[str, float]:
-    """RMS tracking error, RMS control, RMS control rate and peak error over the run."""
+    """RMS tracking error, RMS control, RMS control rate (frames where r steps are left out,
+    so it measures oscillation rather than the commanded jumps) and peak error."""
     e = result.y - result.y_ref
     u = result.u
     du = np.diff(u) / dt if len(u) > 1 else np.zeros(1)
+    if len(u) > 1:
+        # control activity without the steps the command itself imposes (square waves)
+        steady = np.diff(result.r) == 0.0
+        du = du[steady] if np.any(steady) else du
     return {
         "rms_error": float(np.sqrt(np.mean(e**2))),
         "max_error": float(np.max(np.abs(e))),
