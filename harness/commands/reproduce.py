@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from harness.errors import HarnessError
@@ -24,6 +26,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plots", action="store_true", help="do not draw plots")
     p.add_argument("--short", type=float, default=1.0, metavar="FRACTION",
                    help="fly only this fraction of each scenario's duration (0 < f <= 1)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="scenarios flown in parallel processes (results do not depend on it)")
     p.set_defaults(func=_run)
 
 
@@ -93,10 +97,16 @@ def _run(args: argparse.Namespace) -> int:
         raise HarnessError(f"unknown example {args.name!r}; choose riccati, design-aids, all, "
                            "or one of: "
                            + ", ".join(SCENARIOS))
+    if args.jobs < 1:
+        raise HarnessError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.jobs > 1 and len(names) > 1:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            all_results = list(pool.map(_fly, names, [args.short] * len(names)))
+    else:
+        all_results = [_fly(name, args.short) for name in names]
     summary = {}
-    for name in names:
+    for name, results in zip(names, all_results, strict=True):
         scenario = SCENARIOS[name]
-        results = scenario.run(args.short)
         checks = scenario.check(results)
         if args.json:
             summary[name] = {
@@ -114,3 +124,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, allow_nan=False, default=str))
     return 0
+
+
+def _fly(name: str, short: float):
+    """Run one named scenario (module-level so worker processes can run it by name)."""
+    from harness.reproduce.registry import SCENARIOS
+
+    return SCENARIOS[name].run(short)

@@ -25,7 +25,7 @@ from controllers.plants import (
     wing_rock_matrices,
     wing_rock_uncertainty,
 )
-from harness.reproduce.runner import Case
+from harness.reproduce.runner import Case, square_wave
 from harness.reproduce.scenario import ClaimCheck, Results, Scenario
 
 DT = 2e-3
@@ -33,35 +33,44 @@ CH2_X0 = np.deg2rad([6.0, 3.0])                       # Section 2.4.1
 CH2_K1, CH2_K2 = np.array([[0.25, 0.707]]), np.array([[0.25]])
 CH3_X0 = np.deg2rad([15.0, 5.0])                      # Section 3.6
 CH3_K1, CH3_K2 = np.array([[1.0, 1.6]]), np.array([[1.0]])
-ACTUATOR_RATE = 1.0 / 3.0                             # tau of eq (40)
+ACTUATOR_RATE = 3.0                                   # 1/tau of eq (40), see _ue_cases
 AMPLITUDE_LIMIT = 0.25                                # Figure 21
 INPUT_DELAY = 0.1                                     # s, Figure 22
-REGULATION = ("r(t) = 0: regulation from the seed's initial state (the seed's wing rock examples "
-              "stabilize the zero trim); x_m(0) = x(0)")
+COMMAND_AMPLITUDE, COMMAND_PERIOD = 0.5, 20.0         # rad, s: the "commanded" cases (chosen)
+REGULATION = ("regulation case: r(t) = 0 from the seed's initial state, x_m(0) = x(0); "
+              f"commanded case: r(t) = square wave {COMMAND_AMPLITUDE} rad, period "
+              f"{COMMAND_PERIOD:g} s, from the same initial state (the seed prints no r(t))")
 
 
-def _command(t: float) -> np.ndarray:
+def _regulation(t: float) -> np.ndarray:
     return np.zeros(1)
+
+
+def _square_command(t: float) -> np.ndarray:
+    return np.array([square_wave(t, COMMAND_AMPLITUDE, COMMAND_PERIOD)])
 
 
 def wing_rock_case(label: str, x0: np.ndarray, K1: np.ndarray, K2: np.ndarray,
                    alpha: tuple[float, ...] = WING_ROCK_ALPHA,
-                   actuator: FirstOrderActuator | None = None, delay_frames: int = 0) -> Case:
+                   actuator: FirstOrderActuator | None = None, delay_frames: int = 0,
+                   commanded: bool = False) -> Case:
     """Wing rock (32) with Delta of eq (32), optional actuator (40), scored against (4)."""
     A, B = wing_rock_matrices()
     A_m = A - B @ K1
+    b_m = (B @ K2)[:, 0]
     b = B[:, 0]
+    command = _square_command if commanded else _regulation
 
     def deriv(t: float, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         x, u_s, x_m = z[:2], z[2], z[3:]
         applied = u_s if actuator is not None else u[0]
         x_dot = A @ x + b * (applied + wing_rock_uncertainty(x, alpha=alpha))      # (32)
         u_s_dot = actuator.rate(u_s, u[0]) if actuator is not None else 0.0        # (40)
-        x_m_dot = A_m @ x_m                                                        # (4), r = 0
+        x_m_dot = A_m @ x_m + b_m * command(t)[0]                                  # (4)
         return np.concatenate([x_dot, [u_s_dot], x_m_dot])
 
     return Case(label=label, z0=np.concatenate([x0, [0.0], x0]), deriv=deriv,
-                measure=lambda t, z, w: z[:2].copy(), command=_command,
+                measure=lambda t, z, w: z[:2].copy(), command=command,
                 tracked=lambda z: float(z[0]), reference=lambda z: float(z[3]),
                 input_delay_frames=delay_frames)
 
@@ -101,21 +110,25 @@ def _kf_emod_laws():
 
 
 def _kf_emod_check(results: Results) -> list[ClaimCheck]:
-    case = "wing rock (32)"
+    return _kf_emod_case_check(results, "wing rock (32)") + \
+        _kf_emod_case_check(results, "wing rock (32), commanded")
+
+
+def _kf_emod_case_check(results: Results, case: str) -> list[ClaimCheck]:
     checks = []
     for g in EMOD_GAINS:
         e_mod, kf = _rms(results, case, f"e-mod g={g:g}"), _rms(results, case, f"KF e-mod g={g:g}")
         du_e = _rms(results, case, f"e-mod g={g:g}", "rms_du")
         du_kf = _rms(results, case, f"KF e-mod g={g:g}", "rms_du")
         checks.append(ClaimCheck(
-            claim=f"gain {g:g}: KF e-modification beats e-modification (RMS error)",
+            claim=f"{case}, gain {g:g}: KF e-modification beats e-modification (RMS error)",
             holds=bool(kf < e_mod), evidence=f"RMS e: KF {kf:.4g}, e-mod {e_mod:.4g}"))
         checks.append(ClaimCheck(
-            claim=f"gain {g:g}: KF e-modification needs smoother control (RMS du/dt)",
+            claim=f"{case}, gain {g:g}: KF e-modification needs smoother control (RMS du/dt)",
             holds=bool(du_kf < du_e), evidence=f"RMS du/dt: KF {du_kf:.4g}, e-mod {du_e:.4g}"))
     kfs = [_rms(results, case, f"KF e-mod g={g:g}") for g in EMOD_GAINS[1:]]
     checks.append(ClaimCheck(
-        claim="KF e-mod performance nearly independent of the gain (25..250 within 2x)",
+        claim=f"{case}: KF e-mod performance nearly independent of the gain (25..250, 2x)",
         holds=bool(max(kfs) < 2.0 * min(kfs)),
         evidence="RMS e " + ", ".join(f"{v:.4g}" for v in kfs)))
     return checks
@@ -125,7 +138,9 @@ WING_ROCK_KF_EMOD = Scenario(
     name="wing-rock-kf-emod", section="2.4.1",
     summary="KF e-modification (eqs 27-29) vs e-modification (10) vs no modification (7)",
     dt=DT, duration=40.0,
-    cases=lambda: [wing_rock_case("wing rock (32)", CH2_X0, CH2_K1, CH2_K2)],
+    cases=lambda: [wing_rock_case("wing rock (32)", CH2_X0, CH2_K1, CH2_K2),
+                   wing_rock_case("wing rock (32), commanded", CH2_X0, CH2_K1, CH2_K2,
+                                  commanded=True)],
     laws=_kf_emod_laws(), check=_kf_emod_check,
     choices=(REGULATION, "gamma = sigma = sigma_kf = g for g in 1, 25, 100, 250; Q_m = I, "
              "q = 1, r = 1e-3, s0 = 1", "duration 40 s", "no sensor-noise runs (Figs 9-10)"))
@@ -184,12 +199,14 @@ def _ue_cases() -> list[Case]:
     delay = int(round(INPUT_DELAY / DT))
     lag = FirstOrderActuator(bandwidth=ACTUATOR_RATE)
     limited = FirstOrderActuator(bandwidth=ACTUATOR_RATE, amplitude_limit=AMPLITUDE_LIMIT)
+    kw = {"commanded": True}
     return [
-        wing_rock_case("no actuator", CH2_X0, CH2_K1, CH2_K2),
-        wing_rock_case("actuator (40)", CH2_X0, CH2_K1, CH2_K2, actuator=lag),
-        wing_rock_case("actuator + limit 0.25", CH2_X0, CH2_K1, CH2_K2, actuator=limited),
+        wing_rock_case("no actuator", CH2_X0, CH2_K1, CH2_K2, **kw),
+        wing_rock_case("actuator (40)", CH2_X0, CH2_K1, CH2_K2, actuator=lag, **kw),
+        wing_rock_case("actuator + limit 0.25", CH2_X0, CH2_K1, CH2_K2, actuator=limited,
+                       **kw),
         wing_rock_case("actuator + delay 0.1 s", CH2_X0, CH2_K1, CH2_K2, actuator=lag,
-                       delay_frames=delay),
+                       delay_frames=delay, **kw),
     ]
 
 
@@ -262,7 +279,11 @@ WING_ROCK_UE_MOD = Scenario(
     name="wing-rock-ue-mod", section="2.4.3",
     summary="u_e-modification (eqs 37-39) vs hedging with the actuator of eq (40)",
     dt=DT, duration=40.0, cases=_ue_cases, laws=_ue_laws(), check=_ue_check, pairs=_ue_pairs,
-    choices=(REGULATION, "gamma = 1, sigma = 3, sigma_ue = 50; KF q = 1, r = 1e-3, s0 = 1",
+    choices=(f"commanded: r(t) = square wave {COMMAND_AMPLITUDE} rad, period {COMMAND_PERIOD:g} s",
+             "actuator (40) read with tau = 1/3 s as its time constant (u_s_dot = 3 (u - u_s)):"
+             " the literal rate 1/3 1/s makes even the nominal loop without uncertainty unstable"
+             " (s^3 + s^2/3 + 0.236 s + 0.083 fails Routh)",
+             "gamma = 1, sigma = 3, sigma_ue = 50; KF q = 1, r = 1e-3, s0 = 1",
              "the law's actuator model equals the true actuator (eq 40, limit, delay)",
              "hedging: x_m_dot = A_m x_m + B_m r + B (u_s - u); scored against the unhedged "
              "reference model", "duration 40 s"))
