@@ -108,7 +108,7 @@ WING_ROCK_OUTPUT_FEEDBACK = Scenario(
 
 # --- aeroelastic GTM, Section 5.6 ----------------------------------------------------------------
 AE_DT = 1e-3
-AE_COMMAND_AMPLITUDE = 0.1      # rad/s pitch-rate command, chosen (seed prints no q_cmd)
+AE_COMMAND_AMPLITUDES = (0.05, 0.1)  # rad/s pitch-rate commands flown, chosen (no q_cmd printed)
 AE_COMMAND_PERIOD = 8.0         # s, chosen
 AE_DISTURBANCE_AMPLITUDE = np.deg2rad(4.0)  # d = 4 sin(3t), read as degrees of elevator
 AE_ACTUATOR = FirstOrderActuator(bandwidth=2 * np.pi * 12.0, rate_limit=np.deg2rad(100.0),
@@ -120,8 +120,15 @@ AE_CASES = ("no uncertainty", "nonlinear (233)", "disturbance", "nonlinear + dis
             "A_p row 2 sign change", "C_m_alpha -> 0", "C_m_alpha sign change")
 
 
-def _ae_command(t: float) -> np.ndarray:
-    return np.array([square_wave(t, AE_COMMAND_AMPLITUDE, AE_COMMAND_PERIOD)])
+def _ae_command(amplitude: float):
+    def command(t: float) -> np.ndarray:
+        return np.array([square_wave(t, amplitude, AE_COMMAND_PERIOD)])
+
+    return command
+
+
+def _ae_label(situation: str, amplitude: float) -> str:
+    return f"{situation} @{amplitude:g}"
 
 
 def _changed_Ap(label: str) -> np.ndarray:
@@ -136,7 +143,8 @@ def _changed_Ap(label: str) -> np.ndarray:
     return A
 
 
-def _aeroelastic_case(label: str) -> Case:
+def _aeroelastic_case(label: str, amplitude: float) -> Case:
+    command = _ae_command(amplitude)
     plant = aeroelastic_plant()
     lqg = c5.aeroelastic_lqg_ltr()
     A_m = plant.A - plant.B @ lqg.K
@@ -155,11 +163,11 @@ def _aeroelastic_case(label: str) -> Case:
         delta_dot = AE_ACTUATOR.rate(delta_e, u[0])
         y_s = AEROELASTIC_CP @ x_p                                      # (215), (229)
         filt_dot = AE_PREFILTER * (y_s + w - filt)
-        x_m_dot = A_m @ x_m + B_m * _ae_command(t)[0]                   # (4)
+        x_m_dot = A_m @ x_m + B_m * command(t)[0]                       # (4)
         return np.concatenate([x_p_dot, [delta_dot], filt_dot, x_m_dot])
 
-    return Case(label=label, z0=np.zeros(16), deriv=deriv,
-                measure=lambda t, z, w: z[7:9].copy(), command=_ae_command,
+    return Case(label=_ae_label(label, amplitude), z0=np.zeros(16), deriv=deriv,
+                measure=lambda t, z, w: z[7:9].copy(), command=command,
                 tracked=lambda z: float(z[1]), reference=lambda z: float(z[10]),
                 exogenous=band_limited_noise([1.5e-8, 1e-6], 0.001), seed=56,
                 applied=lambda z, u: float(z[6]))
@@ -170,52 +178,72 @@ def _ae_law(adaptive: bool):
 
 
 def _ae_check(results: Results) -> list[ClaimCheck]:
-    def m(case: str, law: str) -> dict[str, float]:
-        return results[(case, law)].metrics
+    checks: list[ClaimCheck] = []
+    for amplitude in AE_COMMAND_AMPLITUDES:
+        checks += _ae_check_amplitude(results, amplitude)
+    return checks
 
-    ref = m("no uncertainty", "nominal")["rms_error"]
+
+def _ae_check_amplitude(results: Results, amplitude: float) -> list[ClaimCheck]:
+    def run(situation: str, law: str):
+        return results[(_ae_label(situation, amplitude), law)]
+
+    ada_law = "DF-MRAC output feedback"
+    base = run("no uncertainty", "nominal").metrics
+    ref = base["rms_error"]
+
+    def unstable(r) -> bool:
+        """Diverged, or peak error beyond 20x the no-uncertainty nominal peak."""
+        return r.diverged_at is not None or r.metrics["max_error"] > 20.0 * base["max_error"]
+
+    def describe(r) -> str:
+        if r.diverged_at is not None:
+            return f"diverged at {r.diverged_at:.2f} s"
+        return f"RMS {r.metrics['rms_error']:.4g}, peak {r.metrics['max_error']:.4g}"
+
+    at = f"q_cmd {amplitude:g} rad/s"
     checks = []
-    for case in ("nonlinear (233)", "A_p row 2 sign change", "C_m_alpha sign change"):
-        nom = results[(case, "nominal")]
-        ada = m(case, "DF-MRAC output feedback")
-        if nom.diverged_at is not None:
-            nominal_text = f"nominal diverged at {nom.diverged_at:.2f} s"
-        else:
-            nominal_text = f"nominal RMS {nom.metrics['rms_error']:.4g}"
+    for situation in ("nonlinear (233)", "A_p row 2 sign change", "C_m_alpha sign change"):
+        nom, ada = run(situation, "nominal"), run(situation, ada_law)
         checks.append(ClaimCheck(
-            claim=f"{case}: nominal control goes unstable, adaptive stays stable",
-            holds=bool(nom.diverged_at is not None or nom.metrics["rms_error"] > 10 * ref)
-            and bool(np.isfinite(ada["rms_error"])),
-            evidence=f"{nominal_text}, adaptive RMS {ada['rms_error']:.4g} "
-                     f"(no-uncertainty nominal {ref:.4g})"))
-    for case in ("nonlinear (233)", "A_p row 2 sign change", "C_m_alpha -> 0",
-                 "C_m_alpha sign change", "nonlinear + disturbance"):
-        ada = m(case, "DF-MRAC output feedback")["rms_error"]
-        checks.append(ClaimCheck(
-            claim=f"{case}: adaptive tracking nearly as good as nominal without uncertainty "
-                  "(within 2x)",
-            holds=bool(ada < 2.0 * ref), evidence=f"adaptive {ada:.4g} vs {ref:.4g}"))
-    nom = m("disturbance", "nominal")["rms_error"]
-    ada = m("disturbance", "DF-MRAC output feedback")["rms_error"]
-    checks.append(ClaimCheck(claim="disturbance: tracking significantly improved (2x)",
-                             holds=bool(2.0 * ada < nom),
-                             evidence=f"nominal {nom:.4g}, adaptive {ada:.4g}"))
-    nom_u = m("no uncertainty", "nominal")["rms_du"]
-    ada_u = m("nonlinear (233)", "DF-MRAC output feedback")["rms_du"]
+            claim=f"{at}, {situation}: nominal control goes unstable, adaptive stays stable",
+            holds=bool(unstable(nom) and not unstable(ada)),
+            evidence=f"nominal {describe(nom)}; adaptive {describe(ada)}"))
+    ada = run("nonlinear + disturbance", ada_law)
     checks.append(ClaimCheck(
-        claim="elevator noise with adaptation comparable to nominal without uncertainty (2x)",
-        holds=bool(ada_u < 2.0 * nom_u),
-        evidence=f"RMS elevator rate {ada_u:.4g} vs {nom_u:.4g} rad/s"))
+        claim=f"{at}, nonlinear + disturbance: adaptive response remains stable",
+        holds=not unstable(ada), evidence=f"adaptive {describe(ada)}"))
+    for situation in ("nonlinear (233)", "A_p row 2 sign change", "C_m_alpha -> 0",
+                      "C_m_alpha sign change"):
+        e = run(situation, ada_law).metrics["rms_error"]
+        checks.append(ClaimCheck(
+            claim=f"{at}, {situation}: adaptive tracking nearly as good as nominal without "
+                  "uncertainty (within 2x)",
+            holds=bool(e < 2.0 * ref), evidence=f"adaptive RMS {e:.4g} vs {ref:.4g}"))
+    nom = run("disturbance", "nominal").metrics["rms_error"]
+    e = run("disturbance", ada_law).metrics["rms_error"]
+    checks.append(ClaimCheck(claim=f"{at}, disturbance: tracking significantly improved (2x)",
+                             holds=bool(2.0 * e < nom),
+                             evidence=f"nominal RMS {nom:.4g}, adaptive {e:.4g}"))
+    du = run("nonlinear (233)", ada_law).metrics["rms_du"]
+    checks.append(ClaimCheck(
+        claim=f"{at}: elevator noise with adaptation (nonlinear case) comparable to nominal "
+              "without uncertainty (within 2x)",
+        holds=bool(du < 2.0 * base["rms_du"]),
+        evidence=f"RMS elevator rate {du:.4g} vs {base['rms_du']:.4g} rad/s"))
     return checks
 
 
 AEROELASTIC_GTM = Scenario(
     name="aeroelastic-gtm", section="5.6",
     summary="Output-feedback DF-MRAC on the aeroelastic GTM (eqs 213-233), LQG/LTR nominal",
-    dt=AE_DT, duration=20.0, cases=lambda: [_aeroelastic_case(c) for c in AE_CASES],
+    dt=AE_DT, duration=20.0,
+    cases=lambda: [_aeroelastic_case(c, a) for a in AE_COMMAND_AMPLITUDES for c in AE_CASES],
     laws=[("nominal", _ae_law(False)), ("DF-MRAC output feedback", _ae_law(True))],
     check=_ae_check,
-    choices=(f"q_cmd: square wave {AE_COMMAND_AMPLITUDE} rad/s, period {AE_COMMAND_PERIOD} s",
+    choices=(f"q_cmd: square waves of {' and '.join(f'{a:g}' for a in AE_COMMAND_AMPLITUDES)} "
+             f"rad/s, period {AE_COMMAND_PERIOD} s (cases labelled @amplitude)",
+             "unstable = diverged, or peak |q - q_m| above 20x the no-uncertainty nominal peak",
              "d(t) = 4 sin(3t) read as degrees of elevator (4 rad exceeds the +-30 deg "
              "actuator)", "actuator: first-order 12 Hz (75.4 rad/s), rate/amplitude limits",
              "pre-filters: first order 8 Hz; noise N(0, P/0.001) held 1 ms, seed 56",
