@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from controllers.errors import AllocationError, DesignMismatchError
-from controllers.margins import LoopMargin, loop_margins
+from controllers.margins import DiskMargin, LoopMargin, disk_margin, loop_margins
 
 SCHEMA = "airstar-design/1"
 AIRCRAFT_ID = "gtm_t2"
@@ -70,10 +70,20 @@ SEED_STATE_SCALE = (FT_PER_M, FT_PER_M, FT_PER_M, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 
 @dataclass(frozen=True)
 class LQRWeights:
-    """Baseline LQR weights on the 9 design states and the 3 effective controls (diagonals)."""
+    """Baseline LQR weights (diagonals) on the 9 design states [u v w p q r p_I q_I r_I]
+    (SI: m/s, rad/s, rad) and the 3 effective controls u_n (rad/s^2 of roll, pitch, yaw
+    acceleration, since B_moment G = I).
 
-    state: tuple[float, ...] = (0.0, 0.0, 0.0, 4.0, 4.0, 2.0, 64.0, 36.0, 9.0)
-    control: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    Chosen on the T2 at 800 ft, alpha 3 deg: rate-error integrators carry the tracking (roll 400,
+    pitch 2000 - a steady pitch rate needs a large change of alpha, so the pitch integrator must
+    be strong -, yaw 1000), unit weights on the rates for damping, nothing on u v w (the design
+    has no throttle and ignores attitude), and a 4x heavier yaw control to keep the yaw loop's
+    crossover near 2 rad/s. Seen: p 90 % in 0.7 s, q in 1.2 s, every loop >= 100 deg of phase
+    margin; the slowest mode (-0.07 1/s, sideslip and yaw integrator) makes r-steps slow.
+    """
+
+    state: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 400.0, 2000.0, 1000.0)
+    control: tuple[float, float, float] = (1.0, 1.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -83,6 +93,15 @@ class DFMRACParams:
     Xi_11 acts on K_1e (9 x 3) from the left (eq 125: Xi_11 in R^{n x n}) so the seed's
     "0.1 I_3" is taken as 0.1 I_9; Xi_21 = 0.1 I_3 (three rate commands; the seed had two).
     kappa_12 (the seed writes both kappa_12 and kappa_21) is the K_1e gain of eq 142.
+
+    Robustness (measured on the T2 at 800 ft, alpha 3 deg; see controllers.analysis): with these
+    gains the adaptive element adds an error feedback whose yaw loop crosses near 35 rad/s, so
+    the common input delay margin drops from 0.47 s (baseline) to 0.038 s; Gamma_kappa2 x 0.1
+    gives 0.15 s. The K_1e term grows like kappa_12 |x_bar|^2 (u v w in ft/s) in large
+    sideslip. In JSBSim (T2 with its 5 Hz servos and 3-frame delay, roll/pitch doublets) these
+    gains fly, but 20 ms of extra input latency makes the law diverge (plain DF-MRAC without
+    ALR diverges with none); Gamma_kappa2 x 0.03 with kappa_12 = kappa_22 = 0.005 survives
+    0.1 s (`harness design --gamma-scale 0.03 --kappa-e 0.005`).
     """
 
     omega1: float = 0.1
@@ -99,7 +118,12 @@ class DFMRACParams:
 
 @dataclass(frozen=True)
 class MRACParams:
-    """Standard MRAC, eq 7 with sigma (eq 36), e (eq 10) and ALR (eq 33) modifications."""
+    """Standard MRAC, eq 7 with sigma (eq 36), e (eq 10) and ALR (eq 33) modifications.
+
+    The seed gives no MRAC gains for the GTM; these defaults are ours: gamma = 10 (the size of
+    DF-MRAC's Gamma_kappa2), a light e-modification sigma_e = 0.01 to bound the weights, and
+    k_grad = kappa_m = 5 so the ALR term matches DF-MRAC's. Same basis, P and units as DF-MRAC.
+    """
 
     gamma: float = 10.0
     sigma: float = 0.0
@@ -140,8 +164,9 @@ class Design:
     lqr: LQRWeights = field(default_factory=LQRWeights)
     dfmrac: DFMRACParams = field(default_factory=DFMRACParams)
     mrac: MRACParams = field(default_factory=MRACParams)
-    margins: tuple[LoopMargin, ...] = ()
-    axis_margins: tuple[LoopMargin, ...] = ()
+    margins: tuple[LoopMargin, ...] = ()         # one channel broken, the others closed
+    axis_margins: tuple[LoopMargin, ...] = ()    # one axis of u_n broken, the others closed
+    disk_margins: dict = field(default_factory=dict)  # all channels / all axes at once
 
     @property
     def reference_poles(self) -> np.ndarray:
@@ -176,6 +201,8 @@ class Design:
                 out[f.name] = v.tolist()
             elif f.name in ("margins", "axis_margins"):
                 out[f.name] = [m.to_dict() for m in v]
+            elif f.name == "disk_margins":
+                out[f.name] = {k: m.to_dict() for k, m in v.items()}
             elif f.name in ("lqr", "dfmrac", "mrac"):
                 out[f.name] = asdict(v)
             elif isinstance(v, tuple):
@@ -206,6 +233,8 @@ class Design:
             v = data[f.name]
             if f.name in ("margins", "axis_margins"):
                 kw[f.name] = tuple(LoopMargin(**m) for m in v)
+            elif f.name == "disk_margins":
+                kw[f.name] = {k: DiskMargin(**m) for k, m in v.items()}
             elif f.name == "lqr":
                 kw[f.name] = LQRWeights(**{k: tuple(x) for k, x in v.items()})
             elif f.name == "dfmrac":
@@ -349,4 +378,6 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
         dfmrac=dfmrac or DFMRACParams(), mrac=mrac or MRACParams())
     return replace(design,
                    margins=tuple(loop_margins(a, b, g @ k1, names)),
-                   axis_margins=tuple(loop_margins(a, bg, k1, AXES)))
+                   axis_margins=tuple(loop_margins(a, bg, k1, AXES)),
+                   disk_margins={"channels": disk_margin(a, b, g @ k1),
+                                 "axes": disk_margin(a, bg, k1)})

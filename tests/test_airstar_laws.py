@@ -7,16 +7,18 @@ import json
 
 import numpy as np
 import pytest
-import synthetic_t2
 
-from controllers.design import PLANT_STATES, Design
+from controllers.design import AIRSTAR_CHANNELS, PLANT_STATES, Design
 from controllers.errors import AllocationError, ControllerInputError, DesignMismatchError
 from controllers.law import LAW_NAMES, ControlLaw, make_law
+from harness.commands.design import design_from_trim
+from harness.errors import HarnessError
 
 
 @pytest.fixture(scope="module")
-def design() -> Design:
-    return synthetic_t2.design()
+def design(trim_800ft_alpha3, sim) -> Design:
+    """The AirSTAR design from the T2 linearization at 800 ft, alpha 3 deg."""
+    return design_from_trim(trim_800ft_alpha3, sim)
 
 
 def _inputs(design: Design, frames: int = 600, seed: int = 1):
@@ -110,19 +112,22 @@ def test_a_design_for_another_aircraft_is_refused(design):
         Design.from_dict({"hello": 1})
 
 
-def test_singular_or_non_redundant_allocation_is_refused():
-    with pytest.raises(AllocationError, match="singular") as exc:
-        synthetic_t2.design(ganging={c: (0.0, 1.0, 0.0) for c in
-                                     ("elevator_left", "elevator_right", "aileron_left",
-                                      "aileron_right", "rudder_upper", "rudder_lower")})
+def test_singular_or_non_redundant_allocation_is_refused(trim_800ft_alpha3, sim):
+    with pytest.raises(HarnessError, match="control allocation is singular") as exc:
+        design_from_trim(trim_800ft_alpha3, sim,
+                         ganging={c: (0.0, 1.0, 0.0) for c in AIRSTAR_CHANNELS})
     assert "\n" not in str(exc.value)
-    with pytest.raises(AllocationError, match="losing channel 'elevator'"):
-        synthetic_t2.design(
+    with pytest.raises(HarnessError, match="losing channel 'elevator' leaves fewer than 3"):
+        design_from_trim(
+            trim_800ft_alpha3, sim,
             channels={"elevator": ("elevator_lo", "elevator_li", "elevator_ri", "elevator_ro"),
-                      "aileron_left": ("aileron_l",), "aileron_right": ("aileron_r",),
-                      "rudder": ("rudder_u", "rudder_l")},
-            ganging={"elevator": (0.0, 1.0, 0.0), "aileron_left": (1.0, 0.0, 0.0),
-                     "aileron_right": (-1.0, 0.0, 0.0), "rudder": (0.0, 0.0, 1.0)})
+                      "ailerons": ("aileron_l", "aileron_r"), "rudder": ("rudder_u", "rudder_l")},
+            ganging={"elevator": (0.0, 1.0, 0.0), "ailerons": (1.0, 0.0, 0.0),
+                     "rudder": (0.0, 0.0, 1.0)})  # 3 channels: no redundancy at all
+    with pytest.raises(AllocationError):  # the same refusal, from controllers directly
+        from controllers.design import control_allocation
+
+        control_allocation(np.ones((3, 6)), np.ones((6, 3)))
 
 
 def test_gains_outside_the_seeds_conditions_are_refused(design):
@@ -134,3 +139,19 @@ def test_gains_outside_the_seeds_conditions_are_refused(design):
         make_law("pid", design)
     with pytest.raises(ControllerInputError, match="bad parameters"):
         make_law("mrac", design, omega1=0.2)
+
+
+def test_alr_damps_the_state_dependent_weights_but_not_the_bias_row(design):
+    """Eq 153's ALR term kappa_m beta_x beta_x^T W acts on the sigmoid rows of W (beta_x has
+    no row for the constant element), so it shrinks those and leaves the bias row alone
+    (same open-loop inputs to both laws)."""
+    ys, cmds = _inputs(design, frames=300)
+    alr, plain = make_law("dfmrac_alr", design), make_law("dfmrac", design)
+    _fly(alr, ys, cmds)
+    _fly(plain, ys, cmds)
+    w_alr, w_plain = alr.weights.weights, plain.weights.weights
+    ratio = np.linalg.norm(w_alr[1:]) / np.linalg.norm(w_plain[1:])
+    print(f"|W sigmoid rows| with ALR / without = {ratio:.3f}; bias rows "
+          f"{np.linalg.norm(w_alr[0]):.4g} vs {np.linalg.norm(w_plain[0]):.4g}")
+    assert ratio < 0.9                                  # seen: 0.82
+    assert np.allclose(w_alr[0], w_plain[0], rtol=1e-12, atol=0.0)
