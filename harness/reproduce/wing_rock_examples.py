@@ -25,7 +25,7 @@ from controllers.plants import (
     wing_rock_matrices,
     wing_rock_uncertainty,
 )
-from harness.reproduce.runner import Case, square_wave
+from harness.reproduce.runner import Case, band_limited_noise, square_wave
 from harness.reproduce.scenario import ClaimCheck, Results, Scenario
 
 DT = 2e-3
@@ -36,6 +36,8 @@ CH3_K1, CH3_K2 = np.array([[1.0, 1.6]]), np.array([[1.0]])
 ACTUATOR_RATE = 3.0                                   # 1/tau of eq (40), see _ue_cases
 AMPLITUDE_LIMIT = 0.25                                # Figure 21
 INPUT_DELAY = 0.1                                     # s, Figure 22
+NOISE_SIGMA, NOISE_HOLD = 0.01, 0.01                  # rad, rad/s and s: Figs 9-10 (chosen)
+NOISE_CASE = "wing rock (32), sensor noise"
 COMMAND_AMPLITUDE, COMMAND_PERIOD = 0.5, 20.0         # rad, s: the "commanded" cases (chosen)
 REGULATION = ("regulation case: r(t) = 0 from the seed's initial state, x_m(0) = x(0); "
               f"commanded case: r(t) = square wave {COMMAND_AMPLITUDE} rad, period "
@@ -53,7 +55,7 @@ def _square_command(t: float) -> np.ndarray:
 def wing_rock_case(label: str, x0: np.ndarray, K1: np.ndarray, K2: np.ndarray,
                    alpha: tuple[float, ...] = WING_ROCK_ALPHA,
                    actuator: FirstOrderActuator | None = None, delay_frames: int = 0,
-                   commanded: bool = False) -> Case:
+                   commanded: bool = False, noise_sigma: float = 0.0) -> Case:
     """Wing rock (32) with Delta of eq (32), optional actuator (40), scored against (4)."""
     A, B = wing_rock_matrices()
     A_m = A - B @ K1
@@ -69,8 +71,13 @@ def wing_rock_case(label: str, x0: np.ndarray, K1: np.ndarray, K2: np.ndarray,
         x_m_dot = A_m @ x_m + b_m * command(t)[0]                                  # (4)
         return np.concatenate([x_dot, [u_s_dot], x_m_dot])
 
+    def measure(t: float, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return z[:2] + (w if noise_sigma else 0.0)
+
+    noise = band_limited_noise([noise_sigma**2 * NOISE_HOLD] * 2, NOISE_HOLD) \
+        if noise_sigma else None
     return Case(label=label, z0=np.concatenate([x0, [0.0], x0]), deriv=deriv,
-                measure=lambda t, z, w: z[:2].copy(), command=command,
+                measure=measure, command=command, exogenous=noise, seed=24,
                 tracked=lambda z: float(z[0]), reference=lambda z: float(z[3]),
                 input_delay_frames=delay_frames)
 
@@ -111,7 +118,24 @@ def _kf_emod_laws():
 
 def _kf_emod_check(results: Results) -> list[ClaimCheck]:
     return _kf_emod_case_check(results, "wing rock (32)") + \
-        _kf_emod_case_check(results, "wing rock (32), commanded")
+        _kf_emod_case_check(results, "wing rock (32), commanded") + _kf_emod_noise_check(results)
+
+
+def _kf_emod_noise_check(results: Results) -> list[ClaimCheck]:
+    kf = results[(NOISE_CASE, "KF e-mod g=25")].metrics
+    others = {law: results[(NOISE_CASE, law)].metrics for law in ("no mod g=25", "e-mod g=25")}
+    best_other = min(m["rms_error"] for m in others.values())
+    least_other = min(m["rms_u"] for m in others.values())
+    return [
+        ClaimCheck(claim="sensor noise, gain 25: KF e-mod achieves the best tracking",
+                   holds=bool(kf["rms_error"] < best_other),
+                   evidence=f"RMS e KF {kf['rms_error']:.4g}; " + ", ".join(
+                       f"{k} {m['rms_error']:.4g}" for k, m in others.items())),
+        ClaimCheck(claim="sensor noise, gain 25: KF e-mod needs much less control effort (2x)",
+                   holds=bool(2.0 * kf["rms_u"] < least_other),
+                   evidence=f"RMS u KF {kf['rms_u']:.4g}; " + ", ".join(
+                       f"{k} {m['rms_u']:.4g}" for k, m in others.items())),
+    ]
 
 
 def _kf_emod_case_check(results: Results, case: str) -> list[ClaimCheck]:
@@ -140,10 +164,14 @@ WING_ROCK_KF_EMOD = Scenario(
     dt=DT, duration=40.0,
     cases=lambda: [wing_rock_case("wing rock (32)", CH2_X0, CH2_K1, CH2_K2),
                    wing_rock_case("wing rock (32), commanded", CH2_X0, CH2_K1, CH2_K2,
-                                  commanded=True)],
+                                  commanded=True),
+                   wing_rock_case(NOISE_CASE, CH2_X0, CH2_K1, CH2_K2, noise_sigma=NOISE_SIGMA)],
     laws=_kf_emod_laws(), check=_kf_emod_check,
+    pairs=lambda case, law: case != NOISE_CASE or law == "nominal" or law.endswith("g=25"),
     choices=(REGULATION, "gamma = sigma = sigma_kf = g for g in 1, 25, 100, 250; Q_m = I, "
-             "q = 1, r = 1e-3, s0 = 1", "duration 40 s", "no sensor-noise runs (Figs 9-10)"))
+             "q = 1, r = 1e-3, s0 = 1", "duration 40 s",
+             f"sensor-noise case (Figs 9-10, gains 25): N(0, {NOISE_SIGMA:g}^2) on both states, "
+             f"held {NOISE_HOLD:g} s, seed 24, regulation"))
 
 # --- 2.4.2 KF-ALR ------------------------------------------------------------------------------
 ALR_SETTINGS = ((10.0, 10.0), (100.0, 10.0), (100.0, 100.0))   # (gamma, k) of Figures 11-16
