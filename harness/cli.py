@@ -17,6 +17,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.link",
     "harness.commands.cards",
     "harness.commands.report",
+    "harness.commands.reproduce",
 )
 
 

@@ -1,0 +1,35 @@
+"""The named seed examples that `harness reproduce` knows."""
+
+from __future__ import annotations
+
+from harness.reproduce.output_feedback_examples import AEROELASTIC_GTM, WING_ROCK_OUTPUT_FEEDBACK
+from harness.reproduce.roll_examples import (
+    ROLL_INPUT_UNCERTAINTY,
+    ROLL_INTEGRAL_ACTION,
+    ROLL_NOISE_WEIGHT,
+    ROLL_SINUSOID,
+    ROLL_SQUARE_WAVE,
+)
+from harness.reproduce.scenario import Scenario
+from harness.reproduce.wing_rock_examples import (
+    WING_ROCK_KF_AC,
+    WING_ROCK_KF_ALR,
+    WING_ROCK_KF_EMOD,
+    WING_ROCK_UE_MOD,
+)
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s for s in (
+        WING_ROCK_KF_EMOD,
+        WING_ROCK_KF_ALR,
+        WING_ROCK_UE_MOD,
+        WING_ROCK_KF_AC,
+        ROLL_SQUARE_WAVE,
+        ROLL_SINUSOID,
+        ROLL_NOISE_WEIGHT,
+        ROLL_INTEGRAL_ACTION,
+        ROLL_INPUT_UNCERTAINTY,
+        WING_ROCK_OUTPUT_FEEDBACK,
+        AEROELASTIC_GTM,
+    )
+}
