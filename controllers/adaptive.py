@@ -75,6 +75,16 @@ class DFMRACLaw(BaselineLaw):
         self.k2e.reset()
         self.u_ad.fill(0.0)
 
+    def signals(self) -> dict[str, float]:
+        """Reference-model error, |W| (Frobenius), |K_1e|, |K_2e| and u_ad per channel (rad)."""
+        out = super().signals()
+        out["w_norm"] = float(np.linalg.norm(self.weights.weights))
+        out["k1e_norm"] = float(np.linalg.norm(self.k1e.gains))
+        out["k2e_norm"] = float(np.linalg.norm(self.k2e.gains))
+        for name, v in zip(self.design.channels, self.u_ad * self._to_rad, strict=True):
+            out[f"u_ad_{name}"] = float(v)
+        return out
+
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)
         x = self.servo.measure(y)
@@ -130,6 +140,14 @@ class MRACLaw(BaselineLaw):
         super().reset()
         self.weights.reset()
         self.u_ad.fill(0.0)
+
+    def signals(self) -> dict[str, float]:
+        """Reference-model error, |W| (Frobenius) and u_ad per channel (rad)."""
+        out = super().signals()
+        out["w_norm"] = float(np.linalg.norm(self.weights.weights))
+        for name, v in zip(self.design.channels, self.u_ad, strict=True):
+            out[f"u_ad_{name}"] = float(v)
+        return out
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)

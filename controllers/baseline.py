@@ -77,6 +77,12 @@ class BaselineLaw:
         """G u_n (M,) rad for state x and command cmd (a new array)."""
         return self._gk2.dot(cmd) - self._gk1.dot(x)
 
+    def signals(self) -> dict[str, float]:
+        """Internal signals of the last `update`, for recording: the reference-model error
+        e = x - x_m of p, q, r (rad/s); laws with an adaptive element add theirs."""
+        e = self.servo.e
+        return {"e_p": float(e[3]), "e_q": float(e[4]), "e_r": float(e[5])}
+
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)
         x = self.servo.measure(y)

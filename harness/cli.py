@@ -16,6 +16,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.design",
     "harness.commands.link",
     "harness.commands.cards",
+    "harness.commands.run",
     "harness.commands.report",
     "harness.commands.reproduce",
 )

@@ -1,0 +1,43 @@
+"""`harness run`: fly test cards once per controller over the link, report, judge."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from harness import report
+from harness.runner import TRANSPORTS, run_cards
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "run", help="fly test cards (files or folders) once per controller and report",
+        description="Each card is flown once per controller, the law in a ground process "
+                    "over MAVLink lockstep (UDP on loopback by default); cards run in parallel. "
+                    "Writes RESULTS/<card>/<controller>/ (time history, manifest, .tlog) and the "
+                    "reports (summary.md/.csv, report.html, results.json) and prints the summary.")
+    p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
+    p.add_argument("--results", type=Path, default=Path("results"),
+                   help="result folder (default ./results)")
+    p.add_argument("--transport", choices=TRANSPORTS, default="udp",
+                   help="udp: ground subprocess over loopback UDP; in_process: same codec and "
+                        "protocol without sockets")
+    p.add_argument("--jobs", type=int, default=None, help="cards flown at once (default: cores)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
+                        "metrics}}}]} (rates in deg/s) instead of the table")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    results = run_cards(args.cards, args.results, args.transport, args.jobs)
+    written = report.write_reports(results, args.results)
+    if args.json:
+        json.dump(report.results_to_json(results), sys.stdout)
+        print()
+    else:
+        sys.stdout.write(report.summary_markdown(results))
+        print(f"\nreports: {written[1]} (HTML), {written[0]} (Markdown); runs in {args.results}/")
+    return 0

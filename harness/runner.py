@@ -1,0 +1,295 @@
+"""The test-card runner: fly each card once per controller over the link, record, judge.
+
+Per card: trim the T2 at the card's condition, linearize, design (harness.design), then per
+controller: a fresh JSBSim T2 (`CardAircraft`: faults, input-channel latency, AirSTAR-style
+feedback, turbulence and sensor errors on the aircraft side), the law in a ground process
+reached over MAVLink lockstep (`harness.closed_loop.fly`), knock-it-off limits checked every
+frame. After the flight the law is replayed in-process on the exact frames it received (the
+codec is deterministic), which must reproduce the commands it sent bit for bit; the replay
+gives the reference-model and adaptive signals for the record. Cards run in parallel
+processes, one per core by default.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness import record
+from harness.cards import Card, ControllerSpec, load_cards
+from harness.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
+from harness.errors import HarnessError
+from harness.faults import ChannelDelay, FaultState, FeedbackDerivatives
+from harness.link import codec
+from harness.link import mavlink2 as wire
+from harness.report import CardResult, card_result
+from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, surface_limits_rad
+from harness.trim import TrimPoint, trim
+
+TRANSPORTS = ("udp", "in_process")
+
+
+@dataclass(frozen=True)
+class FlightCondition:
+    """What every controller of a card shares: trim, design and fault scaling data."""
+
+    trim: TrimPoint
+    design: dict  # controllers.design.Design as plain data
+    cm_alpha: float  # nominal C_m_alpha about the cg at the trim [1/rad]
+    feedback: FeedbackDerivatives
+
+
+def prepare_condition(card: Card) -> FlightCondition:
+    """Trim, linearize and design at the card's flight condition."""
+    from harness.commands.design import design_from_trim
+    from harness.linearize import cm_alpha
+
+    sim = T2Sim()
+    tp = trim(**card.condition.trim_kwargs(), sim=sim)
+    design = design_from_trim(tp, sim)
+    return FlightCondition(tp, design.to_dict(), cm_alpha(tp, sim),
+                           FeedbackDerivatives.from_trim(tp, sim))
+
+
+def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
+    """The condition's design with the controller's gain overrides in its parameter set."""
+    from controllers.design import Design
+
+    design = Design.from_dict(cond.design)
+    if spec.design:
+        raise HarnessError(f"controller {spec.name}: design overrides are not supported yet "
+                           f"({', '.join(sorted(spec.design))})")
+    gains = spec.law_params()
+    if gains:
+        if spec.law == "mrac":
+            design = design.with_params(mrac=replace(design.mrac, **gains))
+        else:
+            design = design.with_params(dfmrac=replace(design.dfmrac, **gains))
+    return design.to_dict()
+
+
+class CardAircraft:
+    """The aircraft side of a card: JSBSim plus what the test conductor injects there.
+
+    Each frame: the fault state at t (set on the sim when it changes), the per-channel
+    input latency FIFO on the commanded surfaces, AirSTAR-style alpha and p feedback through
+    the surfaces, harness Dryden gusts, one JSBSim step, NASA's sensor noise and bias on
+    what goes down the link. Keeps the true frames and everything applied, for the record.
+    """
+
+    def __init__(self, card: Card, cond: FlightCondition) -> None:
+        self.card = card
+        self.cond = cond
+        self.sim = T2Sim()
+        tp = cond.trim
+        self.frame = self.sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+        for name, value in card.jsbsim_turbulence_properties().items():
+            self.sim[name] = value
+        self.dt = self.sim.dt
+        self.alpha_ref = math.radians(tp.alpha_deg)
+        self.delay = ChannelDelay(self.dt)
+        self.delay.reset(tp.surfaces_rad)
+        self.sensors = card.sensor_errors()
+        self.turbulence = card.turbulence(self.dt, tp.airspeed_ft_s * FT, tp.alt_ft * FT,
+                                          self.sim["metrics/bw-ft"] * FT)
+        self._faults: FaultState | None = None
+        self._change_times = set(card.fault_change_times_s)
+        self.k = 0
+        self.true_frames: list[SensorFrame] = [self.frame]
+        self.sensed: list[np.ndarray] = []
+        self.applied: list[np.ndarray] = []
+        self.positions: list[np.ndarray] = []
+        self.fault_rows: list[dict[str, float]] = []
+        self.events: list[str] = []
+        self._apply_faults(0.0)
+        self.y0 = self._sense(self.frame)
+
+    def _sense(self, frame: SensorFrame) -> np.ndarray:
+        y = self.sensors.apply(frame.as_array())
+        self.sensed.append(y)
+        return y
+
+    def _apply_faults(self, t: float) -> None:
+        fs = self.card.fault_state(t)
+        if self._faults is None or fs.active != self._faults.active:
+            fs.apply_to(self.sim, self.cond.cm_alpha, self.alpha_ref)
+            if self._faults is not None or fs.active:
+                names = [self.card.faults[i].kind for i in fs.active] or ["none"]
+                self.events.append(f"t={t:.3f}s faults: {', '.join(names)}")
+        self._faults = fs
+
+    def step(self, surfaces: np.ndarray, throttle: float) -> np.ndarray:
+        """Frame k: the commanded surfaces (16,) rad as received over the link -> sensed y."""
+        t = self.k * self.dt
+        if t in self._change_times or self._faults is None:
+            self._apply_faults(t)
+        fs = self._faults
+        f = self.frame
+        u = self.delay.push(surfaces, fs.latency_s)
+        u = u + fs.feedback_surfaces(f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha,
+                                     self.cond.feedback)
+        if self.turbulence is not None:
+            from harness.disturbances import gust_properties
+
+            for name, value in gust_properties(self.turbulence.step(), f.phi, f.theta,
+                                               f.psi).items():
+                self.sim[name] = value
+        self.applied.append(u)
+        self.fault_rows.append(fs.record())
+        self.frame = self.sim.step(u, throttle)
+        self.positions.append(self.sim.surface_positions())
+        self.true_frames.append(self.frame)
+        self.k += 1
+        return self._sense(self.frame)
+
+    def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
+        """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k."""
+        hit = self.card.knock_it_off(self.true_frames[k])
+        return f"{hit.verdict}: {hit}" if hit is not None else None
+
+
+def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.ndarray,
+               dt: float) -> tuple[np.ndarray, list[dict[str, float]]]:
+    """The law on the frames it received: the same codec round trip as the link.
+
+    Returns the segment commands (K, 16) it computes and its signals per frame.
+    """
+    from controllers.design import Design
+    from controllers.law import make_law
+
+    design = Design.from_dict(design_data)
+    law = make_law(law_name, design)
+    packer = wire.Packer(codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID)
+    parser = wire.Parser()
+    assembler = codec.FrameAssembler()
+    frame_usec = round(dt * 1e6)
+    order = [codec.MEASUREMENT_FIELDS.index(f) for f in design.sensor_fields]
+    commands = np.zeros((len(sensed), len(SEGMENTS)))
+    signals = []
+    for k in range(len(sensed)):
+        data = codec.encode_downlink(packer, k * frame_usec, sensed[k], pilot[k])
+        (frame,) = assembler.add_datagram(parser.parse(data))
+        channels = law.update(frame.time_usec * 1e-6, frame.measurement[order],
+                              frame.pilot_rates)
+        commands[k] = design.segment_commands(channels)
+        signals.append(law.signals())
+    return commands, signals
+
+
+def history_table(aircraft: CardAircraft, flight: FlightResult, signals: list[dict],
+                  replayed: np.ndarray) -> pd.DataFrame:
+    """The run's time history (columns of harness.metrics, plus the rest), one row a frame."""
+    n = len(flight.t)
+    true = np.array([f.as_array() for f in aircraft.true_frames[:n]])
+    sensed = np.array(aircraft.sensed[:n])
+    cols: dict[str, np.ndarray] = {"t": flight.t}
+    for i, name in enumerate(SENSOR_FIELDS[1:], start=1):
+        cols[name] = true[:, i]
+    for i, axis in enumerate(("p", "q", "r")):
+        cols[f"{axis}_cmd"] = flight.pilot[:, i]
+        cols[f"{axis}_meas"] = sensed[:, i + 1]
+        e = np.array([s[f"e_{axis}"] for s in signals[:n]])
+        cols[f"{axis}_ref"] = np.float32(sensed[:, i + 1]).astype(float) - e
+    applied = np.array(aircraft.applied[:n])
+    pos = np.array(aircraft.positions[:n])
+    for j, seg in enumerate(SEGMENTS):
+        cols[f"{seg}_cmd"] = flight.surfaces[:, j]
+        cols[f"{seg}_applied"] = applied[:, j]
+        cols[f"{seg}_pos"] = pos[:, j]
+    extra = sorted(k for k in (signals[0] if signals else {}) if not k.startswith("e_"))
+    for key in extra:
+        cols[key] = np.array([s[key] for s in signals[:n]])
+    for key in (aircraft.fault_rows[0] if aircraft.fault_rows else {}):
+        cols[key] = np.array([r[key] for r in aircraft.fault_rows[:n]])
+    del replayed
+    return pd.DataFrame(cols)
+
+
+def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
+                   results_dir: Path, transport: str = "udp") -> dict:
+    """Fly `card` with one controller; write its run folder; return its metrics."""
+    from harness.metrics import run_metrics
+
+    if transport not in TRANSPORTS:
+        raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
+    folder = record.run_dir(results_dir, card.id, spec.name)
+    folder.mkdir(parents=True, exist_ok=True)
+    design_data = controller_design(cond, spec)
+    design_path = folder / "design.json"
+    design_path.write_text(json.dumps(design_data) + "\n")
+    aircraft = CardAircraft(card, cond)
+    dt = aircraft.dt
+    n_frames = int(round(card.duration_s / dt))
+    options = LinkOptions(transport=transport, tlog=folder / "link.tlog", telemetry=None)
+    flight = fly(aircraft, aircraft.y0, n_frames, dt, spec.law, design_path,
+                 pilot=card.pilot_command, throttle=cond.trim.throttle,
+                 initial_surfaces=cond.trim.surfaces_rad, link=options,
+                 on_frame=aircraft.knock_it_off, events=None)
+    n = len(flight.t)
+    verdict, detail = _verdict(flight.verdict)
+    replayed, signals = replay_law(spec.law, design_data, np.array(aircraft.sensed[:n]),
+                                   flight.pilot, dt)
+    sent = np.float32(replayed).astype(float)
+    if n and not np.array_equal(sent, flight.surfaces, equal_nan=True):
+        mismatch = int(np.argmax(np.any(sent != flight.surfaces, axis=1)))
+        raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "
+                           f"the commands received over the link at frame {mismatch}")
+    history = history_table(aircraft, flight, signals, replayed)
+    lo, hi = surface_limits_rad()
+    limits = {seg: (float(a), float(b)) for seg, a, b in zip(SEGMENTS, lo, hi, strict=True)}
+    metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings, limits)
+    record.write_run(results_dir, card, spec.name, history, verdict, detail,
+                     extra={"link": flight.link, "events": aircraft.events,
+                            "transport": transport, "trim": cond.trim.to_dict()})
+    (folder / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str) + "\n")
+    return metrics
+
+
+def _verdict(flight_verdict: str) -> tuple[str, str]:
+    """(short verdict, detail): 'completed', 'knock-it-off:<limit>', 'link-lost', 'aborted'."""
+    if flight_verdict == COMPLETED:
+        return COMPLETED, ""
+    if flight_verdict.startswith("knock-it-off:"):
+        short, _, detail = flight_verdict.partition(": ")
+        return short, detail
+    if flight_verdict.startswith("link lost"):
+        return "link-lost", flight_verdict
+    return "aborted", flight_verdict
+
+
+def fly_card(card: Card, results_dir: Path, transport: str = "udp") -> CardResult:
+    """Every controller of one card; the card's result with its pass criteria evaluated."""
+    cond = prepare_condition(card)
+    runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport)
+            for spec in card.controllers}
+    histories = {spec.name: record.read_run(record.run_dir(results_dir, card.id, spec.name))[1]
+                 for spec in card.controllers}
+    return card_result(card, runs, histories)
+
+
+def _fly_card_file(path: str, results_dir: str, transport: str) -> CardResult:
+    (card,) = load_cards([path])
+    return fly_card(card, Path(results_dir), transport)
+
+
+def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
+              jobs: int | None = None) -> list[CardResult]:
+    """Fly every card under `paths` (files or folders), in parallel processes; card order."""
+    cards = load_cards(paths)  # every card is checked before anything flies
+    results_dir = Path(results_dir)
+    results_dir.mkdir(parents=True, exist_ok=True)
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(cards)))
+    files = [str(c.path) for c in cards]
+    if jobs == 1:
+        return [fly_card(c, results_dir, transport) for c in cards]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_fly_card_file, f, str(results_dir), transport) for f in files]
+        return [f.result() for f in futures]

@@ -1,0 +1,121 @@
+"""The card runner: determinism, link == in-process, knock-it-off, bad cards, the CLI."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness import record
+from harness.cards import parse_card
+from harness.runner import fly_card
+
+CARD = """
+id: runner-test
+title: "Runner test: doublet with a Cm_alpha change and sensor noise"
+objective: "Exercise the runner."
+condition: {alt_ft: 800, alpha_deg: 3.0}
+controllers:
+  - {name: baseline, law: baseline}
+  - {name: adaptive, law: dfmrac_alr}
+duration_s: 4
+inputs:
+  q:
+    - {kind: doublet, start_s: 0.5, width_s: 0.5, amplitude_deg_s: 2.0}
+faults:
+  - {kind: cm_alpha, start_s: 1.0, fraction: -0.5, method: aero}
+environment: {seed: 7, turbulence: {intensity: light, model: dryden}}
+"""
+
+
+def _card(text: str = CARD):
+    return parse_card(text, "runner-test.yaml")
+
+
+def _hashes(results: Path, card_id: str, names) -> dict[str, str]:
+    return {n: json.loads((record.run_dir(results, card_id, n) / record.MANIFEST_FILE)
+                          .read_text())["history_sha256"] for n in names}
+
+
+def test_same_card_and_seed_give_identical_manifests(tmp_path: Path) -> None:
+    card = _card()
+    fly_card(card, tmp_path / "a", "in_process")
+    fly_card(card, tmp_path / "b", "in_process")
+    names = card.controller_names
+    assert _hashes(tmp_path / "a", card.id, names) == _hashes(tmp_path / "b", card.id, names)
+    for n in names:  # byte-identical manifests except the result folder they live in
+        a = (record.run_dir(tmp_path / "a", card.id, n) / record.MANIFEST_FILE).read_text()
+        b = (record.run_dir(tmp_path / "b", card.id, n) / record.MANIFEST_FILE).read_text()
+        assert a == b
+
+
+def test_link_run_equals_in_process_run(tmp_path: Path) -> None:
+    card = _card()
+    fly_card(card, tmp_path / "udp", "udp")
+    fly_card(card, tmp_path / "mem", "in_process")
+    names = card.controller_names
+    assert _hashes(tmp_path / "udp", card.id, names) == _hashes(tmp_path / "mem", card.id, names)
+
+
+def test_history_has_reference_model_and_adaptive_signals(tmp_path: Path) -> None:
+    card = _card()
+    result = fly_card(card, tmp_path, "in_process")
+    h = result.histories["adaptive"]
+    for col in ("p_ref", "q_ref", "r_ref", "w_norm", "k1e_norm", "elevator_lo_pos",
+                "elevator_lo_applied", "fault_cm_alpha_fraction", "q_meas"):
+        assert col in h
+    assert h["w_norm"].iloc[-1] > 0.0
+    assert h["fault_cm_alpha_fraction"].iloc[0] == 0.0
+    assert h["fault_cm_alpha_fraction"].iloc[-1] == -0.5
+    # the reference model follows the command: after the doublet it is back near zero
+    assert abs(h["q_ref"].iloc[-1] - h["q_ref"].iloc[0]) < 0.01
+    m = result.runs["baseline"]
+    assert m["verdict"] == "completed" and m["rms_error"]["q"] > 0.0
+    assert "fault_1" in m["windows"] and "pre_fault" in m["windows"]
+
+
+def test_knock_it_off_ends_the_run_at_the_limit_and_keeps_the_data(tmp_path: Path) -> None:
+    text = CARD.replace("amplitude_deg_s: 2.0", "amplitude_deg_s: 20.0") + (
+        "limits: {q_deg_s: 5.0}\n")
+    card = _card(text)
+    result = fly_card(card, tmp_path, "in_process")
+    m = result.runs["baseline"]
+    assert m["verdict"] == "knock-it-off:q_rate"
+    manifest, h = record.read_run(record.run_dir(tmp_path, card.id, "baseline"))
+    assert manifest["verdict"] == "knock-it-off:q_rate" and "beyond 5 deg/s" in \
+        manifest["verdict_detail"]
+    q_deg = h["q"].abs() * 57.29577951308232
+    assert q_deg.iloc[:-1].max() <= 5.0  # every recorded frame before the last was in limits
+    t_stop = float(manifest["verdict_detail"].split("t=")[1].split(" s")[0])
+    assert h["t"].iloc[-1] == pytest.approx(t_stop - 0.005, abs=1e-9)
+    assert 0.5 < t_stop < 1.5  # during the doublet
+
+
+def test_run_cli_bad_card_one_line_exit_2(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(CARD.replace("duration_s: 4", "duration_s: -4"))
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(bad), "--results",
+                        str(tmp_path / "r")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "duration_s" in lines[0], r.stderr
+
+
+def test_run_cli_prints_summary_and_writes_reports(tmp_path: Path) -> None:
+    card = tmp_path / "card.yaml"
+    card.write_text(CARD)
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(card), "--results",
+                        str(tmp_path / "r"), "--json"], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    run = out["cards"][0]["runs"]["adaptive"]
+    assert set(run) >= {"verdict", "metrics"} and set(run["metrics"]["rms_error"]) == {"p", "q", "r"}
+    for f in ("summary.md", "report.html", "results.json", "summary.csv"):
+        assert (tmp_path / "r" / f).is_file()
+    assert isinstance(pd.read_parquet(tmp_path / "r" / "runner-test" / "adaptive" /
+                                      record.HISTORY_FILE), pd.DataFrame)
