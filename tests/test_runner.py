@@ -114,7 +114,8 @@ def test_run_cli_prints_summary_and_writes_reports(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     run = out["cards"][0]["runs"]["adaptive"]
-    assert set(run) >= {"verdict", "metrics"} and set(run["metrics"]["rms_error"]) == {"p", "q", "r"}
+    assert set(run) >= {"verdict", "metrics"}
+    assert set(run["metrics"]["rms_error"]) == {"p", "q", "r"}
     for f in ("summary.md", "report.html", "results.json", "summary.csv"):
         assert (tmp_path / "r" / f).is_file()
     assert isinstance(pd.read_parquet(tmp_path / "r" / "runner-test" / "adaptive" /
