@@ -31,7 +31,7 @@ from harness.faults import ChannelDelay, FaultState, FeedbackDerivatives
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.report import CardResult, card_result
-from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, surface_limits_rad
+from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim
 from harness.trim import TrimPoint, trim
 
 TRANSPORTS = ("udp", "in_process")
@@ -101,7 +101,7 @@ class CardAircraft:
         self.turbulence = card.turbulence(self.dt, tp.airspeed_ft_s * FT, tp.alt_ft * FT,
                                           self.sim["metrics/bw-ft"] * FT)
         self._faults: FaultState | None = None
-        self._change_times = set(card.fault_change_times_s)
+        self._change_frames = {_first_frame_at(tc, self.dt) for tc in card.fault_change_times_s}
         self.k = 0
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
@@ -129,7 +129,7 @@ class CardAircraft:
     def step(self, surfaces: np.ndarray, throttle: float) -> np.ndarray:
         """Frame k: the commanded surfaces (16,) rad as received over the link -> sensed y."""
         t = self.k * self.dt
-        if t in self._change_times or self._faults is None:
+        if self.k in self._change_frames:
             self._apply_faults(t)
         fs = self._faults
         f = self.frame
@@ -150,10 +150,32 @@ class CardAircraft:
         self.k += 1
         return self._sense(self.frame)
 
+    def card_events(self, k: int, t: float) -> list[str]:
+        """closed_loop's event hook: faults starting or ending at frame k (STATUSTEXT)."""
+        if k not in self._change_frames:
+            return []
+        active = self.card.fault_state(t).active
+        return [f"fault {f.kind} {'on' if i in active else 'off'}"
+                for i, f in enumerate(self.card.faults)
+                if k in {_first_frame_at(f.start_s, self.dt),
+                         _first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]
+
     def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
         """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k."""
         hit = self.card.knock_it_off(self.true_frames[k])
         return f"{hit.verdict}: {hit}" if hit is not None else None
+
+
+def _first_frame_at(t_s: float, dt: float) -> int:
+    """The first frame k whose time k dt (as the loop computes it) is at or after t_s."""
+    if not math.isfinite(t_s):
+        return -1
+    k = max(0, math.ceil(t_s / dt))
+    while k > 0 and (k - 1) * dt >= t_s:
+        k -= 1
+    while k * dt < t_s:
+        k += 1
+    return k
 
 
 def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.ndarray,
@@ -184,8 +206,8 @@ def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.n
     return commands, signals
 
 
-def history_table(aircraft: CardAircraft, flight: FlightResult, signals: list[dict],
-                  replayed: np.ndarray) -> pd.DataFrame:
+def history_table(aircraft: CardAircraft, flight: FlightResult,
+                  signals: list[dict]) -> pd.DataFrame:
     """The run's time history (columns of harness.metrics, plus the rest), one row a frame."""
     n = len(flight.t)
     true = np.array([f.as_array() for f in aircraft.true_frames[:n]])
@@ -209,7 +231,6 @@ def history_table(aircraft: CardAircraft, flight: FlightResult, signals: list[di
         cols[key] = np.array([s[key] for s in signals[:n]])
     for key in (aircraft.fault_rows[0] if aircraft.fault_rows else {}):
         cols[key] = np.array([r[key] for r in aircraft.fault_rows[:n]])
-    del replayed
     return pd.DataFrame(cols)
 
 
@@ -232,7 +253,7 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
     flight = fly(aircraft, aircraft.y0, n_frames, dt, spec.law, design_path,
                  pilot=card.pilot_command, throttle=cond.trim.throttle,
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
-                 on_frame=aircraft.knock_it_off, events=None)
+                 on_frame=aircraft.knock_it_off, events=aircraft.card_events)
     n = len(flight.t)
     verdict, detail = _verdict(flight.verdict)
     replayed, signals = replay_law(spec.law, design_data, np.array(aircraft.sensed[:n]),
@@ -242,10 +263,8 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
         mismatch = int(np.argmax(np.any(sent != flight.surfaces, axis=1)))
         raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "
                            f"the commands received over the link at frame {mismatch}")
-    history = history_table(aircraft, flight, signals, replayed)
-    lo, hi = surface_limits_rad()
-    limits = {seg: (float(a), float(b)) for seg, a, b in zip(SEGMENTS, lo, hi, strict=True)}
-    metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings, limits)
+    history = history_table(aircraft, flight, signals)
+    metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
     record.write_run(results_dir, card, spec.name, history, verdict, detail,
                      extra={"link": flight.link, "events": aircraft.events,
                             "transport": transport, "trim": cond.trim.to_dict()})
