@@ -196,3 +196,12 @@ def test_signing_key_files_hex_or_passphrase(tmp_path):
         wire.load_signing_key(empty)
     with pytest.raises(ValueError, match="cannot read signing key file"):
         wire.load_signing_key(tmp_path / "missing.key")
+
+
+def test_pack_many_equals_packing_one_by_one():
+    items = [(wire.AOA_SSA, (10, 1.0, 2.0)), (wire.HIL_ACTUATOR_CONTROLS, (5, 1, *[0.0] * 16, 0)),
+             (wire.HEARTBEAT, (0, 1, 8, 0, 4, 3))]
+    one_by_one = wire.Packer(1, 1, seq=254)
+    expected = b"".join(one_by_one.pack(spec, *values) for spec, values in items)
+    many = wire.Packer(1, 1, seq=254)
+    assert many.pack_many(items) == expected and many.seq == one_by_one.seq

@@ -51,7 +51,6 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Callable
-from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -82,8 +81,7 @@ _RAD2DEG = 180.0 / math.pi
 _DEG2RAD = math.pi / 180.0
 _G = 9.80665
 _NAN = float("nan")
-_F1 = struct.Struct("<f")
-_F4 = struct.Struct("<4f")
+_F5 = struct.Struct("<5f")
 _MG_PER_MS2 = 1000.0 / _G
 
 
@@ -167,52 +165,58 @@ def _pack_saturating(packer: wire.Packer, spec: wire.MessageSpec, *values: objec
 
 
 def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> bytes:
-    """One datagram with HIL_SENSOR, HIL_STATE_QUATERNION, AOA_SSA and SET_ATTITUDE_TARGET.
+    """One datagram with HIL_SENSOR, HIL_STATE_QUATERNION, AOA_SSA, LOCAL_POSITION_NED and
+    SET_ATTITUDE_TARGET.
 
     `y` is the measurement in `MEASUREMENT_FIELDS` order (y[0] is ignored, `time_usec` is the
     frame time); `pilot` is the pilot's (p, q, r) rate command in rad/s.
     """
     try:  # fast path: plain rounding; struct refuses anything out of a field's range
-        return _encode_downlink(packer.pack, round, round, round, time_usec, y, pilot)
+        return packer.pack_many(_downlink_messages(round, round, round, time_usec, y, pilot))
     except (OverflowError, ValueError, struct.error):  # inf, NaN, out of range: saturate
-        return _encode_downlink(partial(_pack_saturating, packer), _int32, _clamp16, _uint16,
-                                time_usec, y, pilot)
+        items = _downlink_messages(_int32, _clamp16, _uint16, time_usec, y, pilot)
+        return b"".join(_pack_saturating(packer, spec, *values) for spec, values in items)
 
 
-def _encode_downlink(
-    pack: Callable[..., bytes], i32: Callable[[float], int], i16: Callable[[float], int],
-    u16: Callable[[float], int], time_usec: int, y, pilot,
-) -> bytes:
+def _downlink_messages(
+    i32: Callable[[float], int], i16: Callable[[float], int], u16: Callable[[float], int],
+    time_usec: int, y, pilot,
+) -> list[tuple[wire.MessageSpec, tuple]]:
     (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (
         y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
     )
-    (h32,) = _F1.unpack(_F1.pack(h))
+    # 3-2-1 Euler angles -> quaternion (body to NED)
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    quat = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+    # what the ground will have: float32 altitude and quaternion
+    h32, qw, qx, qy, qz = _F5.unpack(_F5.pack(h, *quat))
     pressure, rho, temp = _isa(h32)  # the ground decodes V with the same density
-    sensor = pack(
-        wire.HIL_SENSOR, time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0,
-        pressure * 0.01, 0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0,
-    )
-    quat = _euler_to_quaternion(phi, theta, psi)
-    c = _rotation_body_to_ned(*_normalized(_F4.unpack(_F4.pack(*quat))))  # as the ground has it
+    qw, qx, qy, qz = _normalized((qw, qx, qy, qz))
+    c = _rotation_body_to_ned(qw, qx, qy, qz)
     vn = c[0] * u + c[1] * v + c[2] * w
     ve = c[3] * u + c[4] * v + c[5] * w
     vd = c[6] * u + c[7] * v + c[8] * w
     cas = vt * math.sqrt(rho / 1.225)
     t_ms = (time_usec // 1000) & 0xFFFFFFFF
-    state = pack(
-        wire.HIL_STATE_QUATERNION, time_usec, *quat, p, q, r,
-        NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], i32(h * 1000.0),
-        i16(vn * 100.0), i16(ve * 100.0), i16(vd * 100.0), u16(cas * 100.0), u16(vt * 100.0),
-        i16(ax * _MG_PER_MS2), i16(ay * _MG_PER_MS2), i16(az * _MG_PER_MS2),
-    )
-    air = pack(wire.AOA_SSA, time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)
-    velocity = pack(wire.LOCAL_POSITION_NED, t_ms, _NAN, _NAN, -h, vn, ve, vd)
     pc = pilot.tolist() if isinstance(pilot, np.ndarray) else [float(x) for x in pilot]
-    pilot_msg = pack(
-        wire.SET_ATTITUDE_TARGET, t_ms, 1.0, 0.0, 0.0, 0.0, pc[0], pc[1], pc[2], 0.0,
-        GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK,
-    )
-    return sensor + state + air + velocity + pilot_msg
+    return [
+        (wire.HIL_SENSOR, (
+            time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0, pressure * 0.01,
+            0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0)),
+        (wire.HIL_STATE_QUATERNION, (
+            time_usec, *quat, p, q, r, NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], i32(h * 1000.0),
+            i16(vn * 100.0), i16(ve * 100.0), i16(vd * 100.0), u16(cas * 100.0),
+            u16(vt * 100.0), i16(ax * _MG_PER_MS2), i16(ay * _MG_PER_MS2),
+            i16(az * _MG_PER_MS2))),
+        (wire.AOA_SSA, (time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)),
+        (wire.LOCAL_POSITION_NED, (t_ms, _NAN, _NAN, -h, vn, ve, vd)),
+        (wire.SET_ATTITUDE_TARGET, (
+            t_ms, 1.0, 0.0, 0.0, 0.0, pc[0], pc[1], pc[2], 0.0,
+            GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK)),
+    ]
 
 
 def _normalized(q: tuple[float, ...]) -> tuple[float, float, float, float]:

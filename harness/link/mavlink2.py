@@ -150,6 +150,25 @@ class Packer:
         return buf
 
 
+    def pack_many(self, items: list[tuple[MessageSpec, tuple]]) -> bytes:
+        """The packets of `items` [(spec, wire values), ...] back to back: the same bytes as
+        calling `pack` for each in turn (one call per frame instead of one per message)."""
+        if self.key is not None:
+            return b"".join([self.pack(spec, *values) for spec, values in items])
+        out = []
+        seq, sysid, compid = self.seq, self.system_id, self.component_id
+        for spec, values in items:
+            payload = spec.payload.pack(*values).rstrip(b"\0") or b"\0"
+            buf = bytes((MAGIC_V2, len(payload), 0, 0, seq, sysid, compid)) + spec.msgid_bytes
+            buf += payload
+            out.append(buf)
+            out.append(_mcrf4xx(spec.crc_extra_byte, _mcrf4xx(buf[1:], 0xFFFF)).to_bytes(
+                2, "little"))
+            seq = (seq + 1) & 0xFF
+        self.seq = seq
+        return b"".join(out)
+
+
 class Message:
     """One accepted packet: header fields and the payload values in wire order."""
 
