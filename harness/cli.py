@@ -15,6 +15,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.aircraft",
     "harness.commands.design",
     "harness.commands.link",
+    "harness.commands.cards",
+    "harness.commands.report",
 )
 
 

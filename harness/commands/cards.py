@@ -1,0 +1,70 @@
+"""Card sub-commands: ``card-schema`` (JSON Schema for editors) and ``validate CARD...``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from harness.cards import CardError, card_files, card_json_schema_text, load_card
+from harness.errors import HarnessError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Register the card sub-commands."""
+    p = subparsers.add_parser("card-schema", help="print the JSON Schema of test cards")
+    p.add_argument("-o", "--output", type=Path, help="write to this file instead of stdout")
+    p.set_defaults(func=_schema)
+
+    p = subparsers.add_parser("validate", help="check test cards; one line per problem")
+    p.add_argument("cards", nargs="+", help="card files or folders of cards")
+    p.add_argument("--trim", action="store_true",
+                   help="also trim the T2 at each card's flight condition")
+    p.set_defaults(func=_validate)
+
+
+def _schema(args: argparse.Namespace) -> int:
+    text = card_json_schema_text()
+    if args.output:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def _trim(card):
+    from harness.trim import trim
+
+    return trim(**card.condition.trim_kwargs())
+
+
+def _validate(args: argparse.Namespace) -> int:
+    """Print ``ok FILE (id)`` per good card; every problem of the bad ones; exit 2 if any."""
+    problems: list[str] = []
+    ids: dict[str, Path] = {}
+    for path in card_files(args.cards):
+        try:
+            card = load_card(path)
+        except CardError as exc:
+            problems += [str(p) for p in exc.problems]
+            continue
+        if card.id in ids:
+            problems.append(f"{path}: id: card id {card.id!r} also used by {ids[card.id]}")
+            continue
+        ids[card.id] = path
+        trimmed = ""
+        if args.trim:
+            try:
+                tp = _trim(card)
+            except HarnessError as exc:
+                problems.append(f"{path}: condition: no trim: {exc}")
+                continue
+            trimmed = (f", trim {tp.airspeed_ft_s:.1f} ft/s alpha {tp.alpha_deg:.2f} deg "
+                       f"elevator {tp.elevator_deg:.2f} deg")
+        print(f"ok {path} ({card.id}: {len(card.controllers)} controllers, "
+              f"{card.duration_s:g} s, {len(card.faults)} faults{trimmed})")
+    if not problems:
+        return 0
+    for line in problems[:-1]:
+        print(f"harness: error: {line}", file=sys.stderr)
+    raise HarnessError(problems[-1])
