@@ -28,6 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--keep-serving", action="store_true",
                    help="after the aircraft closes the link, wait for the next run "
                    "(for runners that attach to this process)")
+    p.add_argument("--profile", default=None, metavar="FILE",
+                   help="write a cProfile of the serving loop to FILE at exit")
     p.set_defaults(func=run_ground)
 
     b = subparsers.add_parser(
@@ -65,6 +67,12 @@ def run_ground(args: argparse.Namespace) -> int:
         protocol = GroundProtocol(law.step, law.reset, key=key)
         bound = transport.local_address
         print(f"ground: law {law.name} listening on udp:{bound[0]}:{bound[1]}", flush=True)
+        profiler = None
+        if args.profile:
+            import cProfile
+
+            profiler = cProfile.Profile()
+            profiler.enable()
         try:
             reason = serve(transport, protocol, stop, idle_timeout_s=args.idle_timeout,
                            keep_serving=args.keep_serving)
@@ -72,6 +80,9 @@ def run_ground(args: argparse.Namespace) -> int:
             raise HarnessError(f"control law {law.name} failed: {exc}") from None
         finally:
             transport.close()
+            if profiler is not None:
+                profiler.disable()
+                profiler.dump_stats(args.profile)
     stats = protocol.stats
     dropped = protocol.parser.stats.dropped_by_signing
     print(f"ground: {reason}; {stats.frames} frames, {stats.answered_again} answered again, "
