@@ -16,7 +16,7 @@ from harness.errors import HarnessError
 
 LOOPBACK = "127.0.0.1"
 _MAX_DATAGRAM = 65_535
-SPIN_S = float(os.environ.get("HARNESS_LINK_SPIN_S", "0.002"))  # busy-poll before blocking
+SPIN_S = float(os.environ.get("HARNESS_LINK_SPIN_S", "0.005"))  # busy-poll before blocking
 _yield = getattr(os, "sched_yield", lambda: None)
 
 
