@@ -270,9 +270,9 @@ def decode_uplink(values: tuple) -> UplinkFrame:
 class FrameAssembler:
     """Collects the five downlink messages of a frame on the ground side.
 
-    Parts are kept per frame time (messages stamped in ms per ms of frame time) for the last
-    `depth` frames; a frame is yielded once all five parts of the same time are in, so
-    reordered or duplicated packets can never mix two frames.
+    Parts are kept per frame time (those stamped in ms matched on the frame time in ms) for
+    the last `depth` frames; a frame is yielded once all five parts of the same time are in,
+    so reordered or duplicated packets can never mix two frames.
     """
 
     _BY_USEC = (wire.HIL_SENSOR, wire.HIL_STATE_QUATERNION, wire.AOA_SSA)
