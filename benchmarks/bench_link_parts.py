@@ -1,6 +1,7 @@
-"""Where a link frame's time goes: per-frame cost of each part (best of 7 repeats, so other
-load on the machine inflates it least). Run: PYTHONPATH=$PWD python benchmarks/bench_link_parts.py
-[--law dfmrac_alr]. Needs the T2 model; the law line needs the controllers' design.
+"""Where a link frame's time goes: per-frame CPU time of each part (process time, best of 7
+repeats, so other load on the machine inflates it least).
+
+Run: PYTHONPATH=$PWD python benchmarks/bench_link_parts.py [--law dfmrac_alr]
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import argparse
 import io
 import json
 import tempfile
+import time
 import timeit
 from pathlib import Path
 
@@ -23,7 +25,8 @@ from harness.trim import trim
 
 
 def best_us(fn, number: int = 4000) -> float:
-    return min(timeit.repeat(fn, number=number, repeat=7)) / number * 1e6
+    runs = timeit.repeat(fn, number=number, repeat=7, timer=time.process_time)
+    return min(runs) / number * 1e6
 
 
 def main() -> None:
@@ -46,7 +49,7 @@ def main() -> None:
         lambda: codec.encode_uplink(packer, 5000, surfaces))))
     rows.append(("fast path: parse it", best_us(lambda: parser.parse(packet))))
 
-    rows.append(("aircraft: encode downlink (4 messages)", best_us(
+    rows.append(("aircraft: encode downlink (5 messages)", best_us(
         lambda: codec.encode_downlink(packer, 5000, y, pilot))))
     datagram = codec.encode_downlink(packer, 5000, y, pilot)
     assembler = codec.FrameAssembler()
@@ -65,15 +68,15 @@ def main() -> None:
         k[0] += 1
 
     rows.append(("in-process lockstep exchange, null law", best_us(exchange)))
-    rows.append(("JSBSim T2 step (harness.sim)", best_us(
+    rows.append(("JSBSim T2 step (harness.sim.T2Sim.step)", best_us(
         lambda: sim.step(surfaces, tp.throttle), 2000)))
+    rows.append(("  of which FGFDMExec.run()", best_us(sim._fdm.run, 2000)))
     try:
         from controllers.design import Design
         from controllers.law import make_law
-
         from harness.bench import t2_design
 
-        design = Design.from_dict(t2_design(tp))
+        design = Design.from_dict(t2_design(tp, sim))
         law = make_law(args.law, design)
         rows.append((f"law {args.law}: update + segment commands", best_us(
             lambda: design.segment_commands(law.update(0.0, y, pilot)))))
