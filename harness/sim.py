@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 import os
 import warnings
 from dataclasses import astuple, dataclass, fields
@@ -62,10 +63,11 @@ class SensorFrame:
 
     def as_array(self) -> np.ndarray:
         """The 17 fields in SENSOR_FIELDS order, float64."""
-        return np.array(astuple(self), dtype=float)
+        return np.array(_SENSOR_GETTER(self), dtype=float)  # astuple deep-copies: 10x slower
 
 
 SENSOR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SensorFrame))
+_SENSOR_GETTER = operator.attrgetter(*SENSOR_FIELDS)
 
 # JSBSim properties behind each sensor field, with the factor to SI.
 _SENSOR_PROPS: tuple[tuple[str, float], ...] = (
@@ -239,15 +241,16 @@ class T2Sim:
     # ------------------------------------------------------------------ initialise and step
 
     def _set_inputs(self, surfaces: np.ndarray, throttle: float | np.ndarray) -> None:
-        surfaces = np.asarray(surfaces, dtype=float)
-        if surfaces.shape != (len(SEGMENTS),):
-            raise ValueError(f"surface command must have shape ({len(SEGMENTS)},), "
-                             f"got {surfaces.shape}")
-        for node, v in zip(self._cmd_nodes, surfaces, strict=True):
-            node.set_double_value(float(v))
-        thr = np.broadcast_to(np.asarray(throttle, dtype=float), (2,))
-        for node, v in zip(self._thr_nodes, thr, strict=True):
-            node.set_double_value(float(v))
+        values = surfaces.tolist() if isinstance(surfaces, np.ndarray) else list(surfaces)
+        if len(values) != len(SEGMENTS):
+            raise ValueError(f"surface command must have {len(SEGMENTS)} values, "
+                             f"got {len(values)}")
+        for node, v in zip(self._cmd_nodes, values):
+            node.set_double_value(v)
+        left, right = ((throttle, throttle) if isinstance(throttle, (int, float))
+                       else (float(throttle[0]), float(throttle[1])))
+        self._thr_nodes[0].set_double_value(left)
+        self._thr_nodes[1].set_double_value(right)
 
     def _set_ic(self, state: AircraftState) -> None:
         if state.h < 0.0:
