@@ -245,7 +245,7 @@ class T2Sim:
         if len(values) != len(SEGMENTS):
             raise ValueError(f"surface command must have {len(SEGMENTS)} values, "
                              f"got {len(values)}")
-        for node, v in zip(self._cmd_nodes, values):
+        for node, v in zip(self._cmd_nodes, values, strict=True):
             node.set_double_value(v)
         left, right = ((throttle, throttle) if isinstance(throttle, (int, float))
                        else (float(throttle[0]), float(throttle[1])))
