@@ -74,15 +74,27 @@ class LQRWeights:
     (SI: m/s, rad/s, rad) and the 3 effective controls u_n (rad/s^2 of roll, pitch, yaw
     acceleration, since B_moment G = I).
 
-    Chosen on the T2 at 800 ft, alpha 3 deg: rate-error integrators carry the tracking (roll 400,
-    pitch 2000 - a steady pitch rate needs a large change of alpha, so the pitch integrator must
-    be strong -, yaw 1000), unit weights on the rates for damping, nothing on u v w (the design
-    has no throttle and ignores attitude), and a 4x heavier yaw control to keep the yaw loop's
-    crossover near 2 rad/s. Seen: p 90 % in 0.7 s, q in 1.2 s, every loop >= 100 deg of phase
-    margin; the slowest mode (-0.07 1/s, sideslip and yaw integrator) makes r-steps slow.
+    The reference model A_m = A - B G K1 is what DF-MRAC tracks, and P of eq 8 (with the
+    seed's fixed Q_m) grows as the reference modes get slower or less damped, so the weights
+    are chosen for a well-damped rate-command reference model, not only for the baseline:
+    roll and yaw rates weighted 100 (they damp the dutch roll, zeta 0.24 -> 0.49, and decouple
+    roll from yaw: P_rr 13.5 -> 2.3, P_pI 85 -> 30), a light sideslip weight 3 (dutch roll
+    and the axes' disk margin), integrators roll 100, pitch 2000 (a steady pitch rate needs a
+    large change of alpha), yaw 1000, nothing on u and w (no throttle, attitude ignored), a
+    4x heavier yaw control. On the T2 at 800 ft, alpha 3 deg: every oscillatory mode zeta >=
+    0.47, p 90 % in 3.1 s, q in 1.2 s; loops at the plant input >= 84 deg, disk margins
+    (all axes at once) +-8.2 dB / +-47 deg, common input delay margin 0.123 s; DF-MRAC+ALR at
+    the seed's gains keeps 0.095 s of it (the previous weights, (0 0 0 1 1 1 400 2000 1000),
+    (1 1 4): dutch roll zeta 0.24, 0.467 s baseline but 0.038 s adaptive, a 30 rad/s
+    adaptive yaw loop that departed the JSBSim T2 on every card).
+    Two modes stay slow whatever the weights (-0.081 and -0.058 1/s): airspeed (no throttle)
+    and side force with the yaw integrator (a steady body yaw rate without bank needs a large
+    sideslip built up through Y_v); moments barely reach them (|w^T B G| ~ 0.004 of a unit
+    left eigenvector) and Q_m weighs u v w by 1e-4..1e-2, so they add little to P. They make
+    r-steps slow (90 % in ~36 s); roll and pitch rate commands, the AirSTAR cards, are not.
     """
 
-    state: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 400.0, 2000.0, 1000.0)
+    state: tuple[float, ...] = (0.0, 3.0, 0.0, 100.0, 1.0, 100.0, 100.0, 2000.0, 1000.0)
     control: tuple[float, float, float] = (1.0, 1.0, 4.0)
 
 
@@ -94,14 +106,13 @@ class DFMRACParams:
     "0.1 I_3" is taken as 0.1 I_9; Xi_21 = 0.1 I_3 (three rate commands; the seed had two).
     kappa_12 (the seed writes both kappa_12 and kappa_21) is the K_1e gain of eq 142.
 
-    Robustness (measured on the T2 at 800 ft, alpha 3 deg; see controllers.analysis): with these
-    gains the adaptive element adds an error feedback whose yaw loop crosses near 35 rad/s, so
-    the common input delay margin drops from 0.47 s (baseline) to 0.038 s; Gamma_kappa2 x 0.1
-    gives 0.15 s. The K_1e term grows like kappa_12 |x_bar|^2 (u v w in ft/s) in large
-    sideslip. In JSBSim (T2 with its 5 Hz servos and 3-frame delay, roll/pitch doublets) these
-    gains fly, but 20 ms of extra input latency makes the law diverge (plain DF-MRAC without
-    ALR diverges with none); Gamma_kappa2 x 0.03 with kappa_12 = kappa_22 = 0.005 survives
-    0.1 s (`harness design --gamma-scale 0.03 --kappa-e 0.005`).
+    Robustness (the T2 at 800 ft, alpha 3 deg, default LQRWeights; controllers.analysis):
+    the bias row of eq 153 is an error feedback Gamma B_bar^T P e; its loop gains on p q r
+    are about 3.4, 11.6 and 4.6 rad/s, the common input delay margin 0.095 s (baseline
+    0.123 s). The pitch term is set by the airframe, not the reference model: P_qq ~ 1.8 ~
+    Q_m,q / (2 * 8.4 1/s), the short period's decay, for every weight tried. In JSBSim (T2 with
+    its servos) these gains fly AirSTAR cases 1, 4, 5, 6 but depart in case 3 once 0.05 s of
+    input latency is added, in pitch (benchmarks/airstar_cards.py).
     """
 
     omega1: float = 0.1

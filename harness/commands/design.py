@@ -38,7 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="trim airspeed, ft/s (instead of --alpha-deg)")
     p.add_argument("--gamma-scale", type=float, default=1.0,
                    help="multiply the seed's Gamma_kappa2 of DF-MRAC (eq 153) by this (default 1; "
-                        "0.1 buys a ~0.15 s delay margin, see the printed analysis)")
+                        "the printed analysis shows the delay margin it leaves)")
     p.add_argument("--kappa-e", type=float, default=None,
                    help="kappa_12 = kappa_22 of eqs 154-155 (default: the seed's 0.05)")
     p.add_argument("--out", type=Path, default=None, help="write the design JSON here")
