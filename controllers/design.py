@@ -111,8 +111,9 @@ class DFMRACParams:
     are about 3.4, 11.6 and 4.6 rad/s, the common input delay margin 0.095 s (baseline
     0.123 s). The pitch term is set by the airframe, not the reference model: P_qq ~ 1.8 ~
     Q_m,q / (2 * 8.4 1/s), the short period's decay, for every weight tried. In JSBSim (T2 with
-    its servos) these gains fly AirSTAR cases 1, 4, 5, 6 but depart in case 3 once 0.05 s of
-    input latency is added, in pitch (benchmarks/airstar_cards.py).
+    its servos) these gains fly AirSTAR cases 1, 4, 5, 6 and doublets with 0.05 s of input
+    latency, but depart in case 3 (latency build-up 0.02/0.05/0.1 s) at 18 s, in pitch
+    (benchmarks/airstar_cards.py), and with 0.1 s (tests/test_airstar_jsbsim.py).
     """
 
     omega1: float = 0.1

@@ -34,20 +34,27 @@ def _fly(sim, tp, design, law, latency_frames: int = 0, t_end: float = 25.0):
 
 
 @pytest.mark.slow
-def test_laws_fly_the_t2_and_seed_gains_have_little_delay_margin(sim, trim_800ft_alpha3):
+def test_laws_fly_the_t2_and_seed_gains_survive_some_latency(sim, trim_800ft_alpha3):
+    """The seed's DF-MRAC+ALR gains on the damped reference model (default LQRWeights): they
+    fly the T2 with 0.02 and 0.05 s of extra input latency from the start (with the old,
+    lightly damped reference model ~20 ms was too much), but not 0.1 s, which the baseline
+    survives (RMS 26 deg/s, near its own limit): the pitch error gain (~12 rad/s, set by the
+    short period through P_qq) is too high for it. Seed 4.8.3 is not met at the seed's gains."""
     tp = trim_800ft_alpha3
     design = design_from_trim(tp, sim)
-    robust = design_from_trim(tp, sim, gamma_scale=0.03, kappa_e=0.005)
     res = {
         "baseline": _fly(sim, tp, design, make_law("baseline", design)),
         "dfmrac_alr": _fly(sim, tp, design, make_law("dfmrac_alr", design)),
         "baseline +0.1 s": _fly(sim, tp, design, make_law("baseline", design), 20),
         "dfmrac_alr +0.02 s": _fly(sim, tp, design, make_law("dfmrac_alr", design), 4),
-        "dfmrac_alr(robust) +0.1 s": _fly(sim, tp, robust, make_law("dfmrac_alr", robust), 20),
+        "dfmrac_alr +0.05 s": _fly(sim, tp, design, make_law("dfmrac_alr", design), 10),
+        "dfmrac_alr +0.1 s": _fly(sim, tp, design, make_law("dfmrac_alr", design), 20),
     }
     print({k: ("diverged" if v is None else f"RMS p,q - cmd {v:.2f} deg/s")
            for k, v in res.items()})
     assert res["baseline"] is not None and res["dfmrac_alr"] is not None
+    assert res["dfmrac_alr"] <= 1.1 * res["baseline"]   # nominal: nearly the same (4.8.1)
     assert res["baseline +0.1 s"] is not None
-    assert res["dfmrac_alr +0.02 s"] is None          # the seed's gains: ~20 ms is too much
-    assert res["dfmrac_alr(robust) +0.1 s"] is not None
+    assert res["dfmrac_alr +0.02 s"] is not None
+    assert res["dfmrac_alr +0.05 s"] is not None
+    assert res["dfmrac_alr +0.1 s"] is None             # the seed's gains' limit (4.8.3 not met)
