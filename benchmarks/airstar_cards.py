@@ -22,7 +22,7 @@ import numpy as np
 from controllers.design import LQRWeights
 from controllers.law import make_law
 from harness.cards import load_card
-from harness.commands.design import design_from_trim
+from harness.design import design_from_trim
 from harness.faults import ChannelDelay, FeedbackDerivatives, fault_state
 from harness.inputs import rate_command
 from harness.linearize import cm_alpha

@@ -31,7 +31,7 @@ BENCH_ALPHA_DEG = 3.0
 
 def t2_design(tp, sim: T2Sim | None = None) -> dict:
     """The AirSTAR design (plain data) at trim point `tp` (`harness design`'s recipe)."""
-    from harness.commands.design import design_from_trim
+    from harness.design import design_from_trim
 
     return design_from_trim(tp, sim).to_dict()
 

@@ -49,7 +49,7 @@ class FlightCondition:
 
 def prepare_condition(card: Card) -> FlightCondition:
     """Trim, linearize and design at the card's flight condition."""
-    from harness.commands.design import design_from_trim
+    from harness.design import design_from_trim
     from harness.linearize import cm_alpha
 
     sim = T2Sim()

@@ -11,7 +11,7 @@ import pytest
 
 from controllers.design import Design
 from controllers.law import make_law
-from harness.commands.design import design_from_trim
+from harness.design import design_from_trim
 
 DEG = np.pi / 180.0
 

@@ -11,7 +11,7 @@ import pytest
 from controllers.design import AIRSTAR_CHANNELS, PLANT_STATES, Design
 from controllers.errors import AllocationError, ControllerInputError, DesignMismatchError
 from controllers.law import LAW_NAMES, ControlLaw, make_law
-from harness.commands.design import design_from_trim
+from harness.design import design_from_trim
 from harness.errors import HarnessError
 
 

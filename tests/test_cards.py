@@ -230,7 +230,7 @@ def test_validate_with_trim(tmp_path, capsys):
 
 def test_every_card_controller_builds_with_controllers_make_law(sim, trim_800ft_alpha3):
     from controllers.law import make_law
-    from harness.commands.design import design_from_trim
+    from harness.design import design_from_trim
 
     design = design_from_trim(trim_800ft_alpha3, sim)
     for card in load_cards([CARDS]):

@@ -10,7 +10,7 @@ import pytest
 from controllers.design import Design
 from controllers.law import make_law
 from harness.cli import main
-from harness.commands.design import load_design
+from harness.design import load_design
 from harness.errors import HarnessError
 
 

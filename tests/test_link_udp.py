@@ -52,7 +52,7 @@ def t2(trim_point):
 
 @pytest.fixture(scope="module")
 def design(tmp_path_factory, trim_point):
-    from harness.commands.design import design_from_trim
+    from harness.design import design_from_trim
 
     path = tmp_path_factory.mktemp("design") / "design.json"
     path.write_text(design_from_trim(trim_point).to_json())
