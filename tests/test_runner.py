@@ -120,3 +120,18 @@ def test_run_cli_prints_summary_and_writes_reports(tmp_path: Path) -> None:
         assert (tmp_path / "r" / f).is_file()
     assert isinstance(pd.read_parquet(tmp_path / "r" / "runner-test" / "adaptive" /
                                       record.HISTORY_FILE), pd.DataFrame)
+
+
+def test_run_cli_departure_exits_1_with_one_line_and_keeps_the_data(tmp_path: Path) -> None:
+    card = tmp_path / "card.yaml"
+    card.write_text(CARD.replace("amplitude_deg_s: 2.0", "amplitude_deg_s: 20.0")
+                    + "limits: {q_deg_s: 5.0}\n")
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(card), "--results",
+                        str(tmp_path / "r")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 1
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "did not complete" in lines[0] and "q_rate" in lines[0]
+    assert "| runner-test" in r.stdout  # the table is still printed
+    for name in ("baseline", "adaptive"):
+        manifest, history = record.read_run(tmp_path / "r" / "runner-test" / name)
+        assert manifest["verdict"] == "knock-it-off:q_rate" and len(history) > 100

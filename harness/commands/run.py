@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 
 from harness import report
+from harness.closed_loop import COMPLETED
+from harness.errors import HarnessError
 from harness.runner import TRANSPORTS, run_cards
 
 
@@ -17,7 +19,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Each card is flown once per controller, the law in a ground process "
                     "over MAVLink lockstep (UDP on loopback by default); cards run in parallel. "
                     "Writes RESULTS/<card>/<controller>/ (time history, manifest, .tlog) and the "
-                    "reports (summary.md/.csv, report.html, results.json) and prints the summary.")
+                    "reports (summary.md/.csv, report.html, results.json) and prints the summary. "
+                    "Exit 0 when every run completed, 1 when one departed (knock-it-off) or lost "
+                    "its link (one line names them; everything is saved), 2 on bad input.")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
     p.add_argument("--results", type=Path, default=Path("results"),
                    help="result folder (default ./results)")
@@ -40,4 +44,10 @@ def _run(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(report.summary_markdown(results))
         print(f"\nreports: {written[1]} (HTML), {written[0]} (Markdown); runs in {args.results}/")
+        sys.stdout.flush()
+    ended = [f"{r.card_id}/{name} {run['verdict']}" for r in results
+             for name, run in r.runs.items() if run.get("verdict") != COMPLETED]
+    if ended:  # a departure is an outcome a user must not miss: exit 1, everything is saved
+        raise HarnessError(f"{len(ended)} run(s) did not complete: {', '.join(ended)} "
+                           f"(details in each run's manifest.json)", exit_code=1)
     return 0
