@@ -57,6 +57,7 @@ from harness import faults as fault_schedule
 from harness import inputs as test_inputs
 from harness import metrics as run_metrics
 from harness.criteria import Criterion, CriterionError, CriterionResult
+from harness.dispersions import Dispersions
 from harness.errors import HarnessError
 from harness.limits import KnockItOff, Limits
 
@@ -238,6 +239,8 @@ class Card(_Model):
     limits: Limits = Limits()
     metrics: MetricOptions = MetricOptions()
     pass_criteria: list[PassCriterion] = Field(default_factory=list)
+    dispersions: Dispersions | None = Field(
+        default=None, description="Monte Carlo dispersions (harness.dispersions)")
 
     _path: Path | None = PrivateAttr(default=None)
     _sha256: str = PrivateAttr(default="")

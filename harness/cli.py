@@ -19,6 +19,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.run",
     "harness.commands.report",
     "harness.commands.reproduce",
+    "harness.commands.campaign",
 )
 
 

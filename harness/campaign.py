@@ -1,0 +1,331 @@
+"""Monte Carlo campaigns of a card on Dask: plan, fly, store resumably, summarise.
+
+A campaign is (card, dispersions, seed); run i draws its values (`harness.dispersions`) and
+flies every controller of the card on them, one Dask task per (run, controller), in-process
+transport (the same codec as the link, no sockets; one JSBSim per worker process, one thread
+per worker since JSBSim is not thread-safe). The trim and design are done once, on the
+client, and shipped to the workers.
+
+Layout of a campaign folder::
+
+    DIR/campaign.json             what the campaign is (card hash, seed, dispersions)
+    DIR/runs/<run>-<ctrl>.json    one result per (run, controller), written atomically by
+                                  the client as its task completes
+    DIR/runs.parquet              one row per (run, controller) of every result
+    DIR/summary.md, summary.csv   percentiles of each metric per controller, failure rates
+    DIR/summary.png               the metrics' distributions per controller
+
+Re-running the same campaign skips the results already on disk; a campaign folder holding a
+different campaign (card, seed or dispersions) is refused. A worker that dies loses only the
+task it was running, which the scheduler re-runs (`allowed-failures`) and `retries` repeat.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness.dispersions import Dispersions, dispersed_card, dispersed_condition, run_seed, sample
+from harness.errors import HarnessError
+
+MAIN_METRICS: tuple[str, ...] = (
+    "rms_error.p", "rms_error.q", "rms_error.r",
+    "peak_error.p", "peak_error.q", "peak_error.r",
+    "final_rms_error.p", "final_rms_error.q", "final_rms_error.r",
+    "flown_s",
+)
+PERCENTILES: tuple[int, ...] = (5, 50, 95)
+SPEC_FILE = "campaign.json"
+RUNS_DIR = "runs"
+DATASET_FILE = "runs.parquet"
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One (run, controller) of a campaign: its seed and dispersed values."""
+
+    index: int
+    controller: str
+    seed: int
+    values: dict[str, float]
+
+    @property
+    def key(self) -> str:
+        return f"{self.index:05d}-{self.controller}"
+
+
+def plan(card, dispersions: Dispersions, seed: int, n_runs: int) -> list[RunTask]:
+    """Every (run, controller) of runs 0..n_runs-1, run-major."""
+    out = []
+    for i in range(n_runs):
+        values = sample(dispersions, seed, i)
+        s = run_seed(seed, i)
+        out += [RunTask(i, c, s, values) for c in card.controller_names]
+    return out
+
+
+def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
+            transport: str = "in_process") -> dict:
+    """Fly one task (in a worker); its result row (verdict, dispersed values, main metrics)."""
+    from harness.metrics import flatten
+    from harness.runner import fly_controller
+
+    run_card = dispersed_card(card, dispersions, task.values, task.seed)
+    run_cond = dispersed_condition(cond, task.values)
+    spec = next(c for c in run_card.controllers if c.name == task.controller)
+    scratch = Path(tempfile.mkdtemp(prefix="campaign-run-"))
+    try:
+        metrics = fly_controller(run_card, run_cond, spec, scratch, transport)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    flat = flatten(metrics)
+    row: dict = {"run": task.index, "run_id": task.key, "seed": task.seed,
+                 "controller": task.controller, "verdict": metrics["verdict"]}
+    row.update({f"d.{k}": v for k, v in task.values.items()})
+    row.update({m: flat.get(m) for m in MAIN_METRICS})
+    return row
+
+
+class CampaignStore:
+    """A campaign folder: its identity, and the results written atomically, keyed by run."""
+
+    def __init__(self, folder: str | Path, identity: dict) -> None:
+        self.folder = Path(folder)
+        self.runs = self.folder / RUNS_DIR
+        spec_path = self.folder / SPEC_FILE
+        text = json.dumps(identity, indent=1, sort_keys=True) + "\n"
+        if spec_path.exists():
+            if json.loads(spec_path.read_text()) != json.loads(text):
+                raise HarnessError(f"{self.folder} holds another campaign (card, seed or "
+                                   f"dispersions differ); choose another --out")
+        else:
+            self.runs.mkdir(parents=True, exist_ok=True)
+            _write_atomic(spec_path, text)
+        self.runs.mkdir(parents=True, exist_ok=True)
+
+    def path(self, key: str) -> Path:
+        return self.runs / f"{key}.json"
+
+    def done(self) -> set[str]:
+        """Keys of the results on disk."""
+        return {p.stem for p in self.runs.glob("*.json")}
+
+    def write(self, row: dict) -> None:
+        _write_atomic(self.path(row["run_id"]), json.dumps(row, sort_keys=True) + "\n")
+
+    def rows(self, keys: Iterable[str]) -> pd.DataFrame:
+        """The stored results of `keys`, in that order."""
+        rows = [json.loads(self.path(k).read_text()) for k in keys]
+        return pd.DataFrame(rows)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def identity(card, dispersions: Dispersions, seed: int, transport: str) -> dict:
+    """What makes two campaigns the same (the run count is not: a campaign can grow)."""
+    return {"card_id": card.id, "card_sha256": card.sha256, "seed": seed,
+            "dispersions": dispersions.model_dump(mode="json"), "transport": transport,
+            "controllers": list(card.controller_names)}
+
+
+class Progress:
+    """A one-line progress bar on stderr: done/total, rate, time left."""
+
+    def __init__(self, total: int, label: str, stream=None, width: int = 30) -> None:
+        self.total, self.label, self.width = total, label, width
+        self.stream = stream if stream is not None else sys.stderr
+        self.done = 0
+        self.t0 = time.monotonic()
+        self._draw()
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        self._draw()
+
+    def _draw(self) -> None:
+        frac = self.done / self.total if self.total else 1.0
+        bar = "#" * int(round(frac * self.width))
+        elapsed = time.monotonic() - self.t0
+        left = elapsed / self.done * (self.total - self.done) if self.done else math.nan
+        eta = f"{left:5.0f} s left" if math.isfinite(left) else "        "
+        self.stream.write(f"\r{self.label} [{bar:<{self.width}}] {self.done}/{self.total} "
+                          f"{elapsed:6.1f} s {eta}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+def make_client(workers: int = 2, scheduler: str | None = None):
+    """A Dask client: of the cluster at `scheduler`, else of an embedded LocalCluster of
+    `workers` processes with one thread each (JSBSim is not thread-safe)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s")
+        except OSError as exc:
+            raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    if workers < 1:
+        raise HarnessError(f"--workers must be >= 1, got {workers}")
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=40)
+    return Client(cluster)
+
+
+def close_client(client) -> None:
+    """Close a client from `make_client` and the embedded cluster it owns."""
+    cluster = getattr(client, "cluster", None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+@dataclass(frozen=True)
+class CampaignOutcome:
+    """What one call flew: counts, the errors of tasks that failed, and the result rows."""
+
+    flown: int
+    skipped: int
+    errors: dict[str, str]
+    rows: pd.DataFrame
+
+
+def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, folder: Path,
+                 client, transport: str = "in_process", progress: bool = True,
+                 on_result: Callable[[dict], None] | None = None,
+                 retries: int = 2) -> CampaignOutcome:
+    """Fly the missing tasks of runs 0..n_runs-1 on `client`; store each result as it lands.
+
+    `cond` is `harness.runner.prepare_condition(card)`; `on_result(row)` is called after
+    each result is stored (the tests use it to kill a worker mid-campaign).
+    """
+    from distributed import as_completed
+
+    store = CampaignStore(folder, identity(card, dispersions, seed, transport))
+    tasks = plan(card, dispersions, seed, n_runs)
+    done = store.done()
+    todo = [t for t in tasks if t.key not in done]
+    errors: dict[str, str] = {}
+    if todo:
+        tag = hashlib.sha256(json.dumps(identity(card, dispersions, seed, transport),
+                                        sort_keys=True).encode()).hexdigest()[:10]
+        card_f, cond_f, disp_f = client.scatter([card, cond, dispersions], broadcast=True)
+        futures = [client.submit(fly_run, card_f, cond_f, disp_f, t, transport,
+                                 key=f"campaign-{tag}-{t.key}-{time.time_ns()}",
+                                 retries=retries, pure=False) for t in todo]
+        bar = Progress(len(todo), f"{card.id}") if progress else None
+        by_key = {f.key: t for f, t in zip(futures, todo, strict=True)}
+        try:
+            for fut in as_completed(futures):
+                task = by_key[fut.key]
+                try:
+                    row = fut.result()
+                except Exception as exc:  # a harness error in one run: report, go on
+                    errors[task.key] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                else:
+                    store.write(row)
+                    if on_result is not None:
+                        on_result(row)
+                if bar is not None:
+                    bar.update()
+        finally:
+            if bar is not None:
+                bar.close()
+            for fut in futures:
+                fut.release()
+    complete = [t.key for t in tasks if t.key not in errors]
+    rows = store.rows(complete)
+    return CampaignOutcome(len(todo) - len(errors), len(tasks) - len(todo), errors, rows)
+
+
+# ----- results ------------------------------------------------------------------------
+
+def summary_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per controller and metric: n, mean, percentiles, max; and the failure rate.
+
+    A run fails when its verdict is not 'completed' (knock-it-off, link lost, aborted). The
+    metrics of failed runs are included (they cover the flown part of the run).
+    """
+    out = []
+    for ctrl, group in rows.groupby("controller", sort=False):
+        failed = float((group["verdict"] != "completed").mean())
+        out.append({"controller": ctrl, "metric": "failure_rate", "n": len(group),
+                    "mean": failed, **{f"p{q}": math.nan for q in PERCENTILES}, "max": math.nan})
+        for m in MAIN_METRICS:
+            x = pd.to_numeric(group[m], errors="coerce").dropna().to_numpy()
+            pct = np.percentile(x, PERCENTILES) if x.size else [math.nan] * len(PERCENTILES)
+            out.append({"controller": ctrl, "metric": m, "n": int(x.size),
+                        "mean": float(x.mean()) if x.size else math.nan,
+                        **{f"p{q}": float(v) for q, v in zip(PERCENTILES, pct, strict=True)},
+                        "max": float(x.max()) if x.size else math.nan})
+    return pd.DataFrame(out)
+
+
+def summary_markdown(table: pd.DataFrame, title: str) -> str:
+    """The summary table as Markdown (rates in deg/s, times in s)."""
+    cols = ["controller", "metric", "n", "mean", *(f"p{q}" for q in PERCENTILES), "max"]
+    lines = [f"# {title}", "", "Rates in deg/s, times in s; failure_rate = fraction of runs "
+             "not completed (knock-it-off, link lost, aborted).", "",
+             "| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for rec in table.to_dict("records"):
+        cells = [rec["controller"], rec["metric"], str(rec["n"])]
+        cells += ["" if (isinstance(rec[c], float) and math.isnan(rec[c])) else f"{rec[c]:.4g}"
+                  for c in cols[3:]]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def summary_plot(rows: pd.DataFrame, path: Path, title: str) -> None:
+    """Box plots of the RMS tracking errors per controller and the failure rates (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ctrls = list(dict.fromkeys(rows["controller"]))
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.6))
+    for ax, axis in zip(axes[:3], ("p", "q", "r"), strict=True):
+        data = [pd.to_numeric(rows.loc[rows["controller"] == c, f"rms_error.{axis}"],
+                              errors="coerce").dropna().to_numpy() for c in ctrls]
+        ax.boxplot(data, tick_labels=ctrls)
+        ax.set_title(f"RMS {axis} error (deg/s)")
+    fail = [float((rows.loc[rows["controller"] == c, "verdict"] != "completed").mean())
+            for c in ctrls]
+    axes[3].bar(ctrls, fail)
+    axes[3].set_ylim(0, 1)
+    axes[3].set_title("failure rate")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_results(rows: pd.DataFrame, folder: Path, title: str) -> dict[str, Path]:
+    """runs.parquet, summary.md/.csv and summary.png in `folder`; their paths."""
+    folder = Path(folder)
+    paths = {"dataset": folder / DATASET_FILE, "markdown": folder / "summary.md",
+             "csv": folder / "summary.csv", "plot": folder / "summary.png"}
+    rows.to_parquet(paths["dataset"], index=False)
+    table = summary_table(rows)
+    paths["markdown"].write_text(summary_markdown(table, title))
+    table.to_csv(paths["csv"], index=False)
+    summary_plot(rows, paths["plot"], title)
+    return paths

@@ -1,0 +1,170 @@
+"""`harness sweep --delay-margin` and `harness campaign --monte-carlo`: campaigns on Dask."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from harness.errors import HarnessError
+
+
+def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help=f"processes of the embedded Dask LocalCluster, one thread each "
+                        f"(default: {default_workers})")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="use the Dask cluster of this scheduler instead of an embedded one "
+                        "(its workers need this harness installed)")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "sweep", help="time-delay margin of each controller of a card, by bisection",
+        description="Per controller, fly the card with an added input-channel latency from "
+                    "--delay-from on the card's latency channels (all 16 segments if it has "
+                    "none), in calm air without sensor noise, and bisect on the delay until "
+                    "the largest stable and smallest unstable delays are --resolution apart. "
+                    "Unstable = knocked off, or a rate-error oscillation not decaying over the "
+                    "hands-off tail after the last pilot input (harness.stability).")
+    p.add_argument("card", type=Path)
+    p.add_argument("--delay-margin", action="store_true", help="sweep the time-delay margin")
+    p.add_argument("--resolution", type=float, default=0.005, help="s (default 0.005)")
+    p.add_argument("--max-delay", type=float, default=0.5, help="s (default 0.5)")
+    p.add_argument("--delay-from", type=float, default=1.0,
+                   help="sim time the added latency starts (s, default 1.0)")
+    p.add_argument("--channels", default=None,
+                   help="comma-separated channels or groups (default: the card's latency "
+                        "channels, else all)")
+    p.add_argument("--controllers", default=None, help="comma-separated subset of the card's")
+    p.add_argument("--json", action="store_true",
+                   help='print {"<controller>": {"delay_margin_s": ..., ...}}')
+    _add_cluster_options(p, "one per controller, at most the cores")
+    p.set_defaults(func=_sweep)
+
+    p = subparsers.add_parser(
+        "campaign", help="Monte Carlo campaign of a card on Dask (resumable)",
+        description="Fly N dispersed runs of a card, every controller on each, on an "
+                    "embedded Dask LocalCluster (or --scheduler). Dispersions come from "
+                    "--dispersions FILE or the card's dispersions block (harness.dispersions). "
+                    "Results go to --out: one JSON per run as it lands (re-running skips "
+                    "those), runs.parquet, summary.md/.csv and summary.png.")
+    p.add_argument("card", type=Path)
+    p.add_argument("--monte-carlo", type=int, required=True, metavar="N", help="runs")
+    p.add_argument("--seed", type=int, required=True, metavar="S", help="campaign seed")
+    p.add_argument("--dispersions", type=Path, default=None, metavar="FILE",
+                   help="campaign file (YAML) with a dispersions block")
+    p.add_argument("--out", type=Path, default=None,
+                   help="campaign folder (default campaigns/<card-id>-seed<S>)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    _add_cluster_options(p, "the cores")
+    p.set_defaults(func=_campaign)
+
+
+def _client(args: argparse.Namespace, default_workers: int):
+    from harness.campaign import make_client
+
+    return make_client(args.workers or default_workers, args.scheduler)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from distributed import wait
+
+    from harness.campaign import close_client
+    from harness.cards import load_card
+    from harness.delay_margin import SweepSettings, card_latency_channels, controller_margin
+    from harness.runner import prepare_condition
+    from harness.surfaces import expand_channels
+
+    if not args.delay_margin:
+        raise HarnessError("say what to sweep: --delay-margin")
+    card = load_card(args.card)
+    names = list(card.controller_names)
+    if args.controllers:
+        wanted = [c.strip() for c in args.controllers.split(",") if c.strip()]
+        unknown = [c for c in wanted if c not in names]
+        if unknown:
+            raise HarnessError(f"card {card.id} has no controller {', '.join(unknown)} "
+                               f"(it flies {', '.join(names)})")
+        names = wanted
+    if args.channels:
+        chans = [c.strip() for c in args.channels.split(",") if c.strip()]
+        try:
+            expand_channels(chans)
+        except ValueError as exc:
+            raise HarnessError(f"--channels: {exc}") from None
+        channels: str | tuple[str, ...] = tuple(chans)
+    else:
+        channels = card_latency_channels(card)
+    if not 0 < args.max_delay <= 1.0:
+        raise HarnessError(f"--max-delay must be in (0, 1] s, got {args.max_delay:g}")
+    settings = SweepSettings(resolution_s=args.resolution, max_delay_s=args.max_delay,
+                             from_s=args.delay_from, channels=channels)
+    cond = prepare_condition(card)
+    client = _client(args, max(1, min(len(names), os.cpu_count() or 1)))
+    try:
+        futures = {n: client.submit(controller_margin, card, cond, n, settings, pure=False)
+                   for n in names}
+        wait(list(futures.values()))
+        results = {n: f.result() for n, f in futures.items()}
+    finally:
+        close_client(client)
+    if args.json:
+        json.dump({n: r.to_dict() for n, r in results.items()}, sys.stdout)
+        print()
+        return 0
+    chan_text = channels if isinstance(channels, str) else ",".join(channels)
+    print(f"{card.id}: time-delay margin on input channels {chan_text}, added from "
+          f"t = {settings.from_s:g} s, resolution {settings.resolution_s:g} s")
+    print("| controller | delay margin (s) | unstable at (s) | probes |")
+    print("|---|---:|---:|---:|")
+    for n, r in results.items():
+        margin = f"{r.delay_margin_s:.3f}" if r.stable_at_zero else "0 (unstable at 0)"
+        if r.unstable_s is None:
+            margin = f">= {r.delay_margin_s:.3f}"
+        unstable = "-" if r.unstable_s is None else f"{r.unstable_s:.3f}"
+        print(f"| {n} | {margin} | {unstable} | {len(r.probes)} |")
+    return 0
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    from harness.campaign import close_client, run_campaign, write_results
+    from harness.cards import load_card
+    from harness.dispersions import check_applicable, load_campaign_file
+    from harness.runner import prepare_condition
+
+    if args.monte_carlo < 1:
+        raise HarnessError(f"--monte-carlo must be >= 1, got {args.monte_carlo}")
+    if not 0 <= args.seed < 2**63:
+        raise HarnessError(f"--seed must be in [0, 2**63), got {args.seed}")
+    card = load_card(args.card)
+    if args.dispersions is not None:
+        dispersions = load_campaign_file(args.dispersions)
+    elif card.dispersions is not None:
+        dispersions = card.dispersions
+    else:
+        raise HarnessError(f"{args.card}: the card declares no dispersions; give a campaign "
+                           f"file with --dispersions FILE")
+    check_applicable(card, dispersions)
+    folder = args.out or Path("campaigns") / f"{card.id}-seed{args.seed}"
+    cond = prepare_condition(card)
+    client = _client(args, os.cpu_count() or 1)
+    try:
+        outcome = run_campaign(card, cond, dispersions, args.seed, args.monte_carlo, folder,
+                               client, progress=not args.no_progress)
+    finally:
+        close_client(client)
+    title = f"Campaign {card.id}, {args.monte_carlo} runs, seed {args.seed}"
+    paths = write_results(outcome.rows, folder, title)
+    sys.stdout.write(paths["markdown"].read_text())
+    print(f"\nflew {outcome.flown} run(s), {outcome.skipped} already complete; "
+          f"dataset {paths['dataset']}, plot {paths['plot']}")
+    for key, err in outcome.errors.items():
+        print(f"harness: run {key} failed: {err}", file=sys.stderr)
+    if outcome.errors:
+        print(f"harness: {len(outcome.errors)} run(s) failed; re-run the same command to "
+              f"retry them", file=sys.stderr)
+        return 1
+    return 0
