@@ -1,0 +1,150 @@
+"""Campaigns on Dask: resumable after an interruption, no result lost to a dead worker."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness.campaign import (
+    CampaignStore,
+    close_client,
+    fly_run,
+    make_client,
+    plan,
+    run_campaign,
+    summary_table,
+    write_results,
+)
+from harness.cards import load_card
+from harness.errors import HarnessError
+from harness.paths import REPO_ROOT
+
+SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
+
+
+@pytest.fixture(scope="module")
+def baseline_card():
+    """The short card with the baseline only (every task is one 4 s flight)."""
+    card = load_card(SHORT)
+    return card.model_copy(update={"controllers": card.controllers[:1]})
+
+
+@pytest.fixture(scope="module")
+def cond(baseline_card):
+    from harness.runner import prepare_condition
+
+    return prepare_condition(baseline_card)
+
+
+def _stamps(folder: Path) -> dict[str, tuple[int, int]]:
+    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns)
+            for p in (folder / "runs").glob("*.json")}
+
+
+def test_interrupted_campaign_rerun_flies_only_the_missing_runs(tmp_path):
+    out = tmp_path / "camp"
+    cmd = [sys.executable, "-m", "harness.cli", "campaign", str(SHORT), "--monte-carlo", "5",
+           "--seed", "5", "--workers", "1", "--out", str(out), "--no-progress"]
+    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not out.exists() or len(_stamps(out)) < 3:
+            assert proc.poll() is None, "the campaign ended before it could be interrupted"
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the CLI, its cluster and its worker
+        proc.wait()
+    before = _stamps(out)
+    assert 3 <= len(before) < 10
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert f"flew {10 - len(before)} run(s), {len(before)} already complete" in res.stdout
+    after = _stamps(out)
+    assert len(after) == 10 and all(after[k] == v for k, v in before.items())
+    rows = pd.read_parquet(out / "runs.parquet")
+    assert len(rows) == 10 and set(rows["controller"]) == {"baseline", "adaptive"}
+    assert sorted(rows["run"].unique()) == [0, 1, 2, 3, 4]
+    again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert "flew 0 run(s), 10 already complete" in again.stdout
+    assert _stamps(out) == after
+
+
+def test_a_killed_worker_loses_no_other_result(tmp_path, baseline_card, cond):
+    client = make_client(2)
+    try:
+        client.wait_for_workers(2)
+        pids = client.run(os.getpid)  # {worker address: pid}
+        stored: list[dict] = []
+        killed: list[int] = []
+
+        def kill_one_worker(row: dict) -> None:
+            stored.append(row)
+            if len(stored) == 2 and not killed:
+                killed.append(next(iter(pids.values())))
+                os.kill(killed[0], signal.SIGKILL)
+
+        out = run_campaign(baseline_card, cond, baseline_card.dispersions, 9, 8,
+                           tmp_path / "camp", client, progress=False,
+                           on_result=kill_one_worker)
+    finally:
+        close_client(client)
+    assert killed and out.errors == {} and out.flown == 8
+    keys = [r["run_id"] for r in stored]
+    assert sorted(keys) == [f"{i:05d}-baseline" for i in range(8)]  # each stored once
+    assert list(out.rows["run_id"]) == sorted(keys)
+    # a run is reproducible on its own: run 3 flown again, alone, in this process
+    task = plan(baseline_card, baseline_card.dispersions, 9, 8)[3]
+    alone = fly_run(baseline_card, cond, baseline_card.dispersions, task)
+    same = next(r for r in stored if r["run"] == 3)
+    assert json.dumps(alone, sort_keys=True) == json.dumps(same, sort_keys=True)
+
+
+def test_a_folder_of_another_campaign_is_refused(tmp_path, baseline_card):
+    from harness.campaign import identity
+
+    CampaignStore(tmp_path, identity(baseline_card, baseline_card.dispersions, 1, "in_process"))
+    with pytest.raises(HarnessError, match="holds another campaign"):
+        CampaignStore(tmp_path, identity(baseline_card, baseline_card.dispersions, 2,
+                                         "in_process"))
+
+
+def test_summary_percentiles_and_failure_rate(tmp_path):
+    rows = pd.DataFrame({
+        "run": [0, 1, 2, 3, 0, 1, 2, 3], "controller": ["a"] * 4 + ["b"] * 4,
+        "verdict": ["completed"] * 4 + ["completed", "knock-it-off:bank"] * 2,
+        "rms_error.p": [1.0, 2.0, 3.0, 4.0, 1.0, 1.0, 1.0, 1.0]})
+    for m in ("rms_error.q", "rms_error.r", "peak_error.p", "peak_error.q", "peak_error.r",
+              "final_rms_error.p", "final_rms_error.q", "final_rms_error.r", "flown_s"):
+        rows[m] = 1.0
+    table = summary_table(rows).set_index(["controller", "metric"])
+    assert table.loc[("a", "failure_rate"), "mean"] == 0.0
+    assert table.loc[("b", "failure_rate"), "mean"] == 0.5
+    assert table.loc[("a", "rms_error.p"), "p50"] == 2.5
+    assert table.loc[("a", "rms_error.p"), "max"] == 4.0
+    paths = write_results(rows, tmp_path, "t")
+    assert all(p.stat().st_size > 0 for p in paths.values())
+    assert "| b | failure_rate | 4 | 0.5 |" in paths["markdown"].read_text()
+
+
+def test_cli_errors_are_one_line(tmp_path):
+    from harness.cli import main
+
+    bad = tmp_path / "d.yaml"
+    bad.write_text("dispersions: {damage_scale: {dist: uniform, low: 1}}\n")
+    case1 = REPO_ROOT / "test_cards" / "airstar" / "case1.yaml"
+    assert main(["campaign", str(case1), "--monte-carlo", "2", "--seed", "1"]) == 2
+    assert main(["campaign", str(SHORT), "--monte-carlo", "2", "--seed", "1",
+                 "--dispersions", str(bad)]) == 2
+    assert main(["sweep", str(SHORT)]) == 2
+    assert main(["sweep", str(SHORT), "--delay-margin", "--controllers", "nope"]) == 2
