@@ -7,9 +7,15 @@ windows of `window_s`; per window and axis the envelope is the peak-to-peak erro
 or a slow drift does not count as oscillation). The run is unstable if
 
 - a value is not finite, or
-- on some axis the last window's envelope is above `floor` and at least `growth` times the
-  first window's (`growth` = 1: not decaying over the tail is "sustained"), or
+- on some axis the largest envelope of the later half of the tail windows is above `floor`
+  and at least `growth` times the largest of the earlier half (`growth` = 1: an oscillation
+  that does not decay over the tail is "sustained"; comparing half maxima rather than the
+  first and last window keeps a response still building up when the tail starts from
+  reading as growth), or
 - the run was knocked off (the caller passes its verdict).
+
+The longer the tail, the closer a slowly growing loop near its margin is caught (4 s or more
+of 1 s windows works on the T2).
 
 Units are the caller's (the sweep passes deg/s); `floor` is in the same unit.
 """
@@ -28,7 +34,8 @@ class Stability:
     """Outcome of `assess`: stable or not, why, and the evidence.
 
     envelopes: (n_windows, n_axes) peak-to-peak error per tail window; growth: per axis the
-    last window's envelope over the first (NaN without two windows).
+    largest envelope of the later half of the windows over that of the earlier half (NaN
+    when the run was not judged on its envelopes).
     """
 
     stable: bool
@@ -76,11 +83,12 @@ def assess(t: np.ndarray, err: np.ndarray, quiet_from_s: float, verdict: str = C
     if env.shape[0] < 2:
         raise ValueError(f"need at least two {window_s:g} s windows after {quiet_from_s:g} s "
                          f"(the run ends at {float(np.asarray(t)[-1]):g} s)")
-    ratio = env[-1] / np.maximum(env[0], 1e-12)
-    bad = (env[-1] > floor) & (ratio >= growth)
+    half = env.shape[0] // 2
+    early, late = env[:half].max(axis=0), env[half:].max(axis=0)
+    ratio = late / np.maximum(early, 1e-12)
+    bad = (late > floor) & (ratio >= growth)
     if bad.any():
         j = int(np.argmax(np.where(bad, ratio, -np.inf)))
         return Stability(False, f"oscillation not decaying on axis {j}: envelope "
-                                f"{env[0, j]:.3g} -> {env[-1, j]:.3g} over the tail",
-                         env, ratio)
+                                f"{early[j]:.3g} -> {late[j]:.3g} over the tail", env, ratio)
     return Stability(True, "decaying", env, ratio)

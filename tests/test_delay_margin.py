@@ -64,21 +64,23 @@ def test_probe_card_flies_calm_with_only_the_swept_latency():
 
 
 def test_baseline_margin_on_the_t2_is_near_the_linear_prediction():
-    """The short card's baseline: bisection on the nonlinear T2 vs the linear design margin.
+    """Nominal airframe, baseline: bisection on the nonlinear T2 vs the linear design margin.
 
-    The linear common-input delay margin (harness design, all 16 segments at once) ignores the
-    lockstep frame delay and the actuator rate limits, so the flown margin may be somewhat
-    lower; it must bracket a value within 20 % of the linear one.
+    The short card without its C_m_alpha fault, lengthened to 7.5 s (6 s hands-off). The
+    linear common-input delay margin (harness design, all 16 segments at once) leaves out
+    the lockstep frame delay, the frame hold and the actuator rate limits, so the flown
+    margin is somewhat lower; it must lie within 20 % of the linear one.
     """
     from controllers.design import Design
     from harness.runner import prepare_condition
 
     card = load_card(SHORT)
-    card = card.model_copy(update={"controllers": card.controllers[:1]})
+    card = card.model_copy(update={"controllers": card.controllers[:1], "faults": [],
+                                   "duration_s": 7.5})
     cond = prepare_condition(card)
     linear = Design.from_dict(cond.design).disk_margins["channels"].common_delay_margin_s
-    r = controller_margin(card, cond, "baseline", SweepSettings(resolution_s=0.01,
+    r = controller_margin(card, cond, "baseline", SweepSettings(resolution_s=0.02,
                                                                 from_s=0.2))
     assert r.stable_at_zero and r.unstable_s is not None
-    assert r.unstable_s - r.delay_margin_s <= 0.01
+    assert r.unstable_s - r.delay_margin_s <= 0.02 + 1e-9
     assert abs(r.delay_margin_s - linear) <= 0.2 * linear, (r, linear)

@@ -19,18 +19,24 @@ def _osc(sigma: float, amp: float = 5.0) -> np.ndarray:
 def test_decaying_oscillation_is_stable():
     s = assess(T, _osc(-0.5), quiet_from_s=4.0)
     assert s.stable and s.envelopes.shape == (5, 1)
-    assert s.growth[0] == pytest.approx(np.exp(-0.5 * 4.0), rel=0.1)
+    assert s.growth[0] == pytest.approx(np.exp(-0.5 * 2.0), rel=0.1)  # window 2 / window 0
 
 
 def test_growing_oscillation_is_unstable():
     s = assess(T, _osc(+0.2), quiet_from_s=4.0)
     assert not s.stable and "not decaying" in s.reason
-    assert s.growth[0] == pytest.approx(np.exp(0.2 * 4.0), rel=0.1)
+    assert s.growth[0] == pytest.approx(np.exp(0.2 * 3.0), rel=0.1)  # window 4 / window 1
 
 
 def test_sustained_oscillation_is_unstable_but_a_tiny_one_is_not():
     assert not assess(T, _osc(0.0), quiet_from_s=4.0).stable
     assert assess(T, _osc(0.0, amp=0.05), quiet_from_s=4.0, floor=0.2).stable
+
+
+def test_a_response_still_building_up_when_the_tail_starts_is_not_growth():
+    envelope = 5.0 * (T - 4.3) * np.exp(-(T - 4.3)) * (T > 4.3)  # peaks at 5.3 s
+    s = assess(T, envelope * np.sin(W * T), quiet_from_s=4.0)
+    assert s.stable and s.envelopes[1, 0] > s.envelopes[0, 0]
 
 
 def test_an_offset_or_drift_is_not_oscillation():
