@@ -6,7 +6,8 @@ The card is test_cards/examples/short_doublet.yaml (4 s of flight, its own dispe
 flown with one controller so every task is one 4 s flight. Each leg gets a fresh campaign
 folder and a fresh LocalCluster (processes, one thread each); the wall time of a leg is
 from the first submission to the last result stored (cluster start-up is printed apart).
-Prints both legs and the speed-up (goal >= 1.7x on 2 cores).
+Prints both legs and the speed-up (goal >= 1.7x on 2 cores), with the CPU time the workers
+used (cores they kept busy) and the load average, since the machine may be shared.
 """
 
 from __future__ import annotations
@@ -46,16 +47,21 @@ def main() -> None:
             client.wait_for_workers(n)
             start_s = time.perf_counter() - t0
             try:
+                cpu0 = sum(client.run(time.process_time).values())
                 t1 = time.perf_counter()
                 out = run_campaign(card, cond, card.dispersions, args.seed, args.runs,
                                    Path(tmp) / f"w{n}", client, progress=False)
                 walls[n] = time.perf_counter() - t1
+                cpu = sum(client.run(time.process_time).values()) - cpu0
             finally:
                 close_client(client)
             failed = int((out.rows["verdict"] != "completed").sum())
+            load = os.getloadavg()[0]
             print(f"{n} worker(s): {walls[n]:7.1f} s wall for {out.flown} runs "
-                  f"({walls[n] / max(out.flown, 1) * n:.3f} s per run per worker; cluster "
-                  f"start {start_s:.1f} s; {failed} not completed, {len(out.errors)} errors)")
+                  f"({walls[n] / max(out.flown, 1) * n:.3f} s per run per worker; worker CPU "
+                  f"{cpu:.1f} s = {cpu / walls[n]:.2f} cores busy; cluster start "
+                  f"{start_s:.1f} s; 1-min load after {load:.2f}; {failed} not completed, "
+                  f"{len(out.errors)} errors)")
     if 1 in walls and 2 in walls:
         print(f"speed-up 2 vs 1 worker: {walls[1] / walls[2]:.2f}x (goal >= 1.7x)")
 

@@ -1,4 +1,5 @@
-# Dispersions for a Monte Carlo campaign of airstar-case-4 (harness campaign --dispersions).
+# Dispersions for a Monte Carlo campaign of airstar-case-4 (harness campaign --dispersions;
+# schema: campaign.schema.json, from `harness campaign-schema`).
 # Illustrative ranges: calm to moderate air, half to twice NASA's T2 sensor noise and bias,
 # the induced C_m_alpha / C_l_p changes from half to one and a half times the card's,
 # up to 40 ms of extra input latency on all segments, small initial-condition offsets.

@@ -25,6 +25,7 @@ no other draw.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Literal
@@ -288,3 +289,7 @@ def campaign_json_schema() -> dict:
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "Monte Carlo campaign file (airstar-harness)"
     return schema
+
+
+def campaign_json_schema_text() -> str:
+    return json.dumps(campaign_json_schema(), indent=2, sort_keys=True) + "\n"

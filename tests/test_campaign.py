@@ -148,3 +148,19 @@ def test_cli_errors_are_one_line(tmp_path):
                  "--dispersions", str(bad)]) == 2
     assert main(["sweep", str(SHORT)]) == 2
     assert main(["sweep", str(SHORT), "--delay-margin", "--controllers", "nope"]) == 2
+
+
+def test_campaign_on_an_existing_cluster_via_scheduler(tmp_path, capsys):
+    from distributed import LocalCluster
+
+    from harness.cli import main
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        rc = main(["campaign", str(SHORT), "--monte-carlo", "1", "--seed", "2",
+                   "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "c"),
+                   "--no-progress"])
+        assert len(cluster.workers) == 1  # the cluster is left running for its owner
+    assert rc == 0
+    assert "flew 2 run(s), 0 already complete" in capsys.readouterr().out
+    assert len(pd.read_parquet(tmp_path / "c" / "runs.parquet")) == 2

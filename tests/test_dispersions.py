@@ -118,3 +118,13 @@ def test_campaign_file_errors_are_one_line_naming_the_field(tmp_path, text, expe
         load_campaign_file(path)
     msg = str(info.value).replace(str(tmp_path) + "/", "")
     assert expect in msg and "\n" not in msg
+
+
+def test_committed_campaign_schema_is_current():
+    import json
+
+    from harness.dispersions import campaign_json_schema
+
+    committed = json.loads((REPO_ROOT / "campaign_files" / "campaign.schema.json").read_text())
+    assert committed == campaign_json_schema(), \
+        "regenerate: harness campaign-schema -o campaign_files/campaign.schema.json"

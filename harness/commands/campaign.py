@@ -62,6 +62,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _add_cluster_options(p, "the cores")
     p.set_defaults(func=_campaign)
 
+    p = subparsers.add_parser("campaign-schema", help="JSON Schema of campaign files")
+    p.add_argument("-o", "--out", type=Path, default=None, help="write to a file")
+    p.set_defaults(func=_schema)
+
+
+def _schema(args: argparse.Namespace) -> int:
+    from harness.dispersions import campaign_json_schema_text
+
+    text = campaign_json_schema_text()
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        args.out.write_text(text)
+    return 0
+
 
 def _client(args: argparse.Namespace, default_workers: int):
     from harness.campaign import make_client
