@@ -145,18 +145,23 @@ def bisect_margin(is_stable: Callable[[float], tuple[bool, str]], dt: float,
     return MarginResult(round(lo * dt, 9), round(hi * dt, 9), True, probes)
 
 
+def check_sweepable(card, settings: SweepSettings) -> None:
+    """HarnessError (one line) if `card` cannot be swept with `settings`."""
+    if not 0 <= settings.from_s < card.duration_s:
+        raise HarnessError(f"--delay-from {settings.from_s:g} s is outside the card "
+                           f"(0 to {card.duration_s:g} s)")
+    tail = card.duration_s - quiet_from(card, settings.from_s)
+    if tail < 2 * settings.window_s:
+        raise HarnessError(f"{card.id}: the card leaves {tail:g} s hands-off after its last "
+                           f"input; the stability test needs at least {2 * settings.window_s:g} s")
+
+
 def controller_margin(card, cond, controller: str, settings: SweepSettings,
                       transport: str = "in_process") -> MarginResult:
     """The delay margin of one controller of `card` (flies up to ~log2(max/dt) + 2 probes)."""
     from harness.sim import FRAME_DT
 
-    if settings.from_s >= card.duration_s:
-        raise HarnessError(f"--delay-from {settings.from_s:g} s is at or after the end of the "
-                           f"card ({card.duration_s:g} s)")
-    tail = card.duration_s - quiet_from(card, settings.from_s)
-    if tail < 2 * settings.window_s:
-        raise HarnessError(f"{card.id}: the card leaves {tail:g} s hands-off after its last "
-                           f"input; the stability test needs at least {2 * settings.window_s:g} s")
+    check_sweepable(card, settings)
 
     def is_stable(delay_s: float) -> tuple[bool, str]:
         s = fly_probe(card, cond, controller, delay_s, settings, transport)

@@ -51,6 +51,16 @@ def test_a_resolution_finer_than_a_frame_is_refused():
         bisect_margin(lambda d: (True, ""), DT, SweepSettings(resolution_s=0.001))
 
 
+def test_a_card_without_a_hands_off_tail_or_a_late_onset_is_refused():
+    from harness.delay_margin import check_sweepable
+
+    card = load_card(SHORT)
+    with pytest.raises(HarnessError, match="leaves 1 s hands-off"):
+        check_sweepable(card.model_copy(update={"duration_s": 2.5}), SweepSettings())
+    with pytest.raises(HarnessError, match="outside the card"):
+        check_sweepable(card, SweepSettings(from_s=4.0))
+
+
 def test_probe_card_flies_calm_with_only_the_swept_latency():
     card = load_card(REPO_ROOT / "test_cards" / "gtm_damage" / "vtail_aileron_delay.yaml")
     chans = card_latency_channels(card)

@@ -89,7 +89,12 @@ def _sweep(args: argparse.Namespace) -> int:
 
     from harness.campaign import close_client
     from harness.cards import load_card
-    from harness.delay_margin import SweepSettings, card_latency_channels, controller_margin
+    from harness.delay_margin import (
+        SweepSettings,
+        card_latency_channels,
+        check_sweepable,
+        controller_margin,
+    )
     from harness.runner import prepare_condition
     from harness.surfaces import expand_channels
 
@@ -117,6 +122,7 @@ def _sweep(args: argparse.Namespace) -> int:
         raise HarnessError(f"--max-delay must be in (0, 1] s, got {args.max_delay:g}")
     settings = SweepSettings(resolution_s=args.resolution, max_delay_s=args.max_delay,
                              from_s=args.delay_from, channels=channels)
+    check_sweepable(card, settings)
     cond = prepare_condition(card)
     client = _client(args, max(1, min(len(names), os.cpu_count() or 1)))
     try:
