@@ -85,9 +85,9 @@ def _client(args: argparse.Namespace, default_workers: int):
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from distributed import wait
+    from distributed import as_completed
 
-    from harness.campaign import close_client
+    from harness.campaign import Progress, close_client
     from harness.cards import load_card
     from harness.delay_margin import (
         SweepSettings,
@@ -128,7 +128,10 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         futures = {n: client.submit(controller_margin, card, cond, n, settings, pure=False)
                    for n in names}
-        wait(list(futures.values()))
+        bar = Progress(len(names), f"{card.id} sweep (controllers done)")
+        for _ in as_completed(list(futures.values())):
+            bar.update()
+        bar.close()
         results = {n: f.result() for n, f in futures.items()}
     finally:
         close_client(client)
