@@ -154,7 +154,13 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from harness.campaign import close_client, run_campaign, write_results
+    from harness.campaign import (
+        CampaignStore,
+        close_client,
+        identity,
+        run_campaign,
+        write_results,
+    )
     from harness.cards import load_card
     from harness.dispersions import check_applicable, load_campaign_file
     from harness.runner import prepare_condition
@@ -173,6 +179,7 @@ def _campaign(args: argparse.Namespace) -> int:
                            f"file with --dispersions FILE")
     check_applicable(card, dispersions)
     folder = args.out or Path("campaigns") / f"{card.id}-seed{args.seed}"
+    CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))  # refuses early
     cond = prepare_condition(card)
     client = _client(args, os.cpu_count() or 1)
     try:
