@@ -73,13 +73,15 @@ def test_probe_card_flies_calm_with_only_the_swept_latency():
     assert quiet_from(load_card(SHORT), 1.0) == 1.5
 
 
-def test_baseline_margin_on_the_t2_is_near_the_linear_prediction():
+def test_baseline_margin_on_the_t2_is_the_linear_one_less_the_unmodelled_lags():
     """Nominal airframe, baseline: bisection on the nonlinear T2 vs the linear design margin.
 
     The short card without its C_m_alpha fault, lengthened to 7.5 s (6 s hands-off). The
-    linear common-input delay margin (harness design, all 16 segments at once) leaves out
-    the lockstep frame delay, the frame hold and the actuator rate limits, so the flown
-    margin is somewhat lower; it must lie within 20 % of the linear one.
+    linear common-input delay margin (harness design, all 16 segments at once) is for ideal
+    actuators; the flown loop adds the T2 model's 10 ms command delay, the 5 Hz first-order
+    actuators (about 30 ms of phase-equivalent delay near a 5 rad/s crossover), one lockstep
+    frame and the frame hold (7.5 ms): about 50 ms in all. So the flown margin must be below
+    the linear one, by no more than 80 ms.
     """
     from controllers.design import Design
     from harness.runner import prepare_condition
@@ -93,4 +95,4 @@ def test_baseline_margin_on_the_t2_is_near_the_linear_prediction():
                                                                 from_s=0.2))
     assert r.stable_at_zero and r.unstable_s is not None
     assert r.unstable_s - r.delay_margin_s <= 0.02 + 1e-9
-    assert abs(r.delay_margin_s - linear) <= 0.2 * linear, (r, linear)
+    assert linear - 0.08 <= r.delay_margin_s < linear, (r, linear)
