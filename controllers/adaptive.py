@@ -33,7 +33,45 @@ def airstar_basis(n_states: int = 9) -> SeparableBasis:
     return SeparableBasis(n_states, tuple(range(6)), kind="sigmoid", bias=True)
 
 
-class DFMRACLaw(BaselineLaw):
+class _AdaptiveLaw(BaselineLaw):
+    """What DF-MRAC and MRAC share: the AirSTAR basis, the adaptive element's coordinates
+    (seed units, see controllers.design) and P B_bar."""
+
+    def __init__(self, design: Design) -> None:
+        super().__init__(design)
+        n = design.a.shape[0]
+        self.basis = airstar_basis(n)
+        self._dx, self._b_bar, self._g = design.adaptive_frame()
+        self._to_rad = 1.0 / design.adaptive_channel_scale
+        self._pb = design.p @ self._b_bar                # P B_bar (n, M)
+        self.x_bar, self.e_bar = np.zeros(n), np.zeros(n)
+        self.u_ad = np.zeros(len(design.channels))
+
+    def reset(self) -> None:
+        super().reset()
+        self.weights.reset()
+        self.u_ad.fill(0.0)
+
+    def _measure(self, y: np.ndarray) -> np.ndarray:
+        """x from y (SI, internal) and x_bar, e_bar in seed units; returns x."""
+        x = self.servo.measure(y)
+        np.multiply(self._dx, x, out=self.x_bar)
+        np.multiply(self._dx, self.servo.e, out=self.e_bar)
+        return x
+
+    def _u_ad_rad(self) -> np.ndarray:
+        return self.u_ad
+
+    def signals(self) -> dict[str, float]:
+        """Reference-model error, |W| (Frobenius) and u_ad per channel (rad)."""
+        out = super().signals()
+        out["w_norm"] = float(np.linalg.norm(self.weights.weights))
+        for name, v in zip(self.design.channels, self._u_ad_rad(), strict=True):
+            out[f"u_ad_{name}"] = float(v)
+        return out
+
+
+class DFMRACLaw(_AdaptiveLaw):
     """Baseline + derivative-free adaptive element with ALR modification (eqs 151-155).
 
     With kappa_m = 0 it is plain DF-MRAC (no ALR). W(t) of the implicit eq 153 is solved
@@ -48,13 +86,8 @@ class DFMRACLaw(BaselineLaw):
         p = self.params
         dt, m = design.dt_s, len(design.channels)
         n = design.a.shape[0]
-        self.basis = airstar_basis(n)
         s = self.basis.size
-        self._dx, b_bar, self._g = design.adaptive_frame()
-        self._to_rad = 1.0 / design.adaptive_channel_scale
         self._gt = self._g.T.copy()
-        self._pb = design.p @ b_bar                      # P B_bar (n, M)
-        self.x_bar, self.e_bar = np.zeros(n), np.zeros(n)
         gamma = np.asarray(p.gamma_kappa2 or design.gamma_kappa2(), dtype=float)
         self.weights = DerivativeFreeWeights(s, m, p.omega1, gamma, p.tau_s, dt, p.kappa_m)
         self.k1e = DerivativeFreeGain(n, 3, p.xi11, p.kappa12, p.tau1e_s, dt, "Xi_11")
@@ -66,31 +99,26 @@ class DFMRACLaw(BaselineLaw):
         self._k1, self._k2 = design.k1, design.k2
         self._trim_deg = self._trim * design.adaptive_channel_scale
         self._alr = self.weights.kappa_m > 0.0
-        self.u_ad = np.zeros(m)
 
     def reset(self) -> None:
         super().reset()
-        self.weights.reset()
         self.k1e.reset()
         self.k2e.reset()
-        self.u_ad.fill(0.0)
+
+    def _u_ad_rad(self) -> np.ndarray:
+        return self.u_ad * self._to_rad  # W^T beta is kept in degrees
 
     def signals(self) -> dict[str, float]:
-        """Reference-model error, |W| (Frobenius), |K_1e|, |K_2e| and u_ad per channel (rad)."""
+        """Reference-model error, |W|, |K_1e|, |K_2e| (Frobenius) and u_ad per channel (rad)."""
         out = super().signals()
-        out["w_norm"] = float(np.linalg.norm(self.weights.weights))
         out["k1e_norm"] = float(np.linalg.norm(self.k1e.gains))
         out["k2e_norm"] = float(np.linalg.norm(self.k2e.gains))
-        for name, v in zip(self.design.channels, self.u_ad * self._to_rad, strict=True):
-            out[f"u_ad_{name}"] = float(v)
         return out
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)
-        x = self.servo.measure(y)
+        x = self._measure(y)
         xb, eb = self.x_bar, self.e_bar
-        np.multiply(self._dx, x, out=xb)                  # seed units
-        np.multiply(self._dx, self.servo.e, out=eb)
         e_pb = eb.dot(self._pb)                              # e^T P B      (M,)
         e_pbg = e_pb.dot(self._g)                            # e^T P B G    (3,)
         beta = self.basis.evaluate(xb)
@@ -118,7 +146,7 @@ class DFMRACLaw(BaselineLaw):
         return out
 
 
-class MRACLaw(BaselineLaw):
+class MRACLaw(_AdaptiveLaw):
     """Baseline + standard MRAC element, eq 7 (+ eqs 10, 33), integrated semi-implicitly."""
 
     name = "mrac"
@@ -127,34 +155,13 @@ class MRACLaw(BaselineLaw):
         super().__init__(design)
         self.params = params or design.mrac
         p = self.params
-        self.basis = airstar_basis(design.a.shape[0])
-        self._dx, b_bar, _ = design.adaptive_frame()
-        self._to_rad = 1.0 / design.adaptive_channel_scale
-        self._pb = design.p @ b_bar
-        self.x_bar, self.e_bar = np.zeros(design.a.shape[0]), np.zeros(design.a.shape[0])
         self.weights = GradientWeights(self.basis.size, len(design.channels), p.gamma,
                                        design.dt_s, p.sigma, p.e_sigma, p.k_grad)
-        self.u_ad = np.zeros(len(design.channels))
-
-    def reset(self) -> None:
-        super().reset()
-        self.weights.reset()
-        self.u_ad.fill(0.0)
-
-    def signals(self) -> dict[str, float]:
-        """Reference-model error, |W| (Frobenius) and u_ad per channel (rad)."""
-        out = super().signals()
-        out["w_norm"] = float(np.linalg.norm(self.weights.weights))
-        for name, v in zip(self.design.channels, self.u_ad, strict=True):
-            out[f"u_ad_{name}"] = float(v)
-        return out
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         cmd = np.asarray(cmd, dtype=float)
-        x = self.servo.measure(y)
+        x = self._measure(y)
         xb, eb = self.x_bar, self.e_bar
-        np.multiply(self._dx, x, out=xb)                  # seed units
-        np.multiply(self._dx, self.servo.e, out=eb)
         beta = self.basis.evaluate(xb)
         d = self.basis.derivative()
         e_norm = float(np.sqrt(eb.dot(eb)))
