@@ -566,12 +566,17 @@ def load_cards(paths: Iterable[str | Path]) -> list[Card]:
     return cards
 
 
-def card_json_schema() -> dict:
-    """JSON Schema (draft 2020-12) of the card format, for editors."""
-    schema = Card.model_json_schema()
+def model_json_schema(model: type[BaseModel], title: str) -> dict:
+    """JSON Schema (draft 2020-12) of a file format's pydantic model, for editors."""
+    schema = model.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["title"] = "Flight test card (airstar-harness)"
+    schema["title"] = title
     return schema
+
+
+def card_json_schema() -> dict:
+    """JSON Schema of the card format."""
+    return model_json_schema(Card, "Flight test card (airstar-harness)")
 
 
 def card_json_schema_text() -> str:

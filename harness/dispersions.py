@@ -285,10 +285,9 @@ def load_campaign_file(path: str | Path) -> Dispersions:
 
 def campaign_json_schema() -> dict:
     """JSON Schema of a campaign file."""
-    schema = CampaignFile.model_json_schema()
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["title"] = "Monte Carlo campaign file (airstar-harness)"
-    return schema
+    from harness.cards import model_json_schema
+
+    return model_json_schema(CampaignFile, "Monte Carlo campaign file (airstar-harness)")
 
 
 def campaign_json_schema_text() -> str:
