@@ -123,14 +123,6 @@ def model_params(model_dir: Path = AIRCRAFT_ROOT / T2_MODEL_NAME) -> dict:
     return json.loads((model_dir / "t2_params.json").read_text())
 
 
-def surface_limits_rad() -> tuple[np.ndarray, np.ndarray]:
-    """(min, max) position limits of the 16 segments, radians."""
-    segs = {s["name"]: s for s in model_params()["segments"]}
-    lo = np.radians([segs[n]["min_deg"] for n in SEGMENTS])
-    hi = np.radians([segs[n]["max_deg"] for n in SEGMENTS])
-    return lo, hi
-
-
 def _quiet_jsbsim() -> None:
     import jsbsim
 
