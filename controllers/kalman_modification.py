@@ -81,6 +81,8 @@ class StepInput:
     beta_x: np.ndarray        # (s, n)
     u_e: float                # |u_s - u| (estimated actuator output minus command)
     e_vec: np.ndarray | None = None   # e = x - x_m, (n,)
+    x: np.ndarray | None = None       # plant state x(t), (n,) (CMRAC filters)
+    u_prev: np.ndarray | None = None  # control held over the last frame [t - dt, t), (m,)
 
 
 class GradientUpdate:
@@ -289,7 +291,7 @@ class AugmentingAdaptiveLaw:
             self._act_decay = float(np.exp(-d.actuator.bandwidth * d.dt))
         self._s = len(self._basis(np.zeros(n)))
         if hasattr(rule, "bind"):
-            rule.bind(self.P, d.B, self.A_m)
+            rule.bind(self.P, d.B, self.A_m, A=d.A, B_r=d.B_r)
         self._gains = None
         if d.input_gains is not None:
             g = d.input_gains
@@ -316,6 +318,7 @@ class AugmentingAdaptiveLaw:
         self._u_fifo = np.zeros((max(frames, 1), m))
         self._fifo_head = 0
         self.u_e = np.zeros(m)
+        self._u_prev = np.zeros(m)
         if self.rule is not None:
             self.rule.reset()
         if self._gains is not None:
@@ -333,7 +336,8 @@ class AugmentingAdaptiveLaw:
             beta = self._basis(x)
             z = StepInput(beta=beta, e_pb=e @ self.PB, e_norm=float(np.linalg.norm(e)),
                           beta_x=self._jacobian(x, len(beta)),
-                          u_e=float(np.abs(self.u_e).sum()), e_vec=e)
+                          u_e=float(np.abs(self.u_e).sum()), e_vec=e, x=x,
+                          u_prev=self._u_prev.copy())
             self.W_hat = self.rule.step(self.W_hat, z, d.dt)
             u_ad = self.W_hat.T @ beta                                  # (6)
             if self._gains is not None:
@@ -341,6 +345,7 @@ class AugmentingAdaptiveLaw:
                 K2e = self._gains[1].update(r, z.e_pb)                  # (126) / (141)
                 u_ad = u_ad + K1e.T @ x + K2e.T @ r                     # (121)
             u = u_n - u_ad                                              # (5)
+        self._u_prev = np.array(u, dtype=float)
         if d.actuator is not None:
             self._propagate_actuator(u)
         hedge_input = self.u_e if self.hedge else np.zeros_like(u)
