@@ -17,6 +17,7 @@ from controllers.kalman_modification import (
     StepInput,
 )
 from controllers.plants import roll_matrices
+from harness.reproduce.runner import run_case
 
 
 @pytest.mark.parametrize("k1,k2", [(0.01, 1.0), (0.03, 7.0), (0.2, 5.0), (0.3, 10.0)])
@@ -198,3 +199,26 @@ def test_cmrac_rejects_what_it_cannot_model():
         rule.bind(np.eye(2), np.ones((2, 1)), -np.eye(2), A=-np.eye(2), B_r=np.ones((2, 1)))
     with pytest.raises(ValueError, match="lambda_f"):
         DFMRACUpdate(0.5, 200.0, 0.01, "cmrac", 0.1, lambda_f=0.0)
+
+
+def test_cmrac_flies_the_section_4_6_1_roll_example():
+    """`roll-square-wave` (Section 4.6.1, eq 145, square-wave ideal weight, 12 s, dt = 0.2 ms):
+    DF-MRAC + CMRAC (kappa_m = 0.1, lambda_f = 10 rad/s, both chosen, not tuned) stays bounded.
+    The seed makes no claim about it beyond stability. Measured: RMS e 0.02248 (max 0.0854)
+    against plain DF-MRAC 0.006636 (max 0.0162), i.e. 3.4x worse here: w(t) switches every
+    2.5 s, so Y = H[w(t) x] lags W^T beta_f by the filter and the composite term pulls W_hat
+    toward that lagged value after each switch."""
+    from harness.reproduce.registry import SCENARIOS
+
+    sc = SCENARIOS["roll-square-wave"]
+    case = sc.cases()[0]
+    laws = dict(sc.laws)
+    rms = {}
+    for label in ("DF-MRAC", "DF-MRAC + cmrac-mod"):
+        res = run_case(case, label, laws[label](), sc.duration, sc.dt)
+        assert res.diverged_at is None and np.all(np.isfinite(res.u))
+        rms[label] = res.metrics["rms_error"]
+    nominal = run_case(case, "nominal", laws["nominal"](), sc.duration, sc.dt)
+    assert rms["DF-MRAC + cmrac-mod"] < 0.2 * nominal.metrics["rms_error"]   # 0.022 vs 0.46
+    assert rms["DF-MRAC"] == pytest.approx(0.006636, rel=1e-3)
+    assert rms["DF-MRAC + cmrac-mod"] == pytest.approx(0.02248, rel=1e-3)

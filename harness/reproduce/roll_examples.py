@@ -29,6 +29,8 @@ OMEGA1, KAPPA2, TAU = 0.5, 200.0, 0.01
 COMMAND_PERIOD = 8.0            # s, chosen: r(t) = +-1 square wave (the seed prints no r(t))
 CHIRP_W0, CHIRP_W1 = 0.5, 50.0  # rad/s, Figure 37-39 frequency sweep
 KAPPA_M = 0.1                   # phi_2_hat of Table 1, chosen (the seed gives none)
+LAMBDA_F = 10.0                 # rad/s, CMRAC filter lambda_f / (s + lambda_f), chosen (none)
+TABLE1_MODS = ("sigma", "e", "alr", "optimal", "q", "k", "cmrac")
 
 
 def _command(t: float) -> np.ndarray:
@@ -88,10 +90,10 @@ def _roll_laws(with_modifications: bool = False):
             ("MRAC gamma=1e4", _law(lambda: GradientUpdate(1e4), design)),            # (7)
             ("DF-MRAC", _law(lambda: DFMRACUpdate(OMEGA1, KAPPA2, TAU), design))]     # (76)
     if with_modifications:
-        for mod in ("sigma", "e", "alr", "optimal", "q", "k"):
+        for mod in TABLE1_MODS:
             laws.append((f"DF-MRAC + {mod}-mod",
-                         _law(lambda mod=mod: DFMRACUpdate(OMEGA1, KAPPA2, TAU, mod, KAPPA_M),
-                              design)))
+                         _law(lambda mod=mod: DFMRACUpdate(OMEGA1, KAPPA2, TAU, mod, KAPPA_M,
+                                                           lambda_f=LAMBDA_F), design)))
     return laws
 
 
@@ -120,7 +122,7 @@ def _square_check(results: Results) -> list[ClaimCheck]:
         holds=bool(hi["rms_du"] > 3.0 * lo["rms_du"]),
         evidence=f"RMS du/dt {lo['rms_du']:.4g} -> {hi['rms_du']:.4g}"))
     df = results[(case, "DF-MRAC")].metrics["rms_error"]
-    for mod in ("sigma", "e", "alr", "optimal", "q", "k"):
+    for mod in TABLE1_MODS:
         m = results[(case, f"DF-MRAC + {mod}-mod")].metrics["rms_error"]
         checks.append(ClaimCheck(
             claim=f"Table 1 {mod}-modified DF-MRAC stays stable and close to DF-MRAC (3x)",
@@ -139,7 +141,8 @@ ROLL_SQUARE_WAVE = Scenario(
                              ROLL_DURATION)],
     laws=_roll_laws(with_modifications=True), check=_square_check,
     choices=(f"r(t): square wave +-1, period {COMMAND_PERIOD:g} s", "duration 12 s",
-             f"Table 1 phi_2_hat = kappa_m = {KAPPA_M:g}, t_d = 0.1 s (Q, K); CMRAC omitted"))
+             f"Table 1 phi_2_hat = kappa_m = {KAPPA_M:g}, t_d = 0.1 s (Q, K), "
+             f"lambda_f = {LAMBDA_F:g} rad/s (CMRAC)"))
 
 
 def _sine_check(results: Results) -> list[ClaimCheck]:
