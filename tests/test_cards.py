@@ -26,7 +26,7 @@ def all_card_files():
 def test_shipped_cards_load_and_match_json_schema(path):
     card = load_card(path)
     assert len(card.sha256) == 64
-    jsonschema = pytest.importorskip("jsonschema")  # not a project dependency
+    jsonschema = pytest.importorskip("jsonschema")  # in the test extra
     jsonschema.validate(yaml.safe_load(path.read_text()), card_json_schema())
 
 
