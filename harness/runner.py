@@ -26,6 +26,7 @@ import pandas as pd
 from harness import record
 from harness.cards import Card, ControllerSpec, load_cards
 from harness.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
+from harness.disturbances import gust_properties
 from harness.errors import HarnessError
 from harness.faults import ChannelDelay, FaultState, FeedbackDerivatives
 from harness.link import codec
@@ -137,8 +138,6 @@ class CardAircraft:
         u = u + fs.feedback_surfaces(f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha,
                                      self.cond.feedback)
         if self.turbulence is not None:
-            from harness.disturbances import gust_properties
-
             for name, value in gust_properties(self.turbulence.step(), f.phi, f.theta,
                                                f.psi).items():
                 self.sim[name] = value

@@ -88,30 +88,29 @@ def _print_matrix(name: str, M: list, rows: list[str], cols: list[str]) -> None:
         print("  " + " ".join(f"{v:>10.4g}" for v in row) + f"  {r}")
 
 
-def _cmd_trim(args: argparse.Namespace) -> int:
-    out = _solve(args, with_model=False)
+def _report(args: argparse.Namespace, with_model: bool) -> int:
+    """Trim (and, for `linearize`, the matrices) as text or as one JSON object."""
+    out = _solve(args, with_model=with_model)
     if args.json:
         json.dump(out, sys.stdout)
         print()
         return 0
     _print_trim(out["trim"])
+    if with_model:
+        print("\nStates: u v w [m/s], p q r [rad/s], phi theta psi [rad], h [m]; "
+              "inputs: surfaces [rad], throttle [0..1]")
+        _print_matrix("A", out["A"], out["states"], out["states"])
+        _print_matrix("B", out["B"], out["states"], out["inputs"])
     _print_modes(out["modes"])
     return 0
+
+
+def _cmd_trim(args: argparse.Namespace) -> int:
+    return _report(args, with_model=False)
 
 
 def _cmd_linearize(args: argparse.Namespace) -> int:
-    out = _solve(args, with_model=True)
-    if args.json:
-        json.dump(out, sys.stdout)
-        print()
-        return 0
-    _print_trim(out["trim"])
-    print("\nStates: u v w [m/s], p q r [rad/s], phi theta psi [rad], h [m]; "
-          "inputs: surfaces [rad], throttle [0..1]")
-    _print_matrix("A", out["A"], out["states"], out["states"])
-    _print_matrix("B", out["B"], out["states"], out["inputs"])
-    _print_modes(out["modes"])
-    return 0
+    return _report(args, with_model=True)
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
