@@ -35,7 +35,11 @@ def airstar_basis(n_states: int = 9) -> SeparableBasis:
 
 class _AdaptiveLaw(BaselineLaw):
     """What DF-MRAC and MRAC share: the AirSTAR basis, the adaptive element's coordinates
-    (seed units, see controllers.design) and P B_bar."""
+    (seed units, see controllers.design) and P B_bar.
+
+    `regressor` = [r, x_bar] (3 + n,) is written once per frame from the servo's [r, x];
+    x_bar is its view [3:].
+    """
 
     def __init__(self, design: Design) -> None:
         super().__init__(design)
@@ -44,20 +48,28 @@ class _AdaptiveLaw(BaselineLaw):
         self._dx, self._b_bar, self._g = design.adaptive_frame()
         self._to_rad = 1.0 / design.adaptive_channel_scale
         self._pb = design.p @ self._b_bar                # P B_bar (n, M)
-        self.x_bar, self.e_bar = np.zeros(n), np.zeros(n)
+        self._dx_pb = self._dx[:, None] * self._pb       # e^T D_x P B_bar = e_bar^T P B_bar
+        r = self.servo.cmd.size
+        self._regressor_scale = np.concatenate([np.ones(r), self._dx])
+        self.regressor = np.zeros(r + n)
+        self.x_bar = self.regressor[r:]
         self.u_ad = np.zeros(len(design.channels))
 
     def reset(self) -> None:
         super().reset()
         self.weights.reset()
         self.u_ad.fill(0.0)
+        self.regressor.fill(0.0)
 
-    def _measure(self, y: np.ndarray) -> np.ndarray:
-        """x from y (SI, internal) and x_bar, e_bar in seed units; returns x."""
-        x = self.servo.measure(y)
-        np.multiply(self._dx, x, out=self.x_bar)
-        np.multiply(self._dx, self.servo.e, out=self.e_bar)
-        return x
+    @property
+    def e_bar(self) -> np.ndarray:
+        """The reference-model error of this frame in seed units, D_x e (n,) (a new array)."""
+        return self._dx * self.servo.e
+
+    def _measure(self, y: np.ndarray, cmd: np.ndarray) -> None:
+        """x, e from y (SI) and the command; [r, x_bar] in seed units."""
+        self.servo.measure(y, cmd)
+        np.multiply(self.servo.cmd_x, self._regressor_scale, out=self.regressor)
 
     def _u_ad_rad(self) -> np.ndarray:
         return self.u_ad
@@ -76,6 +88,8 @@ class DFMRACLaw(_AdaptiveLaw):
 
     With kappa_m = 0 it is plain DF-MRAC (no ALR). W(t) of the implicit eq 153 is solved
     exactly every frame (beta_x beta_x^T is diagonal for this basis, see DerivativeFreeWeights).
+    K_2e and K_1e are kept stacked, [K_2e; K_1e] (3 + n, 3), the order of the regressor
+    [r, x_bar], so that eq 152's gain terms are one product with it.
     """
 
     def __init__(self, design: Design, params: DFMRACParams | None = None,
@@ -86,24 +100,42 @@ class DFMRACLaw(_AdaptiveLaw):
         p = self.params
         dt, m = design.dt_s, len(design.channels)
         n = design.a.shape[0]
+        r = self.servo.cmd.size
         s = self.basis.size
-        self._gt = self._g.T.copy()
         gamma = np.asarray(p.gamma_kappa2 or design.gamma_kappa2(), dtype=float)
         self.weights = DerivativeFreeWeights(s, m, p.omega1, gamma, p.tau_s, dt, p.kappa_m)
-        self.k1e = DerivativeFreeGain(n, 3, p.xi11, p.kappa12, p.tau1e_s, dt, "Xi_11")
-        self.k2e = DerivativeFreeGain(3, 3, p.xi21, p.kappa22, p.tau2e_s, dt, "Xi_21")
+        self._gains = np.zeros((r + n, 3))                                   # [K_2e; K_1e]
+        self.k2e, self.k1e = self._gains[:r], self._gains[r:]
+        k2e = (r, p.xi21, p.kappa22, "Xi_21")
+        k1e = (n, p.xi11, p.kappa12, "Xi_11")
+        if p.tau1e_s == p.tau2e_s:  # one delay line for both
+            laws = [(DerivativeFreeGain.stacked([k2e, k1e], 3, p.tau1e_s, dt), slice(None))]
+        else:
+            laws = [(DerivativeFreeGain(*k2e[:3], p.tau2e_s, dt, k2e[3]), slice(0, r)),
+                    (DerivativeFreeGain(*k1e[:3], p.tau1e_s, dt, k1e[3]), slice(r, None))]
+        # (eqs 154-155 core, regressor rows, where K(t) goes)
+        self._gain_laws = [(law, self.regressor[rows], self._gains[rows]) for law, rows in laws]
         self._bx_k1e = np.zeros((s, 3))
         self._coupling = np.zeros((s, m))
         # beta_x K_1e G^T kappa_m Gamma = (beta_x K_1e) @ (G^T scaled per channel)
-        self._gt_kg = self._gt * self.weights.coupling_scale()[None, :]
-        self._k1, self._k2 = design.k1, design.k2
-        self._trim_deg = self._trim * design.adaptive_channel_scale
+        self._gt_kg = self._g.T * self.weights.coupling_scale()[None, :]
+        # u_n = K2 r - K1 x = [r, x_bar] . [K2^T; -(K1 D_x^-1)^T]                (eq 2)
+        self._un_gain = np.vstack([design.k2.T, -(design.k1 / self._dx[None, :]).T])
+        self._v_gain = np.zeros_like(self._un_gain)
+        # channels (rad) = trim + G_bar v / c - u_ad / c = [G, -I/c, trim] . [v, u_ad, 1]
+        self._terms = np.zeros(3 + m + 1)                                    # [v, u_ad, 1]
+        self._terms[-1] = 1.0
+        self._v = self._terms[:3]
+        self.u_ad = self._terms[3:3 + m]                                     # W^T beta (deg)
+        self._output = np.hstack([design.allocation, -self._to_rad * np.eye(m),
+                                  self._trim[:, None]])
         self._alr = self.weights.kappa_m > 0.0
 
     def reset(self) -> None:
         super().reset()
-        self.k1e.reset()
-        self.k2e.reset()
+        for law, _, _ in self._gain_laws:
+            law.reset()
+        self._gains.fill(0.0)
 
     def _u_ad_rad(self) -> np.ndarray:
         return self.u_ad * self._to_rad  # W^T beta is kept in degrees
@@ -111,38 +143,32 @@ class DFMRACLaw(_AdaptiveLaw):
     def signals(self) -> dict[str, float]:
         """Reference-model error, |W|, |K_1e|, |K_2e| (Frobenius) and u_ad per channel (rad)."""
         out = super().signals()
-        out["k1e_norm"] = float(np.linalg.norm(self.k1e.gains))
-        out["k2e_norm"] = float(np.linalg.norm(self.k2e.gains))
+        out["k1e_norm"] = float(np.linalg.norm(self.k1e))
+        out["k2e_norm"] = float(np.linalg.norm(self.k2e))
         return out
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        cmd = np.asarray(cmd, dtype=float)
-        x = self._measure(y)
-        xb, eb = self.x_bar, self.e_bar
-        e_pb = eb.dot(self._pb)                              # e^T P B      (M,)
-        e_pbg = e_pb.dot(self._g)                            # e^T P B G    (3,)
-        beta = self.basis.evaluate(xb)
-        k1e = self.k1e.update(xb, e_pbg)                  # eq 154
-        k2e = self.k2e.update(cmd, e_pbg)                 # eq 155
+        self._measure(y, cmd)
+        reg = self.regressor
+        e_pb = self.servo.e.dot(self._dx_pb)                 # e_bar^T P B_bar  (M,)
+        e_pbg = e_pb.dot(self._g)                            # e^T P B G        (3,)
+        beta = self.basis.evaluate(self.x_bar)
+        for law, z, k in self._gain_laws:                    # eqs 155 (K_2e), 154 (K_1e)
+            k[...] = law.update(z, e_pbg)
         if self._alr:
             d = self.basis.derivative()
-            self.basis.jacobian_times(k1e, self._bx_k1e)  # beta_x K_1e
+            self.basis.jacobian_times(self.k1e, self._bx_k1e)  # beta_x K_1e
             np.dot(self._bx_k1e, self._gt_kg, out=self._coupling)
             w = self.weights.update(beta, e_pb, d * d, self._coupling)   # eq 153, exact
         else:
             w = self.weights.update(beta, e_pb)                          # eq 76 with eq 78
         # channels = trim + G u_n - u_ad, u_ad = W^T beta + G (K_1e^T x + K_2e^T r) (151, 152),
         # evaluated in degrees as  trim + G_bar [u_n - K_1e^T x - K_2e^T r] - W^T beta
-        v = self._k2.dot(cmd)
-        v -= self._k1.dot(x)
-        v -= xb.dot(k1e)
-        v -= cmd.dot(k2e)
-        np.dot(beta, w, out=self.u_ad)                    # W^T beta (deg)
-        out = self._g.dot(v)
-        out -= self.u_ad
-        out += self._trim_deg
-        out *= self._to_rad
-        self.servo.advance(cmd)
+        np.subtract(self._un_gain, self._gains, out=self._v_gain)
+        np.dot(reg, self._v_gain, out=self._v)               # u_n - K_1e^T x - K_2e^T r
+        np.dot(beta, w, out=self.u_ad)                       # W^T beta (deg)
+        out = self._output.dot(self._terms)
+        self.servo.advance()
         return out
 
 
@@ -159,18 +185,16 @@ class MRACLaw(_AdaptiveLaw):
                                        design.dt_s, p.sigma, p.e_sigma, p.k_grad)
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        cmd = np.asarray(cmd, dtype=float)
-        x = self._measure(y)
-        xb, eb = self.x_bar, self.e_bar
-        beta = self.basis.evaluate(xb)
+        self._measure(y, cmd)
+        eb = self.e_bar
+        beta = self.basis.evaluate(self.x_bar)
         d = self.basis.derivative()
         e_norm = float(np.sqrt(eb.dot(eb)))
         w = self.weights.update(beta, eb.dot(self._pb), e_norm, d * d)   # eqs 7, 10, 33
         np.dot(beta, w, out=self.u_ad)
         self.u_ad *= self._to_rad
-        out = self.nominal(x, cmd)
+        out = self.nominal()
         out -= self.u_ad
         out += self._trim
-        self.servo.advance(cmd)
+        self.servo.advance()
         return out
-

@@ -17,6 +17,10 @@ class RateServo:
     (forward Euler, the controller's own integral action). Reference model eq 4 with
     A_m, B_m from the design, discretized exactly for a command held over the frame (ZOH).
     x_m starts at x of the first frame (e = 0 at engagement).
+
+    All of it lives in one buffer `z` = [cmd (3), x_plant (6), x_I (3), x_m (9)], so that the
+    laws read [cmd, x] = z[:12] and x = z[3:12] as views, and `advance` propagates the
+    integrators and the reference model together with one product: [x_I, x_m] <- z T.
     """
 
     def __init__(self, design: Design) -> None:
@@ -31,31 +35,46 @@ class RateServo:
         blk[:n, :n], blk[:n, n:] = design.a_m, design.b_m
         phi = scipy.linalg.expm(blk * self.dt)
         self._phi, self._gam = phi[:n, :n].copy(), phi[:n, n:].copy()
-        self.x = np.zeros(n)
-        self.x_m = np.zeros(n)
+        self.z = np.zeros(r + 2 * n)
+        self.cmd = self.z[:r]                 # r = [p_cmd q_cmd r_cmd] (rad/s)
+        self.cmd_x = self.z[:r + n]           # [r, x]
+        self.x = self.z[r:r + n]              # [x_plant, x_I]
+        self._plant = self.z[r:r + 6]
+        self._next = self.z[r + 6:]           # [x_I, x_m]: what `advance` writes
+        self.x_m = self.z[r + n:]
         self.e = np.zeros(n)
+        # [x_I, x_m](k+1) = z(k) T: x_I + dt (r - [p q r]) (eq 146), Phi x_m + Gam r (eq 4)
+        t = np.zeros((self.z.size, self._next.size))
+        t[:r, :3] = self.dt * np.eye(r)
+        t[r + 3:r + 6, :3] = -self.dt * np.eye(3)
+        t[r + 6:r + n, :3] = np.eye(n - 6)
+        t[:r, 3:] = self._gam.T
+        t[r + n:, 3:] = self._phi.T
+        self._transition = t
+        self._propagated = np.zeros(self._next.size)
         self._started = False
 
     def reset(self) -> None:
-        self.x.fill(0.0)
-        self.x_m.fill(0.0)
+        self.z.fill(0.0)
         self.e.fill(0.0)
         self._started = False
 
-    def measure(self, y: np.ndarray) -> np.ndarray:
-        """Set x from the measurement y and the error e = x - x_m; returns x (internal)."""
-        self.x[:6] = np.asarray(y, dtype=float)[self._idx]
-        self.x[:6] -= self._trim
+    def measure(self, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        """Set x from the measurement y, the command r and the error e = x - x_m; returns
+        x (a view of `z`)."""
+        np.subtract(np.asarray(y, dtype=float)[self._idx], self._trim, out=self._plant)
+        self.cmd[:] = cmd
         if not self._started:
             self.x_m[...] = self.x
             self._started = True
         np.subtract(self.x, self.x_m, out=self.e)
         return self.x
 
-    def advance(self, cmd: np.ndarray) -> None:
-        """Propagate the integrators and the reference model to the next frame."""
-        self.x_m[...] = self._phi.dot(self.x_m) + self._gam.dot(cmd)  # eq 4, exact ZOH
-        self.x[6:] += self.dt * (cmd - self.x[3:6])                 # eq 146: x_I' = r - y
+    def advance(self) -> None:
+        """Propagate the integrators (eq 146: x_I' = r - y) and the reference model (eq 4,
+        exact ZOH) to the next frame, with the command given to `measure`."""
+        np.dot(self.z, self._transition, out=self._propagated)
+        self._next[...] = self._propagated
 
 
 class BaselineLaw:
@@ -66,16 +85,17 @@ class BaselineLaw:
     def __init__(self, design: Design) -> None:
         self.design = design
         self.servo = RateServo(design)
-        self._gk1 = design.allocation @ design.k1
-        self._gk2 = design.allocation @ design.k2
+        g = design.allocation
+        # G u_n = G (K2 r - K1 x) = [r, x] . [(G K2)^T; -(G K1)^T]           (eq 2 through G)
+        self._nominal_gain = np.vstack([(g @ design.k2).T, -(g @ design.k1).T])
         self._trim = design.trim_channels.copy()
 
     def reset(self) -> None:
         self.servo.reset()
 
-    def nominal(self, x: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        """G u_n (M,) rad for state x and command cmd (a new array)."""
-        return self._gk2.dot(cmd) - self._gk1.dot(x)
+    def nominal(self) -> np.ndarray:
+        """G u_n (M,) rad for the state and command of this frame (a new array)."""
+        return self.servo.cmd_x.dot(self._nominal_gain)
 
     def signals(self) -> dict[str, float]:
         """Internal signals of the last `update`, for recording: the reference-model error
@@ -84,9 +104,8 @@ class BaselineLaw:
         return {"e_p": float(e[3]), "e_q": float(e[4]), "e_r": float(e[5])}
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        cmd = np.asarray(cmd, dtype=float)
-        x = self.servo.measure(y)
-        out = self.nominal(x, cmd)
+        self.servo.measure(y, cmd)
+        out = self.nominal()
         out += self._trim
-        self.servo.advance(cmd)
+        self.servo.advance()
         return out

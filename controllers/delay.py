@@ -26,11 +26,18 @@ class DelayLine:
 
     At frame k, `delayed()` is the value pushed at frame k - D (zeros for k < D: the weights are
     zero before the law engages), then `push(value)` stores frame k's value and advances.
+    `scale` (a float, or a matrix applied from the left) is applied to what is stored, so a
+    memory gain such as Omega_1 W(t - tau) costs nothing at read time.
     """
 
-    def __init__(self, frames: int, shape: tuple[int, ...]) -> None:
+    def __init__(self, frames: int, shape: tuple[int, ...],
+                 scale: float | np.ndarray | None = None) -> None:
         self.frames = int(frames)
         self._buf = np.zeros((self.frames, *shape))
+        self._slots = list(self._buf)  # views, one per frame
+        self._matrix = scale is not None and np.ndim(scale) == 2
+        # a 0-d array multiplies as fast as an array (a Python float costs a conversion)
+        self._scale = None if scale is None else np.asarray(scale, dtype=float)
         self._k = 0
 
     def reset(self) -> None:
@@ -38,17 +45,18 @@ class DelayLine:
         self._k = 0
 
     def delayed(self) -> np.ndarray:
-        """The value pushed D frames ago; a view that the next `push` overwrites."""
-        return self._buf[self._k]
+        """The value pushed D frames ago (times `scale`); a view that the next `push`
+        overwrites."""
+        return self._slots[self._k]
 
-    def push(self, value: np.ndarray, scale: float | np.ndarray | None = None) -> None:
-        """Store this frame's value (times `scale`: a float, or a matrix applied from the left)
-        and advance one frame."""
-        slot = self._buf[self._k]
-        if scale is None:
+    def push(self, value: np.ndarray) -> None:
+        """Store this frame's value (times `scale`) and advance one frame."""
+        k = self._k
+        slot = self._slots[k]
+        if self._scale is None:
             slot[...] = value
-        elif isinstance(scale, float):
-            np.multiply(value, scale, out=slot)
+        elif self._matrix:
+            np.dot(self._scale, value, out=slot)
         else:
-            np.dot(scale, value, out=slot)
-        self._k = self._k + 1 if self._k + 1 < self.frames else 0
+            np.multiply(value, self._scale, out=slot)
+        self._k = k + 1 if k + 1 < self.frames else 0

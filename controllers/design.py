@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -197,8 +198,16 @@ class Design:
         return d.copy(), d[:, None] * self.b / c, c * self.allocation
 
     def segment_commands(self, channel_cmd: np.ndarray) -> np.ndarray:
-        """Total segment deflections (n_seg,) rad for total channel deflections (M,) rad."""
-        return self.trim_surfaces + self.mixing @ (np.asarray(channel_cmd) - self.trim_channels)
+        """Total segment deflections (n_seg,) rad for total channel deflections (M,) rad:
+        trim_surfaces + mixing (channel_cmd - trim_channels)."""
+        out = self.mixing.dot(channel_cmd)
+        out += self._segment_offset
+        return out
+
+    @cached_property
+    def _segment_offset(self) -> np.ndarray:
+        """trim_surfaces - mixing trim_channels (n_seg,): one product per frame, not two."""
+        return self.trim_surfaces - self.mixing @ self.trim_channels
 
     def with_params(self, **changes) -> Design:
         """A copy with adaptive/baseline parameter sets replaced (dfmrac=..., mrac=...)."""

@@ -9,6 +9,7 @@ modification matrix S(t). The AirSTAR law that wires them together is `controlle
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 from controllers.delay import DelayLine, delay_frames
 from controllers.errors import GainConditionError
@@ -79,9 +80,14 @@ class DerivativeFreeWeights:
         self._km_gain = self.kappa_m * self.gain  # (m,)
         self.frames = delay_frames(tau_s, dt_s, "tau")
         self.tau_s = self.frames * dt_s
-        self._history = DelayLine(self.frames, (self.size, self.channels))
+        self._history = DelayLine(self.frames, (self.size, self.channels), self.omega1)
         self.weights = np.zeros((self.size, self.channels))  # W(t) of the last update
         self._rhs = np.zeros((self.size, self.channels))
+        self._denom = np.zeros((self.size, self.channels))
+        self._e_pb_gain = np.zeros((1, self.channels))       # e^T P B Gamma as a row
+        self._gain_row = self.gain[None, :]
+        self._km_gain_row = self._km_gain[None, :]
+        self._one = np.ones(())
 
     def reset(self) -> None:
         self._history.reset()
@@ -100,7 +106,8 @@ class DerivativeFreeWeights:
         coupling_gamma: kappa_m C(t) Gamma (s, m), already scaled (see `coupling_scale`).
         """
         rhs = self._rhs
-        np.multiply(beta[:, None], e_pb * self.gain, out=rhs)    # beta e^T P B Gamma
+        np.multiply(e_pb, self._gain_row, out=self._e_pb_gain)
+        np.dot(beta[:, None], self._e_pb_gain, out=rhs)        # beta e^T P B Gamma
         if coupling_gamma is not None:
             rhs -= coupling_gamma                              # - kappa_m C Gamma
         rhs += self._history.delayed()                         # Omega_1 W(t - tau)
@@ -108,14 +115,15 @@ class DerivativeFreeWeights:
         if damping is None or self.kappa_m == 0.0:
             w[...] = rhs
         elif damping.ndim == 1:                                # S(t) diagonal: exact, elementwise
-            denom = damping[:, None] * self._km_gain
-            denom += 1.0
+            denom = self._denom
+            np.dot(damping[:, None], self._km_gain_row, out=denom)
+            denom += self._one
             np.divide(rhs, denom, out=w)
         else:                                                  # dense S(t): (I + kappa_m g_j S) w_j
             eye = np.eye(self.size)
             for j in range(self.channels):
                 w[:, j] = np.linalg.solve(eye + self._km_gain[j] * damping, rhs[:, j])
-        self._history.push(w, self.omega1)
+        self._history.push(w)
         return w
 
     def coupling_scale(self) -> np.ndarray:
@@ -128,17 +136,38 @@ class DerivativeFreeGain:
 
     z is the regressor (x(t) for K_1e, r(t) for K_2e), shape (q,); the row e^T P B G has the
     width of the effective control (3 for the AirSTAR law). Xi is checked against eq 127.
+    Several gains with the same tau_e can be stacked into one (rows concatenated): then kappa
+    is one value per row and Xi block diagonal (see `stacked`).
     """
 
-    def __init__(self, rows: int, cols: int, xi: float | np.ndarray, kappa: float, tau_s: float,
-                 dt_s: float, name: str = "Xi") -> None:
+    def __init__(self, rows: int, cols: int, xi: float | np.ndarray,
+                 kappa: float | np.ndarray, tau_s: float, dt_s: float, name: str = "Xi") -> None:
         self.xi = memory_gain(xi, rows, name)
-        if not (kappa > 0.0 and np.isfinite(kappa)):
+        kappa_rows = np.broadcast_to(np.asarray(kappa, dtype=float), (rows,))
+        if not (np.all(kappa_rows > 0.0) and np.all(np.isfinite(kappa_rows))):
             raise GainConditionError(f"kappa for {name} must be > 0 (eq 142/143), got {kappa}")
-        self.kappa = float(kappa)
+        self.kappa = float(kappa_rows[0]) if np.all(kappa_rows == kappa_rows[0]) else kappa_rows
+        self._kappa = np.asarray(self.kappa)  # 0-d or (rows,): multiplies without conversion
         self.frames = delay_frames(tau_s, dt_s, f"tau for {name}")
-        self._history = DelayLine(self.frames, (rows, cols))
+        self._history = DelayLine(self.frames, (rows, cols), self.xi)
         self.gains = np.zeros((rows, cols))
+        self._kz = np.zeros((rows, 1))                         # kappa z as a column
+        self._kappa_col = self._kappa[..., None]
+
+    @classmethod
+    def stacked(cls, blocks: list[tuple[int, float | np.ndarray, float, str]], cols: int,
+                tau_s: float, dt_s: float) -> DerivativeFreeGain:
+        """One gain for blocks [(rows, Xi, kappa, name), ...] that share tau_e: K = [K_1; K_2;
+        ...] with the regressor [z_1, z_2, ...]; each Xi is checked on its own (eq 127)."""
+        xis = [np.asarray(memory_gain(xi, rows, name)) for rows, xi, _, name in blocks]
+        if all(x.ndim == 0 for x in xis) and len({float(x) for x in xis}) == 1:
+            xi: float | np.ndarray = float(xis[0])
+        else:
+            xi = scipy.linalg.block_diag(*[x * np.eye(rows) if x.ndim == 0 else x
+                                           for x, (rows, *_) in zip(xis, blocks, strict=True)])
+        kappa = np.concatenate([np.full(rows, float(k)) for rows, _, k, _ in blocks])
+        names = "/".join(name for *_, name in blocks)
+        return cls(int(sum(rows for rows, *_ in blocks)), cols, xi, kappa, tau_s, dt_s, names)
 
     def reset(self) -> None:
         self._history.reset()
@@ -147,7 +176,8 @@ class DerivativeFreeGain:
     def update(self, z: np.ndarray, e_pbg: np.ndarray) -> np.ndarray:
         """Advance one frame and return K(t) (rows, cols) (internal array)."""
         k = self.gains
-        np.multiply(z[:, None], self.kappa * e_pbg, out=k)
+        np.multiply(z[:, None], self._kappa_col, out=self._kz)
+        np.dot(self._kz, e_pbg[None, :], out=k)                # kappa z e^T P B G
         k += self._history.delayed()                           # Xi K(t - tau_e), stored scaled
-        self._history.push(k, self.xi)
+        self._history.push(k)
         return k

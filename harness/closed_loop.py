@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import math
-import operator
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -139,17 +138,10 @@ def frame_period_usec(dt: float) -> int:
     return us
 
 
-_MEASUREMENT_GETTER = operator.attrgetter(*codec.MEASUREMENT_FIELDS)
-
-
 def _as_array(frame: object) -> np.ndarray:
-    """A sensor frame (`harness.sim.SensorFrame` or array) as the (17,) measurement array."""
-    if isinstance(frame, np.ndarray):
-        return frame
-    try:
-        return np.array(_MEASUREMENT_GETTER(frame), dtype=float)  # 10x faster than astuple
-    except AttributeError:
-        return np.asarray(frame, dtype=float)
+    """A sensor frame (`harness.sim.SensorFrame`, any sequence in `codec.MEASUREMENT_FIELDS`
+    order, or an array) as the (17,) measurement array."""
+    return np.asarray(frame, dtype=float)
 
 
 class ControlLink:

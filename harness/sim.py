@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import json
 import math
-import operator
 import os
 import warnings
 from dataclasses import astuple, dataclass, fields
 from functools import cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,8 +34,7 @@ DAMAGE_CASES: tuple[str, ...] = (
 )
 
 
-@dataclass(frozen=True, slots=True)
-class SensorFrame:
+class SensorFrame(NamedTuple):
     """What the aircraft's sensors report in one frame (true values; noise is added later).
 
     t [s]; p q r [rad/s] body rates; alpha beta [rad]; V [m/s] true airspeed; u v w [m/s] body
@@ -63,11 +62,12 @@ class SensorFrame:
 
     def as_array(self) -> np.ndarray:
         """The 17 fields in SENSOR_FIELDS order, float64."""
-        return np.array(_SENSOR_GETTER(self), dtype=float)  # astuple deep-copies: 10x slower
+        return np.array(self, dtype=float)
 
 
-SENSOR_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SensorFrame))
-_SENSOR_GETTER = operator.attrgetter(*SENSOR_FIELDS)
+# A NamedTuple (not a frozen dataclass): built once per frame, and tuple construction is ~4x
+# cheaper than a frozen dataclass's per-field __setattr__.
+SENSOR_FIELDS: tuple[str, ...] = SensorFrame._fields
 
 # JSBSim properties behind each sensor field, with the factor to SI.
 _SENSOR_PROPS: tuple[tuple[str, float], ...] = (

@@ -80,7 +80,7 @@ def test_eq153_is_solved_exactly_every_frame(design):
         beta = law.basis.evaluate(x_bar).copy()
         bx = law.basis.jacobian(x_bar)
         w_del = history[-frames] if len(history) >= frames else np.zeros_like(w)
-        k1e = law.k1e.gains
+        k1e = law.k1e
         bracket = np.outer(beta, e_bar @ pb) - p.kappa_m * (bx @ bx.T @ w + bx @ k1e @ g_bar.T)
         rhs = p.omega1 * w_del + bracket @ np.diag(gam)
         scale = max(1.0, np.max(np.abs(rhs)))
