@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import pickle
 
 import numpy as np
 import pytest
@@ -205,3 +206,64 @@ def test_pack_many_equals_packing_one_by_one():
     expected = b"".join(one_by_one.pack(spec, *values) for spec, values in items)
     many = wire.Packer(1, 1, seq=254)
     assert many.pack_many(items) == expected and many.seq == one_by_one.seq
+
+
+def _downlink_datagrams(rng: np.random.Generator, key: bytes | None = None) -> list[bytes]:
+    """Downlink datagrams as sent, and damaged: reordered, duplicated, corrupted, cut, glued."""
+    packer = wire.Packer(1, 1, key=key, sign_timestamp=wire.signing_timestamp_now() + 10**9)
+    out = []
+    for k in range(60):
+        y = Y * (1 + 0.1 * rng.normal(size=Y.size))
+        y[5] = 0.0 if k % 3 == 0 else y[5]  # SSA 0: a truncated AOA_SSA payload
+        frame = codec.encode_downlink(packer, 5000 * k, y, rng.normal(size=3))
+        packets = wire.split_packets(frame)
+        bad = bytearray(frame)
+        bad[rng.integers(len(bad))] ^= 0x10
+        out += [frame, frame + frame, bytes(bad), frame[:-1], frame + b"\x00", b"\xfd" + frame,
+                b"".join(packets[::-1]), b"".join(packets[:4] + packets[3:4]),
+                b"".join(packets[:4]), frame + codec.encode_uplink(packer, 0, np.zeros(16))]
+    return out
+
+
+@pytest.mark.parametrize("key", [None, KEY], ids=["unsigned", "signed"])
+def test_parse_exact_is_parse_or_declines_without_counting(key):
+    """The fast path returns what `parse` returns, counted the same, or None and counts nothing."""
+    taken = 0
+    for datagram in _downlink_datagrams(np.random.default_rng(9), key):
+        fast, general = wire.Parser(), wire.Parser()
+        values = fast.parse_exact(datagram, codec.DOWNLINK)
+        messages = general.parse(datagram)
+        if values is None:
+            assert fast.stats == wire.ParserStats()
+            continue
+        taken += 1
+        assert [m.spec for m in messages] == list(codec.DOWNLINK)
+        assert pickle.dumps([m.values for m in messages]) == pickle.dumps(values)  # NaN bits too
+        assert fast.stats == general.stats
+    assert taken == (60 if key is None else 0)
+    assert wire.Parser(key=key).parse_exact(b"", ()) == ([] if key is None else None)
+
+
+def test_add_frame_equals_add_datagram_and_the_parts_one_by_one():
+    rng = np.random.default_rng(10)
+    by_frame, by_datagram, one_by_one = (codec.FrameAssembler() for _ in range(3))
+    for datagram in _downlink_datagrams(rng):
+        messages = wire.Parser().parse(datagram)
+        got = by_datagram.add_datagram(messages)
+        values = wire.Parser().parse_exact(datagram, codec.DOWNLINK)
+        if values is not None:
+            assert _frames(by_frame.add_frame(values)) == _frames(got)
+        expected = [f for m in messages if (f := one_by_one.add(m)) is not None]
+        assert [f.time_usec for f in expected] == [f.time_usec for f in got]
+
+
+def _frames(frames: list[codec.DownlinkFrame]) -> list[tuple]:
+    return [(f.time_usec, f.measurement.tobytes(), f.pilot_rates.tobytes()) for f in frames]
+
+
+def test_pack_many_uses_up_no_sequence_number_when_a_value_does_not_fit():
+    for key in (None, KEY):
+        packer = wire.Packer(1, 1, key=key, seq=10)
+        with pytest.raises(OverflowError):
+            packer.pack_many([(wire.AOA_SSA, (10, 1.0, 2.0)), (wire.AOA_SSA, (20, 1e39, 0.0))])
+        assert packer.seq == 10

@@ -50,7 +50,8 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from math import asin, atan2, cos, sin, sqrt
 from typing import NamedTuple
 
 import numpy as np
@@ -71,6 +72,7 @@ GROUND_SYSTEM_ID, GROUND_COMPONENT_ID = 254, 191  # the ground control-law compu
 
 #: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION: the sim's initial position (harness.sim).
 NOMINAL_ORIGIN: tuple[int, int] = (370_870_000, -763_813_000)
+_LAT, _LON = NOMINAL_ORIGIN
 
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 HIL_MODE = 128 | 32  # MAV_MODE_FLAG_SAFETY_ARMED | MAV_MODE_FLAG_HIL_ENABLED
@@ -87,7 +89,12 @@ _MG_PER_MS2 = 1000.0 / _G
 
 def _isa(h: float) -> tuple[float, float, float]:
     """ISA troposphere at altitude h (m, clamped to -1..20 km): pressure (Pa), density, T (K)."""
-    h = min(20_000.0, max(-1_000.0, h)) if h == h else 0.0
+    if h != h:
+        h = 0.0
+    elif h > 20_000.0:
+        h = 20_000.0
+    elif h < -1_000.0:
+        h = -1_000.0
     temp = 288.15 - 0.0065 * h
     pressure = 101_325.0 * (temp / 288.15) ** 5.255877
     return pressure, pressure / (287.05287 * temp), temp
@@ -118,24 +125,31 @@ def _int32(x: float) -> int:
 
 def _euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, ...]:
     """3-2-1 Euler angles (rad) -> quaternion (w, x, y, z), body to NED."""
-    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
+    half = 0.5 * phi
+    cr, sr = cos(half), sin(half)
+    half = 0.5 * theta
+    cp, sp = cos(half), sin(half)
+    half = 0.5 * psi
+    cy, sy = cos(half), sin(half)
+    crcp, srsp, srcp, crsp = cr * cp, sr * sp, sr * cp, cr * sp
+    return (crcp * cy + srsp * sy, srcp * cy - crsp * sy,
+            crsp * cy + srcp * sy, crcp * sy - srsp * cy)
 
 
 def _rotation_body_to_ned(qw: float, qx: float, qy: float, qz: float) -> tuple[float, ...]:
     """Row-major 3x3 direction cosine matrix (body -> NED) of a unit quaternion."""
+    xx, yy, zz, xy, xz, yz = qx * qx, qy * qy, qz * qz, qx * qy, qx * qz, qy * qz
+    wx, wy, wz = qw * qx, qw * qy, qw * qz
     return (
-        1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy),
-        2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx),
-        2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy),
+        1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+        2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+        2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
     )
+
+
+def _normalized(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float, float]:
+    norm = sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    return qw / norm, qx / norm, qy / norm, qz / norm
 
 
 class DownlinkFrame(NamedTuple):
@@ -164,6 +178,14 @@ def _pack_saturating(packer: wire.Packer, spec: wire.MessageSpec, *values: objec
         return packer.pack(spec, *fixed)
 
 
+#: The messages of a downlink datagram, in this order.
+DOWNLINK: tuple[wire.MessageSpec, ...] = (
+    wire.HIL_SENSOR, wire.HIL_STATE_QUATERNION, wire.AOA_SSA, wire.LOCAL_POSITION_NED,
+    wire.SET_ATTITUDE_TARGET,
+)
+_DOWNLINK_LIST = list(DOWNLINK)
+
+
 def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> bytes:
     """One datagram with HIL_SENSOR, HIL_STATE_QUATERNION, AOA_SSA, LOCAL_POSITION_NED and
     SET_ATTITUDE_TARGET.
@@ -172,57 +194,43 @@ def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: n
     frame time); `pilot` is the pilot's (p, q, r) rate command in rad/s.
     """
     try:  # fast path: plain rounding; struct refuses anything out of a field's range
-        return packer.pack_many(_downlink_messages(round, round, round, time_usec, y, pilot))
+        values = _downlink_messages(round, round, round, time_usec, y, pilot)
+        return packer.pack_many(zip(DOWNLINK, values, strict=True))
     except (OverflowError, ValueError, struct.error):  # inf, NaN, out of range: saturate
-        items = _downlink_messages(_int32, _clamp16, _uint16, time_usec, y, pilot)
-        return b"".join(_pack_saturating(packer, spec, *values) for spec, values in items)
+        values = _downlink_messages(_int32, _clamp16, _uint16, time_usec, y, pilot)
+        return b"".join(_pack_saturating(packer, spec, *v)
+                        for spec, v in zip(DOWNLINK, values, strict=True))
 
 
 def _downlink_messages(
     i32: Callable[[float], int], i16: Callable[[float], int], u16: Callable[[float], int],
     time_usec: int, y, pilot,
-) -> list[tuple[wire.MessageSpec, tuple]]:
+) -> tuple[tuple, ...]:
+    """Wire values of the `DOWNLINK` messages of a frame; i32/i16/u16 make the integer fields."""
     (_, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, ax, ay, az, h) = (
         y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
     )
-    # 3-2-1 Euler angles -> quaternion (body to NED)
-    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    quat = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+    quat = _euler_to_quaternion(phi, theta, psi)
     # what the ground will have: float32 altitude and quaternion
     h32, qw, qx, qy, qz = _F5.unpack(_F5.pack(h, *quat))
     pressure, rho, temp = _isa(h32)  # the ground decodes V with the same density
-    qw, qx, qy, qz = _normalized((qw, qx, qy, qz))
-    c = _rotation_body_to_ned(qw, qx, qy, qz)
-    vn = c[0] * u + c[1] * v + c[2] * w
-    ve = c[3] * u + c[4] * v + c[5] * w
-    vd = c[6] * u + c[7] * v + c[8] * w
-    cas = vt * math.sqrt(rho / 1.225)
+    c0, c1, c2, c3, c4, c5, c6, c7, c8 = _rotation_body_to_ned(*_normalized(qw, qx, qy, qz))
+    vn = c0 * u + c1 * v + c2 * w
+    ve = c3 * u + c4 * v + c5 * w
+    vd = c6 * u + c7 * v + c8 * w
     t_ms = (time_usec // 1000) & 0xFFFFFFFF
     pc = pilot.tolist() if isinstance(pilot, np.ndarray) else [float(x) for x in pilot]
-    return [
-        (wire.HIL_SENSOR, (
-            time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0, pressure * 0.01,
-            0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0)),
-        (wire.HIL_STATE_QUATERNION, (
-            time_usec, *quat, p, q, r, NOMINAL_ORIGIN[0], NOMINAL_ORIGIN[1], i32(h * 1000.0),
-            i16(vn * 100.0), i16(ve * 100.0), i16(vd * 100.0), u16(cas * 100.0),
-            u16(vt * 100.0), i16(ax * _MG_PER_MS2), i16(ay * _MG_PER_MS2),
-            i16(az * _MG_PER_MS2))),
-        (wire.AOA_SSA, (time_usec, alpha * _RAD2DEG, beta * _RAD2DEG)),
-        (wire.LOCAL_POSITION_NED, (t_ms, _NAN, _NAN, -h, vn, ve, vd)),
-        (wire.SET_ATTITUDE_TARGET, (
-            t_ms, 1.0, 0.0, 0.0, 0.0, pc[0], pc[1], pc[2], 0.0,
-            GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK)),
-    ]
-
-
-def _normalized(q: tuple[float, ...]) -> tuple[float, float, float, float]:
-    qw, qx, qy, qz = q
-    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    return qw / norm, qx / norm, qy / norm, qz / norm
+    return (
+        (time_usec, ax, ay, az, p, q, r, 0.0, 0.0, 0.0, pressure * 0.01,
+         0.005 * rho * vt * vt, h, temp - 273.15, HIL_SENSOR_FIELDS_UPDATED, 0),
+        (time_usec, *quat, p, q, r, _LAT, _LON, i32(h * 1000.0),
+         i16(vn * 100.0), i16(ve * 100.0), i16(vd * 100.0), u16(vt * sqrt(rho / 1.225) * 100.0),
+         u16(vt * 100.0), i16(ax * _MG_PER_MS2), i16(ay * _MG_PER_MS2), i16(az * _MG_PER_MS2)),
+        (time_usec, alpha * _RAD2DEG, beta * _RAD2DEG),
+        (t_ms, _NAN, _NAN, -h, vn, ve, vd),
+        (t_ms, 1.0, 0.0, 0.0, 0.0, pc[0], pc[1], pc[2], 0.0,
+         GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK),
+    )
 
 
 def decode_downlink(
@@ -231,20 +239,19 @@ def decode_downlink(
     """Rebuild a `DownlinkFrame` from the wire values of its five messages (see module doc)."""
     time_usec, ax, ay, az, p, q, r = sensor[:7]
     qbar_hpa, h = sensor[11], sensor[12]
-    rho = _isa(h)[1]
-    vt = math.sqrt(max(0.0, 200.0 * qbar_hpa / rho))
-    qw, qx, qy, qz = _normalized(state[1:5])
-    phi = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
-    theta = math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
-    psi = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-    c = _rotation_body_to_ned(qw, qx, qy, qz)
+    vt2 = 200.0 * qbar_hpa / _isa(h)[1]
+    vt = sqrt(vt2) if vt2 > 0.0 else 0.0  # 0 for NaN too
+    qw, qx, qy, qz = _normalized(*state[1:5])
+    phi = atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+    s = 2 * (qw * qy - qz * qx)
+    theta = asin(-1.0 if s <= -1.0 else s if s < 1.0 else 1.0)  # NaN -> 1
+    psi = atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    c0, c1, c2, c3, c4, c5, c6, c7, c8 = _rotation_body_to_ned(qw, qx, qy, qz)
     vn, ve, vd = velocity[4:7]
-    u = c[0] * vn + c[3] * ve + c[6] * vd
-    v = c[1] * vn + c[4] * ve + c[7] * vd
-    w = c[2] * vn + c[5] * ve + c[8] * vd
     y = np.array((
         time_usec * 1e-6, p, q, r, air[1] * _DEG2RAD, air[2] * _DEG2RAD, vt,
-        u, v, w, phi, theta, psi, ax, ay, az, h,
+        c0 * vn + c3 * ve + c6 * vd, c1 * vn + c4 * ve + c7 * vd, c2 * vn + c5 * ve + c8 * vd,
+        phi, theta, psi, ax, ay, az, h,
     ))
     return DownlinkFrame(time_usec, y, np.array(pilot[5:8]))
 
@@ -255,7 +262,8 @@ def encode_uplink(packer: wire.Packer, time_usec: int, surfaces: np.ndarray) -> 
         raise ValueError(f"expected {N_SURFACES} surface commands, got {len(surfaces)}")
     values = surfaces.tolist() if isinstance(surfaces, np.ndarray) else list(surfaces)
     try:
-        return packer.pack(wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *values, HIL_MODE)
+        return packer.pack_many(
+            ((wire.HIL_ACTUATOR_CONTROLS, (time_usec, LOCKSTEP_FLAG, *values, HIL_MODE)),))
     except OverflowError:
         return _pack_saturating(
             packer, wire.HIL_ACTUATOR_CONTROLS, time_usec, LOCKSTEP_FLAG, *values, HIL_MODE
@@ -275,8 +283,8 @@ class FrameAssembler:
     so reordered or duplicated packets can never mix two frames.
     """
 
-    _BY_USEC = (wire.HIL_SENSOR, wire.HIL_STATE_QUATERNION, wire.AOA_SSA)
-    _BY_MS = (wire.LOCAL_POSITION_NED, wire.SET_ATTITUDE_TARGET)
+    _BY_USEC = DOWNLINK[:3]
+    _BY_MS = DOWNLINK[3:]
 
     def __init__(self, depth: int = 4) -> None:
         self._depth = depth
@@ -285,23 +293,26 @@ class FrameAssembler:
         self._ms_ids = {s.msgid for s in self._BY_MS}
 
     def add_datagram(self, messages: list[wire.Message]) -> list[DownlinkFrame]:
-        """Frames completed by the messages of one datagram (fast path: one whole frame)."""
-        if len(messages) == 5:
-            m0, m1, m2, m3, m4 = messages
-            if (m0.spec is wire.HIL_SENSOR and m1.spec is wire.HIL_STATE_QUATERNION
-                    and m2.spec is wire.AOA_SSA and m3.spec is wire.LOCAL_POSITION_NED
-                    and m4.spec is wire.SET_ATTITUDE_TARGET):
-                t = m0.values[0]
-                t_ms = (t // 1000) & 0xFFFFFFFF
-                if (m1.values[0] == t and m2.values[0] == t and m3.values[0] == t_ms
-                        and m4.values[0] == t_ms):
-                    return [decode_downlink(m0.values, m1.values, m2.values, m3.values,
-                                            m4.values)]
+        """Frames completed by the messages of one datagram."""
+        if [m.spec for m in messages] == _DOWNLINK_LIST:
+            return self.add_frame([m.values for m in messages])
         return [f for m in messages if (f := self.add(m)) is not None]
 
+    def add_frame(self, values: Sequence[tuple]) -> list[DownlinkFrame]:
+        """Frames completed by the wire values of one datagram of the `DOWNLINK` messages in
+        order (`mavlink2.Parser.parse_exact`); fast path: all five are of one frame."""
+        sensor, state, air, velocity, pilot = values
+        t = sensor[0]
+        t_ms = (t // 1000) & 0xFFFFFFFF
+        if state[0] == t and air[0] == t and velocity[0] == t_ms and pilot[0] == t_ms:
+            return [decode_downlink(sensor, state, air, velocity, pilot)]
+        return [f for spec, v in zip(DOWNLINK, values, strict=True)
+                if (f := self._add(spec.msgid, v)) is not None]
+
     def add(self, message: wire.Message) -> DownlinkFrame | None:
-        msgid = message.spec.msgid
-        values = message.values
+        return self._add(message.spec.msgid, message.values)
+
+    def _add(self, msgid: int, values: tuple) -> DownlinkFrame | None:
         if msgid in self._usec_ids:
             t = values[0]
         elif msgid in self._ms_ids:

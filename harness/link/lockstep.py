@@ -42,6 +42,7 @@ MAV_STATE_POWEROFF = 7
 MAV_TYPE_FIXED_WING = 1
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
+_UPLINK = (wire.HIL_ACTUATOR_CONTROLS,)
 _MAX_SESSION = 1 << 24  # session ids and frame periods travel as float32 params: exact below 2^24
 
 
@@ -102,17 +103,29 @@ class AircraftProtocol:
 
     def receive(self, datagram: bytes, pending: Callable[[int], bool]) -> list[codec.UplinkFrame]:
         """Answers in `datagram` whose time satisfies `pending`; marks the session acked."""
+        fast = self.parser.parse_exact(datagram, _UPLINK)  # the usual datagram: one answer
+        if fast is not None:
+            return self._answers(fast, pending)
         out = []
         for m in self.parser.parse(datagram):
             msgid = m.spec.msgid
             if msgid == wire.HIL_ACTUATOR_CONTROLS.msgid:
-                if pending(m.values[0]):
-                    out.append(codec.decode_uplink(m.values))
-                else:
-                    self.stats.ignored += 1
+                out += self._answers([m.values], pending)
             elif msgid == wire.COMMAND_ACK.msgid:
                 if m.values[0] == MAV_CMD_START_LOCKSTEP and m.values[3] == self.session:
                     self.connected = True
+        return out
+
+    def _answers(
+        self, commands: list[tuple], pending: Callable[[int], bool]
+    ) -> list[codec.UplinkFrame]:
+        """The HIL_ACTUATOR_CONTROLS `commands` (wire values) whose time is pending."""
+        out = []
+        for values in commands:
+            if pending(values[0]):
+                out.append(codec.decode_uplink(values))
+            else:
+                self.stats.ignored += 1
         return out
 
 
@@ -145,6 +158,10 @@ class GroundProtocol:
         self._retired: set[int] = set()  # sessions replaced by a newer one
 
     def handle(self, datagram: bytes) -> list[bytes]:
+        if self.session is not None:  # the usual datagram: exactly one frame's five messages
+            fast = self.parser.parse_exact(datagram, codec.DOWNLINK)
+            if fast is not None:
+                return self._answers(self.assembler.add_frame(fast))
         replies = []
         frame_messages = []
         for m in self.parser.parse(datagram):
@@ -161,11 +178,11 @@ class GroundProtocol:
             else:
                 frame_messages.append(m)
         if frame_messages and self.session is not None:
-            for frame in self.assembler.add_datagram(frame_messages):
-                reply = self._answer(frame)
-                if reply is not None:
-                    replies.append(reply)
+            replies += self._answers(self.assembler.add_datagram(frame_messages))
         return replies
+
+    def _answers(self, frames: list[codec.DownlinkFrame]) -> list[bytes]:
+        return [reply for frame in frames if (reply := self._answer(frame)) is not None]
 
     def _start(self, session: int, frame_usec: int, first_frame: int) -> bytes | None:
         if session in self._retired:

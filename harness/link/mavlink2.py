@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import struct
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +32,7 @@ except ImportError:  # pragma: no cover - fastcrc is a declared dependency
         return x.crc
 
 MAGIC_V2 = 0xFD
+_MAGIC_BYTE = bytes((MAGIC_V2,))
 IFLAG_SIGNED = mavlink.MAVLINK_IFLAG_SIGNED
 HEADER = struct.Struct("<BBBBBBBHB")
 HEADER_LEN = 10
@@ -53,6 +55,7 @@ class MessageSpec:
     crc_extra: int
     payload: struct.Struct
     msgid_bytes: bytes = b""  # the 3 little-endian msgid bytes of the header
+    msgid_bits: int = 0  # the msgid in place in the 9 header bytes after the magic, as an int
     crc_extra_byte: bytes = b""
     padding: tuple[bytes, ...] = ()  # padding[n]: zeros that restore a payload of n bytes
 
@@ -65,9 +68,17 @@ class MessageSpec:
             crc_extra=message_class.crc_extra,
             payload=payload,
             msgid_bytes=message_class.id.to_bytes(3, "little"),
+            msgid_bits=message_class.id << 48,
             crc_extra_byte=bytes((message_class.crc_extra,)),
             padding=tuple(bytes(payload.size - n) for n in range(payload.size + 1)),
         )
+
+    def unpack(self, data: bytes, start: int, plen: int) -> tuple:
+        """Wire values of the payload of `plen` bytes at data[start:] (zeros restored)."""
+        size = self.payload.size
+        if plen >= size:  # whole, or with extension fields this layout does not know
+            return self.payload.unpack_from(data, start)
+        return self.payload.unpack(data[start:start + plen] + self.padding[plen])
 
 
 def spec_of(name: str) -> MessageSpec:
@@ -132,41 +143,40 @@ class Packer:
     sign_timestamp: int = field(default_factory=signing_timestamp_now)
 
     def pack(self, spec: MessageSpec, *wire_values: object) -> bytes:
-        payload = spec.payload.pack(*wire_values).rstrip(b"\0") or b"\0"
-        seq = self.seq
-        self.seq = (seq + 1) & 0xFF
+        return self.pack_many([(spec, wire_values)])
+
+    def pack_many(self, items: Iterable[tuple[MessageSpec, tuple]]) -> bytes:
+        """The packets of `items` [(spec, wire values), ...] back to back, numbered in turn
+        (one call per frame instead of one per message). If a value does not fit its field,
+        the error propagates and no sequence number is used up."""
         key = self.key
-        head = bytes((MAGIC_V2, len(payload), 0 if key is None else IFLAG_SIGNED, 0, seq,
-                      self.system_id, self.component_id)) + spec.msgid_bytes
-        buf = head + payload
-        buf += _mcrf4xx(spec.crc_extra_byte, _mcrf4xx(buf[1:], 0xFFFF)).to_bytes(2, "little")
-        if key is not None:
-            # MAVLink 2 signing: the timestamp never repeats and never falls behind the clock,
-            # so a receiver's replay check also accepts the next session of the same sender
-            stamp = max(self.sign_timestamp, signing_timestamp_now())
-            buf += bytes((self.link_id,)) + stamp.to_bytes(6, "little")
-            buf += hashlib.sha256(key + buf).digest()[:6]
-            self.sign_timestamp = stamp + 1
-        return buf
-
-
-    def pack_many(self, items: list[tuple[MessageSpec, tuple]]) -> bytes:
-        """The packets of `items` [(spec, wire values), ...] back to back: the same bytes as
-        calling `pack` for each in turn (one call per frame instead of one per message)."""
-        if self.key is not None:
-            return b"".join([self.pack(spec, *values) for spec, values in items])
+        seq = self.seq
+        # header after the magic byte as a little-endian int: len, incompat flags, compat
+        # flags, seq, sysid, compid, msgid
+        fixed = (0 if key is None else IFLAG_SIGNED) << 8 | self.system_id << 32 | (
+            self.component_id << 40)
         out = []
-        seq, sysid, compid = self.seq, self.system_id, self.component_id
         for spec, values in items:
             payload = spec.payload.pack(*values).rstrip(b"\0") or b"\0"
-            buf = bytes((MAGIC_V2, len(payload), 0, 0, seq, sysid, compid)) + spec.msgid_bytes
-            buf += payload
-            out.append(buf)
-            out.append(_mcrf4xx(spec.crc_extra_byte, _mcrf4xx(buf[1:], 0xFFFF)).to_bytes(
-                2, "little"))
+            body = (spec.msgid_bits | fixed | seq << 24 | len(payload)).to_bytes(9, "little")
+            body += payload
+            packet = _MAGIC_BYTE + body + _mcrf4xx(
+                spec.crc_extra_byte, _mcrf4xx(body, 0xFFFF)).to_bytes(2, "little")
+            if key is not None:
+                packet += self._signature(key, packet)
+            out.append(packet)
             seq = (seq + 1) & 0xFF
         self.seq = seq
         return b"".join(out)
+
+    def _signature(self, key: bytes, packet: bytes) -> bytes:
+        """MAVLink 2 signing: link id, 48-bit timestamp and 6 bytes of SHA-256."""
+        # the timestamp never repeats and never falls behind the clock, so a receiver's
+        # replay check also accepts the next session of the same sender
+        stamp = max(self.sign_timestamp, signing_timestamp_now())
+        self.sign_timestamp = stamp + 1
+        head = bytes((self.link_id,)) + stamp.to_bytes(6, "little")
+        return head + hashlib.sha256(key + packet + head).digest()[:6]
 
 
 class Message:
@@ -257,14 +267,40 @@ class Parser:
             if key is not None and not self._signature_ok(data, i, end, signed, body[4], body[5]):
                 i = total_end
                 continue
-            size = spec.payload.size
-            payload = body[HEADER_LEN - 1:]
-            values = spec.payload.unpack(
-                payload + spec.padding[plen] if plen < size else payload[:size]
-            )
+            values = spec.unpack(data, i + HEADER_LEN, plen)
             append(Message(spec, body[4], body[5], body[3], values))
             i = total_end
         stats.accepted += len(out)
+        return out
+
+    def parse_exact(self, data: bytes, specs: tuple[MessageSpec, ...]) -> list[tuple] | None:
+        """Fast path of `parse` for a datagram of exactly one valid unsigned packet of each of
+        `specs`, in this order, on a link without signing: the packets' wire values, counted
+        as `parse` counts them. Anything else returns None and counts nothing (then `parse`
+        decides). Skips the `Message` objects and the resync bookkeeping."""
+        if self.key is not None:
+            return None
+        out = []
+        append = out.append
+        get_spec = self.messages.get
+        i = 0
+        try:  # a short datagram raises IndexError at the CRC bytes
+            for spec in specs:
+                plen = data[i + 1]
+                end = i + HEADER_LEN + plen  # where the CRC starts
+                if (data[i] != MAGIC_V2 or data[i + 2] & IFLAG_SIGNED
+                        or data[i + 7:i + HEADER_LEN] != spec.msgid_bytes
+                        or get_spec(spec.msgid) is not spec
+                        or _mcrf4xx(spec.crc_extra_byte, _mcrf4xx(data[i + 1:end], 0xFFFF))
+                        != data[end] | data[end + 1] << 8):
+                    return None
+                append(spec.unpack(data, i + HEADER_LEN, plen))
+                i = end + CRC_LEN
+        except IndexError:
+            return None
+        if i != len(data):
+            return None
+        self.stats.accepted += len(out)
         return out
 
     def _signature_ok(
