@@ -106,15 +106,16 @@ class DFMRACLaw(_AdaptiveLaw):
         self.weights = DerivativeFreeWeights(s, m, p.omega1, gamma, p.tau_s, dt, p.kappa_m)
         self._gains = np.zeros((r + n, 3))                                   # [K_2e; K_1e]
         self.k2e, self.k1e = self._gains[:r], self._gains[r:]
-        k2e = (r, p.xi21, p.kappa22, "Xi_21")
-        k1e = (n, p.xi11, p.kappa12, "Xi_11")
-        if p.tau1e_s == p.tau2e_s:  # one delay line for both
-            laws = [(DerivativeFreeGain.stacked([k2e, k1e], 3, p.tau1e_s, dt), slice(None))]
+        blocks = [(r, p.xi21, p.kappa22, "Xi_21", p.tau2e_s, self.k2e, slice(0, r)),
+                  (n, p.xi11, p.kappa12, "Xi_11", p.tau1e_s, self.k1e, slice(r, None))]
+        if p.tau1e_s == p.tau2e_s:  # one delay line for both, K(t) kept in _gains
+            laws = [(DerivativeFreeGain.stacked([b[:4] for b in blocks], 3, p.tau1e_s, dt,
+                                                out=self._gains), slice(None))]
         else:
-            laws = [(DerivativeFreeGain(*k2e[:3], p.tau2e_s, dt, k2e[3]), slice(0, r)),
-                    (DerivativeFreeGain(*k1e[:3], p.tau1e_s, dt, k1e[3]), slice(r, None))]
-        # (eqs 154-155 core, regressor rows, where K(t) goes)
-        self._gain_laws = [(law, self.regressor[rows], self._gains[rows]) for law, rows in laws]
+            laws = [(DerivativeFreeGain(rows, 3, xi, kappa, tau, dt, name, out=out), sel)
+                    for rows, xi, kappa, name, tau, out, sel in blocks]
+        # (eqs 154-155 core, its regressor rows)
+        self._gain_laws = [(law, self.regressor[rows]) for law, rows in laws]
         self._bx_k1e = np.zeros((s, 3))
         self._coupling = np.zeros((s, m))
         # beta_x K_1e G^T kappa_m Gamma = (beta_x K_1e) @ (G^T scaled per channel)
@@ -133,9 +134,8 @@ class DFMRACLaw(_AdaptiveLaw):
 
     def reset(self) -> None:
         super().reset()
-        for law, _, _ in self._gain_laws:
+        for law, _ in self._gain_laws:
             law.reset()
-        self._gains.fill(0.0)
 
     def _u_ad_rad(self) -> np.ndarray:
         return self.u_ad * self._to_rad  # W^T beta is kept in degrees
@@ -153,8 +153,8 @@ class DFMRACLaw(_AdaptiveLaw):
         e_pb = self.servo.e.dot(self._dx_pb)                 # e_bar^T P B_bar  (M,)
         e_pbg = e_pb.dot(self._g)                            # e^T P B G        (3,)
         beta = self.basis.evaluate(self.x_bar)
-        for law, z, k in self._gain_laws:                    # eqs 155 (K_2e), 154 (K_1e)
-            k[...] = law.update(z, e_pbg)
+        for law, z in self._gain_laws:                       # eqs 155 (K_2e), 154 (K_1e)
+            law.update(z, e_pbg)
         if self._alr:
             d = self.basis.derivative()
             self.basis.jacobian_times(self.k1e, self._bx_k1e)  # beta_x K_1e

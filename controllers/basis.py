@@ -46,24 +46,30 @@ class SeparableBasis:
         self._deriv = np.zeros(self.size)
         if bias:
             self._beta[0] = 1.0
+        # views and 0-d constants, so that a frame costs no slicing or float conversions
+        self._f = self._beta[self.offset:]
+        self._df = self._deriv[self.offset:]
+        self._df_col = self._df[:, None]
+        self._half = np.array(0.5)
+        self._minus_half = np.array(-0.5)
 
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """beta(x), shape (s,): an internal buffer, copy it to keep it past the next call."""
-        z = x[self._sel]
+        f = self._f
         if self.kind == "sigmoid":
-            np.tanh(0.5 * z, out=self._beta[self.offset:])
+            np.multiply(x[self._sel], self._half, out=f)
+            np.tanh(f, out=f)
         else:
-            self._beta[self.offset:] = z
+            f[...] = x[self._sel]
         return self._beta
 
     def derivative(self) -> np.ndarray:
         """d beta_i / d x[index_i] at the last evaluated x, shape (s,) (0 for the bias element)."""
-        f = self._beta[self.offset:]
-        d = self._deriv[self.offset:]
+        f, d = self._f, self._df
         if self.kind == "sigmoid":
             np.multiply(f, f, out=d)
-            d *= -0.5
-            d += 0.5
+            d *= self._minus_half
+            d += self._half
         else:
             d.fill(1.0)
         return self._deriv
@@ -72,7 +78,7 @@ class SeparableBasis:
         """beta_x @ mat at the last evaluated x, into `out` (s, k); mat is (n, k)."""
         if self.offset:
             out[: self.offset] = 0.0
-        np.multiply(self._deriv[self.offset:, None], mat[self._sel], out=out[self.offset:])
+        np.multiply(self._df_col, mat[self._sel], out=out[self.offset:])
         return out
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:

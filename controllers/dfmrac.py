@@ -137,11 +137,13 @@ class DerivativeFreeGain:
     z is the regressor (x(t) for K_1e, r(t) for K_2e), shape (q,); the row e^T P B G has the
     width of the effective control (3 for the AirSTAR law). Xi is checked against eq 127.
     Several gains with the same tau_e can be stacked into one (rows concatenated): then kappa
-    is one value per row and Xi block diagonal (see `stacked`).
+    is one value per row and Xi block diagonal (see `stacked`). `out`: a (rows, cols) array to
+    keep K(t) in (e.g. a block of a law's stacked gains).
     """
 
     def __init__(self, rows: int, cols: int, xi: float | np.ndarray,
-                 kappa: float | np.ndarray, tau_s: float, dt_s: float, name: str = "Xi") -> None:
+                 kappa: float | np.ndarray, tau_s: float, dt_s: float, name: str = "Xi",
+                 out: np.ndarray | None = None) -> None:
         self.xi = memory_gain(xi, rows, name)
         kappa_rows = np.broadcast_to(np.asarray(kappa, dtype=float), (rows,))
         if not (np.all(kappa_rows > 0.0) and np.all(np.isfinite(kappa_rows))):
@@ -150,13 +152,15 @@ class DerivativeFreeGain:
         self._kappa = np.asarray(self.kappa)  # 0-d or (rows,): multiplies without conversion
         self.frames = delay_frames(tau_s, dt_s, f"tau for {name}")
         self._history = DelayLine(self.frames, (rows, cols), self.xi)
-        self.gains = np.zeros((rows, cols))
+        if out is not None and out.shape != (rows, cols):
+            raise ValueError(f"out has shape {out.shape}, expected ({rows}, {cols})")
+        self.gains = np.zeros((rows, cols)) if out is None else out
         self._kz = np.zeros((rows, 1))                         # kappa z as a column
         self._kappa_col = self._kappa[..., None]
 
     @classmethod
     def stacked(cls, blocks: list[tuple[int, float | np.ndarray, float, str]], cols: int,
-                tau_s: float, dt_s: float) -> DerivativeFreeGain:
+                tau_s: float, dt_s: float, out: np.ndarray | None = None) -> DerivativeFreeGain:
         """One gain for blocks [(rows, Xi, kappa, name), ...] that share tau_e: K = [K_1; K_2;
         ...] with the regressor [z_1, z_2, ...]; each Xi is checked on its own (eq 127)."""
         xis = [np.asarray(memory_gain(xi, rows, name)) for rows, xi, _, name in blocks]
@@ -167,7 +171,8 @@ class DerivativeFreeGain:
                                            for x, (rows, *_) in zip(xis, blocks, strict=True)])
         kappa = np.concatenate([np.full(rows, float(k)) for rows, _, k, _ in blocks])
         names = "/".join(name for *_, name in blocks)
-        return cls(int(sum(rows for rows, *_ in blocks)), cols, xi, kappa, tau_s, dt_s, names)
+        return cls(int(sum(rows for rows, *_ in blocks)), cols, xi, kappa, tau_s, dt_s, names,
+                   out)
 
     def reset(self) -> None:
         self._history.reset()

@@ -114,3 +114,39 @@ def test_first_order_roll_dfmrac_beats_baseline_and_mrac_needs_much_more_gain():
     assert res["mrac_1e3"][0] > 2.0 * df          # seen: 0.028, 4x DF-MRAC
     assert res["mrac_1e4"][0] > df                # seen: 0.0086: even 100x the seed's gain
     assert res["dfmrac"][1] < 0.5 * res["mrac_1e4"][1]  # DF-MRAC follows w(t), MRAC does not
+
+
+def test_stacked_gains_equal_the_separate_gains_of_eqs_154_155():
+    """[K_2e; K_1e] with one delay line (shared tau_e) is the two gains side by side."""
+    dt, tau = 0.005, 0.02
+    k2 = DerivativeFreeGain(3, 3, 0.1, 0.05, tau, dt, "Xi_21")
+    k1 = DerivativeFreeGain(9, 3, 0.3, 0.02, tau, dt, "Xi_11")
+    both = DerivativeFreeGain.stacked([(3, 0.1, 0.05, "Xi_21"), (9, 0.3, 0.02, "Xi_11")], 3,
+                                      tau, dt)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        r, x, e = rng.normal(size=3), rng.normal(size=9), rng.normal(size=3)
+        stacked = both.update(np.concatenate([r, x]), e)
+        assert np.allclose(stacked, np.vstack([k2.update(r, e), k1.update(x, e)]),
+                           rtol=1e-14, atol=0.0)
+    with pytest.raises(GainConditionError, match="Xi_11"):
+        DerivativeFreeGain.stacked([(3, 0.1, 0.05, "Xi_21"), (9, 1.5, 0.02, "Xi_11")], 3, tau, dt)
+
+
+def test_dfmrac_with_different_gain_delays_keeps_each_delay(trim_800ft_alpha3, sim):
+    """tau_2e != tau_1e: each gain is its own core; K_2e matches a standalone eq 155 core."""
+    from controllers.law import make_law
+    from harness.design import design_from_trim
+
+    design = design_from_trim(trim_800ft_alpha3, sim)
+    law = make_law("dfmrac_alr", design, tau2e_s=0.25)
+    ref = DerivativeFreeGain(3, 3, law.params.xi21, law.params.kappa22, 0.25, design.dt_s)
+    y = np.zeros(len(design.sensor_fields))
+    idx = [design.sensor_fields.index(f) for f in ("u", "v", "w", "p", "q", "r")]
+    rng = np.random.default_rng(0)
+    for _ in range(120):
+        y[idx] = design.trim_plant + rng.normal(scale=0.05, size=6)
+        cmd = rng.normal(scale=0.1, size=3)
+        law.update(0.0, y, cmd)
+        e_pbg = (law.e_bar @ law._pb) @ law._g
+        assert np.allclose(law.k2e, ref.update(cmd, e_pbg), rtol=1e-12, atol=1e-15)
