@@ -128,6 +128,7 @@ def main(args: argparse.Namespace) -> int:
     })
     if args.pipeline:
         results["link_pipelined_ratio"] = results["link_pipelined_steps_per_s"] / raw_fps
+    results["frame_us"] = frame_budget(results)
     if args.json:
         print(json.dumps(results))
         return 0
@@ -142,4 +143,24 @@ def main(args: argparse.Namespace) -> int:
             fps = results[key]
             print(f"  {label:24s} {fps:9.0f} frames/s  ({fps * FRAME_DT:6.1f}x real time, "
                   f"{fps / raw_fps:5.1%} of raw)")
+    budget = results["frame_us"]
+    print(f"  per frame: JSBSim step {budget['jsbsim_step']:.1f} us, + law, codec and protocol "
+          f"of both sides {budget['law_codec_protocol']:.1f} us, + UDP exchange "
+          f"{budget['udp_exchange']:.1f} us"
+          + (f"; pipelined period {budget['pipelined_period']:.1f} us"
+             if "pipelined_period" in budget else ""))
     return 0
+
+
+def frame_budget(results: dict) -> dict[str, float]:
+    """Where a frame's wall time goes (us), from the legs' rates: raw stepping; what the
+    in-process run adds (law, codec, lockstep protocol, both sides serialized); what strict UDP
+    adds (sockets and waking the other process); the pipelined period, which overlaps the
+    aircraft's step with the ground's law."""
+    raw = 1e6 / results["raw_steps_per_s"]
+    in_process = 1e6 / results["in_process_steps_per_s"]
+    out = {"jsbsim_step": raw, "law_codec_protocol": in_process - raw,
+           "udp_exchange": 1e6 / results["link_steps_per_s"] - in_process}
+    if "link_pipelined_steps_per_s" in results:
+        out["pipelined_period"] = 1e6 / results["link_pipelined_steps_per_s"]
+    return out

@@ -69,25 +69,16 @@ class SensorFrame(NamedTuple):
 # cheaper than a frozen dataclass's per-field __setattr__.
 SENSOR_FIELDS: tuple[str, ...] = SensorFrame._fields
 
-# JSBSim properties behind each sensor field, with the factor to SI.
-_SENSOR_PROPS: tuple[tuple[str, float], ...] = (
-    ("simulation/sim-time-sec", 1.0),
-    ("velocities/p-rad_sec", 1.0),
-    ("velocities/q-rad_sec", 1.0),
-    ("velocities/r-rad_sec", 1.0),
-    ("aero/alpha-rad", 1.0),
-    ("aero/beta-rad", 1.0),
-    ("velocities/vt-fps", FT),
-    ("velocities/u-fps", FT),
-    ("velocities/v-fps", FT),
-    ("velocities/w-fps", FT),
-    ("attitude/phi-rad", 1.0),
-    ("attitude/theta-rad", 1.0),
-    ("attitude/psi-rad", 1.0),
-    ("forces/fbx-total-lbs", 1.0),  # divided by mass below
-    ("forces/fby-total-lbs", 1.0),
-    ("forces/fbz-total-lbs", 1.0),
-    ("position/h-sl-ft", FT),
+# JSBSim properties behind each sensor field, in SENSOR_FIELDS order (JSBSim units: ft, ft/s,
+# lbf; `T2Sim.frame` converts to SI).
+_SENSOR_PROPS: tuple[str, ...] = (
+    "simulation/sim-time-sec",
+    "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+    "aero/alpha-rad", "aero/beta-rad",
+    "velocities/vt-fps", "velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
+    "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+    "forces/fbx-total-lbs", "forces/fby-total-lbs", "forces/fbz-total-lbs",  # / mass
+    "position/h-sl-ft",
 )
 
 
@@ -169,12 +160,13 @@ class T2Sim:
         self.model = model
         pm = self._fdm.get_property_manager()
         self._node = lambda name: pm.get_node(name, False)
-        self._sensor_nodes = [(self._node(n), k) for n, k in _SENSOR_PROPS]
-        self._cmd_nodes = [self._node(f"fcs/{s}-cmd-rad") for s in SEGMENTS]
+        # bound methods, looked up once: a frame calls them 36 times
+        self._sensor_getters = [self._node(n).get_double_value for n in _SENSOR_PROPS]
+        self._cmd_setters = [self._node(f"fcs/{s}-cmd-rad").set_double_value for s in SEGMENTS]
         self._pos_nodes = [self._node(f"fcs/{s}-pos-rad") for s in SEGMENTS]
-        self._thr_nodes = [self._node("fcs/throttle-cmd-norm[0]"),
-                           self._node("fcs/throttle-cmd-norm[1]")]
-        self._mass_node = self._node("inertia/mass-slugs")
+        self._thr_setters = [self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
+                             for i in (0, 1)]
+        self._mass = self._node("inertia/mass-slugs").get_double_value
 
     # ------------------------------------------------------------------ properties
 
@@ -237,12 +229,12 @@ class T2Sim:
         if len(values) != len(SEGMENTS):
             raise ValueError(f"surface command must have {len(SEGMENTS)} values, "
                              f"got {len(values)}")
-        for node, v in zip(self._cmd_nodes, values, strict=True):
-            node.set_double_value(v)
+        for setter, v in zip(self._cmd_setters, values, strict=True):
+            setter(v)
         left, right = ((throttle, throttle) if isinstance(throttle, (int, float))
                        else (float(throttle[0]), float(throttle[1])))
-        self._thr_nodes[0].set_double_value(left)
-        self._thr_nodes[1].set_double_value(right)
+        self._thr_setters[0](left)
+        self._thr_setters[1](right)
 
     def _set_ic(self, state: AircraftState) -> None:
         if state.h < 0.0:
@@ -285,12 +277,12 @@ class T2Sim:
         return self.frame()
 
     def frame(self) -> SensorFrame:
-        vals = [n.get_double_value() * k for n, k in self._sensor_nodes]
-        m = self._mass_node.get_double_value()  # slug; lbf/slug = ft/s^2
-        vals[13] = vals[13] / m * FT
-        vals[14] = vals[14] / m * FT
-        vals[15] = vals[15] / m * FT
-        return SensorFrame(*vals)
+        """The sensor frame of the current state (SI)."""
+        (t, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, fx, fy, fz, h) = [
+            get() for get in self._sensor_getters]
+        m = self._mass()  # slug; lbf/slug = ft/s^2
+        return SensorFrame(t, p, q, r, alpha, beta, vt * FT, u * FT, v * FT, w * FT, phi, theta,
+                           psi, fx / m * FT, fy / m * FT, fz / m * FT, h * FT)
 
     # ------------------------------------------------------------------ equations of motion
 
