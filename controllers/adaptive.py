@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.baseline import BaselineLaw
+from controllers.baseline import BaselineLaw, LinearTerms
 from controllers.basis import SeparableBasis
 from controllers.design import Design, DFMRACParams, MRACParams
 from controllers.dfmrac import DerivativeFreeGain, DerivativeFreeWeights
@@ -37,8 +37,8 @@ class _AdaptiveLaw(BaselineLaw):
     """What DF-MRAC and MRAC share: the AirSTAR basis, the adaptive element's coordinates
     (seed units, see controllers.design) and P B_bar.
 
-    `regressor` = [r, x_bar] (3 + n,) is written once per frame from the servo's [r, x];
-    x_bar is its view [3:].
+    Linear terms of a frame (`LinearTerms`, one product): `regressor` = [r, x_bar] (3 + n,)
+    with x_bar its view [3:], and e_pb = e_bar^T P B_bar (M,); subclasses add theirs.
     """
 
     def __init__(self, design: Design) -> None:
@@ -48,28 +48,30 @@ class _AdaptiveLaw(BaselineLaw):
         self._dx, self._b_bar, self._g = design.adaptive_frame()
         self._to_rad = 1.0 / design.adaptive_channel_scale
         self._pb = design.p @ self._b_bar                # P B_bar (n, M)
-        self._dx_pb = self._dx[:, None] * self._pb       # e^T D_x P B_bar = e_bar^T P B_bar
-        r = self.servo.cmd.size
-        self._regressor_scale = np.concatenate([np.ones(r), self._dx])
-        self.regressor = np.zeros(r + n)
-        self.x_bar = self.regressor[r:]
+        # z -> e_bar^T P B_bar, e_bar = D_x e
+        self._e_pb_map = self.servo.error_map @ (self._dx[:, None] * self._pb)
         self.u_ad = np.zeros(len(design.channels))
+
+    def adaptive_maps(self) -> list[tuple[str, np.ndarray]]:
+        """z -> [r, x_bar] (x_bar = D_x x) and e_bar^T P B_bar."""
+        sv = self.servo
+        return [("regressor", np.hstack([sv.cmd_map, sv.x_map * self._dx[None, :]])),
+                ("e_pb", self._e_pb_map)]
+
+    def _linear_terms(self, blocks: list[tuple[str, np.ndarray]]) -> None:
+        self.terms = LinearTerms(self.servo, self.adaptive_maps() + blocks)
+        self.regressor = self.terms.regressor
+        self.x_bar = self.regressor[self.servo.cmd.size:]
 
     def reset(self) -> None:
         super().reset()
         self.weights.reset()
         self.u_ad.fill(0.0)
-        self.regressor.fill(0.0)
 
     @property
     def e_bar(self) -> np.ndarray:
         """The reference-model error of this frame in seed units, D_x e (n,) (a new array)."""
-        return self._dx * self.servo.e
-
-    def _measure(self, y: np.ndarray, cmd: np.ndarray) -> None:
-        """x, e from y (SI) and the command; [r, x_bar] in seed units."""
-        self.servo.measure(y, cmd)
-        np.multiply(self.servo.cmd_x, self._regressor_scale, out=self.regressor)
+        return self._dx * self.terms.error
 
     def _u_ad_rad(self) -> np.ndarray:
         return self.u_ad
@@ -114,20 +116,22 @@ class DFMRACLaw(_AdaptiveLaw):
         else:
             laws = [(DerivativeFreeGain(rows, 3, xi, kappa, tau, dt, name, out=out), sel)
                     for rows, xi, kappa, name, tau, out, sel in blocks]
+        # e^T P B G (3,) and u_n = K2 r - K1 x (3,) join the linear terms       (eqs 2, 154)
+        self._linear_terms([
+            ("e_pbg", self._e_pb_map @ self._g),
+            ("u_n", self.servo.cmd_map @ design.k2.T - self.servo.x_map @ design.k1.T)])
         # (eqs 154-155 core, its regressor rows)
         self._gain_laws = [(law, self.regressor[rows]) for law, rows in laws]
         self._bx_k1e = np.zeros((s, 3))
         self._coupling = np.zeros((s, m))
         # beta_x K_1e G^T kappa_m Gamma = (beta_x K_1e) @ (G^T scaled per channel)
         self._gt_kg = self._g.T * self.weights.coupling_scale()[None, :]
-        # u_n = K2 r - K1 x = [r, x_bar] . [K2^T; -(K1 D_x^-1)^T]                (eq 2)
-        self._un_gain = np.vstack([design.k2.T, -(design.k1 / self._dx[None, :]).T])
-        self._v_gain = np.zeros_like(self._un_gain)
+        self._k_terms = np.zeros(3)                               # K_2e^T r + K_1e^T x_bar
         # channels (rad) = trim + G_bar v / c - u_ad / c = [G, -I/c, trim] . [v, u_ad, 1]
-        self._terms = np.zeros(3 + m + 1)                                    # [v, u_ad, 1]
-        self._terms[-1] = 1.0
-        self._v = self._terms[:3]
-        self.u_ad = self._terms[3:3 + m]                                     # W^T beta (deg)
+        self._out_terms = np.zeros(3 + m + 1)                                # [v, u_ad, 1]
+        self._out_terms[-1] = 1.0
+        self._v = self._out_terms[:3]
+        self.u_ad = self._out_terms[3:3 + m]                                 # W^T beta (deg)
         self._output = np.hstack([design.allocation, -self._to_rad * np.eye(m),
                                   self._trim[:, None]])
         self._alr = self.weights.kappa_m > 0.0
@@ -148,10 +152,10 @@ class DFMRACLaw(_AdaptiveLaw):
         return out
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        self._measure(y, cmd)
-        reg = self.regressor
-        e_pb = self.servo.e.dot(self._dx_pb)                 # e_bar^T P B_bar  (M,)
-        e_pbg = e_pb.dot(self._g)                            # e^T P B G        (3,)
+        self.servo.measure(y, cmd)
+        terms = self.terms
+        terms.evaluate()
+        e_pb, e_pbg = terms.e_pb, terms.e_pbg                # e_bar^T P B_bar (M,), e^T P B G (3,)
         beta = self.basis.evaluate(self.x_bar)
         for law, z in self._gain_laws:                       # eqs 155 (K_2e), 154 (K_1e)
             law.update(z, e_pbg)
@@ -164,11 +168,11 @@ class DFMRACLaw(_AdaptiveLaw):
             w = self.weights.update(beta, e_pb)                          # eq 76 with eq 78
         # channels = trim + G u_n - u_ad, u_ad = W^T beta + G (K_1e^T x + K_2e^T r) (151, 152),
         # evaluated in degrees as  trim + G_bar [u_n - K_1e^T x - K_2e^T r] - W^T beta
-        np.subtract(self._un_gain, self._gains, out=self._v_gain)
-        np.dot(reg, self._v_gain, out=self._v)               # u_n - K_1e^T x - K_2e^T r
+        np.dot(self.regressor, self._gains, out=self._k_terms)
+        np.subtract(terms.u_n, self._k_terms, out=self._v)   # u_n - K_1e^T x - K_2e^T r
         np.dot(beta, w, out=self.u_ad)                       # W^T beta (deg)
-        out = self._output.dot(self._terms)
-        self.servo.advance()
+        out = self._output.dot(self._out_terms)
+        self.servo.advance(terms.next_state)
         return out
 
 
@@ -183,18 +187,21 @@ class MRACLaw(_AdaptiveLaw):
         p = self.params
         self.weights = GradientWeights(self.basis.size, len(design.channels), p.gamma,
                                        design.dt_s, p.sigma, p.e_sigma, p.k_grad)
+        self._linear_terms([("e_bar", self.servo.error_map * self._dx[None, :]),
+                            ("nominal", self.nominal_map())])
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        self._measure(y, cmd)
-        eb = self.e_bar
+        self.servo.measure(y, cmd)
+        terms = self.terms
+        terms.evaluate()
+        eb = terms.e_bar
         beta = self.basis.evaluate(self.x_bar)
         d = self.basis.derivative()
         e_norm = float(np.sqrt(eb.dot(eb)))
-        w = self.weights.update(beta, eb.dot(self._pb), e_norm, d * d)   # eqs 7, 10, 33
+        w = self.weights.update(beta, terms.e_pb, e_norm, d * d)   # eqs 7, 10, 33
         np.dot(beta, w, out=self.u_ad)
         self.u_ad *= self._to_rad
-        out = self.nominal()
-        out -= self.u_ad
+        out = terms.nominal - self.u_ad
         out += self._trim
-        self.servo.advance()
+        self.servo.advance(terms.next_state)
         return out

@@ -18,9 +18,11 @@ class RateServo:
     A_m, B_m from the design, discretized exactly for a command held over the frame (ZOH).
     x_m starts at x of the first frame (e = 0 at engagement).
 
-    All of it lives in one buffer `z` = [cmd (3), x_plant (6), x_I (3), x_m (9)], so that the
-    laws read [cmd, x] = z[:12] and x = z[3:12] as views, and `advance` propagates the
-    integrators and the reference model together with one product: [x_I, x_m] <- z T.
+    All of it lives in one buffer `z` = [cmd (3), x_plant (6), x_I (3), x_m (9)]. Everything a
+    law needs of it is linear in z: r = z R, x = z X, x_m = z X_m, e = z (X - X_m), and the
+    next [x_I, x_m] = z T (eqs 146 and 4). A law stacks the maps it needs into one matrix and
+    gets all of them with one product a frame (`linear_terms`), then hands the next state
+    back to `advance`.
     """
 
     def __init__(self, design: Design) -> None:
@@ -37,12 +39,14 @@ class RateServo:
         self._phi, self._gam = phi[:n, :n].copy(), phi[:n, n:].copy()
         self.z = np.zeros(r + 2 * n)
         self.cmd = self.z[:r]                 # r = [p_cmd q_cmd r_cmd] (rad/s)
-        self.cmd_x = self.z[:r + n]           # [r, x]
         self.x = self.z[r:r + n]              # [x_plant, x_I]
         self._plant = self.z[r:r + 6]
         self._next = self.z[r + 6:]           # [x_I, x_m]: what `advance` writes
         self.x_m = self.z[r + n:]
-        self.e = np.zeros(n)
+        eye = np.eye(self.z.size)
+        self.cmd_map = eye[:, :r]             # r = z R      (len z, 3)
+        self.x_map = eye[:, r:r + n]          # x = z X      (len z, n)
+        self.error_map = self.x_map - eye[:, r + n:]   # e = x - x_m = z (X - X_m)
         # [x_I, x_m](k+1) = z(k) T: x_I + dt (r - [p q r]) (eq 146), Phi x_m + Gam r (eq 4)
         t = np.zeros((self.z.size, self._next.size))
         t[:r, :3] = self.dt * np.eye(r)
@@ -50,31 +54,49 @@ class RateServo:
         t[r + 6:r + n, :3] = np.eye(n - 6)
         t[:r, 3:] = self._gam.T
         t[r + n:, 3:] = self._phi.T
-        self._transition = t
-        self._propagated = np.zeros(self._next.size)
+        self.transition = t
         self._started = False
 
     def reset(self) -> None:
         self.z.fill(0.0)
-        self.e.fill(0.0)
         self._started = False
 
-    def measure(self, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        """Set x from the measurement y, the command r and the error e = x - x_m; returns
-        x (a view of `z`)."""
+    def measure(self, y: np.ndarray, cmd: np.ndarray) -> None:
+        """Take in the measurement y and the command r of this frame."""
         np.subtract(np.asarray(y, dtype=float)[self._idx], self._trim, out=self._plant)
         self.cmd[:] = cmd
         if not self._started:
             self.x_m[...] = self.x
             self._started = True
-        np.subtract(self.x, self.x_m, out=self.e)
-        return self.x
 
-    def advance(self) -> None:
-        """Propagate the integrators (eq 146: x_I' = r - y) and the reference model (eq 4,
-        exact ZOH) to the next frame, with the command given to `measure`."""
-        np.dot(self.z, self._transition, out=self._propagated)
-        self._next[...] = self._propagated
+    def linear_terms(self, maps: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """z @ maps into `out`: the linear terms of this frame (maps stacked column-wise)."""
+        return np.dot(self.z, maps, out=out)
+
+    def advance(self, next_state: np.ndarray) -> None:
+        """Move to the next frame: [x_I, x_m] = `next_state`, the z T columns of this frame's
+        `linear_terms` (eq 146: x_I' = r - y; eq 4, exact ZOH)."""
+        self._next[...] = next_state
+
+
+class LinearTerms:
+    """Named column blocks of the maps a law stacks for `RateServo.linear_terms`:
+    ``terms = LinearTerms(servo, [("u_n", map), ...])``; after ``terms.evaluate()`` each name
+    is a view (1-D) of the frame's values, valid until the next frame's `evaluate`. Always
+    included: `error` (e = x - x_m of the frame) and `next_state` (for `RateServo.advance`)."""
+
+    def __init__(self, servo: RateServo, blocks: list[tuple[str, np.ndarray]]) -> None:
+        blocks = [*blocks, ("error", servo.error_map), ("next_state", servo.transition)]
+        self._servo = servo
+        self._maps = np.hstack([m for _, m in blocks])
+        self.values = np.zeros(self._maps.shape[1])
+        start = 0
+        for name, m in blocks:
+            setattr(self, name, self.values[start:start + m.shape[1]])
+            start += m.shape[1]
+
+    def evaluate(self) -> None:
+        self._servo.linear_terms(self._maps, self.values)
 
 
 class BaselineLaw:
@@ -85,27 +107,26 @@ class BaselineLaw:
     def __init__(self, design: Design) -> None:
         self.design = design
         self.servo = RateServo(design)
-        g = design.allocation
-        # G u_n = G (K2 r - K1 x) = [r, x] . [(G K2)^T; -(G K1)^T]           (eq 2 through G)
-        self._nominal_gain = np.vstack([(g @ design.k2).T, -(g @ design.k1).T])
         self._trim = design.trim_channels.copy()
+        self.terms = LinearTerms(self.servo, [("nominal", self.nominal_map())])
+
+    def nominal_map(self) -> np.ndarray:
+        """z -> G u_n (M,) rad, u_n = K2 r - K1 x                          (eq 2 through G)."""
+        g, sv = self.design.allocation, self.servo
+        return sv.cmd_map @ (g @ self.design.k2).T - sv.x_map @ (g @ self.design.k1).T
 
     def reset(self) -> None:
         self.servo.reset()
 
-    def nominal(self) -> np.ndarray:
-        """G u_n (M,) rad for the state and command of this frame (a new array)."""
-        return self.servo.cmd_x.dot(self._nominal_gain)
-
     def signals(self) -> dict[str, float]:
         """Internal signals of the last `update`, for recording: the reference-model error
         e = x - x_m of p, q, r (rad/s); laws with an adaptive element add theirs."""
-        e = self.servo.e
+        e = self.terms.error
         return {"e_p": float(e[3]), "e_q": float(e[4]), "e_r": float(e[5])}
 
     def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         self.servo.measure(y, cmd)
-        out = self.nominal()
-        out += self._trim
-        self.servo.advance()
+        self.terms.evaluate()
+        out = self.terms.nominal + self._trim
+        self.servo.advance(self.terms.next_state)
         return out

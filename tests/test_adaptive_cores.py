@@ -148,5 +148,5 @@ def test_dfmrac_with_different_gain_delays_keeps_each_delay(trim_800ft_alpha3, s
         y[idx] = design.trim_plant + rng.normal(scale=0.05, size=6)
         cmd = rng.normal(scale=0.1, size=3)
         law.update(0.0, y, cmd)
-        e_pbg = (law.e_bar @ law._pb) @ law._g
+        e_pbg = law.e_bar @ design.p @ law._b_bar @ law._g        # e^T P B G of the frame
         assert np.allclose(law.k2e, ref.update(cmd, e_pbg), rtol=1e-12, atol=1e-15)
