@@ -192,6 +192,17 @@ class Environment(_Model):
     turbulence: TurbulenceSettings = TurbulenceSettings()
 
 
+class LinkSettings(_Model):
+    """How the control link runs the card (harness.closed_loop.LinkOptions)."""
+
+    pipeline: bool = Field(
+        default=False,
+        description="let the aircraft step while the ground computes: the surface commands "
+                    "of frame k are applied in frame k + 1 (an explicit, deterministic "
+                    "one-frame transport delay; the trim in frame 0), the same in-process and "
+                    "over UDP")
+
+
 class MetricOptions(_Model):
     """Card-level thresholds of the recovery and saturation metrics."""
 
@@ -236,6 +247,7 @@ class Card(_Model):
     inputs: Inputs = Inputs()
     faults: list[fault_schedule.Fault] = Field(default_factory=list)
     environment: Environment
+    link: LinkSettings = LinkSettings()
     limits: Limits = Limits()
     metrics: MetricOptions = MetricOptions()
     pass_criteria: list[PassCriterion] = Field(default_factory=list)

@@ -248,7 +248,8 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
     aircraft = CardAircraft(card, cond)
     dt = aircraft.dt
     n_frames = int(round(card.duration_s / dt))
-    options = LinkOptions(transport=transport, tlog=folder / "link.tlog", telemetry=None)
+    options = LinkOptions(transport=transport, tlog=folder / "link.tlog", telemetry=None,
+                          pipeline=card.link.pipeline)
     flight = fly(aircraft, aircraft.y0, n_frames, dt, spec.law, design_path,
                  pilot=card.pilot_command, throttle=cond.trim.throttle,
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
@@ -258,6 +259,8 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
     replayed, signals = replay_law(spec.law, design_data, np.array(aircraft.sensed[:n]),
                                    flight.pilot, dt)
     sent = np.float32(replayed).astype(float)
+    if card.link.pipeline:  # frame k applies what was computed for frame k - 1
+        sent = np.vstack([cond.trim.surfaces_rad[None, :], sent[:-1]])[:n]
     if n and not np.array_equal(sent, flight.surfaces, equal_nan=True):
         mismatch = int(np.argmax(np.any(sent != flight.surfaces, axis=1)))
         raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "

@@ -61,6 +61,28 @@ def test_link_run_equals_in_process_run(tmp_path: Path) -> None:
     assert _hashes(tmp_path / "udp", card.id, names) == _hashes(tmp_path / "mem", card.id, names)
 
 
+def test_pipelined_card_is_a_one_frame_delay_and_the_same_over_udp(tmp_path: Path) -> None:
+    """`link: {pipeline: true}`: commands computed for frame k are applied in frame k + 1,
+    in-process and over UDP alike (the runner's replay check also holds for the shift)."""
+    card = parse_card(CARD.replace("duration_s: 4", "duration_s: 2")
+                      + "link: {pipeline: true}\n", "runner-test.yaml")
+    assert card.link.pipeline
+    fly_card(card, tmp_path / "udp", "udp")
+    fly_card(card, tmp_path / "mem", "in_process")
+    names = card.controller_names
+    assert _hashes(tmp_path / "udp", card.id, names) == _hashes(tmp_path / "mem", card.id, names)
+    hist = pd.read_parquet(record.run_dir(tmp_path / "mem", card.id, "adaptive")
+                           / "time_history.parquet")
+    plain = _card(CARD.replace("duration_s: 4", "duration_s: 2"))
+    fly_card(plain, tmp_path / "plain", "in_process")
+    base = pd.read_parquet(record.run_dir(tmp_path / "plain", card.id, "adaptive")
+                           / "time_history.parquet")
+    col = "elevator_lo_cmd"
+    assert hist[col].iloc[1] == base[col].iloc[0]  # frame 0's command, applied in frame 1
+    assert hist[col].iloc[0] != base[col].iloc[0]  # frame 0 flies the trim
+    assert not hist[col].equals(base[col])         # a different (delayed) loop after
+
+
 def test_history_has_reference_model_and_adaptive_signals(tmp_path: Path) -> None:
     card = _card()
     result = fly_card(card, tmp_path, "in_process")
