@@ -44,11 +44,20 @@ of `harness.sim.SEGMENTS` in RADIANS (float32; not MAVLink's normalised -1..1), 
 armed + HIL. Throttle is not commanded by the ground laws; it stays on the aircraft side.
 
 Both an in-process run and a link run pass through this codec, so both see the same precision.
+
+Native fast path: the functions here are the definition. When the optional C extension
+`harness.link._wire` is built (`NATIVE`), `encode_downlink`, `encode_uplink`,
+`read_exact_downlink` and `read_exact_uplink` run its copy of the per-frame work for unsigned
+packets (byte- and bit-identical, checked by tests/test_link_codec.py); whatever it declines
+(signing, NaN that could meet another NaN, values the Python code would raise on, anything
+but the usual datagram) goes through the Python code below. `NATIVE_ERROR` says why the
+extension is not in use.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import struct
 from collections.abc import Callable, Sequence
 from math import asin, atan2, cos, sin, sqrt
@@ -187,6 +196,17 @@ _DOWNLINK_LIST = list(DOWNLINK)
 
 
 def encode_downlink(packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> bytes:
+    """`encode_downlink_py`, through the C fast path when it takes the frame."""
+    if _native is not None:
+        data = _native.encode_downlink(packer, time_usec, y, pilot)
+        if data is not None:
+            return data
+    return encode_downlink_py(packer, time_usec, y, pilot)
+
+
+def encode_downlink_py(
+    packer: wire.Packer, time_usec: int, y: np.ndarray, pilot: np.ndarray
+) -> bytes:
     """One datagram with HIL_SENSOR, HIL_STATE_QUATERNION, AOA_SSA, LOCAL_POSITION_NED and
     SET_ATTITUDE_TARGET.
 
@@ -257,6 +277,15 @@ def decode_downlink(
 
 
 def encode_uplink(packer: wire.Packer, time_usec: int, surfaces: np.ndarray) -> bytes:
+    """`encode_uplink_py`, through the C fast path when it takes the commands."""
+    if _native is not None:
+        data = _native.encode_uplink(packer, time_usec, surfaces)
+        if data is not None:
+            return data
+    return encode_uplink_py(packer, time_usec, surfaces)
+
+
+def encode_uplink_py(packer: wire.Packer, time_usec: int, surfaces: np.ndarray) -> bytes:
     """One datagram with HIL_ACTUATOR_CONTROLS for the frame at `time_usec`."""
     if len(surfaces) != N_SURFACES:
         raise ValueError(f"expected {N_SURFACES} surface commands, got {len(surfaces)}")
@@ -273,6 +302,35 @@ def encode_uplink(packer: wire.Packer, time_usec: int, surfaces: np.ndarray) -> 
 def decode_uplink(values: tuple) -> UplinkFrame:
     """`UplinkFrame` from HIL_ACTUATOR_CONTROLS wire values."""
     return UplinkFrame(values[0], np.array(values[2:2 + N_SURFACES]))
+
+
+_UPLINK = (wire.HIL_ACTUATOR_CONTROLS,)
+
+
+def read_exact_downlink(
+    parser: wire.Parser, assembler: FrameAssembler, datagram: bytes
+) -> list[DownlinkFrame] | None:
+    """Fast path for the usual downlink datagram (exactly the `DOWNLINK` messages, unsigned):
+    `assembler.add_frame(parser.parse_exact(datagram, DOWNLINK))`, or None, counting nothing
+    (then `parser.parse` decides). The C fast path first, when it takes the datagram."""
+    if _native is not None:
+        frame = _native.decode_downlink(parser, datagram)
+        if frame is not None:
+            return [frame]
+    values = parser.parse_exact(datagram, DOWNLINK)
+    return None if values is None else assembler.add_frame(values)
+
+
+def read_exact_uplink(parser: wire.Parser, datagram: bytes) -> list[UplinkFrame] | None:
+    """Fast path for the usual uplink datagram (one unsigned HIL_ACTUATOR_CONTROLS):
+    `[decode_uplink(v) for v in parser.parse_exact(datagram, (HIL_ACTUATOR_CONTROLS,))]`, or
+    None, counting nothing. The C fast path first, when it takes the datagram."""
+    if _native is not None:
+        frame = _native.decode_uplink(parser, datagram)
+        if frame is not None:
+            return [frame]
+    values = parser.parse_exact(datagram, _UPLINK)
+    return None if values is None else [decode_uplink(v) for v in values]
 
 
 class FrameAssembler:
@@ -333,3 +391,28 @@ class FrameAssembler:
             return None
         found = [parts.pop(k) for k in keys]
         return decode_downlink(*found)
+
+
+def _load_native():
+    """The C fast path `harness.link._wire`, initialised from this module's definitions."""
+    if os.environ.get("HARNESS_PURE_PYTHON") == "1":
+        return None, "disabled by HARNESS_PURE_PYTHON=1"
+    try:
+        from harness.link import _wire
+    except ImportError as exc:
+        return None, f"harness.link._wire is not built ({exc})"
+    try:
+        _wire.init(
+            (*DOWNLINK, wire.HIL_ACTUATOR_CONTROLS), DownlinkFrame, UplinkFrame, np.empty,
+            (_LAT, _LON, GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK,
+             HIL_SENSOR_FIELDS_UPDATED, LOCKSTEP_FLAG, HIL_MODE),
+            (_RAD2DEG, _DEG2RAD, _MG_PER_MS2, _NAN),
+        )
+    except (TypeError, ValueError) as exc:  # e.g. pymavlink changed a message layout
+        return None, f"harness.link._wire refused the message specs: {exc}"
+    return _wire, ""
+
+
+_native, NATIVE_ERROR = _load_native()
+#: True when the C fast path is in use (see the module docstring).
+NATIVE: bool = _native is not None

@@ -42,7 +42,6 @@ MAV_STATE_POWEROFF = 7
 MAV_TYPE_FIXED_WING = 1
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
-_UPLINK = (wire.HIL_ACTUATOR_CONTROLS,)
 _MAX_SESSION = 1 << 24  # session ids and frame periods travel as float32 params: exact below 2^24
 
 
@@ -103,27 +102,27 @@ class AircraftProtocol:
 
     def receive(self, datagram: bytes, pending: Callable[[int], bool]) -> list[codec.UplinkFrame]:
         """Answers in `datagram` whose time satisfies `pending`; marks the session acked."""
-        fast = self.parser.parse_exact(datagram, _UPLINK)  # the usual datagram: one answer
+        fast = codec.read_exact_uplink(self.parser, datagram)  # the usual datagram: one answer
         if fast is not None:
             return self._answers(fast, pending)
         out = []
         for m in self.parser.parse(datagram):
             msgid = m.spec.msgid
             if msgid == wire.HIL_ACTUATOR_CONTROLS.msgid:
-                out += self._answers([m.values], pending)
+                out += self._answers([codec.decode_uplink(m.values)], pending)
             elif msgid == wire.COMMAND_ACK.msgid:
                 if m.values[0] == MAV_CMD_START_LOCKSTEP and m.values[3] == self.session:
                     self.connected = True
         return out
 
     def _answers(
-        self, commands: list[tuple], pending: Callable[[int], bool]
+        self, commands: list[codec.UplinkFrame], pending: Callable[[int], bool]
     ) -> list[codec.UplinkFrame]:
-        """The HIL_ACTUATOR_CONTROLS `commands` (wire values) whose time is pending."""
+        """The `commands` whose time is pending."""
         out = []
-        for values in commands:
-            if pending(values[0]):
-                out.append(codec.decode_uplink(values))
+        for frame in commands:
+            if pending(frame.time_usec):
+                out.append(frame)
             else:
                 self.stats.ignored += 1
         return out
@@ -159,9 +158,9 @@ class GroundProtocol:
 
     def handle(self, datagram: bytes) -> list[bytes]:
         if self.session is not None:  # the usual datagram: exactly one frame's five messages
-            fast = self.parser.parse_exact(datagram, codec.DOWNLINK)
+            fast = codec.read_exact_downlink(self.parser, self.assembler, datagram)
             if fast is not None:
-                return self._answers(self.assembler.add_frame(fast))
+                return self._answers(fast)
         replies = []
         frame_messages = []
         for m in self.parser.parse(datagram):

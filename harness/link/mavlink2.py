@@ -6,6 +6,10 @@ byte-identical to pymavlink's own encoder (trailing-zero payload truncation, seq
 signing) and that `Parser` accepts exactly what pymavlink accepts. The fast path only skips
 pymavlink's per-message Python object construction, which costs ~15 us per message.
 
+`Packer.pack_many` and `Parser.parse_exact` are also the definition of the C fast path
+`harness.link._wire` (see `harness.link.codec`), which copies them for the link's per-frame
+messages when unsigned; tests/test_link_codec.py checks that the two agree byte for byte.
+
 Signing (MAVLink 2, 6-byte truncated SHA-256 over key + packet + link id + 48-bit timestamp) is
 optional; when a key is set, unsigned and wrongly signed packets are dropped and counted.
 """
