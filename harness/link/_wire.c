@@ -597,6 +597,25 @@ parser_messages(PyObject *parser)
     return messages;
 }
 
+/* parse_exact of `datagram` (any buffer) for an unsigned `parser`: 0 and the values, or -1. */
+static int
+parse_datagram(PyObject *parser, PyObject *datagram, int first, int count,
+               val_t (*vals)[MAX_FIELDS])
+{
+    PyObject *messages = parser_messages(parser);
+    if (messages == NULL)
+        return -1;
+    Py_buffer view;
+    if (PyObject_GetBuffer(datagram, &view, PyBUF_SIMPLE) < 0) {
+        Py_DECREF(messages);
+        return -1;
+    }
+    int bad = parse_exact(messages, view.buf, view.len, first, count, vals);
+    PyBuffer_Release(&view);
+    Py_DECREF(messages);
+    return bad;
+}
+
 /* parser.stats.accepted += n */
 static int
 count_accepted(PyObject *parser, long n)
@@ -632,19 +651,8 @@ w_decode_downlink(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t
     }
     if (!ready)
         Py_RETURN_NONE;
-    PyObject *messages = parser_messages(args[0]);
-    if (messages == NULL)
-        goto decline;
-    Py_buffer view;
-    if (PyObject_GetBuffer(args[1], &view, PyBUF_SIMPLE) < 0) {
-        Py_DECREF(messages);
-        goto decline;
-    }
     val_t m[5][MAX_FIELDS];
-    int bad = parse_exact(messages, view.buf, view.len, S_SENSOR, 5, m);
-    PyBuffer_Release(&view);
-    Py_DECREF(messages);
-    if (bad)
+    if (parse_datagram(args[0], args[1], S_SENSOR, 5, m))
         goto decline;
     const val_t *sensor = m[0], *state = m[1], *air = m[2], *vel = m[3], *pilot = m[4];
     uint64_t t = sensor[0].u;
@@ -714,19 +722,8 @@ w_decode_uplink(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t n
     }
     if (!ready)
         Py_RETURN_NONE;
-    PyObject *messages = parser_messages(args[0]);
-    if (messages == NULL)
-        goto decline;
-    Py_buffer view;
-    if (PyObject_GetBuffer(args[1], &view, PyBUF_SIMPLE) < 0) {
-        Py_DECREF(messages);
-        goto decline;
-    }
     val_t m[1][MAX_FIELDS];
-    int bad = parse_exact(messages, view.buf, view.len, S_HAC, 1, m);
-    PyBuffer_Release(&view);
-    Py_DECREF(messages);
-    if (bad)
+    if (parse_datagram(args[0], args[1], S_HAC, 1, m))
         goto decline;
     double s[16];
     for (int k = 0; k < 16; k++)
