@@ -1,5 +1,7 @@
 """`harness bench`: frames/s of the T2 three ways - raw JSBSim stepping (no controller), the
-law in-process (through the codec), the law over UDP lockstep to a `harness ground` process.
+law in-process (through the codec), the law over UDP lockstep to a `harness ground` process -
+and a fourth, UDP lockstep with the one-frame pipeline (a card's `link.pipeline`: the aircraft
+steps while the ground computes; `--no-pipeline` skips it).
 
 All three fly the same 60 s (default) from the same trim point; the two closed-loop legs fly
 pilot rate doublets with the DF-MRAC + ALR law (`dfmrac_alr`), without ground-station

@@ -13,7 +13,7 @@ from harness.paths import REPO_ROOT
 def test_bench_json_has_the_three_rates_and_ratios():
     env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
     out = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "bench", "--seconds", "0.25", "--pipeline",
+        [sys.executable, "-m", "harness.cli", "bench", "--seconds", "0.25",
          "--json"], capture_output=True, text=True, env=env, timeout=300, cwd=REPO_ROOT,
     )
     assert out.returncode == 0, out.stderr

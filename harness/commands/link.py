@@ -33,12 +33,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_ground)
 
     b = subparsers.add_parser(
-        "bench", help="frames/s of raw JSBSim, law in-process and law over UDP lockstep",
+        "bench", help="frames/s of raw JSBSim, law in-process and law over UDP lockstep "
+        "(strict and with the one-frame pipeline)",
     )
     b.add_argument("--seconds", type=float, default=60.0, help="sim seconds per leg (60)")
     b.add_argument("--law", default="dfmrac_alr", help="control law (dfmrac_alr)")
-    b.add_argument("--pipeline", action="store_true",
-                   help="also fly the link with a deterministic one-frame transport delay")
+    b.add_argument("--no-pipeline", dest="pipeline", action="store_false",
+                   help="skip the UDP leg with the deterministic one-frame transport delay "
+                   "(a card's link.pipeline)")
     b.add_argument("--repeat", type=int, default=1, metavar="N",
                    help="fly the legs N times, interleaved, and keep each leg's best (a busy "
                    "machine slows some runs)")
