@@ -1,5 +1,6 @@
 """Where a link frame's time goes: per-frame CPU time of each part (process time, best of 7
-repeats, so other load on the machine inflates it least).
+repeats, so other load on the machine inflates it least). The codec rows run the C fast path
+when it is built (`benchmarks/bench_link_codec.py` compares it with the Python code).
 
 Run: PYTHONPATH=$PWD python benchmarks/bench_link_parts.py [--law dfmrac_alr]
 """
@@ -45,17 +46,22 @@ def main() -> None:
     rows.append(("pymavlink: pack one HIL_ACTUATOR_CONTROLS", best_us(lambda: msg.pack(mav))))
     rows.append(("pymavlink: parse it", best_us(lambda: mav.parse_buffer(packet))))
     packer, parser = wire.Packer(1, 1), wire.Parser()
-    rows.append(("fast path: pack it", best_us(
+    rows.append(("harness: pack it", best_us(
         lambda: codec.encode_uplink(packer, 5000, surfaces))))
-    rows.append(("fast path: parse it", best_us(lambda: parser.parse(packet))))
+    rows.append(("harness: parse it (general parser)", best_us(lambda: parser.parse(packet))))
+    rows.append(("harness: read it (the aircraft's fast path)", best_us(
+        lambda: codec.read_exact_uplink(parser, packet))))
 
     rows.append(("aircraft: encode downlink (5 messages)", best_us(
         lambda: codec.encode_downlink(packer, 5000, y, pilot))))
     datagram = codec.encode_downlink(packer, 5000, y, pilot)
     assembler = codec.FrameAssembler()
-    rows.append(("ground: parse downlink datagram", best_us(lambda: parser.parse(datagram))))
+    rows.append(("ground: read downlink frame (fast path)", best_us(
+        lambda: codec.read_exact_downlink(parser, assembler, datagram))))
+    rows.append(("ground: parse downlink datagram (general)", best_us(
+        lambda: parser.parse(datagram))))
     messages = parser.parse(datagram)
-    rows.append(("ground: assemble + decode frame", best_us(
+    rows.append(("ground: assemble + decode frame (general)", best_us(
         lambda: assembler.add_datagram(messages))))
 
     ground = GroundProtocol(lambda f: surfaces, lambda: None)
