@@ -96,6 +96,7 @@ class LinearTerms:
             start += m.shape[1]
 
     def evaluate(self) -> None:
+        """All blocks for the servo's state of this frame (one product)."""
         self._servo.linear_terms(self._maps, self.values)
 
 
