@@ -52,14 +52,14 @@ class _AdaptiveLaw(BaselineLaw):
         self._e_pb_map = self.servo.error_map @ (self._dx[:, None] * self._pb)
         self.u_ad = np.zeros(len(design.channels))
 
-    def adaptive_maps(self) -> list[tuple[str, np.ndarray]]:
+    def _adaptive_maps(self) -> list[tuple[str, np.ndarray]]:
         """z -> [r, x_bar] (x_bar = D_x x) and e_bar^T P B_bar."""
         sv = self.servo
         return [("regressor", np.hstack([sv.cmd_map, sv.x_map * self._dx[None, :]])),
                 ("e_pb", self._e_pb_map)]
 
     def _linear_terms(self, blocks: list[tuple[str, np.ndarray]]) -> None:
-        self.terms = LinearTerms(self.servo, self.adaptive_maps() + blocks)
+        self.terms = LinearTerms(self.servo, self._adaptive_maps() + blocks)
         self.regressor = self.terms.regressor
         self.x_bar = self.regressor[self.servo.cmd.size:]
 

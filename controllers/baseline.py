@@ -21,7 +21,7 @@ class RateServo:
     All of it lives in one buffer `z` = [cmd (3), x_plant (6), x_I (3), x_m (9)]. Everything a
     law needs of it is linear in z: r = z R, x = z X, x_m = z X_m, e = z (X - X_m), and the
     next [x_I, x_m] = z T (eqs 146 and 4). A law stacks the maps it needs into one matrix and
-    gets all of them with one product a frame (`linear_terms`), then hands the next state
+    gets all of them with one product a frame (`LinearTerms`), then hands the next state
     back to `advance`.
     """
 
@@ -69,25 +69,21 @@ class RateServo:
             self.x_m[...] = self.x
             self._started = True
 
-    def linear_terms(self, maps: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """z @ maps into `out`: the linear terms of this frame (maps stacked column-wise)."""
-        return np.dot(self.z, maps, out=out)
-
     def advance(self, next_state: np.ndarray) -> None:
         """Move to the next frame: [x_I, x_m] = `next_state`, the z T columns of this frame's
-        `linear_terms` (eq 146: x_I' = r - y; eq 4, exact ZOH)."""
+        `LinearTerms` (eq 146: x_I' = r - y; eq 4, exact ZOH)."""
         self._next[...] = next_state
 
 
 class LinearTerms:
-    """Named column blocks of the maps a law stacks for `RateServo.linear_terms`:
+    """Named column blocks of the linear maps of the servo state z that a law stacks:
     ``terms = LinearTerms(servo, [("u_n", map), ...])``; after ``terms.evaluate()`` each name
     is a view (1-D) of the frame's values, valid until the next frame's `evaluate`. Always
     included: `error` (e = x - x_m of the frame) and `next_state` (for `RateServo.advance`)."""
 
     def __init__(self, servo: RateServo, blocks: list[tuple[str, np.ndarray]]) -> None:
         blocks = [*blocks, ("error", servo.error_map), ("next_state", servo.transition)]
-        self._servo = servo
+        self._z = servo.z
         self._maps = np.hstack([m for _, m in blocks])
         self.values = np.zeros(self._maps.shape[1])
         start = 0
@@ -96,8 +92,8 @@ class LinearTerms:
             start += m.shape[1]
 
     def evaluate(self) -> None:
-        """All blocks for the servo's state of this frame (one product)."""
-        self._servo.linear_terms(self._maps, self.values)
+        """All blocks for the servo's state of this frame: z @ maps (one product)."""
+        np.dot(self._z, self._maps, out=self.values)
 
 
 class BaselineLaw:

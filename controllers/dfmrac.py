@@ -149,14 +149,14 @@ class DerivativeFreeGain:
         if not (np.all(kappa_rows > 0.0) and np.all(np.isfinite(kappa_rows))):
             raise GainConditionError(f"kappa for {name} must be > 0 (eq 142/143), got {kappa}")
         self.kappa = float(kappa_rows[0]) if np.all(kappa_rows == kappa_rows[0]) else kappa_rows
-        self._kappa = np.asarray(self.kappa)  # 0-d or (rows,): multiplies without conversion
         self.frames = delay_frames(tau_s, dt_s, f"tau for {name}")
         self._history = DelayLine(self.frames, (rows, cols), self.xi)
         if out is not None and out.shape != (rows, cols):
             raise ValueError(f"out has shape {out.shape}, expected ({rows}, {cols})")
         self.gains = np.zeros((rows, cols)) if out is None else out
         self._kz = np.zeros((rows, 1))                         # kappa z as a column
-        self._kappa_col = self._kappa[..., None]
+        # 0-d or (rows,) as a column: multiplies without a float conversion
+        self._kappa_col = np.asarray(self.kappa)[..., None]
 
     @classmethod
     def stacked(cls, blocks: list[tuple[int, float | np.ndarray, float, str]], cols: int,

@@ -138,12 +138,6 @@ def frame_period_usec(dt: float) -> int:
     return us
 
 
-def _as_array(frame: object) -> np.ndarray:
-    """A sensor frame (`harness.sim.SensorFrame`, any sequence in `codec.MEASUREMENT_FIELDS`
-    order, or an array) as the (17,) measurement array."""
-    return np.asarray(frame, dtype=float)
-
-
 class ControlLink:
     """The ground control law as the aircraft side sees it: one call per frame, always
     through the codec and the lockstep protocol (in-process or over UDP).
@@ -280,7 +274,7 @@ def fly(
     """
     latency = latency or Latency()
     options = link or LinkOptions()
-    y = _as_array(y0).copy()
+    y = np.array(y0, dtype=float)  # a SensorFrame or any sequence in MEASUREMENT_FIELDS order
     pilot_fn = pilot or (lambda t: np.zeros(3))
     throttle_fn = throttle if callable(throttle) else (lambda t, c=float(throttle): c)
     control = ControlLink(law, design_path, dt, options, initial_surfaces, hosted)
@@ -322,7 +316,7 @@ def fly(
             ps[k] = pc
             us[k] = u_applied
             thr = throttle_fn(t)
-            y = _as_array(plant.step(u_applied, thr))
+            y = np.asarray(plant.step(u_applied, thr), dtype=float)
             if telemetry is not None:
                 telemetry.frame(y, thr)
         else:

@@ -13,7 +13,6 @@ segment commands (rad) - used to host laws that are not in the registry (tests, 
 from __future__ import annotations
 
 import importlib
-import json
 import os
 import signal
 import subprocess
@@ -26,7 +25,7 @@ from types import FrameType
 
 import numpy as np
 
-from harness.errors import HarnessError
+from harness.errors import HarnessError, read_json_file
 from harness.link import codec
 from harness.link.lockstep import GroundProtocol
 from harness.link.transport import UdpTransport
@@ -40,16 +39,6 @@ class HostedLaw:
     name: str
     step: Callable[[codec.DownlinkFrame], np.ndarray]
     reset: Callable[[], None]
-
-
-def _read_design(design_path: str | Path) -> dict:
-    path = Path(design_path)
-    try:
-        return json.loads(path.read_text())
-    except OSError as exc:
-        raise HarnessError(f"cannot read design {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise HarnessError(f"design {path} is not valid JSON: {exc}") from None
 
 
 def law_from_registry(name: str, design_data: dict) -> HostedLaw:
@@ -92,7 +81,7 @@ def law_from_factory(spec: str, design_data: dict) -> HostedLaw:
 
 def host_law(name: str, design_path: str | Path) -> HostedLaw:
     """The law `name` on the design in `design_path` (JSON), ready for `GroundProtocol`."""
-    data = _read_design(design_path)
+    data = read_json_file(design_path, "design")
     if ":" in name:
         return law_from_factory(name, data)
     return law_from_registry(name, data)

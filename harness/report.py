@@ -30,7 +30,7 @@ from pathlib import Path
 import pandas as pd
 
 from harness.criteria import Criterion, CriterionError
-from harness.errors import HarnessError
+from harness.errors import HarnessError, read_json_file
 from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten
 from harness.surfaces import SURFACE_GROUPS
 
@@ -138,12 +138,7 @@ def load_results_json(path: str | Path) -> dict:
     path = Path(path)
     if path.is_dir():
         path = path / "results.json"
-    try:
-        return json.loads(path.read_text())
-    except OSError as exc:
-        raise HarnessError(f"cannot read results {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise HarnessError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    return read_json_file(path, "results")
 
 
 # ----- tables ------------------------------------------------------------------------------
