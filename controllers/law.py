@@ -58,3 +58,30 @@ def make_law(name: str, design: Design, **params) -> ControlLaw:
         return DFMRACLaw(design, dp, name=key)
     except TypeError as exc:
         raise ControllerInputError(f"bad parameters for law {name!r}: {exc}") from None
+
+
+def check_gains(name: str, dt_s: float, **params) -> None:
+    """Check overrides `params` of law `name`'s parameter set against the law's own conditions
+    without a design, by building the law's weight and gain updates on them (eqs 77, 78, 111,
+    127, 142-143, 153 for DF-MRAC; eqs 7, 10, 33 for MRAC; each delay a whole number >= 1 of
+    frames of dt_s). ControllerInputError naming the first condition violated."""
+    from controllers.design import AIRSTAR_CHANNELS, DFMRACParams, MRACParams
+    from controllers.dfmrac import DerivativeFreeGain, DerivativeFreeWeights
+    from controllers.mrac import GradientWeights
+
+    key = ALIASES.get(name, name)
+    if key not in ("mrac", "dfmrac", "dfmrac_alr") or not params:
+        return
+    m = len(AIRSTAR_CHANNELS)
+    try:
+        if key == "mrac":
+            mp = replace(MRACParams(), **params)
+            GradientWeights(1, m, mp.gamma, dt_s, mp.sigma, mp.e_sigma, mp.k_grad)
+            return
+        dp = replace(DFMRACParams(), **params)
+        kappa_m = 0.0 if key == "dfmrac" else dp.kappa_m
+        DerivativeFreeWeights(1, m, dp.omega1, dp.gamma_kappa2 or 1.0, dp.tau_s, dt_s, kappa_m)
+        DerivativeFreeGain(1, 3, dp.xi21, dp.kappa22, dp.tau2e_s, dt_s, "Xi_21")
+        DerivativeFreeGain(1, 3, dp.xi11, dp.kappa12, dp.tau1e_s, dt_s, "Xi_11")
+    except TypeError as exc:
+        raise ControllerInputError(f"bad parameters for law {name!r}: {exc}") from None

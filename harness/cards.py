@@ -42,7 +42,6 @@ import numpy as np
 import yaml
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Field,
     PrivateAttr,
     ValidationError,
@@ -51,7 +50,8 @@ from pydantic import (
 )
 
 from controllers.design import DFMRACParams, MRACParams
-from controllers.law import LAW_NAMES
+from controllers.errors import ControllerInputError
+from controllers.law import LAW_NAMES, check_gains
 from harness import disturbances
 from harness import faults as fault_schedule
 from harness import inputs as test_inputs
@@ -59,13 +59,24 @@ from harness import metrics as run_metrics
 from harness.criteria import Criterion, CriterionError, CriterionResult
 from harness.dispersions import Dispersions
 from harness.errors import HarnessError
+from harness.inputfiles import (
+    FORMAT_CONFIG,
+    MAX_YAML_BYTES,
+    Bounded,
+    CardId,
+    ControllerName,
+    YamlLimitError,
+    parse_yaml,
+    read_capped,
+)
 from harness.limits import KnockItOff, Limits
+from harness.sim import FRAME_DT
 
 CARD_SUFFIXES = (".yaml", ".yml")
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = FORMAT_CONFIG
 
 
 class Condition(_Model):
@@ -100,12 +111,12 @@ class ControllerSpec(_Model):
     `MRACParams`, e.g. ``kappa_m``, ``tau_s``), passed to `controllers.law.make_law`.
     """
 
-    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    name: ControllerName
     law: Literal[LAW_NAMES]
     description: str = ""
     design: dict[str, Any] = Field(default_factory=dict,
                                    description="overrides of the design step (free form)")
-    gains: dict[str, float | list[float]] = Field(
+    gains: dict[str, Bounded | list[Bounded]] = Field(
         default_factory=dict, description="fields of the law's parameter set")
 
     @model_validator(mode="after")
@@ -116,6 +127,10 @@ class ControllerSpec(_Model):
             known = ", ".join(allowed) if allowed else "none"
             raise ValueError(f"law {self.law!r} has no gain(s) {', '.join(unknown)} "
                              f"(its gains: {known})")
+        try:
+            check_gains(self.law, FRAME_DT, **self.law_params())
+        except ControllerInputError as exc:
+            raise ValueError(f"gains: {exc}") from None
         return self
 
     def law_params(self) -> dict[str, float | tuple[float, ...]]:
@@ -206,17 +221,17 @@ class LinkSettings(_Model):
 class MetricOptions(_Model):
     """Card-level thresholds of the recovery and saturation metrics."""
 
-    recovery_band_deg_s: float = Field(default=2.0, gt=0.0)
+    recovery_band_deg_s: float = Field(default=2.0, gt=0.0, le=test_inputs.MAX_RATE_DEG_S)
     recovery_band_fraction: float = Field(default=0.1, ge=0.0, le=1.0)
-    recovery_hold_s: float = Field(default=1.0, gt=0.0)
-    saturation_tolerance_deg: float = Field(default=0.1, ge=0.0)
-    settle_window_s: float = Field(default=2.0, gt=0.0)
+    recovery_hold_s: float = Field(default=1.0, gt=0.0, le=test_inputs.MAX_TIME_S)
+    saturation_tolerance_deg: float = Field(default=0.1, ge=0.0, le=90.0)
+    settle_window_s: float = Field(default=2.0, gt=0.0, le=test_inputs.MAX_TIME_S)
 
 
 class PassCriterion(_Model):
     """An expression on metrics that must hold, and the finding it encodes."""
 
-    expr: str
+    expr: str = Field(max_length=2000)
     why: str = Field(min_length=1, description="the source of the criterion (seed finding)")
 
     @field_validator("expr")
@@ -236,14 +251,14 @@ class PassCriterion(_Model):
 class Card(_Model):
     """A flight test card (see the module docstring and test_cards/README.md)."""
 
-    id: str = Field(pattern=r"^[a-z0-9][a-z0-9._-]*$")
+    id: CardId
     title: str = Field(min_length=1)
     objective: str = Field(min_length=1)
     source: str = Field(default="", description="where the case comes from (seed section)")
     notes: str = Field(default="", description="why the values the source leaves open were chosen")
     condition: Condition
-    controllers: list[ControllerSpec] = Field(min_length=1)
-    duration_s: float = Field(gt=0.0, le=600.0)
+    controllers: list[ControllerSpec] = Field(min_length=1, max_length=16)
+    duration_s: float = Field(gt=0.0, le=test_inputs.MAX_TIME_S)
     inputs: Inputs = Inputs()
     faults: list[fault_schedule.Fault] = Field(default_factory=list)
     environment: Environment
@@ -482,8 +497,9 @@ def _semantic_problems(card: Card) -> list[tuple[tuple, str]]:
 def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) -> Card:
     """Parse and validate card text; CardError lists every problem (file:line: path: msg)."""
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
+        node, data = parse_yaml(text)
+    except YamlLimitError as exc:
+        raise CardError([Problem(file, exc.line, "", f"refused: {exc}")]) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
@@ -526,10 +542,9 @@ def load_card(path: str | Path) -> Card:
     """Load and validate a card file; CardError (a HarnessError) lists every problem."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        problem = Problem(str(path), None, "", f"cannot read card: {exc.strerror}")
-        raise CardError([problem]) from None
+        raw = read_capped(path, "card", MAX_YAML_BYTES)
+    except HarnessError as exc:
+        raise CardError([Problem(str(path), None, "", str(exc))]) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

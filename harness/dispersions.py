@@ -32,22 +32,33 @@ from typing import Annotated, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from harness.disturbances import random_stream
 from harness.errors import HarnessError
 from harness.faults import ClP, CmAlpha, Latency, SurfaceFailure, _check_channels
+from harness.inputfiles import (
+    FORMAT_CONFIG,
+    MAX_MAGNITUDE,
+    MAX_YAML_BYTES,
+    Bounded,
+    YamlLimitError,
+    decode_text,
+    parse_yaml,
+    read_capped,
+)
+from harness.inputs import MAX_TIME_S
 from harness.trim import TrimPoint
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = FORMAT_CONFIG
 
 
 class Uniform(_Model):
     dist: Literal["uniform"]
-    low: float
-    high: float
+    low: Bounded
+    high: Bounded
 
     @model_validator(mode="after")
     def _ordered(self) -> Uniform:
@@ -61,10 +72,10 @@ class Uniform(_Model):
 
 class Normal(_Model):
     dist: Literal["normal"]
-    mean: float
-    std: float = Field(ge=0.0)
-    min: float | None = None
-    max: float | None = None
+    mean: Bounded
+    std: float = Field(ge=0.0, le=MAX_MAGNITUDE)
+    min: Bounded | None = None
+    max: Bounded | None = None
 
     @model_validator(mode="after")
     def _ordered(self) -> Normal:
@@ -81,7 +92,7 @@ class Normal(_Model):
 
 class Fixed(_Model):
     dist: Literal["fixed"]
-    value: float
+    value: Bounded
 
     def draw(self, rng: np.random.Generator) -> float:
         return self.value
@@ -95,7 +106,7 @@ class LatencyDispersion(_Model):
 
     delay_s: Distribution
     channels: Annotated[str | list[str], Field(default="all")] = "all"
-    start_s: float = Field(default=0.0, ge=0.0)
+    start_s: float = Field(default=0.0, ge=0.0, le=MAX_TIME_S)
 
     @model_validator(mode="after")
     def _known_channels(self) -> LatencyDispersion:
@@ -259,13 +270,14 @@ def load_campaign_file(path: str | Path) -> Dispersions:
     from harness.cards import CardError, Problem, _data_path, _format_path, _LineMap, _message
 
     path = Path(path)
+    text = decode_text(read_capped(path, "campaign file", MAX_YAML_BYTES), path,
+                       "campaign file")
     try:
-        text = path.read_text(encoding="utf-8")
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except OSError as exc:
-        raise HarnessError(f"{path}: cannot read campaign file: {exc.strerror}") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        node, data = parse_yaml(text)
+    except YamlLimitError as exc:
+        where = f"{path}:{exc.line}" if exc.line else str(path)
+        raise HarnessError(f"{where}: refused: {exc}") from None
+    except (yaml.YAMLError, ValueError) as exc:
         raise HarnessError(f"{path}: not valid YAML: {str(exc).splitlines()[0]}") from None
     if not isinstance(data, dict):
         raise HarnessError(f"{path}: a campaign file must be a YAML mapping")

@@ -40,8 +40,10 @@ from dataclasses import dataclass, field
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, Field, field_validator, model_validator
 
+from harness.inputfiles import FORMAT_CONFIG
+from harness.inputs import MAX_TIME_S
 from harness.sim import DAMAGE_CASES
 from harness.surfaces import SEGMENT_INDEX, SEGMENTS, SURFACE_GROUPS, expand_channels
 
@@ -51,10 +53,11 @@ DAMAGE_CASE_NAMES: dict[int, str] = dict(enumerate(DAMAGE_CASES, start=1))
 
 
 class _Fault(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = FORMAT_CONFIG
 
-    start_s: float = Field(ge=0.0, description="sim time the fault is injected (s)")
-    end_s: float | None = Field(default=None, description="sim time it is removed (s)")
+    start_s: float = Field(ge=0.0, le=MAX_TIME_S, description="sim time the fault is injected (s)")
+    end_s: float | None = Field(default=None, ge=0.0, le=MAX_TIME_S,
+                                description="sim time it is removed (s)")
 
     @model_validator(mode="after")
     def _end_after_start(self):
@@ -107,7 +110,8 @@ class SurfaceFailure(_Fault):
     channels: Channels
     mode: Literal["missing", "effectiveness", "stuck"]
     effectiveness: float | None = Field(default=None, ge=0.0, le=1.0)
-    stuck_deg: float | None = None
+    stuck_deg: float | None = Field(default=None, ge=-90.0, le=90.0,
+                                    description="where it sticks (deg)")
 
     @model_validator(mode="after")
     def _mode_fields(self) -> SurfaceFailure:

@@ -25,7 +25,8 @@ from types import FrameType
 
 import numpy as np
 
-from harness.errors import HarnessError, read_json_file
+from harness.errors import HarnessError
+from harness.inputfiles import read_json_file
 from harness.link import codec
 from harness.link.lockstep import GroundProtocol
 from harness.link.transport import UdpTransport

@@ -19,28 +19,42 @@ Shapes (A = amplitude, w = width):
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Field,
     PrivateAttr,
     ValidationInfo,
     model_validator,
 )
 
+from harness.errors import HarnessError
+from harness.inputfiles import FORMAT_CONFIG, MAX_CSV_BYTES, decode_text, read_capped
+
 DEG = np.pi / 180.0
+# Physical ranges of every input field (the card's JSON Schema states them as minimum/maximum):
+MAX_TIME_S = 600.0        # s: the longest card (start, width and duration of an input)
+MAX_RATE_DEG_S = 360.0    # deg/s: |rate command|; the T2's knock-it-off default is 200 deg/s
+MAX_FREQUENCY_HZ = 100.0  # Hz: the Nyquist frequency of the 200 Hz frame
+MAX_PHASE_DEG = 360.0     # deg: |phase|
+
+Seconds = Annotated[float, Field(ge=0.0, le=MAX_TIME_S)]
+Span = Annotated[float, Field(gt=0.0, le=MAX_TIME_S)]
+Rate = Annotated[float, Field(ge=-MAX_RATE_DEG_S, le=MAX_RATE_DEG_S)]
+Frequency = Annotated[float, Field(gt=0.0, le=MAX_FREQUENCY_HZ)]
+Phase = Annotated[float, Field(ge=-MAX_PHASE_DEG, le=MAX_PHASE_DEG)]
 
 
 class _Input(BaseModel):
     """Fields common to every programmed input."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = FORMAT_CONFIG
 
-    start_s: float = Field(ge=0.0, description="sim time the input starts (s)")
+    start_s: Seconds = Field(description="sim time the input starts (s)")
 
     # Every kind provides `end_s` (s, property) and `evaluate(t) -> rad/s, shape of t`.
 
@@ -64,8 +78,8 @@ class Doublet(_Input):
     """+A for width_s, then -A for width_s (integrates to zero)."""
 
     kind: Literal["doublet"]
-    width_s: float = Field(gt=0.0, description="duration of each half (s)")
-    amplitude_deg_s: float = Field(description="first-half rate command (deg/s), signed")
+    width_s: Span = Field(description="duration of each half (s)")
+    amplitude_deg_s: Rate = Field(description="first-half rate command (deg/s), signed")
 
     @property
     def end_s(self) -> float:
@@ -81,8 +95,8 @@ class ThreeTwoOneOne(_Input):
     """3-2-1-1: +A for 3w, -A for 2w, +A for w, -A for w."""
 
     kind: Literal["3-2-1-1"]
-    width_s: float = Field(gt=0.0, description="unit pulse width w (s); total length 7 w")
-    amplitude_deg_s: float = Field(description="rate command of the first step (deg/s), signed")
+    width_s: Span = Field(description="unit pulse width w (s); total length 7 w")
+    amplitude_deg_s: Rate = Field(description="rate command of the first step (deg/s), signed")
 
     @property
     def end_s(self) -> float:
@@ -98,8 +112,8 @@ class Pulse(_Input):
     """A single rectangular pulse of amplitude A and width w."""
 
     kind: Literal["pulse"]
-    width_s: float = Field(gt=0.0, description="pulse width (s)")
-    amplitude_deg_s: float = Field(description="rate command (deg/s), signed")
+    width_s: Span = Field(description="pulse width (s)")
+    amplitude_deg_s: Rate = Field(description="rate command (deg/s), signed")
 
     @property
     def end_s(self) -> float:
@@ -114,10 +128,10 @@ class Sine(_Input):
     """A sin(2 pi f (t - start) + phase) for duration_s."""
 
     kind: Literal["sine"]
-    frequency_hz: float = Field(gt=0.0)
-    duration_s: float = Field(gt=0.0)
-    amplitude_deg_s: float
-    phase_deg: float = 0.0
+    frequency_hz: Frequency
+    duration_s: Span
+    amplitude_deg_s: Rate
+    phase_deg: Phase = 0.0
 
     @property
     def end_s(self) -> float:
@@ -138,10 +152,10 @@ class Chirp(_Input):
     """
 
     kind: Literal["chirp"]
-    f0_hz: float = Field(gt=0.0)
-    f1_hz: float = Field(gt=0.0)
-    duration_s: float = Field(gt=0.0)
-    amplitude_deg_s: float
+    f0_hz: Frequency
+    f1_hz: Frequency
+    duration_s: Span
+    amplitude_deg_s: Rate
     sweep: Literal["linear", "log"] = "linear"
 
     @property
@@ -177,10 +191,10 @@ class Multisine(_Input):
     """
 
     kind: Literal["multisine"]
-    frequencies_hz: list[Annotated[float, Field(gt=0.0)]] = Field(min_length=1)
-    amplitudes_deg_s: list[float] = Field(min_length=1)
-    phases_deg: list[float] | Literal["schroeder"] = "schroeder"
-    duration_s: float = Field(gt=0.0)
+    frequencies_hz: list[Frequency] = Field(min_length=1, max_length=1000)
+    amplitudes_deg_s: list[Rate] = Field(min_length=1, max_length=1000)
+    phases_deg: list[Phase] | Literal["schroeder"] = "schroeder"
+    duration_s: Span
 
     @model_validator(mode="after")
     def _same_lengths(self) -> Multisine:
@@ -223,9 +237,9 @@ class Trace(_Input):
     """
 
     kind: Literal["trace"]
-    file: str
-    time_column: str = "t_s"
-    value_column: str = "rate_deg_s"
+    file: str = Field(min_length=1, max_length=255)
+    time_column: str = Field(default="t_s", max_length=255)
+    value_column: str = Field(default="rate_deg_s", max_length=255)
     interpolation: Literal["linear", "hold"] = "linear"
 
     _t: np.ndarray = PrivateAttr(default_factory=lambda: np.zeros(0))
@@ -256,26 +270,35 @@ class Trace(_Input):
 
 def read_trace_csv(path: Path, time_column: str,
                    value_column: str) -> tuple[np.ndarray, np.ndarray]:
-    """Read (t_s, value) columns of a CSV trace; ValueError naming the problem."""
+    """Read (t_s, value) columns of a CSV trace (at most MAX_CSV_BYTES); ValueError naming
+    the problem. Times must be finite, start >= 0, increase and end by MAX_TIME_S; values
+    finite and within +-MAX_RATE_DEG_S."""
+    name = repr(str(path))
     try:
-        with open(path, newline="") as fh:
-            rows = list(csv.DictReader(fh))
-    except OSError as exc:
-        raise ValueError(f"cannot read trace file {str(path)!r}: {exc.strerror}") from None
+        text = decode_text(read_capped(path, "trace file", MAX_CSV_BYTES), path, "trace file")
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    except HarnessError as exc:
+        raise ValueError(str(exc)) from None
+    except csv.Error as exc:
+        raise ValueError(f"trace file {name} is not CSV: {exc}") from None
     if not rows:
-        raise ValueError(f"trace file {str(path)!r} has no data rows")
+        raise ValueError(f"trace file {name} has no data rows")
     for col in (time_column, value_column):
         if col not in rows[0]:
-            raise ValueError(f"trace file {str(path)!r} has no column {col!r}")
+            raise ValueError(f"trace file {name} has no column {col!r}")
     try:
         t = np.array([float(r[time_column]) for r in rows])
         v = np.array([float(r[value_column]) for r in rows])
     except (TypeError, ValueError):
-        raise ValueError(f"trace file {str(path)!r} has a non-numeric value") from None
-    if len(t) < 2 or np.any(np.diff(t) <= 0) or t[0] < 0:
-        raise ValueError(f"trace file {str(path)!r}: times must start >= 0 and increase")
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"trace file {str(path)!r} has a non-finite value")
+        raise ValueError(f"trace file {name} has a non-numeric value") from None
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+        raise ValueError(f"trace file {name} has a non-finite value (NaN or inf)")
+    if len(t) < 2 or np.any(np.diff(t) <= 0) or t[0] < 0 or t[-1] > MAX_TIME_S:
+        raise ValueError(f"trace file {name}: times must start >= 0, increase and end by "
+                         f"{MAX_TIME_S:g} s")
+    if np.max(np.abs(v)) > MAX_RATE_DEG_S:
+        raise ValueError(f"trace file {name}: a rate command beyond +-{MAX_RATE_DEG_S:g} deg/s "
+                         f"(got {v[np.argmax(np.abs(v))]:g})")
     return t, v
 
 

@@ -12,7 +12,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
+
+from harness.inputfiles import FORMAT_CONFIG, Bounded
+from harness.inputs import MAX_RATE_DEG_S
 
 G0 = 9.80665
 FT = 0.3048
@@ -44,9 +47,9 @@ class KnockItOff:
 class Range(BaseModel):
     """An allowed interval [min, max]."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-    min: float
-    max: float
+    model_config = FORMAT_CONFIG
+    min: Bounded
+    max: Bounded
 
     @model_validator(mode="after")
     def _ordered(self) -> Range:
@@ -58,15 +61,18 @@ class Range(BaseModel):
 class Limits(BaseModel):
     """Knock-it-off limits (card units). Defaults suit the T2 at up-and-away test points."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = FORMAT_CONFIG
 
-    bank_deg: float = Field(default=60.0, gt=0.0, description="|phi| limit (deg)")
+    bank_deg: float = Field(default=60.0, gt=0.0, le=180.0, description="|phi| limit (deg)")
     alpha_deg: Range = Range(min=-5.0, max=14.0)
     load_factor_g: Range = Range(min=-1.0, max=3.5)
     alt_ft: Range = Range(min=200.0, max=20000.0)
-    p_deg_s: float = Field(default=200.0, gt=0.0, description="|roll rate| limit (deg/s)")
-    q_deg_s: float = Field(default=100.0, gt=0.0, description="|pitch rate| limit (deg/s)")
-    r_deg_s: float = Field(default=100.0, gt=0.0, description="|yaw rate| limit (deg/s)")
+    p_deg_s: float = Field(default=200.0, gt=0.0, le=MAX_RATE_DEG_S,
+                           description="|roll rate| limit (deg/s)")
+    q_deg_s: float = Field(default=100.0, gt=0.0, le=MAX_RATE_DEG_S,
+                           description="|pitch rate| limit (deg/s)")
+    r_deg_s: float = Field(default=100.0, gt=0.0, le=MAX_RATE_DEG_S,
+                           description="|yaw rate| limit (deg/s)")
 
     def check(self, frame) -> KnockItOff | None:
         """The first limit `frame` exceeds, or None. Pure: no state between frames."""

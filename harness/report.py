@@ -30,7 +30,8 @@ from pathlib import Path
 import pandas as pd
 
 from harness.criteria import Criterion, CriterionError
-from harness.errors import HarnessError, read_json_file
+from harness.errors import HarnessError
+from harness.inputfiles import read_json_file
 from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten
 from harness.surfaces import SURFACE_GROUPS
 

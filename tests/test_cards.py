@@ -120,7 +120,7 @@ MALFORMED = {
     "missing_trace_file": (MINIMAL.replace("{kind: doublet, start_s: 2.0, width_s: 1.0, "
                                            "amplitude_deg_s: 5.0}",
                                            "{kind: trace, start_s: 1.0, file: nope.csv}"), 11,
-                           "nope.csv': No such file or directory"),
+                           "nope.csv: No such file or directory"),
     "unknown_gain": (MINIMAL.replace("{name: baseline, law: baseline}",
                                      "{name: baseline, law: baseline, gains: {kappa_m: 1}}"), 7,
                      "controllers[0]: law 'baseline' has no gain(s) kappa_m"),

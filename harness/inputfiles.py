@@ -1,0 +1,200 @@
+"""Reading the files a user gives the harness: bounded in size, depth and alias expansion.
+
+Every YAML (cards, campaign files) and JSON file (results, goldens, designs) the harness reads
+goes through `read_yaml_text`/`parse_yaml` or `read_json_file`, so a hostile file ends with
+one line naming the file, never a traceback, a RecursionError or minutes of work:
+
+- size: at most `MAX_YAML_BYTES` (1 MiB) for YAML, `MAX_JSON_BYTES` (64 MiB) for JSON,
+  `MAX_CSV_BYTES` (16 MiB) for trace CSVs; only that much is ever read (a FIFO or
+  /dev/zero is refused after the cap, not read to the end);
+- nesting: at most `MAX_DEPTH` (32) levels of mappings/sequences (a card uses 5);
+- YAML aliases: at most `MAX_YAML_NODES` (100,000) nodes once aliases are expanded, checked
+  on the event stream before anything is built ("billion laughs" is refused in
+  milliseconds);
+- text: UTF-8; YAML is parsed with libyaml's C loader where PyYAML has it.
+
+JSON files are checked against a pydantic model of their format when the caller gives one
+(`read_json_file(path, what, model)`); the first problem is reported as ``field.path: msg``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from harness.errors import HarnessError
+
+MAX_YAML_BYTES = 1 << 20
+MAX_JSON_BYTES = 64 << 20
+MAX_CSV_BYTES = 16 << 20
+MAX_DEPTH = 32
+MAX_YAML_NODES = 100_000
+
+SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+# pydantic config of every file format's models: unknown fields, type coercion and the
+# non-finite floats NaN/inf (YAML's .nan, .inf) are errors.
+FORMAT_CONFIG = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+# A number with no physical range of its own (a gain, a distribution's parameter, a limit):
+# finite and within +-MAX_MAGNITUDE, far beyond any sensible value and far from overflow.
+MAX_MAGNITUDE = 1e6
+Bounded = Annotated[float, Field(ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
+
+# Names that become file and folder names (RESULTS/<card id>/<controller>/): slugs of bounded
+# length, so none is too long for the file system, hidden, a path or one of the reports' files
+# (those all have a dot in their names: results.json, summary.md, ...).
+NAME_MAX = 64
+CardId = Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9_-]*$", max_length=NAME_MAX)]
+ControllerName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=NAME_MAX)]
+# A control law: a registry name, an entry-point name or ``module:factory``.
+LAW_NAME_MAX = 200
+LAW_NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_.-]*(:[A-Za-z_][A-Za-z0-9_.]*)?$"
+LawName = Annotated[str, Field(pattern=LAW_NAME_PATTERN, max_length=LAW_NAME_MAX)]
+
+
+def read_capped(path: str | Path, what: str, cap: int) -> bytes:
+    """The bytes of `path` (at most `cap`); HarnessError if unreadable or larger."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(cap + 1)
+    except OSError as exc:
+        raise HarnessError(f"cannot read {what} {path}: {exc.strerror}") from None
+    if len(raw) > cap:
+        raise HarnessError(f"{what} {path} is larger than the limit of {_size(cap)}")
+    return raw
+
+
+def decode_text(raw: bytes, path: str | Path, what: str) -> str:
+    """`raw` as UTF-8 text; HarnessError naming the file if it is not."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise HarnessError(f"{what} {path} is not UTF-8 text (byte {exc.start})") from None
+
+
+def _size(n: int) -> str:
+    return f"{n >> 20} MiB" if n >= 1 << 20 else f"{n} bytes"
+
+
+# ----- YAML ----------------------------------------------------------------------------------
+
+class YamlLimitError(ValueError):
+    """A YAML document over one of the caps; `line` is where (1-based) if known."""
+
+    def __init__(self, message: str, line: int | None) -> None:
+        super().__init__(message)
+        self.line = line
+
+
+def check_yaml_shape(text: str) -> None:
+    """Refuse `text` if it nests deeper than MAX_DEPTH or expands (aliases) to more than
+    MAX_YAML_NODES nodes; one pass over the parser's events, nothing is built.
+
+    YamlLimitError on a cap; yaml.YAMLError on a syntax error.
+    """
+    sizes: list[int] = [0]           # nodes so far in each open collection (expanded)
+    anchors_open: list[str | None] = []
+    anchored: dict[str, int] = {}    # anchor -> expanded size of its node
+    for event in yaml.parse(text, Loader=SafeLoader):
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            sizes.append(1)
+            anchors_open.append(event.anchor)
+            if len(anchors_open) > MAX_DEPTH:
+                raise YamlLimitError(f"nested deeper than {MAX_DEPTH} levels",
+                                     event.start_mark.line + 1)
+            continue
+        if isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            n = sizes.pop()
+            anchor = anchors_open.pop()
+            if anchor is not None:
+                anchored[anchor] = n
+        elif isinstance(event, yaml.ScalarEvent):
+            n = 1
+            if event.anchor is not None:
+                anchored[event.anchor] = 1
+        elif isinstance(event, yaml.AliasEvent):
+            n = anchored.get(event.anchor, 1)
+        else:
+            continue
+        sizes[-1] += n
+        if sum(sizes) > MAX_YAML_NODES:
+            raise YamlLimitError(f"more than {MAX_YAML_NODES:,} nodes with its aliases "
+                                 f"expanded", event.start_mark.line + 1)
+
+
+def parse_yaml(text: str) -> tuple[yaml.Node | None, Any]:
+    """Composed node tree (for line numbers) and data of one YAML document, within the caps.
+
+    YamlLimitError / yaml.YAMLError / ValueError (bad characters) on a bad document.
+    """
+    check_yaml_shape(text)
+    loader = SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        data = loader.construct_document(node) if node is not None else None
+    finally:
+        loader.dispose()
+    return node, data
+
+
+# ----- JSON ----------------------------------------------------------------------------------
+
+def _depth(value: Any) -> int:
+    """Nesting depth of plain JSON data (iterative: no recursion limit)."""
+    deepest, stack = 0, [(value, 1)]
+    while stack:
+        node, d = stack.pop()
+        if isinstance(node, dict):
+            node = list(node.values())
+        if isinstance(node, list):
+            deepest = max(deepest, d)
+            if d > MAX_DEPTH:
+                return d
+            stack += [(v, d + 1) for v in node]
+    return deepest
+
+
+def _first_problem(exc: ValidationError) -> str:
+    errors = exc.errors()
+    err = errors[0]
+    where = ".".join(str(p) for p in err["loc"])
+    more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""
+    msg = err["msg"].removeprefix("Value error, ")
+    return f"{where}: {msg}{more}" if where else f"{msg}{more}"
+
+
+def parse_json(text: str, path: str | Path, what: str) -> Any:
+    """Plain data of JSON `text` (from file `path`), within the depth cap."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise HarnessError(f"{what} {path} is not JSON ({exc.msg}, line {exc.lineno})") from None
+    except RecursionError:
+        data = None
+        depth = MAX_DEPTH + 1
+    else:
+        depth = _depth(data)
+    if depth > MAX_DEPTH:
+        raise HarnessError(f"{what} {path} is nested deeper than {MAX_DEPTH} levels")
+    return data
+
+
+def read_json_file(path: str | Path, what: str, model: type[BaseModel] | None = None) -> Any:
+    """The JSON in file `path` as plain data, checked against `model` if given.
+
+    A missing/unreadable/oversized/non-UTF-8/non-JSON/too deep file, or one that does not fit
+    `model`, is a one-line HarnessError naming `what` (e.g. "design") and the file.
+    """
+    text = decode_text(read_capped(path, what, MAX_JSON_BYTES), path, what)
+    data = parse_json(text, path, what)
+    if model is not None:
+        try:
+            model.model_validate(data)
+        except ValidationError as exc:
+            raise HarnessError(f"{what} {path} is malformed: {_first_problem(exc)}") from None
+    return data
