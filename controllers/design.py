@@ -251,25 +251,38 @@ class Design:
                 if f.default is not MISSING or f.default_factory is not MISSING:
                     continue
                 raise DesignMismatchError(f"design is missing the field {f.name!r}")
-            v = data[f.name]
-            if f.name in ("margins", "axis_margins"):
-                kw[f.name] = tuple(LoopMargin(**m) for m in v)
-            elif f.name == "disk_margins":
-                kw[f.name] = {k: DiskMargin(**m) for k, m in v.items()}
-            elif f.name == "lqr":
-                kw[f.name] = LQRWeights(**{k: tuple(x) for k, x in v.items()})
-            elif f.name == "dfmrac":
-                kw[f.name] = DFMRACParams(**{k: tuple(x) if isinstance(x, list) else x
-                                             for k, x in v.items()})
-            elif f.name == "mrac":
-                kw[f.name] = MRACParams(**v)
-            elif f.name in ("sensor_fields", "channels", "segments"):
-                kw[f.name] = tuple(v)
-            elif isinstance(v, list):
-                kw[f.name] = np.asarray(v, dtype=float)
-            else:
-                kw[f.name] = v
-        return cls(**kw)
+            try:
+                kw[f.name] = cls._field_from_data(f.name, data[f.name])
+            except (TypeError, ValueError, AttributeError) as exc:
+                raise DesignMismatchError(f"design field {f.name!r} is malformed: {exc}"
+                                          ) from None
+        try:
+            return cls(**kw)
+        except (TypeError, ValueError) as exc:
+            raise DesignMismatchError(f"design is malformed: {exc}") from None
+
+    @staticmethod
+    def _field_from_data(name: str, v):
+        """Field `name` of a design from its JSON value; numeric arrays must be finite."""
+        if name in ("margins", "axis_margins"):
+            return tuple(LoopMargin(**m) for m in v)
+        if name == "disk_margins":
+            return {k: DiskMargin(**m) for k, m in v.items()}
+        if name == "lqr":
+            return LQRWeights(**{k: tuple(x) for k, x in v.items()})
+        if name == "dfmrac":
+            return DFMRACParams(**{k: tuple(x) if isinstance(x, list) else x
+                                   for k, x in v.items()})
+        if name == "mrac":
+            return MRACParams(**v)
+        if name in ("sensor_fields", "channels", "segments"):
+            return tuple(v)
+        if isinstance(v, list):
+            arr = np.asarray(v, dtype=float)
+            if not np.all(np.isfinite(arr)):
+                raise ValueError("holds a non-finite number")
+            return arr
+        return v
 
     @classmethod
     def from_json(cls, text: str, aircraft: str | None = AIRCRAFT_ID) -> Design:

@@ -26,7 +26,7 @@ from types import FrameType
 import numpy as np
 
 from harness.errors import HarnessError
-from harness.inputfiles import read_json_file
+from harness.inputfiles import check_law_name, read_json_file
 from harness.link import codec
 from harness.link.lockstep import GroundProtocol
 from harness.link.transport import UdpTransport
@@ -54,6 +54,8 @@ def law_from_registry(name: str, design_data: dict) -> HostedLaw:
         law = make_law(name, design)
     except ValueError as exc:  # controllers' input errors are ValueError subclasses
         raise HarnessError(str(exc)) from None
+    except (TypeError, IndexError, KeyError) as exc:  # a field of the wrong shape or type
+        raise HarnessError(f"malformed design for law {name!r}: {exc}") from None
     order = [codec.MEASUREMENT_FIELDS.index(f) for f in design.sensor_fields]
     identity = order == list(range(codec.N_MEASUREMENTS))
 
@@ -72,7 +74,14 @@ def law_from_factory(spec: str, design_data: dict) -> HostedLaw:
         factory = getattr(importlib.import_module(module_name), attr)
     except (ImportError, AttributeError) as exc:
         raise HarnessError(f"cannot load control law factory {spec!r}: {exc}") from None
-    law = factory(design_data)
+    try:
+        law = factory(design_data)
+    except Exception as exc:  # user code: any failure is a one-line error
+        raise HarnessError(f"control law factory {spec!r} failed: "
+                           f"{type(exc).__name__}: {exc}") from None
+    if not (callable(getattr(law, "update", None)) and callable(getattr(law, "reset", None))):
+        raise HarnessError(f"control law factory {spec!r} returned {type(law).__name__}, "
+                           f"not a law with reset() and update(t, y, cmd)")
 
     def step(frame: codec.DownlinkFrame) -> np.ndarray:
         return law.update(frame.time_usec * 1e-6, frame.measurement, frame.pilot_rates)
@@ -82,7 +91,8 @@ def law_from_factory(spec: str, design_data: dict) -> HostedLaw:
 
 def host_law(name: str, design_path: str | Path) -> HostedLaw:
     """The law `name` on the design in `design_path` (JSON), ready for `GroundProtocol`."""
-    data = read_json_file(design_path, "design")
+    check_law_name(name)
+    data = read_json_file(design_path, "design", non_finite=True)
     if ":" in name:
         return law_from_factory(name, data)
     return law_from_registry(name, data)

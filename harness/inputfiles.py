@@ -20,11 +20,12 @@ JSON files are checked against a pydantic model of their format when the caller 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Annotated, Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
 from harness.errors import HarnessError
 
@@ -48,12 +49,40 @@ Bounded = Annotated[float, Field(ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
 # length, so none is too long for the file system, hidden, a path or one of the reports' files
 # (those all have a dot in their names: results.json, summary.md, ...).
 NAME_MAX = 64
-CardId = Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9_-]*$", max_length=NAME_MAX)]
-ControllerName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=NAME_MAX)]
+
+
+def _slug(kind: str, pattern: str, rule: str) -> Any:
+    """A str type: `pattern`, at most NAME_MAX characters; a one-line message saying `rule`."""
+
+    def check(value: str) -> str:
+        if len(value) > NAME_MAX or not re.fullmatch(pattern, value):
+            shown = value if len(value) <= 40 else value[:40] + "..."
+            raise ValueError(f"{kind} {shown!r} ({len(value)} characters) is not a name: "
+                             f"{rule}, at most {NAME_MAX} characters")
+        return value
+
+    return Annotated[str, AfterValidator(check),
+                     Field(json_schema_extra={"pattern": pattern, "maxLength": NAME_MAX})]
+
+
+CardId = _slug("card id", r"^[a-z0-9][a-z0-9_-]*$",
+               "lower-case letters, digits, '-' and '_', starting with a letter or digit")
+ControllerName = _slug("controller name", r"^[a-z][a-z0-9_]*$",
+                       "lower-case letters, digits and '_', starting with a letter")
 # A control law: a registry name, an entry-point name or ``module:factory``.
 LAW_NAME_MAX = 200
 LAW_NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_.-]*(:[A-Za-z_][A-Za-z0-9_.]*)?$"
-LawName = Annotated[str, Field(pattern=LAW_NAME_PATTERN, max_length=LAW_NAME_MAX)]
+
+
+def check_law_name(name: str) -> str:
+    """`name` if it is a well-formed control-law name (LAW_NAME_PATTERN, at most
+    LAW_NAME_MAX characters), else a one-line HarnessError."""
+    if len(name) > LAW_NAME_MAX or not re.fullmatch(LAW_NAME_PATTERN, name):
+        shown = name if len(name) <= 60 else name[:60] + "..."
+        raise HarnessError(f"bad control law name {shown!r} ({len(name)} characters): expected "
+                           f"a registry or entry-point name or module:factory, at most "
+                           f"{LAW_NAME_MAX} characters")
+    return name
 
 
 def read_capped(path: str | Path, what: str, cap: int) -> bytes:
@@ -168,12 +197,23 @@ def _first_problem(exc: ValidationError) -> str:
     return f"{where}: {msg}{more}" if where else f"{msg}{more}"
 
 
-def parse_json(text: str, path: str | Path, what: str) -> Any:
-    """Plain data of JSON `text` (from file `path`), within the depth cap."""
+class _NonFinite(ValueError):
+    pass
+
+
+def _refuse(constant: str) -> float:
+    raise _NonFinite(constant)
+
+
+def parse_json(text: str, path: str | Path, what: str, non_finite: bool = False) -> Any:
+    """Plain data of JSON `text` (from file `path`), within the depth cap; the non-standard
+    tokens NaN and +-Infinity (which Python's json accepts) are refused unless `non_finite`."""
     try:
-        data = json.loads(text)
+        data = json.loads(text, parse_constant=None if non_finite else _refuse)
     except json.JSONDecodeError as exc:
         raise HarnessError(f"{what} {path} is not JSON ({exc.msg}, line {exc.lineno})") from None
+    except _NonFinite as exc:
+        raise HarnessError(f"{what} {path} holds the non-finite number {exc}") from None
     except RecursionError:
         data = None
         depth = MAX_DEPTH + 1
@@ -184,14 +224,16 @@ def parse_json(text: str, path: str | Path, what: str) -> Any:
     return data
 
 
-def read_json_file(path: str | Path, what: str, model: type[BaseModel] | None = None) -> Any:
+def read_json_file(path: str | Path, what: str, model: type[BaseModel] | None = None,
+                   non_finite: bool = False) -> Any:
     """The JSON in file `path` as plain data, checked against `model` if given.
 
-    A missing/unreadable/oversized/non-UTF-8/non-JSON/too deep file, or one that does not fit
-    `model`, is a one-line HarnessError naming `what` (e.g. "design") and the file.
+    A missing/unreadable/oversized/non-UTF-8/non-JSON/too deep file, NaN or Infinity (unless
+    `non_finite`), or one that does not fit `model`, is a one-line HarnessError naming `what`
+    (e.g. "design") and the file.
     """
     text = decode_text(read_capped(path, what, MAX_JSON_BYTES), path, what)
-    data = parse_json(text, path, what)
+    data = parse_json(text, path, what, non_finite)
     if model is not None:
         try:
             model.model_validate(data)

@@ -26,6 +26,7 @@ import pandas as pd
 
 from harness import __version__
 from harness.errors import HarnessError
+from harness.inputfiles import read_json_file
 
 HISTORY_FILE = "time_history.parquet"
 MANIFEST_FILE = "manifest.json"
@@ -103,9 +104,11 @@ def write_run(results_dir: str | Path, card, controller: str, history: pd.DataFr
 def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
     """Manifest and time history of a run folder; HarnessError if missing or altered."""
     folder = Path(folder)
+    manifest = read_json_file(folder / MANIFEST_FILE, "manifest", non_finite=True)
+    if not isinstance(manifest, dict):
+        raise HarnessError(f"run {folder}: its manifest is not a JSON object")
     try:
-        manifest = json.loads((folder / MANIFEST_FILE).read_text())
-        history = pd.read_parquet(folder / manifest.get("history_file", HISTORY_FILE))
+        history = pd.read_parquet(folder / str(manifest.get("history_file", HISTORY_FILE)))
     except (OSError, ValueError) as exc:
         raise HarnessError(f"cannot read run {folder}: {exc}") from None
     if history_sha256(history) != manifest.get("history_sha256"):

@@ -26,18 +26,23 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import pandas as pd
+from pydantic import BaseModel, ConfigDict, Field
+from typing_extensions import TypeAliasType
 
 from harness.criteria import Criterion, CriterionError
 from harness.errors import HarnessError
-from harness.inputfiles import read_json_file
+from harness.inputfiles import CardId, ControllerName, read_json_file
 from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten
 from harness.surfaces import SURFACE_GROUPS
 
 RESULTS_FORMAT = "airstar-harness-results/1"
 GOLDEN_FORMAT = "airstar-harness-golden/1"
 RAD2DEG = 180.0 / math.pi
+CARD_TABLE_MD, CARD_TABLE_CSV = "card.md", "card.csv"  # in each card's folder
+REBUILT_REPORTS = "_report"  # `harness report`'s folder in a result set: not a card id
 
 
 @dataclass
@@ -134,12 +139,60 @@ def results_from_json(data: Mapping) -> list[CardResult]:
         raise HarnessError(f"not a result set: missing or malformed field {exc}") from None
 
 
+class _Record(BaseModel):
+    """A record of a JSON file the harness wrote: fields it does not know are ignored."""
+
+    model_config = ConfigDict(extra="ignore", frozen=True, allow_inf_nan=False)
+
+
+Metrics = TypeAliasType("Metrics", "dict[str, float | int | str | bool | None | Metrics]")
+
+
+class RunRecord(_Record):
+    verdict: str = Field(max_length=1000)
+    metrics: Metrics
+
+
+class CriterionRecord(_Record):
+    expr: str = Field(max_length=2000)
+    why: str = ""
+
+
+class CardRecord(_Record):
+    id: CardId
+    title: str = ""
+    source: str = ""
+    card_sha256: str = ""
+    seed: int | None = None
+    runs: dict[ControllerName, RunRecord]
+    criteria: list[CriterionRecord] = []
+
+
+class Tolerance(_Record):
+    rel: float = Field(default=0.0, ge=0.0)
+    abs: float = Field(default=0.0, ge=0.0)
+
+
+class Tolerances(_Record):
+    default: Tolerance = Tolerance()
+    groups: dict[str, Tolerance] = {}
+
+
+class ResultSetFile(_Record):
+    """Schema of results.json (`results_to_json`) and of golden files (`make_golden`)."""
+
+    format: Literal[RESULTS_FORMAT, GOLDEN_FORMAT]
+    cards: list[CardRecord]
+    tolerances: Tolerances | None = None
+
+
 def load_results_json(path: str | Path) -> dict:
-    """The result-set JSON of a results folder (its results.json) or of a JSON file."""
+    """The result-set JSON of a results folder (its results.json) or of a JSON file (a
+    result set or a golden), checked against `ResultSetFile`."""
     path = Path(path)
     if path.is_dir():
         path = path / "results.json"
-    return read_json_file(path, "results")
+    return read_json_file(path, "result set", ResultSetFile)
 
 
 # ----- tables ------------------------------------------------------------------------------
@@ -363,7 +416,9 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
 
 def write_reports(results: Sequence[CardResult], out_dir: str | Path,
                   title: str = "Flight test results") -> list[Path]:
-    """Write summary.md/.csv, report.html, results.json and <card>.md/.csv; return paths."""
+    """Write summary.md/.csv, report.html, results.json and <card-id>/card.md/.csv; return
+    the paths. No card can overwrite a report: card ids and controller names have no dot
+    (`harness.inputfiles.CardId`), every report file's name has one."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -375,9 +430,11 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
     write_csv(out / "summary.csv", *summary_table(results))
     written.append(out / "summary.csv")
     for r in results:
-        (out / f"{r.card_id}.md").write_text(card_markdown(r))
-        write_csv(out / f"{r.card_id}.csv", *card_table(r))
-        written += [out / f"{r.card_id}.md", out / f"{r.card_id}.csv"]
+        folder = out / r.card_id
+        folder.mkdir(exist_ok=True)
+        (folder / CARD_TABLE_MD).write_text(card_markdown(r))
+        write_csv(folder / CARD_TABLE_CSV, *card_table(r))
+        written += [folder / CARD_TABLE_MD, folder / CARD_TABLE_CSV]
     return written
 
 

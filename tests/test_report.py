@@ -73,10 +73,10 @@ def test_html_png_and_written_files(tmp_path):
     paths = report.write_reports([r], tmp_path)
     html = (tmp_path / "report.html").read_text()
     assert "data:image/png;base64," in html and "airstar-case-4" in html
-    csv_lines = (tmp_path / "airstar-case-4.csv").read_text().splitlines()
+    csv_lines = (tmp_path / "airstar-case-4" / "card.csv").read_text().splitlines()
     assert csv_lines[0] == "metric,baseline,adaptive,adaptive/baseline"
     assert {p.name for p in paths} >= {"summary.md", "summary.csv", "results.json",
-                                       "airstar-case-4.md"}
+                                       "card.md"}
 
 
 def test_golden_check_tolerances_and_junit(tmp_path, capsys):
@@ -113,7 +113,7 @@ def test_report_and_compare_commands(tmp_path, capsys):
     report.write_reports([case4_result(adaptive_err=(1.5, 1.0, 0.2), with_histories=False)], b)
     assert main(["report", str(a)]) == 0
     out = capsys.readouterr().out
-    assert "airstar-case-4" in out and (a / "report" / "report.html").exists()
+    assert "airstar-case-4" in out and (a / "_report" / "report.html").exists()
     assert main(["report", str(a), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["cards"][0]["id"] == "airstar-case-4"
     assert main(["compare", str(a), str(b)]) == 0
@@ -136,7 +136,7 @@ def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
     report.write_reports([report.card_result(card, runs)], tmp_path)  # what the runner does
     assert main(["report", str(tmp_path)]) == 0
     assert "airstar-case-2" in capsys.readouterr().out
-    html = (tmp_path / "report" / "report.html").read_text()
+    html = (tmp_path / "_report" / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 1
 
 
@@ -152,8 +152,12 @@ def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     assert "not JSON" in capsys.readouterr().err
     (tmp_path / "results.json").write_text(json.dumps({"cards": [{"id": "x"}]}))
     assert main(["report", str(tmp_path)]) == 2
-    assert "not a result set" in capsys.readouterr().err
+    assert "is malformed: format: Field required" in capsys.readouterr().err
+    report.write_reports([case4_result(with_histories=False)], tmp_path)
     golden = tmp_path / "g.json"
     golden.write_text(json.dumps({"format": "something-else", "cards": []}))
+    assert main(["check", str(tmp_path), "--golden", str(golden)]) == 2
+    assert "g.json is malformed: format: Input should be" in capsys.readouterr().err
+    golden.write_text(json.dumps({"format": report.RESULTS_FORMAT, "cards": []}))
     assert main(["check", str(tmp_path), "--golden", str(golden)]) == 2
     assert "golden file has format" in capsys.readouterr().err

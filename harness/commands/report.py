@@ -18,7 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Register the report sub-commands."""
     p = subparsers.add_parser("report", help="rebuild reports from a saved result set")
     p.add_argument("results", type=Path, help="results folder (with results.json) or JSON file")
-    p.add_argument("--out", type=Path, help="report folder (default RESULTS/report)")
+    p.add_argument("--out", type=Path,
+                   help=f"report folder (default RESULTS/{report.REBUILT_REPORTS})")
     p.add_argument("--json", action="store_true", help="print the results JSON instead")
     p.set_defaults(func=_report)
 
@@ -66,7 +67,7 @@ def _report(args: argparse.Namespace) -> int:
     base = args.results if args.results.is_dir() else args.results.parent
     for r in results:
         _histories(base, r)
-    out = args.out or base / "report"
+    out = args.out or base / report.REBUILT_REPORTS
     report.write_reports(results, out)
     sys.stdout.write(report.summary_markdown(results))
     print(f"reports in {out}")
