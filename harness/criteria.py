@@ -125,8 +125,9 @@ class Criterion:
             value = _eval(self.tree.body, runs)
         except _Missing as exc:
             return CriterionResult(self.text, False, f"metric {exc.path} not available")
-        except ZeroDivisionError:
-            return CriterionResult(self.text, False, "division by zero")
+        except (ZeroDivisionError, OverflowError) as exc:
+            detail = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
+            return CriterionResult(self.text, False, detail, error=detail)
         detail = "; ".join(f"{'.'.join(p)} = {_fmt(_lookup(runs, p))}"
                            for p in self.references if _has(runs, p))
         return CriterionResult(self.text, bool(value), detail)
@@ -134,11 +135,14 @@ class Criterion:
 
 @dataclass(frozen=True)
 class CriterionResult:
-    """Outcome of one criterion: its text, pass/fail, and the values it read."""
+    """Outcome of one criterion: its text, pass/fail, and the values it read; `error` says why
+    it could not be evaluated at all (division by zero), which is not a finding but a defect
+    of the card: `harness run` exits 1 on it."""
 
     text: str
     passed: bool
     detail: str
+    error: str = ""
 
 
 def _lookup(runs: Mapping, path: tuple[str, ...]):

@@ -78,7 +78,7 @@ def evaluate_criteria(criteria: Sequence[Mapping], runs: Mapping[str, Mapping]) 
     for c in criteria:
         res = Criterion.parse(c["expr"]).evaluate(runs)
         out.append({"expr": c["expr"], "why": c.get("why", ""), "passed": res.passed,
-                    "detail": res.detail})
+                    "detail": res.detail, **({"error": res.error} if res.error else {})})
     return out
 
 

@@ -8,11 +8,12 @@ import os
 import sys
 from pathlib import Path
 
+from harness.commands import positive_int
 from harness.errors import HarnessError
 
 
 def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> None:
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=positive_int, default=None,
                    help=f"processes of the embedded Dask LocalCluster, one thread each "
                         f"(default: {default_workers})")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",

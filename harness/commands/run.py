@@ -9,6 +9,7 @@ from pathlib import Path
 
 from harness import report
 from harness.closed_loop import COMPLETED
+from harness.commands import positive_int
 from harness.errors import HarnessError
 from harness.runner import TRANSPORTS, run_cards
 
@@ -28,7 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--transport", choices=TRANSPORTS, default="udp",
                    help="udp: ground subprocess over loopback UDP; in_process: same codec and "
                         "protocol without sockets")
-    p.add_argument("--jobs", type=int, default=None, help="cards flown at once (default: cores)")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="cards flown at once (default: cores)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
                         "metrics}}}]} (rates in deg/s) instead of the table")
@@ -50,4 +52,9 @@ def _run(args: argparse.Namespace) -> int:
     if ended:  # a departure is an outcome a user must not miss: exit 1, everything is saved
         raise HarnessError(f"{len(ended)} run(s) did not complete: {', '.join(ended)} "
                            f"(details in each run's manifest.json)", exit_code=1)
+    broken = [f"{r.card_id}: {c['expr']} ({c['error']})" for r in results
+              for c in r.criteria if c.get("error")]
+    if broken:  # not a finding but a criterion that cannot judge these runs
+        raise HarnessError(f"{len(broken)} pass criteria could not be evaluated: "
+                           f"{'; '.join(broken)}", exit_code=1)
     return 0

@@ -36,10 +36,10 @@ def parse_udp_endpoint(text: str) -> tuple[str, int]:
     host, sep, port = body.rpartition(":")
     if not sep or not host:
         raise HarnessError(f"bad UDP endpoint {text!r}: expected udp:HOST:PORT")
-    try:
-        port_number = int(port)
-    except ValueError:
-        raise HarnessError(f"bad UDP endpoint {text!r}: port {port!r} is not a number") from None
+    if not (port.isascii() and port.isdigit() and len(port) <= 5):
+        raise HarnessError(f"bad UDP endpoint {text!r}: port {port!r} is not a number "
+                           f"(ASCII digits 0-65535)")
+    port_number = int(port)
     if not 0 <= port_number <= 65535:
         raise HarnessError(f"bad UDP endpoint {text!r}: port out of range")
     return host, port_number
