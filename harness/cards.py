@@ -58,7 +58,7 @@ from harness import inputs as test_inputs
 from harness import metrics as run_metrics
 from harness.criteria import Criterion, CriterionError, CriterionResult
 from harness.dispersions import Dispersions
-from harness.errors import HarnessError
+from harness.errors import HarnessError, printable
 from harness.inputfiles import (
     FORMAT_CONFIG,
     MAX_YAML_BYTES,
@@ -368,8 +368,8 @@ class Problem:
 
     def __str__(self) -> str:
         where = f"{self.file}:{self.line}" if self.line else self.file
-        return f"{where}: {self.field}: {self.message}" if self.field else \
-            f"{where}: {self.message}"
+        return printable(f"{where}: {self.field}: {self.message}" if self.field else
+                         f"{where}: {self.message}")
 
 
 class CardError(HarnessError):

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from harness import __version__
-from harness.errors import HarnessError
+from harness.errors import HarnessError, printable
 
 # Each module registers its sub-commands with `register(subparsers)`.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -45,7 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except HarnessError as exc:
-        print(f"harness: error: {exc}", file=sys.stderr)
+        lines = str(exc).split("\n")  # one problem a line (harness validate lists several)
+        print("\n".join(f"harness: error: {printable(line)}" if i == 0 else printable(line)
+                        for i, line in enumerate(lines)), file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("harness: interrupted", file=sys.stderr)

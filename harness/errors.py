@@ -15,3 +15,11 @@ class HarnessError(Exception):
         super().__init__(message)
         self.exit_code = exit_code
 
+
+
+def printable(text: str) -> str:
+    """`text` with every non-printable character escaped (``\\x1e``, ``\\u2028``): what the
+    user typed cannot break an error line or the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
