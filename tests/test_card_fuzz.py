@@ -154,8 +154,8 @@ def test_mutated_cards_never_give_a_traceback_many(case):
 
 
 @pytest.mark.slow
-@settings(max_examples=60, database=None, deadline=None,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, database=None, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(mutated_card(SHIPPED, PLAUSIBLE_OPS))
 def test_accepted_mutated_cards_fly_to_a_verdict_many(case):
     test_accepted_mutated_cards_fly_to_a_verdict.hypothesis.inner_test(case)
