@@ -1,7 +1,7 @@
 """Reading the files a user gives the harness: bounded in size, depth and alias expansion.
 
 Every YAML (cards, campaign files) and JSON file (results, goldens, designs) the harness reads
-goes through `read_yaml_text`/`parse_yaml` or `read_json_file`, so a hostile file ends with
+goes through `read_capped` and `parse_yaml` or `read_json_file`, so a hostile file ends with
 one line naming the file, never a traceback, a RecursionError or minutes of work:
 
 - size: at most `MAX_YAML_BYTES` (1 MiB) for YAML, `MAX_JSON_BYTES` (64 MiB) for JSON,
