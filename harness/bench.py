@@ -96,7 +96,8 @@ def main(args: argparse.Namespace) -> int:
             throttle=throttle, initial_surfaces=surfaces, link=link, hosted=hosted))
 
     hosted = host_law(args.law, design_path)
-    ground = GroundProcess(args.law, design_path, extra_args=("--keep-serving",))
+    ground = GroundProcess(args.law, design_path, extra_args=("--keep-serving",),
+                           idle_timeout_s=None)  # serves every leg; silent between them
     udp = {"transport": "udp", "attach": ground.address, "telemetry": None}
     legs = {
         "raw_steps_per_s": raw,

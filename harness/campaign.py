@@ -14,10 +14,14 @@ Layout of a campaign folder::
     DIR/runs.parquet              one row per (run, controller) of every result
     DIR/summary.md, summary.csv   percentiles of each metric per controller, failure rates
     DIR/summary.png               the metrics' distributions per controller
+    DIR/.scratch/                 the workers' scratch folders (each run's files while it
+                                  flies, Dask's spill space), cleared when a campaign starts
 
 Re-running the same campaign skips the results already on disk; a campaign folder holding a
 different campaign (card, seed or dispersions) is refused. A worker that dies loses only the
 task it was running, which the scheduler re-runs (`allowed-failures`) and `retries` repeat.
+A killed campaign leaves nothing outside DIR; a corrupt campaign.json or run file is a
+one-line error naming it.
 """
 
 from __future__ import annotations
@@ -25,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import shutil
 import sys
 import tempfile
@@ -39,6 +42,8 @@ import pandas as pd
 
 from harness.dispersions import Dispersions, dispersed_card, dispersed_condition, run_seed, sample
 from harness.errors import HarnessError
+from harness.files import atomic_path, write_text
+from harness.inputfiles import read_json_file
 
 MAIN_METRICS: tuple[str, ...] = (
     "rms_error.p", "rms_error.q", "rms_error.r",
@@ -49,6 +54,7 @@ MAIN_METRICS: tuple[str, ...] = (
 PERCENTILES: tuple[int, ...] = (5, 50, 95)
 SPEC_FILE = "campaign.json"
 RUNS_DIR = "runs"
+SCRATCH_DIR = ".scratch"
 DATASET_FILE = "runs.parquet"
 
 
@@ -77,15 +83,18 @@ def plan(card, dispersions: Dispersions, seed: int, n_runs: int) -> list[RunTask
 
 
 def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
-            transport: str = "in_process") -> dict:
-    """Fly one task (in a worker); its result row (verdict, dispersed values, main metrics)."""
+            transport: str = "in_process", scratch_dir: str | None = None) -> dict:
+    """Fly one task (in a worker); its result row (verdict, dispersed values, main metrics).
+    The run's files go to a temporary folder in `scratch_dir` (default: the system's)."""
     from harness.metrics import flatten
     from harness.runner import fly_controller
 
     run_card = dispersed_card(card, dispersions, task.values, task.seed)
     run_cond = dispersed_condition(cond, task.values)
     spec = next(c for c in run_card.controllers if c.name == task.controller)
-    scratch = Path(tempfile.mkdtemp(prefix="campaign-run-"))
+    if scratch_dir is not None:
+        Path(scratch_dir).mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix="campaign-run-", dir=scratch_dir))
     try:
         metrics = fly_controller(run_card, run_cond, spec, scratch, transport)
     finally:
@@ -104,37 +113,47 @@ class CampaignStore:
     def __init__(self, folder: str | Path, identity: dict) -> None:
         self.folder = Path(folder)
         self.runs = self.folder / RUNS_DIR
+        self.scratch = self.folder / SCRATCH_DIR
         spec_path = self.folder / SPEC_FILE
         text = json.dumps(identity, indent=1, sort_keys=True) + "\n"
         if spec_path.exists():
-            if json.loads(spec_path.read_text()) != json.loads(text):
+            if read_json_file(spec_path, "campaign file") != json.loads(text):
                 raise HarnessError(f"{self.folder} holds another campaign (card, seed or "
                                    f"dispersions differ); choose another --out")
         else:
             self.runs.mkdir(parents=True, exist_ok=True)
-            _write_atomic(spec_path, text)
+            write_text(spec_path, text)
         self.runs.mkdir(parents=True, exist_ok=True)
+
+    def clear_scratch(self) -> None:
+        """Remove what killed workers of an earlier call left in the scratch folder."""
+        shutil.rmtree(self.scratch, ignore_errors=True)
 
     def path(self, key: str) -> Path:
         return self.runs / f"{key}.json"
 
     def done(self) -> set[str]:
-        """Keys of the results on disk."""
-        return {p.stem for p in self.runs.glob("*.json")}
+        """Keys of the results on disk (each checked: `read`)."""
+        keys = {p.stem for p in self.runs.glob("*.json")}
+        for key in keys:
+            self.read(key)
+        return keys
+
+    def read(self, key: str) -> dict:
+        """The stored result `key`; a corrupt one is a one-line HarnessError naming it."""
+        row = read_json_file(self.path(key), "campaign run file", non_finite=True)
+        if not isinstance(row, dict) or row.get("run_id") != key or not all(
+                isinstance(row.get(f), str) for f in ("controller", "verdict")):
+            raise HarnessError(f"campaign run file {self.path(key)} is not a result of run "
+                               f"{key}; delete it to fly that run again")
+        return row
 
     def write(self, row: dict) -> None:
-        _write_atomic(self.path(row["run_id"]), json.dumps(row, sort_keys=True) + "\n")
+        write_text(self.path(row["run_id"]), json.dumps(row, sort_keys=True) + "\n")
 
     def rows(self, keys: Iterable[str]) -> pd.DataFrame:
         """The stored results of `keys`, in that order."""
-        rows = [json.loads(self.path(k).read_text()) for k in keys]
-        return pd.DataFrame(rows)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+        return pd.DataFrame([self.read(k) for k in keys])
 
 
 def identity(card, dispersions: Dispersions, seed: int, transport: str) -> dict:
@@ -173,9 +192,11 @@ class Progress:
         self.stream.flush()
 
 
-def make_client(workers: int = 2, scheduler: str | None = None):
+def make_client(workers: int = 2, scheduler: str | None = None,
+                local_directory: str | Path | None = None):
     """A Dask client: of the cluster at `scheduler`, else of an embedded LocalCluster of
-    `workers` processes with one thread each (JSBSim is not thread-safe)."""
+    `workers` processes with one thread each (JSBSim is not thread-safe) keeping its scratch
+    files in `local_directory` (default: the system's temporary folder)."""
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -185,8 +206,12 @@ def make_client(workers: int = 2, scheduler: str | None = None):
             raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     if workers < 1:
         raise HarnessError(f"--workers must be >= 1, got {workers}")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
+    import dask
+
+    scratch = {} if local_directory is None else {"temporary-directory": str(local_directory)}
+    with dask.config.set(scratch):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
     return Client(cluster)
 
 
@@ -228,7 +253,8 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
         tag = hashlib.sha256(json.dumps(identity(card, dispersions, seed, transport),
                                         sort_keys=True).encode()).hexdigest()[:10]
         card_f, cond_f, disp_f = client.scatter([card, cond, dispersions], broadcast=True)
-        futures = [client.submit(fly_run, card_f, cond_f, disp_f, t, transport,
+        scratch = str(store.scratch.resolve())
+        futures = [client.submit(fly_run, card_f, cond_f, disp_f, t, transport, scratch,
                                  key=f"campaign-{tag}-{t.key}-{time.time_ns()}",
                                  retries=retries, pure=False) for t in todo]
         bar = Progress(len(todo), f"{card.id}") if progress else None
@@ -314,7 +340,7 @@ def summary_plot(rows: pd.DataFrame, path: Path, title: str) -> None:
     axes[3].set_title("failure rate")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, format="png")
     plt.close(fig)
 
 
@@ -323,9 +349,12 @@ def write_results(rows: pd.DataFrame, folder: Path, title: str) -> dict[str, Pat
     folder = Path(folder)
     paths = {"dataset": folder / DATASET_FILE, "markdown": folder / "summary.md",
              "csv": folder / "summary.csv", "plot": folder / "summary.png"}
-    rows.to_parquet(paths["dataset"], index=False)
+    with atomic_path(paths["dataset"]) as tmp:
+        rows.to_parquet(tmp, index=False)
     table = summary_table(rows)
-    paths["markdown"].write_text(summary_markdown(table, title))
-    table.to_csv(paths["csv"], index=False)
-    summary_plot(rows, paths["plot"], title)
+    write_text(paths["markdown"], summary_markdown(table, title))
+    with atomic_path(paths["csv"]) as tmp:
+        table.to_csv(tmp, index=False)
+    with atomic_path(paths["plot"]) as tmp:
+        summary_plot(rows, tmp, title)
     return paths

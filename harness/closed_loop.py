@@ -29,7 +29,9 @@ from typing import Protocol
 
 import numpy as np
 
+from harness import interrupt
 from harness.errors import HarnessError
+from harness.limits import DIVERGED, nonfinite
 from harness.link import codec
 from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.latency import LinkDelay, SimTimeChannel
@@ -47,6 +49,7 @@ from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
 
 COMPLETED = "completed"
+SURFACE_NAMES = tuple(f"surface_{i}" for i in range(codec.N_SURFACES))  # FlightResult.table
 
 
 class Plant(Protocol):
@@ -115,8 +118,8 @@ class FlightResult:
             cols[name] = self.measurements[:, i]
         for i, name in enumerate(("p_cmd", "q_cmd", "r_cmd")):
             cols[name] = self.pilot[:, i]
-        for i in range(codec.N_SURFACES):
-            cols[f"surface_{i}"] = self.surfaces[:, i]
+        for i, name in enumerate(SURFACE_NAMES):
+            cols[name] = self.surfaces[:, i]
         return pd.DataFrame(cols)
 
     def save(self, directory: str | Path) -> Path:
@@ -246,6 +249,10 @@ class ControlLink:
         return stats
 
 
+def _interrupted(t: float, signum: int) -> str:
+    return f"interrupted at t={t:.3f} s by {interrupt.signal_name(signum)}"
+
+
 def fly(
     plant: Plant,
     y0: np.ndarray,
@@ -267,9 +274,11 @@ def fly(
 
     `on_frame(k, t, y)` runs before each frame (fault injection, abort limits); returning a
     string ends the run with that verdict. `events(k, t)` names the card events of frame k:
-    they are recorded in the result and sent to the ground station as STATUSTEXT. On a lost
-    link the run ends with the verdict "link lost at t=..."; whatever was flown is returned
-    and, with `out_dir`, saved.
+    they are recorded in the result and sent to the ground station as STATUSTEXT. The run
+    also ends, before frame k is flown, with the verdict "diverged: ..." when the measurement
+    y_k or the law's commands u_k are not finite, "interrupted at t=..." on a stop request
+    (`harness.interrupt`, SIGINT/SIGTERM) and "link lost at t=..." on a lost link; whatever
+    was flown is returned and, with `out_dir`, saved.
     `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs.
     """
     latency = latency or Latency()
@@ -299,18 +308,30 @@ def fly(
             telemetry.status(f"run start: law {law}")
         for k in range(n_frames):
             t = k * dt
+            if interrupt.received() is not None:
+                verdict = _interrupted(t, interrupt.received())
+                break
             if on_frame is not None:
                 stop = on_frame(k, t, y)
                 if stop:
                     verdict = stop
                     break
+            bad = nonfinite(y, codec.MEASUREMENT_FIELDS)
+            if bad is not None:
+                verdict = f"{DIVERGED}: measurement not finite ({bad}) at t={t:.3f} s"
+                break
             if events is not None:
                 for text in events(k, t):
                     event_log.append((t, text))
                     if telemetry is not None:
                         telemetry.status(text, "notice")
             pc = pilot_ch.push(np.asarray(pilot_fn(t), dtype=float))
-            u_applied = up.push(control(k, down.push(y), pc))
+            u = control(k, down.push(y), pc)
+            bad = nonfinite(u, SURFACE_NAMES)
+            if bad is not None:
+                verdict = f"{DIVERGED}: law's surface commands not finite ({bad}) at t={t:.3f} s"
+                break
+            u_applied = up.push(u)
             ts[k] = t
             ys[k] = y
             ps[k] = pc
@@ -324,6 +345,8 @@ def fly(
     except LinkLost as exc:
         verdict = str(exc)
         lost = True
+    except KeyboardInterrupt:  # SIGINT without `interrupt.StopOnSignals`: the same verdict
+        verdict = _interrupted(k * dt, 2)
     except HarnessError as exc:  # e.g. JSBSim stopped: end the run, keep what was flown
         verdict = f"aborted at t={k * dt:.3f} s: {exc}"
     finally:

@@ -2,8 +2,10 @@
 
 `host_law(name, design_path)` builds the law (`controllers.law.make_law`) and wraps it as the
 per-frame step of `lockstep.GroundProtocol`; `serve` runs the protocol on a UDP socket until
-the aircraft closes the link, SIGINT/SIGTERM arrives, or (optionally) the aircraft stays silent
-for `idle_timeout_s`; `GroundProcess` starts `harness ground` as a subprocess for a run.
+the aircraft closes the link, SIGINT/SIGTERM arrives, its parent process dies or (optionally)
+the aircraft stays silent for `idle_timeout_s`; `GroundProcess` starts `harness ground` as a
+subprocess for a run, in its own session (a Ctrl-C at the terminal reaches the runner, which
+closes the link) and with an idle timeout, so it never outlives the run.
 
 A law name of the form ``module:callable`` loads ``callable(design: dict)`` instead of the
 registry; it must return an object with ``reset()`` and ``update(t, y, cmd) -> (16,)`` surface
@@ -14,19 +16,18 @@ from __future__ import annotations
 
 import importlib
 import os
-import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 
 import numpy as np
 
 from harness.errors import HarnessError
 from harness.inputfiles import check_law_name, read_json_file
+from harness.interrupt import StopOnSignals, signal_name
 from harness.link import codec
 from harness.link.lockstep import GroundProtocol
 from harness.link.transport import UdpTransport
@@ -98,45 +99,29 @@ def host_law(name: str, design_path: str | Path) -> HostedLaw:
     return law_from_registry(name, data)
 
 
-class StopOnSignals:
-    """Context manager: SIGINT/SIGTERM set `signal` instead of killing the process."""
-
-    def __init__(self) -> None:
-        self.signal: int | None = None
-        self._previous: dict = {}
-
-    def _handler(self, signum: int, frame: FrameType | None) -> None:
-        self.signal = signum
-
-    def __enter__(self) -> StopOnSignals:
-        self._previous = {s: signal.signal(s, self._handler)
-                          for s in (signal.SIGINT, signal.SIGTERM)}
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for s, handler in self._previous.items():
-            signal.signal(s, handler)
-
-
 def serve(
     transport: UdpTransport, protocol: GroundProtocol, stop: StopOnSignals,
     idle_timeout_s: float | None = None, poll_s: float = 0.1, keep_serving: bool = False,
 ) -> str:
     """Answer the aircraft until the link closes (unless `keep_serving`: then wait for the
-    next run's session) or `stop` is signalled; returns why it stopped."""
+    next run's session), `stop` is signalled, the aircraft stays silent for `idle_timeout_s`
+    (wall clock, counted from the start too) or the parent process dies; returns why it
+    stopped."""
+    parent = os.getppid()
     last_heard = time.monotonic()
     while True:
         if stop.signal is not None:
-            return f"stopped by {signal.Signals(stop.signal).name}"
+            return f"stopped by {signal_name(stop.signal)}"
         if protocol.closed:
             if not keep_serving:
                 return "link closed by the aircraft"
             protocol.closed = False
         datagram = transport.recv(poll_s)
         if datagram is None:
-            if (idle_timeout_s is not None and protocol.session is not None
-                    and time.monotonic() - last_heard > idle_timeout_s):
+            if idle_timeout_s is not None and time.monotonic() - last_heard > idle_timeout_s:
                 return f"aircraft silent for {idle_timeout_s:g} s"
+            if os.getppid() != parent:
+                return f"parent process {parent} died"
             continue
         last_heard = time.monotonic()
         for reply in protocol.handle(datagram):
@@ -144,14 +129,18 @@ def serve(
 
 
 class GroundProcess:
-    """`harness ground` as a subprocess on a free loopback port (the runner's default)."""
+    """`harness ground` as a subprocess on a free loopback port (the runner's default); it
+    exits by itself after `idle_timeout_s` of silence (None: never) or when this process dies."""
 
     def __init__(
         self, law: str, design_path: str | Path, key_file: str | Path | None = None,
         start_timeout_s: float = 30.0, extra_args: tuple[str, ...] = (),
+        idle_timeout_s: float | None = 30.0,
     ) -> None:
         cmd = [sys.executable, "-m", "harness.cli", "ground", "--law", law,
                "--design", str(design_path), "--listen", "udp:127.0.0.1:0", *extra_args]
+        if idle_timeout_s is not None:
+            cmd += ["--idle-timeout", f"{idle_timeout_s:g}"]
         if key_file is not None:
             cmd += ["--key", str(key_file)]
         env = dict(os.environ)
@@ -159,10 +148,15 @@ class GroundProcess:
             p for p in (env.get("PYTHONPATH", ""), str(REPO_ROOT)) if p
         )
         self.process = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+            start_new_session=True,
         )
         self.last_message = ""
-        line = self._read_banner(start_timeout_s)
+        try:
+            line = self._read_banner(start_timeout_s)
+        except BaseException:  # an interrupt while it starts must not leave it running
+            self.terminate()
+            raise
         # banner: "ground: law NAME listening on udp:127.0.0.1:PORT"
         self.address = ("127.0.0.1", int(line.rsplit(":", 1)[1]))
 

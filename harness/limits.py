@@ -4,14 +4,19 @@ A frame is anything with the SensorFrame attributes (SI, radians): t, phi, alpha
 q, r. Load factor is n_z = -az / g0 with az the body-z specific force (accelerometer,
 + down), so level flight reads n_z = +1. The first limit exceeded ends the run with a
 `KnockItOff` verdict carrying the limit, the value and the sim time; the runner keeps the
-data recorded up to and including that frame.
+data recorded up to and including that frame. A NaN value exceeds every limit.
+
+A run whose state or commands become non-finite (NaN, inf) ends with the verdict
+``diverged`` (`nonfinite` finds them, cheaply enough to run on every frame).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from harness.inputfiles import FORMAT_CONFIG, Bounded
@@ -22,6 +27,18 @@ FT = 0.3048
 DEG = math.pi / 180.0
 
 COMPLETED = "completed"
+DIVERGED = "diverged"
+
+
+def nonfinite(values: np.ndarray, names: Sequence[str]) -> str | None:
+    """None when every value of the 1-D float array is finite, else ``"name=value, ..."`` of
+    (up to three of) the non-finite ones."""
+    s = values.dot(values)  # one cheap reduction per frame; NaN/inf propagate
+    if s - s == 0.0:
+        return None
+    bad = [f"{n}={v}" for n, v in zip(names, values.tolist(), strict=True)
+           if not math.isfinite(v)]
+    return ", ".join(bad[:3]) if bad else None  # no bad value: the squares overflowed
 
 
 @dataclass(frozen=True)
@@ -78,7 +95,7 @@ class Limits(BaseModel):
         """The first limit `frame` exceeds, or None. Pure: no state between frames."""
         t = float(frame.t)
         bank = abs(frame.phi) / DEG
-        if bank > self.bank_deg:
+        if not bank <= self.bank_deg:
             return KnockItOff("bank", bank, self.bank_deg, t, "deg")
         checks = (
             ("alpha", frame.alpha / DEG, self.alpha_deg, "deg"),
@@ -88,10 +105,10 @@ class Limits(BaseModel):
         for name, value, rng, unit in checks:
             if value < rng.min:
                 return KnockItOff(name, value, rng.min, t, unit)
-            if value > rng.max:
+            if not value <= rng.max:
                 return KnockItOff(name, value, rng.max, t, unit)
         for axis, bound in (("p", self.p_deg_s), ("q", self.q_deg_s), ("r", self.r_deg_s)):
             rate = abs(getattr(frame, axis)) / DEG
-            if rate > bound:
+            if not rate <= bound:
                 return KnockItOff(f"{axis}_rate", rate, bound, t, "deg/s")
         return None

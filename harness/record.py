@@ -5,19 +5,27 @@ Layout of a result set (one folder per card, one per controller)::
     RESULTS/results.json                           all cards' metrics and criteria
     RESULTS/<card-id>/<controller>/time_history.parquet
     RESULTS/<card-id>/<controller>/manifest.json
+    RESULTS/<card-id>/<controller>/link_stats.json  the link's counters (see below)
 
-The manifest holds the card hash, seed, software versions, verdict and the SHA-256 of the
-time history's values (`history_sha256`, independent of the Parquet writer), so two runs
-can be compared by hash. It holds no wall-clock time: the same card and seed give the same
-manifest, byte for byte.
+The manifest holds the card hash, seed, software versions, verdict, the SHA-256 of the time
+history's values (`history_sha256`, independent of the Parquet writer; NaN canonicalised,
+since Parquet does not keep NaN payload bits) and of the run's other deterministic files
+(`files`), so two runs can be compared by hash and `read_run`/`verify_run` detect a
+truncated, garbled or missing file. It holds nothing that depends on the host's timing:
+the same card, seed and transport give the same manifest, byte for byte (a lost link, whose
+verdict depends on timing, aside). What does depend on the timing (the link's
+retransmission and duplicate counters) goes to `link_stats.json`, outside that promise.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import importlib
 import json
+import os
 import platform
+import shutil
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -26,11 +34,14 @@ import pandas as pd
 
 from harness import __version__
 from harness.errors import HarnessError
+from harness.files import atomic_path, write_text
 from harness.inputfiles import read_json_file
 
 HISTORY_FILE = "time_history.parquet"
 MANIFEST_FILE = "manifest.json"
+LINK_STATS_FILE = "link_stats.json"
 RESULTS_FILE = "results.json"
+LOCK_FILE = ".harness-lock"  # a result set's lock; its presence marks a harness result set
 _VERSIONED = ("numpy", "pandas", "pyarrow", "scipy", "pydantic", "jsbsim", "pymavlink")
 
 
@@ -39,17 +50,85 @@ def run_dir(results_dir: str | Path, card_id: str, controller: str) -> Path:
     return Path(results_dir) / card_id / controller
 
 
+class ResultSetFolder:
+    """``with ResultSetFolder(path):`` a results folder taken for one new result set.
+
+    Takes an exclusive lock (flock on `LOCK_FILE`, which holds the owner's pid; the kernel
+    drops it when the owner dies): a folder in use by another run is refused with "in use by
+    pid N". Then clears a previous result set from the folder (results.json first, so a
+    clear that is cut short never leaves a set that looks complete), and refuses a non-empty
+    folder that is not a harness result set (no lock file, no results.json).
+    """
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        self._fd: int | None = None
+
+    def __enter__(self) -> ResultSetFolder:
+        folder, lock = self.folder, self.folder / LOCK_FILE
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            was_result_set = lock.exists() or (folder / RESULTS_FILE).exists()
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise HarnessError(f"cannot use results folder {folder}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            owner = os.read(fd, 32).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise HarnessError(f"results folder {folder} is in use by pid {owner} (another "
+                               f"harness run); wait for it or choose another --results") from None
+        self._fd = fd
+        try:
+            others = sorted(p.name for p in folder.iterdir() if p.name != LOCK_FILE)
+            if others and not was_result_set:
+                lock.unlink()
+                raise HarnessError(f"results folder {folder} holds files that are not a "
+                                   f"harness result set ({', '.join(others[:3])}"
+                                   f"{', ...' if len(others) > 3 else ''}); choose an empty "
+                                   f"or new --results")
+            (folder / RESULTS_FILE).unlink(missing_ok=True)
+            for name in others:
+                path = folder / name
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink(missing_ok=True)
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        except OSError as exc:
+            self.__exit__()
+            raise HarnessError(f"cannot clear results folder {folder}: {exc.strerror}") from None
+        except HarnessError:
+            self.__exit__()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # releases the lock
+            self._fd = None
+
+
 def history_sha256(history: pd.DataFrame) -> str:
-    """SHA-256 over column names, dtypes and values (C order, native little-endian)."""
+    """SHA-256 over column names, dtypes and values (C order, little-endian); every NaN is
+    hashed as the one canonical quiet NaN, so a history hashes the same after Parquet."""
     digest = hashlib.sha256()
     for name in history.columns:
         col = history[name].to_numpy()
         digest.update(f"{name}\0{col.dtype.str}\0".encode())
         if col.dtype == object:
             digest.update("\0".join(map(str, col)).encode())
-        else:
-            digest.update(np.ascontiguousarray(col).astype(col.dtype.newbyteorder("<")).tobytes())
+            continue
+        if col.dtype.kind == "f":
+            col = np.where(np.isnan(col), col.dtype.type(np.nan), col)
+        digest.update(np.ascontiguousarray(col).astype(col.dtype.newbyteorder("<")).tobytes())
     return digest.hexdigest()
+
+
+def _file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def software_versions() -> dict[str, str]:
@@ -63,22 +142,30 @@ def software_versions() -> dict[str, str]:
     return out
 
 
-def write_run(results_dir: str | Path, card, controller: str, history: pd.DataFrame,
+def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
               verdict: str, verdict_detail: str = "", extra: Mapping | None = None,
-              csv: bool = False) -> Path:
-    """Write one run's time history and manifest; return the manifest path.
+              csv: bool = False, hashed_files: tuple[str, ...] = (),
+              link_stats: Mapping | None = None) -> Path:
+    """Write one run's time history and manifest into its run `folder`; return the manifest
+    path. `hashed_files`: files already in `folder` whose SHA-256 the manifest keeps;
+    `link_stats`: the host-dependent link counters (`LINK_STATS_FILE`).
 
     `card` is a `harness.cards.Card`; `controller` one of its controller names; `verdict`
-    ``completed`` or ``knock-it-off:<limit>`` with `verdict_detail` its one-line description.
+    ``completed``, ``knock-it-off:<limit>``, ``diverged``, ``link-lost``, ``interrupted`` or
+    ``aborted``, with `verdict_detail` its one-line description.
     """
     spec = next((c for c in card.controllers if c.name == controller), None)
     if spec is None:
         raise HarnessError(f"card {card.id} has no controller {controller!r}")
-    folder = run_dir(results_dir, card.id, controller)
+    folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    history.to_parquet(folder / HISTORY_FILE, index=False)
+    with atomic_path(folder / HISTORY_FILE) as tmp:
+        history.to_parquet(tmp, index=False)
     if csv:
-        history.to_csv(folder / "time_history.csv", index=False)
+        with atomic_path(folder / "time_history.csv") as tmp:
+            history.to_csv(tmp, index=False)
+    if link_stats is not None:
+        write_text(folder / LINK_STATS_FILE, json.dumps(link_stats, indent=1, sort_keys=True))
     t = history["t"].to_numpy() if "t" in history and len(history) else np.zeros(1)
     manifest = {
         "card_id": card.id,
@@ -93,24 +180,46 @@ def write_run(results_dir: str | Path, card, controller: str, history: pd.DataFr
         "columns": list(map(str, history.columns)),
         "history_file": HISTORY_FILE,
         "history_sha256": history_sha256(history),
+        "files": {name: _file_sha256(folder / name) for name in hashed_files},
         "versions": software_versions(),
         **(dict(extra) if extra else {}),
     }
-    path = folder / MANIFEST_FILE
-    path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-    return path
+    return write_text(folder / MANIFEST_FILE, json.dumps(manifest, indent=2, sort_keys=True)
+                      + "\n")
+
+
+def _run_file(folder: Path, name: object) -> Path:
+    """`name` (from a manifest) as a file of `folder`; a path elsewhere is an altered run."""
+    if not isinstance(name, str) or Path(name).name != name or name in ("", ".", ".."):
+        raise HarnessError(f"run {folder}: manifest names a file outside the run: {name!r}")
+    return folder / name
 
 
 def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
-    """Manifest and time history of a run folder; HarnessError if missing or altered."""
+    """Manifest and time history of a run folder, every file checked against the manifest's
+    hashes; a missing, truncated, garbled or altered file is a one-line HarnessError."""
     folder = Path(folder)
-    manifest = read_json_file(folder / MANIFEST_FILE, "manifest", non_finite=True)
-    if not isinstance(manifest, dict):
-        raise HarnessError(f"run {folder}: its manifest is not a JSON object")
+    manifest = read_json_file(folder / MANIFEST_FILE, "run manifest", non_finite=True)
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("history_sha256"), str):
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
+    path = _run_file(folder, manifest.get("history_file", HISTORY_FILE))
     try:
-        history = pd.read_parquet(folder / str(manifest.get("history_file", HISTORY_FILE)))
-    except (OSError, ValueError) as exc:
-        raise HarnessError(f"cannot read run {folder}: {exc}") from None
-    if history_sha256(history) != manifest.get("history_sha256"):
+        history = pd.read_parquet(path)
+    except (OSError, ValueError) as exc:  # pyarrow's errors are OSError/ValueError subclasses
+        raise HarnessError(f"cannot read the time history of run {folder}: "
+                           f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                           ) from None
+    if history_sha256(history) != manifest["history_sha256"]:
         raise HarnessError(f"run {folder}: time history does not match its manifest hash")
+    files = manifest.get("files", {})
+    if not isinstance(files, dict):
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} has a malformed 'files' entry")
+    for name, digest in files.items():
+        path = _run_file(folder, name)
+        try:
+            actual = _file_sha256(path)
+        except OSError as exc:
+            raise HarnessError(f"run {folder}: cannot read {name}: {exc.strerror}") from None
+        if actual != digest:
+            raise HarnessError(f"run {folder}: {name} does not match its manifest hash")
     return manifest, history

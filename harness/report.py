@@ -32,8 +32,10 @@ import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field
 from typing_extensions import TypeAliasType
 
+from harness import record
 from harness.criteria import Criterion, CriterionError
 from harness.errors import HarnessError
+from harness.files import atomic_path, write_text
 from harness.inputfiles import CardId, ControllerName, read_json_file
 from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten
 from harness.surfaces import SURFACE_GROUPS
@@ -195,6 +197,46 @@ def load_results_json(path: str | Path) -> dict:
     return read_json_file(path, "result set", ResultSetFile)
 
 
+def load_result_set(path: str | Path) -> tuple[dict, Path | None]:
+    """(result-set JSON, its results folder or None): of a results folder or its
+    results.json, every run it lists verified first (`verify_result_set`); any other JSON
+    file is taken as it is (no run files to check)."""
+    path = Path(path)
+    data = load_results_json(path)
+    if not (path.is_dir() or path.name == record.RESULTS_FILE):
+        return data, None
+    folder = path if path.is_dir() else path.parent
+    verify_result_set(folder, data)
+    return data, folder
+
+
+def verify_result_set(folder: str | Path, data: Mapping) -> None:
+    """Check every run the result-set JSON `data` lists against its run folder in `folder`:
+    its files against its manifest's hashes (`record.read_run`), its verdict and metrics
+    against the run's own. HarnessError naming the first run that does not match."""
+    try:
+        runs = [(c["id"], name, run) for c in data["cards"] for name, run in c["runs"].items()]
+        for card_id, name, run in runs:
+            run_folder = record.run_dir(folder, str(card_id), str(name))
+            if not (run_folder / record.MANIFEST_FILE).is_file():
+                raise HarnessError(f"run {card_id}/{name} of {folder} has no "
+                                   f"{record.MANIFEST_FILE}: the result set is incomplete")
+            manifest, _ = record.read_run(run_folder)
+            if manifest.get("verdict") != run["verdict"]:
+                raise HarnessError(f"run {card_id}/{name}: verdict {run['verdict']!r} in "
+                                   f"{record.RESULTS_FILE}, {manifest.get('verdict')!r} in its "
+                                   f"manifest")
+            if "metrics.json" in manifest.get("files", {}):
+                own = read_json_file(run_folder / "metrics.json", "run metrics", non_finite=True)
+                own = _clean({k: v for k, v in own.items() if k != "verdict"})
+                if own != run["metrics"]:
+                    raise HarnessError(f"run {card_id}/{name}: metrics in "
+                                       f"{record.RESULTS_FILE} differ from the run's "
+                                       f"metrics.json")
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise HarnessError(f"not a result set: missing or malformed field {exc}") from None
+
+
 # ----- tables ------------------------------------------------------------------------------
 
 def _table_paths(runs: Mapping[str, Mapping]) -> list[str]:
@@ -294,8 +336,8 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
 
 
 def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence]) -> None:
-    """CSV with raw values (empty cell for no value)."""
-    with open(path, "w", newline="") as fh:
+    """CSV with raw values (empty cell for no value), written atomically."""
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         for row in rows:
@@ -416,25 +458,31 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
 
 def write_reports(results: Sequence[CardResult], out_dir: str | Path,
                   title: str = "Flight test results") -> list[Path]:
-    """Write summary.md/.csv, report.html, results.json and <card-id>/card.md/.csv; return
+    """Write summary.md/.csv, report.html, <card-id>/card.md/.csv and last results.json
+    (each file atomically: a results.json on disk means a complete set of reports); return
     the paths. No card can overwrite a report: card ids and controller names have no dot
     (`harness.inputfiles.CardId`), every report file's name has one."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"cannot create report folder {out}: {exc.strerror}") from None
     md = [f"# {title}", "", summary_markdown(results)] + [card_markdown(r) for r in results]
-    for name, text in (("summary.md", "\n".join(md)), ("report.html", html_report(results, title)),
-                       ("results.json", json.dumps(results_to_json(results), indent=2) + "\n")):
-        (out / name).write_text(text)
-        written.append(out / name)
+    written = [write_text(out / "summary.md", "\n".join(md)),
+               write_text(out / "report.html", html_report(results, title))]
     write_csv(out / "summary.csv", *summary_table(results))
     written.append(out / "summary.csv")
     for r in results:
         folder = out / r.card_id
-        folder.mkdir(exist_ok=True)
-        (folder / CARD_TABLE_MD).write_text(card_markdown(r))
+        try:
+            folder.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise HarnessError(f"cannot create report folder {folder}: {exc.strerror}") from None
+        written.append(write_text(folder / CARD_TABLE_MD, card_markdown(r)))
         write_csv(folder / CARD_TABLE_CSV, *card_table(r))
-        written += [folder / CARD_TABLE_MD, folder / CARD_TABLE_CSV]
+        written.append(folder / CARD_TABLE_CSV)
+    written.append(write_text(out / "results.json",
+                              json.dumps(results_to_json(results), indent=2) + "\n"))
     return written
 
 

@@ -8,27 +8,37 @@ frame. After the flight the law is replayed in-process on the exact frames it re
 codec is deterministic), which must reproduce the commands it sent bit for bit; the replay
 gives the reference-model and adaptive signals for the record. Cards run in parallel
 processes, one per core by default.
+
+A run's folder is written in a temporary folder and renamed into place once complete
+(`harness.files.StagedFolder`): a run folder that exists is a complete record, whatever its
+verdict. A run stopped by SIGINT/SIGTERM (`harness.interrupt`) is recorded up to the stop
+with the verdict ``interrupted``, then `Interrupted` ends the whole set; a run whose state
+or commands turn non-finite ends ``diverged``; a run that flew no frame at all (ground dead
+before its first frame, knock-it-off at frame 0) is recorded with its verdict and no metrics.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import os
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from harness import record
+from harness import interrupt, record
 from harness.cards import Card, ControllerSpec, load_cards
 from harness.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
 from harness.disturbances import gust_properties
 from harness.errors import HarnessError
 from harness.faults import ChannelDelay, FaultState, FeedbackDerivatives
+from harness.files import StagedFolder, write_text
+from harness.limits import DIVERGED
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.report import CardResult, card_result
@@ -36,6 +46,9 @@ from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim
 from harness.trim import TrimPoint, trim
 
 TRANSPORTS = ("udp", "in_process")
+DESIGN_FILE = "design.json"
+METRICS_FILE = "metrics.json"
+INTERRUPTED = "interrupted"
 
 
 @dataclass(frozen=True)
@@ -160,9 +173,14 @@ class CardAircraft:
                          _first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]
 
     def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
-        """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k."""
+        """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k (a
+        non-finite value trips a limit and ends the run as diverged)."""
         hit = self.card.knock_it_off(self.true_frames[k])
-        return f"{hit.verdict}: {hit}" if hit is not None else None
+        if hit is None:
+            return None
+        if not math.isfinite(hit.value):
+            return f"{DIVERGED}: true state {hit.limit} is {hit.value} at t={hit.t:.3f} s"
+        return f"{hit.verdict}: {hit}"
 
 
 def _first_frame_at(t_s: float, dt: float) -> int:
@@ -207,20 +225,21 @@ def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.n
 
 def history_table(aircraft: CardAircraft, flight: FlightResult,
                   signals: list[dict]) -> pd.DataFrame:
-    """The run's time history (columns of harness.metrics, plus the rest), one row a frame."""
-    n = len(flight.t)
-    true = np.array([f.as_array() for f in aircraft.true_frames[:n]])
-    sensed = np.array(aircraft.sensed[:n])
+    """The run's time history (columns of harness.metrics, plus the rest), one row a frame
+    (none for a run that flew no frame)."""
+    n, width = len(flight.t), len(SENSOR_FIELDS)
+    true = np.array([f.as_array() for f in aircraft.true_frames[:n]]).reshape(n, width)
+    sensed = np.array(aircraft.sensed[:n]).reshape(n, width)
     cols: dict[str, np.ndarray] = {"t": flight.t}
     for i, name in enumerate(SENSOR_FIELDS[1:], start=1):
         cols[name] = true[:, i]
     for i, axis in enumerate(("p", "q", "r")):
         cols[f"{axis}_cmd"] = flight.pilot[:, i]
         cols[f"{axis}_meas"] = sensed[:, i + 1]
-        e = np.array([s[f"e_{axis}"] for s in signals[:n]])
+        e = np.array([s[f"e_{axis}"] for s in signals[:n]], dtype=float)
         cols[f"{axis}_ref"] = np.float32(sensed[:, i + 1]).astype(float) - e
-    applied = np.array(aircraft.applied[:n])
-    pos = np.array(aircraft.positions[:n])
+    applied = np.array(aircraft.applied[:n]).reshape(n, len(SEGMENTS))
+    pos = np.array(aircraft.positions[:n]).reshape(n, len(SEGMENTS))
     for j, seg in enumerate(SEGMENTS):
         cols[f"{seg}_cmd"] = flight.surfaces[:, j]
         cols[f"{seg}_applied"] = applied[:, j]
@@ -235,16 +254,31 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
 
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    results_dir: Path, transport: str = "udp") -> dict:
-    """Fly `card` with one controller; write its run folder; return its metrics."""
-    from harness.metrics import run_metrics
+    """Fly `card` with one controller; write its run folder; return its metrics.
 
+    The folder is written whole in a temporary folder and renamed into place. Raises
+    `interrupt.Interrupted` before flying when a stop was requested, and after recording a
+    run the stop ended."""
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
-    folder = record.run_dir(results_dir, card.id, spec.name)
-    folder.mkdir(parents=True, exist_ok=True)
+    _check_not_stopped()
+    with StagedFolder(record.run_dir(results_dir, card.id, spec.name)) as staged:
+        metrics, detail = _fly_into(staged.path, card, cond, spec, transport)
+        staged.publish()
+    if metrics["verdict"] == INTERRUPTED:
+        raise interrupt.Interrupted(
+            f"{detail}; {card.id}/{spec.name} is recorded up to there with the verdict "
+            f"'{INTERRUPTED}' in {staged.final}")
+    return metrics
+
+
+def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
+              transport: str) -> tuple[dict, str]:
+    """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
+    from harness.metrics import run_metrics
+
     design_data = controller_design(cond, spec)
-    design_path = folder / "design.json"
-    design_path.write_text(json.dumps(design_data) + "\n")
+    design_path = write_text(folder / DESIGN_FILE, json.dumps(design_data) + "\n")
     aircraft = CardAircraft(card, cond)
     dt = aircraft.dt
     n_frames = int(round(card.duration_s / dt))
@@ -266,28 +300,42 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
         raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "
                            f"the commands received over the link at frame {mismatch}")
     history = history_table(aircraft, flight, signals)
-    metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
-    record.write_run(results_dir, card, spec.name, history, verdict, detail,
-                     extra={"link": flight.link, "events": aircraft.events,
-                            "transport": transport, "trim": cond.trim.to_dict()})
-    (folder / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str) + "\n")
-    return metrics
+    if n >= 2:
+        metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
+    else:  # nothing to measure: the verdict says what happened
+        metrics = {"verdict": verdict, "flown_s": float(n * dt)}
+    write_text(folder / METRICS_FILE, json.dumps(metrics, indent=1, default=str) + "\n")
+    record.write_run(folder, card, spec.name, history, verdict, detail,
+                     extra={"events": aircraft.events, "transport": transport,
+                            "trim": cond.trim.to_dict()},
+                     hashed_files=(DESIGN_FILE, METRICS_FILE), link_stats=flight.link)
+    return metrics, detail
+
+
+def _check_not_stopped() -> None:
+    signum = interrupt.received()
+    if signum is not None:
+        raise interrupt.Interrupted(f"interrupted by {interrupt.signal_name(signum)}")
 
 
 def _verdict(flight_verdict: str) -> tuple[str, str]:
-    """(short verdict, detail): 'completed', 'knock-it-off:<limit>', 'link-lost', 'aborted'."""
+    """(short verdict, detail): 'completed', 'knock-it-off:<limit>', 'diverged',
+    'link-lost', 'interrupted', 'aborted'."""
     if flight_verdict == COMPLETED:
         return COMPLETED, ""
     if flight_verdict.startswith("knock-it-off:"):
         short, _, detail = flight_verdict.partition(": ")
         return short, detail
-    if flight_verdict.startswith("link lost"):
-        return "link-lost", flight_verdict
+    for prefix, short in ((DIVERGED, DIVERGED), ("link lost", "link-lost"),
+                          (INTERRUPTED, INTERRUPTED)):
+        if flight_verdict.startswith(prefix):
+            return short, flight_verdict
     return "aborted", flight_verdict
 
 
 def fly_card(card: Card, results_dir: Path, transport: str = "udp") -> CardResult:
     """Every controller of one card; the card's result with its pass criteria evaluated."""
+    _check_not_stopped()
     cond = prepare_condition(card)
     runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport)
             for spec in card.controllers}
@@ -297,13 +345,19 @@ def fly_card(card: Card, results_dir: Path, transport: str = "udp") -> CardResul
 
 
 def _fly_card_file(path: str, results_dir: str, transport: str) -> CardResult:
-    (card,) = load_cards([path])
-    return fly_card(card, Path(results_dir), transport)
+    with interrupt.worker_task():
+        (card,) = load_cards([path])
+        return fly_card(card, Path(results_dir), transport)
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None) -> list[CardResult]:
-    """Fly every card under `paths` (files or folders), in parallel processes; card order."""
+    """Fly every card under `paths` (files or folders), in parallel processes; card order.
+
+    A stop request (`harness.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
+    in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
+    and raises `interrupt.Interrupted`; worker processes are stopped and joined first.
+    """
     cards = load_cards(paths)  # every card is checked before anything flies
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
@@ -311,6 +365,24 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     files = [str(c.path) for c in cards]
     if jobs == 1:
         return [fly_card(c, results_dir, transport) for c in cards]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    stop = multiprocessing.get_context().Event()
+    with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
+                             initargs=(stop,)) as pool:
         futures = [pool.submit(_fly_card_file, f, str(results_dir), transport) for f in files]
+        pending = set(futures)
+        try:
+            while pending and interrupt.received() is None:
+                pending = wait(pending, timeout=0.2).not_done
+        finally:  # on a stop: nothing new starts, the runs in flight stop and are recorded
+            if pending:
+                for f in futures:
+                    f.cancel()
+                stop.set()
+                wait(futures)
+        signum = interrupt.received()
+        if signum is not None:
+            recorded = [str(f.exception()) for f in futures if not f.cancelled()
+                        and isinstance(f.exception(), interrupt.Interrupted)]
+            raise interrupt.Interrupted("; ".join(recorded) or
+                                        f"interrupted by {interrupt.signal_name(signum)}")
         return [f.result() for f in futures]

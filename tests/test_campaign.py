@@ -53,7 +53,9 @@ def test_interrupted_campaign_rerun_flies_only_the_missing_runs(tmp_path):
     out = tmp_path / "camp"
     cmd = [sys.executable, "-m", "harness.cli", "campaign", str(SHORT), "--monte-carlo", "5",
            "--seed", "5", "--workers", "1", "--out", str(out), "--no-progress"]
-    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
+    tmp = tmp_path / "tmp"  # the system's temporary folder of the campaign's processes
+    tmp.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT), "TMPDIR": str(tmp)}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
@@ -67,6 +69,10 @@ def test_interrupted_campaign_rerun_flies_only_the_missing_runs(tmp_path):
         proc.wait()
     before = _stamps(out)
     assert 3 <= len(before) < 10
+    # killed mid-flight: its scratch (each run's files, Dask's spill space) is all inside --out
+    # (multiprocessing's own pymp-* folders are Python's, removed at a normal exit)
+    assert [p.name for p in tmp.iterdir() if not p.name.startswith("pymp-")] == []
+    assert any((out / ".scratch").iterdir())
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert f"flew {10 - len(before)} run(s), {len(before)} already complete" in res.stdout
@@ -164,3 +170,27 @@ def test_campaign_on_an_existing_cluster_via_scheduler(tmp_path, capsys):
     assert rc == 0
     assert "flew 2 run(s), 0 already complete" in capsys.readouterr().out
     assert len(pd.read_parquet(tmp_path / "c" / "runs.parquet")) == 2
+
+
+def test_a_corrupt_campaign_or_run_file_is_one_line(tmp_path):
+    """Both are refused before any cluster starts, naming the file (exit 2)."""
+    from harness.campaign import identity
+
+    card = load_card(SHORT)
+    cmd = [sys.executable, "-m", "harness.cli", "campaign", str(SHORT), "--monte-carlo", "1",
+           "--seed", "4", "--out", str(tmp_path), "--no-progress"]
+    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
+    store = CampaignStore(tmp_path, identity(card, card.dispersions, 4, "in_process"))
+    store.path("00000-baseline").write_bytes(b"\x00\x01{garbage")
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    assert "campaign run file" in lines[0] and "00000-baseline.json" in lines[0]
+    store.path("00000-baseline").write_text('{"run_id": "00000-adaptive"}')
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "delete it to fly that run again" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    (tmp_path / "campaign.json").write_text('{"card_id": ')
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and "campaign.json" in lines[0], res.stderr

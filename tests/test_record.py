@@ -28,7 +28,8 @@ def test_same_card_and_seed_give_identical_manifests(tmp_path):
     for out in ("a", "b"):
         hist, verdict, detail = fly_toy(card)
         assert verdict == "completed"
-        path = record.write_run(tmp_path / out, card, "adaptive", hist, verdict, detail)
+        folder = record.run_dir(tmp_path / out, card.id, "adaptive")
+        path = record.write_run(folder, card, "adaptive", hist, verdict, detail)
         manifests.append(path.read_text())
     assert manifests[0] == manifests[1]
     m = json.loads(manifests[0])
@@ -64,7 +65,8 @@ def test_knock_it_off_ends_the_run_at_the_right_time_and_keeps_the_data(tmp_path
     t_koi = hist["t"].iloc[-1]
     assert t_koi == pytest.approx(2.7, abs=0.02)
     assert len(hist) == round(t_koi / 0.005) + 1  # every frame up to the verdict is kept
-    path = record.write_run(tmp_path, card, "baseline", hist, verdict, detail)
+    path = record.write_run(record.run_dir(tmp_path, card.id, "baseline"), card, "baseline", hist,
+                            verdict, detail)
     m = json.loads(path.read_text())
     assert m["verdict"] == "knock-it-off:bank" and m["flown_s"] == pytest.approx(t_koi)
 
@@ -72,8 +74,8 @@ def test_knock_it_off_ends_the_run_at_the_right_time_and_keeps_the_data(tmp_path
 def test_tampered_history_detected(tmp_path):
     card = load_card(CASE3)
     hist, verdict, _ = fly_toy(card)
-    record.write_run(tmp_path, card, "baseline", hist.iloc[:100], verdict)
     folder = record.run_dir(tmp_path, card.id, "baseline")
+    record.write_run(folder, card, "baseline", hist.iloc[:100], verdict)
     hist.iloc[:99].to_parquet(folder / record.HISTORY_FILE, index=False)
     with pytest.raises(HarnessError, match="does not match its manifest hash"):
         record.read_run(folder)

@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import pytest
 from synthetic import synthetic_history
 
-from harness import report
+from harness import record, report
 from harness.cards import load_card
 from harness.cli import main
 from harness.metrics import run_metrics
@@ -23,6 +23,16 @@ def case4_result(adaptive_err=(1.0, 1.0, 0.2), with_histories=True):
             "adaptive": run_metrics(ha, card.fault_onsets_s)}
     hist = {"baseline": hb, "adaptive": ha} if with_histories else None
     return report.card_result(card, runs, hist)
+
+
+def write_result_set(folder, result):
+    """What the runner writes: every run's folder (history, manifest), then the reports."""
+    card = load_card(CASE4)
+    hists = result.histories or {n: synthetic_history(duration_s=21.0) for n in result.runs}
+    for name in result.runs:
+        record.write_run(record.run_dir(folder, card.id, name), card, name, hists[name],
+                         result.runs[name]["verdict"])
+    return report.write_reports([result], folder)
 
 
 def test_card_table_rows_columns_and_ratio():
@@ -81,7 +91,7 @@ def test_html_png_and_written_files(tmp_path):
 
 def test_golden_check_tolerances_and_junit(tmp_path, capsys):
     res_dir = tmp_path / "results"
-    report.write_reports([case4_result()], res_dir)
+    write_result_set(res_dir, case4_result())
     golden = tmp_path / "golden.json"
     assert main(["golden-update", str(res_dir), "--golden", str(golden)]) == 0
     assert main(["check", str(res_dir), "--golden", str(golden)]) == 0
@@ -89,10 +99,10 @@ def test_golden_check_tolerances_and_junit(tmp_path, capsys):
     assert suite.get("tests") == "2" and suite.get("failures") == "0"
     # Within tolerance (abs 0.05 + 5 %): passes; beyond: fails with exit 1 and a JUnit failure.
     near = tmp_path / "near"
-    report.write_reports([case4_result(adaptive_err=(1.05, 1.0, 0.2))], near)
+    write_result_set(near, case4_result(adaptive_err=(1.05, 1.0, 0.2)))
     assert main(["check", str(near), "--golden", str(golden)]) == 0
     far = tmp_path / "far"
-    report.write_reports([case4_result(adaptive_err=(1.5, 1.0, 0.2))], far)
+    write_result_set(far, case4_result(adaptive_err=(1.5, 1.0, 0.2)))
     capsys.readouterr()
     assert main(["check", str(far), "--golden", str(golden)]) == 1
     out = capsys.readouterr()
@@ -109,8 +119,8 @@ def test_golden_check_tolerances_and_junit(tmp_path, capsys):
 
 def test_report_and_compare_commands(tmp_path, capsys):
     a, b = tmp_path / "a", tmp_path / "b"
-    report.write_reports([case4_result(with_histories=False)], a)
-    report.write_reports([case4_result(adaptive_err=(1.5, 1.0, 0.2), with_histories=False)], b)
+    write_result_set(a, case4_result(with_histories=False))
+    write_result_set(b, case4_result(adaptive_err=(1.5, 1.0, 0.2), with_histories=False))
     assert main(["report", str(a)]) == 0
     out = capsys.readouterr().out
     assert "airstar-case-4" in out and (a / "_report" / "report.html").exists()
@@ -125,13 +135,11 @@ def test_report_and_compare_commands(tmp_path, capsys):
 def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
     from synthetic import fly_toy
 
-    from harness import record
-
     card = load_card(REPO_ROOT / "test_cards" / "airstar" / "case2.yaml")
     runs, hists = {}, {}
     for name, tau in (("baseline", 0.3), ("adaptive", 0.15)):
         hist, verdict, detail = fly_toy(card, tau_s=tau)
-        record.write_run(tmp_path, card, name, hist, verdict, detail)
+        record.write_run(record.run_dir(tmp_path, card.id, name), card, name, hist, verdict, detail)
         runs[name], hists[name] = run_metrics(hist, card.fault_onsets_s, verdict), hist
     report.write_reports([report.card_result(card, runs)], tmp_path)  # what the runner does
     assert main(["report", str(tmp_path)]) == 0
@@ -143,21 +151,22 @@ def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
 def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     data = report.results_to_json([case4_result(with_histories=False)])
     data["cards"][0]["criteria"][0]["expr"] = "adaptive.rms_error.p <= open('x')"
-    (tmp_path / "results.json").write_text(json.dumps(data))
-    assert main(["report", str(tmp_path)]) == 2
+    results = tmp_path / "exported.json"  # a result-set JSON outside a results folder
+    results.write_text(json.dumps(data))
+    assert main(["report", str(results)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bad pass criterion" in err[0]
-    (tmp_path / "results.json").write_text("{not json")
-    assert main(["report", str(tmp_path)]) == 2
+    results.write_text("{not json")
+    assert main(["report", str(results)]) == 2
     assert "not JSON" in capsys.readouterr().err
-    (tmp_path / "results.json").write_text(json.dumps({"cards": [{"id": "x"}]}))
-    assert main(["report", str(tmp_path)]) == 2
+    results.write_text(json.dumps({"cards": [{"id": "x"}]}))
+    assert main(["report", str(results)]) == 2
     assert "is malformed: format: Field required" in capsys.readouterr().err
-    report.write_reports([case4_result(with_histories=False)], tmp_path)
+    results.write_text(json.dumps(report.results_to_json([case4_result(with_histories=False)])))
     golden = tmp_path / "g.json"
     golden.write_text(json.dumps({"format": "something-else", "cards": []}))
-    assert main(["check", str(tmp_path), "--golden", str(golden)]) == 2
+    assert main(["check", str(results), "--golden", str(golden)]) == 2
     assert "g.json is malformed: format: Input should be" in capsys.readouterr().err
     golden.write_text(json.dumps({"format": report.RESULTS_FORMAT, "cards": []}))
-    assert main(["check", str(tmp_path), "--golden", str(golden)]) == 2
+    assert main(["check", str(results), "--golden", str(golden)]) == 2
     assert "golden file has format" in capsys.readouterr().err

@@ -79,10 +79,10 @@ def _schema(args: argparse.Namespace) -> int:
     return 0
 
 
-def _client(args: argparse.Namespace, default_workers: int):
+def _client(args: argparse.Namespace, default_workers: int, local_directory: Path | None = None):
     from harness.campaign import make_client
 
-    return make_client(args.workers or default_workers, args.scheduler)
+    return make_client(args.workers or default_workers, args.scheduler, local_directory)
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -180,9 +180,11 @@ def _campaign(args: argparse.Namespace) -> int:
                            f"file with --dispersions FILE")
     check_applicable(card, dispersions)
     folder = args.out or Path("campaigns") / f"{card.id}-seed{args.seed}"
-    CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))  # refuses early
+    store = CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))
+    store.done()  # another campaign or a corrupt run file is refused before anything starts
+    store.clear_scratch()
     cond = prepare_condition(card)
-    client = _client(args, os.cpu_count() or 1)
+    client = _client(args, os.cpu_count() or 1, store.scratch / "dask")
     try:
         outcome = run_campaign(card, cond, dispersions, args.seed, args.monte_carlo, folder,
                                client, progress=not args.no_progress)

@@ -15,7 +15,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "ground", help="run the ground control process hosting a control law",
         description="Host a control law behind the MAVLink lockstep link until the aircraft "
-        "closes the link or SIGINT/SIGTERM arrives.",
+        "closes the link, SIGINT/SIGTERM arrives or the parent process dies.",
     )
     p.add_argument("--law", required=True, help="law name from controllers (e.g. dfmrac_alr)")
     p.add_argument("--design", required=True, help="design JSON (from `harness design`)")
@@ -24,7 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--key", default=None, help="MAVLink 2 signing key file (64 hex digits "
                    "or a passphrase); unsigned and wrongly signed packets are dropped")
     p.add_argument("--idle-timeout", type=float, default=None, metavar="S",
-                   help="exit when the aircraft has been silent for S seconds of wall clock")
+                   help="exit when the aircraft has been silent for S seconds of wall clock "
+                   "(counted from the start)")
     p.add_argument("--keep-serving", action="store_true",
                    help="after the aircraft closes the link, wait for the next run "
                    "(for runners that attach to this process)")
@@ -51,7 +52,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_ground(args: argparse.Namespace) -> int:
-    from harness.ground import StopOnSignals, host_law, serve
+    from harness.ground import host_law, serve
+    from harness.interrupt import StopOnSignals
     from harness.link.lockstep import GroundProtocol
     from harness.link.mavlink2 import load_signing_key
     from harness.link.transport import LOOPBACK, UdpTransport, parse_udp_endpoint

@@ -1,6 +1,9 @@
 """Report sub-commands: ``report``, ``check`` (golden, JUnit XML), ``golden-update``, ``compare``.
 
 Goldens change only through ``harness golden-update``; ``harness check`` never writes them.
+Given a results folder, ``report``, ``check`` and ``compare`` first verify every run it lists
+against its manifest (`report.verify_result_set`): a result set with a run missing, truncated
+or altered is refused with one line (exit 2) instead of being compared.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from pathlib import Path
 
 from harness import record, report
 from harness.errors import HarnessError
+from harness.files import write_text
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -50,23 +54,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_compare)
 
 
-def _histories(results_dir: Path, result: report.CardResult) -> None:
-    """Attach recorded time histories (if the result set has them) for the plots."""
-    for name in result.controllers:
-        folder = record.run_dir(results_dir, result.card_id, name)
-        if (folder / record.MANIFEST_FILE).exists():
-            result.histories[name] = record.read_run(folder)[1]
-
-
 def _report(args: argparse.Namespace) -> int:
-    data = report.load_results_json(args.results)
+    data, folder = report.load_result_set(args.results)
     results = report.results_from_json(data)
     if args.json:
         print(json.dumps(report.results_to_json(results), indent=2))
         return 0
     base = args.results if args.results.is_dir() else args.results.parent
-    for r in results:
-        _histories(base, r)
+    if folder is not None:  # verified: every run is there; its history feeds the plots
+        for r in results:
+            for name in r.controllers:
+                r.histories[name] = record.read_run(record.run_dir(folder, r.card_id, name))[1]
     out = args.out or base / report.REBUILT_REPORTS
     report.write_reports(results, out)
     sys.stdout.write(report.summary_markdown(results))
@@ -75,12 +73,12 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    results = report.load_results_json(args.results)
+    results, _ = report.load_result_set(args.results)
     golden = report.load_results_json(args.golden)
     cases = report.check_against_golden(results, golden, args.criteria)
     base = args.results if args.results.is_dir() else args.results.parent
     junit = args.junit or base / "junit.xml"
-    junit.write_text(report.junit_xml(cases))
+    write_text(junit, report.junit_xml(cases))
     failed = [c for c in cases if c.failures]
     golden_ids = {c["id"] for c in golden.get("cards", [])}
     unchecked = [c["id"] for c in results.get("cards", []) if c["id"] not in golden_ids]
@@ -98,19 +96,19 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _golden_update(args: argparse.Namespace) -> int:
-    results = report.load_results_json(args.results)
+    results = report.load_result_set(args.results)[0]
     tolerances = None
     if args.golden.exists():
         tolerances = report.load_results_json(args.golden).get("tolerances")
     golden = report.make_golden(results, tolerances)
-    args.golden.write_text(json.dumps(golden, indent=2, sort_keys=True) + "\n")
+    write_text(args.golden, json.dumps(golden, indent=2, sort_keys=True) + "\n")
     print(f"wrote {args.golden} ({len(golden['cards'])} cards)")
     return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
-    header, rows = report.compare_results(report.load_results_json(args.a),
-                                          report.load_results_json(args.b))
+    header, rows = report.compare_results(report.load_result_set(args.a)[0],
+                                          report.load_result_set(args.b)[0])
     if not rows:
         print("no differences")
         return 0

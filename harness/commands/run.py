@@ -7,10 +7,12 @@ import json
 import sys
 from pathlib import Path
 
-from harness import report
+from harness import record, report
+from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import positive_int
 from harness.errors import HarnessError
+from harness.interrupt import StopOnSignals
 from harness.runner import TRANSPORTS, run_cards
 
 
@@ -21,8 +23,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "over MAVLink lockstep (UDP on loopback by default); cards run in parallel. "
                     "Writes RESULTS/<card>/<controller>/ (time history, manifest, .tlog) and the "
                     "reports (summary.md/.csv, report.html, results.json) and prints the summary. "
-                    "Exit 0 when every run completed, 1 when one departed (knock-it-off) or lost "
-                    "its link (one line names them; everything is saved), 2 on bad input.")
+                    "A previous result set in the results folder is replaced; a folder in use "
+                    "by another run, or holding other files, is refused. "
+                    "Exit 0 when every run completed, 1 when one departed (knock-it-off), "
+                    "diverged (non-finite state or commands), lost its link or aborted (one "
+                    "line names them; everything is saved), 2 on bad input or an unusable "
+                    "results folder or disk, 130 on SIGINT/SIGTERM (the runs in flight are "
+                    "recorded with the verdict 'interrupted', no reports are written).")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
     p.add_argument("--results", type=Path, default=Path("results"),
                    help="result folder (default ./results)")
@@ -38,8 +45,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    results = run_cards(args.cards, args.results, args.transport, args.jobs)
-    written = report.write_reports(results, args.results)
+    load_cards(args.cards)  # a bad card is reported before the results folder is touched
+    with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
+        results = run_cards(args.cards, args.results, args.transport, args.jobs)
+        written = report.write_reports(results, args.results)
     if args.json:
         json.dump(report.results_to_json(results), sys.stdout)
         print()

@@ -11,18 +11,23 @@ import struct
 import time
 from pathlib import Path
 
+from harness.files import os_error
 from harness.link.mavlink2 import split_packets
 
 _STAMP = struct.Struct(">Q")
 
 
 class TlogWriter:
-    """Appends every MAVLink packet of the datagrams given to `record` to a .tlog file."""
+    """Appends every MAVLink packet of the datagrams given to `record` to a .tlog file; an
+    OSError (a full disk) is a one-line HarnessError naming the file."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")  # noqa: SIM115 - closed by close()
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "wb")  # noqa: SIM115 - closed by close()
+        except OSError as exc:
+            raise os_error(self.path, exc) from None
         self._base_usec = int(time.time() * 1e6)
         self.sim_time_usec = 0
         self.packets = 0
@@ -30,14 +35,20 @@ class TlogWriter:
     def record(self, datagram: bytes, sent: bool = True) -> None:
         stamp = _STAMP.pack(self._base_usec + self.sim_time_usec)
         write = self._file.write
-        for packet in split_packets(datagram):
-            write(stamp)
-            write(packet)
-            self.packets += 1
+        try:
+            for packet in split_packets(datagram):
+                write(stamp)
+                write(packet)
+                self.packets += 1
+        except OSError as exc:
+            raise os_error(self.path, exc) from None
 
     def close(self) -> None:
         if not self._file.closed:
-            self._file.close()
+            try:
+                self._file.close()
+            except OSError as exc:
+                raise os_error(self.path, exc) from None
 
     def __enter__(self) -> TlogWriter:
         return self
