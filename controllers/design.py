@@ -10,12 +10,17 @@ G (M x 3) on the effective control u_n (angular acceleration, rad/s^2) of the th
     dx/dt = A x + B [G u_n - u_ad] + B_c r,   u_n = -K1 x + K2 r,   r = [p_cmd q_cmd r_cmd]
     A_m = A - B G K1,  B_m = B_c + B G K2  (Assumption 2.2, eqs 147-149),  eq 8 gives P.
 
-Units of the adaptive element (a consistent choice; the seed does not state them): the seed's
-gains (Q_m, Gamma_kappa2, kappa_12, ...) belong to NASA's GTM linear model, whose velocities are
-in ft/s, rates in rad/s and surface inputs in degrees. The adaptive laws therefore work in
-x_bar = D_x x (u v w in ft/s, p q r and the integrators in rad/s, rad) with channels in degrees;
-P solves eq 8 for A_m_bar = D_x A_m D_x^-1 with the seed's Q_m. In SI radians the same gains
-give an error-feedback gain B Gamma B^T P near 6e4 rad/s, far beyond a 200 Hz frame.
+Units of the adaptive element (a consistent choice; the seed does not state them): the laws
+work in x_bar = D_x x with channels in degrees, and P solves eq 8 for A_m_bar = D_x A_m D_x^-1
+with the seed's Q_m. The seed's gains (Q_m, Gamma_kappa2, kappa_12, ...) belong to NASA's GTM
+linear model, whose velocities are in ft/s, rates in rad/s and surface inputs in degrees: the
+`seed-gtm` gain set keeps those units (`SEED_STATE_SCALE`; in SI radians the same gains give
+an error-feedback gain B Gamma B^T P near 6e4 rad/s, far beyond a 200 Hz frame). The `flight`
+set measures u v w in units of the trim airspeed (`airspeed_units`: v/V ~ beta, w/V ~ the
+change of alpha, rad), so that the sigmoids of the basis and the K_1e regressor of eq 154 stay
+in their linear range: in ft/s the T2's drift without autothrottle and light turbulence took
+|x_bar|^2 to ~370 (95th percentile, case 3), beyond the maneuver envelope (~55), the sigmoids
+to saturation, and the flight set departed in case 3 (controllers.analysis.flight_gain_set).
 """
 
 from __future__ import annotations
@@ -69,52 +74,85 @@ DEG_PER_RAD = 180.0 / np.pi
 SEED_STATE_SCALE = (FT_PER_M, FT_PER_M, FT_PER_M, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 
 
+def airspeed_units(trim_plant: np.ndarray) -> tuple[float, ...]:
+    """D_x with u v w per unit of the trim airspeed (1 / |V| in 1/(m/s)), rates and
+    integrators in rad/s and rad: the `flight` gain set's units (module docstring)."""
+    v = float(np.linalg.norm(np.asarray(trim_plant, dtype=float)[:3]))
+    return (1.0 / v,) * 3 + (1.0,) * 6
+
+
 @dataclass(frozen=True)
 class LQRWeights:
     """Baseline LQR weights (diagonals) on the 9 design states [u v w p q r p_I q_I r_I]
     (SI: m/s, rad/s, rad) and the 3 effective controls u_n (rad/s^2 of roll, pitch, yaw
     acceleration, since B_moment G = I).
 
-    The reference model A_m = A - B G K1 is what DF-MRAC tracks, and P of eq 8 (with the
-    seed's fixed Q_m) grows as the reference modes get slower or less damped, so the weights
-    are chosen for a well-damped rate-command reference model, not only for the baseline:
-    roll and yaw rates weighted 100 (they damp the dutch roll, zeta 0.24 -> 0.49, and decouple
-    roll from yaw: P_rr 13.5 -> 2.3, P_pI 85 -> 30), a light sideslip weight 3 (dutch roll
-    and the axes' disk margin), integrators roll 100, pitch 2000 (a steady pitch rate needs a
-    large change of alpha), yaw 1000, nothing on u and w (no throttle, attitude ignored), a
-    4x heavier yaw control. On the T2 at 800 ft, alpha 3 deg: every oscillatory mode zeta >=
-    0.47, p 90 % in 3.1 s, q in 1.2 s; loops at the plant input >= 84 deg, disk margins
-    (all axes at once) +-8.2 dB / +-47 deg, common input delay margin 0.123 s; DF-MRAC+ALR at
-    the seed's gains keeps 0.095 s of it (the previous weights, (0 0 0 1 1 1 400 2000 1000),
-    (1 1 4): dutch roll zeta 0.24, 0.467 s baseline but 0.038 s adaptive, a 30 rad/s
-    adaptive yaw loop that departed the JSBSim T2 on every card).
-    Two modes stay slow whatever the weights (-0.081 and -0.058 1/s): airspeed (no throttle)
-    and side force with the yaw integrator (a steady body yaw rate without bank needs a large
-    sideslip built up through Y_v); moments barely reach them (|w^T B G| ~ 0.004 of a unit
-    left eigenvector) and Q_m weighs u v w by 1e-4..1e-2, so they add little to P. They make
-    r-steps slow (90 % in ~36 s); roll and pitch rate commands, the AirSTAR cards, are not.
+    Written specification of the baseline (checked by `controllers.requirements`, printed by
+    `harness design`), the properties of AirSTAR's flown baseline:
+    * piloted rate-command response, MIL-F-8785C Level 1 for a Class III airplane, Category A,
+      times scaled to the 5.5 % dynamically scaled T2 by sqrt(0.055) (Froude scaling): roll
+      mode time constant <= 1.4 s full scale (0.33 s), short-period damping 0.35..1.30,
+      dutch roll damping >= 0.19 and zeta * omega >= 0.35 rad/s full scale (1.49 rad/s);
+    * flown time-delay margin >= 0.12 s on top of AirSTAR's inherent loop latencies;
+    * sensitive to the seed's faults: its dutch roll visibly less damped under C_l_p +0.2.
+    The roll loop is therefore integral-dominated (little roll-rate feedback, so the
+    airframe's own roll damping, which C_l_p +0.2 halves, still matters: L_p -8.1 -> -3.9
+    1/s), yaw rate is weighted 300 (the yaw damper: dutch roll zeta 0.31) and the yaw control
+    30x (the yaw loop sets the delay margin). On the T2 at 800 ft, alpha 3 deg (linear, with
+    the inherent loop; `harness design`): roll 63 % in 0.28 s, pitch in 0.28 s, dutch roll
+    zeta 0.31 at 7.4 rad/s, closed-loop roll mode zeta 0.91 -> 0.29 under case 4's fault,
+    0.25 under case 6's; common input delay margin 0.182 s. Where the requirements meet: the
+    roll integrator weight (1000: 0.31 s of margin but a 0.38 s roll mode; 8000: 0.21 s but
+    0.065 s) and the yaw control weight (12: 0.158 s, and in case 3's turbulence at 0.1 s of
+    delay a 1.3 Hz lateral oscillation of 45 deg/s RMS over the last 2 s; 30: 7.8 deg/s).
+    The previous weights (0 3 0 100 1 100 100 2000 1000), (1 1 4) had a 1.3 s roll
+    response, 0.055 s of margin and a dutch roll the faults did not move (zeta 0.51 -> 0.50).
+    Two modes stay slow whatever the weights (airspeed, no throttle; side force with the yaw
+    integrator); roll and pitch rate commands, the AirSTAR cards, do not use them.
     """
 
-    state: tuple[float, ...] = (0.0, 3.0, 0.0, 100.0, 1.0, 100.0, 100.0, 2000.0, 1000.0)
-    control: tuple[float, float, float] = (1.0, 1.0, 4.0)
+    state: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0, 1.0, 300.0, 3000.0, 2000.0, 1000.0)
+    control: tuple[float, float, float] = (1.0, 1.0, 30.0)
+
+
+@dataclass(frozen=True)
+class LoopDynamics:
+    """What the vehicle puts in every loop besides the airframe, for the linear analysis:
+    first-order actuators (Hz), the total pure delay (s: actuator command delay, uplink,
+    sensor bus, half a frame of hold) and the first-order anti-aliasing filter (Hz) on the
+    fed-back sensors. 0 = absent. The harness fills it from the model's parameter file."""
+
+    actuator_hz: float = 0.0
+    delay_s: float = 0.0
+    filter_hz: float = 0.0
+
+    def response(self, w: np.ndarray) -> np.ndarray:
+        """The scalar loop factor at jw (len(w),), complex."""
+        s = 1j * np.asarray(w, dtype=float)
+        out = np.exp(-s * self.delay_s)
+        for hz in (self.actuator_hz, self.filter_hz):
+            if hz > 0.0:
+                out = out / (1.0 + s / (2.0 * np.pi * hz))
+        return out
 
 
 @dataclass(frozen=True)
 class DFMRACParams:
-    """DF-MRAC + ALR (eqs 153-155) with the seed's Section 4.7 values.
+    """DF-MRAC + ALR (eqs 153-155); the defaults are the seed's Section 4.7 values, the
+    `seed-gtm` gain set (`GAIN_SETS`); `controllers.analysis.flight_gain_set` derives the
+    `flight` set from them.
 
     Xi_11 acts on K_1e (9 x 3) from the left (eq 125: Xi_11 in R^{n x n}) so the seed's
     "0.1 I_3" is taken as 0.1 I_9; Xi_21 = 0.1 I_3 (three rate commands; the seed had two).
     kappa_12 (the seed writes both kappa_12 and kappa_21) is the K_1e gain of eq 142.
 
-    Robustness (the T2 at 800 ft, alpha 3 deg, default LQRWeights; controllers.analysis):
-    the bias row of eq 153 is an error feedback Gamma B_bar^T P e; its loop gains on p q r
-    are about 3.4, 11.6 and 4.6 rad/s, the common input delay margin 0.095 s (baseline
-    0.123 s). The pitch term is set by the airframe, not the reference model: P_qq ~ 1.8 ~
-    Q_m,q / (2 * 8.4 1/s), the short period's decay, for every weight tried. In JSBSim (T2 with
-    its servos) these gains fly AirSTAR cases 1, 4, 5, 6 and doublets with 0.05 s of input
-    latency, but depart in case 3 (latency build-up 0.02/0.05/0.1 s) at 18 s, in pitch
-    (benchmarks/airstar_cards.py), and with 0.1 s (tests/test_airstar_jsbsim.py).
+    Robustness of the seed's set on the T2 at 800 ft, alpha 3 deg with AirSTAR's inherent
+    loop (controllers.analysis): with the previous baseline weights its bias row (an error
+    feedback Gamma B_bar^T P e) left 0.030 s of common input delay margin about trim against
+    the baseline's 0.055 s. With a margin-keeping Gamma (0.093 x the seed's) the seed's
+    kappa_12 = kappa_22 still departed the T2 in yaw at 0.04 s (case 1, calm air): the
+    K_1e/K_2e gains of eqs 154-155, not Gamma, set the flown margin. The flight set therefore
+    scales all three learning rates (controllers.analysis.flight_gain_set).
     """
 
     omega1: float = 0.1
@@ -127,6 +165,11 @@ class DFMRACParams:
     tau1e_s: float = 0.5
     tau2e_s: float = 0.5
     kappa_m: float = 5.0
+
+
+SEED_GTM = "seed-gtm"
+FLIGHT = "flight"
+GAIN_SET_NAMES = (FLIGHT, SEED_GTM)
 
 
 @dataclass(frozen=True)
@@ -175,6 +218,8 @@ class Design:
     adaptive_channel_scale: float         # channel unit of the adaptive element per rad (deg)
     p: np.ndarray                         # (9, 9) eq 8 for A_m_bar = D_x A_m D_x^-1, Q_m
     lqr: LQRWeights = field(default_factory=LQRWeights)
+    loop: LoopDynamics = field(default_factory=LoopDynamics)
+    gain_set: str = SEED_GTM                    # name of the `dfmrac` parameter set
     dfmrac: DFMRACParams = field(default_factory=DFMRACParams)
     mrac: MRACParams = field(default_factory=MRACParams)
     margins: tuple[LoopMargin, ...] = ()         # one channel broken, the others closed
@@ -213,6 +258,18 @@ class Design:
         """A copy with adaptive/baseline parameter sets replaced (dfmrac=..., mrac=...)."""
         return replace(self, **changes)
 
+    def with_adaptive_units(self, state_scale: tuple[float, ...]) -> Design:
+        """A copy whose adaptive element works in x_bar = D_x x for D_x = state_scale (n,),
+        with P of eq 8 solved again in those units."""
+        d_x = np.asarray(state_scale, dtype=float)
+        p = lyapunov_p(d_x[:, None] * self.a_m / d_x[None, :], np.diag(self.q_m))
+        return replace(self, adaptive_state_scale=d_x, p=p)
+
+    def with_seed_gains(self) -> Design:
+        """The `seed-gtm` gain set: the seed's Section 4.7 values in the seed's units."""
+        return self.with_adaptive_units(SEED_STATE_SCALE).with_params(
+            dfmrac=DFMRACParams(), gain_set=SEED_GTM)
+
     # ---- serialization -------------------------------------------------------------------
     def to_dict(self) -> dict:
         out: dict = {"schema": SCHEMA}
@@ -224,7 +281,7 @@ class Design:
                 out[f.name] = [m.to_dict() for m in v]
             elif f.name == "disk_margins":
                 out[f.name] = {k: m.to_dict() for k, m in v.items()}
-            elif f.name in ("lqr", "dfmrac", "mrac"):
+            elif f.name in ("lqr", "loop", "dfmrac", "mrac"):
                 out[f.name] = asdict(v)
             elif isinstance(v, tuple):
                 out[f.name] = list(v)
@@ -275,6 +332,8 @@ class Design:
                                    for k, x in v.items()})
         if name == "mrac":
             return MRACParams(**v)
+        if name == "loop":
+            return LoopDynamics(**v)
         if name in ("sensor_fields", "channels", "segments"):
             return tuple(v)
         if isinstance(v, list):
@@ -367,9 +426,12 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
                    ganging: dict[str, tuple[float, float, float]] | None = None,
                    weights: LQRWeights | None = None, q_m: tuple[float, ...] = SEED_Q_M,
                    dfmrac: DFMRACParams | None = None, mrac: MRACParams | None = None,
-                   state_scale: tuple[float, ...] = SEED_STATE_SCALE,
+                   loop: LoopDynamics | None = None,
+                   state_scale: tuple[float, ...] | None = None,
                    channel_scale: float = DEG_PER_RAD) -> Design:
-    """Build the design from a linearization (A, B with state/input names) at a trim point."""
+    """Build the design from a linearization (A, B with state/input names) at a trim point.
+
+    state_scale: D_x of the adaptive element (default `airspeed_units`, the flight set's)."""
     channels = dict(channels or AIRSTAR_CHANNELS)
     ganging = dict(ganging or AIRSTAR_GANGING)
     weights = weights or LQRWeights()
@@ -396,7 +458,7 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
     if np.max(np.linalg.eigvals(a_m).real) >= 0.0:
         raise AllocationError("the LQR reference model A_m is not Hurwitz")
     q_m_arr = np.asarray(q_m, dtype=float)
-    d_x = np.asarray(state_scale, dtype=float)
+    d_x = np.asarray(state_scale or airspeed_units(trim_plant), dtype=float)
     p = lyapunov_p(d_x[:, None] * a_m / d_x[None, :], np.diag(q_m_arr))
     trim_surfaces = np.asarray(trim_surfaces, dtype=float)
     counts = mix.sum(axis=0)
@@ -409,6 +471,7 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
         a_plant=a_p, b_plant=b_p, a=a, b=b, b_cmd=b_c, ganging=s_mat, allocation=g,
         k1=k1, k2=k2, a_m=a_m, b_m=b_m, q_m=q_m_arr, adaptive_state_scale=d_x,
         adaptive_channel_scale=float(channel_scale), p=p, lqr=weights,
+        loop=loop or LoopDynamics(),
         dfmrac=dfmrac or DFMRACParams(), mrac=mrac or MRACParams())
     return replace(design,
                    margins=tuple(loop_margins(a, b, g @ k1, names)),

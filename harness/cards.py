@@ -49,7 +49,7 @@ from pydantic import (
     model_validator,
 )
 
-from controllers.design import DFMRACParams, MRACParams
+from controllers.design import FLIGHT, GAIN_SET_NAMES, DFMRACParams, MRACParams
 from controllers.errors import ControllerInputError
 from controllers.law import LAW_NAMES, check_gains
 from harness import disturbances
@@ -109,6 +109,9 @@ class ControllerSpec(_Model):
     (DF-MRAC with ALR, eqs 153-155), ``dfmrac`` (the same with kappa_m = 0), ``mrac``
     (eq 7). `gains` override fields of the law's parameter set (`DFMRACParams` or
     `MRACParams`, e.g. ``kappa_m``, ``tau_s``), passed to `controllers.law.make_law`.
+    `gain_set` names DF-MRAC's parameter set the overrides start from: ``flight`` (the rule
+    of `controllers.analysis.flight_gain_set` at the card's condition) or ``seed-gtm`` (the
+    seed's printed Section 4.7 gains).
     """
 
     name: ControllerName
@@ -116,6 +119,8 @@ class ControllerSpec(_Model):
     description: str = ""
     design: dict[str, Any] = Field(default_factory=dict,
                                    description="overrides of the design step (free form)")
+    gain_set: Literal[GAIN_SET_NAMES] = Field(
+        default=FLIGHT, description="DF-MRAC's named gain set (flight, seed-gtm)")
     gains: dict[str, Bounded | list[Bounded]] = Field(
         default_factory=dict, description="fields of the law's parameter set")
 
@@ -218,6 +223,16 @@ class LinkSettings(_Model):
                     "over UDP")
 
 
+class InherentLatencies(_Model):
+    """AirSTAR's own loop latencies besides the actuators' (harness.sensor_path; values and
+    sources in aircraft/gtm_t2/t2_params.json, loop_latencies). On by default."""
+
+    sensor_path: bool = Field(
+        default=True, description="INS 50 Hz hold + 40 ms on attitude, 16 Hz anti-aliasing "
+                                  "on air data and inertial sensors, 15 ms sensor bus")
+    uplink: bool = Field(default=True, description="5 ms uplink delay on the surface commands")
+
+
 class MetricOptions(_Model):
     """Card-level thresholds of the recovery and saturation metrics."""
 
@@ -263,6 +278,7 @@ class Card(_Model):
     faults: list[fault_schedule.Fault] = Field(default_factory=list)
     environment: Environment
     link: LinkSettings = LinkSettings()
+    latencies: InherentLatencies = InherentLatencies()
     limits: Limits = Limits()
     metrics: MetricOptions = MetricOptions()
     pass_criteria: list[PassCriterion] = Field(default_factory=list)

@@ -7,29 +7,98 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from controllers.design import Design, design_airstar
+from controllers import requirements
+from controllers.analysis import (
+    LEARNING_RATE_MARGIN,
+    adaptive_margin,
+    baseline_loop_gain,
+    design_excursion,
+    flight_gain_set,
+    scaled,
+)
+from controllers.design import FLIGHT, PLANT_STATES, Design, LoopDynamics, design_airstar
 from controllers.errors import ControllerInputError
+from controllers.margins import common_delay_margin
+from controllers.requirements import Requirement
 from harness.errors import HarnessError
 
 AIRSTAR_ALT_FT = 800.0     # the AirSTAR flight-test condition (Section 4.8)
 AIRSTAR_ALPHA_DEG = 3.0
+# The seed's AirSTAR faults (Sections 4.8.4-4.8.6): C_m_alpha fraction, C_l_p increment. The
+# first is the one the fault-sensitivity requirement uses (controllers.requirements).
+AIRSTAR_FAULTS: dict[str, tuple[float, float]] = {
+    "Cm_alpha -50%, Cl_p +0.2 (cases 4, 5)": (-0.5, 0.2),
+    "Cm_alpha -75%, Cl_p +0.3 (case 6)": (-0.75, 0.3),
+}
 
 
 def t2_design(alt_ft: float = AIRSTAR_ALT_FT, alpha_deg: float | None = AIRSTAR_ALPHA_DEG,
               airspeed_ft_s: float | None = None, sim=None, gamma_scale: float = 1.0,
               kappa_e: float | None = None) -> Design:
     """Trim the T2, linearize it and build the design (raises HarnessError on bad input)."""
+    return design_from_trim(_trim(alt_ft, alpha_deg, airspeed_ft_s, sim), sim, gamma_scale,
+                            kappa_e)
+
+
+def _trim(alt_ft: float, alpha_deg: float | None, airspeed_ft_s: float | None, sim):
     from harness.trim import trim
 
     if airspeed_ft_s is not None:
         alpha_deg = None
-    return design_from_trim(trim(alt_ft, alpha_deg=alpha_deg, airspeed_ft_s=airspeed_ft_s,
-                                 sim=sim), sim, gamma_scale, kappa_e)
+    return trim(alt_ft, alpha_deg=alpha_deg, airspeed_ft_s=airspeed_ft_s, sim=sim)
+
+
+@dataclass(frozen=True)
+class DesignReport:
+    """A design with its checked requirements and the baseline's modes under the faults."""
+
+    design: Design
+    requirements: list[Requirement]
+    fault_modes: dict[str, dict]
+    baseline_margin_s: float | None
+    adaptive_margin_s: float | None
+
+
+def design_report(alt_ft: float = AIRSTAR_ALT_FT, alpha_deg: float | None = AIRSTAR_ALPHA_DEG,
+                  airspeed_ft_s: float | None = None, gamma_scale: float = 1.0,
+                  kappa_e: float | None = None) -> DesignReport:
+    """`harness design`: the design at a condition and its requirements (the faulted plants
+    come from linearizing the T2 with each of `AIRSTAR_FAULTS` set on JSBSim)."""
+    from harness.sim import T2Sim
+
+    sim = T2Sim()
+    tp = _trim(alt_ft, alpha_deg, airspeed_ft_s, sim)
+    design = design_from_trim(tp, sim, gamma_scale, kappa_e)
+    faulted = faulted_plants(tp, sim)
+    base = common_delay_margin(baseline_loop_gain(design))
+    at = design_excursion(design)
+    adaptive = adaptive_margin(design, at=at)
+    gamma = design.gamma_kappa2()
+    rule = adaptive_margin(design, scaled(design.dfmrac, LEARNING_RATE_MARGIN, gamma), at)
+    return DesignReport(design, requirements.check(design, base, rule, faulted),
+                        requirements.fault_modes(design, faulted), base, adaptive)
+
+
+def faulted_plants(tp, sim) -> dict[str, np.ndarray]:
+    """Plant A (6, 6) [u v w p q r] of the T2 at `tp` with each AirSTAR fault set."""
+    from harness.linearize import cm_alpha, linearize
+
+    cma = cm_alpha(tp, sim)
+    out = {}
+    try:
+        for label, (fraction, dclp) in AIRSTAR_FAULTS.items():
+            sim.set_aero_increments(fraction * cma, math.radians(tp.alpha_deg), dclp)
+            lm = linearize(tp, sim)
+            idx = [lm.states.index(s) for s in PLANT_STATES]
+            out[label] = np.asarray(lm.A)[np.ix_(idx, idx)]
+    finally:
+        sim.set_aero_increments(0.0, 0.0, 0.0)
+    return out
 
 
 def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | None = None,
@@ -37,6 +106,8 @@ def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | No
     """The design at a harness.trim.TrimPoint, from harness.linearize (HarnessError on failure).
 
     design_options go to controllers.design.design_airstar (channels, ganging, weights, ...).
+    The adaptive parameters are the `flight` gain set at this condition
+    (controllers.analysis.flight_gain_set), Gamma times `gamma_scale`.
     """
     from harness.linearize import linearize
     from harness.sim import SENSOR_FIELDS
@@ -53,7 +124,9 @@ def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | No
         design = design_airstar(np.asarray(lm.A), np.asarray(lm.B), tuple(lm.states),
                                 tuple(lm.inputs), _trim_plant(tp),
                                 np.asarray(tp.surfaces, dtype=float), float(tp.throttle),
-                                tuple(SENSOR_FIELDS), condition, **design_options)
+                                tuple(SENSOR_FIELDS), condition,
+                                **{"loop": vehicle_loop(), **design_options})
+        design = design.with_params(dfmrac=flight_gain_set(design), gain_set=FLIGHT)
         if gamma_scale != 1.0:
             gam = tuple(float(g) for g in gamma_scale * design.gamma_kappa2())
             design = design.with_params(dfmrac=replace(design.dfmrac, gamma_kappa2=gam))
@@ -63,6 +136,20 @@ def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | No
         return design
     except ControllerInputError as exc:
         raise HarnessError(f"design at {tp.alt_ft:g} ft: {exc}") from None
+
+
+def vehicle_loop() -> LoopDynamics:
+    """The T2's loop dynamics besides the airframe (aircraft/gtm_t2/t2_params.json): 5 Hz
+    actuators; delays: actuator command, AirSTAR's uplink and sensor bus, half a frame of
+    the controller's hold; the 16 Hz anti-aliasing filter."""
+    from harness.sim import FRAME_DT, model_params
+
+    p = model_params()
+    lat = p["loop_latencies"]
+    delay = (p["actuators"]["command_delay_s"] + lat["uplink_delay_s"]
+             + lat["sensor_bus_delay_s"] + 0.5 * FRAME_DT)
+    return LoopDynamics(actuator_hz=float(p["actuators"]["bandwidth_hz"]), delay_s=delay,
+                        filter_hz=float(lat["anti_aliasing_hz"]))
 
 
 def _trim_plant(tp) -> np.ndarray:

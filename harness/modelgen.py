@@ -839,6 +839,30 @@ def aero_envelope(aero: dict[str, np.ndarray], params: dict) -> dict[str, float]
             "cl_stall": round(float(cl_stall), 4)}
 
 
+# AirSTAR's inherent loop latencies besides the actuator's command delay, and where NASA's T2
+# simulation puts them (GTM_DesignSim v1308, gtm_design/gtm_design.slx). The sensor values come
+# from t2_params.toml [sensors]; the uplink delay is only in the Simulink model, transcribed
+# here with its block path.
+UPLINK_DELAY_S = 0.005
+LOOP_LATENCY_SOURCE = (
+    "NASA GTM_DesignSim v1308 gtm_design/gtm_design.slx: TransportDelay/AntiAliasing "
+    "(first order, tau = 1/2/pi/16 s, on AirData, MAG3 rates and accelerations, surface pots), "
+    "TransportDelay/Transport Delay on Bus (15e-3 s on AirData, MIDG, MAG3, SurfacePos), "
+    "Sensors/MIDG II 50 Hz (zero-order hold at 50 Hz, then 40e-3 s on phi theta psi), "
+    "TransportDelay/Transport Delay on Bus1 (uplink: 5e-3 s on the surface and throttle "
+    "commands); actuators (10e-3 s, 5 Hz) are in 'actuators'")
+
+
+def loop_latencies(sensors: dict) -> dict:
+    """The inherent loop latencies the harness applies (harness.sensor_path, the uplink)."""
+    return {"source": LOOP_LATENCY_SOURCE,
+            "anti_aliasing_hz": sensors["air_data_filter_hz"],
+            "sensor_bus_delay_s": sensors["bus_delay_s"],
+            "ins_rate_hz": sensors["inertial_unit_rate_hz"],
+            "ins_extra_delay_s": sensors["inertial_unit_extra_delay_s"],
+            "uplink_delay_s": UPLINK_DELAY_S}
+
+
 def _runtime_params(p: dict, segs: Sequence[Segment], mg: MassGeometry, version: str,
                     dt: float, envelope: dict[str, float]) -> str:
     """The parameters the harness needs at run time, with their provenance."""
@@ -857,6 +881,7 @@ def _runtime_params(p: dict, segs: Sequence[Segment], mg: MassGeometry, version:
         "actuators": {k: p["actuators"][k] for k in
                       ("bandwidth_hz", "rate_limit_deg_s", "command_delay_s")},
         "sensors": p["sensors"],
+        "loop_latencies": loop_latencies(p["sensors"]),
         "engines": p["engines"],
         "gear": p["gear"],
         "flight_envelope": p["flight_envelope"],

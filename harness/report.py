@@ -289,8 +289,13 @@ def card_table(result: CardResult) -> tuple[list[str], list[list]]:
     return header, rows
 
 
+# Summary columns: RMS rate error against the pilot command and against the reference model.
+ERROR_LABELS = {"rms": "rms_error", "rms_ref": "rms_ref_error"}
+
+
 def summary_table(results: Sequence[CardResult]) -> tuple[list[str], list[list]]:
-    """Header and rows of the suite summary: one row per card."""
+    """Header and rows of the suite summary: one row per card, the RMS rate-error ratios
+    against the pilot command (``rms``) and against the reference model (``rms_ref``)."""
     controllers: list[str] = []
     pairs: list[tuple[str, str]] = []
     for r in results:
@@ -301,18 +306,20 @@ def summary_table(results: Sequence[CardResult]) -> tuple[list[str], list[list]]
             if (o, r.controllers[0]) not in pairs:
                 pairs.append((o, r.controllers[0]))
     header = ["card", *(f"{n} verdict" for n in controllers),
-              *(f"{o}/{ref} rms {a}" for o, ref in pairs for a in AXES), "criteria"]
+              *(f"{o}/{ref} {label} {a}" for o, ref in pairs for label in ERROR_LABELS
+                for a in AXES), "criteria"]
     rows = []
     for r in results:
         row: list = [r.card_id]
         row += [r.runs[n].get("verdict") if n in r.runs else None for n in controllers]
         for o, ref in pairs:
-            for a in AXES:
-                if o in r.runs and ref in r.runs:
-                    row.append(ratio(r.runs[o].get("rms_error", {}).get(a),
-                                     r.runs[ref].get("rms_error", {}).get(a)))
-                else:
-                    row.append(None)
+            for metric in ERROR_LABELS.values():
+                for a in AXES:
+                    if o in r.runs and ref in r.runs:
+                        row.append(ratio(r.runs[o].get(metric, {}).get(a),
+                                         r.runs[ref].get(metric, {}).get(a)))
+                    else:
+                        row.append(None)
         n_pass = sum(c["passed"] for c in r.criteria)
         row.append(f"{'PASS' if r.passed else 'FAIL'} {n_pass}/{len(r.criteria)}")
         rows.append(row)

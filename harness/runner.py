@@ -42,7 +42,8 @@ from harness.limits import DIVERGED
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.report import CardResult, card_result
-from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim
+from harness.sensor_path import FrameDelay, SensorPath
+from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, model_params
 from harness.trim import TrimPoint, trim
 
 TRANSPORTS = ("udp", "in_process")
@@ -74,10 +75,12 @@ def prepare_condition(card: Card) -> FlightCondition:
 
 
 def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
-    """The condition's design with the controller's gain overrides in its parameter set."""
-    from controllers.design import Design
+    """The condition's design with the controller's gain set and its overrides."""
+    from controllers.design import SEED_GTM, Design
 
     design = Design.from_dict(cond.design)
+    if spec.gain_set == SEED_GTM:
+        design = design.with_seed_gains()
     if spec.design:
         raise HarnessError(f"controller {spec.name}: design overrides are not supported yet "
                            f"({', '.join(sorted(spec.design))})")
@@ -93,9 +96,10 @@ def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
 class CardAircraft:
     """The aircraft side of a card: JSBSim plus what the test conductor injects there.
 
-    Each frame: the fault state at t (set on the sim when it changes), the per-channel
-    input latency FIFO on the commanded surfaces, AirSTAR-style alpha and p feedback through
-    the surfaces, harness Dryden gusts, one JSBSim step, NASA's sensor noise and bias on
+    Each frame: the fault state at t (set on the sim when it changes), AirSTAR's uplink
+    delay and the test conductor's per-channel input latency FIFO on the commanded surfaces,
+    AirSTAR-style alpha and p feedback through the surfaces, harness Dryden gusts, one JSBSim
+    step, NASA's sensor noise and bias and AirSTAR's sensor path (harness.sensor_path) on
     what goes down the link. Keeps the true frames and everything applied, for the record.
     """
 
@@ -112,6 +116,12 @@ class CardAircraft:
         self.delay = ChannelDelay(self.dt)
         self.delay.reset(tp.surfaces_rad)
         self.sensors = card.sensor_errors()
+        latencies = model_params()["loop_latencies"]
+        self.sensor_path = (SensorPath(SENSOR_FIELDS, latencies, self.dt)
+                            if card.latencies.sensor_path else None)
+        self.uplink = FrameDelay(round(latencies["uplink_delay_s"] / self.dt)
+                                 if card.latencies.uplink else 0)
+        self.uplink.reset(tp.surfaces_rad)
         self.turbulence = card.turbulence(self.dt, tp.airspeed_ft_s * FT, tp.alt_ft * FT,
                                           self.sim["metrics/bw-ft"] * FT)
         self._faults: FaultState | None = None
@@ -128,6 +138,10 @@ class CardAircraft:
 
     def _sense(self, frame: SensorFrame) -> np.ndarray:
         y = self.sensors.apply(frame.as_array())
+        if self.sensor_path is not None:
+            if not self.sensed:
+                self.sensor_path.reset(y)
+            y = self.sensor_path.apply(y)
         self.sensed.append(y)
         return y
 
@@ -147,7 +161,7 @@ class CardAircraft:
             self._apply_faults(t)
         fs = self._faults
         f = self.frame
-        u = self.delay.push(surfaces, fs.latency_s)
+        u = self.delay.push(self.uplink.push(surfaces), fs.latency_s)
         u = u + fs.feedback_surfaces(f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha,
                                      self.cond.feedback)
         if self.turbulence is not None:

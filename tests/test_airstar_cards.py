@@ -2,7 +2,8 @@
 
 Each card encodes findings of the seed's flight tests (Section 4.8) as pass criteria. The
 cards are flown as `harness run test_cards/airstar` flies them: in parallel processes, over
-UDP lockstep to real ground subprocesses, with the seed's DF-MRAC + ALR gains. Criteria the
+UDP lockstep to real ground subprocesses, with AirSTAR's inherent latencies, the baseline of
+`controllers.design.LQRWeights` and DF-MRAC + ALR's flight gain set. Criteria the
 emulation does not reproduce are strict xfails carrying the measured numbers and the reason
 found (a criterion that starts to hold turns the run red, so the table below stays honest).
 The metrics are also compared with the committed golden (tests/golden/airstar.json, changed
@@ -21,22 +22,17 @@ from harness.runner import run_cards
 CARDS = [load_card(p) for p in card_files([REPO_ROOT / "test_cards" / "airstar"])]
 GOLDEN = REPO_ROOT / "tests" / "golden" / "airstar.json"
 
-_LATENCY = ("at the seed's gains the adaptive pitch loop (error gain ~12 rad/s, set by "
-            "P_qq ~ Q_m,q / (2 x short-period decay)) keeps ~0.095 s of linear delay margin, "
-            "~0.05 s with the T2's servos, so it departs in pitch at the 0.05 s stage; the "
-            "baseline (0.123 s linear) departs at the 0.1 s stage in turbulence")
-_ROLL = ("adaptive roll-rate error is below the baseline's but not halved; with the seed's "
-         "Gamma (aileron 1 vs elevator and rudder 10) DF-MRAC's roll error gain about trim is "
-         "3.4 rad/s against 11.6 in pitch (controllers.analysis)")
+_ROLL = ("the flight gain set's learning rates are 0.019 x the seed's, as large as the seed's "
+         "own delay-margin claim allows (flown 0.180 s against the baseline's 0.185 s); at "
+         "4x them (c = 0.076) the roll ratios were only 0.83 / 0.94 / 0.81 (cases 4 / 5 / 6) "
+         "and the flown margin fell to 0.14 s, 0.76 of the baseline's")
 # (card id, criterion index) -> why the emulation does not reproduce it (measured values in
 # the README's results table).
 NOT_REPRODUCED: dict[tuple[str, int], str] = {
-    ("airstar-case-3", 0): _LATENCY,
-    ("airstar-case-3", 1): _LATENCY,
-    ("airstar-case-4", 0): _ROLL + " (ratio 0.81)",
-    ("airstar-case-5", 0): _ROLL + " (ratio 1.00)",
-    ("airstar-case-6", 0): "pitch error ratio 0.78, not <= 0.5",
-    ("airstar-case-6", 1): _ROLL + " (ratio 0.60)",
+    ("airstar-case-4", 0): _ROLL + " (ratio 0.95)",
+    ("airstar-case-5", 0): _ROLL + " (ratio 0.98)",
+    ("airstar-case-6", 0): "pitch error ratio 0.99, not <= 0.5 (at c = 0.076: 0.98); " + _ROLL,
+    ("airstar-case-6", 1): _ROLL + " (ratio 0.94)",
 }
 
 

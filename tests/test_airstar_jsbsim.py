@@ -34,27 +34,25 @@ def _fly(sim, tp, design, law, latency_frames: int = 0, t_end: float = 25.0):
 
 
 @pytest.mark.slow
-def test_laws_fly_the_t2_and_seed_gains_survive_some_latency(sim, trim_800ft_alpha3):
-    """The seed's DF-MRAC+ALR gains on the damped reference model (default LQRWeights): they
-    fly the T2 with 0.02 and 0.05 s of extra input latency from the start (with the old,
-    lightly damped reference model ~20 ms was too much), but not 0.1 s, which the baseline
-    survives (RMS 26 deg/s, near its own limit): the pitch error gain (~12 rad/s, set by the
-    short period through P_qq) is too high for it. Seed 4.8.3 is not met at the seed's gains."""
+def test_flight_gain_set_survives_the_latency_the_seed_gains_do_not(sim, trim_800ft_alpha3):
+    """The T2 in JSBSim without AirSTAR's sensor path and uplink (direct, no link): nominally
+    DF-MRAC + ALR flies like the baseline (4.8.1); with 0.1 s of extra input latency from the
+    start the baseline and the flight gain set fly (4.8.3), the seed's Section 4.7 set
+    (`seed-gtm`) does not."""
     tp = trim_800ft_alpha3
     design = design_from_trim(tp, sim)
+    seed = design.with_seed_gains()
     res = {
         "baseline": _fly(sim, tp, design, make_law("baseline", design)),
         "dfmrac_alr": _fly(sim, tp, design, make_law("dfmrac_alr", design)),
         "baseline +0.1 s": _fly(sim, tp, design, make_law("baseline", design), 20),
-        "dfmrac_alr +0.02 s": _fly(sim, tp, design, make_law("dfmrac_alr", design), 4),
-        "dfmrac_alr +0.05 s": _fly(sim, tp, design, make_law("dfmrac_alr", design), 10),
         "dfmrac_alr +0.1 s": _fly(sim, tp, design, make_law("dfmrac_alr", design), 20),
+        "seed-gtm +0.1 s": _fly(sim, tp, seed, make_law("dfmrac_alr", seed), 20),
     }
     print({k: ("diverged" if v is None else f"RMS p,q - cmd {v:.2f} deg/s")
            for k, v in res.items()})
     assert res["baseline"] is not None and res["dfmrac_alr"] is not None
     assert res["dfmrac_alr"] <= 1.1 * res["baseline"]   # nominal: nearly the same (4.8.1)
     assert res["baseline +0.1 s"] is not None
-    assert res["dfmrac_alr +0.02 s"] is not None
-    assert res["dfmrac_alr +0.05 s"] is not None
-    assert res["dfmrac_alr +0.1 s"] is None             # the seed's gains' limit (4.8.3 not met)
+    assert res["dfmrac_alr +0.1 s"] is not None
+    assert res["seed-gtm +0.1 s"] is None

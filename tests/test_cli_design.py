@@ -29,6 +29,20 @@ def test_design_json_summary_and_file(tmp_path, capsys):
     text = capsys.readouterr().out
     summary = json.loads(text)  # exactly one JSON object
     assert text.strip().count("\n") == 0
+    # the test article's written requirements, each checked: all met at the AirSTAR condition
+    reqs = summary["requirements"]
+    assert {r["name"] for r in reqs} >= {
+        "roll_mode_time_constant_s", "short_period_damping_min", "short_period_damping_max",
+        "dutch_roll_damping", "dutch_roll_zeta_omega_rad_s", "baseline_delay_margin_s",
+        "adaptive_kept_delay_margin"}
+    for r in reqs:
+        assert set(r) >= {"name", "value", "limit", "met"} and isinstance(r["met"], bool), r
+        assert r["met"], r
+    assert any(r["name"].startswith("roll_damping_drop[") for r in reqs)
+    assert summary["gain_set"]["name"] == "flight" and summary["requirements_met"] is True
+    modes = summary["fault_modes"]
+    assert len(modes) == 3 and all(m["roll"]["damping"] < modes["nominal"]["roll"]["damping"]
+                                   for k, m in modes.items() if k != "nominal")
     poles = summary["reference_model"]["poles"]
     assert len(poles) == 9 and all(len(p) == 2 and p[0] < 0.0 for p in poles)
     margins = summary["baseline"]["margins"]
@@ -48,7 +62,8 @@ def test_text_summary_names_gains_poles_and_margins(capsys):
     assert main(["design"]) == 0
     out = capsys.readouterr().out
     for word in ("gains K1", "reference model poles", "GM dB", "PM deg", "delay s",
-                 "elevator_left", "disk margin", "dfmrac_alr"):
+                 "elevator_left", "disk margin", "dfmrac_alr", "requirements:",
+                 "roll_mode_time_constant_s", "gain set 'flight'", "Cl_p +0.2"):
         assert word in out, word
 
 
@@ -75,8 +90,9 @@ def test_adaptive_gain_options_reach_the_design_file(tmp_path, capsys):
     out = tmp_path / "robust.json"
     assert main(["design", "--gamma-scale", "0.03", "--kappa-e", "0.005", "--out", str(out)]) == 0
     d = load_design(out)
-    seed = Design.from_json(out.read_text()).with_params(dfmrac=type(d.dfmrac)()).gamma_kappa2()
-    assert np.allclose(d.gamma_kappa2(), 0.03 * seed)
+    seed = d.with_params(dfmrac=type(d.dfmrac)()).gamma_kappa2()
+    scale = d.gamma_kappa2() / seed      # the flight set's c, times 0.03; the seed's ratios
+    assert np.allclose(scale, scale[0]) and 0.0 < scale[0] < 0.03
     assert d.dfmrac.kappa12 == d.dfmrac.kappa22 == 0.005
     assert "common input delay margin" in capsys.readouterr().out
     assert main(["design", "--kappa-e", "0"]) == 2

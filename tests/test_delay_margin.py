@@ -73,26 +73,29 @@ def test_probe_card_flies_calm_with_only_the_swept_latency():
     assert quiet_from(load_card(SHORT), 1.0) == 1.5
 
 
-def test_baseline_margin_on_the_t2_is_the_linear_one_less_the_unmodelled_lags():
+def test_baseline_margin_on_the_t2_is_the_linear_one_with_the_vehicle_loop():
     """Nominal airframe, baseline: bisection on the nonlinear T2 vs the linear design margin.
 
     The short card without its C_m_alpha fault, lengthened to 7.5 s (6 s hands-off). The
-    linear common-input delay margin (harness design, all 16 segments at once) is for ideal
-    actuators; the flown loop adds the T2 model's 10 ms command delay, the 5 Hz first-order
-    actuators (about 30 ms of phase-equivalent delay near a 5 rad/s crossover), one lockstep
-    frame and the frame hold (7.5 ms): about 50 ms in all. So the flown margin must be below
-    the linear one, by no more than 80 ms.
+    linear common-input delay margin (controllers.analysis.baseline_loop_gain, all 16
+    segments at once) includes the vehicle's loop (5 Hz actuators, 10 ms command delay,
+    AirSTAR's 5 ms uplink, 15 ms sensor bus, 16 Hz anti-aliasing, half a frame of hold); the
+    flown loop adds the lockstep frame, the actuators' rate limits and the nonlinear airframe.
+    So the flown margin is at most the linear one and, seen 17 ms below it on case 1, no more
+    than 40 ms below (the bisection's resolution is 20 ms).
     """
+    from controllers.analysis import baseline_loop_gain
     from controllers.design import Design
+    from controllers.margins import common_delay_margin
     from harness.runner import prepare_condition
 
     card = load_card(SHORT)
     card = card.model_copy(update={"controllers": card.controllers[:1], "faults": [],
                                    "duration_s": 7.5})
     cond = prepare_condition(card)
-    linear = Design.from_dict(cond.design).disk_margins["channels"].common_delay_margin_s
+    linear = common_delay_margin(baseline_loop_gain(Design.from_dict(cond.design)))
     r = controller_margin(card, cond, "baseline", SweepSettings(resolution_s=0.02,
                                                                 from_s=0.2))
     assert r.stable_at_zero and r.unstable_s is not None
     assert r.unstable_s - r.delay_margin_s <= 0.02 + 1e-9
-    assert linear - 0.08 <= r.delay_margin_s < linear, (r, linear)
+    assert linear - 0.04 <= r.delay_margin_s <= linear, (r, linear)

@@ -53,6 +53,8 @@ def test_summary_markdown_and_failures():
     header, rows = report.summary_table([good, bad])
     assert header[:3] == ["card", "baseline verdict", "adaptive verdict"]
     assert rows[0][header.index("adaptive/baseline rms p")] == pytest.approx(0.25)
+    # both errors: against the pilot command and against the reference model
+    assert header.index("adaptive/baseline rms_ref p") > header.index("adaptive/baseline rms r")
     assert rows[0][-1] == "PASS 2/2" and rows[1][-1] == "FAIL 1/2"
     aborted = case4_result()
     aborted.runs["adaptive"]["verdict"] = "knock-it-off:r_rate"

@@ -14,8 +14,8 @@ import math
 from pathlib import Path
 
 from controllers.analysis import adaptive_loop_margins
-from controllers.design import AXES, DESIGN_STATES, Design
-from harness.design import AIRSTAR_ALPHA_DEG, AIRSTAR_ALT_FT, t2_design
+from controllers.design import AXES, DESIGN_STATES
+from harness.design import AIRSTAR_ALPHA_DEG, AIRSTAR_ALT_FT, DesignReport, design_report
 from harness.errors import HarnessError
 
 
@@ -31,13 +31,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--airspeed-ft-s", type=float, default=None,
                    help="trim airspeed, ft/s (instead of --alpha-deg)")
     p.add_argument("--gamma-scale", type=float, default=1.0,
-                   help="multiply the seed's Gamma_kappa2 of DF-MRAC (eq 153) by this (default 1; "
-                        "the printed analysis shows the delay margin it leaves)")
+                   help="multiply the flight gain set's Gamma_kappa2 of DF-MRAC (eq 153) by this "
+                        "(default 1; the printed analysis shows the delay margin it leaves)")
     p.add_argument("--kappa-e", type=float, default=None,
                    help="kappa_12 = kappa_22 of eqs 154-155 (default: the seed's 0.05)")
     p.add_argument("--out", type=Path, default=None, help="write the design JSON here")
     p.add_argument("--json", action="store_true",
-                   help="print exactly one JSON object (reference_model, baseline) instead")
+                   help="print exactly one JSON object (requirements, reference_model, "
+                        "baseline, adaptive, fault_modes) instead")
     p.set_defaults(func=run_design)
 
 
@@ -45,12 +46,22 @@ def _finite(v: float | None) -> float | None:
     return None if v is None or not math.isfinite(v) else float(v)
 
 
-def summary(design: Design) -> dict:
-    """The --json object: reference_model (poles as [re, im]) and baseline (gains, margins)."""
+def summary(report: DesignReport) -> dict:
+    """The --json object: requirements [{name, value, limit, met, ...}], reference_model
+    (poles as [re, im]), baseline (gains, margins), adaptive, fault_modes."""
+    design = report.design
     poles = sorted(design.reference_poles, key=lambda z: (z.real, z.imag))
     return {
         "aircraft": design.aircraft,
         "condition": design.condition,
+        "requirements": [r.to_dict() for r in report.requirements],
+        "requirements_met": all(r.met for r in report.requirements),
+        "gain_set": {"name": design.gain_set, "gamma_kappa2": list(design.gamma_kappa2())},
+        "loop": {"actuator_hz": design.loop.actuator_hz, "delay_s": design.loop.delay_s,
+                 "filter_hz": design.loop.filter_hz},
+        "delay_margins_s": {"baseline": _finite(report.baseline_margin_s),
+                            "dfmrac_alr": _finite(report.adaptive_margin_s)},
+        "fault_modes": report.fault_modes,
         "reference_model": {"poles": [[float(z.real), float(z.imag)] for z in poles],
                             "states": list(DESIGN_STATES)},
         "baseline": {
@@ -75,7 +86,8 @@ def _fmt(v: float | None, spec: str) -> str:
     return "inf" if v is None else format(v, spec)
 
 
-def _print_text(design: Design, out: Path | None) -> None:
+def _print_text(report: DesignReport, out: Path | None) -> None:
+    design = report.design
     c = design.condition
     print(f"AirSTAR design for {design.aircraft} at {c['alt_ft']:g} ft, alpha "
           f"{c['alpha_deg']:.2f} deg, {c['airspeed_ft_s']:.1f} ft/s")
@@ -101,6 +113,18 @@ def _print_text(design: Design, out: Path | None) -> None:
     print("baseline + adaptive element, linearized about trim (all channels at once):")
     for law in ("dfmrac_alr", "mrac"):
         _print_disk(law, adaptive_loop_margins(design, law)["disk"])
+    print(f"vehicle loop: {design.loop.actuator_hz:g} Hz actuators, "
+          f"{1000 * design.loop.delay_s:.1f} ms delay, {design.loop.filter_hz:g} Hz "
+          f"anti-aliasing; DF-MRAC gain set {design.gain_set!r}, Gamma_kappa2 "
+          + " ".join(f"{g:.4g}" for g in design.gamma_kappa2()))
+    print("baseline closed-loop modes (zeta at omega rad/s), nominal and under the faults:")
+    for label, modes in report.fault_modes.items():
+        print(f"  {label:40s} " + "  ".join(
+            f"{k} {m['damping']:.3f} at {m['omega_rad_s']:.2f}" for k, m in modes.items()))
+    print("requirements:")
+    for r in report.requirements:
+        print(f"  {r.name:45s} {_fmt(r.value, '9.4f'):>9s} {r.sense} {r.limit:<8.4g} "
+              f"{'met' if r.met else 'NOT MET'}")
     if out is not None:
         print(f"design written to {out}")
 
@@ -112,15 +136,16 @@ def _print_disk(label: str, m) -> None:
 
 
 def run_design(args: argparse.Namespace) -> int:
-    design = t2_design(args.alt_ft, args.alpha_deg, args.airspeed_ft_s,
-                       gamma_scale=args.gamma_scale, kappa_e=args.kappa_e)
+    report = design_report(args.alt_ft, args.alpha_deg, args.airspeed_ft_s,
+                           gamma_scale=args.gamma_scale, kappa_e=args.kappa_e)
+    design = report.design
     if args.out is not None:
         try:
             Path(args.out).write_text(design.to_json())
         except OSError as exc:
             raise HarnessError(f"cannot write {args.out}: {exc.strerror}") from None
     if args.json:
-        print(json.dumps(summary(design)))
+        print(json.dumps(summary(report)))
     else:
-        _print_text(design, args.out)
+        _print_text(report, args.out)
     return 0

@@ -9,8 +9,8 @@ notes: >
 condition: {alt_ft: 10000, alpha_deg: 2.0}
 controllers:
   - {name: baseline, law: baseline, description: "robust servomechanism LQR-PI, designed with BG (Section 4.7)"}
-  - {name: dfmrac, law: dfmrac, description: "DF-MRAC without ALR (seed eq. 153-155 with kappa_m = 0)"}
-  - {name: adaptive, law: dfmrac_alr, description: "DF-MRAC with ALR modification, kappa_m = 5 (seed eq. 153)"}
+  - {name: dfmrac, law: dfmrac, gain_set: seed-gtm, description: "DF-MRAC without ALR (seed eq. 153-155 with kappa_m = 0), the seed's Section 4.7 gains"}
+  - {name: adaptive, law: dfmrac_alr, gain_set: seed-gtm, description: "DF-MRAC with ALR modification, kappa_m = 5 (seed eq. 153), the seed's Section 4.7 gains"}
 duration_s: 20
 inputs:
   q:
