@@ -101,8 +101,8 @@ KEPT_MARGIN_FRACTION = 0.9
 # set must keep the margin with its learning rates 4x (12 dB) larger than flown (measured,
 # see flight_gain_set).
 LEARNING_RATE_MARGIN = 4.0
-# The rule's frequency grid (rad/s): 400 points a decade over the band where loops cross.
-RULE_FREQUENCIES = np.logspace(-2.0, 3.0, 2001)
+# The rule's frequency grid (rad/s): 160 points a decade over the band where loops cross.
+RULE_FREQUENCIES = np.logspace(-2.0, 3.0, 801)
 # The pilot inputs of the seed's AirSTAR cards (Section 4.8): (axis, amplitude deg/s, half
 # width s) of the roll and pitch rate doublets.
 AIRSTAR_DOUBLETS = ((0, 20.0, 1.5), (1, 10.0, 1.0))
@@ -180,10 +180,15 @@ def flight_gain_set(design: Design, fraction: float = KEPT_MARGIN_FRACTION,
     gamma = replace(design, dfmrac=seed).gamma_kappa2()
     at = design_excursion(design)
     w = RULE_FREQUENCIES
-    required = fraction * (common_delay_margin(baseline_loop_gain(design, w), w) or np.inf)
+    plant = design.loop.response(w)[:, None, None] * plant_response(design.a, design.b, w)
+    nominal = (design.allocation @ design.k1)[None] @ plant
+    # the frozen element is linear in c (every term scales with Gamma or kappa): one response
+    unit = adaptive_feedback_response(design, "dfmrac_alr", w,
+                                      scaled(seed, rate_margin, gamma), at) @ plant
+    required = fraction * (common_delay_margin(nominal, w) or np.inf)
 
     def ok(c: float) -> bool:
-        m = adaptive_margin(design, scaled(seed, rate_margin * c, gamma), at, w)
+        m = common_delay_margin(nominal + c * unit, w)
         return m is None or m >= required
 
     lo, hi = np.log(1e-5), 0.0

@@ -120,20 +120,19 @@ def faulted_closed_loop(design: Design, a_plant_faulted: np.ndarray) -> np.ndarr
     return a - design.b @ design.allocation @ design.k1
 
 
-def check(design: Design, baseline_margin_s: float | None, adaptive_margin_s: float | None,
+def check(design: Design, baseline_margin_s: float | None, kept_margin: float | None,
           faulted: dict[str, np.ndarray]) -> list[Requirement]:
     """The requirements of the design (baseline and flight gain set).
 
-    baseline_margin_s / adaptive_margin_s: common input delay margins with the vehicle's loop
-    dynamics (None: infinite), the adaptive one as the flight gain set's rule checks it;
+    baseline_margin_s: the baseline's common input delay margin with the vehicle's loop
+    dynamics (None: infinite); kept_margin: the adaptive law's over the baseline's, as the
+    flight gain set's rule checks it (None: infinite);
     faulted: {label: faulted plant A (6, 6)}; the first entry is the fault the sensitivity
     requirement uses (C_l_p +0.2).
     """
     hq = "MIL-F-8785C Level 1, Class III, Cat. A, Froude-scaled to the T2"
     sp = oscillatory_mode(design.a_m, _PITCH)
     dr = oscillatory_mode(design.a_m, _LATERAL)
-    ratio = (None if adaptive_margin_s is None else
-             adaptive_margin_s / baseline_margin_s if baseline_margin_s else math.inf)
     reqs = [
         Requirement("roll_mode_time_constant_s", step_time(design.a_m, design.b_m, 0),
                     ROLL_MODE_MAX_S, "<=", "s", hq + " (1.4 s full scale)"),
@@ -146,7 +145,7 @@ def check(design: Design, baseline_margin_s: float | None, adaptive_margin_s: fl
                     DUTCH_ROLL_ZETA_OMEGA_MIN, ">=", "rad/s", hq + " (0.35 rad/s full scale)"),
         Requirement("baseline_delay_margin_s", baseline_margin_s, DELAY_MARGIN_MIN_S, ">=", "s",
                     "seed 4.8.3: case 3 flew 0.1 s; linear, on top of the inherent latencies"),
-        Requirement("adaptive_kept_delay_margin", ratio, KEPT_MARGIN_MIN, ">=", "",
+        Requirement("adaptive_kept_delay_margin", kept_margin, KEPT_MARGIN_MIN, ">=", "",
                     "seed 4.8.3: DF-MRAC + ALR preserves the baseline's time-delay margin; "
                     "linear, maneuver envelope, 4x learning rates"),
     ]

@@ -15,6 +15,7 @@ import numpy as np
 from controllers import requirements
 from controllers.analysis import (
     LEARNING_RATE_MARGIN,
+    RULE_FREQUENCIES,
     adaptive_margin,
     baseline_loop_gain,
     design_excursion,
@@ -78,9 +79,12 @@ def design_report(alt_ft: float = AIRSTAR_ALT_FT, alpha_deg: float | None = AIRS
     base = common_delay_margin(baseline_loop_gain(design))
     at = design_excursion(design)
     adaptive = adaptive_margin(design, at=at)
-    gamma = design.gamma_kappa2()
-    rule = adaptive_margin(design, scaled(design.dfmrac, LEARNING_RATE_MARGIN, gamma), at)
-    return DesignReport(design, requirements.check(design, base, rule, faulted),
+    # the kept fraction as the rule computes it (its grid, its 4x learning rates)
+    w = RULE_FREQUENCIES
+    rule = adaptive_margin(design, scaled(design.dfmrac, LEARNING_RATE_MARGIN,
+                                          design.gamma_kappa2()), at, w)
+    kept = None if rule is None else rule / common_delay_margin(baseline_loop_gain(design, w), w)
+    return DesignReport(design, requirements.check(design, base, kept, faulted),
                         requirements.fault_modes(design, faulted), base, adaptive)
 
 

@@ -75,6 +75,7 @@ def test_flight_gain_set_keeps_0_9_of_the_baseline_delay_margin_and_no_more(t2):
     ratios stay."""
     from controllers.analysis import (
         LEARNING_RATE_MARGIN,
+        RULE_FREQUENCIES,
         adaptive_margin,
         baseline_loop_gain,
         design_excursion,
@@ -88,13 +89,15 @@ def test_flight_gain_set_keeps_0_9_of_the_baseline_delay_margin_and_no_more(t2):
     at = design_excursion(t2)
     c = t2.dfmrac.kappa12 / seed.kappa12
     gamma = t2.with_params(dfmrac=seed).gamma_kappa2()
-    rule = adaptive_margin(t2, scaled(seed, LEARNING_RATE_MARGIN * c, gamma), at)
-    above = adaptive_margin(t2, scaled(seed, LEARNING_RATE_MARGIN * 1.02 * c, gamma), at)
+    w = RULE_FREQUENCIES
+    rule = adaptive_margin(t2, scaled(seed, LEARNING_RATE_MARGIN * c, gamma), at, w)
+    above = adaptive_margin(t2, scaled(seed, LEARNING_RATE_MARGIN * 1.02 * c, gamma), at, w)
     print(f"delay margins: baseline {base:.3f} s, 4x the flight set {rule:.3f} s "
           f"(c = {c:.4f}), 4x 1.02 c {above:.3f} s, the flight set "
           f"{adaptive_margin(t2, at=at):.3f} s")
     assert t2.gain_set == FLIGHT and base >= 0.12
-    assert rule >= 0.9 * base > above
+    base_w = common_delay_margin(baseline_loop_gain(t2, w), w)
+    assert rule >= 0.9 * base_w > above and abs(base_w - base) < 0.002
     assert np.allclose(np.array(t2.dfmrac.gamma_kappa2) / t2.with_params(
         dfmrac=seed).gamma_kappa2(), c)
 
