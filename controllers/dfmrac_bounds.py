@@ -53,12 +53,17 @@ def optimal_eta(kappa1: float, kappa2: float, lam_min_qm: float = 1.0) -> float:
 
 def bound_and_rate(kappa1: float, kappa2: float, eta: float, tau: float, delta_star: float = 1.0,
                    lam_min_qm: float = 1.0, lam_max_p: float = 2.0, lam_max_pt: float = 2.0,
-                   lam_min_pt: float = 1.0) -> BoundPoint:
-    """Ultimate bound (97) and convergence rate (104) at one (kappa_1, kappa_2, eta)."""
+                   lam_min_pt: float | None = 1.0) -> BoundPoint:
+    """Ultimate bound (97) and convergence rate (104) at one (kappa_1, kappa_2, eta).
+
+    lam_min_pt is lambda_min(P_tilde) of (97); None takes it as rho = 1/(kappa_2 eta), the
+    value Remark 4.5 says it must have (P_tilde = diag[P, rho] with rho < 1 whenever
+    kappa_2 >= 1, so lambda_min(P_tilde) <= rho < 1)."""
     _check(kappa1, kappa2, lam_min_qm)
     if not 1.0 < eta < 1.0 / kappa1:
         raise ValueError(f"eta must lie in (1, 1/kappa_1) = (1, {1 / kappa1:g}), got {eta}")
     rho = 1.0 / (kappa2 * eta)
+    lam_min_pt = rho if lam_min_pt is None else lam_min_pt
     psi1 = delta_star / np.sqrt(kappa2 * lam_min_qm * (1.0 - eta * kappa1))          # (92)
     psi2 = psi1 * np.sqrt(kappa2 * lam_min_qm * eta / (eta - 1.0))                   # (93)
     r = np.sqrt((lam_max_p * psi1**2 + rho * tau * psi2**2) / lam_min_pt)            # (97)
@@ -68,10 +73,13 @@ def bound_and_rate(kappa1: float, kappa2: float, eta: float, tau: float, delta_s
 
 
 def figure_curves(kappa1_values: tuple[float, ...], tau: float,
-                  kappa2_values: np.ndarray | None = None) -> dict[float, list[BoundPoint]]:
-    """Figures 32-33: r/delta* versus c_r along kappa_2 in [1, 10] at eta = eta*."""
+                  kappa2_values: np.ndarray | None = None,
+                  lam_min_pt: float | None = 1.0) -> dict[float, list[BoundPoint]]:
+    """Figures 32-33: r/delta* versus c_r along kappa_2 in [1, 10] at eta = eta*
+    (lam_min_pt as in `bound_and_rate`)."""
     k2 = np.linspace(1.0, 10.0, 46) if kappa2_values is None else np.asarray(kappa2_values)
     curves = {}
     for k1 in kappa1_values:
-        curves[k1] = [bound_and_rate(k1, float(k), optimal_eta(k1, float(k)), tau) for k in k2]
+        curves[k1] = [bound_and_rate(k1, float(k), optimal_eta(k1, float(k)), tau,
+                                     lam_min_pt=lam_min_pt) for k in k2]
     return curves

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import json
 import math
 import tempfile
 import time
@@ -21,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import jsonio
 from harness.closed_loop import LinkOptions, fly
 from harness.errors import HarnessError
 from harness.ground import GroundProcess, host_law
@@ -76,7 +76,7 @@ def main(args: argparse.Namespace) -> int:
     tp = trim(BENCH_ALT_FT, alpha_deg=BENCH_ALPHA_DEG)
     workdir = Path(tempfile.mkdtemp(prefix="harness-bench-"))
     design_path = workdir / "design.json"
-    design_path.write_text(json.dumps(t2_design(tp)))
+    design_path.write_text(jsonio.dumps(t2_design(tp)))
     surfaces, throttle = tp.surfaces_rad, tp.throttle
 
     def raw() -> None:
@@ -133,7 +133,7 @@ def main(args: argparse.Namespace) -> int:
         results["link_pipelined_ratio"] = results["link_pipelined_steps_per_s"] / raw_fps
     results["frame_us"] = frame_budget(results)
     if args.json:
-        print(json.dumps(results))
+        print(jsonio.dumps(results))
         return 0
     print(f"T2, {args.seconds:g} s at {1 / FRAME_DT:g} Hz ({frames} frames), law {args.law}, "
           f"best of {args.repeat}")

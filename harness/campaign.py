@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from harness import jsonio
 from harness.dispersions import Dispersions, dispersed_card, dispersed_condition, run_seed, sample
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
@@ -115,7 +116,7 @@ class CampaignStore:
         self.runs = self.folder / RUNS_DIR
         self.scratch = self.folder / SCRATCH_DIR
         spec_path = self.folder / SPEC_FILE
-        text = json.dumps(identity, indent=1, sort_keys=True) + "\n"
+        text = jsonio.dumps(identity, indent=1, sort_keys=True) + "\n"
         if spec_path.exists():
             if read_json_file(spec_path, "campaign file") != json.loads(text):
                 raise HarnessError(f"{self.folder} holds another campaign (card, seed or "
@@ -149,7 +150,7 @@ class CampaignStore:
         return row
 
     def write(self, row: dict) -> None:
-        write_text(self.path(row["run_id"]), json.dumps(row, sort_keys=True) + "\n")
+        write_text(self.path(row["run_id"]), jsonio.dumps(row, sort_keys=True) + "\n")
 
     def rows(self, keys: Iterable[str]) -> pd.DataFrame:
         """The stored results of `keys`, in that order."""

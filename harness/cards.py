@@ -31,7 +31,6 @@ runner needs only the `Card` methods: `controllers`, `duration_s`, `pilot_comman
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from dataclasses import fields as dataclass_fields
@@ -52,7 +51,7 @@ from pydantic import (
 from controllers.design import FLIGHT, GAIN_SET_NAMES, DFMRACParams, MRACParams
 from controllers.errors import ControllerInputError
 from controllers.law import LAW_NAMES, check_gains
-from harness import disturbances
+from harness import disturbances, jsonio
 from harness import faults as fault_schedule
 from harness import inputs as test_inputs
 from harness import metrics as run_metrics
@@ -623,4 +622,4 @@ def card_json_schema() -> dict:
 
 
 def card_json_schema_text() -> str:
-    return json.dumps(card_json_schema(), indent=2, sort_keys=True) + "\n"
+    return jsonio.dumps(card_json_schema(), indent=2, sort_keys=True) + "\n"

@@ -20,7 +20,6 @@ the in-process run then has exactly the same delay, so the two stay bit-identica
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -29,7 +28,7 @@ from typing import Protocol
 
 import numpy as np
 
-from harness import interrupt
+from harness import interrupt, jsonio
 from harness.errors import HarnessError
 from harness.limits import DIVERGED, nonfinite
 from harness.link import codec
@@ -129,7 +128,7 @@ class FlightResult:
         self.table().to_parquet(out / "time_history.parquet", index=False)
         summary = {"verdict": self.verdict, "frames": len(self.t), "dt": self.dt,
                    "events": self.events, "link": self.link}
-        (out / "flight.json").write_text(json.dumps(summary, indent=1, default=str))
+        (out / "flight.json").write_text(jsonio.dumps(summary, indent=1, default=str))
         return out
 
 

@@ -25,7 +25,6 @@ no other draw.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Literal
@@ -34,6 +33,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
+from harness import jsonio
 from harness.disturbances import random_stream
 from harness.errors import HarnessError
 from harness.faults import ClP, CmAlpha, Latency, SurfaceFailure, _check_channels
@@ -303,4 +303,4 @@ def campaign_json_schema() -> dict:
 
 
 def campaign_json_schema_text() -> str:
-    return json.dumps(campaign_json_schema(), indent=2, sort_keys=True) + "\n"
+    return jsonio.dumps(campaign_json_schema(), indent=2, sort_keys=True) + "\n"

@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import jsonio
+
 G0_FT_S2 = 32.174049
 LB_TO_SLUG = 1.0 / G0_FT_S2
 COEFFS = ("CX", "CY", "CZ", "Cl", "Cm", "Cn")
@@ -888,7 +890,7 @@ def _runtime_params(p: dict, segs: Sequence[Segment], mg: MassGeometry, version:
         "damage_cases": [c["name"] for c in p["damage"]],
         "damage": p["damage"],
     }
-    return json.dumps(data, indent=2, sort_keys=True) + "\n"
+    return jsonio.dumps(data, indent=2, sort_keys=True) + "\n"
 
 
 def write(out_dir: Path, files: dict[str, str]) -> None:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import importlib
-import json
 import os
 import platform
 import shutil
@@ -32,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness import __version__
+from harness import __version__, jsonio
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
 from harness.inputfiles import read_json_file
@@ -165,7 +164,7 @@ def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
         with atomic_path(folder / "time_history.csv") as tmp:
             history.to_csv(tmp, index=False)
     if link_stats is not None:
-        write_text(folder / LINK_STATS_FILE, json.dumps(link_stats, indent=1, sort_keys=True))
+        write_text(folder / LINK_STATS_FILE, jsonio.dumps(link_stats, indent=1, sort_keys=True))
     t = history["t"].to_numpy() if "t" in history and len(history) else np.zeros(1)
     manifest = {
         "card_id": card.id,
@@ -184,7 +183,7 @@ def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
         "versions": software_versions(),
         **(dict(extra) if extra else {}),
     }
-    return write_text(folder / MANIFEST_FILE, json.dumps(manifest, indent=2, sort_keys=True)
+    return write_text(folder / MANIFEST_FILE, jsonio.dumps(manifest, indent=2, sort_keys=True)
                       + "\n")
 
 

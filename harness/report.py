@@ -20,7 +20,6 @@ import base64
 import csv
 import html
 import io
-import json
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -32,7 +31,7 @@ import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field
 from typing_extensions import TypeAliasType
 
-from harness import record
+from harness import jsonio, record
 from harness.criteria import Criterion, CriterionError
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
@@ -98,17 +97,6 @@ def card_result(card, runs: Mapping[str, Mapping],
 
 # ----- JSON --------------------------------------------------------------------------------
 
-def _clean(value):
-    """JSON-safe copy: NaN/inf -> None, tuples -> lists."""
-    if isinstance(value, Mapping):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def results_to_json(results: Sequence[CardResult]) -> dict:
     """The result-set JSON (the ``--json`` shape plus provenance and criteria)."""
     cards = []
@@ -120,7 +108,7 @@ def results_to_json(results: Sequence[CardResult]) -> dict:
         cards.append({"id": r.card_id, "title": r.title, "source": r.source,
                       "card_sha256": r.card_sha256, "seed": r.seed, "runs": runs,
                       "criteria": r.criteria, "passed": r.passed})
-    return _clean({"format": RESULTS_FORMAT, "cards": cards})
+    return jsonio.json_safe({"format": RESULTS_FORMAT, "cards": cards})
 
 
 def results_from_json(data: Mapping) -> list[CardResult]:
@@ -228,7 +216,7 @@ def verify_result_set(folder: str | Path, data: Mapping) -> None:
                                    f"manifest")
             if "metrics.json" in manifest.get("files", {}):
                 own = read_json_file(run_folder / "metrics.json", "run metrics", non_finite=True)
-                own = _clean({k: v for k, v in own.items() if k != "verdict"})
+                own = jsonio.json_safe({k: v for k, v in own.items() if k != "verdict"})
                 if own != run["metrics"]:
                     raise HarnessError(f"run {card_id}/{name}: metrics in "
                                        f"{record.RESULTS_FILE} differ from the run's "
@@ -489,7 +477,7 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
         write_csv(folder / CARD_TABLE_CSV, *card_table(r))
         written.append(folder / CARD_TABLE_CSV)
     written.append(write_text(out / "results.json",
-                              json.dumps(results_to_json(results), indent=2) + "\n"))
+                              jsonio.dumps(results_to_json(results), indent=2) + "\n"))
     return written
 
 
@@ -514,8 +502,9 @@ def make_golden(results: Mapping, tolerances: Mapping | None = None) -> dict:
               "runs": {n: {"verdict": r["verdict"], "metrics": r["metrics"]}
                        for n, r in c["runs"].items()}}
              for c in results["cards"]]
-    return _clean({"format": GOLDEN_FORMAT, "tolerances": dict(tolerances or DEFAULT_TOLERANCES),
-                   "cards": cards})
+    return jsonio.json_safe({"format": GOLDEN_FORMAT,
+                             "tolerances": dict(tolerances or DEFAULT_TOLERANCES),
+                             "cards": cards})
 
 
 def _tolerance(tolerances: Mapping, path: str) -> tuple[float, float]:

@@ -19,7 +19,6 @@ before its first frame, knock-it-off at frame 0) is recorded with its verdict an
 
 from __future__ import annotations
 
-import json
 import math
 import multiprocessing
 import os
@@ -31,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness import interrupt, record
+from harness import interrupt, jsonio, record
 from harness.cards import Card, ControllerSpec, load_cards
 from harness.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
 from harness.disturbances import gust_properties
@@ -292,7 +291,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     from harness.metrics import run_metrics
 
     design_data = controller_design(cond, spec)
-    design_path = write_text(folder / DESIGN_FILE, json.dumps(design_data) + "\n")
+    design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
     aircraft = CardAircraft(card, cond)
     dt = aircraft.dt
     n_frames = int(round(card.duration_s / dt))
@@ -318,7 +317,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
     else:  # nothing to measure: the verdict says what happened
         metrics = {"verdict": verdict, "flown_s": float(n * dt)}
-    write_text(folder / METRICS_FILE, json.dumps(metrics, indent=1, default=str) + "\n")
+    write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,
                             "trim": cond.trim.to_dict()},

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from harness import jsonio
 from harness.errors import HarnessError
 from harness.paths import AIRCRAFT_ROOT, T2_MODEL_NAME, shared_data_dir
 
@@ -92,7 +92,7 @@ def _report(args: argparse.Namespace, with_model: bool) -> int:
     """Trim (and, for `linearize`, the matrices) as text or as one JSON object."""
     out = _solve(args, with_model=with_model)
     if args.json:
-        json.dump(out, sys.stdout)
+        jsonio.dump(out, sys.stdout)
         print()
         return 0
     _print_trim(out["trim"])

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
 
+from harness import jsonio
 from harness.commands import positive_int
 from harness.errors import HarnessError
 
@@ -137,7 +137,7 @@ def _sweep(args: argparse.Namespace) -> int:
     finally:
         close_client(client)
     if args.json:
-        json.dump({n: r.to_dict() for n, r in results.items()}, sys.stdout)
+        jsonio.dump({n: r.to_dict() for n, r in results.items()}, sys.stdout)
         print()
         return 0
     chan_text = channels if isinstance(channels, str) else ",".join(channels)

@@ -9,12 +9,12 @@ The design (controllers.design.Design, JSON) is what a ground process loads with
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 from controllers.analysis import adaptive_loop_margins
 from controllers.design import AXES, DESIGN_STATES
+from harness import jsonio
 from harness.design import AIRSTAR_ALPHA_DEG, AIRSTAR_ALT_FT, DesignReport, design_report
 from harness.errors import HarnessError
 
@@ -145,7 +145,7 @@ def run_design(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise HarnessError(f"cannot write {args.out}: {exc.strerror}") from None
     if args.json:
-        print(json.dumps(summary(report)))
+        print(jsonio.dumps(summary(report)))
     else:
         _print_text(report, args.out)
     return 0

@@ -9,11 +9,10 @@ or altered is refused with one line (exit 2) instead of being compared.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from harness import record, report
+from harness import jsonio, record, report
 from harness.errors import HarnessError
 from harness.files import write_text
 
@@ -58,7 +57,7 @@ def _report(args: argparse.Namespace) -> int:
     data, folder = report.load_result_set(args.results)
     results = report.results_from_json(data)
     if args.json:
-        print(json.dumps(report.results_to_json(results), indent=2))
+        print(jsonio.dumps(report.results_to_json(results), indent=2))
         return 0
     base = args.results if args.results.is_dir() else args.results.parent
     if folder is not None:  # verified: every run is there; its history feeds the plots
@@ -101,7 +100,7 @@ def _golden_update(args: argparse.Namespace) -> int:
     if args.golden.exists():
         tolerances = report.load_results_json(args.golden).get("tolerances")
     golden = report.make_golden(results, tolerances)
-    write_text(args.golden, json.dumps(golden, indent=2, sort_keys=True) + "\n")
+    write_text(args.golden, jsonio.dumps(golden, indent=2, sort_keys=True) + "\n")
     print(f"wrote {args.golden} ({len(golden['cards'])} cards)")
     return 0
 

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from harness import jsonio
 from harness.errors import HarnessError
 
 
@@ -56,78 +56,72 @@ def _riccati_text() -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from harness.reproduce import design_aids
     from harness.reproduce.registry import SCENARIOS
-    from harness.reproduce.report import plot_scenario, scenario_text
+    from harness.reproduce.report import plot_scenario, scenario_json, scenario_text
+    from harness.reproduce.scenario import checked_results, verdicts
 
     if not 0.0 < args.short <= 1.0:
         raise HarnessError(f"--short must be in (0, 1], got {args.short}")
+    if args.jobs < 1:
+        raise HarnessError(f"--jobs must be at least 1, got {args.jobs}")
     if args.name == "riccati":
         if args.json:
             from harness.reproduce.chapter5 import riccati_report
 
-            print(json.dumps(riccati_report()))
+            print(jsonio.dumps(riccati_report()))
         else:
             print(_riccati_text())
         return 0
-    if args.name in ("design-aids", "all") and not args.json:
-        from harness.reproduce import design_aids
-
-        curves = design_aids.curves()
-        print(design_aids.text(curves, design_aids.checks(curves)))
-        if not args.no_plots:
-            print(f"   plot: {design_aids.plot(curves, args.out)}")
-        if args.name == "design-aids":
-            return 0
-    if args.name == "design-aids":
-        from harness.reproduce import design_aids
-
-        curves = design_aids.curves()
-        print(json.dumps({"claims": [{"claim": c.claim, "holds": c.holds, "evidence": c.evidence}
-                                     for c in design_aids.checks(curves)],
-                          "curves": {str(k): [p.__dict__ for p in v] for k, v in curves.items()}}))
-        return 0
-    if args.name == "all":
-        names = list(SCENARIOS)
-        if not args.json:
-            print()
-            print(_riccati_text())
-    elif args.name in SCENARIOS:
-        names = [args.name]
-    else:
+    if args.name not in ("design-aids", "all", *SCENARIOS):
         raise HarnessError(f"unknown example {args.name!r}; choose riccati, design-aids, all, "
-                           "or one of: "
-                           + ", ".join(SCENARIOS))
-    if args.jobs < 1:
-        raise HarnessError(f"--jobs must be at least 1, got {args.jobs}")
-    if args.jobs > 1 and len(names) > 1:
-        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-            all_results = list(pool.map(_fly, names, [args.short] * len(names)))
-    else:
-        all_results = [_fly(name, args.short) for name in names]
-    summary = {}
-    for name, results in zip(names, all_results, strict=True):
-        scenario = SCENARIOS[name]
-        checks = scenario.check(results)
+                           "or one of: " + ", ".join(SCENARIOS))
+    summary: dict[str, dict] = {}
+    if args.name in ("design-aids", "all"):
         if args.json:
-            summary[name] = {
-                "results": [{"case": c, "law": law, **r.metrics, "diverged_at": r.diverged_at}
-                            for (c, law), r in results.items()],
-                "claims": [{"claim": c.claim, "holds": c.holds, "evidence": c.evidence}
-                           for c in checks]}
+            summary["design-aids"] = design_aids.as_json()
+        else:
+            print(design_aids.text())
+            if not args.no_plots:
+                print(f"   plot: {design_aids.plot(args.out)}")
+        if args.name == "design-aids":
+            if args.json:
+                print(jsonio.dumps(summary))
+            return 0
+    names = list(SCENARIOS) if args.name == "all" else [args.name]
+    if args.name == "all" and not args.json:
+        print()
+        print(_riccati_text())
+    tasks = [(name, r.name) for name in names for r in SCENARIOS[name].readings()]
+    if args.jobs > 1 and len(tasks) > 1:
+        with ProcessPoolExecutor(max_workers=min(args.jobs, len(tasks))) as pool:
+            flown = list(pool.map(_fly, *zip(*tasks, strict=True), [args.short] * len(tasks)))
+    else:
+        flown = [_fly(name, reading, args.short) for name, reading in tasks]
+    by_task = dict(zip(tasks, flown, strict=True))
+    for name in names:
+        scenario = SCENARIOS[name]
+        results = {r.name: by_task[(name, r.name)] for r in scenario.readings()}
+        checked = checked_results(scenario, results)
+        claims = verdicts({r.name: r.scenario.check(checked[r.name])
+                           for r in scenario.readings()})
+        if args.json:
+            summary[name] = scenario_json(scenario, results, claims)
         else:
             print()
-            print(scenario_text(scenario, results, checks))
+            print(scenario_text(scenario, results, claims))
         if not args.no_plots:
-            path = plot_scenario(scenario, results, args.out)
+            path = plot_scenario(scenario, results[scenario.reading], args.out)
             if not args.json:
                 print(f"   plot: {path}")
     if args.json:
-        print(json.dumps(summary, allow_nan=False, default=str))
+        print(jsonio.dumps(summary))
     return 0
 
 
-def _fly(name: str, short: float):
-    """Run one named scenario (module-level so worker processes can run it by name)."""
+def _fly(name: str, reading: str, short: float):
+    """Fly one reading of a named scenario (module-level so worker processes can run it)."""
     from harness.reproduce.registry import SCENARIOS
 
-    return SCENARIOS[name].run(short)
+    (chosen,) = [r for r in SCENARIOS[name].readings() if r.name == reading]
+    return chosen.scenario.run(short)

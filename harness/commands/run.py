@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from harness import record, report
+from harness import jsonio, record, report
 from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import positive_int
@@ -50,7 +49,7 @@ def _run(args: argparse.Namespace) -> int:
         results = run_cards(args.cards, args.results, args.transport, args.jobs)
         written = report.write_reports(results, args.results)
     if args.json:
-        json.dump(report.results_to_json(results), sys.stdout)
+        jsonio.dump(report.results_to_json(results), sys.stdout)
         print()
     else:
         sys.stdout.write(report.summary_markdown(results))

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
-from harness.reproduce.scenario import ClaimCheck, Results, Scenario
+from harness.reproduce.scenario import ClaimVerdict, Results, Scenario
 
 
 def results_table(results: Results) -> str:
@@ -20,19 +21,35 @@ def results_table(results: Results) -> str:
     return "\n".join(lines)
 
 
-def claims_table(checks: list[ClaimCheck]) -> str:
+def claims_table(claims: list[ClaimVerdict]) -> str:
+    """Per claim: the main reading's verdict, each reading's evidence, where it holds."""
     lines = []
-    for c in checks:
-        lines.append(f"[{'HOLDS' if c.holds else 'DOES NOT HOLD'}] {c.claim}\n      {c.evidence}")
+    for c in claims:
+        lines.append(f"[{'HOLDS' if c.holds else 'DOES NOT HOLD'}] {c.claim}")
+        for reading, evidence in c.evidence.items():
+            mark = "holds" if c.readings[reading] else "fails"
+            lines.append(f"      {reading} ({mark}): {evidence}")
+        if len(c.readings) > 1:
+            lines.append(f"      holds under: {', '.join(c.holding_under()) or 'no reading'}")
     return "\n".join(lines)
 
 
-def scenario_text(scenario: Scenario, results: Results, checks: list[ClaimCheck]) -> str:
+def scenario_text(scenario: Scenario, results: Mapping[str, Results],
+                  claims: list[ClaimVerdict]) -> str:
+    """The scenario's header, one results table per reading (main first; an alternative's
+    table holds the runs it flies itself), and its claims."""
     head = (f"== {scenario.name} (seed Section {scenario.section}): {scenario.summary}\n"
             f"   integration: {scenario.method}, dt = {scenario.dt:g} s")
-    choices = "\n".join(f"   chosen: {c}" for c in scenario.choices)
-    return "\n".join([head, choices, results_table(results), "seed claims:",
-                      claims_table(checks)])
+    parts = [head]
+    for reading in scenario.readings():
+        main = reading.scenario is scenario
+        parts.append(f"-- reading {reading.name!r}{' (main)' if main else ''}: {reading.text}")
+        parts += [f"   chosen: {c}" for c in reading.scenario.choices
+                  if main or c not in scenario.choices]
+        parts.append(results_table(results[reading.name]))
+    parts.append(f"seed claims (verdict under the main reading {scenario.reading!r}):")
+    parts.append(claims_table(claims))
+    return "\n".join(parts)
 
 
 def plot_scenario(scenario: Scenario, results: Results, out_dir: Path) -> Path:
@@ -68,3 +85,27 @@ def plot_scenario(scenario: Scenario, results: Results, out_dir: Path) -> Path:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def claim_json(claim: ClaimVerdict) -> dict:
+    """A claim as JSON: main verdict and evidence, and `readings: {name: holds}`."""
+    main = next(iter(claim.evidence))
+    return {"claim": claim.claim, "holds": claim.holds, "evidence": claim.evidence[main],
+            "readings": dict(claim.readings), "evidence_by_reading": dict(claim.evidence)}
+
+
+def scenario_json(scenario: Scenario, results: Mapping[str, Results],
+                  claims: list[ClaimVerdict]) -> dict:
+    """A scenario as JSON: its readings (name, description, chosen lines), the metrics of every
+    (case, law) each reading flies (an alternative's other runs are the main reading's) with
+    `diverged_at` (s, or null) beside them, and the claims.
+    Non-finite metrics (a diverged run's RMS error) become null when encoded (harness.jsonio)."""
+    return {
+        "section": scenario.section, "summary": scenario.summary,
+        "main_reading": scenario.reading,
+        "readings": [{"name": r.name, "description": r.text, "chosen": list(r.scenario.choices)}
+                     for r in scenario.readings()],
+        "results": {name: [{"case": case, "law": law, **r.metrics, "diverged_at": r.diverged_at}
+                           for (case, law), r in res.items()]
+                    for name, res in results.items()},
+        "claims": [claim_json(c) for c in claims]}

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 
 from harness.reproduce.runner import Case, RunResult, SampledLaw, run_case
 
@@ -25,7 +25,11 @@ class Scenario:
 
     cases() builds the situations; laws are (label, factory) pairs, each flown on every case
     unless `pairs` restricts which laws fly which case; check(results) returns the claims.
-    `choices` lists values the seed leaves out and that we chose.
+    `choices` lists values the seed leaves out and that we chose (the "chosen:" lines).
+    `reading` names the reading of the seed these choices make and `reading_text` says it in
+    a sentence; `alternatives` are other readings of the same text (see `with_reading`). An
+    alternative flies only the (case, law) runs its reading changes; its claims are checked on
+    those runs laid over the main reading's (`checked_results`).
     """
 
     name: str
@@ -39,6 +43,18 @@ class Scenario:
     choices: Sequence[str] = ()
     pairs: Callable[[str, str], bool] | None = None
     method: str = "RK4 truth at dt, law sampled every dt (zero-order hold)"
+    reading: str = "main"
+    reading_text: str = "the choices listed"
+    alternatives: Sequence[Reading] = field(default=())
+
+    def readings(self) -> list[Reading]:
+        """The main reading (this scenario) first, then the alternatives."""
+        return [Reading(self.reading, self.reading_text, self), *self.alternatives]
+
+    def with_reading(self, name: str, text: str, **changes) -> Reading:
+        """An alternative reading: this scenario with `changes` (cases, laws, choices, ...)."""
+        return Reading(name, text, replace(self, reading=name, reading_text=text,
+                                           alternatives=(), **changes))
 
     def run(self, duration_scale: float = 1.0) -> Results:
         """Fly every (case, law) pair; `duration_scale` < 1 gives the short versions."""
@@ -53,3 +69,50 @@ class Scenario:
                 results[(case.label, label)] = run_case(case, label, factory(), duration,
                                                         self.dt)
         return results
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading of what the seed leaves open: its name, a sentence saying what it takes
+    from the seed's text, and the scenario flown under it."""
+
+    name: str
+    text: str
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class ClaimVerdict:
+    """A claim's verdict under every reading it was checked in (main reading first)."""
+
+    claim: str
+    readings: dict[str, bool]
+    evidence: dict[str, str]
+
+    @property
+    def holds(self) -> bool:
+        """The verdict under the first (main) reading that checks the claim."""
+        return next(iter(self.readings.values()))
+
+    def holding_under(self) -> list[str]:
+        return [name for name, ok in self.readings.items() if ok]
+
+
+def checked_results(scenario: Scenario, flown: Mapping[str, Results]) -> dict[str, Results]:
+    """What each reading's check sees: the main reading's runs with the reading's own runs
+    (same (case, law) keys) in their place. `flown` maps reading name -> its own runs."""
+    main = flown[scenario.reading]
+    return {r.name: flown[r.name] if r.name == scenario.reading else {**main, **flown[r.name]}
+            for r in scenario.readings()}
+
+
+def verdicts(checks_by_reading: Mapping[str, Sequence[ClaimCheck]]) -> list[ClaimVerdict]:
+    """Merge each reading's claim checks by claim text (order: first reading's claims, then
+    claims only other readings make)."""
+    order: dict[str, tuple[dict[str, bool], dict[str, str]]] = {}
+    for reading, checks in checks_by_reading.items():
+        for c in checks:
+            holds, evidence = order.setdefault(c.claim, ({}, {}))
+            holds[reading] = bool(c.holds)
+            evidence[reading] = c.evidence
+    return [ClaimVerdict(claim, holds, ev) for claim, (holds, ev) in order.items()]

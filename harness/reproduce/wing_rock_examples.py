@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -102,16 +103,22 @@ def _rms(results: Results, case: str, law: str, key: str = "rms_error") -> float
 
 # --- 2.4.1 KF e-modification --------------------------------------------------------------------
 EMOD_GAINS = (1.0, 25.0, 100.0, 250.0)      # Figures 4-7: "all gains set to" 1, 25, 100, 250
+EMOD_ALL_GAINS = "gamma = sigma = sigma_kf = g for g in 1, 25, 100, 250"
 
 
-def _kf_emod_laws():
+def _kf_emod_laws(modification_gain: Callable[[float], float] = lambda g: g,
+                  no_mod_gains: tuple[float, ...] = EMOD_GAINS):
+    """nominal, (7) at `no_mod_gains`, and (10), (29) at gamma = g with sigma = sigma_kf =
+    modification_gain(g) for every g of Figures 4-7."""
     ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
     laws = [("nominal", _law(None, **ch2))]
     for g in EMOD_GAINS:
+        s = modification_gain(g)
+        if g in no_mod_gains:
+            laws.append((f"no mod g={g:g}", _law(lambda g=g: GradientUpdate(g), **ch2)))  # (7)
         laws += [
-            (f"no mod g={g:g}", _law(lambda g=g: GradientUpdate(g), **ch2)),
-            (f"e-mod g={g:g}", _law(lambda g=g: GradientUpdate(g, e_sigma=g), **ch2)),   # (10)
-            (f"KF e-mod g={g:g}", _law(lambda g=g: KFeModification(g, g), **ch2)),       # (29)
+            (f"e-mod g={g:g}", _law(lambda g=g, s=s: GradientUpdate(g, e_sigma=s), **ch2)),  # (10)
+            (f"KF e-mod g={g:g}", _law(lambda g=g, s=s: KFeModification(g, s), **ch2)),     # (29)
         ]
     return laws
 
@@ -168,10 +175,19 @@ WING_ROCK_KF_EMOD = Scenario(
                    wing_rock_case(NOISE_CASE, CH2_X0, CH2_K1, CH2_K2, noise_sigma=NOISE_SIGMA)],
     laws=_kf_emod_laws(), check=_kf_emod_check,
     pairs=lambda case, law: case != NOISE_CASE or law == "nominal" or law.endswith("g=25"),
-    choices=(REGULATION, "gamma = sigma = sigma_kf = g for g in 1, 25, 100, 250; Q_m = I, "
-             "q = 1, r = 1e-3, s0 = 1", "duration 40 s",
+    choices=(REGULATION, EMOD_ALL_GAINS, "Q_m = I, q = 1, r = 1e-3, s0 = 1", "duration 40 s",
              f"sensor-noise case (Figs 9-10, gains 25): N(0, {NOISE_SIGMA:g}^2) on both states, "
-             f"held {NOISE_HOLD:g} s, seed 24, regulation"))
+             f"held {NOISE_HOLD:g} s, seed 24, regulation"),
+    reading="all gains = g",
+    reading_text="'all gains set to g' (Figures 4-9) read as gamma = sigma = sigma_kf = g")
+EMOD_GAMMA_ONLY = ("gamma = g for g in 1, 25, 100, 250; sigma = sigma_kf = 1 (the modification "
+                   "gains at unity)")
+WING_ROCK_KF_EMOD = replace(WING_ROCK_KF_EMOD, alternatives=(WING_ROCK_KF_EMOD.with_reading(
+    "gamma = g", "'all gains set to g' read as the adaptation gain gamma of (10) and (29) only, "
+    "with sigma = sigma_kf = 1",
+    laws=[law for law in _kf_emod_laws(lambda g: 1.0, no_mod_gains=(25.0,)) if law[0] != "nominal"],
+    choices=tuple(EMOD_GAMMA_ONLY if c == EMOD_ALL_GAINS else c
+                  for c in WING_ROCK_KF_EMOD.choices)),))
 
 # --- 2.4.2 KF-ALR ------------------------------------------------------------------------------
 ALR_SETTINGS = ((10.0, 10.0), (100.0, 10.0), (100.0, 100.0))   # (gamma, k) of Figures 11-16

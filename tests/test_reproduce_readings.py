@@ -1,0 +1,117 @@
+"""Readings of the seed's examples and the JSON of diverged runs (`harness reproduce --json`).
+
+The divergence case is real: the Section 3.6 wing rock uncertainty (alpha_1 = 0.9814,
+alpha_2 = 1.5848) on the Section 2.4.1 baseline loop (K_1 = [0.25, 0.707]) leaves
+x2_dot = 0.73 x1 + 0.88 x2 + ..., an unstable loop, so the baseline law diverges in ~10 s."""
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from controllers.plants import WING_ROCK_ALPHA, WING_ROCK_ALPHA_CH3
+from harness import jsonio
+from harness.cli import main
+from harness.reproduce import design_aids
+from harness.reproduce.registry import SCENARIOS
+from harness.reproduce.scenario import ClaimCheck, Scenario, verdicts
+from harness.reproduce.wing_rock_examples import CH2_K1, CH2_K2, CH2_X0, _law, wing_rock_case
+
+
+def _bounded(results):
+    r = results[("wing rock", "nominal")]
+    return [ClaimCheck("the baseline loop stays bounded", r.diverged_at is None,
+                       f"diverged at {r.diverged_at}")]
+
+
+def _divergence_scenario() -> Scenario:
+    ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
+    main_reading = Scenario(
+        name="test-divergence", section="3.6", summary="baseline of 2.4.1 on the 3.6 plant",
+        dt=2e-3, duration=15.0,
+        cases=lambda: [wing_rock_case("wing rock", CH2_X0, CH2_K1, CH2_K2,
+                                      alpha=WING_ROCK_ALPHA_CH3)],
+        laws=[("nominal", _law(None, **ch2))], check=_bounded,
+        choices=("alpha of Section 3.6",), reading="3.6 alpha", reading_text="Section 3.6 plant")
+    alt = main_reading.with_reading(
+        "2.4.1 alpha", "Section 2.4.1 plant", choices=("alpha of Section 2.4.1",),
+        cases=lambda: [wing_rock_case("wing rock", CH2_X0, CH2_K1, CH2_K2,
+                                      alpha=WING_ROCK_ALPHA)])
+    return replace(main_reading, alternatives=(alt,))
+
+
+def test_json_safe_turns_non_finite_into_null():
+    data = {"a": float("inf"), "b": np.float64("nan"), "c": (1, np.int64(2)),
+            "d": np.array([1.5, -np.inf]), 3: np.bool_(True)}
+    assert json.loads(jsonio.dumps(data)) == {"a": None, "b": None, "c": [1, 2],
+                                              "d": [1.5, None], "3": True}
+
+
+def test_diverged_law_json_has_null_metric_and_divergence_time(monkeypatch, capsys):
+    monkeypatch.setitem(SCENARIOS, "test-divergence", _divergence_scenario())
+    assert main(["reproduce", "test-divergence", "--json", "--no-plots", "--jobs", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)["test-divergence"]
+    (diverged,) = out["results"]["3.6 alpha"]
+    assert diverged["rms_error"] is None and 5.0 < diverged["diverged_at"] < 15.0
+    assert math.isfinite(diverged["max_error"])
+    (stable,) = out["results"]["2.4.1 alpha"]
+    assert stable["diverged_at"] is None and math.isfinite(stable["rms_error"])
+    assert [r["name"] for r in out["readings"]] == ["3.6 alpha", "2.4.1 alpha"]
+    assert out["readings"][1]["description"] == "Section 2.4.1 plant"
+    (claim,) = out["claims"]
+    assert claim["holds"] is False
+    assert claim["readings"] == {"3.6 alpha": False, "2.4.1 alpha": True}
+
+
+def test_text_lists_each_reading_and_where_a_claim_holds(monkeypatch, capsys):
+    monkeypatch.setitem(SCENARIOS, "test-divergence", _divergence_scenario())
+    assert main(["reproduce", "test-divergence", "--no-plots", "--jobs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "-- reading '3.6 alpha' (main): Section 3.6 plant" in out
+    assert "-- reading '2.4.1 alpha': Section 2.4.1 plant" in out
+    assert "chosen: alpha of Section 2.4.1" in out
+    assert "[DOES NOT HOLD] the baseline loop stays bounded" in out
+    assert "holds under: 2.4.1 alpha" in out
+
+
+def test_verdicts_merge_by_claim_and_keep_the_main_reading_first():
+    merged = verdicts({"main": [ClaimCheck("a", False, "x"), ClaimCheck("b", True, "y")],
+                       "alt": [ClaimCheck("b", False, "z"), ClaimCheck("c", True, "w")]})
+    assert [(v.claim, v.holds, v.readings) for v in merged] == [
+        ("a", False, {"main": False}), ("b", True, {"main": True, "alt": False}),
+        ("c", True, {"alt": True})]
+
+
+def test_every_issue_scenario_has_an_alternative_reading_with_its_choices():
+    for name in ("wing-rock-kf-emod", "wing-rock-kf-alr", "wing-rock-ue-mod", "wing-rock-kf-ac",
+                 "roll-square-wave", "roll-sinusoid", "wing-rock-output-feedback",
+                 "aeroelastic-gtm"):
+        readings = SCENARIOS[name].readings()
+        assert len(readings) >= 2, name
+        assert len({r.name for r in readings}) == len(readings), name
+        for r in readings[1:]:
+            assert r.text and r.scenario.choices != readings[0].scenario.choices, (name, r.name)
+    assert len(design_aids.READINGS) >= 2
+
+
+def test_design_aids_remark_4_5_reading_makes_the_figure_32_claims_hold():
+    """Eq 97 with P~ = diag[P, rho]: lambda_min(P~) <= rho < 1, so the printed
+    lambda_min(P~) = 1 is not what (97) gives; with rho the bound grows with kappa_2."""
+    claims = {c.claim: c.readings for c in design_aids.claims()}
+    rising = claims["increasing kappa_2 increases the ultimate bound (Figure 32)"]
+    assert rising == {"as printed": False, "Remark 4.5": True, "Remark 4.5, tau 0.05": True}
+    assert design_aids.reversal_tau(design_aids.READINGS[0]) < 0.01
+    assert 0.2 < design_aids.reversal_tau(design_aids.READINGS[1]) < 1.0
+
+
+@pytest.mark.slow
+def test_kf_emod_json_carries_verdicts_per_reading(capsys):
+    assert main(["reproduce", "wing-rock-kf-emod", "--json", "--no-plots", "--jobs", "2"]) == 0
+    out = json.loads(capsys.readouterr().out)["wing-rock-kf-emod"]
+    names = [r["name"] for r in out["readings"]]
+    assert len(names) >= 2 and all(r["description"] for r in out["readings"])
+    for claim in out["claims"]:
+        assert set(claim["readings"]) == set(names)
+        assert all(isinstance(v, bool) for v in claim["readings"].values())
