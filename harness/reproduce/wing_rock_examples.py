@@ -97,6 +97,11 @@ def _law(rule_factory: Callable[[], object] | None, **design_kw) -> Callable[[],
                                          rule_factory() if rule_factory else None, hedge=hedge)
 
 
+def _replace_choice(scenario: Scenario, old: str, new: str) -> tuple[str, ...]:
+    """The scenario's "chosen:" lines with `old` replaced by `new` (for an alternative)."""
+    return tuple(new if c == old else c for c in scenario.choices)
+
+
 def _rms(results: Results, case: str, law: str, key: str = "rms_error") -> float:
     return results[(case, law)].metrics[key]
 
@@ -194,9 +199,12 @@ ALR_SETTINGS = ((10.0, 10.0), (100.0, 10.0), (100.0, 100.0))   # (gamma, k) of F
 ALR_SIGMA = 0.001
 
 
-def _alr_laws():
-    ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
+def _alr_laws(x0: np.ndarray = CH2_X0):
+    """nominal, (7) at gamma 10 and 100 (what ALR reduces to when its terms are small), and
+    (33), (34) at the settings of Figures 11-16."""
+    ch2 = {"x0": x0, "K1": CH2_K1, "K2": CH2_K2}
     laws = [("nominal", _law(None, **ch2))]
+    laws += [(f"no mod g={g:g}", _law(lambda g=g: GradientUpdate(g), **ch2)) for g in (10., 100.)]
     for g, k in ALR_SETTINGS:
         laws += [
             (f"ALR g={g:g} k={k:g}",
@@ -216,7 +224,10 @@ def _alr_check(results: Results) -> list[ClaimCheck]:
     checks = [ClaimCheck(
         claim="standard ALR is reasonable only at gamma = 100, k = 100",
         holds=bool(alr[(100.0, 100.0)] < min(alr[(10.0, 10.0)], alr[(100.0, 10.0)])),
-        evidence="RMS e ALR " + ", ".join(f"{s}: {v:.4g}" for s, v in alr.items()))]
+        evidence="RMS e ALR " + ", ".join(f"{s}: {v:.4g}" for s, v in alr.items())
+                 + "; eq 7 alone: " + ", ".join(
+                     f"gamma {g:g}: {_rms(results, case, f'no mod g={g:g}'):.4g}"
+                     for g in (10.0, 100.0)))]
     for s in ALR_SETTINGS:
         checks.append(ClaimCheck(
             claim=f"KF-ALR suppresses the uncertainty at gamma = {s[0]:g}, k = {s[1]:g} "
@@ -226,24 +237,40 @@ def _alr_check(results: Results) -> list[ClaimCheck]:
     return checks
 
 
+CH2_X0_RAD = "x(0) = [6 deg, 3 deg/s] converted to radians, the unit of (32)'s states"
+CH2_X0_NUMBERS = ("x(0) = [6, 3] taken as numbers in the model's units (the simulation run in "
+                  "degrees), with (32)'s coefficients unchanged")
 WING_ROCK_KF_ALR = Scenario(
     name="wing-rock-kf-alr", section="2.4.2",
     summary="KF-ALR (eq 34) vs ALR-modification (eq 33), sigma = 0.001",
     dt=DT, duration=40.0,
     cases=lambda: [wing_rock_case("wing rock (32)", CH2_X0, CH2_K1, CH2_K2)],
     laws=_alr_laws(), check=_alr_check,
-    choices=(REGULATION, "the sigma = 0.001 term is the e-modification of (10) as in (33)",
-             "KF: Q = I_3, R = 1e-3 I (n x n, see KFALR), S_0 = I_3", "duration 40 s"))
+    choices=(REGULATION, CH2_X0_RAD, "the sigma = 0.001 term is the e-modification of (10) as "
+             "in (33)", "k_kf of (34) = the k_grad of each figure (Figures 14-16 name k_grad)",
+             "KF: Q = I_3, R = 1e-3 I (n x n, see KFALR), S_0 = I_3", "duration 40 s"),
+    reading="x(0) in rad", reading_text="x(0) = [6 deg, 3 deg/s] in radians, r(t) = 0")
+WING_ROCK_KF_ALR = replace(WING_ROCK_KF_ALR, alternatives=(WING_ROCK_KF_ALR.with_reading(
+    "x(0) = [6, 3]", "the printed initial state taken as the numbers 6 and 3 (states in degrees "
+    "and degrees per second), coefficients of (32) unchanged",
+    cases=lambda: [wing_rock_case("wing rock (32)", np.array([6.0, 3.0]), CH2_K1, CH2_K2)],
+    laws=_alr_laws(np.array([6.0, 3.0])),
+    choices=_replace_choice(WING_ROCK_KF_ALR, CH2_X0_RAD, CH2_X0_NUMBERS)),))
 
 # --- 2.4.3 u_e-modification vs hedging ----------------------------------------------------------
 UE_GAMMA, UE_SIGMA, UE_SIGMA_UE = 1.0, 3.0, 50.0
+UE_COMMAND = f"commanded: r(t) = square wave {COMMAND_AMPLITUDE} rad, period {COMMAND_PERIOD:g} s"
+UE_TIME_CONSTANT = ("actuator (40) read with tau = 1/3 s as its time constant (u_s_dot = 3 (u - "
+                    "u_s)): the literal rate 1/3 1/s makes even the nominal loop without "
+                    "uncertainty unstable (s^3 + s^2/3 + 0.236 s + 0.083 fails Routh)")
 
 
-def _ue_cases() -> list[Case]:
+def _ue_cases(rate: float = ACTUATOR_RATE, commanded: bool = True) -> list[Case]:
+    """The four situations of Figures 17-22 with the actuator (40) at `rate` (1/s)."""
     delay = int(round(INPUT_DELAY / DT))
-    lag = FirstOrderActuator(bandwidth=ACTUATOR_RATE)
-    limited = FirstOrderActuator(bandwidth=ACTUATOR_RATE, amplitude_limit=AMPLITUDE_LIMIT)
-    kw = {"commanded": True}
+    lag = FirstOrderActuator(bandwidth=rate)
+    limited = FirstOrderActuator(bandwidth=rate, amplitude_limit=AMPLITUDE_LIMIT)
+    kw = {"commanded": commanded}
     return [
         wing_rock_case("no actuator", CH2_X0, CH2_K1, CH2_K2, **kw),
         wing_rock_case("actuator (40)", CH2_X0, CH2_K1, CH2_K2, actuator=lag, **kw),
@@ -254,12 +281,13 @@ def _ue_cases() -> list[Case]:
     ]
 
 
-def _ue_laws():
+def _ue_laws(rate: float = ACTUATOR_RATE):
+    """eq 36, and hedging / u_e-mod with the law's model of the actuator at `rate` (1/s)."""
     delay = int(round(INPUT_DELAY / DT))
     models = {
-        "lag": ActuatorModel(ACTUATOR_RATE),
-        "limit": ActuatorModel(ACTUATOR_RATE, amplitude_limit=AMPLITUDE_LIMIT),
-        "delay": ActuatorModel(ACTUATOR_RATE, delay_frames=delay),
+        "lag": ActuatorModel(rate),
+        "limit": ActuatorModel(rate, amplitude_limit=AMPLITUDE_LIMIT),
+        "delay": ActuatorModel(rate, delay_frames=delay),
     }
     ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
 
@@ -323,22 +351,37 @@ WING_ROCK_UE_MOD = Scenario(
     name="wing-rock-ue-mod", section="2.4.3",
     summary="u_e-modification (eqs 37-39) vs hedging with the actuator of eq (40)",
     dt=DT, duration=40.0, cases=_ue_cases, laws=_ue_laws(), check=_ue_check, pairs=_ue_pairs,
-    choices=(f"commanded: r(t) = square wave {COMMAND_AMPLITUDE} rad, period {COMMAND_PERIOD:g} s",
-             "actuator (40) read with tau = 1/3 s as its time constant (u_s_dot = 3 (u - u_s)):"
-             " the literal rate 1/3 1/s makes even the nominal loop without uncertainty unstable"
-             " (s^3 + s^2/3 + 0.236 s + 0.083 fails Routh)",
+    choices=(UE_COMMAND, UE_TIME_CONSTANT,
              "gamma = 1, sigma = 3, sigma_ue = 50; KF q = 1, r = 1e-3, s0 = 1",
              "the law's actuator model equals the true actuator (eq 40, limit, delay)",
              "hedging: x_m_dot = A_m x_m + B_m r + B (u_s - u); scored against the unhedged "
-             "reference model", "duration 40 s"))
+             "reference model", "duration 40 s"),
+    reading="tau = 1/3 s, square r",
+    reading_text="tau of (40) read as a time constant of 1/3 s, r(t) a square wave")
+UE_AS_PRINTED = ("actuator (40) as printed: u_s_dot = -tau u_s + tau u with tau = 1/3 1/s; "
+                 "the nominal loop with this lag and no uncertainty is itself unstable")
+UE_REGULATION = "r(t) = 0 from x(0) = [6 deg, 3 deg/s] (Section 2.4: 'stabilizing' wing rock)"
+
+
+
+WING_ROCK_UE_MOD = replace(WING_ROCK_UE_MOD, alternatives=(
+    WING_ROCK_UE_MOD.with_reading(
+        "tau = 1/3 1/s (as printed)", "eq (40) as printed: the actuator's rate is tau = 1/3 1/s",
+        cases=lambda: _ue_cases(rate=1.0 / 3.0), laws=_ue_laws(rate=1.0 / 3.0),
+        choices=_replace_choice(WING_ROCK_UE_MOD, UE_TIME_CONSTANT, UE_AS_PRINTED)),
+    WING_ROCK_UE_MOD.with_reading(
+        "r = 0", "the regulation problem of Section 2.4 (no command), tau = 1/3 s",
+        cases=lambda: _ue_cases(commanded=False),
+        choices=_replace_choice(WING_ROCK_UE_MOD, UE_COMMAND, UE_REGULATION)),
+))
 
 # --- 3.6 KF-AC ------------------------------------------------------------------------------------
 KFAC_SIGMA = 40.0
 KFAC_GAMMAS = (1.0, 10.0, 100.0, 1000.0)    # Figures 25-28, gamma x sigma = 40
 
 
-def _kfac_laws():
-    ch3 = {"x0": CH3_X0, "K1": CH3_K1, "K2": CH3_K2, "bias": False}
+def _kfac_laws(x0: np.ndarray = CH3_X0):
+    ch3 = {"x0": x0, "K1": CH3_K1, "K2": CH3_K2, "bias": False}
     laws = [("nominal", _law(None, **ch3))]
     for g in KFAC_GAMMAS:
         laws.append((f"e-mod g={g:g}", _law(lambda g=g: GradientUpdate(g, e_sigma=KFAC_SIGMA / g),
@@ -366,6 +409,9 @@ def _kfac_check(results: Results) -> list[ClaimCheck]:
     return checks
 
 
+KFAC_X0_RAD = "x(0) = [15 deg, 5 deg/s] converted to radians, the unit of (32)'s states"
+KFAC_X0_NUMBERS = ("x(0) = [15, 5] taken as numbers in the model's units (the simulation "
+                   "run in degrees), with (32)'s coefficients unchanged")
 WING_ROCK_KF_AC = Scenario(
     name="wing-rock-kf-ac", section="3.6",
     summary="KF_e-AC (eqs 66-67) and KF_sigma-AC (64-65) vs e-modification, gamma sigma = 40",
@@ -373,5 +419,14 @@ WING_ROCK_KF_AC = Scenario(
     cases=lambda: [wing_rock_case("wing rock (32), Section 3.6", CH3_X0, CH3_K1, CH3_K2,
                                   alpha=WING_ROCK_ALPHA_CH3)],
     laws=_kfac_laws(), check=_kfac_check,
-    choices=(REGULATION, "KF_sigma-AC flown with the same sigma = 40 (the seed shows no run)",
-             "Q = I_2, R = 0.01 I_2, S_0 = I_2; beta without bias", "duration 40 s"))
+    choices=(REGULATION, KFAC_X0_RAD,
+             "KF_sigma-AC flown with the same sigma = 40 (the seed shows no run)",
+             "Q = I_2, R = 0.01 I_2, S_0 = I_2; beta without bias", "duration 40 s"),
+    reading="x(0) in rad", reading_text="x(0) = [15 deg, 5 deg/s] in radians")
+WING_ROCK_KF_AC = replace(WING_ROCK_KF_AC, alternatives=(WING_ROCK_KF_AC.with_reading(
+    "x(0) = [15, 5]", "the printed initial state taken as the numbers 15 and 5 (states in "
+    "degrees and degrees per second), coefficients of (32) unchanged",
+    cases=lambda: [wing_rock_case("wing rock (32), Section 3.6", np.array([15.0, 5.0]), CH3_K1,
+                                  CH3_K2, alpha=WING_ROCK_ALPHA_CH3)],
+    laws=[law for law in _kfac_laws(np.array([15.0, 5.0])) if law[0] != "KF_sigma-AC"],
+    choices=_replace_choice(WING_ROCK_KF_AC, KFAC_X0_RAD, KFAC_X0_NUMBERS)),))
