@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from controllers.output_feedback import OutputFeedbackDFMRAC
@@ -30,7 +32,12 @@ def _wr_command(t: float) -> np.ndarray:
     return np.array([square_wave(t, WR_COMMAND_AMPLITUDE, WR_COMMAND_PERIOD)])
 
 
-def _wing_rock_case(label: str, time_varying: bool, disturbed: bool) -> Case:
+WR_NOISE_POWER, WR_NOISE_TC = 1e-4, 0.01     # "noise power level of 0.0001", 0.01 s (Section 5.5)
+NOISY = "time-varying + d(t) + noise"
+
+
+def _wing_rock_case(label: str, time_varying: bool, disturbed: bool,
+                    noise_variance: float = WR_NOISE_POWER / WR_NOISE_TC) -> Case:
     A, B = wing_rock_matrices()
     A_m = A - B @ c5.WING_ROCK_K1
     B_m = B @ c5.WING_ROCK_K2
@@ -50,13 +57,14 @@ def _wing_rock_case(label: str, time_varying: bool, disturbed: bool) -> Case:
 
     return Case(label=label, z0=np.zeros(4), deriv=deriv, measure=measure, command=_wr_command,
                 tracked=lambda z: float(z[0]), reference=lambda z: float(z[2]),
-                exogenous=band_limited_noise([1e-4], 0.01), seed=55)
+                exogenous=band_limited_noise([noise_variance * WR_NOISE_TC], WR_NOISE_TC),
+                seed=55)
 
 
 def _wr_cases() -> list[Case]:
     return [_wing_rock_case("constant weights", False, False),
             _wing_rock_case("time-varying weights", True, False),
-            _wing_rock_case("time-varying + d(t) + noise", True, True)]
+            _wing_rock_case(NOISY, True, True)]
 
 
 def _wr_law(adaptive: bool):
@@ -78,7 +86,7 @@ def _adaptive_beats_nominal(results: Results, cases: list[str], factor: float,
 
 def _wr_check(results: Results) -> list[ClaimCheck]:
     checks = _adaptive_beats_nominal(
-        results, ["constant weights", "time-varying weights", "time-varying + d(t) + noise"],
+        results, ["constant weights", "time-varying weights", NOISY],
         2.0, "adaptation significantly improves tracking of y_m (by at least 2x)")
     const = results[("constant weights", "nominal")].metrics["rms_error"] / \
         results[("constant weights", "DF-MRAC output feedback")].metrics["rms_error"]
@@ -87,8 +95,8 @@ def _wr_check(results: Results) -> list[ClaimCheck]:
     checks.append(ClaimCheck(
         claim="improvement with time-varying weights is greater than with constant weights",
         holds=bool(tv > const), evidence=f"improvement ratios {tv:.3g} vs {const:.3g}"))
-    noisy = results[("time-varying + d(t) + noise", "DF-MRAC output feedback")].metrics
-    nom_noisy = results[("time-varying + d(t) + noise", "nominal")].metrics
+    noisy = results[(NOISY, "DF-MRAC output feedback")].metrics
+    nom_noisy = results[(NOISY, "nominal")].metrics
     checks.append(ClaimCheck(
         claim="with noise the control history is well behaved (sensor noise not amplified)",
         holds=bool(noisy["rms_du"] < 1.5 * nom_noisy["rms_du"]),
@@ -96,6 +104,9 @@ def _wr_check(results: Results) -> list[ClaimCheck]:
     return checks
 
 
+WR_NOISE_PSD = ("noise w(t): N(0, 1e-4/0.01) held 0.01 s (Simulink band-limited white noise: "
+                "power 1e-4 is the PSD height, variance = power / t_c), seed 55")
+WR_NOISE_VAR = "noise w(t): N(0, 1e-4) held 0.01 s (power 1e-4 read as the variance), seed 55"
 WING_ROCK_OUTPUT_FEEDBACK = Scenario(
     name="wing-rock-output-feedback", section="5.5",
     summary="Output-feedback DF-MRAC on wing rock (eqs 160-170, 211-212)",
@@ -103,8 +114,16 @@ WING_ROCK_OUTPUT_FEEDBACK = Scenario(
     laws=[("nominal", _wr_law(False)), ("DF-MRAC output feedback", _wr_law(True))],
     check=_wr_check,
     choices=(f"r(t): square wave {WR_COMMAND_AMPLITUDE} rad, period {WR_COMMAND_PERIOD} s",
-             "noise w(t): N(0, 1e-4/0.01) held 0.01 s (Simulink band-limited white noise), "
-             "seed 55", "duration 40 s"))
+             WR_NOISE_PSD, "duration 40 s"),
+    reading="power = PSD", reading_text="'noise power level of 0.0001' read as Simulink's "
+    "band-limited white noise power (variance 0.01 at t_c = 0.01 s)")
+WING_ROCK_OUTPUT_FEEDBACK = replace(WING_ROCK_OUTPUT_FEEDBACK, alternatives=(
+    WING_ROCK_OUTPUT_FEEDBACK.with_reading(
+        "power = variance", "the noise power level 0.0001 read as the noise variance (standard "
+        "deviation 0.01 rad); only the noisy case changes",
+        cases=lambda: [_wing_rock_case(NOISY, True, True, noise_variance=WR_NOISE_POWER)],
+        choices=tuple(WR_NOISE_VAR if c == WR_NOISE_PSD else c
+                      for c in WING_ROCK_OUTPUT_FEEDBACK.choices)),))
 
 # --- aeroelastic GTM, Section 5.6 ----------------------------------------------------------------
 AE_DT = 1e-3
@@ -143,7 +162,8 @@ def _changed_Ap(label: str) -> np.ndarray:
     return A
 
 
-def _aeroelastic_case(label: str, amplitude: float) -> Case:
+def _aeroelastic_case(label: str, amplitude: float,
+                      disturbance_amplitude: float = AE_DISTURBANCE_AMPLITUDE) -> Case:
     command = _ae_command(amplitude)
     plant = aeroelastic_plant()
     lqg = c5.aeroelastic_lqg_ltr()
@@ -158,7 +178,7 @@ def _aeroelastic_case(label: str, amplitude: float) -> Case:
         x_p, delta_e, filt, x_m = z[:6], z[6], z[7:9], z[9:]
         A_p = A_after if t >= AE_CHANGE_TIME else AEROELASTIC_AP
         uncertainty = aeroelastic_uncertainty(x_p) if nonlinear else 0.0
-        d = AE_DISTURBANCE_AMPLITUDE * np.sin(3.0 * t) if disturbed else 0.0
+        d = disturbance_amplitude * np.sin(3.0 * t) if disturbed else 0.0
         x_p_dot = A_p @ x_p + Bp * (delta_e + uncertainty + d)          # (213)
         delta_dot = AE_ACTUATOR.rate(delta_e, u[0])
         y_s = AEROELASTIC_CP @ x_p                                      # (215), (229)
@@ -234,6 +254,11 @@ def _ae_check_amplitude(results: Results, amplitude: float) -> list[ClaimCheck]:
     return checks
 
 
+AE_D_DEG = ("d(t) = 4 sin(3t) read as degrees of elevator (4 rad exceeds the +-30 deg "
+            "actuator)")
+AE_D_RAD = ("d(t) = 4 sin(3t) as printed, in the unit of u (rad), entering with u through B_p "
+            "(213), after the actuator")
+AE_DISTURBED = ("disturbance", "nonlinear + disturbance")
 AEROELASTIC_GTM = Scenario(
     name="aeroelastic-gtm", section="5.6",
     summary="Output-feedback DF-MRAC on the aeroelastic GTM (eqs 213-233), LQG/LTR nominal",
@@ -244,8 +269,13 @@ AEROELASTIC_GTM = Scenario(
     choices=(f"q_cmd: square waves of {' and '.join(f'{a:g}' for a in AE_COMMAND_AMPLITUDES)} "
              f"rad/s, period {AE_COMMAND_PERIOD} s (cases labelled @amplitude)",
              "unstable = diverged, or peak |q - q_m| above 20x the no-uncertainty nominal peak",
-             "d(t) = 4 sin(3t) read as degrees of elevator (4 rad exceeds the +-30 deg "
-             "actuator)", "actuator: first-order 12 Hz (75.4 rad/s), rate/amplitude limits",
+             AE_D_DEG, "actuator: first-order 12 Hz (75.4 rad/s), rate/amplitude limits",
              "pre-filters: first order 8 Hz; noise N(0, P/0.001) held 1 ms, seed 56",
              "C_m_alpha change acts on A_p[q_dot, alpha] only; change at t = 6 s",
-             "duration 20 s"))
+             "duration 20 s"),
+    reading="d in deg", reading_text="d(t) = 4 sin(3t) in degrees of elevator")
+AEROELASTIC_GTM = replace(AEROELASTIC_GTM, alternatives=(AEROELASTIC_GTM.with_reading(
+    "d in rad", "d(t) = 4 sin(3t) in radians as printed; only the two disturbed cases change",
+    cases=lambda: [_aeroelastic_case(c, a, disturbance_amplitude=4.0)
+                   for a in AE_COMMAND_AMPLITUDES for c in AE_DISTURBED],
+    choices=tuple(AE_D_RAD if c == AE_D_DEG else c for c in AEROELASTIC_GTM.choices)),))

@@ -6,6 +6,7 @@ eq 76 (the project's DerivativeFreeWeights core), with the Table 1 modifications
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -37,6 +38,10 @@ def _command(t: float) -> np.ndarray:
     return np.array([square_wave(t, 1.0, COMMAND_PERIOD)])
 
 
+def _step_command(t: float) -> np.ndarray:
+    return np.ones(1)
+
+
 def chirp_weight(duration: float) -> Callable[[float], float]:
     """sin of a linear sweep from 0.5 to 50 rad/s over the run (Figures 37-39)."""
     rate = (CHIRP_W1 - CHIRP_W0) / duration
@@ -47,15 +52,26 @@ def chirp_weight(duration: float) -> Callable[[float], float]:
     return w
 
 
+def exponential_chirp_weight(duration: float) -> Callable[[float], float]:
+    """sin of an exponential sweep, omega(t) = 0.5 * 100^(t / duration) rad/s (0.5 -> 50)."""
+    k = np.log(CHIRP_W1 / CHIRP_W0) / duration
+
+    def w(t: float) -> float:
+        return float(np.sin(CHIRP_W0 * np.expm1(k * t) / k))
+
+    return w
+
+
 def roll_case(label: str, weight: Callable[[float], float] | None, duration: float,
-              input_gain: float = 1.0, noise_weight: bool = False) -> Case:
+              input_gain: float = 1.0, noise_weight: bool = False,
+              command: Callable[[float], np.ndarray] = _command) -> Case:
     """x_dot = L_p x + L_delta [Lambda u + w(t) x] (eqs 145, 150), scored against A_m, B_m."""
 
     def deriv(t: float, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         x, x_m = z[0], z[1]
         wt = float(w[0]) if noise_weight else weight(t)
         x_dot = ROLL_LP * x + ROLL_LDELTA * (input_gain * u[0] + wt * x)           # (145)/(150)
-        return np.array([x_dot, A_M * x_m + B_M * _command(t)[0]])               # (4)
+        return np.array([x_dot, A_M * x_m + B_M * command(t)[0]])                # (4)
 
     exo = None
     if noise_weight:
@@ -65,7 +81,7 @@ def roll_case(label: str, weight: Callable[[float], float] | None, duration: flo
             return np.repeat(rng.standard_normal((-(-n // hold), 1)), hold, axis=0)[:n]
 
     return Case(label=label, z0=np.zeros(2), deriv=deriv, measure=lambda t, z, w: z[:1].copy(),
-                command=_command, tracked=lambda z: float(z[0]), reference=lambda z: float(z[1]),
+                command=command, tracked=lambda z: float(z[0]), reference=lambda z: float(z[1]),
                 exogenous=exo, seed=46)
 
 
@@ -109,7 +125,8 @@ def _df_beats_mrac(results: Results, case: str, factor: float = 2.0) -> list[Cla
     return checks
 
 
-def _square_check(results: Results) -> list[ClaimCheck]:
+def _square_seed_check(results: Results) -> list[ClaimCheck]:
+    """The seed's claims on Figures 34-36: DF-MRAC vs MRAC at both gains, MRAC vs gain."""
     case = "square-wave w(t)"
     checks = _df_beats_mrac(results, case)
     lo, hi = (results[(case, f"MRAC gamma={g}")].metrics for g in ("1e2", "1e4"))
@@ -121,6 +138,13 @@ def _square_check(results: Results) -> list[ClaimCheck]:
         claim="raising gamma causes high-frequency control oscillation (RMS du/dt up 3x)",
         holds=bool(hi["rms_du"] > 3.0 * lo["rms_du"]),
         evidence=f"RMS du/dt {lo['rms_du']:.4g} -> {hi['rms_du']:.4g}"))
+    return checks
+
+
+def _square_check(results: Results) -> list[ClaimCheck]:
+    """The seed's claims, then ours on the Table 1 laws (the seed flies none of them)."""
+    case = "square-wave w(t)"
+    checks = _square_seed_check(results)
     df = results[(case, "DF-MRAC")].metrics["rms_error"]
     for mod in TABLE1_MODS:
         m = results[(case, f"DF-MRAC + {mod}-mod")].metrics["rms_error"]
@@ -133,6 +157,8 @@ def _square_check(results: Results) -> list[ClaimCheck]:
 
 ROLL_DURATION = 12.0
 
+ROLL_SQUARE_R = f"r(t): square wave +-1, period {COMMAND_PERIOD:g} s"
+ROLL_STEP_R = "r(t) = 1 (a unit step at t = 0)"
 ROLL_SQUARE_WAVE = Scenario(
     name="roll-square-wave", section="4.6.1",
     summary="MRAC (7) vs DF-MRAC (76) and Table 1 modifications, square-wave ideal weight",
@@ -140,9 +166,17 @@ ROLL_SQUARE_WAVE = Scenario(
     cases=lambda: [roll_case("square-wave w(t)", lambda t: square_wave(t, 1.0, 5.0),
                              ROLL_DURATION)],
     laws=_roll_laws(with_modifications=True), check=_square_check,
-    choices=(f"r(t): square wave +-1, period {COMMAND_PERIOD:g} s", "duration 12 s",
+    choices=(ROLL_SQUARE_R, "duration 12 s",
              f"Table 1 phi_2_hat = kappa_m = {KAPPA_M:g}, t_d = 0.1 s (Q, K), "
-             f"lambda_f = {LAMBDA_F:g} rad/s (CMRAC)"))
+             f"lambda_f = {LAMBDA_F:g} rad/s (CMRAC)"),
+    reading="square r", reading_text="r(t) a +-1 square wave (the seed prints no r(t))")
+ROLL_SQUARE_WAVE = replace(ROLL_SQUARE_WAVE, alternatives=(ROLL_SQUARE_WAVE.with_reading(
+    "step r", "r(t) = 1 throughout: the simplest command; only the seed's own claims (MRAC vs "
+    "DF-MRAC, Figures 34-36) are flown",
+    cases=lambda: [roll_case("square-wave w(t)", lambda t: square_wave(t, 1.0, 5.0),
+                             ROLL_DURATION, command=_step_command)],
+    laws=_roll_laws(), check=_square_seed_check,
+    choices=(ROLL_STEP_R, *ROLL_SQUARE_WAVE.choices[1:])),))
 
 
 def _sine_check(results: Results) -> list[ClaimCheck]:
@@ -166,7 +200,23 @@ ROLL_SINUSOID = Scenario(
     cases=lambda: [roll_case("swept-sine w(t)", chirp_weight(ROLL_DURATION), ROLL_DURATION)],
     laws=_roll_laws(), check=_sine_check,
     choices=("w(t) = sin(0.5 t + (49.5/12) t^2 / 2): linear sweep 0.5 -> 50 rad/s in 12 s",
-             f"r(t): square wave +-1, period {COMMAND_PERIOD:g} s"))
+             ROLL_SQUARE_R),
+    reading="linear sweep", reading_text="'the frequency was varied from 0.5 rad/s up to 50 "
+    "rad/s' read as a linear sweep over the run")
+ROLL_SINUSOID = replace(ROLL_SINUSOID, alternatives=(
+    ROLL_SINUSOID.with_reading(
+        "exponential sweep", "the same words read as an exponential (logarithmic) sweep, "
+        "equal time per decade",
+        cases=lambda: [roll_case("swept-sine w(t)", exponential_chirp_weight(ROLL_DURATION),
+                                 ROLL_DURATION)],
+        choices=("w(t) = sin(phase), omega(t) = 0.5 * 100^(t/12) rad/s: exponential sweep "
+                 "0.5 -> 50 rad/s in 12 s", ROLL_SQUARE_R)),
+    ROLL_SINUSOID.with_reading(
+        "linear sweep, step r", "linear sweep with r(t) = 1 (the seed prints no r(t))",
+        cases=lambda: [roll_case("swept-sine w(t)", chirp_weight(ROLL_DURATION), ROLL_DURATION,
+                                 command=_step_command)],
+        choices=(ROLL_SINUSOID.choices[0], ROLL_STEP_R)),
+))
 
 
 def _noise_check(results: Results) -> list[ClaimCheck]:
