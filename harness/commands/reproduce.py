@@ -92,16 +92,19 @@ def _run(args: argparse.Namespace) -> int:
     if args.name == "all" and not args.json:
         print()
         print(_riccati_text())
-    tasks = [(name, r.name) for name in names for r in SCENARIOS[name].readings()]
+    tasks = [(name, r.name, case) for name in names for r in SCENARIOS[name].readings()
+             for case in r.scenario.case_labels()]
     if args.jobs > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(tasks))) as pool:
             flown = list(pool.map(_fly, *zip(*tasks, strict=True), [args.short] * len(tasks)))
     else:
-        flown = [_fly(name, reading, args.short) for name, reading in tasks]
-    by_task = dict(zip(tasks, flown, strict=True))
+        flown = [_fly(*task, args.short) for task in tasks]
+    by_reading: dict[tuple[str, str], dict] = {}
+    for (name, reading, _), runs in zip(tasks, flown, strict=True):
+        by_reading.setdefault((name, reading), {}).update(runs)
     for name in names:
         scenario = SCENARIOS[name]
-        results = {r.name: by_task[(name, r.name)] for r in scenario.readings()}
+        results = {r.name: by_reading[(name, r.name)] for r in scenario.readings()}
         checked = checked_results(scenario, results)
         claims = verdicts({r.name: r.scenario.check(checked[r.name])
                            for r in scenario.readings()})
@@ -119,9 +122,10 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fly(name: str, reading: str, short: float):
-    """Fly one reading of a named scenario (module-level so worker processes can run it)."""
+def _fly(name: str, reading: str, case: str, short: float):
+    """Fly one case of one reading of a named scenario (module-level so worker processes can
+    run it by name)."""
     from harness.reproduce.registry import SCENARIOS
 
     (chosen,) = [r for r in SCENARIOS[name].readings() if r.name == reading]
-    return chosen.scenario.run(short)
+    return chosen.scenario.run(short, case_label=case)

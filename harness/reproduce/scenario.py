@@ -56,13 +56,19 @@ class Scenario:
         return Reading(name, text, replace(self, reading=name, reading_text=text,
                                            alternatives=(), **changes))
 
-    def run(self, duration_scale: float = 1.0) -> Results:
-        """Fly every (case, law) pair; `duration_scale` < 1 gives the short versions."""
+    def case_labels(self) -> list[str]:
+        return [case.label for case in self.cases()]
+
+    def run(self, duration_scale: float = 1.0, case_label: str | None = None) -> Results:
+        """Fly every (case, law) pair (of one case if `case_label` is given); `duration_scale`
+        < 1 gives the short versions."""
         if not 0.0 < duration_scale <= 1.0:
             raise ValueError(f"duration_scale must be in (0, 1], got {duration_scale}")
         results: Results = {}
         duration = self.duration * duration_scale
         for case in self.cases():
+            if case_label is not None and case.label != case_label:
+                continue
             for label, factory in self.laws:
                 if self.pairs is not None and not self.pairs(case.label, label):
                     continue

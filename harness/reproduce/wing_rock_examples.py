@@ -112,15 +112,16 @@ EMOD_ALL_GAINS = "gamma = sigma = sigma_kf = g for g in 1, 25, 100, 250"
 
 
 def _kf_emod_laws(modification_gain: Callable[[float], float] = lambda g: g,
-                  no_mod_gains: tuple[float, ...] = EMOD_GAINS):
-    """nominal, (7) at `no_mod_gains`, and (10), (29) at gamma = g with sigma = sigma_kf =
-    modification_gain(g) for every g of Figures 4-7."""
+                  reference_laws: bool = True):
+    """(10) and (29) at gamma = g with sigma = sigma_kf = modification_gain(g) for every g of
+    Figures 4-7; with `reference_laws` also the nominal law and (7) at gamma = 25 (the
+    unmodified law the noise claims compare with; the other gains of (7) enter no claim)."""
     ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
-    laws = [("nominal", _law(None, **ch2))]
+    laws = [("nominal", _law(None, **ch2)),
+            ("no mod g=25", _law(lambda: GradientUpdate(25.0), **ch2))] \
+        if reference_laws else []                                                       # (7)
     for g in EMOD_GAINS:
         s = modification_gain(g)
-        if g in no_mod_gains:
-            laws.append((f"no mod g={g:g}", _law(lambda g=g: GradientUpdate(g), **ch2)))  # (7)
         laws += [
             (f"e-mod g={g:g}", _law(lambda g=g, s=s: GradientUpdate(g, e_sigma=s), **ch2)),  # (10)
             (f"KF e-mod g={g:g}", _law(lambda g=g, s=s: KFeModification(g, s), **ch2)),     # (29)
@@ -190,7 +191,8 @@ EMOD_GAMMA_ONLY = ("gamma = g for g in 1, 25, 100, 250; sigma = sigma_kf = 1 (th
 WING_ROCK_KF_EMOD = replace(WING_ROCK_KF_EMOD, alternatives=(WING_ROCK_KF_EMOD.with_reading(
     "gamma = g", "'all gains set to g' read as the adaptation gain gamma of (10) and (29) only, "
     "with sigma = sigma_kf = 1",
-    laws=[law for law in _kf_emod_laws(lambda g: 1.0, no_mod_gains=(25.0,)) if law[0] != "nominal"],
+    laws=[law for law in _kf_emod_laws(lambda g: 1.0, reference_laws=False)
+          if not law[0].endswith(" g=1")],          # g = 1: the same laws as the main reading
     choices=tuple(EMOD_GAMMA_ONLY if c == EMOD_ALL_GAINS else c
                   for c in WING_ROCK_KF_EMOD.choices)),))
 
