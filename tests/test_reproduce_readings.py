@@ -2,11 +2,12 @@
 
 The divergence case is real: the Section 3.6 wing rock uncertainty (alpha_1 = 0.9814,
 alpha_2 = 1.5848) on the Section 2.4.1 baseline loop (K_1 = [0.25, 0.707]) leaves
-x2_dot = 0.73 x1 + 0.88 x2 + ..., an unstable loop, so the baseline law diverges in ~10 s."""
+x2_dot = 0.73 x1 + 0.88 x2 + ..., an unstable loop, so the baseline law diverges at t = 8.3 s."""
 
 import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from harness import jsonio
 from harness.cli import main
 from harness.reproduce import design_aids
 from harness.reproduce.registry import SCENARIOS
-from harness.reproduce.scenario import ClaimCheck, Scenario, verdicts
+from harness.reproduce.scenario import ClaimCheck, Scenario, checked_results, verdicts
 from harness.reproduce.wing_rock_examples import CH2_K1, CH2_K2, CH2_X0, _law, wing_rock_case
 
 
@@ -30,7 +31,7 @@ def _divergence_scenario() -> Scenario:
     ch2 = {"x0": CH2_X0, "K1": CH2_K1, "K2": CH2_K2}
     main_reading = Scenario(
         name="test-divergence", section="3.6", summary="baseline of 2.4.1 on the 3.6 plant",
-        dt=2e-3, duration=15.0,
+        dt=2e-3, duration=9.0,
         cases=lambda: [wing_rock_case("wing rock", CH2_X0, CH2_K1, CH2_K2,
                                       alpha=WING_ROCK_ALPHA_CH3)],
         laws=[("nominal", _law(None, **ch2))], check=_bounded,
@@ -54,7 +55,7 @@ def test_diverged_law_json_has_null_metric_and_divergence_time(monkeypatch, caps
     assert main(["reproduce", "test-divergence", "--json", "--no-plots", "--jobs", "1"]) == 0
     out = json.loads(capsys.readouterr().out)["test-divergence"]
     (diverged,) = out["results"]["3.6 alpha"]
-    assert diverged["rms_error"] is None and 5.0 < diverged["diverged_at"] < 15.0
+    assert diverged["rms_error"] is None and 5.0 < diverged["diverged_at"] < 9.0
     assert math.isfinite(diverged["max_error"])
     (stable,) = out["results"]["2.4.1 alpha"]
     assert stable["diverged_at"] is None and math.isfinite(stable["rms_error"])
@@ -115,3 +116,32 @@ def test_kf_emod_json_carries_verdicts_per_reading(capsys):
     for claim in out["claims"]:
         assert set(claim["readings"]) == set(names)
         assert all(isinstance(v, bool) for v in claim["readings"].values())
+
+
+GOLDEN = Path(__file__).parent / "golden" / "reproduce_readings.json"
+
+
+def _golden() -> dict:
+    """{scenario: {claim: {reading: holds}}}: the verdicts README's section on the seed's
+    examples states, as `harness reproduce NAME --json` printed them (claims[*].readings)."""
+    return json.loads(GOLDEN.read_text())
+
+
+def test_golden_verdicts_cover_design_aids_and_name_real_readings():
+    golden = _golden()
+    assert golden["design-aids"] == {c.claim: c.readings for c in design_aids.claims()}
+    for name, claims in golden.items():
+        if name == "design-aids":
+            continue
+        readings = {r.name for r in SCENARIOS[name].readings()}
+        assert claims and all(set(v) <= readings for v in claims.values()), name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(set(_golden()) - {"design-aids"}))
+def test_reading_verdicts_are_the_ones_readme_states(name):
+    sc = SCENARIOS[name]
+    flown = {r.name: r.scenario.run() for r in sc.readings()}
+    checked = checked_results(sc, flown)
+    got = verdicts({r.name: r.scenario.check(checked[r.name]) for r in sc.readings()})
+    assert {c.claim: c.readings for c in got} == _golden()[name]

@@ -26,7 +26,7 @@ from controllers.plants import (
     wing_rock_matrices,
     wing_rock_uncertainty,
 )
-from harness.reproduce.runner import Case, band_limited_noise, square_wave
+from harness.reproduce.runner import Case, band_limited_noise
 from harness.reproduce.scenario import ClaimCheck, Results, Scenario
 
 DT = 2e-3
@@ -39,30 +39,24 @@ AMPLITUDE_LIMIT = 0.25                                # Figure 21
 INPUT_DELAY = 0.1                                     # s, Figure 22
 NOISE_SIGMA, NOISE_HOLD = 0.01, 0.01                  # rad, rad/s and s: Figs 9-10 (chosen)
 NOISE_CASE = "wing rock (32), sensor noise"
-COMMAND_AMPLITUDE, COMMAND_PERIOD = 0.5, 20.0         # rad, s: the "commanded" cases (chosen)
-REGULATION = ("regulation case: r(t) = 0 from the seed's initial state, x_m(0) = x(0); "
-              f"commanded case: r(t) = square wave {COMMAND_AMPLITUDE} rad, period "
-              f"{COMMAND_PERIOD:g} s, from the same initial state (the seed prints no r(t))")
+REGULATION = ("r(t) = 0 from the seed's initial state, x_m(0) = x(0): Section 2.4 treats "
+              "'the problem of stabilizing uncertain wing rock dynamics' and prints no r(t)")
 
 
 def _regulation(t: float) -> np.ndarray:
     return np.zeros(1)
 
 
-def _square_command(t: float) -> np.ndarray:
-    return np.array([square_wave(t, COMMAND_AMPLITUDE, COMMAND_PERIOD)])
-
-
 def wing_rock_case(label: str, x0: np.ndarray, K1: np.ndarray, K2: np.ndarray,
                    alpha: tuple[float, ...] = WING_ROCK_ALPHA,
                    actuator: FirstOrderActuator | None = None, delay_frames: int = 0,
-                   commanded: bool = False, noise_sigma: float = 0.0) -> Case:
+                   noise_sigma: float = 0.0) -> Case:
     """Wing rock (32) with Delta of eq (32), optional actuator (40), scored against (4)."""
     A, B = wing_rock_matrices()
     A_m = A - B @ K1
     b_m = (B @ K2)[:, 0]
     b = B[:, 0]
-    command = _square_command if commanded else _regulation
+    command = _regulation
 
     def deriv(t: float, z: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         x, u_s, x_m = z[:2], z[2], z[3:]
@@ -130,8 +124,7 @@ def _kf_emod_laws(modification_gain: Callable[[float], float] = lambda g: g,
 
 
 def _kf_emod_check(results: Results) -> list[ClaimCheck]:
-    return _kf_emod_case_check(results, "wing rock (32)") + \
-        _kf_emod_case_check(results, "wing rock (32), commanded") + _kf_emod_noise_check(results)
+    return _kf_emod_case_check(results, "wing rock (32)") + _kf_emod_noise_check(results)
 
 
 def _kf_emod_noise_check(results: Results) -> list[ClaimCheck]:
@@ -176,8 +169,6 @@ WING_ROCK_KF_EMOD = Scenario(
     summary="KF e-modification (eqs 27-29) vs e-modification (10) vs no modification (7)",
     dt=DT, duration=40.0,
     cases=lambda: [wing_rock_case("wing rock (32)", CH2_X0, CH2_K1, CH2_K2),
-                   wing_rock_case("wing rock (32), commanded", CH2_X0, CH2_K1, CH2_K2,
-                                  commanded=True),
                    wing_rock_case(NOISE_CASE, CH2_X0, CH2_K1, CH2_K2, noise_sigma=NOISE_SIGMA)],
     laws=_kf_emod_laws(), check=_kf_emod_check,
     pairs=lambda case, law: case != NOISE_CASE or law == "nominal" or law.endswith("g=25"),
@@ -261,25 +252,22 @@ WING_ROCK_KF_ALR = replace(WING_ROCK_KF_ALR, alternatives=(WING_ROCK_KF_ALR.with
 
 # --- 2.4.3 u_e-modification vs hedging ----------------------------------------------------------
 UE_GAMMA, UE_SIGMA, UE_SIGMA_UE = 1.0, 3.0, 50.0
-UE_COMMAND = f"commanded: r(t) = square wave {COMMAND_AMPLITUDE} rad, period {COMMAND_PERIOD:g} s"
 UE_TIME_CONSTANT = ("actuator (40) read with tau = 1/3 s as its time constant (u_s_dot = 3 (u - "
                     "u_s)): the literal rate 1/3 1/s makes even the nominal loop without "
                     "uncertainty unstable (s^3 + s^2/3 + 0.236 s + 0.083 fails Routh)")
 
 
-def _ue_cases(rate: float = ACTUATOR_RATE, commanded: bool = True) -> list[Case]:
+def _ue_cases(rate: float = ACTUATOR_RATE) -> list[Case]:
     """The four situations of Figures 17-22 with the actuator (40) at `rate` (1/s)."""
     delay = int(round(INPUT_DELAY / DT))
     lag = FirstOrderActuator(bandwidth=rate)
     limited = FirstOrderActuator(bandwidth=rate, amplitude_limit=AMPLITUDE_LIMIT)
-    kw = {"commanded": commanded}
     return [
-        wing_rock_case("no actuator", CH2_X0, CH2_K1, CH2_K2, **kw),
-        wing_rock_case("actuator (40)", CH2_X0, CH2_K1, CH2_K2, actuator=lag, **kw),
-        wing_rock_case("actuator + limit 0.25", CH2_X0, CH2_K1, CH2_K2, actuator=limited,
-                       **kw),
+        wing_rock_case("no actuator", CH2_X0, CH2_K1, CH2_K2),
+        wing_rock_case("actuator (40)", CH2_X0, CH2_K1, CH2_K2, actuator=lag),
+        wing_rock_case("actuator + limit 0.25", CH2_X0, CH2_K1, CH2_K2, actuator=limited),
         wing_rock_case("actuator + delay 0.1 s", CH2_X0, CH2_K1, CH2_K2, actuator=lag,
-                       delay_frames=delay, **kw),
+                       delay_frames=delay),
     ]
 
 
@@ -353,29 +341,19 @@ WING_ROCK_UE_MOD = Scenario(
     name="wing-rock-ue-mod", section="2.4.3",
     summary="u_e-modification (eqs 37-39) vs hedging with the actuator of eq (40)",
     dt=DT, duration=40.0, cases=_ue_cases, laws=_ue_laws(), check=_ue_check, pairs=_ue_pairs,
-    choices=(UE_COMMAND, UE_TIME_CONSTANT,
+    choices=(REGULATION, UE_TIME_CONSTANT,
              "gamma = 1, sigma = 3, sigma_ue = 50; KF q = 1, r = 1e-3, s0 = 1",
              "the law's actuator model equals the true actuator (eq 40, limit, delay)",
              "hedging: x_m_dot = A_m x_m + B_m r + B (u_s - u); scored against the unhedged "
              "reference model", "duration 40 s"),
-    reading="tau = 1/3 s, square r",
-    reading_text="tau of (40) read as a time constant of 1/3 s, r(t) a square wave")
+    reading="tau = 1/3 s",
+    reading_text="tau of (40) read as the actuator's time constant, 1/3 s (rate 3 1/s)")
 UE_AS_PRINTED = ("actuator (40) as printed: u_s_dot = -tau u_s + tau u with tau = 1/3 1/s; "
                  "the nominal loop with this lag and no uncertainty is itself unstable")
-UE_REGULATION = "r(t) = 0 from x(0) = [6 deg, 3 deg/s] (Section 2.4: 'stabilizing' wing rock)"
-
-
-
-WING_ROCK_UE_MOD = replace(WING_ROCK_UE_MOD, alternatives=(
-    WING_ROCK_UE_MOD.with_reading(
-        "tau = 1/3 1/s (as printed)", "eq (40) as printed: the actuator's rate is tau = 1/3 1/s",
-        cases=lambda: _ue_cases(rate=1.0 / 3.0), laws=_ue_laws(rate=1.0 / 3.0),
-        choices=_replace_choice(WING_ROCK_UE_MOD, UE_TIME_CONSTANT, UE_AS_PRINTED)),
-    WING_ROCK_UE_MOD.with_reading(
-        "r = 0", "the regulation problem of Section 2.4 (no command), tau = 1/3 s",
-        cases=lambda: _ue_cases(commanded=False),
-        choices=_replace_choice(WING_ROCK_UE_MOD, UE_COMMAND, UE_REGULATION)),
-))
+WING_ROCK_UE_MOD = replace(WING_ROCK_UE_MOD, alternatives=(WING_ROCK_UE_MOD.with_reading(
+    "tau = 1/3 1/s (as printed)", "eq (40) as printed: the actuator's rate is tau = 1/3 1/s",
+    cases=lambda: _ue_cases(rate=1.0 / 3.0)[1:], laws=_ue_laws(rate=1.0 / 3.0),  # [0]: no actuator
+    choices=_replace_choice(WING_ROCK_UE_MOD, UE_TIME_CONSTANT, UE_AS_PRINTED)),))
 
 # --- 3.6 KF-AC ------------------------------------------------------------------------------------
 KFAC_SIGMA = 40.0
@@ -404,10 +382,12 @@ def _kfac_check(results: Results) -> list[ClaimCheck]:
             holds=bool(kf["rms_error"] < m["rms_error"]),
             evidence=f"RMS e {kf['rms_error']:.4g} vs {m['rms_error']:.4g}"))
     worst_du = max(results[(case, f"e-mod g={g:g}")].metrics["rms_du"] for g in KFAC_GAMMAS)
+    bounded = results[(case, "KF_e-AC")].diverged_at is None
     checks.append(ClaimCheck(
         claim="KF_e-AC avoids the high-frequency oscillations of e-mod (RMS du/dt below the "
-              "worst e-mod)", holds=bool(kf["rms_du"] < worst_du),
-        evidence=f"RMS du/dt {kf['rms_du']:.4g} vs worst e-mod {worst_du:.4g}"))
+              "worst e-mod)", holds=bool(bounded and kf["rms_du"] < worst_du),
+        evidence=f"RMS du/dt {kf['rms_du']:.4g} vs worst e-mod {worst_du:.4g}"
+                 + ("" if bounded else " (KF_e-AC diverged)")))
     return checks
 
 
