@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.kalman_modification import KFAdaptiveGain, KFeModification, StepInput
 from controllers.plants import WING_ROCK_ALPHA, WING_ROCK_ALPHA_CH3
 from harness import jsonio
 from harness.cli import main
@@ -145,3 +146,32 @@ def test_reading_verdicts_are_the_ones_readme_states(name):
     checked = checked_results(sc, flown)
     got = verdicts({r.name: r.scenario.check(checked[r.name]) for r in sc.readings()})
     assert {c.claim: c.readings for c in got} == _golden()[name]
+
+
+def _settle(rule, e_norm: float) -> None:
+    z = StepInput(beta=np.full(3, 0.5), e_pb=np.zeros(1), e_norm=e_norm,
+                  beta_x=np.zeros((3, 2)), u_e=0.0)
+    W = np.zeros((3, 1))
+    for _ in range(20000):
+        W = rule.step(W, z, 2e-3)
+
+
+def test_kf_e_modification_leakage_grows_with_the_product_gamma_sigma_kf():
+    """Why 'all gains = g' collapses KF e-mod to the baseline (Section 2.4.1): (28) settles at
+    s = sqrt(q r / |e|), so the leakage of (29) is gamma sigma_kf |e| s / r =
+    gamma sigma_kf sqrt(q |e| / r): g^2 * 31.6 sqrt|e| when gamma = sigma_kf = g, against
+    e-modification's gamma sigma |e| (10)."""
+    rule = KFeModification(25.0, 25.0)
+    _settle(rule, 0.01)
+    assert rule.s == pytest.approx(np.sqrt(1e-3 / 0.01), rel=1e-9)
+    leakage = 25.0 * 25.0 * 0.01 * rule.s / 1e-3
+    assert leakage == pytest.approx(625.0 * np.sqrt(0.01 / 1e-3), rel=1e-9)   # ~1976 1/s
+
+
+def test_kf_e_ac_gain_settles_where_eq_67_balances():
+    """Why KF_e-AC loses to e-mod at gamma >= 10 (Section 3.6): (67) settles where
+    sigma |e| s^2 / r = q, i.e. Gamma = s / r = sqrt(q / (r sigma |e|)) = 3.5 at |e| = 0.2 rad:
+    a low-gain law, while e-mod's leakage gamma sigma |e| = 40 |e| is the same at every gamma."""
+    rule = KFAdaptiveGain(40.0)
+    _settle(rule, 0.2)
+    assert rule.adaptation_gain == pytest.approx(np.sqrt(1.0 / (0.01 * 40.0 * 0.2)), rel=1e-9)
