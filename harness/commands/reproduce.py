@@ -92,8 +92,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.name == "all" and not args.json:
         print()
         print(_riccati_text())
-    tasks = [(name, r.name, case) for name in names for r in SCENARIOS[name].readings()
-             for case in r.scenario.case_labels()]
+    tasks = [(name, r.name, pair) for name in names for r in SCENARIOS[name].readings()
+             for pair in r.scenario.pairs_flown()]
     if args.jobs > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=min(args.jobs, len(tasks))) as pool:
             flown = list(pool.map(_fly, *zip(*tasks, strict=True), [args.short] * len(tasks)))
@@ -122,10 +122,10 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fly(name: str, reading: str, case: str, short: float):
-    """Fly one case of one reading of a named scenario (module-level so worker processes can
-    run it by name)."""
+def _fly(name: str, reading: str, pair: tuple[str, str], short: float):
+    """Fly one (case, law) pair of one reading of a named scenario (module-level so worker
+    processes can run it by name)."""
     from harness.reproduce.registry import SCENARIOS
 
     (chosen,) = [r for r in SCENARIOS[name].readings() if r.name == reading]
-    return chosen.scenario.run(short, case_label=case)
+    return chosen.scenario.run(short, only=pair)

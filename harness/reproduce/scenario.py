@@ -56,23 +56,26 @@ class Scenario:
         return Reading(name, text, replace(self, reading=name, reading_text=text,
                                            alternatives=(), **changes))
 
-    def case_labels(self) -> list[str]:
-        return [case.label for case in self.cases()]
+    def pairs_flown(self) -> list[tuple[str, str]]:
+        """The (case, law) labels `run` flies, in order."""
+        return [(case, law) for case in (c.label for c in self.cases())
+                for law, _ in self.laws if self.pairs is None or self.pairs(case, law)]
 
-    def run(self, duration_scale: float = 1.0, case_label: str | None = None) -> Results:
-        """Fly every (case, law) pair (of one case if `case_label` is given); `duration_scale`
-        < 1 gives the short versions."""
+    def run(self, duration_scale: float = 1.0,
+            only: tuple[str, str] | None = None) -> Results:
+        """Fly every (case, law) pair (only the pair `only` if given); `duration_scale` < 1
+        gives the short versions."""
         if not 0.0 < duration_scale <= 1.0:
             raise ValueError(f"duration_scale must be in (0, 1], got {duration_scale}")
         results: Results = {}
         duration = self.duration * duration_scale
+        laws = dict(self.laws)
+        flown = set(self.pairs_flown()) if only is None else {only}
         for case in self.cases():
-            if case_label is not None and case.label != case_label:
-                continue
-            for label, factory in self.laws:
-                if self.pairs is not None and not self.pairs(case.label, label):
+            for label in laws:
+                if (case.label, label) not in flown:
                     continue
-                results[(case.label, label)] = run_case(case, label, factory(), duration,
+                results[(case.label, label)] = run_case(case, label, laws[label](), duration,
                                                         self.dt)
         return results
 
