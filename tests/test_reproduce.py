@@ -44,7 +44,8 @@ def test_registered_scenarios_include_the_issue_names():
 def test_short_run_prints_a_table_and_plot(name, tmp_path, capsys):
     assert main(["reproduce", name, "--short", "0.05", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "RMS e" in out and "seed claims:" in out
+    assert "RMS e" in out and "seed claims (verdict under the main reading" in out
+    assert "-- reading " in out and "holds under:" in out
     assert (tmp_path / f"{name}.png").stat().st_size > 0
 
 
