@@ -141,7 +141,7 @@ def run_design(args: argparse.Namespace) -> int:
     design = report.design
     if args.out is not None:
         try:
-            Path(args.out).write_text(design.to_json())
+            Path(args.out).write_text(jsonio.dumps(design.to_dict(), indent=1))
         except OSError as exc:
             raise HarnessError(f"cannot write {args.out}: {exc.strerror}") from None
     if args.json:
