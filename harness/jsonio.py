@@ -4,7 +4,8 @@ Strict JSON has no NaN or infinity. A metric that is not finite (a diverged law'
 peak of a run that was cut short) is written as `null`; whoever produces such a metric puts the
 reason beside it (e.g. `diverged_at` in seconds, a run's verdict), so null never stands alone.
 numpy scalars and arrays become plain numbers and lists, tuples become lists, mapping keys
-strings. Reading JSON files is `harness.errors.read_json_file`.
+strings. Reading JSON files is `harness.inputfiles.read_json_file` (it refuses NaN and
+Infinity tokens).
 """
 
 from __future__ import annotations
