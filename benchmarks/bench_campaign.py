@@ -1,19 +1,39 @@
-"""Benchmark: the same Monte Carlo campaign on 1 and on 2 local Dask workers, in one run.
+"""Benchmark: how much of a campaign's wall time goes into flying, and the 1 -> 2 worker
+speed-up, in one run; optionally `harness run test_cards/airstar` before and after a change.
 
-    PYTHONPATH=$PWD python benchmarks/bench_campaign.py [--runs 200] [--controller baseline]
+    PYTHONPATH=$PWD python benchmarks/bench_campaign.py [--runs 20] [--workers 1,2]
+        [--controller baseline] [--airstar-baseline REV]
 
-The card is test_cards/examples/short_doublet.yaml (4 s of flight, its own dispersions),
-flown with one controller so every task is one 4 s flight. Each leg gets a fresh campaign
-folder and a fresh LocalCluster (processes, one thread each); the wall time of a leg is
-from the first submission to the last result stored (cluster start-up is printed apart).
-Prints both legs and the speed-up (goal >= 1.7x on 2 cores), with the CPU time the workers
-used (cores they kept busy) and the load average, since the machine may be shared.
+The card is test_cards/examples/short_doublet.yaml (4 s = 800 frames, its own dispersions),
+flown with one controller so every task is one 4 s flight. First the reference: the same
+card and law flown in-process in this process (`harness.runner.fly_once`: the aircraft set-up
+and the closed loop through the codec, the fastest of --repeat flights), giving frames per
+second. Then per worker count, a fresh campaign folder and a fresh LocalCluster:
+
+    efficiency = frames flown / reference frames per second / campaign wall time
+
+with the wall time from the cluster start to the last result stored (the cluster's shutdown
+is printed apart). 1.0 would be a campaign that only flies (n.00 on n workers). The CPU
+efficiency is the same ratio in CPU seconds (the reference's, and the campaign processes'
+from the first submission), which other users of a shared machine do not move. The
+speed-up is the ratio of the 1- and 2-worker campaign times (cluster start excluded).
+
+`--airstar-baseline REV` also times `harness run test_cards/airstar` (the six AirSTAR cards
+over UDP, one process per core) on the commit REV (exported with `git archive` to a scratch
+folder, with this tree's built C codec when its source is unchanged) and on this tree, one
+after the other, and prints both wall times, their ratio and the largest change of any
+metric between the two result sets. The machine may be shared: the load average is printed.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
+import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,49 +41,166 @@ from pathlib import Path
 from harness.campaign import close_client, make_client, run_campaign
 from harness.cards import load_card
 from harness.paths import REPO_ROOT
-from harness.runner import prepare_condition
+from harness.runner import controller_design, fly_once, prepare_condition
 
 CARD = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
+WIRE_C = "harness/link/_wire.c"
+
+
+def reference_fps(card, cond, repeat: int) -> tuple[float, float]:
+    """In-process frames per second of the card's (only) controller, best of `repeat`, in
+    wall time and in CPU time of this process."""
+    spec = card.controllers[0]
+    design = controller_design(cond, spec)
+    best, best_cpu = math.inf, math.inf
+    for _ in range(repeat + 1):  # the first flight warms the caches up
+        t0, c0 = time.perf_counter(), time.process_time()
+        _, flight = fly_once(card, cond, spec, design, "in_process")
+        best = min(best, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return len(flight.t) / best, len(flight.t) / best_cpu
+
+
+def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
+                 ref_fps: float, ref_cpu_fps: float) -> dict:
+    """One campaign on a new cluster of `workers`: times, CPU and efficiencies.
+
+    CPU is what the campaign's processes used (client, scheduler and workers), so the CPU
+    efficiency does not depend on how much of the machine other users took."""
+    t0 = time.perf_counter()
+    client = make_client(workers)
+    client.wait_for_workers(workers)
+    start_s = time.perf_counter() - t0
+    try:
+        in_here = os.getpid() in client.run(os.getpid).values()  # a thread worker
+
+        def cpu_now() -> float:
+            return (sum(client.run(time.process_time).values())
+                    + (0.0 if in_here else time.process_time()))
+
+        cpu0 = cpu_now()
+        t1 = time.perf_counter()
+        out = run_campaign(card, cond, card.dispersions, seed, runs, folder, client,
+                           progress=False)
+        fly_s = time.perf_counter() - t1
+        wall_s = time.perf_counter() - t0
+        cpu = cpu_now() - cpu0
+    finally:
+        t2 = time.perf_counter()
+        close_client(client)
+        close_s = time.perf_counter() - t2
+    frames = int(round(out.rows["flown_s"].sum() / 0.005)) + len(out.rows)
+    return {"workers": workers, "flown": out.flown, "errors": len(out.errors),
+            "failed": int((out.rows["verdict"] != "completed").sum()), "frames": frames,
+            "start_s": start_s, "fly_s": fly_s, "wall_s": wall_s, "close_s": close_s,
+            "cpu_s": cpu, "efficiency": frames / ref_fps / wall_s,
+            "cpu_efficiency": frames / ref_cpu_fps / cpu,
+            "load": os.getloadavg()[0]}
+
+
+def _export(rev: str, dest: Path) -> Path:
+    """The tree of commit `rev` in `dest`, with this tree's C codec if its source matches."""
+    dest.mkdir(parents=True)
+    archive = subprocess.run(["git", "-C", str(REPO_ROOT), "archive", rev],
+                             check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    same = subprocess.run(["git", "-C", str(REPO_ROOT), "diff", "--quiet", rev, "--", WIRE_C])
+    built = sorted((REPO_ROOT / "harness" / "link").glob("_wire*.so"))
+    if same.returncode == 0 and built:
+        shutil.copy2(built[0], dest / "harness" / "link" / built[0].name)
+    else:
+        print(f"  {rev}: C codec source differs or is not built; it runs the Python codec")
+    return dest
+
+
+def airstar_wall(tree: Path, results: Path) -> float:
+    """Wall time (s) of `harness run test_cards/airstar` on the code in `tree` (its exit
+    code is 1 when a card's pass criterion fails, as some of the seed's do)."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "harness.cli", "run", "test_cards/airstar",
+                           "--results", str(results)], cwd=tree, env=env,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - t0
+    if done.returncode not in (0, 1) or not (results / "results.json").is_file():
+        raise SystemExit(f"harness run failed in {tree}: {done.stderr.strip()[-500:]}")
+    return wall
+
+
+def _numbers(doc, path: str = ""):
+    """(path, value) of every number in a JSON document."""
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield from _numbers(v, f"{path}/{k}")
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            yield from _numbers(v, f"{path}/{i}")
+    elif isinstance(doc, (int, float)) and not isinstance(doc, bool):
+        yield path, float(doc)
+
+
+def largest_metric_change(a: Path, b: Path) -> tuple[float, str, int]:
+    """max |a - b| over the metrics of two results.json, where, and how many differ."""
+    na = dict(_numbers(json.loads((a / "results.json").read_text())))
+    nb = dict(_numbers(json.loads((b / "results.json").read_text())))
+    if na.keys() != nb.keys():
+        return math.inf, "the result sets have different metrics", -1
+    diffs = {k: abs(na[k] - nb[k]) for k in na if not (math.isnan(na[k]) and math.isnan(nb[k]))}
+    worst = max(diffs, key=diffs.get)
+    return diffs[worst], worst, sum(1 for d in diffs.values() if d > 0)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--runs", type=int, default=200)
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--controller", default="baseline")
-    ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    ap.add_argument("--workers", default="1,2",
+                    help="comma-separated worker counts ('' for no campaign)")
+    ap.add_argument("--repeat", type=int, default=5, help="reference flights (best of)")
+    ap.add_argument("--airstar-baseline", default=None, metavar="REV",
+                    help="also time harness run test_cards/airstar on REV and on this tree")
     args = ap.parse_args()
     card = load_card(CARD)
     card = card.model_copy(update={"controllers": [c for c in card.controllers
                                                    if c.name == args.controller]})
     cond = prepare_condition(card)
     print(f"card {card.id} ({card.duration_s:g} s), controller {args.controller}, "
-          f"{args.runs} runs, seed {args.seed}, {os.cpu_count()} cores")
-    walls: dict[int, float] = {}
+          f"{args.runs} runs, seed {args.seed}, {os.cpu_count()} cores, "
+          f"1-min load before {os.getloadavg()[0]:.2f}")
+    ref, ref_cpu = reference_fps(card, cond, args.repeat)
+    print(f"in-process reference: {ref:.0f} frames/s ({800 / ref:.3f} s per 800-frame run, "
+          f"best of {args.repeat}; {ref_cpu:.0f} frames per CPU second)")
+    legs: dict[int, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for n in (int(w) for w in args.workers.split(",")):
-            t0 = time.perf_counter()
-            client = make_client(n)
-            client.wait_for_workers(n)
-            start_s = time.perf_counter() - t0
-            try:
-                cpu0 = sum(client.run(time.process_time).values())
-                t1 = time.perf_counter()
-                out = run_campaign(card, cond, card.dispersions, args.seed, args.runs,
-                                   Path(tmp) / f"w{n}", client, progress=False)
-                walls[n] = time.perf_counter() - t1
-                cpu = sum(client.run(time.process_time).values()) - cpu0
-            finally:
-                close_client(client)
-            failed = int((out.rows["verdict"] != "completed").sum())
-            load = os.getloadavg()[0]
-            print(f"{n} worker(s): {walls[n]:7.1f} s wall for {out.flown} runs "
-                  f"({walls[n] / max(out.flown, 1) * n:.3f} s per run per worker; worker CPU "
-                  f"{cpu:.1f} s = {cpu / walls[n]:.2f} cores busy; cluster start "
-                  f"{start_s:.1f} s; 1-min load after {load:.2f}; {failed} not completed, "
-                  f"{len(out.errors)} errors)")
-    if 1 in walls and 2 in walls:
-        print(f"speed-up 2 vs 1 worker: {walls[1] / walls[2]:.2f}x (goal >= 1.7x)")
+        for n in (int(w) for w in args.workers.split(",") if w):
+            leg = legs[n] = campaign_leg(card, cond, args.seed, args.runs, n,
+                                         Path(tmp) / f"w{n}", ref, ref_cpu)
+            print(f"{n} worker(s): {leg['flown']} runs, {leg['frames']} frames; wall "
+                  f"{leg['wall_s']:.1f} s = cluster start {leg['start_s']:.1f} s + campaign "
+                  f"{leg['fly_s']:.1f} s (+ shutdown {leg['close_s']:.1f} s); efficiency "
+                  f"{leg['efficiency']:.2f} (ideal {n}.00); CPU {leg['cpu_s']:.1f} s = "
+                  f"{leg['cpu_s'] / leg['fly_s']:.2f} cores busy, CPU efficiency "
+                  f"{leg['cpu_efficiency']:.2f}; "
+                  f"1-min load after {leg['load']:.2f}; {leg['failed']} not completed, "
+                  f"{leg['errors']} errors")
+    if 1 in legs and 2 in legs:
+        print(f"speed-up 2 vs 1 worker: {legs[1]['fly_s'] / legs[2]['fly_s']:.2f}x "
+              f"(campaign time; with the cluster start "
+              f"{legs[1]['wall_s'] / legs[2]['wall_s']:.2f}x)")
+    if args.airstar_baseline:
+        with tempfile.TemporaryDirectory() as tmp:
+            base = _export(args.airstar_baseline, Path(tmp) / "baseline")
+            before = airstar_wall(base, Path(tmp) / "before")
+            print(f"harness run test_cards/airstar at {args.airstar_baseline}: {before:.1f} s "
+                  f"(1-min load {os.getloadavg()[0]:.2f})")
+            after = airstar_wall(REPO_ROOT, Path(tmp) / "after")
+            print(f"harness run test_cards/airstar on this tree: {after:.1f} s "
+                  f"(1-min load {os.getloadavg()[0]:.2f}); after/before {after / before:.2f}")
+            change, where, count = largest_metric_change(Path(tmp) / "before",
+                                                         Path(tmp) / "after")
+            print(f"largest metric change {change:.3g} ({where}); {count} value(s) differ")
 
 
 if __name__ == "__main__":

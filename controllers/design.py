@@ -1,5 +1,5 @@
 """The AirSTAR design (Section 4.7) as data: design model, control allocation, LQR-PI baseline,
-reference model, Lyapunov P, loop margins, and the adaptive laws' parameters.
+reference model, Lyapunov P, the adaptive laws' parameters, and (`with_margins`) loop margins.
 
 Design model (9 states, SI units, deviations from trim): x = [u v w p q r p_I q_I r_I] with
 plant states [u v w p q r] (m/s, rad/s) from the linearization (phi, theta, psi, h dropped: "roll
@@ -222,6 +222,7 @@ class Design:
     gain_set: str = SEED_GTM                    # name of the `dfmrac` parameter set
     dfmrac: DFMRACParams = field(default_factory=DFMRACParams)
     mrac: MRACParams = field(default_factory=MRACParams)
+    # filled by with_margins (analysis), empty on the run path
     margins: tuple[LoopMargin, ...] = ()         # one channel broken, the others closed
     axis_margins: tuple[LoopMargin, ...] = ()    # one axis of u_n broken, the others closed
     disk_margins: dict = field(default_factory=dict)  # all channels / all axes at once
@@ -473,8 +474,19 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
         adaptive_channel_scale=float(channel_scale), p=p, lqr=weights,
         loop=loop or LoopDynamics(),
         dfmrac=dfmrac or DFMRACParams(), mrac=mrac or MRACParams())
+    return design
+
+
+def with_margins(design: Design) -> Design:
+    """`design` with the baseline's loop and disk margins at the plant input filled in.
+
+    Analysis, not flight data (~1 s on the T2, the bulk of a design's cost): `harness design`
+    and the design tests call it; the run path (runner, sweep, campaign) does not need it.
+    """
+    a, b, g, k1 = design.a, design.b, design.allocation, design.k1
+    bg = b @ g
     return replace(design,
-                   margins=tuple(loop_margins(a, b, g @ k1, names)),
+                   margins=tuple(loop_margins(a, b, g @ k1, design.channels)),
                    axis_margins=tuple(loop_margins(a, bg, k1, AXES)),
                    disk_margins={"channels": disk_margin(a, b, g @ k1),
                                  "axes": disk_margin(a, bg, k1)})

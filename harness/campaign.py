@@ -2,9 +2,16 @@
 
 A campaign is (card, dispersions, seed); run i draws its values (`harness.dispersions`) and
 flies every controller of the card on them, one Dask task per (run, controller), in-process
-transport (the same codec as the link, no sockets; one JSBSim per worker process, one thread
-per worker since JSBSim is not thread-safe). The trim and design are done once, on the
-client, and shipped to the workers.
+transport (the same codec as the link, no sockets; one JSBSim per worker process, reset to
+the model as loaded between runs, one thread per worker since JSBSim is not thread-safe). The
+trim and design are done once, on the client, and shipped to the workers; a controller's
+gains are applied once per worker (`harness.design_cache`).
+
+A campaign keeps its result rows and, only with `histories`, each run's record. Runs are
+flown unrecorded (`harness.runner.fly_unrecorded`): no Parquet, tlog or manifest is written
+and thrown away, and the in-process replay of the law (which checks that a stored record is
+what the law computed) is skipped; with `histories` every run is recorded under
+DIR/histories/ with that check, as `harness run` does.
 
 Layout of a campaign folder::
 
@@ -14,8 +21,9 @@ Layout of a campaign folder::
     DIR/runs.parquet              one row per (run, controller) of every result
     DIR/summary.md, summary.csv   percentiles of each metric per controller, failure rates
     DIR/summary.png               the metrics' distributions per controller
-    DIR/.scratch/                 the workers' scratch folders (each run's files while it
-                                  flies, Dask's spill space), cleared when a campaign starts
+    DIR/.scratch/                 the workers' scratch folders (Dask's spill space, a UDP
+                                  run's design file), cleared when a campaign starts
+    DIR/histories/<run>/<card-id>/<ctrl>/   with `histories` only: the run's record
 
 Re-running the same campaign skips the results already on disk; a campaign folder holding a
 different campaign (card, seed or dispersions) is refused. A worker that dies loses only the
@@ -31,7 +39,6 @@ import json
 import math
 import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -57,6 +64,7 @@ SPEC_FILE = "campaign.json"
 RUNS_DIR = "runs"
 SCRATCH_DIR = ".scratch"
 DATASET_FILE = "runs.parquet"
+HISTORIES_DIR = "histories"
 
 
 @dataclass(frozen=True)
@@ -84,22 +92,28 @@ def plan(card, dispersions: Dispersions, seed: int, n_runs: int) -> list[RunTask
 
 
 def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
-            transport: str = "in_process", scratch_dir: str | None = None) -> dict:
+            transport: str = "in_process", scratch_dir: str | None = None,
+            histories: str | Path | None = None) -> dict:
     """Fly one task (in a worker); its result row (verdict, dispersed values, main metrics).
-    The run's files go to a temporary folder in `scratch_dir` (default: the system's)."""
+
+    Unrecorded (`harness.runner.fly_unrecorded`; what it writes goes to a temporary folder
+    in `scratch_dir`, default the system's) unless `histories` is a folder: then the run's
+    record (Parquet, tlog, manifest, with the replay check) goes to
+    `histories/<run>/<card-id>/<controller>/`.
+    """
     from harness.metrics import flatten
-    from harness.runner import fly_controller
+    from harness.runner import fly_controller, fly_unrecorded
 
     run_card = dispersed_card(card, dispersions, task.values, task.seed)
     run_cond = dispersed_condition(cond, task.values)
     spec = next(c for c in run_card.controllers if c.name == task.controller)
     if scratch_dir is not None:
         Path(scratch_dir).mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix="campaign-run-", dir=scratch_dir))
-    try:
-        metrics = fly_controller(run_card, run_cond, spec, scratch, transport)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+    if histories is None:
+        metrics, _ = fly_unrecorded(run_card, run_cond, spec, transport, scratch_dir=scratch_dir)
+    else:
+        metrics = fly_controller(run_card, run_cond, spec,
+                                 Path(histories) / f"{task.index:05d}", transport)
     flat = flatten(metrics)
     row: dict = {"run": task.index, "run_id": task.key, "seed": task.seed,
                  "controller": task.controller, "verdict": metrics["verdict"]}
@@ -197,7 +211,13 @@ def make_client(workers: int = 2, scheduler: str | None = None,
                 local_directory: str | Path | None = None):
     """A Dask client: of the cluster at `scheduler`, else of an embedded LocalCluster of
     `workers` processes with one thread each (JSBSim is not thread-safe) keeping its scratch
-    files in `local_directory` (default: the system's temporary folder)."""
+    files in `local_directory` (default: the system's temporary folder).
+
+    One worker runs as a thread of this process instead: a worker process only isolates,
+    and starting one (spawn, then importing numpy, scipy, pandas, pydantic and the harness
+    again, and loading JSBSim) costs seconds, as long as 10-20 runs of a short card. Only
+    that thread flies JSBSim while the campaign runs (`harness.sim.reused_sim` is per
+    thread); a crash of JSBSim then ends the command, and re-running it resumes."""
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -211,7 +231,7 @@ def make_client(workers: int = 2, scheduler: str | None = None,
 
     scratch = {} if local_directory is None else {"temporary-directory": str(local_directory)}
     with dask.config.set(scratch):
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
                                dashboard_address=None, silence_logs=40)
     return Client(cluster)
 
@@ -237,11 +257,12 @@ class CampaignOutcome:
 def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, folder: Path,
                  client, transport: str = "in_process", progress: bool = True,
                  on_result: Callable[[dict], None] | None = None,
-                 retries: int = 2) -> CampaignOutcome:
+                 retries: int = 2, histories: bool = False) -> CampaignOutcome:
     """Fly the missing tasks of runs 0..n_runs-1 on `client`; store each result as it lands.
 
     `cond` is `harness.runner.prepare_condition(card)`; `on_result(row)` is called after
-    each result is stored (the tests use it to kill a worker mid-campaign).
+    each result is stored (the tests use it to kill a worker mid-campaign). `histories`
+    also records every run under `folder`/histories (a folder the workers must share).
     """
     from distributed import as_completed
 
@@ -255,7 +276,9 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
                                         sort_keys=True).encode()).hexdigest()[:10]
         card_f, cond_f, disp_f = client.scatter([card, cond, dispersions], broadcast=True)
         scratch = str(store.scratch.resolve())
+        hist_dir = str(Path(folder).resolve() / HISTORIES_DIR) if histories else None
         futures = [client.submit(fly_run, card_f, cond_f, disp_f, t, transport, scratch,
+                                 hist_dir,
                                  key=f"campaign-{tag}-{t.key}-{time.time_ns()}",
                                  retries=retries, pure=False) for t in todo]
         bar = Progress(len(todo), f"{card.id}") if progress else None

@@ -3,7 +3,8 @@
 A probe flies the card with one latency fault of `delay_s` on the swept channels from
 `from_s` (replacing the card's own latency faults: the swept delay is the total input delay
 on those channels), in calm air and without sensor noise (the bias stays), so the test sees
-the loop and not the weather. `harness.stability.assess` judges the time history: the rate
+the loop and not the weather. A probe is flown unrecorded (`harness.runner.fly_unrecorded`:
+nothing written, no replay check). `harness.stability.assess` judges the time history: the rate
 errors (true rate minus pilot command, deg/s) over the hands-off tail after the last pilot
 input, or a knock-it-off. Delays are whole frames of the sim (dt = 5 ms); the bisection keeps
 [largest stable, smallest unstable] and stops when they are at most `resolution_s` apart.
@@ -13,11 +14,8 @@ The margin reported is the largest stable delay flown: the true margin lies in
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -99,17 +97,11 @@ def probe_card(card, delay_s: float, settings: SweepSettings):
 def fly_probe(card, cond, controller: str, delay_s: float, settings: SweepSettings,
               transport: str = "in_process") -> Stability:
     """Fly one probe and judge it."""
-    from harness import record
-    from harness.runner import fly_controller
+    from harness.runner import fly_unrecorded
 
     pc = probe_card(card, delay_s, settings)
     spec = next(c for c in pc.controllers if c.name == controller)
-    scratch = Path(tempfile.mkdtemp(prefix="sweep-probe-"))
-    try:
-        metrics = fly_controller(pc, cond, spec, scratch, transport)
-        _, hist = record.read_run(record.run_dir(scratch, pc.id, controller))
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+    metrics, hist = fly_unrecorded(pc, cond, spec, transport)
     t = hist["t"].to_numpy()
     err = np.column_stack([(hist[a] - hist[f"{a}_cmd"]).to_numpy() for a in "pqr"]) * RAD2DEG
     return assess(t, err, quiet_from(card, settings.from_s), metrics["verdict"],

@@ -22,7 +22,14 @@ from controllers.analysis import (
     flight_gain_set,
     scaled,
 )
-from controllers.design import FLIGHT, PLANT_STATES, Design, LoopDynamics, design_airstar
+from controllers.design import (
+    FLIGHT,
+    PLANT_STATES,
+    Design,
+    LoopDynamics,
+    design_airstar,
+    with_margins,
+)
 from controllers.errors import ControllerInputError
 from controllers.margins import common_delay_margin
 from controllers.requirements import Requirement
@@ -74,7 +81,7 @@ def design_report(alt_ft: float = AIRSTAR_ALT_FT, alpha_deg: float | None = AIRS
 
     sim = T2Sim()
     tp = _trim(alt_ft, alpha_deg, airspeed_ft_s, sim)
-    design = design_from_trim(tp, sim, gamma_scale, kappa_e)
+    design = with_margins(design_from_trim(tp, sim, gamma_scale, kappa_e))
     faulted = faulted_plants(tp, sim)
     base = common_delay_margin(baseline_loop_gain(design))
     at = design_excursion(design)

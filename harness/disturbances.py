@@ -160,8 +160,8 @@ def jsbsim_turbulence_properties(rng: np.random.Generator, w20_kt: float,
     Set them once after `initialize` and never again during the run: writing
     ``atmosphere/randomseed`` restarts JSBSim's generator. The seed is drawn from `rng`.
     Measured with JSBSim 1.3.3: the realisation repeats bit for bit in a fresh FDM (a new
-    `T2Sim`) given the same calls, but not in an FDM re-initialised after earlier use (even
-    one only used to trim), so fly each run in a new `T2Sim`.
+    `T2Sim`) given the same calls, and in one put back by `T2Sim.reset`, but not in an FDM
+    only re-initialised by JSBSim after earlier use (even one only used to trim).
     """
     return {
         "atmosphere/turb-type": 3.0,

@@ -92,11 +92,15 @@ def law_from_factory(spec: str, design_data: dict) -> HostedLaw:
 
 def host_law(name: str, design_path: str | Path) -> HostedLaw:
     """The law `name` on the design in `design_path` (JSON), ready for `GroundProtocol`."""
+    return hosted_law(name, read_json_file(design_path, "design", non_finite=True))
+
+
+def hosted_law(name: str, design_data: dict) -> HostedLaw:
+    """The law `name` (registry name or ``module:callable``) on a design as plain data."""
     check_law_name(name)
-    data = read_json_file(design_path, "design", non_finite=True)
     if ":" in name:
-        return law_from_factory(name, data)
-    return law_from_registry(name, data)
+        return law_from_factory(name, design_data)
+    return law_from_registry(name, design_data)
 
 
 def serve(

@@ -1,13 +1,16 @@
 """The test-card runner: fly each card once per controller over the link, record, judge.
 
-Per card: trim the T2 at the card's condition, linearize, design (harness.design), then per
-controller: a fresh JSBSim T2 (`CardAircraft`: faults, input-channel latency, AirSTAR-style
-feedback, turbulence and sensor errors on the aircraft side), the law in a ground process
-reached over MAVLink lockstep (`harness.closed_loop.fly`), knock-it-off limits checked every
-frame. After the flight the law is replayed in-process on the exact frames it received (the
-codec is deterministic), which must reproduce the commands it sent bit for bit; the replay
-gives the reference-model and adaptive signals for the record. Cards run in parallel
-processes, one per core by default.
+Per card: trim the T2 at the card's condition, linearize, design (harness.design; once per
+condition, law and gains in a process, `harness.design_cache`), then per controller: the
+worker's JSBSim T2 reset to the model as loaded (`harness.sim.reused_sim`) with
+`CardAircraft` (faults, input-channel latency, AirSTAR-style feedback, turbulence and sensor
+errors on the aircraft side), the law in a ground process reached over MAVLink lockstep
+(`harness.closed_loop.fly`), knock-it-off limits checked every frame. After the flight the
+law is replayed in-process on the exact frames it received (the codec is deterministic),
+which must reproduce the commands it sent bit for bit; the replay gives the reference-model
+and adaptive signals for the record. Cards run in parallel processes, one per core by
+default. `fly_unrecorded` is the same flight for campaigns and sweeps, which keep only
+metrics: nothing written, no replay.
 
 A run's folder is written in a temporary folder and renamed into place once complete
 (`harness.files.StagedFolder`): a run folder that exists is a complete record, whatever its
@@ -22,6 +25,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import tempfile
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
 from dataclasses import dataclass, replace
@@ -30,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness import interrupt, jsonio, record
+from harness import design_cache, interrupt, jsonio, record
 from harness.cards import Card, ControllerSpec, load_cards
 from harness.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
 from harness.disturbances import gust_properties
@@ -42,7 +46,7 @@ from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.report import CardResult, card_result
 from harness.sensor_path import FrameDelay, SensorPath
-from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, model_params
+from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, model_params, reused_sim
 from harness.trim import TrimPoint, trim
 
 TRANSPORTS = ("udp", "in_process")
@@ -62,11 +66,17 @@ class FlightCondition:
 
 
 def prepare_condition(card: Card) -> FlightCondition:
-    """Trim, linearize and design at the card's flight condition."""
+    """Trim, linearize and design at the card's flight condition (once per condition and
+    model in a process: `harness.design_cache`)."""
+    return design_cache.cached("flight-condition", card.condition.model_dump(mode="json"),
+                               lambda: _prepare_condition(card))
+
+
+def _prepare_condition(card: Card) -> FlightCondition:
     from harness.design import design_from_trim
     from harness.linearize import cm_alpha
 
-    sim = T2Sim()
+    sim = T2Sim()  # fresh: the trim's JSBSim evaluations see no earlier run
     tp = trim(**card.condition.trim_kwargs(), sim=sim)
     design = design_from_trim(tp, sim)
     return FlightCondition(tp, design.to_dict(), cm_alpha(tp, sim),
@@ -74,15 +84,23 @@ def prepare_condition(card: Card) -> FlightCondition:
 
 
 def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
-    """The condition's design with the controller's gain set and its overrides."""
+    """The condition's design with the controller's gain set and its overrides
+    (once per design, law, gain set and gains in a process: `harness.design_cache`)."""
+    if spec.design:
+        raise HarnessError(f"controller {spec.name}: design overrides are not supported yet "
+                           f"({', '.join(sorted(spec.design))})")
+    return design_cache.cached(
+        "controller-design", {"design": cond.design, "law": spec.law,
+                              "gain_set": spec.gain_set, "gains": spec.gains},
+        lambda: _controller_design(cond, spec))
+
+
+def _controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
     from controllers.design import SEED_GTM, Design
 
     design = Design.from_dict(cond.design)
     if spec.gain_set == SEED_GTM:
         design = design.with_seed_gains()
-    if spec.design:
-        raise HarnessError(f"controller {spec.name}: design overrides are not supported yet "
-                           f"({', '.join(sorted(spec.design))})")
     gains = spec.law_params()
     if gains:
         if spec.law == "mrac":
@@ -102,13 +120,14 @@ class CardAircraft:
     what goes down the link. Keeps the true frames and everything applied, for the record.
     """
 
-    def __init__(self, card: Card, cond: FlightCondition) -> None:
+    def __init__(self, card: Card, cond: FlightCondition, sim: T2Sim | None = None) -> None:
         self.card = card
         self.cond = cond
-        self.sim = T2Sim()
+        jsbsim_turbulence = card.jsbsim_turbulence_properties()
+        self.sim = sim if sim is not None else reused_sim()
         tp = cond.trim
         self.frame = self.sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
-        for name, value in card.jsbsim_turbulence_properties().items():
+        for name, value in jsbsim_turbulence.items():
             self.sim[name] = value
         self.dt = self.sim.dt
         self.alpha_ref = math.radians(tp.alpha_deg)
@@ -237,9 +256,10 @@ def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.n
 
 
 def history_table(aircraft: CardAircraft, flight: FlightResult,
-                  signals: list[dict]) -> pd.DataFrame:
+                  signals: list[dict] | None) -> pd.DataFrame:
     """The run's time history (columns of harness.metrics, plus the rest), one row a frame
-    (none for a run that flew no frame)."""
+    (none for a run that flew no frame); the law's reference-model and adaptive columns from
+    its replayed `signals` (None: none)."""
     n, width = len(flight.t), len(SENSOR_FIELDS)
     true = np.array([f.as_array() for f in aircraft.true_frames[:n]]).reshape(n, width)
     sensed = np.array(aircraft.sensed[:n]).reshape(n, width)
@@ -249,20 +269,68 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
     for i, axis in enumerate(("p", "q", "r")):
         cols[f"{axis}_cmd"] = flight.pilot[:, i]
         cols[f"{axis}_meas"] = sensed[:, i + 1]
-        e = np.array([s[f"e_{axis}"] for s in signals[:n]], dtype=float)
-        cols[f"{axis}_ref"] = np.float32(sensed[:, i + 1]).astype(float) - e
+        if signals is not None:
+            e = np.array([s[f"e_{axis}"] for s in signals[:n]], dtype=float)
+            cols[f"{axis}_ref"] = np.float32(sensed[:, i + 1]).astype(float) - e
     applied = np.array(aircraft.applied[:n]).reshape(n, len(SEGMENTS))
     pos = np.array(aircraft.positions[:n]).reshape(n, len(SEGMENTS))
     for j, seg in enumerate(SEGMENTS):
         cols[f"{seg}_cmd"] = flight.surfaces[:, j]
         cols[f"{seg}_applied"] = applied[:, j]
         cols[f"{seg}_pos"] = pos[:, j]
+    signals = signals or []
     extra = sorted(k for k in (signals[0] if signals else {}) if not k.startswith("e_"))
     for key in extra:
         cols[key] = np.array([s[key] for s in signals[:n]])
     for key in (aircraft.fault_rows[0] if aircraft.fault_rows else {}):
         cols[key] = np.array([r[key] for r in aircraft.fault_rows[:n]])
     return pd.DataFrame(cols)
+
+
+def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_data: dict,
+             transport: str, design_path: Path | None = None, tlog: Path | None = None,
+             sim: T2Sim | None = None) -> tuple[CardAircraft, FlightResult]:
+    """One flight of `card` with `spec` (the law hosted from `design_data` in this process
+    for the in-process transport, else from `design_path` by a ground subprocess)."""
+    from harness.ground import hosted_law
+
+    if transport not in TRANSPORTS:
+        raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
+    aircraft = CardAircraft(card, cond, sim)
+    dt = aircraft.dt
+    options = LinkOptions(transport=transport, tlog=tlog, telemetry=None,
+                          pipeline=card.link.pipeline)
+    hosted = hosted_law(spec.law, design_data) if design_path is None else None
+    flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
+                 design_path, pilot=card.pilot_command, throttle=cond.trim.throttle,
+                 initial_surfaces=cond.trim.surfaces_rad, link=options,
+                 on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted)
+    return aircraft, flight
+
+
+def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
+                   transport: str = "in_process", sim: T2Sim | None = None,
+                   scratch_dir: str | Path | None = None) -> tuple[dict, pd.DataFrame]:
+    """Fly `card` with one controller and keep nothing on disk: its metrics and its time
+    history (without the law's reference-model and adaptive columns).
+
+    For campaigns and sweeps, which keep only metrics: no run folder, Parquet, tlog or
+    manifest, and no in-process replay of the law (the check that protects a stored record).
+    Over UDP the ground reads the design from a file in a temporary folder of `scratch_dir`.
+    """
+
+    design_data = controller_design(cond, spec)
+    if transport == "udp":  # the ground subprocess reads the design from a file
+        with tempfile.TemporaryDirectory(prefix="harness-run-", dir=scratch_dir) as tmp:
+            design_path = Path(tmp) / "design.json"
+            design_path.write_text(jsonio.dumps(design_data) + "\n")
+            aircraft, flight = fly_once(card, cond, spec, design_data, transport,
+                                        design_path, sim=sim)
+    else:
+        aircraft, flight = fly_once(card, cond, spec, design_data, transport, sim=sim)
+    history = history_table(aircraft, flight, None)
+    verdict, _ = _verdict(flight.verdict)
+    return _metrics(history, card, verdict, aircraft.dt), history
 
 
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
@@ -288,19 +356,12 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
               transport: str) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
-    from harness.metrics import run_metrics
 
     design_data = controller_design(cond, spec)
     design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
-    aircraft = CardAircraft(card, cond)
+    aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
+                                tlog=folder / "link.tlog")
     dt = aircraft.dt
-    n_frames = int(round(card.duration_s / dt))
-    options = LinkOptions(transport=transport, tlog=folder / "link.tlog", telemetry=None,
-                          pipeline=card.link.pipeline)
-    flight = fly(aircraft, aircraft.y0, n_frames, dt, spec.law, design_path,
-                 pilot=card.pilot_command, throttle=cond.trim.throttle,
-                 initial_surfaces=cond.trim.surfaces_rad, link=options,
-                 on_frame=aircraft.knock_it_off, events=aircraft.card_events)
     n = len(flight.t)
     verdict, detail = _verdict(flight.verdict)
     replayed, signals = replay_law(spec.law, design_data, np.array(aircraft.sensed[:n]),
@@ -313,16 +374,23 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "
                            f"the commands received over the link at frame {mismatch}")
     history = history_table(aircraft, flight, signals)
-    if n >= 2:
-        metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
-    else:  # nothing to measure: the verdict says what happened
-        metrics = {"verdict": verdict, "flown_s": float(n * dt)}
+    metrics = _metrics(history, card, verdict, dt)
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,
                             "trim": cond.trim.to_dict()},
                      hashed_files=(DESIGN_FILE, METRICS_FILE), link_stats=flight.link)
     return metrics, detail
+
+
+def _metrics(history: pd.DataFrame, card: Card, verdict: str, dt: float) -> dict:
+    """The run's metrics (harness.metrics); a run of fewer than 2 frames has nothing to
+    measure: its verdict says what happened."""
+    from harness.metrics import run_metrics
+
+    if len(history) >= 2:
+        return run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
+    return {"verdict": verdict, "flown_s": float(len(history) * dt)}
 
 
 def _check_not_stopped() -> None:

@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import tempfile
+import threading
 import warnings
 from dataclasses import astuple, dataclass, fields
 from functools import cache
@@ -167,6 +169,7 @@ class T2Sim:
         self._thr_setters = [self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
                              for i in (0, 1)]
         self._mass = self._node("inertia/mass-slugs").get_double_value
+        self._pristine: dict[str, float] = {}  # property -> its value as loaded, once written
 
     # ------------------------------------------------------------------ properties
 
@@ -174,7 +177,43 @@ class T2Sim:
         return float(self._fdm[name])
 
     def __setitem__(self, name: str, value: float) -> None:
+        if name not in self._pristine:
+            self._pristine[name] = float(self._fdm[name])
         self._fdm[name] = float(value)
+
+    def reset(self) -> None:
+        """Back to the model as loaded, for the next run on this instance (~1 ms, not the
+        ~0.2 s of a load): every property written through this wrapper (faults, damage,
+        turbulence, gusts) gets its loaded value back; JSBSim re-initialises every model
+        (FCS filters and actuators, engines, mass balance, the accelerations) and its clock
+        with every model switched off for the IC pass that re-initialisation ends with, so
+        no model output is left computed at the previous state (a run's first IC pass reads
+        the accelerations, hence alphadot, of the pass before: a new FDM has zeros there);
+        and the initial-condition object is put back where a new FDM has it (position,
+        attitude, velocities, the latitude mode), since JSBSim's IC setters work from the
+        IC's previous state. Without either, the first frames differ in the last bits;
+        with both, a run repeats a new FDM's bit for bit, JSBSim's seeded turbulence and
+        NASA's damage cases included (tests/test_sim_reuse.py).
+        """
+        for name, value in self._pristine.items():
+            self._fdm[name] = value
+        self._pristine.clear()
+        switches = {n.rpartition(" ")[0]: 0.0 for n in
+                    self._fdm.query_property_catalog("simulation/models/").splitlines() if n}
+        for name in switches:
+            switches[name], self._fdm[name] = self._fdm[name], 0.0
+        self._fdm.reset_to_initial_conditions(0)
+        for name, on in switches.items():
+            self._fdm[name] = on
+        try:
+            with tempfile.NamedTemporaryFile("w", suffix=".xml") as f:
+                f.write(_IC_AS_LOADED)
+                f.flush()
+                self._fdm.get_ic().load(f.name, False)
+        except OSError as exc:  # e.g. a full temporary folder
+            raise HarnessError(f"cannot reset the JSBSim model: writing its initial "
+                               f"conditions failed: {exc.strerror or exc}") from None
+        self._fdm["ic/lat-gc-rad"] = 0.0  # the latitude mode of a new IC: geocentric
 
     @property
     def time(self) -> float:
@@ -196,14 +235,14 @@ class T2Sim:
         """Select NASA's damage case 1..6 (0 = undamaged); see DAMAGE_CASES."""
         if not 0 <= int(case) <= len(DAMAGE_CASES):
             raise HarnessError(f"unknown damage case {case}: use 0..{len(DAMAGE_CASES)}")
-        self._fdm["fault/damage-case"] = int(case)
+        self["fault/damage-case"] = int(case)
 
     def set_aero_increments(self, dCm_alpha: float = 0.0, alpha_ref: float = 0.0,
                             dCl_p: float = 0.0) -> None:
         """dCm = dCm_alpha (alpha - alpha_ref) [1/rad, rad]; dCl = dCl_p p b/(2V)."""
-        self._fdm["fault/dCm_alpha"] = dCm_alpha
-        self._fdm["fault/alpha_ref-rad"] = alpha_ref
-        self._fdm["fault/dCl_p"] = dCl_p
+        self["fault/dCm_alpha"] = dCm_alpha
+        self["fault/alpha_ref-rad"] = alpha_ref
+        self["fault/dCl_p"] = dCl_p
 
     def set_effectiveness(self, segment: str, value: float) -> None:
         """Aero effectiveness of one segment, 0..1."""
@@ -211,7 +250,7 @@ class T2Sim:
             raise HarnessError(f"unknown surface segment {segment!r}; known: {', '.join(SEGMENTS)}")
         if not 0.0 <= value <= 1.0:
             raise HarnessError(f"effectiveness of {segment} must be in 0..1, got {value}")
-        self._fdm[f"fault/{segment}/effectiveness"] = value
+        self[f"fault/{segment}/effectiveness"] = value
 
     def set_stuck(self, segment: str, stuck: bool, position_rad: float | None = None) -> None:
         """Freeze a segment at position_rad (default: where it is now)."""
@@ -219,8 +258,8 @@ class T2Sim:
             raise HarnessError(f"unknown surface segment {segment!r}; known: {', '.join(SEGMENTS)}")
         if position_rad is None:
             position_rad = self._fdm[f"fcs/{segment}-pos-rad"]
-        self._fdm[f"fault/{segment}/stuck-rad"] = position_rad
-        self._fdm[f"fault/{segment}/stuck"] = 1.0 if stuck else 0.0
+        self[f"fault/{segment}/stuck-rad"] = position_rad
+        self[f"fault/{segment}/stuck"] = 1.0 if stuck else 0.0
 
     # ------------------------------------------------------------------ initialise and step
 
@@ -303,6 +342,32 @@ class T2Sim:
         rdot = f["accelerations/rdot-rad_sec2"]
         return np.concatenate([[udot, vdot, wdot, pdot, qdot, rdot],
                                euler_kinematics(state)])
+
+
+_worker = threading.local()
+
+# A JSBSim initialisation file (format 2) giving the IC object the state a new FDM starts
+# from: at the ECEF point (semimajor axis of JSBSim's WGS84 ellipsoid, 0, 0), i.e. latitude,
+# longitude and altitude 0, level attitude, at rest.
+_IC_AS_LOADED = """<?xml version="1.0"?>
+<initialize name="as-loaded" version="2.0">
+  <position frame="ECEF"><x unit="FT">20925646.32546</x><y unit="FT">0</y><z unit="FT">0</z>
+  </position>
+  <orientation unit="RAD" frame="LOCAL"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orientation>
+</initialize>
+"""
+
+
+def reused_sim() -> T2Sim:
+    """This thread's T2 (the repo's model at 200 Hz), `reset` to the model as loaded: one
+    JSBSim load per worker instead of one per run. The instance is shared: a caller keeps it
+    only until it asks for the next one."""
+    sim = getattr(_worker, "sim", None)
+    if sim is None:
+        sim = _worker.sim = T2Sim()
+    else:
+        sim.reset()
+    return sim
 
 
 def euler_kinematics(s: AircraftState) -> np.ndarray:

@@ -9,7 +9,7 @@ import linear_loop as ll
 import numpy as np
 import pytest
 
-from controllers.design import Design
+from controllers.design import Design, with_margins
 from controllers.law import make_law
 from harness.design import design_from_trim
 
@@ -19,7 +19,7 @@ DEG = np.pi / 180.0
 @pytest.fixture(scope="module")
 def t2(trim_800ft_alpha3, sim) -> Design:
     """The design from the T2 linearization at the AirSTAR condition (800 ft, alpha 3 deg)."""
-    return design_from_trim(trim_800ft_alpha3, sim)
+    return with_margins(design_from_trim(trim_800ft_alpha3, sim))
 
 
 def test_reference_model_has_unit_dc_gain_from_rate_commands(t2):

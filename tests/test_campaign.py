@@ -165,11 +165,14 @@ def test_campaign_on_an_existing_cluster_via_scheduler(tmp_path, capsys):
                       dashboard_address=None) as cluster:
         rc = main(["campaign", str(SHORT), "--monte-carlo", "1", "--seed", "2",
                    "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "c"),
-                   "--no-progress"])
+                   "--no-progress", "--histories"])
         assert len(cluster.workers) == 1  # the cluster is left running for its owner
     assert rc == 0
     assert "flew 2 run(s), 0 already complete" in capsys.readouterr().out
     assert len(pd.read_parquet(tmp_path / "c" / "runs.parquet")) == 2
+    kept = sorted(p.parent.name for p in (tmp_path / "c" / "histories").rglob("manifest.json"))
+    assert kept == ["adaptive", "baseline"]  # --histories: every run recorded
+
 
 
 def test_a_corrupt_campaign_or_run_file_is_one_line(tmp_path):
@@ -194,3 +197,33 @@ def test_a_corrupt_campaign_or_run_file_is_one_line(tmp_path):
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and "campaign.json" in lines[0], res.stderr
+
+
+def test_an_unrecorded_run_gives_the_recorded_runs_row_and_writes_nothing(tmp_path,
+                                                                         baseline_card, cond):
+    """A campaign skips the record (Parquet, tlog, manifest, replay) unless it keeps
+    histories; its result row is the same either way, and a kept history is a full record."""
+    from harness import record
+
+    task = plan(baseline_card, baseline_card.dispersions, 9, 2)[1]
+    cwd_before = set(Path.cwd().iterdir())
+    row = fly_run(baseline_card, cond, baseline_card.dispersions, task)
+    assert set(Path.cwd().iterdir()) == cwd_before
+    kept = fly_run(baseline_card, cond, baseline_card.dispersions, task,
+                   histories=tmp_path / "histories")
+    assert json.dumps(row, sort_keys=True) == json.dumps(kept, sort_keys=True)
+    folder = record.run_dir(tmp_path / "histories" / "00001", baseline_card.id, task.controller)
+    manifest, history = record.read_run(folder)  # hash-checked
+    assert (folder / "link.tlog").stat().st_size > 0 and "q_ref" in history
+    assert manifest["frames"] == len(history) == 800
+
+
+def test_one_worker_is_a_thread_of_this_process_and_more_are_processes():
+    for workers, here in ((1, True), (2, False)):
+        client = make_client(workers)
+        try:
+            client.wait_for_workers(workers)
+            pids = set(client.run(os.getpid).values())
+        finally:
+            close_client(client)
+        assert (pids == {os.getpid()}) is here and len(pids) == (1 if here else 2)

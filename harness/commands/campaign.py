@@ -14,7 +14,8 @@ from harness.errors import HarnessError
 
 def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> None:
     p.add_argument("--workers", type=positive_int, default=None,
-                   help=f"processes of the embedded Dask LocalCluster, one thread each "
+                   help=f"workers of the embedded Dask LocalCluster, one thread each; a "
+                        f"single one runs in this process, more are processes "
                         f"(default: {default_workers})")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="use the Dask cluster of this scheduler instead of an embedded one "
@@ -60,6 +61,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="campaign folder (default campaigns/<card-id>-seed<S>)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--histories", action="store_true",
+                   help="also record every run (Parquet, tlog, manifest, with the in-process "
+                        "replay check) under OUT/histories/ (default: result rows only; runs "
+                        "are flown unrecorded)")
     _add_cluster_options(p, "the cores")
     p.set_defaults(func=_campaign)
 
@@ -187,7 +192,7 @@ def _campaign(args: argparse.Namespace) -> int:
     client = _client(args, os.cpu_count() or 1, store.scratch / "dask")
     try:
         outcome = run_campaign(card, cond, dispersions, args.seed, args.monte_carlo, folder,
-                               client, progress=not args.no_progress)
+                               client, progress=not args.no_progress, histories=args.histories)
     finally:
         close_client(client)
     title = f"Campaign {card.id}, {args.monte_carlo} runs, seed {args.seed}"

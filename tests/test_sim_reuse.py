@@ -1,0 +1,93 @@
+"""One JSBSim per worker: a reset T2Sim flies bit-identical histories to a new one, also after
+a run whose faults, damage, latency and gusts changed its properties (nothing leaks), with
+harness or JSBSim turbulence."""
+
+from __future__ import annotations
+
+import tempfile
+
+import pandas as pd
+import pytest
+
+from harness import record
+from harness.cards import parse_card
+from harness.errors import HarnessError
+from harness.runner import CardAircraft, fly_unrecorded, prepare_condition
+from harness.sim import T2Sim, reused_sim
+
+CLEAN = """
+id: reuse-clean
+title: "Reuse: a doublet with a Cm_alpha change, light Dryden gusts and sensor noise"
+objective: "The run a reused instance must repeat."
+condition: {alt_ft: 800, alpha_deg: 3.0}
+controllers:
+  - {name: adaptive, law: dfmrac_alr}
+duration_s: 2
+inputs:
+  q:
+    - {kind: doublet, start_s: 0.2, width_s: 0.4, amplitude_deg_s: 5.0}
+faults:
+  - {kind: cm_alpha, start_s: 0.5, fraction: -0.3, method: feedback}
+environment: {seed: 3, turbulence: {intensity: light, model: dryden}}
+"""
+
+DAMAGE = '  - {kind: damage, start_s: 0.3, case: "Left Wingtip(25%) Off"}\n'
+DIRTY = """
+id: reuse-dirty
+title: "Reuse: every property a run can leave behind"
+objective: "Aero changes, a stuck and a weakened surface, latency, another condition."
+condition: {alt_ft: 1500, alpha_deg: 4.0}
+controllers:
+  - {name: baseline, law: baseline}
+duration_s: 2
+inputs:
+  p:
+    - {kind: doublet, start_s: 0.2, width_s: 0.4, amplitude_deg_s: 10.0}
+faults:
+  - {kind: cl_p, start_s: 0.4, increment: 0.3, method: aero}
+  - {kind: cm_alpha, start_s: 0.4, fraction: -0.5, method: aero}
+  - {kind: surface, start_s: 0.5, channels: [aileron_l], mode: stuck, stuck_deg: 3.0}
+  - {kind: surface, start_s: 0.5, channels: [rudder_u], mode: effectiveness, effectiveness: 0.3}
+  - {kind: latency, start_s: 0.3, delay_s: 0.04, channels: all}
+environment: {seed: 11, turbulence: {intensity: moderate, model: dryden}}
+"""
+
+
+def _with_damage(text: str) -> str:
+    return text.replace("faults:\n", "faults:\n" + DAMAGE)
+
+
+def _fly(text: str, sim: T2Sim) -> pd.DataFrame:
+    card = parse_card(text, "reuse.yaml")
+    _, history = fly_unrecorded(card, prepare_condition(card), card.controllers[0], sim=sim)
+    return history
+
+
+def test_a_reset_instance_repeats_a_new_instance_bit_for_bit() -> None:
+    jsbsim = CLEAN.replace("model: dryden", "model: jsbsim")
+    cards = [_with_damage(DIRTY), CLEAN, DIRTY, jsbsim, _with_damage(CLEAN)]
+    fresh = [_fly(text, T2Sim()) for text in cards]
+    last = fresh[0].iloc[-1]  # the dirty run did change what a reset must undo
+    assert last["fault_damage_case"] > 0 and last["fault_surfaces_failed"] == 2
+    assert last["fault_latency_max_s"] > 0 and last["fault_cl_p_increment"] != 0
+    sim = T2Sim()
+    for text, want in [*zip(cards, fresh, strict=True), (cards[0], fresh[0])]:
+        sim.reset()
+        again = _fly(text, sim)
+        pd.testing.assert_frame_equal(again, want, check_exact=True)
+        assert record.history_sha256(again) == record.history_sha256(want)
+
+
+def test_cards_fly_the_worker_instance() -> None:
+    card = parse_card(CLEAN, "reuse.yaml")
+    cond = prepare_condition(card)
+    aircraft = CardAircraft(card, cond)
+    assert aircraft.sim is reused_sim() and aircraft.sim is CardAircraft(card, cond).sim
+
+
+def test_a_reset_that_cannot_write_its_ic_file_is_one_harness_error(tmp_path,
+                                                                      monkeypatch) -> None:
+    sim = T2Sim()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "missing"))
+    with pytest.raises(HarnessError, match="cannot reset the JSBSim model"):
+        sim.reset()
