@@ -16,7 +16,7 @@ from controllers.design import Design, DFMRACParams, MRACParams
 from controllers.margins import (
     DEFAULT_FREQUENCIES,
     common_delay_margin,
-    disk_margin_from_loop_gain,
+    disk_margin_of,
     margins_from_loop_gain,
     plant_response,
 )
@@ -74,17 +74,24 @@ def adaptive_feedback_response(design: Design, law: str, w: np.ndarray,
     raise ValueError(f"no linearization for law {law!r}")
 
 
-def adaptive_loop_margins(design: Design, law: str, w: np.ndarray | None = None,
-                          params: DFMRACParams | MRACParams | None = None) -> dict:
-    """Margins at the plant input of baseline + frozen adaptive element (see above):
-    L(jw) = (G K1 + K(jw)) (jw I - A)^-1 B. Returns {"channels": [...], "axes": disk margin}."""
-    w = DEFAULT_FREQUENCIES if w is None else w
+def adaptive_loop_gain(design: Design, law: str, w: np.ndarray,
+                       params: DFMRACParams | MRACParams | None = None) -> np.ndarray:
+    """L(jw) = loop(jw) (G K1 + K(jw)) (jw I - A)^-1 B of baseline + frozen adaptive element
+    at the plant input, with the vehicle's loop dynamics (`Design.loop`), (len(w), M, M)."""
     plant = plant_response(design.a, design.b, w)                    # (N, n, M)
     gain = (design.allocation @ design.k1)[None] + adaptive_feedback_response(design, law, w,
                                                                              params)
-    loops = design.loop.response(w)[:, None, None] * (gain @ plant)  # (N, M, M)
+    return design.loop.response(w)[:, None, None] * (gain @ plant)
+
+
+def adaptive_loop_margins(design: Design, law: str, w: np.ndarray | None = None,
+                          params: DFMRACParams | MRACParams | None = None) -> dict:
+    """Margins at the plant input of baseline + frozen adaptive element (`adaptive_loop_gain`).
+    Returns {"channels": [...], "disk": disk margin}."""
+    w = DEFAULT_FREQUENCIES if w is None else w
+    loops = adaptive_loop_gain(design, law, w, params)
     return {"channels": margins_from_loop_gain(loops, design.channels, w),
-            "disk": disk_margin_from_loop_gain(loops, w)}
+            "disk": disk_margin_of(lambda ws: adaptive_loop_gain(design, law, ws, params))}
 
 
 def baseline_loop_gain(design: Design, w: np.ndarray = DEFAULT_FREQUENCIES) -> np.ndarray:

@@ -6,16 +6,20 @@ Gain margin: -20 log10|L| at each crossing of the negative real axis (> 0: gain 
 much, < 0: it may fall); phase margin: 180 deg - |arg L| (arg in (-180, 180]) at each |L| = 1
 crossing, i.e. the phase change of either sign that reaches -1; delay margin: the extra phase
 lag (180 deg + arg L) / omega_c. The smallest of each is reported; None: no crossing (infinite).
-For all inputs at once: the balanced disk margin, and the common input delay margin.
+For all inputs at once: the balanced disk margin (structured, python-control's `disk_margins`;
+the unstructured bound alongside under its own name), and the common input delay margin.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 DEFAULT_FREQUENCIES = np.logspace(-4, 3, 7001)  # rad/s
+DISK_FREQUENCIES = np.logspace(-4, 3, 71)  # rad/s, coarse grid of the structured disk margin
+REFINE_POINTS = 41  # frequencies about each of its two lowest minima
 
 
 @dataclass(frozen=True)
@@ -117,17 +121,25 @@ def margins_from_loop_gain(loops: np.ndarray, names: list[str] | tuple[str, ...]
 
 @dataclass(frozen=True)
 class DiskMargin:
-    """Balanced (skew 0) disk margin with all inputs perturbed at once, independently.
+    """Balanced (skew 0) disk margin with all inputs perturbed at once, each independently.
 
-    alpha = 1 / max_w sigma_max((I - L)(I + L)^-1 / 2); it guarantees stability for any
-    simultaneous gain change within [1/g, g] (g = (1 + alpha/2) / (1 - alpha/2)) or phase change
-    within +-2 atan(alpha/2) in every input.
+    alpha = 1 / max_w mu(S - I/2), S = (I + L)^-1, mu the structured singular value for one
+    complex 1 x 1 block per input (its upper bound, SLICOT AB13MD): python-control's
+    `disk_margins` and MATLAB's `diskmargin`. It guarantees stability for any simultaneous,
+    independent gain change within [1/g, g] (g = (1 + alpha/2) / (1 - alpha/2)) or phase change
+    within +-2 atan(alpha/2) in every input. The `unstructured_*` values use
+    sigma_max(S - I/2) >= mu instead: the bound for one full complex perturbation that may
+    couple the inputs, always <= the structured margin (conservative for a loop perturbed one
+    input at a time).
     """
 
     alpha: float
     gain_margin_db: float | None     # None: alpha >= 2 (infinite)
     phase_margin_deg: float
     critical_rad_s: float
+    unstructured_alpha: float
+    unstructured_gain_margin_db: float | None
+    unstructured_phase_margin_deg: float
     common_delay_margin_s: float | None = None  # same delay on every input (characteristic loci)
 
     def to_dict(self) -> dict:
@@ -135,25 +147,87 @@ class DiskMargin:
 
 
 def disk_margin(a: np.ndarray, b: np.ndarray, f: np.ndarray,
-                w: np.ndarray = DEFAULT_FREQUENCIES) -> DiskMargin:
+                w: np.ndarray = DISK_FREQUENCIES) -> DiskMargin:
     """Multi-loop disk margin of u = -F x at the plant input of dx/dt = A x + B u."""
-    return disk_margin_from_loop_gain(f[None] @ plant_response(a, b, w), w)
+    return disk_margin_of(lambda ws: f[None] @ plant_response(a, b, ws), w)
 
 
-def disk_margin_from_loop_gain(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES
-                               ) -> DiskMargin:
-    """Balanced disk margin of a sampled M x M loop gain L(jw) (negative feedback)."""
+def disk_gain_phase(alpha: float) -> tuple[float | None, float]:
+    """Disk-based gain margin (dB, None: infinite) and phase margin (deg) of a balanced disk
+    margin alpha (as python-control's `disk_margins` reports them)."""
+    gm = None if alpha >= 2.0 - 1e-12 else float(20.0 * np.log10((2 + alpha) / (2 - alpha)))
+    return gm, float(np.degrees(2.0 * np.arctan(alpha / 2.0)))
+
+
+def balanced_sensitivity(loops: np.ndarray) -> np.ndarray:
+    """S - I/2 = (I + L)^-1 - I/2 of a sampled M x M loop gain L(jw), shape (N, M, M)."""
+    eye = np.eye(loops.shape[1])[None]
+    return np.linalg.inv(eye + loops) - 0.5 * eye
+
+
+def structured_alpha(loops: np.ndarray, above: float = np.inf) -> np.ndarray:
+    """alpha(w) = 1 / mu(S - I/2) per frequency (N,), one complex 1 x 1 block per input:
+    the frequency-wise disk margin of python-control's `disk_margins` (skew 0).
+
+    Frequencies whose unstructured bound 1 / sigma_max(S - I/2) (<= alpha there) is already
+    >= `above` cannot hold a smaller minimum: they get that bound instead of mu (mu costs
+    ~1-10 ms a frequency)."""
+    from slycot import ab13md
+
     m = loops.shape[1]
-    eye = np.eye(m)[None]
-    # (I - L)(I + L)^-1 = ((I + L)^-T (I - L)^T)^T
-    st = np.swapaxes(np.linalg.solve(np.swapaxes(eye + loops, 1, 2),
-                                     np.swapaxes(eye - loops, 1, 2)), 1, 2)
-    sig = np.linalg.svd(st, compute_uv=False)[:, 0] / 2.0
-    k = int(np.argmax(sig))
-    alpha = float(1.0 / sig[k])
-    gm = None if alpha >= 2.0 - 1e-9 else float(20.0 * np.log10((1 + alpha / 2) / (1 - alpha / 2)))
-    pm = float(np.degrees(2.0 * np.arctan(min(alpha, 2.0) / 2.0)))
-    return DiskMargin(alpha, gm, pm, float(w[k]), common_delay_margin(loops, w))
+    blocks, kinds = np.ones(m, dtype=int), np.full(m, 2, dtype=int)
+    z = balanced_sensitivity(loops)
+    alpha = 1.0 / np.linalg.svd(z, compute_uv=False)[:, 0]
+    for k in np.nonzero(alpha < above)[0]:
+        alpha[k] = 1.0 / ab13md(z[k], blocks, kinds)[0]
+    return alpha
+
+
+def _local_minima(values: np.ndarray, count: int) -> list[int]:
+    """Indices of the `count` smallest local minima of a sampled curve (ends included)."""
+    left = np.concatenate(([np.inf], values[:-1]))
+    right = np.concatenate((values[1:], [np.inf]))
+    idx = np.nonzero((values <= left) & (values <= right))[0]
+    return [int(i) for i in idx[np.argsort(values[idx], kind="stable")][:count]]
+
+
+def refined_structured_alpha(loop_gain: Callable[[np.ndarray], np.ndarray],
+                             w: np.ndarray = DISK_FREQUENCIES, refine: int = REFINE_POINTS
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies (K,) rad/s, structured alpha (K,)) of a loop gain L(jw) given as a function
+    of w returning (len(w), M, M). mu costs ~1-10 ms a frequency, so alpha is found on the
+    coarse grid `w`, then on `refine` points about each of its two lowest local minima and
+    about the lowest minimum of the unstructured bound on DEFAULT_FREQUENCIES (a sharp
+    resonance between coarse points), where it may be lower than the lowest so far
+    (elsewhere alpha is only bounded)."""
+    w = np.asarray(w, dtype=float)
+    grids, alphas = [w], [structured_alpha(loop_gain(w))]
+    step = np.log10(w[1] / w[0])
+    unstructured = np.linalg.svd(balanced_sensitivity(loop_gain(DEFAULT_FREQUENCIES)),
+                                 compute_uv=False)[:, 0]
+    centres = [w[k] for k in _local_minima(alphas[0], 2)]
+    centres.append(DEFAULT_FREQUENCIES[int(np.argmax(unstructured))])
+    for centre in centres:
+        grids.append(np.logspace(np.log10(centre) - step, np.log10(centre) + step, refine))
+        alphas.append(structured_alpha(loop_gain(grids[-1]), above=min(map(np.min, alphas))))
+    return np.concatenate(grids), np.concatenate(alphas)
+
+
+def disk_margin_of(loop_gain: Callable[[np.ndarray], np.ndarray],
+                   w: np.ndarray = DISK_FREQUENCIES, refine: int = REFINE_POINTS) -> DiskMargin:
+    """Balanced disk margin of a loop gain L(jw) given as a function of w (rad/s) returning
+    (len(w), M, M) (negative feedback): python-control's `disk_margins` on the frequencies of
+    `refined_structured_alpha`; the unstructured bound and the common delay margin on
+    DEFAULT_FREQUENCIES."""
+    ws, al = refined_structured_alpha(loop_gain, w, refine)
+    k = int(np.argmin(al))
+    dense = loop_gain(DEFAULT_FREQUENCIES)
+    sig = np.linalg.svd(balanced_sensitivity(dense), compute_uv=False)[:, 0]
+    unstructured = float(1.0 / np.max(sig))
+    gm, pm = disk_gain_phase(float(al[k]))
+    ugm, upm = disk_gain_phase(unstructured)
+    return DiskMargin(float(al[k]), gm, pm, float(ws[k]), unstructured, ugm, upm,
+                      common_delay_margin(dense, DEFAULT_FREQUENCIES))
 
 
 def common_delay_margin(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES) -> float | None:

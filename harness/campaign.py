@@ -38,7 +38,6 @@ import hashlib
 import json
 import math
 import shutil
-import sys
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -48,10 +47,13 @@ import numpy as np
 import pandas as pd
 
 from harness import jsonio
+from harness.columns import unit_in_name, write_parquet
 from harness.dispersions import Dispersions, dispersed_card, dispersed_condition, run_seed, sample
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
 from harness.inputfiles import read_json_file
+from harness.metrics import metric_unit
+from harness.progress import bar as progress_bar
 
 MAIN_METRICS: tuple[str, ...] = (
     "rms_error.p", "rms_error.q", "rms_error.r",
@@ -113,7 +115,8 @@ def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
         metrics, _ = fly_unrecorded(run_card, run_cond, spec, transport, scratch_dir=scratch_dir)
     else:
         metrics = fly_controller(run_card, run_cond, spec,
-                                 Path(histories) / f"{task.index:05d}", transport)
+                                 Path(histories) / f"{task.index:05d}", transport,
+                                 telemetry=None)
     flat = flatten(metrics)
     row: dict = {"run": task.index, "run_id": task.key, "seed": task.seed,
                  "controller": task.controller, "verdict": metrics["verdict"]}
@@ -176,35 +179,6 @@ def identity(card, dispersions: Dispersions, seed: int, transport: str) -> dict:
     return {"card_id": card.id, "card_sha256": card.sha256, "seed": seed,
             "dispersions": dispersions.model_dump(mode="json"), "transport": transport,
             "controllers": list(card.controller_names)}
-
-
-class Progress:
-    """A one-line progress bar on stderr: done/total, rate, time left."""
-
-    def __init__(self, total: int, label: str, stream=None, width: int = 30) -> None:
-        self.total, self.label, self.width = total, label, width
-        self.stream = stream if stream is not None else sys.stderr
-        self.done = 0
-        self.t0 = time.monotonic()
-        self._draw()
-
-    def update(self, n: int = 1) -> None:
-        self.done += n
-        self._draw()
-
-    def _draw(self) -> None:
-        frac = self.done / self.total if self.total else 1.0
-        bar = "#" * int(round(frac * self.width))
-        elapsed = time.monotonic() - self.t0
-        left = elapsed / self.done * (self.total - self.done) if self.done else math.nan
-        eta = f"{left:5.0f} s left" if math.isfinite(left) else "        "
-        self.stream.write(f"\r{self.label} [{bar:<{self.width}}] {self.done}/{self.total} "
-                          f"{elapsed:6.1f} s {eta}")
-        self.stream.flush()
-
-    def close(self) -> None:
-        self.stream.write("\n")
-        self.stream.flush()
 
 
 def make_client(workers: int = 2, scheduler: str | None = None,
@@ -281,7 +255,7 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
                                  hist_dir,
                                  key=f"campaign-{tag}-{t.key}-{time.time_ns()}",
                                  retries=retries, pure=False) for t in todo]
-        bar = Progress(len(todo), f"{card.id}") if progress else None
+        bar = progress_bar(len(todo), card.id, progress)
         by_key = {f.key: t for f, t in zip(futures, todo, strict=True)}
         try:
             for fut in as_completed(futures):
@@ -294,11 +268,9 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
                     store.write(row)
                     if on_result is not None:
                         on_result(row)
-                if bar is not None:
-                    bar.update()
+                bar.update()
         finally:
-            if bar is not None:
-                bar.close()
+            bar.close()
             for fut in futures:
                 fut.release()
     complete = [t.key for t in tasks if t.key not in errors]
@@ -368,13 +340,29 @@ def summary_plot(rows: pd.DataFrame, path: Path, title: str) -> None:
     plt.close(fig)
 
 
+_RUN_COLUMNS = {"run": ("int", "run index"), "run_id": ("", "run key"),
+                "seed": ("int", "the run's random seed"), "controller": ("", "controller name"),
+                "verdict": ("", "the run's verdict")}
+
+
+def _dataset_column(name: str) -> tuple[str, str] | None:
+    """(unit, description) of a runs.parquet column: run keys, d.<dispersion>, metrics."""
+    if name in _RUN_COLUMNS:
+        return _RUN_COLUMNS[name]
+    if name.startswith("d."):
+        unit = unit_in_name(name)
+        return (unit, f"dispersed value {name[2:]}") if unit else None
+    unit = metric_unit(name)
+    return (unit, f"metric {name}") if unit is not None else None
+
+
 def write_results(rows: pd.DataFrame, folder: Path, title: str) -> dict[str, Path]:
     """runs.parquet, summary.md/.csv and summary.png in `folder`; their paths."""
     folder = Path(folder)
     paths = {"dataset": folder / DATASET_FILE, "markdown": folder / "summary.md",
              "csv": folder / "summary.csv", "plot": folder / "summary.png"}
     with atomic_path(paths["dataset"]) as tmp:
-        rows.to_parquet(tmp, index=False)
+        write_parquet(rows, tmp, _dataset_column)
     table = summary_table(rows)
     write_text(paths["markdown"], summary_markdown(table, title))
     with atomic_path(paths["csv"]) as tmp:

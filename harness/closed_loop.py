@@ -29,6 +29,7 @@ from typing import Protocol
 import numpy as np
 
 from harness import interrupt, jsonio
+from harness.columns import write_parquet
 from harness.errors import HarnessError
 from harness.limits import DIVERGED, nonfinite
 from harness.link import codec
@@ -43,7 +44,7 @@ from harness.link.lockstep import (
 )
 from harness.link.mavlink2 import load_signing_key
 from harness.link.telemetry import DEFAULT_ENDPOINT as TELEMETRY_ENDPOINT
-from harness.link.telemetry import GroundStationTelemetry
+from harness.link.telemetry import MAV_STATE_CRITICAL, GroundStationTelemetry
 from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
 
@@ -86,6 +87,7 @@ class LinkOptions:
     tlog: str | Path | None = None
     telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT  # ground station; None: off
     telemetry_rate_hz: float = 10.0
+    telemetry_system_id: int = codec.AIRCRAFT_SYSTEM_ID  # one per run of a parallel suite
 
     def __post_init__(self) -> None:
         if self.transport not in ("in_process", "udp"):
@@ -125,7 +127,7 @@ class FlightResult:
         """Write `time_history.parquet` and `flight.json` (verdict, link counters)."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
-        self.table().to_parquet(out / "time_history.parquet", index=False)
+        write_parquet(self.table(), out / "time_history.parquet")
         summary = {"verdict": self.verdict, "frames": len(self.t), "dt": self.dt,
                    "events": self.events, "link": self.link}
         (out / "flight.json").write_text(jsonio.dumps(summary, indent=1, default=str))
@@ -171,7 +173,7 @@ class ControlLink:
         except ValueError as exc:
             raise HarnessError(str(exc)) from None
         self._ground_proc = None
-        self._tlog: TlogWriter | None = None
+        self.tlog: TlogWriter | None = None
         self._client: LockstepClient | None = None
         self.ground_exit: str = ""  # how a ground subprocess ended, if it failed
 
@@ -199,19 +201,19 @@ class ControlLink:
             transport = UdpTransport(o.local, remote=address)
         if o.downlink_faults.active or o.uplink_faults.active:
             transport = FaultyTransport(transport, o.downlink_faults, o.uplink_faults)
-        self._tlog = TlogWriter(o.tlog) if o.tlog else None
+        self.tlog = TlogWriter(o.tlog) if o.tlog else None
         self._client = LockstepClient(
             transport, AircraftProtocol(self.frame_usec, key=self._key),
             timeout_s=o.timeout_s, retransmit_s=o.retransmit_s,
-            on_datagram=self._tlog.record if self._tlog is not None else None,
+            on_datagram=self.tlog.record if self.tlog is not None else None,
         )
         self._client.connect()
 
     def __call__(self, k: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
         """Surface commands (16,) rad for frame k from measurement y (17,), pilot (3,)."""
         t_usec = k * self.frame_usec
-        if self._tlog is not None:
-            self._tlog.sim_time_usec = t_usec
+        if self.tlog is not None:
+            self.tlog.sim_time_usec = t_usec
         client = self._client
         if self.options.pipeline:
             client.send_frame(t_usec, y, pilot)
@@ -229,8 +231,8 @@ class ControlLink:
                 self.ground_exit = (f"ground process exited {code}: "
                                     f"{self._ground_proc.last_message}")
             self._ground_proc = None
-        if self._tlog is not None:
-            self._tlog.close()
+        if self.tlog is not None:
+            self.tlog.close()
 
     def stats(self) -> dict:
         client = self._client
@@ -295,16 +297,19 @@ def fly(
     ys = np.zeros((n_frames, codec.N_MEASUREMENTS))
     ps = np.zeros((n_frames, 3))
     us = np.zeros((n_frames, codec.N_SURFACES))
-    telemetry = (GroundStationTelemetry(dt, options.telemetry, options.telemetry_rate_hz)
-                 if options.telemetry else None)
+    telemetry: GroundStationTelemetry | None = None
     verdict = COMPLETED
     k = 0
     event_log: list[tuple[float, str]] = []
     lost = False
     try:
         control.open()
-        if telemetry is not None:
+        if options.telemetry or control.tlog is not None:
+            telemetry = GroundStationTelemetry(
+                dt, options.telemetry, options.telemetry_rate_hz, options.telemetry_system_id,
+                control.tlog.record_packet if control.tlog is not None else None)
             telemetry.status(f"run start: law {law}")
+            telemetry.frame(y, throttle_fn(0.0))
         for k in range(n_frames):
             t = k * dt
             if interrupt.received() is not None:
@@ -349,13 +354,16 @@ def fly(
     except HarnessError as exc:  # e.g. JSBSim stopped: end the run, keep what was flown
         verdict = f"aborted at t={k * dt:.3f} s: {exc}"
     finally:
+        if telemetry is not None:  # before the link closes: the .tlog gets the end too
+            if verdict != COMPLETED:
+                telemetry.state = MAV_STATE_CRITICAL
+                telemetry.heartbeat()
+            telemetry.status(f"run end: {verdict}", "info" if verdict == COMPLETED
+                             else "critical")
+            telemetry.close()
         control.close(lost=lost)
         if lost and control.ground_exit:
             verdict += f" ({control.ground_exit})"
-        if telemetry is not None:
-            severity = "info" if verdict == COMPLETED else "critical"
-            telemetry.status(f"run end: {verdict}", severity)
-            telemetry.close()
     result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, control.stats(),
                           event_log)
     if out_dir is not None:

@@ -5,7 +5,13 @@ them are metric paths (``adaptive.rms_error.p``, ``baseline.windows.fault_1.peak
 ``adaptive.verdict``); numbers and strings; ``+ - * /``, unary ``-``/``not``; comparisons
 ``< <= > >= == !=`` (chained allowed); ``and``/``or``; calls to ``abs``, ``min``, ``max``.
 Anything else (subscripts, other calls, lambdas, dunder attributes) is rejected at load time.
-A comparison involving a missing or NaN metric is false, and the result says which.
+
+Types are checked at load time too: every metric is a number except ``verdict`` (a string,
+`harness.metrics.STRING_METRICS`); ``+ - * /``, unary ``-``, ``abs`` (one argument) and
+``min``/``max`` (two or more) take numbers; ``< <= > >=`` compare numbers, ``== !=`` two
+values of the same type; ``and``/``or``/``not`` take comparisons; the whole is a comparison.
+A comparison involving a missing or NaN metric is false, and the result says which; anything
+else that cannot be evaluated (e.g. a division by zero) fails the criterion with the reason.
 
 The metrics of a run that did not complete (knock-it-off) are not comparable with a full
 run's (an RMS over 3 s is not an RMS over 20 s): a criterion that reads such a run's metrics
@@ -19,6 +25,8 @@ import math
 import operator
 from collections.abc import Mapping
 from dataclasses import dataclass
+
+from harness.metrics import STRING_METRICS
 
 _CMP = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
         ast.Eq: operator.eq, ast.NotEq: operator.ne}
@@ -66,8 +74,7 @@ class Criterion:
             raise CriterionError(f"not an expression: {exc.msg}") from None
         refs: list[tuple[str, ...]] = []
         cls._check(tree.body, refs)
-        if not isinstance(tree.body, (ast.Compare, ast.BoolOp)) and not (
-                isinstance(tree.body, ast.UnaryOp) and isinstance(tree.body.op, ast.Not)):
+        if _type_of(tree.body) != BOOL:
             raise CriterionError("a criterion must be a comparison (e.g. a <= 0.5 * b)")
         return cls(text=text.strip(), tree=tree, references=tuple(dict.fromkeys(refs)))
 
@@ -128,9 +135,77 @@ class Criterion:
         except (ZeroDivisionError, OverflowError) as exc:
             detail = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
             return CriterionResult(self.text, False, detail, error=detail)
+        except (TypeError, ValueError, ArithmeticError) as exc:  # e.g. a metric of a new type
+            detail = f"cannot be evaluated: {exc}"
+            return CriterionResult(self.text, False, detail, error=detail)
         detail = "; ".join(f"{'.'.join(p)} = {_fmt(_lookup(runs, p))}"
                            for p in self.references if _has(runs, p))
         return CriterionResult(self.text, bool(value), detail)
+
+
+NUMBER, STRING, BOOL = "a number", "a string", "a comparison"
+
+
+def _metric_type(path: tuple[str, ...]) -> str:
+    return STRING if path[1:] in {(m,) for m in STRING_METRICS} else NUMBER
+
+
+def _constant_type(value) -> str:
+    return BOOL if isinstance(value, bool) else STRING if isinstance(value, str) else NUMBER
+
+
+def _need(node: ast.AST, kind: str, what: str) -> None:
+    got = _type_of(node)
+    if got != kind:
+        raise CriterionError(f"{what} needs {kind}, but {ast.unparse(node)!r} is {got}")
+
+
+def _type_of(node: ast.AST) -> str:
+    """The type (NUMBER, STRING, BOOL) of a checked expression; CriterionError on a mismatch."""
+    if isinstance(node, ast.Constant):
+        return _constant_type(node.value)
+    if isinstance(node, (ast.Attribute, ast.Name)):
+        return _metric_type(_path(node))
+    if isinstance(node, ast.Compare):
+        operands = (node.left, *node.comparators)
+        for op, left, right in zip(node.ops, operands, operands[1:], strict=False):
+            symbol = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==",
+                      ast.NotEq: "!="}[type(op)]
+            if isinstance(op, (ast.Eq, ast.NotEq)):
+                if _type_of(left) != _type_of(right):
+                    raise CriterionError(
+                        f"{symbol!r} compares {ast.unparse(left)!r} ({_type_of(left)}) with "
+                        f"{ast.unparse(right)!r} ({_type_of(right)})")
+            else:
+                _need(left, NUMBER, f"{symbol!r}")
+                _need(right, NUMBER, f"{symbol!r}")
+        return BOOL
+    if isinstance(node, ast.BoolOp):
+        for sub in node.values:
+            _need(sub, BOOL, "'and'" if isinstance(node.op, ast.And) else "'or'")
+        return BOOL
+    if isinstance(node, ast.BinOp):
+        symbol = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}[type(node.op)]
+        _need(node.left, NUMBER, f"{symbol!r}")
+        _need(node.right, NUMBER, f"{symbol!r}")
+        return NUMBER
+    if isinstance(node, ast.UnaryOp):
+        if isinstance(node.op, ast.Not):
+            _need(node.operand, BOOL, "'not'")
+            return BOOL
+        _need(node.operand, NUMBER, "unary minus" if isinstance(node.op, ast.USub)
+              else "unary plus")
+        return NUMBER
+    if isinstance(node, ast.Call):
+        name = node.func.id
+        if name == "abs" and len(node.args) != 1:
+            raise CriterionError(f"abs() takes one argument, got {len(node.args)}")
+        if name in ("min", "max") and len(node.args) < 2:
+            raise CriterionError(f"{name}() takes two or more arguments, got {len(node.args)}")
+        for arg in node.args:
+            _need(arg, NUMBER, f"{name}()")
+        return NUMBER
+    raise CriterionError(f"{type(node).__name__} not allowed")  # unreachable after _check
 
 
 @dataclass(frozen=True)

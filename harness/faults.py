@@ -261,15 +261,15 @@ class FaultState:
             out[SEGMENT_INDEX["aileron_r"]] -= d_ail
         return out
 
-    def record(self) -> dict[str, float]:
-        """Scalar summary for the time history (the ``fault_*`` columns)."""
+    def record(self) -> dict[str, float | int | bool]:
+        """Scalar summary for the time history (the ``fault_*`` columns, `harness.columns`)."""
         return {
-            "fault_active": float(len(self.active)),
+            "fault_active": bool(self.active),
             "fault_latency_max_s": float(np.max(self.latency_s)),
             "fault_cm_alpha_fraction": self.cm_alpha_fraction,
             "fault_cl_p_increment": self.cl_p_increment,
-            "fault_damage_case": float(self.damage_case),
-            "fault_surfaces_failed": float(np.sum((self.effectiveness < 1.0) | self.stuck)),
+            "fault_damage_case": int(self.damage_case),
+            "fault_surfaces_failed": int(np.sum((self.effectiveness < 1.0) | self.stuck)),
         }
 
 

@@ -52,6 +52,7 @@ ERROR_GROUPS: tuple[str, ...] = ("rms_error", "peak_error", "rms_ref_error", "pe
 PER_AXIS_GROUPS: tuple[str, ...] = (*ERROR_GROUPS, "final_rms_error")
 SURFACE_METRIC_GROUPS: tuple[str, ...] = ("rms_surface_rate", "saturated_s", "rate_saturated_s")
 SCALARS: tuple[str, ...] = ("flown_s", "verdict")
+STRING_METRICS: tuple[str, ...] = ("verdict",)  # every other metric is a number (or None)
 
 
 @dataclass(frozen=True)
@@ -206,6 +207,19 @@ def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
             rec[axis] = recovery_time(t[mask], err, band, settings.recovery_hold_s)
         out["recovery_time_s"][name] = rec
     return out
+
+
+_METRIC_UNITS = {**dict.fromkeys(PER_AXIS_GROUPS, "deg/s"), "rms_surface_rate": "deg/s",
+                 "saturated_s": "s", "rate_saturated_s": "s", "recovery_time_s": "s",
+                 "flown_s": "s", "verdict": ""}
+
+
+def metric_unit(path: str) -> str | None:
+    """Unit of a dotted metric path ('rms_error.p' -> 'deg/s', 'verdict' -> ''), None if
+    it is not a metric of this module."""
+    parts = path.split(".")
+    group = parts[2] if parts[0] == "windows" and len(parts) > 2 else parts[0]
+    return _METRIC_UNITS.get(group)
 
 
 def flatten(metrics: Mapping, prefix: str = "") -> dict[str, object]:

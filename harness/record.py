@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from harness import __version__, jsonio
+from harness.columns import write_parquet
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
 from harness.inputfiles import read_json_file
@@ -159,7 +160,7 @@ def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     with atomic_path(folder / HISTORY_FILE) as tmp:
-        history.to_parquet(tmp, index=False)
+        write_parquet(history, tmp)
     if csv:
         with atomic_path(folder / "time_history.csv") as tmp:
             history.to_csv(tmp, index=False)

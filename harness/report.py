@@ -36,7 +36,7 @@ from harness.criteria import Criterion, CriterionError
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
 from harness.inputfiles import CardId, ControllerName, read_json_file
-from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten
+from harness.metrics import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS, flatten, metric_unit
 from harness.surfaces import SURFACE_GROUPS
 
 RESULTS_FORMAT = "airstar-harness-results/1"
@@ -74,12 +74,20 @@ class CardResult:
 
 
 def evaluate_criteria(criteria: Sequence[Mapping], runs: Mapping[str, Mapping]) -> list[dict]:
-    """[{'expr', 'why', 'passed', 'detail'}] for criteria [{'expr', 'why'}] on `runs`."""
+    """[{'expr', 'why', 'passed', 'detail'}] for criteria [{'expr', 'why'}] on `runs`.
+
+    Never raises for a criterion: one that is not valid (e.g. in an older results.json) or
+    cannot be evaluated is failed, its detail says why."""
     out = []
     for c in criteria:
-        res = Criterion.parse(c["expr"]).evaluate(runs)
-        out.append({"expr": c["expr"], "why": c.get("why", ""), "passed": res.passed,
-                    "detail": res.detail, **({"error": res.error} if res.error else {})})
+        try:
+            res = Criterion.parse(c["expr"]).evaluate(runs)
+            passed, detail, error = res.passed, res.detail, res.error
+        except CriterionError as exc:
+            passed, detail = False, f"not a valid criterion: {exc}"
+            error = detail
+        out.append({"expr": c["expr"], "why": c.get("why", ""), "passed": passed,
+                    "detail": detail, **({"error": error} if error else {})})
     return out
 
 
@@ -118,10 +126,7 @@ def results_from_json(data: Mapping) -> list[CardResult]:
         for c in data["cards"]:
             runs = {name: {"verdict": run["verdict"], **run["metrics"]}
                     for name, run in c["runs"].items()}
-            try:
-                crit = evaluate_criteria(c.get("criteria", []), runs)
-            except CriterionError as exc:
-                raise HarnessError(f"card {c['id']}: bad pass criterion: {exc}") from None
+            crit = evaluate_criteria(c.get("criteria", []), runs)
             out.append(CardResult(c["id"], c.get("title", c["id"]), runs, crit,
                                   c.get("source", ""), c.get("card_sha256", ""), c.get("seed")))
         return out
@@ -262,18 +267,18 @@ def ratio(a, b) -> float | None:
 
 
 def card_table(result: CardResult) -> tuple[list[str], list[list]]:
-    """Header and rows (raw values) of a card's table: metric | controllers | ratios."""
+    """Header and rows (raw values) of a card's table: metric | unit | controllers | ratios."""
     names = result.controllers
     ref, others = names[0], names[1:]
     flat = {n: flatten(result.runs[n]) for n in names}
-    header = ["metric", *names, *(f"{o}/{ref}" for o in others)]
+    header = ["metric", "unit", *names, *(f"{o}/{ref}" for o in others)]
     rows = []
     for path in _table_paths(result.runs):
         values = [flat[n].get(path) for n in names]
         if all(v is None for v in values):
             continue
         ratios = [ratio(flat[o].get(path), flat[ref].get(path)) for o in others]
-        rows.append([path, *values, *ratios])
+        rows.append([path, metric_unit(path) or "", *values, *ratios])
     return header, rows
 
 
@@ -309,7 +314,8 @@ def summary_table(results: Sequence[CardResult]) -> tuple[list[str], list[list]]
                     else:
                         row.append(None)
         n_pass = sum(c["passed"] for c in r.criteria)
-        row.append(f"{'PASS' if r.passed else 'FAIL'} {n_pass}/{len(r.criteria)}")
+        row.append(f"{'PASS' if r.passed else 'FAIL'} {n_pass}/{len(r.criteria)}"
+                   if r.criteria else "none")
         rows.append(row)
     return header, rows
 
@@ -384,8 +390,9 @@ def summary_markdown(results: Sequence[CardResult]) -> str:
 
 # ----- plots and HTML ----------------------------------------------------------------------
 
-def four_panel_png(histories: Mapping[str, pd.DataFrame], title: str = "") -> bytes:
-    """The seed's figure layout as PNG: rows = controllers, columns = roll / pitch rate."""
+def four_panel_figure(histories: Mapping[str, pd.DataFrame], title: str = ""):
+    """The seed's figure layout (a matplotlib Figure): rows = controllers, columns = roll /
+    pitch rate, each column on one y scale so the controllers compare at a glance."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -393,7 +400,7 @@ def four_panel_png(histories: Mapping[str, pd.DataFrame], title: str = "") -> by
 
     names = list(histories)
     fig, axes = plt.subplots(len(names), 2, figsize=(10, 2.6 * len(names)), squeeze=False,
-                             sharex=True)
+                             sharex=True, sharey="col")
     for i, name in enumerate(names):
         df = histories[name]
         for j, (axis, label) in enumerate((("p", "roll rate"), ("q", "pitch rate"))):
@@ -409,6 +416,14 @@ def four_panel_png(histories: Mapping[str, pd.DataFrame], title: str = "") -> by
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
+    return fig
+
+
+def four_panel_png(histories: Mapping[str, pd.DataFrame], title: str = "") -> bytes:
+    """`four_panel_figure` as PNG bytes."""
+    import matplotlib.pyplot as plt
+
+    fig = four_panel_figure(histories, title)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, metadata={"Software": None})
     plt.close(fig)
@@ -522,6 +537,7 @@ class CheckCase:
     name: str
     failures: list[str] = field(default_factory=list)
     compared: int = 0
+    skipped: str = ""  # why it was not checked (e.g. the card is not in the golden)
 
 
 def check_against_golden(results: Mapping, golden: Mapping,
@@ -557,6 +573,12 @@ def check_against_golden(results: Mapping, golden: Mapping,
                 if not abs(have - want) <= allowed:
                     case.failures.append(f"{path}: {have:.6g}, golden {want:.6g} "
                                          f"(|diff| {abs(have - want):.3g} > {allowed:.3g})")
+    golden_ids = {c["id"] for c in golden["cards"]}
+    for card in results.get("cards", []):
+        if card["id"] not in golden_ids:
+            for name in card.get("runs", {}):
+                cases.append(CheckCase(f"golden.{card['id']}", name,
+                                       skipped="card not in the golden (not checked)"))
     if with_criteria:
         for r in results_from_json(results):
             for c in r.criteria:
@@ -570,12 +592,15 @@ def check_against_golden(results: Mapping, golden: Mapping,
 def junit_xml(cases: Sequence[CheckCase], suite: str = "harness-check") -> str:
     """JUnit XML (one testsuite) for the check cases."""
     failures = sum(bool(c.failures) for c in cases)
+    skipped = sum(bool(c.skipped) for c in cases)
     root = ET.Element("testsuites", name=suite, tests=str(len(cases)), failures=str(failures))
     ts = ET.SubElement(root, "testsuite", name=suite, tests=str(len(cases)),
-                       failures=str(failures), errors="0", skipped="0")
+                       failures=str(failures), errors="0", skipped=str(skipped))
     for c in cases:
         tc = ET.SubElement(ts, "testcase", classname=c.classname, name=c.name)
-        if c.failures:
+        if c.skipped:
+            ET.SubElement(tc, "skipped", message=c.skipped)
+        elif c.failures:
             f = ET.SubElement(tc, "failure", message=c.failures[0],
                               type="MetricOutOfTolerance")
             f.text = "\n".join(c.failures)
@@ -585,7 +610,7 @@ def junit_xml(cases: Sequence[CheckCase], suite: str = "harness-check") -> str:
 
 def compare_results(a: Mapping, b: Mapping) -> tuple[list[str], list[list]]:
     """Rows (card, controller, metric, A, B, B/A) of every numeric metric differing."""
-    header = ["card", "controller", "metric", "A", "B", "B/A"]
+    header = ["card", "controller", "metric", "unit", "A", "B", "B/A"]
     rows = []
     b_cards = {c["id"]: c for c in b.get("cards", [])}
     for ca in a.get("cards", []):
@@ -593,13 +618,13 @@ def compare_results(a: Mapping, b: Mapping) -> tuple[list[str], list[list]]:
         for name, ra in ca["runs"].items():
             rb = (cb or {}).get("runs", {}).get(name)
             if rb is None:
-                rows.append([ca["id"], name, "(run)", "present", "missing", None])
+                rows.append([ca["id"], name, "(run)", "", "present", "missing", None])
                 continue
             if ra["verdict"] != rb["verdict"]:
-                rows.append([ca["id"], name, "verdict", ra["verdict"], rb["verdict"], None])
+                rows.append([ca["id"], name, "verdict", "", ra["verdict"], rb["verdict"], None])
             fa, fb = flatten(ra["metrics"]), flatten(rb["metrics"])
             for path in fa:
                 if fa[path] != fb.get(path):
-                    rows.append([ca["id"], name, path, fa[path], fb.get(path),
-                                 ratio(fb.get(path), fa[path])])
+                    rows.append([ca["id"], name, path, metric_unit(path) or "", fa[path],
+                                 fb.get(path), ratio(fb.get(path), fa[path])])
     return header, rows

@@ -44,6 +44,7 @@ from harness.files import StagedFolder, write_text
 from harness.limits import DIVERGED
 from harness.link import codec
 from harness.link import mavlink2 as wire
+from harness.link.telemetry import DEFAULT_ENDPOINT as TELEMETRY_ENDPOINT
 from harness.report import CardResult, card_result
 from harness.sensor_path import FrameDelay, SensorPath
 from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, model_params, reused_sim
@@ -289,17 +290,19 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
 
 def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_data: dict,
              transport: str, design_path: Path | None = None, tlog: Path | None = None,
-             sim: T2Sim | None = None) -> tuple[CardAircraft, FlightResult]:
+             sim: T2Sim | None = None, telemetry: tuple[str, int] | None = None,
+             system_id: int = codec.AIRCRAFT_SYSTEM_ID) -> tuple[CardAircraft, FlightResult]:
     """One flight of `card` with `spec` (the law hosted from `design_data` in this process
-    for the in-process transport, else from `design_path` by a ground subprocess)."""
+    for the in-process transport, else from `design_path` by a ground subprocess),
+    published to the ground station at `telemetry` (None: off) as MAVLink `system_id`."""
     from harness.ground import hosted_law
 
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
     aircraft = CardAircraft(card, cond, sim)
     dt = aircraft.dt
-    options = LinkOptions(transport=transport, tlog=tlog, telemetry=None,
-                          pipeline=card.link.pipeline)
+    options = LinkOptions(transport=transport, tlog=tlog, telemetry=telemetry,
+                          telemetry_system_id=system_id, pipeline=card.link.pipeline)
     hosted = hosted_law(spec.law, design_data) if design_path is None else None
     flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
                  design_path, pilot=card.pilot_command, throttle=cond.trim.throttle,
@@ -334,9 +337,12 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
-                   results_dir: Path, transport: str = "udp") -> dict:
+                   results_dir: Path, transport: str = "udp",
+                   telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+                   system_id: int = codec.AIRCRAFT_SYSTEM_ID) -> dict:
     """Fly `card` with one controller; write its run folder; return its metrics.
 
+    telemetry: ground-station address (None: off) the run is published to as `system_id`.
     The folder is written whole in a temporary folder and renamed into place. Raises
     `interrupt.Interrupted` before flying when a stop was requested, and after recording a
     run the stop ended."""
@@ -344,7 +350,8 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
     _check_not_stopped()
     with StagedFolder(record.run_dir(results_dir, card.id, spec.name)) as staged:
-        metrics, detail = _fly_into(staged.path, card, cond, spec, transport)
+        metrics, detail = _fly_into(staged.path, card, cond, spec, transport, telemetry,
+                                    system_id)
         staged.publish()
     if metrics["verdict"] == INTERRUPTED:
         raise interrupt.Interrupted(
@@ -354,13 +361,15 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
-              transport: str) -> tuple[dict, str]:
+              transport: str, telemetry: tuple[str, int] | None,
+              system_id: int) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
     design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
-                                tlog=folder / "link.tlog")
+                                tlog=folder / "link.tlog", telemetry=telemetry,
+                                system_id=system_id)
     dt = aircraft.dt
     n = len(flight.t)
     verdict, detail = _verdict(flight.verdict)
@@ -414,56 +423,81 @@ def _verdict(flight_verdict: str) -> tuple[str, str]:
     return "aborted", flight_verdict
 
 
-def fly_card(card: Card, results_dir: Path, transport: str = "udp") -> CardResult:
-    """Every controller of one card; the card's result with its pass criteria evaluated."""
+def fly_card(card: Card, results_dir: Path, transport: str = "udp",
+             telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+             first_system_id: int = codec.AIRCRAFT_SYSTEM_ID) -> CardResult:
+    """Every controller of one card; the card's result with its pass criteria evaluated.
+
+    The i-th controller's run is published to `telemetry` as system first_system_id + i."""
     _check_not_stopped()
     cond = prepare_condition(card)
-    runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport)
-            for spec in card.controllers}
+    runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
+                                      telemetry_system_id(first_system_id + i))
+            for i, spec in enumerate(card.controllers)}
     histories = {spec.name: record.read_run(record.run_dir(results_dir, card.id, spec.name))[1]
                  for spec in card.controllers}
     return card_result(card, runs, histories)
 
 
-def _fly_card_file(path: str, results_dir: str, transport: str) -> CardResult:
+def telemetry_system_id(run_number: int) -> int:
+    """The MAVLink system id (1..255) of the run_number-th run (1-based) of a suite."""
+    return 1 + (run_number - 1) % 255
+
+
+def _fly_card_file(path: str, results_dir: str, transport: str,
+                   telemetry: tuple[str, int] | None, first_system_id: int) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
-        return fly_card(card, Path(results_dir), transport)
+        return fly_card(card, Path(results_dir), transport, telemetry, first_system_id)
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
-              jobs: int | None = None) -> list[CardResult]:
+              jobs: int | None = None,
+              telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+              progress: bool = False) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
 
+    Every run is published to the ground station at `telemetry` (None: off) with its own
+    system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
+    `progress`: a bar of cards flown on stderr (`harness.progress`).
     A stop request (`harness.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
     in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
     and raises `interrupt.Interrupted`; worker processes are stopped and joined first.
     """
+    from harness.progress import bar
+
     cards = load_cards(paths)  # every card is checked before anything flies
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(cards)))
-    files = [str(c.path) for c in cards]
-    if jobs == 1:
-        return [fly_card(c, results_dir, transport) for c in cards]
-    stop = multiprocessing.get_context().Event()
-    with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
-                             initargs=(stop,)) as pool:
-        futures = [pool.submit(_fly_card_file, f, str(results_dir), transport) for f in files]
-        pending = set(futures)
-        try:
-            while pending and interrupt.received() is None:
-                pending = wait(pending, timeout=0.2).not_done
-        finally:  # on a stop: nothing new starts, the runs in flight stop and are recorded
-            if pending:
-                for f in futures:
-                    f.cancel()
-                stop.set()
-                wait(futures)
-        signum = interrupt.received()
-        if signum is not None:
-            recorded = [str(f.exception()) for f in futures if not f.cancelled()
-                        and isinstance(f.exception(), interrupt.Interrupted)]
-            raise interrupt.Interrupted("; ".join(recorded) or
-                                        f"interrupted by {interrupt.signal_name(signum)}")
-        return [f.result() for f in futures]
+    first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
+    with bar(len(cards), "flying cards", progress, unit="card") as done:
+        if jobs == 1:
+            results = []
+            for c, i in zip(cards, first_ids, strict=True):
+                results.append(fly_card(c, results_dir, transport, telemetry, i))
+                done.update()
+            return results
+        stop = multiprocessing.get_context().Event()
+        with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
+                                 initargs=(stop,)) as pool:
+            futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
+                                   telemetry, i) for c, i in zip(cards, first_ids, strict=True)]
+            pending = set(futures)
+            try:
+                while pending and interrupt.received() is None:
+                    pending = wait(pending, timeout=0.2).not_done
+                    done.update(len(futures) - len(pending) - done.n)
+            finally:  # on a stop: nothing new starts, the runs in flight stop and are recorded
+                if pending:
+                    for f in futures:
+                        f.cancel()
+                    stop.set()
+                    wait(futures)
+            signum = interrupt.received()
+            if signum is not None:
+                recorded = [str(f.exception()) for f in futures if not f.cancelled()
+                            and isinstance(f.exception(), interrupt.Interrupted)]
+                raise interrupt.Interrupted("; ".join(recorded) or
+                                            f"interrupted by {interrupt.signal_name(signum)}")
+            return [f.result() for f in futures]

@@ -22,6 +22,7 @@ from harness.errors import HarnessError
 from harness.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
 
 FT = 0.3048  # m per ft
+_TWO_PI = 2.0 * math.pi
 FRAME_DT = 1.0 / 200.0  # s, AirSTAR telemetry and control frame
 
 SEGMENTS: tuple[str, ...] = (
@@ -164,6 +165,7 @@ class T2Sim:
         self._node = lambda name: pm.get_node(name, False)
         # bound methods, looked up once: a frame calls them 36 times
         self._sensor_getters = [self._node(n).get_double_value for n in _SENSOR_PROPS]
+        self._psi: float | None = None  # last heading reported, for unwrapping
         self._cmd_setters = [self._node(f"fcs/{s}-cmd-rad").set_double_value for s in SEGMENTS]
         self._pos_nodes = [self._node(f"fcs/{s}-pos-rad") for s in SEGMENTS]
         self._thr_setters = [self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
@@ -306,6 +308,7 @@ class T2Sim:
         self._fdm.set_trim_status(True)
         self._fdm.run_ic()
         self._fdm.set_trim_status(False)
+        self._psi = None
         return self.frame()
 
     def step(self, surfaces: np.ndarray, throttle: float | np.ndarray) -> SensorFrame:
@@ -316,10 +319,14 @@ class T2Sim:
         return self.frame()
 
     def frame(self) -> SensorFrame:
-        """The sensor frame of the current state (SI)."""
+        """The sensor frame of the current state (SI); psi unwrapped from the initial heading
+        (continuous through north, so the link's quaternion does not flip sign either)."""
         (t, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, fx, fy, fz, h) = [
             get() for get in self._sensor_getters]
         m = self._mass()  # slug; lbf/slug = ft/s^2
+        if self._psi is not None:  # JSBSim wraps psi to [0, 2 pi): keep it continuous
+            psi += _TWO_PI * round((self._psi - psi) / _TWO_PI)
+        self._psi = psi
         return SensorFrame(t, p, q, r, alpha, beta, vt * FT, u * FT, v * FT, w * FT, phi, theta,
                            psi, fx / m * FT, fy / m * FT, fz / m * FT, h * FT)
 

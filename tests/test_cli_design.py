@@ -58,6 +58,38 @@ def test_design_json_summary_and_file(tmp_path, capsys):
         make_law(name, design)
 
 
+def test_design_json_disk_margins_equal_python_control(tmp_path, capsys):
+    """The structured disk margins of `harness design --json` are python-control's
+    `disk_margins` of the loop broken at the plant input (all channels / all axes at once)."""
+    import control
+
+    from controllers.margins import plant_response, refined_structured_alpha
+
+    out = tmp_path / "design.json"
+    assert main(["design", "--out", str(out), "--json"]) == 0
+    margins = json.loads(capsys.readouterr().out)["baseline"]["disk_margins"]
+    design = load_design(out)
+    loops = {"channels": (design.b, design.allocation @ design.k1),
+             "axes": (design.b @ design.allocation, design.k1)}
+    for key, (b, f) in loops.items():
+        m = margins[key]
+        sys = control.ss(design.a, b, f, np.zeros((f.shape[0], b.shape[1])))
+        ws, _ = refined_structured_alpha(lambda w, b=b, f=f: f[None] @ plant_response(
+            design.a, b, w))
+        dm, dgm, dpm = control.disk_margins(sys, np.unique(ws))
+        assert m["alpha"] == pytest.approx(dm, rel=1e-9), key
+        assert m["gain_margin_db"] == pytest.approx(dgm, rel=1e-9), key
+        assert m["phase_margin_deg"] == pytest.approx(dpm, rel=1e-9), key
+        # a dense grid about the critical frequency finds no lower margin
+        wc = m["critical_rad_s"]
+        dense = control.disk_margins(sys, np.logspace(np.log10(wc) - 0.5,
+                                                      np.log10(wc) + 0.5, 201))[0]
+        assert dense == pytest.approx(dm, rel=1e-5), key
+        assert m["unstructured_alpha"] < m["alpha"]  # the coupled bound is only a bound
+        print(f"{key}: alpha {dm:.4f}, {dgm:.2f} dB, {dpm:.2f} deg at {wc:.3g} rad/s "
+              f"(unstructured {m['unstructured_alpha']:.4f})")
+
+
 def test_text_summary_names_gains_poles_and_margins(capsys):
     assert main(["design"]) == 0
     out = capsys.readouterr().out

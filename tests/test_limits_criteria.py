@@ -74,3 +74,57 @@ def test_criteria_evaluate():
 def test_criteria_reject(text):
     with pytest.raises(CriterionError):
         Criterion.parse(text)
+
+
+@pytest.mark.parametrize("text,why", [
+    ("adaptive.verdict < 1", "'<' needs a number, but 'adaptive.verdict' is a string"),
+    ("adaptive.verdict == 1", "compares 'adaptive.verdict' (a string) with '1' (a number)"),
+    ("adaptive.rms_error.p == 'fast'", "(a number) with \"'fast'\" (a string)"),
+    ("abs(adaptive.verdict) < 2", "abs() needs a number"),
+    ("adaptive.rms_error.p + adaptive.verdict > 1", "'+' needs a number"),
+    ("-adaptive.verdict < 1", "unary minus needs a number"),
+    ("min(adaptive.rms_error.p) < 1", "min() takes two or more arguments, got 1"),
+    ("abs() < 1", "abs() takes one argument, got 0"),
+    ("not adaptive.rms_error.p", "'not' needs a comparison"),
+    ("adaptive.rms_error.p < 1 and 3", "'and' needs a comparison, but '3' is a number"),
+    ("(adaptive.rms_error.p < 1) < 2", "'<' needs a number, but 'adaptive.rms_error.p < 1'"),
+])
+def test_criteria_are_type_checked_at_load_time(text, why):
+    with pytest.raises(CriterionError) as exc:
+        Criterion.parse(text)
+    assert why in str(exc.value)
+
+
+def test_a_criterion_that_cannot_be_evaluated_fails_with_its_reason():
+    runs = {"baseline": {"verdict": "completed", "rms_error": {"p": 4.0}},
+            "adaptive": {"verdict": "completed", "rms_error": {"p": "4.0"}}}  # not a number
+    res = Criterion.parse("adaptive.rms_error.p <= 0.5 * baseline.rms_error.p").evaluate(runs)
+    assert not res.passed and res.detail.startswith("cannot be evaluated:")
+    zero = {"adaptive": {"verdict": "completed", "rms_error": {"p": 1.0, "q": 0.0}}}
+    res = Criterion.parse("adaptive.rms_error.p / adaptive.rms_error.q < 1").evaluate(zero)
+    assert not res.passed and res.detail == "division by zero"
+
+
+def test_reports_are_written_when_a_criterion_cannot_be_evaluated(tmp_path):
+    from harness import report
+    from harness.cards import parse_card
+
+    card = parse_card("""
+id: unevaluable
+title: t
+objective: o
+condition: {alt_ft: 800, alpha_deg: 3.0}
+controllers: [{name: adaptive, law: dfmrac_alr}]
+duration_s: 4
+environment: {seed: 1}
+pass_criteria:
+  - {expr: "adaptive.rms_error.p / adaptive.rms_error.q < 1", why: "divides by zero"}
+  - {expr: "adaptive.rms_error.r < 1", why: "a metric of the wrong type"}
+""")
+    runs = {"adaptive": {"verdict": "completed", "rms_error": {"p": 1.0, "q": 0.0, "r": [1.0]}}}
+    result = report.card_result(card, runs)
+    assert [c["passed"] for c in result.criteria] == [False, False]
+    assert result.criteria[0]["detail"] == "division by zero"
+    assert result.criteria[1]["detail"].startswith("cannot be evaluated:")
+    report.write_reports([result], tmp_path)
+    assert "FAIL 0/2" in (tmp_path / "summary.md").read_text()

@@ -37,8 +37,8 @@ def _messages(rng: np.random.Generator) -> list:
             t, [f() for _ in range(4)], f(), f(), f(), 379402000, -754664000, 240000,
             -12, 400, 3, 4100, 4200, 20, -10, -1000),
         mavlink.MAVLink_aoa_ssa_message(t, f(), f()),
-        mavlink.MAVLink_local_position_ned_message(t // 1000 & 0xFFFFFFFF, float("nan"),
-                                                   float("nan"), f(), f(), f(), f()),
+        mavlink.MAVLink_local_position_ned_message(t // 1000 & 0xFFFFFFFF, 0.0, 0.0, f(), f(),
+                                                   f(), f()),
         mavlink.MAVLink_set_attitude_target_message(
             t // 1000 & 0xFFFFFFFF, 254, 191, 192, [1.0, 0.0, 0.0, 0.0], f(), f(), f(), 0.0),
         mavlink.MAVLink_hil_actuator_controls_message(t, [f() for _ in range(16)], 160, 1),

@@ -35,8 +35,9 @@ def test_ground_station_receives_the_run_at_10_hz_of_sim_time(tmp_path):
     assert {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "GLOBAL_POSITION_INT", "SYS_STATUS",
             "STATUSTEXT"} <= set(seen)
     assert seen["HEARTBEAT"][0].type == mavlink.MAV_TYPE_FIXED_WING
+    assert len(seen["HEARTBEAT"]) == len(seen["SYS_STATUS"]) == 3  # 1 Hz, t = 0, 1, 2 s
     stamps = [m.time_boot_ms for m in seen["ATTITUDE"]]
-    assert len(stamps) == 20  # 10 Hz of sim time over 2 s
+    assert stamps[0] == 0 and len(stamps) == 21  # 10 Hz of sim time over 2 s, both ends
     assert set(np.diff(stamps)) == {100}
     texts = [m.text for m in seen["STATUSTEXT"]]
     assert texts[0].startswith("run start") and texts[-1] == "run end: completed"

@@ -38,10 +38,13 @@ def write_result_set(folder, result):
 def test_card_table_rows_columns_and_ratio():
     r = case4_result()
     header, rows = report.card_table(r)
-    assert header == ["metric", "baseline", "adaptive", "adaptive/baseline"]
+    assert header == ["metric", "unit", "baseline", "adaptive", "adaptive/baseline"]
     by_metric = {row[0]: row for row in rows}
-    assert by_metric["rms_error.p"][1:] == pytest.approx([4.0, 1.0, 0.25])
-    assert by_metric["verdict"][1:3] == ["completed", "completed"]
+    assert by_metric["rms_error.p"][1] == "deg/s"
+    assert by_metric["rms_error.p"][2:] == pytest.approx([4.0, 1.0, 0.25])
+    assert by_metric["flown_s"][1] == "s" and by_metric["verdict"][1] == ""
+    assert by_metric["windows.fault_1.rms_error.p"][1] == "deg/s"
+    assert by_metric["verdict"][2:4] == ["completed", "completed"]
     assert "windows.fault_1.rms_error.p" in by_metric and "rms_ref_error.p" not in by_metric
     assert "rms_surface_rate.aileron_r" not in by_metric  # groups only in the table
     assert [c["passed"] for c in r.criteria] == [True, True]
@@ -78,6 +81,20 @@ def test_json_shape_and_round_trip():
     assert back.passed and back.runs["adaptive"]["verdict"] == "completed"
 
 
+def test_the_controllers_roll_and_pitch_panels_share_their_y_scale():
+    import matplotlib.pyplot as plt
+
+    r = case4_result()
+    hist = dict(r.histories)
+    hist["adaptive"] = hist["adaptive"].assign(p=hist["adaptive"]["p"] * 5.0)  # larger swing
+    fig = report.four_panel_figure(hist)
+    (bp, bq), (ap, aq) = fig.axes[0:2], fig.axes[2:4]
+    assert bp.get_ylim() == ap.get_ylim() and bq.get_ylim() == aq.get_ylim()
+    low, high = ap.get_ylim()
+    assert high >= hist["adaptive"]["p"].max() * 57.29577951308232
+    plt.close(fig)
+
+
 def test_html_png_and_written_files(tmp_path):
     r = case4_result()
     png = report.four_panel_png(r.histories, "case 4")
@@ -86,7 +103,7 @@ def test_html_png_and_written_files(tmp_path):
     html = (tmp_path / "report.html").read_text()
     assert "data:image/png;base64," in html and "airstar-case-4" in html
     csv_lines = (tmp_path / "airstar-case-4" / "card.csv").read_text().splitlines()
-    assert csv_lines[0] == "metric,baseline,adaptive,adaptive/baseline"
+    assert csv_lines[0] == "metric,unit,baseline,adaptive,adaptive/baseline"
     assert {p.name for p in paths} >= {"summary.md", "summary.csv", "results.json",
                                        "card.md"}
 
@@ -109,6 +126,8 @@ def test_golden_check_tolerances_and_junit(tmp_path, capsys):
     assert main(["check", str(far), "--golden", str(golden)]) == 1
     out = capsys.readouterr()
     assert out.out.startswith("FAIL golden.airstar-case-4/adaptive: ")
+    # an outcome, not an error: exit 1 without the "error:" of bad input (exit 2)
+    assert out.err == f"harness: 1 of 2 checks fail against {golden}\n"
     failures = list(ET.parse(far / "junit.xml").getroot().iter("failure"))
     assert len(failures) == 1 and "rms_error.p: 1.5, golden 1 " in failures[0].text
     # check never rewrites the golden
@@ -117,6 +136,26 @@ def test_golden_check_tolerances_and_junit(tmp_path, capsys):
     assert main(["check", str(far), "--golden", str(golden), "--criteria"]) == 1
     names = [tc.get("name") for tc in ET.parse(far / "junit.xml").getroot().iter("testcase")]
     assert "adaptive.rms_error.p <= 0.5 * baseline.rms_error.p" in names
+
+
+def test_a_card_missing_from_the_golden_is_a_skipped_junit_case(tmp_path, capsys):
+    res_dir = tmp_path / "results"
+    report.write_reports([case4_result()], res_dir)
+    golden = tmp_path / "golden.json"
+    assert main(["golden-update", str(res_dir), "--golden", str(golden)]) == 0
+    other = case4_result()
+    other.card_id = "airstar-case-4-new"
+    both = tmp_path / "both"
+    report.write_reports([case4_result(), other], both)
+    capsys.readouterr()
+    assert main(["check", str(both), "--golden", str(golden)]) == 0
+    out = capsys.readouterr().out
+    assert "not in the golden (not checked, skipped in the JUnit XML): airstar-case-4-new" in out
+    assert "2/2 checks pass" in out
+    suite = ET.parse(both / "junit.xml").getroot().find("testsuite")
+    assert suite.get("tests") == "4" and suite.get("skipped") == "2"
+    skipped = [tc for tc in suite.iter("testcase") if tc.find("skipped") is not None]
+    assert {tc.get("classname") for tc in skipped} == {"golden.airstar-case-4-new"}
 
 
 def test_report_and_compare_commands(tmp_path, capsys):
@@ -155,9 +194,11 @@ def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     data["cards"][0]["criteria"][0]["expr"] = "adaptive.rms_error.p <= open('x')"
     results = tmp_path / "exported.json"  # a result-set JSON outside a results folder
     results.write_text(json.dumps(data))
-    assert main(["report", str(results)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "bad pass criterion" in err[0]
+    assert main(["report", str(results)]) == 0  # the report is written, the criterion fails
+    capsys.readouterr()
+    rebuilt = report.results_from_json(json.loads(results.read_text()))
+    assert not rebuilt[0].criteria[0]["passed"]
+    assert rebuilt[0].criteria[0]["detail"].startswith("not a valid criterion: call 'open'")
     results.write_text("{not json")
     assert main(["report", str(results)]) == 2
     assert "not JSON" in capsys.readouterr().err

@@ -127,6 +127,19 @@ def test_run_cli_bad_card_one_line_exit_2(tmp_path: Path) -> None:
     assert len(lines) == 1 and "duration_s" in lines[0], r.stderr
 
 
+def test_badly_typed_criterion_is_one_line_exit_2_at_validate_and_run(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(CARD + "pass_criteria:\n  - {expr: 'adaptive.verdict < 1', why: typo}\n")
+    for verb in (["validate"], ["run", "--results", str(tmp_path / "r")]):
+        r = subprocess.run([sys.executable, "-m", "harness.cli", *verb, str(bad)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2, (verb, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("harness: error: "), r.stderr
+        assert "'<' needs a number, but 'adaptive.verdict' is a string" in lines[0]
+    assert not (tmp_path / "r").exists()  # nothing flew
+
+
 def test_run_cli_prints_summary_and_writes_reports(tmp_path: Path) -> None:
     card = tmp_path / "card.yaml"
     card.write_text(CARD)

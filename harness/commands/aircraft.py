@@ -38,7 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                               help="regenerate aircraft/gtm_t2 from NASA's T2 data")
     p.add_argument("--data", type=Path, default=None,
                    help="NASA data folder (default ../shared/data/gtm_t2 or $GTM_T2_DATA)")
-    p.add_argument("--out", type=Path, default=AIRCRAFT_ROOT / T2_MODEL_NAME)
+    p.add_argument("--out", type=Path, default=AIRCRAFT_ROOT / T2_MODEL_NAME,
+                   help="folder the JSBSim model files are written to (default: the "
+                        "harness's aircraft/gtm_t2, which a test checks against this output)")
     p.set_defaults(func=_cmd_generate)
 
 

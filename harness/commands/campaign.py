@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from harness import jsonio
+from harness import jsonio, progress
 from harness.commands import positive_int
 from harness.errors import HarnessError
 
@@ -43,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--controllers", default=None, help="comma-separated subset of the card's")
     p.add_argument("--json", action="store_true",
                    help='print {"<controller>": {"delay_margin_s": ..., ...}}')
+    progress.add_option(p)
     _add_cluster_options(p, "one per controller, at most the cores")
     p.set_defaults(func=_sweep)
 
@@ -60,7 +61,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="campaign file (YAML) with a dispersions block")
     p.add_argument("--out", type=Path, default=None,
                    help="campaign folder (default campaigns/<card-id>-seed<S>)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    progress.add_option(p)
     p.add_argument("--histories", action="store_true",
                    help="also record every run (Parquet, tlog, manifest, with the in-process "
                         "replay check) under OUT/histories/ (default: result rows only; runs "
@@ -85,15 +86,21 @@ def _schema(args: argparse.Namespace) -> int:
 
 
 def _client(args: argparse.Namespace, default_workers: int, local_directory: Path | None = None):
+    """The Dask client; the cluster's start-up (tens of seconds) shows as a progress step."""
     from harness.campaign import make_client
 
-    return make_client(args.workers or default_workers, args.scheduler, local_directory)
+    what = (f"connecting to {args.scheduler}" if args.scheduler else
+            f"starting {args.workers or default_workers} Dask worker(s)")
+    with progress.bar(1, what, not args.no_progress, unit="step") as step:
+        client = make_client(args.workers or default_workers, args.scheduler, local_directory)
+        step.update()
+    return client
 
 
 def _sweep(args: argparse.Namespace) -> int:
     from distributed import as_completed
 
-    from harness.campaign import Progress, close_client
+    from harness.campaign import close_client
     from harness.cards import load_card
     from harness.delay_margin import (
         SweepSettings,
@@ -134,10 +141,10 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         futures = {n: client.submit(controller_margin, card, cond, n, settings, pure=False)
                    for n in names}
-        bar = Progress(len(names), f"{card.id} sweep (controllers done)")
-        for _ in as_completed(list(futures.values())):
-            bar.update()
-        bar.close()
+        with progress.bar(len(names), f"{card.id} delay-margin sweep", not args.no_progress,
+                          unit="controller") as done:
+            for _ in as_completed(list(futures.values())):
+                done.update()
         results = {n: f.result() for n, f in futures.items()}
     finally:
         close_client(client)

@@ -131,8 +131,11 @@ def _print_text(report: DesignReport, out: Path | None) -> None:
 
 def _print_disk(label: str, m) -> None:
     print(f"  {label:20s} disk margin +-{_fmt(m.gain_margin_db, '.2f')} dB, "
-          f"+-{m.phase_margin_deg:.1f} deg (alpha {m.alpha:.3f} at {m.critical_rad_s:.3g} rad/s),"
-          f" common input delay margin {_fmt(m.common_delay_margin_s, '.3f')} s")
+          f"+-{m.phase_margin_deg:.1f} deg (alpha {m.alpha:.3f} at {m.critical_rad_s:.3g} rad/s,"
+          f" each input independently; one coupled perturbation: alpha "
+          f"{m.unstructured_alpha:.3f}, +-{_fmt(m.unstructured_gain_margin_db, '.2f')} dB, "
+          f"+-{m.unstructured_phase_margin_deg:.1f} deg), common input delay margin "
+          f"{_fmt(m.common_delay_margin_s, '.3f')} s")
 
 
 def run_design(args: argparse.Namespace) -> int:

@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 
 from harness import jsonio, record, report
-from harness.errors import HarnessError
 from harness.files import write_text
 
 
@@ -47,9 +46,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="golden JSON to write (its tolerances are kept if it exists)")
     p.set_defaults(func=_golden_update)
 
-    p = subparsers.add_parser("compare", help="diff the metrics of two result sets")
-    p.add_argument("a", type=Path)
-    p.add_argument("b", type=Path)
+    p = subparsers.add_parser(
+        "compare", help="diff the metrics of two result sets",
+        description="One row per card, controller and metric whose value differs between "
+                    "result set A and B (with its unit and the ratio B/A), missing runs and "
+                    "changed verdicts included; 'no differences' when they agree.")
+    p.add_argument("a", type=Path, help="result set A: results folder (results.json) or JSON file")
+    p.add_argument("b", type=Path, help="result set B: results folder (results.json) or JSON file")
     p.set_defaults(func=_compare)
 
 
@@ -79,18 +82,22 @@ def _check(args: argparse.Namespace) -> int:
     junit = args.junit or base / "junit.xml"
     write_text(junit, report.junit_xml(cases))
     failed = [c for c in cases if c.failures]
-    golden_ids = {c["id"] for c in golden.get("cards", [])}
-    unchecked = [c["id"] for c in results.get("cards", []) if c["id"] not in golden_ids]
+    unchecked = list(dict.fromkeys(c.classname.removeprefix("golden.") for c in cases
+                                   if c.skipped))
     if unchecked:
-        print(f"not in the golden (not checked): {', '.join(unchecked)}")
+        print(f"not in the golden (not checked, skipped in the JUnit XML): "
+              f"{', '.join(unchecked)}")
     for c in failed:
         print(f"FAIL {c.classname}/{c.name}: {c.failures[0]}"
               + (f" (+{len(c.failures) - 1} more)" if len(c.failures) > 1 else ""))
-    print(f"{len(cases) - len(failed)}/{len(cases)} checks pass "
+    checked = [c for c in cases if not c.skipped]
+    print(f"{len(checked) - len(failed)}/{len(checked)} checks pass "
           f"({sum(c.compared for c in cases)} metrics compared); JUnit XML in {junit}")
     if failed:
-        raise HarnessError(f"{len(failed)} of {len(cases)} checks fail against {args.golden}",
-                           exit_code=1)
+        # an outcome, not bad input: exit 1 with one line, without the "error:" of exit 2
+        print(f"harness: {len(failed)} of {len(checked)} checks fail against {args.golden}",
+              file=sys.stderr)
+        return 1
     return 0
 
 

@@ -6,12 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness import jsonio, record, report
+from harness import jsonio, progress, record, report
 from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import positive_int
 from harness.errors import HarnessError
 from harness.interrupt import StopOnSignals
+from harness.link.telemetry import parse_telemetry_url
 from harness.runner import TRANSPORTS, run_cards
 
 
@@ -37,6 +38,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "protocol without sockets")
     p.add_argument("--jobs", type=positive_int, default=None,
                    help="cards flown at once (default: cores)")
+    p.add_argument("--telemetry", metavar="URL", default="udp:127.0.0.1:14550",
+                   help="ground station the runs are published to while they fly (HEARTBEAT, "
+                        "ATTITUDE, VFR_HUD, ...; run i of the suite is MAVLink system i); "
+                        "default udp:127.0.0.1:14550, where MAVProxy and QGroundControl listen")
+    p.add_argument("--no-telemetry", action="store_true",
+                   help="publish nothing (each run's link.tlog still records the telemetry)")
+    progress.add_option(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
                         "metrics}}}]} (rates in deg/s) instead of the table")
@@ -45,8 +53,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     load_cards(args.cards)  # a bad card is reported before the results folder is touched
+    telemetry = None if args.no_telemetry else parse_telemetry_url(args.telemetry)
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
-        results = run_cards(args.cards, args.results, args.transport, args.jobs)
+        results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
+                            progress=not args.no_progress)
         written = report.write_reports(results, args.results)
     if args.json:
         jsonio.dump(report.results_to_json(results), sys.stdout)

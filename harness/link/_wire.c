@@ -80,7 +80,7 @@ static PyObject *s_key, *s_system_id, *s_component_id, *s_seq, *s_messages, *s_s
 static int64_t c_lat, c_lon, c_ground_sys, c_ground_comp, c_pilot_type_mask, c_fields_updated,
     c_lockstep_flag, c_hil_mode;
 /* float constants of the codec (the Python values, not recomputed) */
-static double c_rad2deg, c_deg2rad, c_mg_per_ms2, c_nan;
+static double c_rad2deg, c_deg2rad, c_mg_per_ms2, c_position_xy;
 
 /* ---------------------------------------------------------------- CRC-16/MCRF4XX (X.25) */
 
@@ -481,7 +481,7 @@ w_encode_downlink(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t
     f[1].d = alpha * c_rad2deg; f[2].d = beta * c_rad2deg;
     f = m[3];  /* LOCAL_POSITION_NED */
     f[0].i = t_ms;
-    f[1].d = c_nan; f[2].d = c_nan; f[3].d = -h;
+    f[1].d = c_position_xy; f[2].d = c_position_xy; f[3].d = -h;
     f[4].d = vn; f[5].d = ve; f[6].d = vd;
     f = m[4];  /* SET_ATTITUDE_TARGET */
     f[0].i = t_ms;
@@ -855,7 +855,7 @@ PyDoc_STRVAR(init_doc,
 "SET_ATTITUDE_TARGET, HIL_ACTUATOR_CONTROLS; downlink_frame/uplink_frame: the NamedTuple\n"
 "classes to return; empty: numpy.empty; ints: (lat, lon, ground sysid, ground compid,\n"
 "pilot type_mask, HIL_SENSOR fields_updated, lockstep flag, HIL mode); floats: (rad->deg,\n"
-"deg->rad, mG per m/s^2, the NaN sent for unknown positions). Raises ValueError if a layout\n"
+"deg->rad, mG per m/s^2, LOCAL_POSITION_NED x, y). Raises ValueError if a layout\n"
 "is not the one this code packs.");
 
 static PyObject *
@@ -887,7 +887,7 @@ w_init(PyObject *Py_UNUSED(module), PyObject *args)
     int64_t *const int_out[] = {&c_lat, &c_lon, &c_ground_sys, &c_ground_comp,
                                 &c_pilot_type_mask, &c_fields_updated, &c_lockstep_flag,
                                 &c_hil_mode};
-    double *const float_out[] = {&c_rad2deg, &c_deg2rad, &c_mg_per_ms2, &c_nan};
+    double *const float_out[] = {&c_rad2deg, &c_deg2rad, &c_mg_per_ms2, &c_position_xy};
     if (PySequence_Size(ints) != 8 || PySequence_Size(floats) != 4) {
         if (!PyErr_Occurred())
             PyErr_SetString(PyExc_ValueError, "_wire.init: expected 8 ints and 4 floats");

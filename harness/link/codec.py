@@ -31,8 +31,8 @@ a 20 s doublet flight; at float32 the difference is ~1e-5 deg/s.
 Informative fields (ground stations, .tlogs; not decoded): HIL_SENSOR's ISA static pressure
 and temperature; HIL_STATE_QUATERNION's NED velocity (cm/s), airspeeds (cm/s), accelerations
 (mG), altitude (mm) and a fixed nominal position (the sim has no latitude/longitude;
-`NOMINAL_ORIGIN` is its initial position); LOCAL_POSITION_NED's x, y (NaN: unknown) and
-z = -h.
+`NOMINAL_ORIGIN` is its initial position); LOCAL_POSITION_NED's x, y (0: the sim keeps no
+horizontal position; a finite value, as ground stations expect) and z = -h.
 
 The pilot's rate command is sent with the frame because the director (test card) runs on the
 aircraft side; the pilot sits at the ground station, so the command is taken at frame k and
@@ -91,7 +91,7 @@ HIL_SENSOR_FIELDS_UPDATED = 0b1_1110_0011_1111  # acc, gyro, abs/diff pressure, 
 _RAD2DEG = 180.0 / math.pi
 _DEG2RAD = math.pi / 180.0
 _G = 9.80665
-_NAN = float("nan")
+_POSITION_XY = 0.0  # LOCAL_POSITION_NED x, y (m): the sim has no horizontal position
 _F5 = struct.Struct("<5f")
 _MG_PER_MS2 = 1000.0 / _G
 
@@ -247,7 +247,7 @@ def _downlink_messages(
          i16(vn * 100.0), i16(ve * 100.0), i16(vd * 100.0), u16(vt * sqrt(rho / 1.225) * 100.0),
          u16(vt * 100.0), i16(ax * _MG_PER_MS2), i16(ay * _MG_PER_MS2), i16(az * _MG_PER_MS2)),
         (time_usec, alpha * _RAD2DEG, beta * _RAD2DEG),
-        (t_ms, _NAN, _NAN, -h, vn, ve, vd),
+        (t_ms, _POSITION_XY, _POSITION_XY, -h, vn, ve, vd),
         (t_ms, 1.0, 0.0, 0.0, 0.0, pc[0], pc[1], pc[2], 0.0,
          GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK),
     )
@@ -406,7 +406,7 @@ def _load_native():
             (*DOWNLINK, wire.HIL_ACTUATOR_CONTROLS), DownlinkFrame, UplinkFrame, np.empty,
             (_LAT, _LON, GROUND_SYSTEM_ID, GROUND_COMPONENT_ID, PILOT_TYPE_MASK,
              HIL_SENSOR_FIELDS_UPDATED, LOCKSTEP_FLAG, HIL_MODE),
-            (_RAD2DEG, _DEG2RAD, _MG_PER_MS2, _NAN),
+            (_RAD2DEG, _DEG2RAD, _MG_PER_MS2, _POSITION_XY),
         )
     except (TypeError, ValueError) as exc:  # e.g. pymavlink changed a message layout
         return None, f"harness.link._wire refused the message specs: {exc}"

@@ -2,7 +2,9 @@
 
 This is the format pymavlink's `mavlogdump.py`, MAVProxy and Mission Planner read. Timestamps
 are the wall-clock time at the start of the run plus the SIM time of the frame, so packets are
-spaced in sim time and the file still carries a plausible date.
+spaced in sim time and the file still carries a plausible date. A run's link.tlog holds the
+lockstep link's packets and the ground-station telemetry (`harness.link.telemetry`: HEARTBEAT
+at 1 Hz, so `mavsummarize.py` reports the flight's duration and `mavflightmodes.py` its mode).
 """
 
 from __future__ import annotations
@@ -42,6 +44,14 @@ class TlogWriter:
                 self.packets += 1
         except OSError as exc:
             raise os_error(self.path, exc) from None
+
+    def record_packet(self, packet: bytes, sim_time_usec: int) -> None:
+        """One MAVLink packet stamped with its own sim time (us): ground-station telemetry."""
+        if self._file.closed:
+            return
+        self._file.write(_STAMP.pack(self._base_usec + sim_time_usec))
+        self._file.write(packet)
+        self.packets += 1
 
     def close(self) -> None:
         if not self._file.closed:

@@ -1,0 +1,165 @@
+"""What a ground station sees: a pymavlink `udpin` listener watches `harness run` fly, and
+pymavlink's log tools summarise the run's link.tlog (real tools, real sockets)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+
+from harness.cli import build_parser
+from harness.closed_loop import LinkOptions
+from harness.errors import HarnessError
+from harness.link.telemetry import CUSTOM_MODE_ACRO, parse_telemetry_url
+from tests.test_progress import terminal_pair
+
+CARD = Path(__file__).parents[1] / "test_cards" / "examples" / "short_doublet.yaml"
+
+
+def _tool(name: str, *args: str) -> subprocess.CompletedProcess:
+    """A pymavlink tool as a user runs it (its script, or the module if not on PATH)."""
+    out = subprocess.run([sys.executable, "-m", f"pymavlink.tools.{name}", *args],
+                         capture_output=True, text=True, timeout=120)
+    if out.returncode != 0 and "No module named" in out.stderr:
+        out = subprocess.run([f"{name}.py", *args], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def _drain(fd: int, into: bytearray) -> None:
+    """Read a pty master until the other side closes (a full pty would block the writer)."""
+    while True:
+        try:
+            chunk = os.read(fd, 4096)
+        except OSError:
+            return
+        if not chunk:
+            return
+        into += chunk
+
+
+@pytest.fixture(scope="module")
+def watched(tmp_path_factory) -> dict:
+    """`harness run` of a 4 s card (two runs) while a pymavlink ground station listens; its
+    stderr is a terminal (a pty), as for a user at a shell."""
+    results = tmp_path_factory.mktemp("watched")
+    gcs = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255)
+    port = gcs.port.getsockname()[1]  # its own port: other suites use 14550 at the same time
+    master, slave = terminal_pair()
+    terminal = bytearray()
+    reader = threading.Thread(target=_drain, args=(master, terminal), daemon=True)
+    reader.start()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "run", str(CARD), "--results", str(results),
+         "--jobs", "1", "--telemetry", f"udp:127.0.0.1:{port}"],
+        stdout=subprocess.PIPE, stderr=slave, text=True)
+    os.close(slave)
+    seen: dict[str, list] = {}
+    in_flight: set[str] = set()
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        msg = gcs.recv_match(blocking=True, timeout=0.2)
+        running = proc.poll() is None
+        if msg is not None:
+            seen.setdefault(msg.get_type(), []).append(msg)
+            if running:
+                in_flight.add(msg.get_type())
+        elif not running:
+            break
+    out, _ = proc.communicate(timeout=60)
+    gcs.close()
+    reader.join(10)
+    os.close(master)
+    assert proc.returncode == 0, terminal.decode(errors="replace")
+    return {"seen": seen, "in_flight": in_flight, "results": results,
+            "stderr": terminal.decode(errors="replace")}
+
+
+def test_a_pymavlink_ground_station_watches_harness_run_fly(watched):
+    seen = watched["seen"]
+    assert {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SYS_STATUS",
+            "GLOBAL_POSITION_INT", "STATUSTEXT"} <= watched["in_flight"]
+    for hb in seen["HEARTBEAT"]:
+        assert hb.type == mavutil.mavlink.MAV_TYPE_FIXED_WING
+        assert hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_GENERIC
+        assert hb.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        assert mavutil.mode_string_v10(hb) == "ACRO" and hb.custom_mode == CUSTOM_MODE_ACRO
+        assert hb.system_status == mavutil.mavlink.MAV_STATE_ACTIVE
+    geofence = mavutil.mavlink.MAV_SYS_STATUS_GEOFENCE
+    assert all(m.onboard_control_sensors_health & geofence for m in seen["SYS_STATUS"])
+    # one system id per run (card order, then controller order): both runs are told apart
+    assert {m.get_srcSystem() for m in seen["ATTITUDE"]} == {1, 2}
+    attitude = [m for m in seen["ATTITUDE"] if m.get_srcSystem() == 1]
+    assert [m.time_boot_ms for m in attitude[:3]] == [0, 100, 200]  # 10 Hz of sim time
+    assert len([m for m in seen["HEARTBEAT"] if m.get_srcSystem() == 1]) == 5  # 1 Hz, 0-4 s
+    texts = [m.text for m in seen["STATUSTEXT"] if m.get_srcSystem() == 2]
+    assert texts[0] == "run start: law dfmrac_alr" and texts[-1] == "run end: completed"
+    assert "fault cm_alpha on" in texts
+
+
+def test_harness_run_draws_its_progress_on_a_terminal(watched):
+    assert "flying cards" in watched["stderr"] and "1/1" in watched["stderr"]
+
+
+def test_mavsummarize_reports_the_flights_duration(watched):
+    tlog = watched["results"] / "short-doublet" / "adaptive" / "link.tlog"
+    out = _tool("mavsummarize", str(tlog))
+    assert "Total time (mm:ss):   0:04" in out, out
+
+
+def test_mavflightmodes_finds_the_mode(watched):
+    tlog = watched["results"] / "short-doublet" / "baseline" / "link.tlog"
+    out = _tool("mavflightmodes", str(tlog))
+    assert "ACRO" in out, out
+
+
+def test_telemetry_goes_to_14550_by_default_and_bad_urls_are_refused():
+    args = build_parser().parse_args(["run", str(CARD)])
+    assert not args.no_telemetry
+    assert parse_telemetry_url(args.telemetry) == ("127.0.0.1", 14550)
+    assert LinkOptions().telemetry == ("127.0.0.1", 14550)
+    for bad in ("udp:127.0.0.1", "udp:127.0.0.1:0", "udp:no such host:14550",
+                "udp:127.0.0.1:70000"):
+        with pytest.raises(HarnessError, match="telemetry URL|UDP endpoint"):
+            parse_telemetry_url(bad)
+
+
+def test_mavproxy_shows_the_vehicle_armed_in_acro_without_warnings(tmp_path):
+    """MAVProxy (optional: `pip install MAVProxy`; skipped when it is not installed) watching
+    `harness run` headless: it detects the vehicle, shows it armed in ACRO and the card's
+    STATUSTEXT, and warns of no fence breach."""
+    import importlib.util
+
+    if importlib.util.find_spec("MAVProxy") is None:
+        pytest.skip("MAVProxy is not installed")
+    from MAVProxy import mavproxy
+
+    probe = mavutil.mavlink_connection("udpin:127.0.0.1:0")
+    port = probe.port.getsockname()[1]
+    probe.close()  # a free port for MAVProxy to listen on
+    gcs = subprocess.Popen(
+        [sys.executable, mavproxy.__file__, f"--master=udpin:127.0.0.1:{port}",
+         "--non-interactive", "--daemon", f"--state-basedir={tmp_path}",
+         f"--logfile={tmp_path / 'mavproxy.tlog'}"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(3.0)  # MAVProxy up before the run starts
+        run = subprocess.run(
+            [sys.executable, "-m", "harness.cli", "run", str(CARD), "--results",
+             str(tmp_path / "r"), "--jobs", "1", "--telemetry", f"udp:127.0.0.1:{port}"],
+            capture_output=True, text=True, timeout=300)
+        assert run.returncode == 0, run.stderr
+        time.sleep(2.0)
+    finally:
+        gcs.terminate()
+        out, _ = gcs.communicate(timeout=30)
+    for line in ("Detected vehicle 1:1", "Detected vehicle 2:1", "ARMED", "Mode ACRO",
+                 "AP: fault cm_alpha on", "AP: run end: completed"):
+        assert line in out, (line, out)
+    assert "fence breach" not in out and "Mode(0x" not in out, out
