@@ -25,14 +25,15 @@ def case4_result(adaptive_err=(1.0, 1.0, 0.2), with_histories=True):
     return report.card_result(card, runs, hist)
 
 
-def write_result_set(folder, result):
+def write_result_set(folder, *results):
     """What the runner writes: every run's folder (history, manifest), then the reports."""
-    card = load_card(CASE4)
-    hists = result.histories or {n: synthetic_history(duration_s=21.0) for n in result.runs}
-    for name in result.runs:
-        record.write_run(record.run_dir(folder, card.id, name), card, name, hists[name],
-                         result.runs[name]["verdict"])
-    return report.write_reports([result], folder)
+    for result in results:
+        card = load_card(CASE4).model_copy(update={"id": result.card_id})
+        hists = result.histories or {n: synthetic_history(duration_s=21.0) for n in result.runs}
+        for name in result.runs:
+            record.write_run(record.run_dir(folder, card.id, name), card, name, hists[name],
+                             result.runs[name]["verdict"])
+    return report.write_reports(list(results), folder)
 
 
 def test_card_table_rows_columns_and_ratio():
@@ -140,13 +141,13 @@ def test_golden_check_tolerances_and_junit(tmp_path, capsys):
 
 def test_a_card_missing_from_the_golden_is_a_skipped_junit_case(tmp_path, capsys):
     res_dir = tmp_path / "results"
-    report.write_reports([case4_result()], res_dir)
+    write_result_set(res_dir, case4_result())
     golden = tmp_path / "golden.json"
     assert main(["golden-update", str(res_dir), "--golden", str(golden)]) == 0
     other = case4_result()
     other.card_id = "airstar-case-4-new"
     both = tmp_path / "both"
-    report.write_reports([case4_result(), other], both)
+    write_result_set(both, case4_result(), other)
     capsys.readouterr()
     assert main(["check", str(both), "--golden", str(golden)]) == 0
     out = capsys.readouterr().out
