@@ -354,14 +354,16 @@ def fly(
     except HarnessError as exc:  # e.g. JSBSim stopped: end the run, keep what was flown
         verdict = f"aborted at t={k * dt:.3f} s: {exc}"
     finally:
-        if telemetry is not None:  # before the link closes: the .tlog gets the end too
-            if verdict != COMPLETED:
-                telemetry.state = MAV_STATE_CRITICAL
-                telemetry.heartbeat()
-            telemetry.status(f"run end: {verdict}", "info" if verdict == COMPLETED
-                             else "critical")
-            telemetry.close()
-        control.close(lost=lost)
+        try:
+            if telemetry is not None:  # before the link closes: the .tlog gets the end too
+                if verdict != COMPLETED:
+                    telemetry.state = MAV_STATE_CRITICAL
+                    telemetry.heartbeat()
+                telemetry.status(f"run end: {verdict}", "info" if verdict == COMPLETED
+                                 else "critical")
+                telemetry.close()
+        finally:  # a full disk under the tlog must not leave the ground process running
+            control.close(lost=lost)
         if lost and control.ground_exit:
             verdict += f" ({control.ground_exit})"
     result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, control.stats(),

@@ -49,8 +49,11 @@ class TlogWriter:
         """One MAVLink packet stamped with its own sim time (us): ground-station telemetry."""
         if self._file.closed:
             return
-        self._file.write(_STAMP.pack(self._base_usec + sim_time_usec))
-        self._file.write(packet)
+        try:
+            self._file.write(_STAMP.pack(self._base_usec + sim_time_usec))
+            self._file.write(packet)
+        except OSError as exc:
+            raise os_error(self.path, exc) from None
         self.packets += 1
 
     def close(self) -> None:
