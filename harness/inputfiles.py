@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -120,6 +121,24 @@ class YamlLimitError(ValueError):
         self.line = line
 
 
+def _events(text: str) -> Iterator[yaml.Event]:
+    """The parser's events of `text`; PyYAML >= 6.0.4 has a nesting cap of its own (deeper
+    than ours), reported here as ours so every PyYAML gives the same one-line refusal."""
+    events = yaml.parse(text, Loader=SafeLoader)
+    while True:
+        try:
+            event = next(events)
+        except StopIteration:
+            return
+        except yaml.YAMLError as exc:
+            if "maximum nesting depth" not in str(exc):
+                raise
+            mark = getattr(exc, "problem_mark", None)
+            raise YamlLimitError(f"nested deeper than {MAX_DEPTH} levels",
+                                 mark.line + 1 if mark else None) from None
+        yield event
+
+
 def check_yaml_shape(text: str) -> None:
     """Refuse `text` if it nests deeper than MAX_DEPTH or expands (aliases) to more than
     MAX_YAML_NODES nodes; one pass over the parser's events, nothing is built.
@@ -129,7 +148,7 @@ def check_yaml_shape(text: str) -> None:
     sizes: list[int] = [0]           # nodes so far in each open collection (expanded)
     anchors_open: list[str | None] = []
     anchored: dict[str, int] = {}    # anchor -> expanded size of its node
-    for event in yaml.parse(text, Loader=SafeLoader):
+    for event in _events(text):
         if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
             sizes.append(1)
             anchors_open.append(event.anchor)
