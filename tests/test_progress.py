@@ -5,9 +5,11 @@ from __future__ import annotations
 import fcntl
 import io
 import os
+import select
 import struct
 import sys
 import termios
+import time
 
 import pytest
 
@@ -39,6 +41,19 @@ def terminal_pair() -> tuple[int, int]:
     return master, slave
 
 
+def read_until(master: int, text: str, timeout_s: float = 10.0) -> str:
+    """What the pty's master has received once `text` arrived, or at `timeout_s`.
+
+    The kernel hands a pty's output to its master in chunks, later than the
+    writes: one read can return only the first of the bar's redraws.
+    """
+    out, deadline = "", time.monotonic() + timeout_s
+    while text not in out and time.monotonic() < deadline:
+        if select.select([master], [], [], 0.1)[0]:
+            out += os.read(master, 65536).decode()
+    return out
+
+
 def test_a_real_pty_is_a_terminal(monkeypatch):
     master, slave = terminal_pair()
     with os.fdopen(slave, "w") as tty:
@@ -46,7 +61,7 @@ def test_a_real_pty_is_a_terminal(monkeypatch):
         with progress.bar(2, "sweep", True) as done:
             done.update(2)
         tty.flush()
-        out = os.read(master, 65536).decode()
+        out = read_until(master, "2/2")
     os.close(master)
     assert "sweep" in out and "2/2" in out
 
