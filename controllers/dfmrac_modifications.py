@@ -98,12 +98,14 @@ class _Window:
 class DFMRACUpdate:
     """Eq 76 / Table 1 rule: step(W, z, dt) -> W(t). Needs the law's P, B, A_m for the optimal
     and Q terms and the plant's A for CMRAC (given by `bind`, which AugmentingAdaptiveLaw
-    calls). lambda_f (rad/s) is the CMRAC filter bandwidth; CMRAC needs z.x and z.u_prev.
+    calls). lambda_f (rad/s) is the CMRAC filter bandwidth; CMRAC needs z.x and z.u_prev;
+    `min_norm` lets CMRAC take a B without full column rank (see `bind`).
     After a CMRAC step, `predictor_error` (e_Y), `filtered_uncertainty` (Y) and
     `filtered_basis` (beta_f) hold that frame's values."""
 
     def __init__(self, omega1: float, kappa2: float, tau: float, modification: str = "original",
-                 kappa_m: float = 0.0, t_d: float = 0.1, lambda_f: float = 10.0) -> None:
+                 kappa_m: float = 0.0, t_d: float = 0.1, lambda_f: float = 10.0,
+                 min_norm: bool = False) -> None:
         if modification not in MODIFICATIONS:
             raise ValueError(f"unknown DF-MRAC modification {modification!r}; known: "
                              + ", ".join(MODIFICATIONS))
@@ -114,6 +116,7 @@ class DFMRACUpdate:
         if modification == "cmrac" and not (lambda_f > 0.0 and np.isfinite(lambda_f)):
             raise ValueError(f"CMRAC needs a filter bandwidth lambda_f > 0, got {lambda_f}")
         self.lambda_f = float(lambda_f)
+        self.min_norm = min_norm
         self._core: DerivativeFreeWeights | None = None
         self._PB = self._B = self._A_m = self._A = self._B_pinv = None
         self.predictor_error = self.filtered_uncertainty = self.filtered_basis = None
@@ -128,8 +131,15 @@ class DFMRACUpdate:
         if B_r is not None and np.any(B_r):
             raise ValueError("CMRAC: a plant command input B_r (eq 147) is not modelled in Y")
         if np.linalg.matrix_rank(B) < B.shape[1]:
-            raise ValueError(f"CMRAC needs B of full column rank, B has shape {B.shape} and "
-                             f"rank {np.linalg.matrix_rank(B)}")
+            if not self.min_norm:
+                raise ValueError(f"CMRAC needs B of full column rank, B has shape {B.shape} "
+                                 f"and rank {np.linalg.matrix_rank(B)}")
+            # min_norm (a rank-deficient B, e.g. ganged surfaces with equal columns): only
+            # B W^T beta_f is observable; Y is its minimum-norm preimage (SVD pseudo-inverse)
+            # and e_Y drives the unobservable part of W_hat, which does not act on the
+            # plant, to zero.
+            self._B_pinv = np.linalg.pinv(B)
+            return
         self._B_pinv = np.linalg.solve(B.T @ B, B.T)           # B^+ = (B^T B)^-1 B^T, (m, n)
 
     def reset(self) -> None:

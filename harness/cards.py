@@ -33,7 +33,6 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any, Literal
 
@@ -48,10 +47,10 @@ from pydantic import (
     model_validator,
 )
 
-from controllers.design import FLIGHT, GAIN_SET_NAMES, DFMRACParams, MRACParams
+from controllers.design import FLIGHT, GAIN_SET_NAMES
 from controllers.errors import ControllerInputError
-from controllers.law import LAW_NAMES, check_gains
-from harness import disturbances, jsonio
+from controllers.law import check_gains
+from harness import disturbances, jsonio, laws
 from harness import faults as fault_schedule
 from harness import inputs as test_inputs
 from harness import metrics as run_metrics
@@ -60,6 +59,8 @@ from harness.dispersions import Dispersions
 from harness.errors import HarnessError, printable
 from harness.inputfiles import (
     FORMAT_CONFIG,
+    LAW_NAME_MAX,
+    LAW_NAME_PATTERN,
     MAX_YAML_BYTES,
     Bounded,
     CardId,
@@ -104,29 +105,40 @@ class Condition(_Model):
 class ControllerSpec(_Model):
     """A controller to fly: a run name (used in criteria and reports), its law, overrides.
 
-    `law` is a `controllers.law` name: ``baseline`` (robust-servo LQR-PI), ``dfmrac_alr``
-    (DF-MRAC with ALR, eqs 153-155), ``dfmrac`` (the same with kappa_m = 0), ``mrac``
-    (eq 7). `gains` override fields of the law's parameter set (`DFMRACParams` or
-    `MRACParams`, e.g. ``kappa_m``, ``tau_s``), passed to `controllers.law.make_law`.
-    `gain_set` names DF-MRAC's parameter set the overrides start from: ``flight`` (the rule
-    of `controllers.analysis.flight_gain_set` at the card's condition) or ``seed-gtm`` (the
-    seed's printed Section 4.7 gains).
+    `law` names a control law (`harness.laws`): an entry point of the group
+    ``airstar_harness.laws`` - the shipped ``baseline`` (robust-servo LQR-PI), ``dfmrac_alr``
+    (DF-MRAC with ALR, eqs 153-155), ``dfmrac`` (the same with kappa_m = 0), ``mrac`` (eq 7)
+    and the seed's other laws (README, "The seed's laws on the T2"), or a user's plug-in - or
+    ``module:factory`` for a factory on PYTHONPATH. `gains` are the law's parameters, passed to
+    its factory (for the shipped laws: fields of `DFMRACParams` or `MRACParams`, e.g.
+    ``kappa_m``, ``tau_s``). `gain_set` names the design's DF-MRAC parameter set the shipped
+    DF-MRAC laws start from: ``flight`` (the rule of `controllers.analysis.flight_gain_set`
+    at the card's condition) or ``seed-gtm`` (the seed's printed Section 4.7 gains).
     """
 
     name: ControllerName
-    law: Literal[LAW_NAMES]
+    law: str = Field(pattern=LAW_NAME_PATTERN, max_length=LAW_NAME_MAX)
     description: str = ""
     design: dict[str, Any] = Field(default_factory=dict,
                                    description="overrides of the design step (free form)")
     gain_set: Literal[GAIN_SET_NAMES] = Field(
         default=FLIGHT, description="DF-MRAC's named gain set (flight, seed-gtm)")
     gains: dict[str, Bounded | list[Bounded]] = Field(
-        default_factory=dict, description="fields of the law's parameter set")
+        default_factory=dict, description="the law's parameters")
+
+    @field_validator("law")
+    @classmethod
+    def _loadable_law(cls, law: str) -> str:
+        try:
+            laws.load_factory(law)  # unknown entry points, import errors: one line here
+        except HarnessError as exc:
+            raise ValueError(str(exc)) from None
+        return law
 
     @model_validator(mode="after")
     def _known_gains(self) -> ControllerSpec:
-        allowed = _law_param_names(self.law)
-        unknown = sorted(set(self.gains) - set(allowed))
+        allowed = laws.param_names(self.law)
+        unknown = sorted(set(self.gains) - set(allowed)) if allowed is not None else []
         if unknown:
             known = ", ".join(allowed) if allowed else "none"
             raise ValueError(f"law {self.law!r} has no gain(s) {', '.join(unknown)} "
@@ -138,16 +150,8 @@ class ControllerSpec(_Model):
         return self
 
     def law_params(self) -> dict[str, float | tuple[float, ...]]:
-        """`gains` as keyword arguments of `controllers.law.make_law` (lists as tuples)."""
+        """`gains` as keyword arguments of the law's factory (lists as tuples)."""
         return {k: tuple(v) if isinstance(v, list) else v for k, v in self.gains.items()}
-
-
-def _law_param_names(law: str) -> tuple[str, ...]:
-    """Field names of the parameter set of `law` (none for the baseline)."""
-    if law == "baseline":
-        return ()
-    params = MRACParams if law == "mrac" else DFMRACParams
-    return tuple(f.name for f in dataclass_fields(params))
 
 
 class Inputs(_Model):
@@ -305,6 +309,25 @@ class Card(_Model):
     @property
     def seed(self) -> int:
         return self.environment.seed
+
+    def with_laws(self, overrides: Mapping[str, str]) -> Card:
+        """This card with the law of controller RUN replaced (its gains dropped: they belong
+        to the old law) or, for a new RUN, a controller added, for each RUN -> law of
+        `overrides` (`harness run --law RUN=LAW`). The card file and its hash stay the same;
+        a law that cannot be loaded is a one-line HarnessError."""
+        if not overrides:
+            return self
+        for law in overrides.values():
+            laws.load_factory(law)
+        given = {c.name: c for c in self.controllers}
+        specs = [ControllerSpec(name=c.name, law=overrides[c.name],
+                                description=f"{overrides[c.name]} in place of {c.law} (--law)")
+                 if c.name in overrides else c for c in self.controllers]
+        specs += [ControllerSpec(name=n, law=law, description=f"{law} (--law)")
+                  for n, law in overrides.items() if n not in given]
+        out = self.model_copy(update={"controllers": specs})
+        out._path, out._sha256 = self._path, self._sha256
+        return out
 
     def pilot_command(self, t: float | np.ndarray) -> np.ndarray:
         """Pilot rate command [p, q, r] (rad/s) at sim time t (s): (3,) or t.shape + (3,)."""

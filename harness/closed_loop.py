@@ -37,6 +37,7 @@ from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.latency import LinkDelay, SimTimeChannel
 from harness.link.lockstep import (
     AircraftProtocol,
+    GroundFault,
     GroundProtocol,
     LinkLost,
     LocalGround,
@@ -158,9 +159,10 @@ class ControlLink:
     def __init__(
         self, law: str, design_path: str | Path | None, dt: float,
         options: LinkOptions | None = None, initial_surfaces: np.ndarray | None = None,
-        hosted=None,
+        hosted=None, params: dict | None = None,
     ) -> None:
         self.law = law
+        self.params = params or {}
         self.design_path = design_path
         self.options = options or LinkOptions()
         self.frame_usec = frame_period_usec(dt)
@@ -189,12 +191,12 @@ class ControlLink:
 
         o = self.options
         if o.transport == "in_process":
-            hosted = self._hosted or host_law(self.law, self.design_path)
+            hosted = self._hosted or host_law(self.law, self.design_path, self.params)
             transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=self._key))
         else:
             if o.attach is None:
                 self._ground_proc = GroundProcess(self.law, self.design_path,
-                                                  key_file=o.key_file)
+                                                  key_file=o.key_file, params=self.params)
                 address = self._ground_proc.address
             else:
                 address = o.attach
@@ -270,6 +272,7 @@ def fly(
     events: Callable[[int, float], Sequence[str]] | None = None,
     out_dir: str | Path | None = None,
     hosted=None,
+    params: dict | None = None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
 
@@ -280,14 +283,16 @@ def fly(
     y_k or the law's commands u_k are not finite, "interrupted at t=..." on a stop request
     (`harness.interrupt`, SIGINT/SIGTERM) and "link lost at t=..." on a lost link; whatever
     was flown is returned and, with `out_dir`, saved.
-    `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs.
+    `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs;
+    `params` are the law's parameters (`harness.laws.build_law`). A law that breaks its
+    contract ends the run with the verdict "law-fault: <one line naming the law>".
     """
     latency = latency or Latency()
     options = link or LinkOptions()
     y = np.array(y0, dtype=float)  # a SensorFrame or any sequence in MEASUREMENT_FIELDS order
     pilot_fn = pilot or (lambda t: np.zeros(3))
     throttle_fn = throttle if callable(throttle) else (lambda t, c=float(throttle): c)
-    control = ControlLink(law, design_path, dt, options, initial_surfaces, hosted)
+    control = ControlLink(law, design_path, dt, options, initial_surfaces, hosted, params)
 
     down = SimTimeChannel(latency.downlink, y, stream=0)
     up = SimTimeChannel(latency.uplink, control.trim, stream=1)
@@ -351,6 +356,8 @@ def fly(
         lost = True
     except KeyboardInterrupt:  # SIGINT without `interrupt.StopOnSignals`: the same verdict
         verdict = _interrupted(k * dt, 2)
+    except GroundFault as exc:  # the law failed in frame k: nothing was applied for it
+        verdict = str(exc)
     except HarnessError as exc:  # e.g. JSBSim stopped: end the run, keep what was flown
         verdict = f"aborted at t={k * dt:.3f} s: {exc}"
     finally:

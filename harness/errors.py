@@ -23,3 +23,11 @@ def printable(text: str) -> str:
     if text.isprintable():
         return text
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+class LawFault(HarnessError):
+    """A hosted control law broke its contract in a frame (raised, wrong shape, non-finite
+    output); the run ends with the verdict ``law-fault`` and `harness run` exits 1."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message, exit_code=1)

@@ -1,20 +1,19 @@
 """The ground control process: hosts a control law from `controllers` behind the link.
 
-`host_law(name, design_path)` builds the law (`controllers.law.make_law`) and wraps it as the
-per-frame step of `lockstep.GroundProtocol`; `serve` runs the protocol on a UDP socket until
-the aircraft closes the link, SIGINT/SIGTERM arrives, its parent process dies or (optionally)
-the aircraft stays silent for `idle_timeout_s`; `GroundProcess` starts `harness ground` as a
-subprocess for a run, in its own session (a Ctrl-C at the terminal reaches the runner, which
-closes the link) and with an idle timeout, so it never outlives the run.
+`host_law(name, design_path, params)` builds the law (`harness.laws`: entry point or
+module:factory, checked every frame) and wraps it as the per-frame step of
+`lockstep.GroundProtocol`; `serve` runs the protocol on a UDP socket until the aircraft
+closes the link, SIGINT/SIGTERM arrives, its parent process dies or (optionally) the aircraft
+stays silent for `idle_timeout_s`; `GroundProcess` starts `harness ground` as a subprocess
+for a run, in its own session (a Ctrl-C at the terminal reaches the runner, which closes the
+link) and with an idle timeout, so it never outlives the run.
 
-A law name of the form ``module:callable`` loads ``callable(design: dict)`` instead of the
-registry; it must return an object with ``reset()`` and ``update(t, y, cmd) -> (16,)`` surface
-segment commands (rad) - used to host laws that are not in the registry (tests, experiments).
 """
 
 from __future__ import annotations
 
-import importlib
+import json
+import math
 import os
 import subprocess
 import sys
@@ -43,20 +42,51 @@ class HostedLaw:
     reset: Callable[[], None]
 
 
-def law_from_registry(name: str, design_data: dict) -> HostedLaw:
-    """Registry law `name` (controllers.law.make_law) on a design given as plain data."""
+def parse_params(text: str | None) -> dict:
+    """`--params` of `harness ground`: a JSON object of finite numbers or lists of them."""
+    if not text:
+        return {}
     try:
-        from controllers.design import Design
-        from controllers.law import make_law
-    except ImportError as exc:
-        raise HarnessError(f"the control-law registry is not available: {exc}") from None
+        data = json.loads(text, parse_constant=_refuse_constant)
+    except (json.JSONDecodeError, RecursionError, ValueError) as exc:
+        raise HarnessError(f"law parameters are not a JSON object of numbers: {exc}") from None
+    ok = isinstance(data, dict) and all(
+        _finite(v) or isinstance(v, list) and all(_finite(x) for x in v)
+        for v in data.values())
+    if not ok:
+        raise HarnessError("law parameters must be a JSON object of numbers or lists of numbers")
+    return {k: tuple(float(x) for x in v) if isinstance(v, list) else v
+            for k, v in data.items()}
+
+
+def _finite(v: object) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a finite number")
+
+
+def host_law(name: str, design_path: str | Path, params: dict | None = None) -> HostedLaw:
+    """The law `name` (`harness.laws`) on the design in `design_path` (JSON), checked every
+    frame, ready for `GroundProtocol`."""
+    check_law_name(name)
+    return hosted_law(name, read_json_file(design_path, "design", non_finite=True), params)
+
+
+def hosted_law(name: str, design_data: dict, params: dict | None = None) -> HostedLaw:
+    """The law `name` (`harness.laws`) on a design given as plain data, with `params`."""
+    from controllers.design import Design
+    from harness.laws import build_law
+
+    check_law_name(name)
     try:
         design = Design.from_dict(design_data)
-        law = make_law(name, design)
     except ValueError as exc:  # controllers' input errors are ValueError subclasses
         raise HarnessError(str(exc)) from None
     except (TypeError, IndexError, KeyError) as exc:  # a field of the wrong shape or type
         raise HarnessError(f"malformed design for law {name!r}: {exc}") from None
+    law = build_law(name, design, params)
     order = [codec.MEASUREMENT_FIELDS.index(f) for f in design.sensor_fields]
     identity = order == list(range(codec.N_MEASUREMENTS))
 
@@ -66,41 +96,6 @@ def law_from_registry(name: str, design_data: dict) -> HostedLaw:
         return design.segment_commands(channels)
 
     return HostedLaw(name, step, law.reset)
-
-
-def law_from_factory(spec: str, design_data: dict) -> HostedLaw:
-    """``module:callable`` factory taking the design as plain data (see module doc)."""
-    module_name, _, attr = spec.partition(":")
-    try:
-        factory = getattr(importlib.import_module(module_name), attr)
-    except (ImportError, AttributeError) as exc:
-        raise HarnessError(f"cannot load control law factory {spec!r}: {exc}") from None
-    try:
-        law = factory(design_data)
-    except Exception as exc:  # user code: any failure is a one-line error
-        raise HarnessError(f"control law factory {spec!r} failed: "
-                           f"{type(exc).__name__}: {exc}") from None
-    if not (callable(getattr(law, "update", None)) and callable(getattr(law, "reset", None))):
-        raise HarnessError(f"control law factory {spec!r} returned {type(law).__name__}, "
-                           f"not a law with reset() and update(t, y, cmd)")
-
-    def step(frame: codec.DownlinkFrame) -> np.ndarray:
-        return law.update(frame.time_usec * 1e-6, frame.measurement, frame.pilot_rates)
-
-    return HostedLaw(spec, step, law.reset)
-
-
-def host_law(name: str, design_path: str | Path) -> HostedLaw:
-    """The law `name` on the design in `design_path` (JSON), ready for `GroundProtocol`."""
-    return hosted_law(name, read_json_file(design_path, "design", non_finite=True))
-
-
-def hosted_law(name: str, design_data: dict) -> HostedLaw:
-    """The law `name` (registry name or ``module:callable``) on a design as plain data."""
-    check_law_name(name)
-    if ":" in name:
-        return law_from_factory(name, design_data)
-    return law_from_registry(name, design_data)
 
 
 def serve(
@@ -139,12 +134,14 @@ class GroundProcess:
     def __init__(
         self, law: str, design_path: str | Path, key_file: str | Path | None = None,
         start_timeout_s: float = 30.0, extra_args: tuple[str, ...] = (),
-        idle_timeout_s: float | None = 30.0,
+        idle_timeout_s: float | None = 30.0, params: dict | None = None,
     ) -> None:
         cmd = [sys.executable, "-m", "harness.cli", "ground", "--law", law,
                "--design", str(design_path), "--listen", "udp:127.0.0.1:0", *extra_args]
         if idle_timeout_s is not None:
             cmd += ["--idle-timeout", f"{idle_timeout_s:g}"]
+        if params:
+            cmd += ["--params", json.dumps(params)]
         if key_file is not None:
             cmd += ["--key", str(key_file)]
         env = dict(os.environ)

@@ -1,7 +1,7 @@
 """The test-card runner: fly each card once per controller over the link, record, judge.
 
 Per card: trim the T2 at the card's condition, linearize, design (harness.design; once per
-condition, law and gains in a process, `harness.design_cache`), then per controller: the
+condition and gain set in a process, `harness.design_cache`), then per controller: the
 worker's JSBSim T2 reset to the model as loaded (`harness.sim.reused_sim`) with
 `CardAircraft` (faults, input-channel latency, AirSTAR-style feedback, turbulence and sensor
 errors on the aircraft side), the law in a ground process reached over MAVLink lockstep
@@ -28,7 +28,7 @@ import os
 import tempfile
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -85,14 +85,14 @@ def _prepare_condition(card: Card) -> FlightCondition:
 
 
 def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
-    """The condition's design with the controller's gain set and its overrides
-    (once per design, law, gain set and gains in a process: `harness.design_cache`)."""
+    """The condition's design with the controller's named gain set (once per design and gain
+    set in a process: `harness.design_cache`). The card's `gains` are not in it: they travel
+    as the law's parameters (`ControllerSpec.law_params`)."""
     if spec.design:
         raise HarnessError(f"controller {spec.name}: design overrides are not supported yet "
                            f"({', '.join(sorted(spec.design))})")
     return design_cache.cached(
-        "controller-design", {"design": cond.design, "law": spec.law,
-                              "gain_set": spec.gain_set, "gains": spec.gains},
+        "controller-design", {"design": cond.design, "gain_set": spec.gain_set},
         lambda: _controller_design(cond, spec))
 
 
@@ -102,12 +102,6 @@ def _controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
     design = Design.from_dict(cond.design)
     if spec.gain_set == SEED_GTM:
         design = design.with_seed_gains()
-    gains = spec.law_params()
-    if gains:
-        if spec.law == "mrac":
-            design = design.with_params(mrac=replace(design.mrac, **gains))
-        else:
-            design = design.with_params(dfmrac=replace(design.dfmrac, **gains))
     return design.to_dict()
 
 
@@ -229,16 +223,17 @@ def _first_frame_at(t_s: float, dt: float) -> int:
 
 
 def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.ndarray,
-               dt: float) -> tuple[np.ndarray, list[dict[str, float]]]:
+               dt: float, params: dict | None = None,
+               ) -> tuple[np.ndarray, list[dict[str, float]]]:
     """The law on the frames it received: the same codec round trip as the link.
 
     Returns the segment commands (K, 16) it computes and its signals per frame.
     """
     from controllers.design import Design
-    from controllers.law import make_law
+    from harness.laws import build_law
 
     design = Design.from_dict(design_data)
-    law = make_law(law_name, design)
+    law = build_law(law_name, design, params)
     packer = wire.Packer(codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID)
     parser = wire.Parser()
     assembler = codec.FrameAssembler()
@@ -270,7 +265,7 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
     for i, axis in enumerate(("p", "q", "r")):
         cols[f"{axis}_cmd"] = flight.pilot[:, i]
         cols[f"{axis}_meas"] = sensed[:, i + 1]
-        if signals is not None:
+        if signals and f"e_{axis}" in signals[0]:  # a plug-in law may give no signals
             e = np.array([s[f"e_{axis}"] for s in signals[:n]], dtype=float)
             cols[f"{axis}_ref"] = np.float32(sensed[:, i + 1]).astype(float) - e
     applied = np.array(aircraft.applied[:n]).reshape(n, len(SEGMENTS))
@@ -291,23 +286,30 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
 def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_data: dict,
              transport: str, design_path: Path | None = None, tlog: Path | None = None,
              sim: T2Sim | None = None, telemetry: tuple[str, int] | None = None,
-             system_id: int = codec.AIRCRAFT_SYSTEM_ID) -> tuple[CardAircraft, FlightResult]:
+             system_id: int = codec.AIRCRAFT_SYSTEM_ID,
+             attach: tuple[str, int] | None = None) -> tuple[CardAircraft, FlightResult]:
     """One flight of `card` with `spec` (the law hosted from `design_data` in this process
-    for the in-process transport, else from `design_path` by a ground subprocess),
-    published to the ground station at `telemetry` (None: off) as MAVLink `system_id`."""
+    for the in-process transport, else from `design_path` by a ground subprocess, or by the
+    ground program already listening at `attach`), published to the ground station at
+    `telemetry` (None: off) as MAVLink `system_id`."""
     from harness.ground import hosted_law
 
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
     aircraft = CardAircraft(card, cond, sim)
     dt = aircraft.dt
+    if attach is not None and transport != "udp":
+        raise HarnessError("an attached ground program is reached over udp, not " + transport)
     options = LinkOptions(transport=transport, tlog=tlog, telemetry=telemetry,
-                          telemetry_system_id=system_id, pipeline=card.link.pipeline)
-    hosted = hosted_law(spec.law, design_data) if design_path is None else None
+                          telemetry_system_id=system_id, pipeline=card.link.pipeline,
+                          attach=attach)
+    params = spec.law_params()
+    hosted = hosted_law(spec.law, design_data, params) if design_path is None else None
     flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
                  design_path, pilot=card.pilot_command, throttle=cond.trim.throttle,
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
-                 on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted)
+                 on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted,
+                 params=params)
     return aircraft, flight
 
 
@@ -339,10 +341,15 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    results_dir: Path, transport: str = "udp",
                    telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
-                   system_id: int = codec.AIRCRAFT_SYSTEM_ID) -> dict:
+                   system_id: int = codec.AIRCRAFT_SYSTEM_ID,
+                   attach: tuple[str, int] | None = None) -> dict:
     """Fly `card` with one controller; write its run folder; return its metrics.
 
     telemetry: ground-station address (None: off) the run is published to as `system_id`.
+    `attach`: (host, port) of a ground program already running (any implementation of
+    docs/link-protocol.md) instead of a `harness ground` subprocess; the card's law is then
+    only replayed in-process for the reference-model signals, and its largest difference from
+    the commands received is recorded (``replay_max_abs_diff_rad``) instead of required to be 0.
     The folder is written whole in a temporary folder and renamed into place. Raises
     `interrupt.Interrupted` before flying when a stop was requested, and after recording a
     run the stop ended."""
@@ -351,7 +358,7 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
     _check_not_stopped()
     with StagedFolder(record.run_dir(results_dir, card.id, spec.name)) as staged:
         metrics, detail = _fly_into(staged.path, card, cond, spec, transport, telemetry,
-                                    system_id)
+                                    system_id, attach)
         staged.publish()
     if metrics["verdict"] == INTERRUPTED:
         raise interrupt.Interrupted(
@@ -362,23 +369,28 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
               transport: str, telemetry: tuple[str, int] | None,
-              system_id: int) -> tuple[dict, str]:
+              system_id: int, attach: tuple[str, int] | None) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
     design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
                                 tlog=folder / "link.tlog", telemetry=telemetry,
-                                system_id=system_id)
+                                system_id=system_id, attach=attach)
     dt = aircraft.dt
     n = len(flight.t)
     verdict, detail = _verdict(flight.verdict)
     replayed, signals = replay_law(spec.law, design_data, np.array(aircraft.sensed[:n]),
-                                   flight.pilot, dt)
+                                   flight.pilot, dt, spec.law_params())
     sent = np.float32(replayed).astype(float)
     if card.link.pipeline:  # frame k applies what was computed for frame k - 1
         sent = np.vstack([cond.trim.surfaces_rad[None, :], sent[:-1]])[:n]
-    if n and not np.array_equal(sent, flight.surfaces, equal_nan=True):
+    extra: dict = {}
+    if attach is not None:
+        diff = np.abs(sent - flight.surfaces) if n else np.zeros(1)
+        extra = {"ground": f"attach:udp:{attach[0]}:{attach[1]}",
+                 "replay_max_abs_diff_rad": float(np.nanmax(diff)) if diff.size else 0.0}
+    elif n and not np.array_equal(sent, flight.surfaces, equal_nan=True):
         mismatch = int(np.argmax(np.any(sent != flight.surfaces, axis=1)))
         raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "
                            f"the commands received over the link at frame {mismatch}")
@@ -387,7 +399,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,
-                            "trim": cond.trim.to_dict()},
+                            "trim": cond.trim.to_dict(), **extra},
                      hashed_files=(DESIGN_FILE, METRICS_FILE), link_stats=flight.link)
     return metrics, detail
 
@@ -409,10 +421,12 @@ def _check_not_stopped() -> None:
 
 
 def _verdict(flight_verdict: str) -> tuple[str, str]:
-    """(short verdict, detail): 'completed', 'knock-it-off:<limit>', 'diverged',
+    """(short verdict, detail): 'completed', 'knock-it-off:<limit>', 'law-fault', 'diverged',
     'link-lost', 'interrupted', 'aborted'."""
     if flight_verdict == COMPLETED:
         return COMPLETED, ""
+    if flight_verdict.startswith("law-fault: "):
+        return "law-fault", flight_verdict.partition(": ")[2]
     if flight_verdict.startswith("knock-it-off:"):
         short, _, detail = flight_verdict.partition(": ")
         return short, detail
@@ -425,14 +439,16 @@ def _verdict(flight_verdict: str) -> tuple[str, str]:
 
 def fly_card(card: Card, results_dir: Path, transport: str = "udp",
              telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
-             first_system_id: int = codec.AIRCRAFT_SYSTEM_ID) -> CardResult:
+             first_system_id: int = codec.AIRCRAFT_SYSTEM_ID,
+             attach: tuple[str, int] | None = None) -> CardResult:
     """Every controller of one card; the card's result with its pass criteria evaluated.
 
-    The i-th controller's run is published to `telemetry` as system first_system_id + i."""
+    The i-th controller's run is published to `telemetry` as system first_system_id + i;
+    `attach`: see `fly_controller`."""
     _check_not_stopped()
     cond = prepare_condition(card)
     runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
-                                      telemetry_system_id(first_system_id + i))
+                                      telemetry_system_id(first_system_id + i), attach)
             for i, spec in enumerate(card.controllers)}
     histories = {spec.name: record.read_run(record.run_dir(results_dir, card.id, spec.name))[1]
                  for spec in card.controllers}
@@ -445,17 +461,24 @@ def telemetry_system_id(run_number: int) -> int:
 
 
 def _fly_card_file(path: str, results_dir: str, transport: str,
-                   telemetry: tuple[str, int] | None, first_system_id: int) -> CardResult:
+                   telemetry: tuple[str, int] | None, first_system_id: int,
+                   laws: dict[str, str]) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
-        return fly_card(card, Path(results_dir), transport, telemetry, first_system_id)
+        return fly_card(card.with_laws(laws), Path(results_dir), transport, telemetry,
+                        first_system_id)
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None,
               telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
-              progress: bool = False) -> list[CardResult]:
+              progress: bool = False, laws: dict[str, str] | None = None,
+              attach: tuple[str, int] | None = None) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
+
+    `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
+    `attach` flies every run against one ground program already running (one card at a time,
+    since that program serves one session at a time).
 
     Every run is published to the ground station at `telemetry` (None: off) with its own
     system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
@@ -466,23 +489,25 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     """
     from harness.progress import bar
 
-    cards = load_cards(paths)  # every card is checked before anything flies
+    laws = laws or {}
+    cards = [c.with_laws(laws) for c in load_cards(paths)]  # all checked before anything flies
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(cards)))
+    jobs = 1 if attach is not None else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
     first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
     with bar(len(cards), "flying cards", progress, unit="card") as done:
         if jobs == 1:
             results = []
             for c, i in zip(cards, first_ids, strict=True):
-                results.append(fly_card(c, results_dir, transport, telemetry, i))
+                results.append(fly_card(c, results_dir, transport, telemetry, i, attach))
                 done.update()
             return results
         stop = multiprocessing.get_context().Event()
         with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
                                  initargs=(stop,)) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
-                                   telemetry, i) for c, i in zip(cards, first_ids, strict=True)]
+                                   telemetry, i, laws)
+                       for c, i in zip(cards, first_ids, strict=True)]
             pending = set(futures)
             try:
                 while pending and interrupt.received() is None:

@@ -2,12 +2,12 @@
 
 `StandInPlant` is a stable discrete linear system in the rates and aerodynamic angles that
 fills the 17 sensor fields; `make_rate_law(design)` is a PI rate tracker with internal state
-(integrators), loadable by the ground process as ``tests.link_support:make_rate_law``.
+(integrators), a law factory of the `harness.laws` contract on `stand_in_design` (one channel
+per surface segment), loadable by the ground process as ``tests.link_support:make_rate_law``.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -83,17 +83,34 @@ class RateLaw:
         return out
 
 
-def make_rate_law(design: dict) -> RateLaw:
-    return RateLaw(design["kp"], design["ki"], design["dt"], design.get("trim_surfaces"))
+def make_rate_law(design, kp: float = 0.4, ki: float = 1.5) -> RateLaw:
+    """Factory of the law contract (harness.laws) on a `stand_in_design`."""
+    return RateLaw(kp, ki, design.dt_s, design.trim_surfaces)
 
 
-def write_design(directory: Path, trim_surfaces: np.ndarray | None = None, kp: float = 0.4,
-                 ki: float = 1.5) -> Path:
+def stand_in_design(trim_surfaces: np.ndarray | None = None):
+    """A `controllers.design.Design` for the stand-in: one channel per surface segment
+    (identity mixing), the plain sensor order; the model matrices are zeros (unused)."""
+    from controllers.design import AIRCRAFT_ID, Design
+    from harness.link.codec import MEASUREMENT_FIELDS
+    from harness.sim import SEGMENTS
+
+    trim = np.zeros(N_SURFACES) if trim_surfaces is None else np.asarray(trim_surfaces, float)
+    m = len(SEGMENTS)
+    z = np.zeros
+    return Design(
+        aircraft=AIRCRAFT_ID, condition={"stand_in": True}, dt_s=DT,
+        sensor_fields=MEASUREMENT_FIELDS, channels=SEGMENTS, segments=SEGMENTS,
+        mixing=np.eye(m), trim_surfaces=trim, trim_throttle=0.0, trim_plant=z(6),
+        trim_channels=trim.copy(), a_plant=z((6, 6)), b_plant=z((6, m)), a=z((9, 9)),
+        b=z((9, m)), b_cmd=z((9, 3)), ganging=z((m, 3)), allocation=z((m, 3)),
+        k1=z((3, 9)), k2=z((3, 3)), a_m=z((9, 9)), b_m=z((9, 3)), q_m=np.ones(9),
+        adaptive_state_scale=np.ones(9), adaptive_channel_scale=1.0, p=z((9, 9)))
+
+
+def write_design(directory: Path, trim_surfaces: np.ndarray | None = None) -> Path:
     path = Path(directory) / "design.json"
-    data = {"kp": kp, "ki": ki, "dt": DT}
-    if trim_surfaces is not None:
-        data["trim_surfaces"] = [float(x) for x in trim_surfaces]
-    path.write_text(json.dumps(data))
+    path.write_text(stand_in_design(trim_surfaces).to_json())
     return path
 
 
@@ -121,5 +138,5 @@ class FailingLaw(RateLaw):
         return super().update(t, y, cmd)
 
 
-def make_failing_law(design: dict) -> FailingLaw:
-    return FailingLaw(design["kp"], design["ki"], design["dt"], design.get("trim_surfaces"))
+def make_failing_law(design) -> FailingLaw:
+    return FailingLaw(0.4, 1.5, design.dt_s, design.trim_surfaces)

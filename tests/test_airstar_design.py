@@ -219,6 +219,7 @@ def test_cards_choose_the_gain_set_by_name(t2):
 
     from controllers.design import DFMRACParams
     from harness.cards import ControllerSpec
+    from harness.laws import build_law
     from harness.runner import controller_design
 
     cond = SimpleNamespace(design=t2.to_dict())
@@ -226,6 +227,8 @@ def test_cards_choose_the_gain_set_by_name(t2):
     seed = Design.from_dict(controller_design(cond, ControllerSpec(
         name="a", law="dfmrac_alr", gain_set="seed-gtm", gains={"kappa_m": 2.0})))
     assert flight.gain_set == "flight" and flight.dfmrac == t2.dfmrac
-    assert seed.gain_set == "seed-gtm" and seed.dfmrac == replace(DFMRACParams(), kappa_m=2.0)
+    assert seed.gain_set == "seed-gtm" and seed.dfmrac == DFMRACParams()
+    law = build_law("dfmrac_alr", seed, {"kappa_m": 2.0})  # the card's gains: law parameters
+    assert law.law.params == replace(DFMRACParams(), kappa_m=2.0)
     with pytest.raises(ValidationError, match="gain_set"):
         ControllerSpec(name="a", law="dfmrac_alr", gain_set="fast")

@@ -125,7 +125,8 @@ MALFORMED = {
                                      "{name: baseline, law: baseline, gains: {kappa_m: 1}}"), 7,
                      "controllers[0]: law 'baseline' has no gain(s) kappa_m"),
     "unknown_law": (MINIMAL.replace("law: baseline", "law: pid"), 7,
-                    "controllers[0].law: Input should be 'baseline', 'dfmrac_alr'"),
+                    "controllers[0].law: unknown control law 'pid' (entry points of "
+                    "airstar_harness.laws: baseline, "),
     "flaps_not_trimmable": (MINIMAL.replace("alpha_deg: 3.0", "alpha_deg: 3.0, flaps_deg: 15"),
                             5, "condition.flaps_deg: only flaps_deg: 0 can be trimmed"),
 }
@@ -228,13 +229,13 @@ def test_validate_with_trim(tmp_path, capsys):
     assert len(err) == 1 and "condition: no trim:" in err[0]
 
 
-def test_every_card_controller_builds_with_controllers_make_law(sim, trim_800ft_alpha3):
-    from controllers.law import make_law
+def test_every_card_controller_builds_through_harness_laws(sim, trim_800ft_alpha3):
     from harness.design import design_from_trim
+    from harness.laws import build_law
 
     design = design_from_trim(trim_800ft_alpha3, sim)
     for card in load_cards([CARDS]):
         for spec in card.controllers:
-            law = make_law(spec.law, design, **spec.law_params())
+            law = build_law(spec.law, design, spec.law_params())
             assert law.update(0.0, np.zeros(len(design.sensor_fields)), np.zeros(3)).shape == (
                 len(design.channels),)

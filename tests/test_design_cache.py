@@ -54,16 +54,19 @@ def test_the_run_path_design_has_no_margins_and_harness_design_adds_them() -> No
     assert np.array_equal(full.k1, design.k1)
 
 
-def test_gains_law_and_design_are_in_the_key() -> None:
+def test_gain_set_and_design_are_in_the_key_and_gains_are_not() -> None:
+    """Card gains travel as the law's parameters, so they share the design of their gain set."""
     cond = prepare_condition(_card())
     design_cache.clear()
     plain = controller_design(cond, ControllerSpec(name="a", law="dfmrac_alr"))
     tuned = controller_design(cond, ControllerSpec(name="b", law="dfmrac_alr",
                                                    gains={"kappa_m": 2.0}))
-    controller_design(cond, ControllerSpec(name="c", law="dfmrac_alr", gains={"kappa_m": 2.0}))
+    seed = controller_design(cond, ControllerSpec(name="c", law="dfmrac_alr",
+                                                  gain_set="seed-gtm"))
     assert design_cache.stats == {"hits": 1, "misses": 2}
-    assert plain["dfmrac"]["kappa_m"] == DFMRACParams().kappa_m
-    assert tuned["dfmrac"]["kappa_m"] == 2.0
+    assert plain == tuned and plain["gain_set"] == "flight"
+    assert seed["gain_set"] == "seed-gtm"
+    assert seed["dfmrac"]["kappa_m"] == DFMRACParams().kappa_m
 
 
 def test_values_are_copies() -> None:

@@ -138,3 +138,21 @@ def test_a_plant_error_ends_the_run_and_keeps_what_was_flown(tmp_path):
                  out_dir=out)
     assert result.verdict == "aborted at t=0.500 s: JSBSim stopped at t=0.500 s"
     assert len(result.t) == 100 and (out / "time_history.parquet").exists()
+
+
+def test_a_malformed_session_start_is_ignored_not_fatal():
+    """Hostile COMMAND_LONG starts (NaN, out-of-range ids or periods) get no answer and do not
+    disturb the ground (docs/link-protocol.md, Sequencing 1)."""
+    from harness.link import codec
+    from harness.link import mavlink2 as wire
+    from harness.link.lockstep import MAV_CMD_START_LOCKSTEP, GroundProtocol
+
+    ground = GroundProtocol(lambda frame: np.zeros(16), lambda: None)
+    packer = wire.Packer(codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID)
+    nan = float("nan")
+    for params in ((nan, 5000.0, 0.0), (1.0, nan, 0.0), (0.0, 5000.0, 0.0),
+                   (1.0, 10.0, 0.0), (1.0, 5000.0, -1.0), (2.0**25, 5000.0, 0.0)):
+        hello = packer.pack(wire.COMMAND_LONG, *params, 0.0, 0.0, 0.0, 0.0,
+                            MAV_CMD_START_LOCKSTEP, codec.GROUND_SYSTEM_ID,
+                            codec.GROUND_COMPONENT_ID, 0)
+        assert ground.handle(hello) == [] and ground.session is None

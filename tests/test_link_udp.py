@@ -224,9 +224,8 @@ def test_a_failing_ground_law_ends_the_run_with_its_one_line_reason(t2, trim_poi
     a = t2()
     result = fly(a.plant, a.y0, N, DT, "tests.link_support:make_failing_law", design,
                  link=LinkOptions(transport="udp", timeout_s=1.0), **a.kwargs)
-    assert result.verdict.startswith("link lost at t=0.250 s")
-    assert "control law tests.link_support:make_failing_law failed: weights are not finite" \
-        in result.verdict
+    assert result.verdict == ("law-fault: control law 'tests.link_support:make_failing_law' "
+                              "raised at t=0.250 s: ValueError: weights are not finite")
     assert len(result.t) == 50
 
 

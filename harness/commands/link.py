@@ -17,7 +17,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Host a control law behind the MAVLink lockstep link until the aircraft "
         "closes the link, SIGINT/SIGTERM arrives or the parent process dies.",
     )
-    p.add_argument("--law", required=True, help="law name from controllers (e.g. dfmrac_alr)")
+    p.add_argument("--law", required=True,
+                   help="control law: an entry point of airstar_harness.laws (e.g. dfmrac_alr) "
+                   "or module:factory")
+    p.add_argument("--params", default=None, metavar="JSON",
+                   help='the law\'s parameters as a JSON object, e.g. \'{"gamma": 5}\'')
     p.add_argument("--design", required=True, help="design JSON (from `harness design`)")
     p.add_argument("--listen", default="udp:127.0.0.1:14560",
                    help="UDP endpoint to listen on (port 0 picks a free one)")
@@ -52,7 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_ground(args: argparse.Namespace) -> int:
-    from harness.ground import host_law, serve
+    from harness.ground import host_law, parse_params, serve
     from harness.interrupt import StopOnSignals
     from harness.link.lockstep import GroundProtocol
     from harness.link.mavlink2 import load_signing_key
@@ -65,7 +69,7 @@ def run_ground(args: argparse.Namespace) -> int:
         key = load_signing_key(args.key) if args.key else None
     except ValueError as exc:
         raise HarnessError(str(exc)) from None
-    law = host_law(args.law, args.design)
+    law = host_law(args.law, args.design, parse_params(args.params))
     with StopOnSignals() as stop:
         transport = UdpTransport((LOOPBACK, port))
         protocol = GroundProtocol(law.step, law.reset, key=key)
@@ -87,6 +91,8 @@ def run_ground(args: argparse.Namespace) -> int:
             if profiler is not None:
                 profiler.disable()
                 profiler.dump_stats(args.profile)
+    if protocol.fault is not None:
+        print(f"ground: {protocol.fault}", file=sys.stderr, flush=True)
     stats = protocol.stats
     dropped = protocol.parser.stats.dropped_by_signing
     print(f"ground: {reason}; {stats.frames} frames, {stats.answered_again} answered again, "

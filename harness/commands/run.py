@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import sys
 from pathlib import Path
 
@@ -26,10 +28,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "A previous result set in the results folder is replaced; a folder in use "
                     "by another run, or holding other files, is refused. "
                     "Exit 0 when every run completed, 1 when one departed (knock-it-off), "
-                    "diverged (non-finite state or commands), lost its link or aborted (one "
-                    "line names them; everything is saved), 2 on bad input or an unusable "
-                    "results folder or disk, 130 on SIGINT/SIGTERM (the runs in flight are "
-                    "recorded with the verdict 'interrupted', no reports are written).")
+                    "diverged (non-finite state or commands), lost its link, aborted or its law "
+                    "failed (law-fault: raised, wrong shape or non-finite output; one line names "
+                    "them and the law; everything is saved), 2 on bad input (a bad card, a law "
+                    "name that cannot be loaded) or an unusable results folder or disk, 130 on "
+                    "SIGINT/SIGTERM (the runs in flight are recorded with the verdict "
+                    "'interrupted', no reports are written).")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
     p.add_argument("--results", type=Path, default=Path("results"),
                    help="result folder (default ./results)")
@@ -44,6 +48,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "default udp:127.0.0.1:14550, where MAVProxy and QGroundControl listen")
     p.add_argument("--no-telemetry", action="store_true",
                    help="publish nothing (each run's link.tlog still records the telemetry)")
+    p.add_argument("--law", action="append", default=[], metavar="RUN=LAW",
+                   help="fly LAW (an entry point of airstar_harness.laws or module:factory) as "
+                        "controller RUN of every card: replaces that controller's law (and its "
+                        "gains) or adds the controller; repeatable")
+    p.add_argument("--ground", default=None, metavar="attach:udp:HOST:PORT",
+                   help="fly every run against a ground program already listening there (any "
+                        "implementation of docs/link-protocol.md, e.g. the C ground in "
+                        "ground_c/) instead of starting `harness ground`")
     progress.add_option(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
@@ -51,12 +63,53 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run)
 
 
+def parse_law_overrides(items: list[str]) -> dict[str, str]:
+    """``RUN=LAW`` options -> {RUN: LAW}, each part validated (one-line errors)."""
+    from harness.inputfiles import check_law_name
+
+    out: dict[str, str] = {}
+    for item in items:
+        run, sep, law = item.partition("=")
+        if not sep or not re.fullmatch(r"[a-z][a-z0-9_]{0,63}", run):
+            raise HarnessError(f"bad --law {item[:80]!r}: expected RUN=LAW with RUN a run name "
+                               f"(lower-case letters, digits, _)")
+        if run in out:
+            raise HarnessError(f"--law gives run {run!r} twice")
+        out[run] = check_law_name(law)
+    return out
+
+
+def parse_ground(text: str | None) -> tuple[str, int] | None:
+    """``attach:udp:HOST:PORT`` -> (host, port)."""
+    from harness.link.transport import parse_udp_endpoint
+
+    if text is None:
+        return None
+    if not text.startswith("attach:udp:"):
+        raise HarnessError(f"bad --ground {text[:80]!r}: expected attach:udp:HOST:PORT")
+    return parse_udp_endpoint(text[len("attach:"):])
+
+
+def _law_fault(results: Path, card_id: str, run: str) -> str:
+    """' (why)' for a run that ended with a law fault: the one line naming the law."""
+    from harness import record
+
+    manifest = json.loads((record.run_dir(results, card_id, run) / record.MANIFEST_FILE)
+                          .read_text())
+    return f" ({manifest['verdict_detail']})" if manifest["verdict"] == "law-fault" else ""
+
+
 def _run(args: argparse.Namespace) -> int:
-    load_cards(args.cards)  # a bad card is reported before the results folder is touched
+    attach = parse_ground(args.ground)
+    if attach is not None and args.transport != "udp":
+        raise HarnessError("--ground attach:... needs --transport udp")
+    overrides = parse_law_overrides(args.law)
+    for card in load_cards(args.cards):  # a bad card or law before the results folder is touched
+        card.with_laws(overrides)
     telemetry = None if args.no_telemetry else parse_telemetry_url(args.telemetry)
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
         results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
-                            progress=not args.no_progress)
+                            progress=not args.no_progress, laws=overrides, attach=attach)
         written = report.write_reports(results, args.results)
     if args.json:
         jsonio.dump(report.results_to_json(results), sys.stdout)
@@ -65,8 +118,8 @@ def _run(args: argparse.Namespace) -> int:
         sys.stdout.write(report.summary_markdown(results))
         print(f"\nreports: {written[1]} (HTML), {written[0]} (Markdown); runs in {args.results}/")
         sys.stdout.flush()
-    ended = [f"{r.card_id}/{name} {run['verdict']}" for r in results
-             for name, run in r.runs.items() if run.get("verdict") != COMPLETED]
+    ended = [f"{r.card_id}/{name} {run['verdict']}{_law_fault(args.results, r.card_id, name)}"
+             for r in results for name, run in r.runs.items() if run.get("verdict") != COMPLETED]
     if ended:  # a departure is an outcome a user must not miss: exit 1, everything is saved
         raise HarnessError(f"{len(ended)} run(s) did not complete: {', '.join(ended)} "
                            f"(details in each run's manifest.json)", exit_code=1)

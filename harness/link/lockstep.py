@@ -18,6 +18,12 @@ Session start: the aircraft sends COMMAND_LONG(MAV_CMD_USER_1, param1=session id
 param2=frame period in us, param3=index of the first frame) until COMMAND_ACK arrives; a new
 session id resets the law. (float32 params: all three are exact below 2^24.)
 Close: HEARTBEAT with system_status MAV_STATE_POWEROFF and custom_mode = session id.
+Law fault: when the hosted law breaks its contract in a frame (`harness.laws.LawFault`), the
+ground answers that frame, and every later one of the session, with STATUSTEXT (severity
+MAV_SEVERITY_CRITICAL, the one-line reason in 50-character chunks: id = low 16 bits of the
+frame time in ms + 1, chunk_seq 0, 1, ...; the last chunk shorter than 50 or NUL-padded) and
+no commands; the aircraft ends the run with `GroundFault` (verdict ``law-fault``).
+The full specification: docs/link-protocol.md.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.errors import HarnessError
+from harness.errors import HarnessError, LawFault
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.transport import Transport
@@ -43,6 +49,18 @@ MAV_TYPE_FIXED_WING = 1
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
 _MAX_SESSION = 1 << 24  # session ids and frame periods travel as float32 params: exact below 2^24
+
+
+MAV_SEVERITY_CRITICAL = 2
+STATUSTEXT_CHARS = 50
+
+
+class GroundFault(HarnessError):
+    """The ground reported that its law failed (STATUSTEXT, severity critical)."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(f"law-fault: {reason}", exit_code=1)
+        self.reason = reason
 
 
 class LinkLost(HarnessError):
@@ -101,11 +119,13 @@ class AircraftProtocol:
         return codec.encode_downlink(self.packer, time_usec, y, pilot)
 
     def receive(self, datagram: bytes, pending: Callable[[int], bool]) -> list[codec.UplinkFrame]:
-        """Answers in `datagram` whose time satisfies `pending`; marks the session acked."""
+        """Answers in `datagram` whose time satisfies `pending`; marks the session acked;
+        raises `GroundFault` on the ground's law-fault report."""
         fast = codec.read_exact_uplink(self.parser, datagram)  # the usual datagram: one answer
         if fast is not None:
             return self._answers(fast, pending)
         out = []
+        fault_chunks = []
         for m in self.parser.parse(datagram):
             msgid = m.spec.msgid
             if msgid == wire.HIL_ACTUATOR_CONTROLS.msgid:
@@ -113,6 +133,12 @@ class AircraftProtocol:
             elif msgid == wire.COMMAND_ACK.msgid:
                 if m.values[0] == MAV_CMD_START_LOCKSTEP and m.values[3] == self.session:
                     self.connected = True
+            elif (msgid == wire.STATUSTEXT.msgid and m.values[0] <= MAV_SEVERITY_CRITICAL
+                  and m.system_id == codec.GROUND_SYSTEM_ID):
+                fault_chunks.append(m.values[1])
+        if fault_chunks:
+            text = b"".join(fault_chunks).split(b"\0", 1)[0]
+            raise GroundFault(text.decode("utf-8", "replace") or "(no text)")
         return out
 
     def _answers(
@@ -129,6 +155,12 @@ class AircraftProtocol:
 
 
 LawStep = Callable[[codec.DownlinkFrame], np.ndarray]
+
+
+def _valid_start(v: tuple) -> bool:
+    """Session id, frame period (us) and first frame of a start are in range (NaN is not)."""
+    return (1 <= v[0] < _MAX_SESSION and 1000 <= v[1] < _MAX_SESSION
+            and 0 <= v[2] < _MAX_SESSION)
 
 
 class GroundProtocol:
@@ -155,6 +187,7 @@ class GroundProtocol:
         self._cache: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
         self._cache_frames = cache_frames
         self._retired: set[int] = set()  # sessions replaced by a newer one
+        self.fault: str | None = None  # why the law failed in this session (LawFault)
 
     def handle(self, datagram: bytes) -> list[bytes]:
         if self.session is not None:  # the usual datagram: exactly one frame's five messages
@@ -166,7 +199,7 @@ class GroundProtocol:
         for m in self.parser.parse(datagram):
             msgid = m.spec.msgid
             if msgid == wire.COMMAND_LONG.msgid:
-                if m.values[7] == MAV_CMD_START_LOCKSTEP:
+                if m.values[7] == MAV_CMD_START_LOCKSTEP and _valid_start(m.values):
                     v = m.values
                     ack = self._start(int(v[0]), int(v[1]), int(v[2]))
                     if ack is not None:
@@ -194,6 +227,7 @@ class GroundProtocol:
             self._last_usec = (first_frame - 1) * frame_usec
             self._cache.clear()
             self.closed = False
+            self.fault = None
         return self.packer.pack(
             wire.COMMAND_ACK, MAV_CMD_START_LOCKSTEP, MAV_RESULT_ACCEPTED, 100, session,
             codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID,
@@ -205,16 +239,33 @@ class GroundProtocol:
         if cached is not None:
             self.stats.answered_again += 1
             return codec.encode_uplink(self.packer, t, cached)
+        if self.fault is not None:
+            return self._fault_report(t)
         if t != self._last_usec + self.frame_usec:
             self.stats.ignored += 1
             return None
-        surfaces = np.asarray(self._step(frame), dtype=float)
+        try:
+            surfaces = np.asarray(self._step(frame), dtype=float)
+        except LawFault as exc:
+            self.fault = str(exc)
+            return self._fault_report(t)
         self._last_usec = t
         self._cache[t] = surfaces
         if len(self._cache) > self._cache_frames:
             self._cache.popitem(last=False)
         self.stats.frames += 1
         return codec.encode_uplink(self.packer, t, surfaces)
+
+
+    def _fault_report(self, time_usec: int) -> bytes:
+        """STATUSTEXT chunks (critical) with `fault`: the law failed, no commands follow."""
+        raw = self.fault.encode("utf-8")[:255 * STATUSTEXT_CHARS]
+        ident = (time_usec // 1000) % 0xFFFF + 1  # 1..65535 (0: not chunked)
+        n = len(raw) // STATUSTEXT_CHARS + 1
+        return b"".join(
+            self.packer.pack(wire.STATUSTEXT, MAV_SEVERITY_CRITICAL,
+                             raw[i * STATUSTEXT_CHARS:(i + 1) * STATUSTEXT_CHARS], ident, i)
+            for i in range(n))
 
 
 class LockstepClient:

@@ -48,7 +48,7 @@ _ATTITUDE = wire.spec_of("ATTITUDE")
 _VFR_HUD = wire.spec_of("VFR_HUD")
 _GLOBAL_POSITION_INT = wire.spec_of("GLOBAL_POSITION_INT")
 _SYS_STATUS = wire.spec_of("SYS_STATUS")
-_STATUSTEXT = wire.spec_of("STATUSTEXT")
+_STATUSTEXT = wire.STATUSTEXT
 _EARTH_RADIUS_M = 6_378_137.0
 _I = {name: i for i, name in enumerate(codec.MEASUREMENT_FIELDS)}
 
