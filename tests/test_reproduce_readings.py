@@ -175,3 +175,30 @@ def test_kf_e_ac_gain_settles_where_eq_67_balances():
     rule = KFAdaptiveGain(40.0)
     _settle(rule, 0.2)
     assert rule.adaptation_gain == pytest.approx(np.sqrt(1.0 / (0.01 * 40.0 * 0.2)), rel=1e-9)
+
+
+@pytest.mark.slow
+def test_aeroelastic_departures_at_q_cmd_0_1_come_from_the_actuator_limits(monkeypatch):
+    """README, aeroelastic-gtm: the C_m_alpha-reversed nominal loop is stable (bounded for 60 s
+    at 0.05 rad/s, and at 0.1 without the seed's +-30 deg / +-100 deg/s limits), and the
+    adaptive departures at 0.1 go away without the limits; (233) diverges either way."""
+    from controllers.plants import FirstOrderActuator
+    from harness.reproduce import output_feedback_examples as oe
+    from harness.reproduce.runner import run_case
+
+    def fly(situation: str, amplitude: float, adaptive: bool, duration: float = 20.0):
+        case = oe._aeroelastic_case(situation, amplitude)
+        return run_case(case, "law", oe._ae_law(adaptive)(), duration, oe.AE_DT)
+
+    def peak(r) -> float:
+        return float(np.max(np.abs(r.y - r.y_ref)))
+
+    assert fly("C_m_alpha sign change", 0.05, False, 60.0).diverged_at is None
+    assert fly("C_m_alpha sign change", 0.1, False).diverged_at is not None
+    assert peak(fly("A_p row 2 sign change", 0.1, True)) > 100.0
+    assert fly("nonlinear + disturbance", 0.1, True).diverged_at is not None
+    monkeypatch.setattr(oe, "AE_ACTUATOR", FirstOrderActuator(bandwidth=oe.AE_ACTUATOR.bandwidth))
+    assert peak(fly("C_m_alpha sign change", 0.1, False)) < 0.1
+    assert fly("nonlinear (233)", 0.1, False).diverged_at is not None
+    assert peak(fly("A_p row 2 sign change", 0.1, True)) < 0.05
+    assert peak(fly("nonlinear + disturbance", 0.1, True)) < 0.05
