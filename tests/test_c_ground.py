@@ -11,6 +11,7 @@ aircraft states within 1e-6 (SI, rad) over the flight. What was measured: bit-id
 from __future__ import annotations
 
 import selectors
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -80,6 +81,16 @@ class CGround:
         return code, err
 
 
+def _send_garbage(port: int) -> None:
+    """Datagrams no aircraft sends: random bytes, a 60 kB datagram, a MAVLink 2 frame with a
+    bad checksum, an empty one."""
+    rng = np.random.default_rng(14)
+    frame = bytearray([0xFD, 9, 0, 0, 0, 1, 1, 0, 0, 0]) + bytes(9) + b"\x00\x00"
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for data in (rng.bytes(300), rng.bytes(60000), bytes(frame), b""):
+            s.sendto(data, ("127.0.0.1", port))
+
+
 def _history(results: Path) -> tuple[dict, pd.DataFrame]:
     return record.read_run(record.run_dir(results, "c-ground", "baseline"))
 
@@ -93,6 +104,7 @@ def test_c_ground_flies_a_card_like_the_python_ground(c_ground, tmp_path):
     assert py.returncode == 0, py.stderr
     design = record.run_dir(tmp_path / "py", "c-ground", "baseline") / "design.json"
     ground = CGround(c_ground, design)
+    _send_garbage(ground.port)  # hostile datagrams first: ignored, the session still flies
     c = subprocess.run([*harness, "--results", str(tmp_path / "c"),
                         "--ground", f"attach:udp:127.0.0.1:{ground.port}"],
                        capture_output=True, text=True, timeout=600)
