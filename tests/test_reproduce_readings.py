@@ -202,3 +202,24 @@ def test_aeroelastic_departures_at_q_cmd_0_1_come_from_the_actuator_limits(monke
     assert fly("nonlinear (233)", 0.1, False).diverged_at is not None
     assert peak(fly("A_p row 2 sign change", 0.1, True)) < 0.05
     assert peak(fly("nonlinear + disturbance", 0.1, True)) < 0.05
+
+
+@pytest.mark.parametrize("modification,s", [("original", 0.0), ("sigma", 1.0), ("alr", 1.0),
+                                            ("optimal", 0.25), ("k", 0.1)])
+def test_table1_rows_settle_where_eq_111_balances(modification, s):
+    """Why the Table 1 rows of roll-square-wave trail DF-MRAC (README): with beta(x) = x = 1,
+    eq 111 settles at W = kappa_2 e P B / (1 - Omega_1 + kappa_2 kappa_m s), s = 1 for sigma
+    and ALR (beta_x = 1), -B^T P A_m^-1 B = 0.25 for the optimal row, t_d for K; so the error
+    that holds a given W grows by (1 - Omega_1 + kappa_2 kappa_m s) / (1 - Omega_1)."""
+    from controllers.dfmrac_modifications import DFMRACUpdate
+
+    kappa_m = 0.0 if modification == "original" else 0.1
+    rule = DFMRACUpdate(0.5, 200.0, 0.01, modification, kappa_m, t_d=0.1)
+    rule.bind(np.array([[0.5]]), np.array([[1.0]]), np.array([[-2.0]]), A=np.array([[-1.0]]))
+    e_pb = 0.5 * 0.01
+    z = StepInput(beta=np.ones(1), e_pb=np.array([e_pb]), e_norm=0.01,
+                  beta_x=np.ones((1, 1)), u_e=0.0, e_vec=np.array([0.01]))
+    W = np.zeros((1, 1))
+    for _ in range(20000):
+        W = rule.step(W, z, 2e-4)
+    assert W[0, 0] == pytest.approx(200.0 * e_pb / (1 - 0.5 + 200.0 * kappa_m * s), rel=2e-3)
