@@ -70,7 +70,7 @@ CardId = _slug("card id", r"^[a-z0-9][a-z0-9_-]*$",
                "lower-case letters, digits, '-' and '_', starting with a letter or digit")
 ControllerName = _slug("controller name", r"^[a-z][a-z0-9_]*$",
                        "lower-case letters, digits and '_', starting with a letter")
-# A control law: a registry name, an entry-point name or ``module:factory``.
+# A control law: an entry-point name (the shipped laws are entry points too) or ``module:factory``.
 LAW_NAME_MAX = 200
 LAW_NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_.-]*(:[A-Za-z_][A-Za-z0-9_.]*)?$"
 
