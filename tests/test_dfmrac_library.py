@@ -222,3 +222,19 @@ def test_cmrac_flies_the_section_4_6_1_roll_example():
     assert rms["DF-MRAC + cmrac-mod"] < 0.2 * nominal.metrics["rms_error"]   # 0.022 vs 0.46
     assert rms["DF-MRAC"] == pytest.approx(0.006636, rel=1e-3)
     assert rms["DF-MRAC + cmrac-mod"] == pytest.approx(0.02248, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_cmrac_on_the_roll_example_is_slowed_by_its_filter_lag():
+    """The counter-experiment for the reason above (README, roll-square-wave): with a faster
+    filter, lambda_f = 100 rad/s instead of the chosen 10, CMRAC's error falls below plain
+    DF-MRAC's (measured 0.00521 against 0.006636)."""
+    from harness.reproduce import roll_examples as roll
+    from harness.reproduce.registry import SCENARIOS
+
+    sc = SCENARIOS["roll-square-wave"]
+    law = roll._law(lambda: DFMRACUpdate(roll.OMEGA1, roll.KAPPA2, roll.TAU, "cmrac",
+                                         roll.KAPPA_M, lambda_f=100.0),
+                    lambda: roll._design(roll._linear_basis()))()
+    res = run_case(sc.cases()[0], "cmrac", law, sc.duration, sc.dt)
+    assert res.metrics["rms_error"] == pytest.approx(0.00521, rel=2e-3)
