@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from types import FrameType
 
@@ -41,10 +41,12 @@ def signal_name(signum: int) -> str:
 
 
 class Interrupted(HarnessError):
-    """The user stopped the run (SIGINT/SIGTERM); exit code 130."""
+    """The user stopped the run (SIGINT/SIGTERM); exit code 130. `finished` holds what was
+    completed before the stop (e.g. the cards a suite flew in full), for partial reports."""
 
-    def __init__(self, message: str) -> None:
+    def __init__(self, message: str, finished: Sequence = ()) -> None:
         super().__init__(message, exit_code=EXIT_INTERRUPTED)
+        self.finished = list(finished)
 
 
 class StopOnSignals:

@@ -485,7 +485,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     `progress`: a bar of cards flown on stderr (`harness.progress`).
     A stop request (`harness.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
     in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
-    and raises `interrupt.Interrupted`; worker processes are stopped and joined first.
+    and raises `interrupt.Interrupted` with the cards flown in full as its `finished`; worker
+    processes are stopped and joined first.
     """
     from harness.progress import bar
 
@@ -499,7 +500,10 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
         if jobs == 1:
             results = []
             for c, i in zip(cards, first_ids, strict=True):
-                results.append(fly_card(c, results_dir, transport, telemetry, i, attach))
+                try:
+                    results.append(fly_card(c, results_dir, transport, telemetry, i, attach))
+                except interrupt.Interrupted as exc:
+                    raise interrupt.Interrupted(str(exc), finished=results) from None
                 done.update()
             return results
         stop = multiprocessing.get_context().Event()
@@ -521,8 +525,10 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
                     wait(futures)
             signum = interrupt.received()
             if signum is not None:
-                recorded = [str(f.exception()) for f in futures if not f.cancelled()
-                            and isinstance(f.exception(), interrupt.Interrupted)]
-                raise interrupt.Interrupted("; ".join(recorded) or
-                                            f"interrupted by {interrupt.signal_name(signum)}")
+                ended = [f for f in futures if not f.cancelled()]
+                recorded = [str(f.exception()) for f in ended
+                            if isinstance(f.exception(), interrupt.Interrupted)]
+                raise interrupt.Interrupted(
+                    "; ".join(recorded) or f"interrupted by {interrupt.signal_name(signum)}",
+                    finished=[f.result() for f in ended if f.exception() is None])
             return [f.result() for f in futures]

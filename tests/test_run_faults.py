@@ -125,6 +125,37 @@ def test_a_signal_records_the_runs_in_flight_and_leaves_no_process(tmp_path, sig
     assert _none_left(results, proc.pid, 10.0) == []
 
 
+def test_an_interrupted_suite_reports_the_cards_flown_in_full(tmp_path):
+    """SIGTERM while the second card flies: the first card's runs are in results.json and the
+    reports (so `harness report` rebuilds them), the second is recorded 'interrupted'."""
+    done, flying = card_file(tmp_path, "done", duration=2.0), card_file(tmp_path, "flying",
+                                                                        duration=120.0)
+    results = tmp_path / "r"
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "run", str(done),
+                             str(flying), "--results", str(results), "--jobs", "1"], env=ENV,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 180
+        while not [p for p in results.glob("flying/.baseline.*.partial/link.tlog")
+                   if p.stat().st_size > 0]:
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert err.strip().endswith("the reports (results.json) hold the 1 card(s) flown in full")
+    saved = json.loads((results / record.RESULTS_FILE).read_text())
+    assert [c["id"] for c in saved["cards"]] == ["done"]
+    assert record.read_run(results / "flying" / "baseline")[0]["verdict"] == "interrupted"
+    rebuilt = harness("report", results)
+    assert rebuilt.returncode == 0 and "| done " in rebuilt.stdout, rebuilt.stderr
+
+
 def _start_flying(tmp_path: Path, jobs: int) -> tuple[subprocess.Popen, Path, list[Path]]:
     """`harness run` of `jobs` long cards over UDP, returned once every card is flying."""
     cards = [card_file(tmp_path, f"card-{i}", duration=120.0) for i in range(jobs)]

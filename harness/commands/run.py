@@ -13,7 +13,7 @@ from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import positive_int
 from harness.errors import HarnessError
-from harness.interrupt import StopOnSignals
+from harness.interrupt import Interrupted, StopOnSignals
 from harness.link.telemetry import parse_telemetry_url
 from harness.runner import TRANSPORTS, run_cards
 
@@ -108,8 +108,15 @@ def _run(args: argparse.Namespace) -> int:
         card.with_laws(overrides)
     telemetry = None if args.no_telemetry else parse_telemetry_url(args.telemetry)
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
-        results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
-                            progress=not args.no_progress, laws=overrides, attach=attach)
+        try:
+            results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
+                                progress=not args.no_progress, laws=overrides, attach=attach)
+        except Interrupted as exc:  # report what was flown in full; the rest stays recorded
+            if not exc.finished:
+                raise
+            report.write_reports(exc.finished, args.results)
+            raise Interrupted(f"{exc}; the reports (results.json) hold the "
+                              f"{len(exc.finished)} card(s) flown in full") from None
         written = report.write_reports(results, args.results)
     if args.json:
         jsonio.dump(report.results_to_json(results), sys.stdout)
