@@ -130,6 +130,19 @@ def test_telemetry_goes_to_14550_by_default_and_bad_urls_are_refused():
             parse_telemetry_url(bad)
 
 
+def _wait_bound(port: int, proc: subprocess.Popen, timeout_s: float = 120.0) -> None:
+    """Until a UDP socket is bound to `port` on this host (Linux /proc/net/udp): datagrams
+    sent from then on queue in its buffer, however slowly `proc` starts."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        rows = Path("/proc/net/udp").read_text().splitlines()[1:]
+        if any(int(r.split()[1].split(":")[1], 16) == port for r in rows):
+            return
+        assert proc.poll() is None, proc.communicate()[0]
+        time.sleep(0.1)
+    pytest.fail(f"nothing bound UDP port {port} in {timeout_s:g} s")
+
+
 def test_mavproxy_shows_the_vehicle_armed_in_acro_without_warnings(tmp_path):
     """MAVProxy (optional: `pip install MAVProxy`; skipped when it is not installed) watching
     `harness run` headless: it detects the vehicle, shows it armed in ACRO and the card's
@@ -149,7 +162,7 @@ def test_mavproxy_shows_the_vehicle_armed_in_acro_without_warnings(tmp_path):
          f"--logfile={tmp_path / 'mavproxy.tlog'}"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        time.sleep(3.0)  # MAVProxy up before the run starts
+        _wait_bound(port, gcs)  # MAVProxy listening before the run starts (a run is 0.2 s)
         run = subprocess.run(
             [sys.executable, "-m", "harness.cli", "run", str(CARD), "--results",
              str(tmp_path / "r"), "--jobs", "1", "--telemetry", f"udp:127.0.0.1:{port}"],
