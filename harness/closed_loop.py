@@ -73,11 +73,14 @@ class LinkOptions:
     """How the law is reached.
 
     transport: "in_process" (same codec and protocol, no sockets) or "udp".
-    attach: (host, port) of a running `harness ground`; None starts one as a subprocess.
+    attach: (host, port) of a running ground program; launch: the command line of one to
+    start for this run (`harness.ground.ExternalGround.command`); neither starts
+    `harness ground` as a subprocess.
     """
 
     transport: str = "in_process"
     attach: tuple[str, int] | None = None
+    launch: tuple[str, ...] = ()
     local: tuple[str, int] = ("127.0.0.1", 0)  # the aircraft's own UDP address
     key_file: str | Path | None = None
     timeout_s: float = 2.0
@@ -148,12 +151,13 @@ class ControlLink:
     through the codec and the lockstep protocol (in-process or over UDP).
 
     ``with ControlLink(law, design_path, dt, options) as link:`` connects (starting a
-    `harness ground` subprocess unless `options.attach` is given, or hosting the law in this
-    process); ``link(k, y, pilot)`` returns the surface commands (16,) for frame k. With
-    ``options.pipeline`` it returns the commands computed for frame k - 1 (the trim for
-    frame 0): an explicit one-frame transport delay that lets the ground work while the
-    aircraft steps. A silent ground raises `LinkLost`; `close()` ends the session and stops
-    the ground process it started. `stats()` gives the link counters.
+    `harness ground` subprocess or the `options.launch` program, or reaching the one at
+    `options.attach`, or hosting the law in this process); ``link(k, y, pilot)`` returns the
+    surface commands (16,) for frame k. With ``options.pipeline`` it returns the commands
+    computed for frame k - 1 (the trim for frame 0): an explicit one-frame transport delay
+    that lets the ground work while the aircraft steps. A silent ground raises `LinkLost`;
+    `close()` ends the session and stops the ground process it started. `stats()` gives the
+    link counters.
     """
 
     def __init__(
@@ -196,7 +200,8 @@ class ControlLink:
         else:
             if o.attach is None:
                 self._ground_proc = GroundProcess(self.law, self.design_path,
-                                                  key_file=o.key_file, params=self.params)
+                                                  key_file=o.key_file, params=self.params,
+                                                  command=list(o.launch) or None)
                 address = self._ground_proc.address
             else:
                 address = o.attach

@@ -15,6 +15,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -24,12 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.errors import HarnessError
+from harness.errors import HarnessError, printable
 from harness.inputfiles import check_law_name, read_json_file
 from harness.interrupt import StopOnSignals, signal_name
 from harness.link import codec
 from harness.link.lockstep import GroundProtocol
-from harness.link.transport import UdpTransport
+from harness.link.transport import UdpTransport, parse_udp_endpoint
 from harness.paths import REPO_ROOT
 
 
@@ -127,31 +129,98 @@ def serve(
             transport.send(reply)
 
 
+GROUND_PLACEHOLDERS = ("{design}", "{law}", "{params}")
+MAX_GROUND_COMMAND = 4096  # characters of a --ground launch: command line
+
+
+@dataclass(frozen=True)
+class ExternalGround:
+    """A ground program the harness did not write (docs/link-protocol.md): one already
+    listening at `address` (``attach:udp:HOST:PORT``, every run of a suite, one at a time), or
+    a command line launched once per run (``launch:CMD``, `argv` with the placeholders
+    {design} {law} {params} filled per run; it prints ``... listening on udp:HOST:PORT`` as
+    its first stdout line, as `harness ground` does)."""
+
+    address: tuple[str, int] | None = None
+    argv: tuple[str, ...] = ()
+    text: str = ""  # the launch: option as given
+
+    @property
+    def label(self) -> str:
+        """What the run's manifest records as its ground."""
+        if self.address is not None:
+            return f"attach:udp:{self.address[0]}:{self.address[1]}"
+        return self.text
+
+    def command(self, design_path: str | Path, law: str, params: dict) -> list[str]:
+        """`argv` with the run's design file, law name and parameters (JSON) filled in."""
+        values = {"{design}": str(design_path), "{law}": law, "{params}": json.dumps(params)}
+        out = []
+        for arg in self.argv:
+            for key, value in values.items():
+                arg = arg.replace(key, value)
+            out.append(arg)
+        return out
+
+
+def parse_ground(text: str) -> ExternalGround:
+    """``attach:udp:HOST:PORT`` or ``launch:CMD`` (shell words) -> `ExternalGround`;
+    one-line errors (an unknown scheme, bad quoting, a program that is not there)."""
+    shown = printable(text[:80])
+    if text.startswith("attach:udp:"):
+        return ExternalGround(address=parse_udp_endpoint(text[len("attach:"):]))
+    if not text.startswith("launch:"):
+        raise HarnessError(f"bad --ground {shown!r}: expected attach:udp:HOST:PORT or "
+                           f"launch:COMMAND")
+    if len(text) > MAX_GROUND_COMMAND or not text.isprintable():
+        raise HarnessError(f"bad --ground {shown!r}: a command line of at most "
+                           f"{MAX_GROUND_COMMAND} printable characters")
+    try:
+        argv = tuple(shlex.split(text[len("launch:"):]))
+    except ValueError as exc:
+        raise HarnessError(f"bad --ground {shown!r}: {exc}") from None
+    if not argv:
+        raise HarnessError("bad --ground 'launch:': no command")
+    if shutil.which(argv[0]) is None:
+        raise HarnessError(f"bad --ground {shown!r}: no program {printable(argv[0])!r} "
+                           f"(not an executable file, nor on PATH)")
+    return ExternalGround(argv=argv, text=text)
+
+
 class GroundProcess:
     """`harness ground` as a subprocess on a free loopback port (the runner's default); it
-    exits by itself after `idle_timeout_s` of silence (None: never) or when this process dies."""
+    exits by itself after `idle_timeout_s` of silence (None: never) or when this process dies.
+    With `command`, that program instead (a launched `ExternalGround`), read the same way."""
 
     def __init__(
         self, law: str, design_path: str | Path, key_file: str | Path | None = None,
         start_timeout_s: float = 30.0, extra_args: tuple[str, ...] = (),
         idle_timeout_s: float | None = 30.0, params: dict | None = None,
+        command: list[str] | None = None,
     ) -> None:
-        cmd = [sys.executable, "-m", "harness.cli", "ground", "--law", law,
-               "--design", str(design_path), "--listen", "udp:127.0.0.1:0", *extra_args]
-        if idle_timeout_s is not None:
-            cmd += ["--idle-timeout", f"{idle_timeout_s:g}"]
-        if params:
-            cmd += ["--params", json.dumps(params)]
-        if key_file is not None:
-            cmd += ["--key", str(key_file)]
+        if command is None:
+            cmd = [sys.executable, "-m", "harness.cli", "ground", "--law", law,
+                   "--design", str(design_path), "--listen", "udp:127.0.0.1:0", *extra_args]
+            if idle_timeout_s is not None:
+                cmd += ["--idle-timeout", f"{idle_timeout_s:g}"]
+            if params:
+                cmd += ["--params", json.dumps(params)]
+            if key_file is not None:
+                cmd += ["--key", str(key_file)]
+        else:  # a user's ground program (`ExternalGround.command`), started the same way
+            cmd = command
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(
             p for p in (env.get("PYTHONPATH", ""), str(REPO_ROOT)) if p
         )
-        self.process = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-            start_new_session=True,
-        )
+        try:
+            self.process = subprocess.Popen(
+                cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                start_new_session=True,
+            )
+        except OSError as exc:
+            raise HarnessError(f"cannot start ground program {printable(cmd[0])!r}: "
+                               f"{exc.strerror}") from None
         self.last_message = ""
         try:
             line = self._read_banner(start_timeout_s)

@@ -41,6 +41,7 @@ from harness.disturbances import gust_properties
 from harness.errors import HarnessError
 from harness.faults import ChannelDelay, FaultState, FeedbackDerivatives
 from harness.files import StagedFolder, write_text
+from harness.ground import ExternalGround
 from harness.limits import DIVERGED
 from harness.link import codec
 from harness.link import mavlink2 as wire
@@ -287,23 +288,26 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
              transport: str, design_path: Path | None = None, tlog: Path | None = None,
              sim: T2Sim | None = None, telemetry: tuple[str, int] | None = None,
              system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-             attach: tuple[str, int] | None = None) -> tuple[CardAircraft, FlightResult]:
+             ground: ExternalGround | None = None) -> tuple[CardAircraft, FlightResult]:
     """One flight of `card` with `spec` (the law hosted from `design_data` in this process
     for the in-process transport, else from `design_path` by a ground subprocess, or by the
-    ground program already listening at `attach`), published to the ground station at
-    `telemetry` (None: off) as MAVLink `system_id`."""
+    user's ground program `ground`), published to the ground station at `telemetry` (None:
+    off) as MAVLink `system_id`."""
     from harness.ground import hosted_law
 
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
     aircraft = CardAircraft(card, cond, sim)
     dt = aircraft.dt
-    if attach is not None and transport != "udp":
-        raise HarnessError("an attached ground program is reached over udp, not " + transport)
+    params = spec.law_params()
+    if ground is not None and transport != "udp":
+        raise HarnessError(f"a ground program ({ground.label}) is reached over udp, not "
+                           f"{transport}")
     options = LinkOptions(transport=transport, tlog=tlog, telemetry=telemetry,
                           telemetry_system_id=system_id, pipeline=card.link.pipeline,
-                          attach=attach)
-    params = spec.law_params()
+                          attach=ground.address if ground else None,
+                          launch=tuple(ground.command(design_path, spec.law, params))
+                          if ground and ground.argv else ())
     hosted = hosted_law(spec.law, design_data, params) if design_path is None else None
     flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
                  design_path, pilot=card.pilot_command, throttle=cond.trim.throttle,
@@ -342,14 +346,14 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    results_dir: Path, transport: str = "udp",
                    telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
                    system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-                   attach: tuple[str, int] | None = None) -> dict:
+                   ground: ExternalGround | None = None) -> dict:
     """Fly `card` with one controller; write its run folder; return its metrics.
 
     telemetry: ground-station address (None: off) the run is published to as `system_id`.
-    `attach`: (host, port) of a ground program already running (any implementation of
-    docs/link-protocol.md) instead of a `harness ground` subprocess; the card's law is then
-    only replayed in-process for the reference-model signals, and its largest difference from
-    the commands received is recorded (``replay_max_abs_diff_rad``) instead of required to be 0.
+    `ground`: a user's ground program (any implementation of docs/link-protocol.md, attached
+    to or launched) instead of a `harness ground` subprocess; the card's law is then only
+    replayed in-process for the reference-model signals, and its largest difference from the
+    commands received is recorded (``replay_max_abs_diff_rad``) instead of required to be 0.
     The folder is written whole in a temporary folder and renamed into place. Raises
     `interrupt.Interrupted` before flying when a stop was requested, and after recording a
     run the stop ended."""
@@ -358,7 +362,7 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
     _check_not_stopped()
     with StagedFolder(record.run_dir(results_dir, card.id, spec.name)) as staged:
         metrics, detail = _fly_into(staged.path, card, cond, spec, transport, telemetry,
-                                    system_id, attach)
+                                    system_id, ground)
         staged.publish()
     if metrics["verdict"] == INTERRUPTED:
         raise interrupt.Interrupted(
@@ -369,14 +373,14 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
               transport: str, telemetry: tuple[str, int] | None,
-              system_id: int, attach: tuple[str, int] | None) -> tuple[dict, str]:
+              system_id: int, ground: ExternalGround | None) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
     design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
                                 tlog=folder / "link.tlog", telemetry=telemetry,
-                                system_id=system_id, attach=attach)
+                                system_id=system_id, ground=ground)
     dt = aircraft.dt
     n = len(flight.t)
     verdict, detail = _verdict(flight.verdict)
@@ -386,9 +390,9 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     if card.link.pipeline:  # frame k applies what was computed for frame k - 1
         sent = np.vstack([cond.trim.surfaces_rad[None, :], sent[:-1]])[:n]
     extra: dict = {}
-    if attach is not None:
+    if ground is not None:
         diff = np.abs(sent - flight.surfaces) if n else np.zeros(1)
-        extra = {"ground": f"attach:udp:{attach[0]}:{attach[1]}",
+        extra = {"ground": ground.label,
                  "replay_max_abs_diff_rad": float(np.nanmax(diff)) if diff.size else 0.0}
     elif n and not np.array_equal(sent, flight.surfaces, equal_nan=True):
         mismatch = int(np.argmax(np.any(sent != flight.surfaces, axis=1)))
@@ -440,15 +444,15 @@ def _verdict(flight_verdict: str) -> tuple[str, str]:
 def fly_card(card: Card, results_dir: Path, transport: str = "udp",
              telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
              first_system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-             attach: tuple[str, int] | None = None) -> CardResult:
+             ground: ExternalGround | None = None) -> CardResult:
     """Every controller of one card; the card's result with its pass criteria evaluated.
 
     The i-th controller's run is published to `telemetry` as system first_system_id + i;
-    `attach`: see `fly_controller`."""
+    `ground`: see `fly_controller`."""
     _check_not_stopped()
     cond = prepare_condition(card)
     runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
-                                      telemetry_system_id(first_system_id + i), attach)
+                                      telemetry_system_id(first_system_id + i), ground)
             for i, spec in enumerate(card.controllers)}
     histories = {spec.name: record.read_run(record.run_dir(results_dir, card.id, spec.name))[1]
                  for spec in card.controllers}
@@ -462,23 +466,23 @@ def telemetry_system_id(run_number: int) -> int:
 
 def _fly_card_file(path: str, results_dir: str, transport: str,
                    telemetry: tuple[str, int] | None, first_system_id: int,
-                   laws: dict[str, str]) -> CardResult:
+                   laws: dict[str, str], ground: ExternalGround | None) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
         return fly_card(card.with_laws(laws), Path(results_dir), transport, telemetry,
-                        first_system_id)
+                        first_system_id, ground)
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None,
               telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
               progress: bool = False, laws: dict[str, str] | None = None,
-              attach: tuple[str, int] | None = None) -> list[CardResult]:
+              ground: ExternalGround | None = None) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
 
     `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
-    `attach` flies every run against one ground program already running (one card at a time,
-    since that program serves one session at a time).
+    `ground` flies every run against a user's ground program: one already running (one card
+    at a time, since it serves one session at a time) or one launched per run.
 
     Every run is published to the ground station at `telemetry` (None: off) with its own
     system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
@@ -494,14 +498,15 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     cards = [c.with_laws(laws) for c in load_cards(paths)]  # all checked before anything flies
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
-    jobs = 1 if attach is not None else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
+    serial = ground is not None and ground.address is not None
+    jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
     first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
     with bar(len(cards), "flying cards", progress, unit="card") as done:
         if jobs == 1:
             results = []
             for c, i in zip(cards, first_ids, strict=True):
                 try:
-                    results.append(fly_card(c, results_dir, transport, telemetry, i, attach))
+                    results.append(fly_card(c, results_dir, transport, telemetry, i, ground))
                 except interrupt.Interrupted as exc:
                     raise interrupt.Interrupted(str(exc), finished=results) from None
                 done.update()
@@ -510,7 +515,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
         with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
                                  initargs=(stop,)) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
-                                   telemetry, i, laws)
+                                   telemetry, i, laws, ground)
                        for c, i in zip(cards, first_ids, strict=True)]
             pending = set(futures)
             try:

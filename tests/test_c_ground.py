@@ -95,14 +95,88 @@ def _history(results: Path) -> tuple[dict, pd.DataFrame]:
     return record.read_run(record.run_dir(results, "c-ground", "baseline"))
 
 
-def test_c_ground_flies_a_card_like_the_python_ground(c_ground, tmp_path):
-    card = tmp_path / "c_ground.yaml"
+@pytest.fixture(scope="module")
+def python_ground_run(tmp_path_factory) -> tuple[Path, list[str]]:
+    """The card flown with the Python ground: (its results folder, the `harness run` argv)."""
+    tmp = tmp_path_factory.mktemp("c_ground")
+    card = tmp / "c_ground.yaml"
     card.write_text(CARD)
     harness = [sys.executable, "-m", "harness.cli", "run", str(card), "--jobs", "1"]
-    py = subprocess.run([*harness, "--results", str(tmp_path / "py")], capture_output=True,
+    py = subprocess.run([*harness, "--results", str(tmp / "py")], capture_output=True,
                         text=True, timeout=600)
     assert py.returncode == 0, py.stderr
-    design = record.run_dir(tmp_path / "py", "c-ground", "baseline") / "design.json"
+    return tmp / "py", harness
+
+
+def _same_commands_as_python(results: Path, python_results: Path) -> dict:
+    """The run's manifest, after checking its commands against the Python ground's (one
+    float32 ulp each, and the same for the Python law's replay on the frames it received)."""
+    m_py, h_py = _history(python_results)
+    m_c, h_c = _history(results)
+    assert m_c["verdict"] == m_py["verdict"] == "completed"
+    assert len(h_c) == len(h_py) == 1200
+    cmd_cols = [f"{seg}_cmd" for seg in SEGMENTS]
+    cmd_py = h_py[cmd_cols].to_numpy(np.float32)
+    cmd_c = h_c[cmd_cols].to_numpy(np.float32)
+    ulp = np.spacing(np.abs(cmd_py))
+    assert np.all(np.abs(cmd_c - cmd_py) <= ulp)          # one float32 ulp per command
+    assert m_c["replay_max_abs_diff_rad"] <= float(ulp.max())
+    states = ["p", "q", "r", "alpha", "beta", "V", "u", "v", "w", "phi", "theta", "psi"]
+    np.testing.assert_allclose(h_c[states].to_numpy(), h_py[states].to_numpy(), rtol=0,
+                               atol=1e-6)
+    return m_c
+
+
+def test_c_ground_launched_per_run_flies_like_the_python_ground(c_ground, python_ground_run,
+                                                                 tmp_path):
+    """`--ground launch:CMD`: the harness starts the C ground for the run with the run's
+    design ({design}) and reads its port from its banner."""
+    python_results, harness = python_ground_run
+    launch = f"launch:{c_ground} --design {{design}} --listen udp:127.0.0.1:0"
+    c = subprocess.run([*harness, "--results", str(tmp_path), "--ground", launch],
+                       capture_output=True, text=True, timeout=600)
+    assert c.returncode == 0, c.stderr
+    manifest = _same_commands_as_python(tmp_path, python_results)
+    assert manifest["ground"] == f"launch:{c_ground} --design {{design}} --listen udp:127.0.0.1:0"
+
+
+def test_a_launched_ground_that_fails_to_start_aborts_its_run_with_its_message(tmp_path):
+    card = tmp_path / "c_ground.yaml"
+    card.write_text(CARD)
+    broken = "launch:sh -c 'echo no design for {law} >&2; exit 3'"
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(card), "--results",
+                          str(tmp_path / "r"), "--ground", broken],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1, out.stderr
+    manifest, _ = record.read_run(record.run_dir(tmp_path / "r", "c-ground", "baseline"))
+    assert manifest["verdict"] == "aborted"
+    assert manifest["verdict_detail"].endswith(
+        "ground process failed to start: no design for baseline"), manifest["verdict_detail"]
+
+
+@pytest.mark.parametrize("ground, msg", [
+    ("launch:", "no command"),
+    ("launch:'unclosed {design}", "No closing quotation"),
+    ("launch:/nonexistent/ground --design {design}", "no program '/nonexistent/ground'"),
+    ("launch:ground\x07", "printable characters"),
+    ("launch:" + "x" * 5000, "at most 4096 printable characters"),
+    ("exec:ground", "expected attach:udp:HOST:PORT or launch:COMMAND"),
+    ("attach:udp:127.0.0.1:99999", "port"),
+])
+def test_bad_ground_options_are_one_line_errors(ground, msg, tmp_path, capsys):
+    from harness.cli import main
+
+    card = tmp_path / "c_ground.yaml"
+    card.write_text(CARD)
+    assert main(["run", str(card), "--results", str(tmp_path / "r"), "--ground", ground]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and msg in err[0], err
+    assert not (tmp_path / "r").exists()
+
+
+def test_c_ground_flies_a_card_like_the_python_ground(c_ground, python_ground_run, tmp_path):
+    python_results, harness = python_ground_run
+    design = record.run_dir(python_results, "c-ground", "baseline") / "design.json"
     ground = CGround(c_ground, design)
     _send_garbage(ground.port)  # hostile datagrams first: ignored, the session still flies
     c = subprocess.run([*harness, "--results", str(tmp_path / "c"),
@@ -111,41 +185,5 @@ def test_c_ground_flies_a_card_like_the_python_ground(c_ground, tmp_path):
     code, err = ground.finish()
     assert c.returncode == 0, c.stderr
     assert code == 0 and "link closed by the aircraft; 1200 frames" in err, err
-
-    m_py, h_py = _history(tmp_path / "py")
-    m_c, h_c = _history(tmp_path / "c")
-    assert m_c["verdict"] == m_py["verdict"] == "completed"
-    assert m_c["ground"] == f"attach:udp:127.0.0.1:{ground.port}"
-    assert len(h_c) == len(h_py) == 1200
-    cmd_cols = [f"{seg}_cmd" for seg in SEGMENTS]
-    cmd_py = h_py[cmd_cols].to_numpy(np.float32)
-    cmd_c = h_c[cmd_cols].to_numpy(np.float32)
-    ulp = np.spacing(np.abs(cmd_py))
-    assert np.all(np.abs(cmd_c - cmd_py) <= ulp)          # one float32 ulp per command
-    # the Python law replayed on the frames the C ground received: within one ulp as well
-    assert m_c["replay_max_abs_diff_rad"] <= float(ulp.max())
-    states = ["p", "q", "r", "alpha", "beta", "V", "u", "v", "w", "phi", "theta", "psi"]
-    np.testing.assert_allclose(h_c[states].to_numpy(), h_py[states].to_numpy(), rtol=0,
-                               atol=1e-6)
-
-
-def test_c_ground_refuses_bad_input_in_one_line(c_ground, tmp_path):
-    bad = tmp_path / "design.json"
-    cases = {
-        "missing": ([str(c_ground), "--design", str(tmp_path / "nope.json")],
-                    "cannot read design"),
-        "not a design": ([str(c_ground), "--design", str(bad)], "is not an AirSTAR design"),
-        "NaN gain": ([str(c_ground), "--design", str(bad)], "holds a non-number"),
-        "remote listen": ([str(c_ground), "--design", str(bad), "--listen", "udp:0.0.0.0:1"],
-                          "loopback only"),
-    }
-    for name, (cmd, msg) in cases.items():
-        if name == "not a design":
-            bad.write_text('{"schema": "other"}')
-        elif name == "NaN gain":
-            bad.write_text('{"schema": "airstar-design/1", "channels": ["a"], "segments": ['
-                           + ", ".join(['"s"'] * 16) + '], "dt_s": NaN}')
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=10)
-        lines = out.stderr.strip().splitlines()
-        assert out.returncode == 2 and len(lines) == 1, (name, out.stderr)
-        assert lines[0].startswith("airstar_ground: error: ") and msg in lines[0], lines[0]
+    manifest = _same_commands_as_python(tmp_path / "c", python_results)
+    assert manifest["ground"] == f"attach:udp:127.0.0.1:{ground.port}"

@@ -13,6 +13,7 @@ from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import positive_int
 from harness.errors import HarnessError
+from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
 from harness.link.telemetry import parse_telemetry_url
 from harness.runner import TRANSPORTS, run_cards
@@ -52,10 +53,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="fly LAW (an entry point of airstar_harness.laws or module:factory) as "
                         "controller RUN of every card: replaces that controller's law (and its "
                         "gains) or adds the controller; repeatable")
-    p.add_argument("--ground", default=None, metavar="attach:udp:HOST:PORT",
-                   help="fly every run against a ground program already listening there (any "
-                        "implementation of docs/link-protocol.md, e.g. the C ground in "
-                        "ground_c/) instead of starting `harness ground`")
+    p.add_argument("--ground", default=None, metavar="attach:udp:HOST:PORT|launch:CMD",
+                   help="fly every run against your ground program (any implementation of "
+                        "docs/link-protocol.md, e.g. the C ground in ground_c/) instead of "
+                        "`harness ground`: one already listening at HOST:PORT, or CMD launched "
+                        "per run with {design} {law} {params} filled in")
     progress.add_option(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
@@ -79,17 +81,6 @@ def parse_law_overrides(items: list[str]) -> dict[str, str]:
     return out
 
 
-def parse_ground(text: str | None) -> tuple[str, int] | None:
-    """``attach:udp:HOST:PORT`` -> (host, port)."""
-    from harness.link.transport import parse_udp_endpoint
-
-    if text is None:
-        return None
-    if not text.startswith("attach:udp:"):
-        raise HarnessError(f"bad --ground {text[:80]!r}: expected attach:udp:HOST:PORT")
-    return parse_udp_endpoint(text[len("attach:"):])
-
-
 def _law_fault(results: Path, card_id: str, run: str) -> str:
     """' (why)' for a run that ended with a law fault: the one line naming the law."""
     from harness import record
@@ -100,9 +91,9 @@ def _law_fault(results: Path, card_id: str, run: str) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    attach = parse_ground(args.ground)
-    if attach is not None and args.transport != "udp":
-        raise HarnessError("--ground attach:... needs --transport udp")
+    ground = None if args.ground is None else parse_ground(args.ground)
+    if ground is not None and args.transport != "udp":
+        raise HarnessError("--ground needs --transport udp (a ground program is reached over UDP)")
     overrides = parse_law_overrides(args.law)
     for card in load_cards(args.cards):  # a bad card or law before the results folder is touched
         card.with_laws(overrides)
@@ -110,7 +101,7 @@ def _run(args: argparse.Namespace) -> int:
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
         try:
             results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
-                                progress=not args.no_progress, laws=overrides, attach=attach)
+                                progress=not args.no_progress, laws=overrides, ground=ground)
         except Interrupted as exc:  # report what was flown in full; the rest stays recorded
             if not exc.finished:
                 raise
