@@ -19,6 +19,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -154,7 +155,8 @@ class ExternalGround:
 
     def command(self, design_path: str | Path, law: str, params: dict) -> list[str]:
         """`argv` with the run's design file, law name and parameters (JSON) filled in."""
-        values = {"{design}": str(design_path), "{law}": law, "{params}": json.dumps(params)}
+        values = dict(zip(GROUND_PLACEHOLDERS, (str(design_path), law, json.dumps(params)),
+                          strict=True))
         out = []
         for arg in self.argv:
             for key, value in values.items():
@@ -185,6 +187,16 @@ def parse_ground(text: str) -> ExternalGround:
         raise HarnessError(f"bad --ground {shown!r}: no program {printable(argv[0])!r} "
                            f"(not an executable file, nor on PATH)")
     return ExternalGround(argv=argv, text=text)
+
+
+def _drain(stream, tail: list[str] | None) -> None:
+    """Read `stream` to its end, keeping its last non-empty line in `tail` (None: discard)."""
+    try:
+        for line in stream:
+            if tail is not None and line.strip():
+                tail[:] = [line.strip()]
+    except (OSError, ValueError):  # closed under us
+        pass
 
 
 class GroundProcess:
@@ -222,6 +234,8 @@ class GroundProcess:
             raise HarnessError(f"cannot start ground program {printable(cmd[0])!r}: "
                                f"{exc.strerror}") from None
         self.last_message = ""
+        self._stderr_tail: list[str] = []
+        self._readers: list[threading.Thread] = []
         try:
             line = self._read_banner(start_timeout_s)
         except BaseException:  # an interrupt while it starts must not leave it running
@@ -229,6 +243,13 @@ class GroundProcess:
             raise
         # banner: "ground: law NAME listening on udp:127.0.0.1:PORT"
         self.address = ("127.0.0.1", int(line.rsplit(":", 1)[1]))
+        # whatever it prints later is read as it comes (a full pipe would stall a chatty
+        # program); the last stderr line is kept for the run's record
+        self._readers = [threading.Thread(target=_drain, args=(stream, tail), daemon=True)
+                         for stream, tail in ((self.process.stdout, None),
+                                              (self.process.stderr, self._stderr_tail))]
+        for reader in self._readers:
+            reader.start()
 
     def _read_banner(self, timeout_s: float) -> str:
         import selectors
@@ -267,7 +288,11 @@ class GroundProcess:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
-        if self.process.stderr is not None and not self.process.stderr.closed:
+        for reader in self._readers:  # the process has exited: its pipes are at their end
+            reader.join(timeout_s)
+        if self._readers:
+            self.last_message = self._stderr_tail[-1] if self._stderr_tail else ""
+        elif self.process.stderr is not None and not self.process.stderr.closed:
             lines = self.process.stderr.read().strip().splitlines()
             self.last_message = lines[-1] if lines else ""
         for stream in (self.process.stdout, self.process.stderr):

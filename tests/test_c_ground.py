@@ -187,3 +187,25 @@ def test_c_ground_flies_a_card_like_the_python_ground(c_ground, python_ground_ru
     assert code == 0 and "link closed by the aircraft; 1200 frames" in err, err
     manifest = _same_commands_as_python(tmp_path / "c", python_results)
     assert manifest["ground"] == f"attach:udp:127.0.0.1:{ground.port}"
+
+
+def test_a_chatty_launched_ground_does_not_stall_on_a_full_pipe(tmp_path):
+    """A launched program may log as much as it likes on stdout and stderr after its banner:
+    the harness reads both as they come, and keeps the last stderr line."""
+    import time
+
+    from harness.ground import GroundProcess
+
+    done = tmp_path / "done"
+    script = ("import sys, time; print('x listening on udp:127.0.0.1:9', flush=True); "
+              "[(sys.stdout.write('o' * 999 + '\\n'), sys.stderr.write('e' * 999 + '\\n')) "
+              f"for _ in range(400)]; sys.stderr.write('last words\\n'); sys.stderr.flush(); "
+              f"open({str(done)!r}, 'w').close(); time.sleep(60)")
+    proc = GroundProcess("any", tmp_path / "design.json", command=[sys.executable, "-c", script])
+    deadline = time.monotonic() + 30
+    while not done.exists():  # 400 kB on each pipe: a 64 kB pipe nobody read would stall it
+        assert time.monotonic() < deadline, "the launched program stalled on a full pipe"
+        time.sleep(0.05)
+    assert proc.address == ("127.0.0.1", 9)
+    proc.terminate()
+    assert proc.last_message == "last words"
