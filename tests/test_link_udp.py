@@ -184,8 +184,8 @@ def test_ground_process_exits_cleanly_on_sigterm_and_sigint(design):
         ground = GroundProcess(LAW, design)
         ground.process.send_signal(sig)
         assert ground.wait(5.0) == 0
-        assert f"stopped by {signal.Signals(sig).name}" in ground.process.stderr.read()
         ground.terminate()
+        assert f"stopped by {signal.Signals(sig).name}" in ground.last_message
 
 
 def test_an_attached_ground_is_reset_between_runs(_fly, design, reference):
@@ -203,8 +203,8 @@ def test_ground_process_exits_when_the_link_closes(_fly, design):
     ground = GroundProcess(LAW, design)
     _fly(n=20, transport="udp", attach=ground.address)
     assert ground.wait(5.0) == 0
-    assert "link closed by the aircraft" in ground.process.stderr.read()
     ground.terminate()
+    assert "link closed by the aircraft" in ground.last_message
 
 
 def test_ground_cli_reports_bad_input_in_one_line(tmp_path):
