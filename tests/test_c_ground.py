@@ -91,8 +91,8 @@ def _send_garbage(port: int) -> None:
             s.sendto(data, ("127.0.0.1", port))
 
 
-def _history(results: Path) -> tuple[dict, pd.DataFrame]:
-    return record.read_run(record.run_dir(results, "c-ground", "baseline"))
+def _history(results: Path, card_id: str = "c-ground") -> tuple[dict, pd.DataFrame]:
+    return record.read_run(record.run_dir(results, card_id, "baseline"))
 
 
 @pytest.fixture(scope="module")
@@ -108,11 +108,12 @@ def python_ground_run(tmp_path_factory) -> tuple[Path, list[str]]:
     return tmp / "py", harness
 
 
-def _same_commands_as_python(results: Path, python_results: Path) -> dict:
+def _same_commands_as_python(results: Path, python_results: Path,
+                             card_id: str = "c-ground") -> dict:
     """The run's manifest, after checking its commands against the Python ground's (one
     float32 ulp each, and the same for the Python law's replay on the frames it received)."""
     m_py, h_py = _history(python_results)
-    m_c, h_c = _history(results)
+    m_c, h_c = _history(results, card_id)
     assert m_c["verdict"] == m_py["verdict"] == "completed"
     assert len(h_c) == len(h_py) == 1200
     cmd_cols = [f"{seg}_cmd" for seg in SEGMENTS]
@@ -129,15 +130,22 @@ def _same_commands_as_python(results: Path, python_results: Path) -> dict:
 
 def test_c_ground_launched_per_run_flies_like_the_python_ground(c_ground, python_ground_run,
                                                                  tmp_path):
-    """`--ground launch:CMD`: the harness starts the C ground for the run with the run's
-    design ({design}) and reads its port from its banner."""
-    python_results, harness = python_ground_run
+    """`--ground launch:CMD`: the harness starts the C ground for each run with the run's
+    design ({design}) and reads its port from its banner; two cards at once (--jobs 2), each
+    with its own C ground."""
+    python_results, _ = python_ground_run
+    twin = tmp_path / "twin.yaml"  # the same card under another id
+    twin.write_text(CARD.replace("id: c-ground", "id: c-ground-twin"))
+    card = tmp_path / "c_ground.yaml"
+    card.write_text(CARD)
     launch = f"launch:{c_ground} --design {{design}} --listen udp:127.0.0.1:0"
-    c = subprocess.run([*harness, "--results", str(tmp_path), "--ground", launch],
+    c = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(card), str(twin),
+                        "--jobs", "2", "--results", str(tmp_path / "r"), "--ground", launch],
                        capture_output=True, text=True, timeout=600)
     assert c.returncode == 0, c.stderr
-    manifest = _same_commands_as_python(tmp_path, python_results)
-    assert manifest["ground"] == f"launch:{c_ground} --design {{design}} --listen udp:127.0.0.1:0"
+    for card_id in ("c-ground", "c-ground-twin"):
+        manifest = _same_commands_as_python(tmp_path / "r", python_results, card_id)
+        assert manifest["ground"] == launch
 
 
 def test_a_launched_ground_that_fails_to_start_aborts_its_run_with_its_message(tmp_path):
