@@ -46,7 +46,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--telemetry", metavar="URL", default="udp:127.0.0.1:14550",
                    help="ground station the runs are published to while they fly (HEARTBEAT, "
                         "ATTITUDE, VFR_HUD, ...; run i of the suite is MAVLink system i); "
-                        "default udp:127.0.0.1:14550, where MAVProxy and QGroundControl listen")
+                        "default udp:127.0.0.1:14550, the port MAVProxy and QGroundControl "
+                        "listen on")
     p.add_argument("--no-telemetry", action="store_true",
                    help="publish nothing (each run's link.tlog still records the telemetry)")
     p.add_argument("--law", action="append", default=[], metavar="RUN=LAW",
