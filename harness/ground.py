@@ -73,7 +73,6 @@ def _refuse_constant(name: str) -> float:
 def host_law(name: str, design_path: str | Path, params: dict | None = None) -> HostedLaw:
     """The law `name` (`harness.laws`) on the design in `design_path` (JSON), checked every
     frame, ready for `GroundProtocol`."""
-    check_law_name(name)
     return hosted_law(name, read_json_file(design_path, "design", non_finite=True), params)
 
 
@@ -82,7 +81,7 @@ def hosted_law(name: str, design_data: dict, params: dict | None = None) -> Host
     from controllers.design import Design
     from harness.laws import build_law
 
-    check_law_name(name)
+    check_law_name(name)  # before the design: a bad name is the error a user sees first
     try:
         design = Design.from_dict(design_data)
     except ValueError as exc:  # controllers' input errors are ValueError subclasses
