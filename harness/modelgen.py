@@ -13,10 +13,13 @@ Conventions (NASA's, from the data README):
 - the left aileron, left spoilers and positive rudder are mirror images of the tables given:
   CY, Cl, Cn change sign and beta becomes -beta.
 
+Wired as NASA's T2 simulation wires it (GTM_DesignSim v1308 gtm_design/gtm_design.slx; each
+number in `AERO_WIRING` with its block path, copied into the model's descriptions and into
+t2_params.json ``aero_wiring``): per-panel spoiler fractions, per-segment rudder fractions,
+the elevator segments' roll/yaw coupling, and the damage cases' rate-derivative increment on
+CY only.
+
 Stated modelling assumptions (not in NASA's data, chosen here):
-- the rudder and spoiler tables are for the whole surface of one side; each of the two rudder
-  segments (upper, lower) and each spoiler panel (inboard, outboard) contributes half of the
-  table at its own deflection, as each elevator segment contributes a quarter (NASA's note);
 - the rotary-balance table ``dC6_w`` is not used: for single-axis perturbations NASA's blend
   reduces to the forced-oscillation tables ``dC3_p/q/r``;
 - the gear-down shift of cg and inertia (0.03 in, 0.18 in; < 1 % of Ixx) is neglected;
@@ -317,6 +320,64 @@ def _body_ft_to_struct_in(p_ft: np.ndarray) -> tuple[float, float, float]:
     return (-12.0 * float(p_ft[0]), 12.0 * float(p_ft[1]), -12.0 * float(p_ft[2]))
 
 
+# --------------------------------------------------------------------------- NASA's wiring
+
+SLX = "GTM_DesignSim v1308 gtm_design/gtm_design.slx"
+_CS = "gtm_design/GTM_T2/Aero/Control Surfaces"
+_DAMAGE_INC = ("gtm_design/GTM_T2/Aero/Dynamic Derviatives/Forced Oscillation with Damage "
+               "Increments")
+
+
+@dataclass(frozen=True)
+class Wired:
+    """One number of NASA's aero wiring and the Simulink block it is read from."""
+
+    value: tuple[float, ...]
+    block: str
+    meaning: str
+
+
+# The fractions are per coefficient [CX CY CZ Cl Cm Cn] of the surface's table; a panel's (or
+# segment's) contribution is fraction x table at its own deflection (mirrored on the left).
+AERO_WIRING: dict[str, Wired] = {
+    "spoiler_ib": Wired((0.45, 0.45, 0.45, 0.26, 0.45, 0.26),
+                        f"{_CS}/Spoilers/Gains1 (right), Gains2 (left): mask 'gains'",
+                        "inboard spoiler panel's fraction of dC6_spo"),
+    "spoiler_ob": Wired((0.55, 0.55, 0.55, 0.74, 0.55, 0.74),
+                        f"{_CS}/Spoilers/Gains4 (right), Gains3 (left): mask 'gains'",
+                        "outboard spoiler panel's fraction of dC6_spo"),
+    "rudder_u": Wired((0.5, 0.5, 0.5, 0.67, 0.67, 0.5),
+                      f"{_CS}/Rudder/Gains (Upper Rudder): mask 'gains'",
+                      "upper rudder segment's fraction of dC6_rud"),
+    "rudder_l": Wired((0.5, 0.5, 0.5, 0.33, 0.33, 0.5),
+                      f"{_CS}/Rudder/Gains1 (Lower Rudder): mask 'gains'",
+                      "lower rudder segment's fraction of dC6_rud"),
+    # RollYaw Coupling: Kc = eye(6), Kc(4,3) = arm, Kc(6,1) = -arm on the segment's increment
+    # 0.25 (dC3_ele(elev) - dC3_ele(0)): Cl += arm CZ, Cn -= arm CX (arm = y/b, right +).
+    "elevator_lo": Wired((-0.07,), f"{_CS}/Elevator/Stab1/RollYaw Coupling LOB: mask 'arm'",
+                         "spanwise arm y/b of the left outboard elevator"),
+    "elevator_li": Wired((-0.03,), f"{_CS}/Elevator/Stab1/RollYaw Coupling LIB: mask 'arm'",
+                         "spanwise arm y/b of the left inboard elevator"),
+    "elevator_ri": Wired((0.03,), f"{_CS}/Elevator/Stab1/RollYaw Coupling RIB: mask 'arm'",
+                         "spanwise arm y/b of the right inboard elevator"),
+    "elevator_ro": Wired((0.07,), f"{_CS}/Elevator/Stab1/RollYaw Coupling ROB: mask 'arm'",
+                         "spanwise arm y/b of the right outboard elevator"),
+    # 1 where NASA applies dC6_damage.ddinc: table squeeze(ddinc.data(:,:,:,2)) (CY) through
+    # 'Assignment to CY'; the Cl_q increments of cases 5 and 6 (which NASA's damage
+    # descriptions list) are not wired in NASA's simulation, so not here.
+    "damage_rate_increment": Wired(
+        (0.0, 1.0, 0.0, 0.0, 0.0, 0.0),
+        f"{_DAMAGE_INC}/Damage Effects-Increments/CY derivative increment due to rates and "
+        f"{_DAMAGE_INC}/Assignment to CY",
+        "coefficients [CX CY CZ Cl Cm Cn] that receive the ddinc rate-derivative increments"),
+}
+
+
+def _cite(key: str) -> str:
+    """The block a wired number comes from, for the XML descriptions."""
+    return f"{SLX}: {AERO_WIRING[key].block}"
+
+
 # --------------------------------------------------------------------------- aerodynamics
 
 
@@ -347,14 +408,27 @@ def _aero_xml(src: SourceData, segs: Sequence[Segment]) -> str:
         coeff_fn(i, f"{c}_basic", f"{c} clean airframe, C6_bas(alpha, beta)",
                  _table2d(alpha, beta, bas_a, bas_b, a["C6_bas/data"][:, :, i], ind + "    "))
 
-    # elevator: one segment is 0.25 x dC3_ele at stab = 0; outputs [CX CZ Cm]
+    # elevator: one segment is 0.25 x dC3_ele at stab = 0; outputs [CX CZ Cm]. NASA adds
+    # 0.25 (dC3_ele(elev) - dC3_ele(0)) per segment to dC3_ele(0) (Elevator/Stab1); with
+    # dC3_ele(0) = 0 that is 0.25 dC3_ele(elev) per segment, also when a segment is lost.
     stab = list(a["dC3_ele/stab"]).index(0.0)
     ele = a["dC3_ele/data"][:, :, stab, :, :]  # alpha x beta x elev x 3
+    if np.any(ele[:, :, list(a["dC3_ele/elev"]).index(0.0), :] != 0.0):
+        raise ValueError("dC3_ele is non-zero at elev = 0: extend the generator (NASA adds it "
+                         "once, as Elevator/Stab1's 'Stab' output, which damage case 6 zeroes)")
     for seg in (s.name for s in segs if s.group == "elevator"):
         for j, i in enumerate((0, 2, 4)):
             t = _table3d(alpha, beta, _seg_deg(seg), a["dC3_ele/alpha"], a["dC3_ele/beta"],
                          a["dC3_ele/elev"], 0.25 * ele[:, :, :, j], ind + "    ")
             coeff_fn(i, f"{COEFFS[i]}_{seg}", f"{COEFFS[i]} of {seg}: 0.25 dC3_ele(stab=0)", t)
+        # roll/yaw coupling of the segment's force: Cl = arm CZ, Cn = -arm CX
+        arm = AERO_WIRING[seg].value[0]
+        for i, j, k in ((3, 1, arm), (5, 0, -arm)):
+            t = _table3d(alpha, beta, _seg_deg(seg), a["dC3_ele/alpha"], a["dC3_ele/beta"],
+                         a["dC3_ele/elev"], 0.25 * k * ele[:, :, :, j], ind + "    ")
+            src = "arm x CZ" if i == 3 else "-arm x CX"
+            coeff_fn(i, f"{COEFFS[i]}_{seg}", f"{COEFFS[i]} of {seg}: {src} of 0.25 dC3_ele "
+                     f"(stab=0), arm = {_num(arm)} ({_cite(seg)})", t)
 
     # ailerons: the table is the RIGHT aileron; the left one is mirrored
     for seg, mirror in (("aileron_r", False), ("aileron_l", True)):
@@ -366,28 +440,33 @@ def _aero_xml(src: SourceData, segs: Sequence[Segment]) -> str:
             coeff_fn(i, f"{c}_{seg}", f"{c} of {seg}" + (" (mirrored right-aileron table)"
                                                            if mirror else ""), t)
 
-    # rudder segments: table for negative deflection; positive deflection mirrored. Half each.
+    # rudder segments: table for negative deflection; positive deflection mirrored; NASA's
+    # fraction per segment and coefficient
     for seg in ("rudder_u", "rudder_l"):
+        frac = AERO_WIRING[seg].value
         for i, c in enumerate(COEFFS):
             neg = _table3d(alpha, beta, f"aero/surface/{seg}-neg-deg", a["dC6_rud/alpha"],
-                           a["dC6_rud/beta"], a["dC6_rud/rud"], 0.5 * a["dC6_rud/data"][:, :, :, i],
-                           ind + "      ")
+                           a["dC6_rud/beta"], a["dC6_rud/rud"],
+                           frac[i] * a["dC6_rud/data"][:, :, :, i], ind + "      ")
             pos = _table3d(alpha, beta_m, f"aero/surface/{seg}-pos-mirror-deg", a["dC6_rud/alpha"],
                            a["dC6_rud/beta"], a["dC6_rud/rud"],
-                           0.5 * MIRROR[i] * a["dC6_rud/data"][:, :, :, i], ind + "      ")
-            coeff_fn(i, f"{c}_{seg}", f"{c} of {seg}: half of dC6_rud, positive side mirrored",
-                     f"{ind}    <sum>\n{neg}\n{pos}\n{ind}    </sum>")
+                           frac[i] * MIRROR[i] * a["dC6_rud/data"][:, :, :, i], ind + "      ")
+            coeff_fn(i, f"{c}_{seg}", f"{c} of {seg}: {_num(frac[i])} x dC6_rud, positive side "
+                     f"mirrored ({_cite(seg)})", f"{ind}    <sum>\n{neg}\n{pos}\n{ind}    </sum>")
 
-    # spoilers: the table is the RIGHT wing's spoiler; left mirrored; half per panel
+    # spoilers: the table is the RIGHT wing's spoiler; left mirrored; NASA's fraction per panel
+    # and coefficient
     for seg in ("spoiler_ib_r", "spoiler_ob_r", "spoiler_ib_l", "spoiler_ob_l"):
         mirror = seg.endswith("_l")
+        panel = seg[:-2]
+        frac = AERO_WIRING[panel].value
         for i, c in enumerate(COEFFS):
             sgn = MIRROR[i] if mirror else 1.0
             t = _table3d(alpha, beta_m if mirror else beta, _seg_deg(seg), a["dC6_spo/alpha"],
                          a["dC6_spo/beta"], a["dC6_spo/spo"],
-                         0.5 * sgn * a["dC6_spo/data"][:, :, :, i], ind + "    ")
-            coeff_fn(i, f"{c}_{seg}", f"{c} of {seg}: half of dC6_spo" +
-                     (", mirrored" if mirror else ""), t)
+                         frac[i] * sgn * a["dC6_spo/data"][:, :, :, i], ind + "    ")
+            coeff_fn(i, f"{c}_{seg}", f"{c} of {seg}: {_num(frac[i])} x dC6_spo" +
+                     (", mirrored" if mirror else "") + f" ({_cite(panel)})", t)
 
     # flaps: linear control derivatives per degree, per segment
     for i, c in enumerate(COEFFS):
@@ -431,14 +510,16 @@ def _aero_xml(src: SourceData, segs: Sequence[Segment]) -> str:
                 t = _product([st, t], ind + "    ")
             coeff_fn(i, f"{COEFFS[i]}_{rate}", f"{COEFFS[i]} rate term {tab}({hat})"
                      + (" x damage scale (ddscale)" if np.any(scale != 1.0) else ""), t)
+    wired = AERO_WIRING["damage_rate_increment"].value
     for ai, (rate, _tab, _hat, hatprop, _outs) in enumerate(rate_tables):
         for i, c in enumerate(COEFFS):
             inc = ddinc[:, :, ai, i]
-            if np.any(inc != 0.0):
+            if wired[i] and np.any(inc != 0.0):
                 it = np.concatenate([np.zeros((inc.shape[0], 1)), inc], axis=1)
                 t = _table2d(alpha, "fault/damage-case", ddi_a, cases, it, ind + "      ")
                 coeff_fn(i, f"{c}_{rate}_damage", f"{c} damage rate-derivative increment "
-                         f"(ddinc) x {rate}hat", _product([hatprop, t], ind + "    "))
+                         f"(ddinc) x {rate}hat ({_cite('damage_rate_increment')})",
+                         _product([hatprop, t], ind + "    "))
 
     # damage static increments: alpha x beta x case
     bas = a["dC6_damage/bas/data"]  # alpha x beta x case x 6
@@ -865,6 +946,13 @@ def loop_latencies(sensors: dict) -> dict:
             "uplink_delay_s": UPLINK_DELAY_S}
 
 
+def aero_wiring() -> dict:
+    """NASA's wiring of the T2 aero model the generator follows, each number with its block."""
+    return {"source": f"NASA {SLX}; fractions per coefficient [CX CY CZ Cl Cm Cn]",
+            **{k: {"value": list(w.value), "block": w.block, "meaning": w.meaning}
+               for k, w in AERO_WIRING.items()}}
+
+
 def _runtime_params(p: dict, segs: Sequence[Segment], mg: MassGeometry, version: str,
                     dt: float, envelope: dict[str, float]) -> str:
     """The parameters the harness needs at run time, with their provenance."""
@@ -884,6 +972,7 @@ def _runtime_params(p: dict, segs: Sequence[Segment], mg: MassGeometry, version:
                       ("bandwidth_hz", "rate_limit_deg_s", "command_delay_s")},
         "sensors": p["sensors"],
         "loop_latencies": loop_latencies(p["sensors"]),
+        "aero_wiring": aero_wiring(),
         "engines": p["engines"],
         "gear": p["gear"],
         "flight_envelope": p["flight_envelope"],
