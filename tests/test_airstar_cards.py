@@ -29,10 +29,10 @@ _ROLL = ("the flight gain set's learning rates are 0.019 x the seed's, as large 
 # (card id, criterion index) -> why the emulation does not reproduce it (measured values in
 # the README's results table).
 NOT_REPRODUCED: dict[tuple[str, int], str] = {
-    ("airstar-case-4", 0): _ROLL + " (ratio 0.95)",
+    ("airstar-case-4", 0): _ROLL + " (ratio 0.94)",
     ("airstar-case-5", 0): _ROLL + " (ratio 0.98)",
     ("airstar-case-6", 0): "pitch error ratio 0.99, not <= 0.5 (at c = 0.076: 0.98); " + _ROLL,
-    ("airstar-case-6", 1): _ROLL + " (ratio 0.94)",
+    ("airstar-case-6", 1): _ROLL + " (ratio 0.93)",
 }
 
 
