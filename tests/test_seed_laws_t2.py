@@ -84,10 +84,15 @@ environment: {seed: 4804, turbulence: {intensity: light, model: jsbsim}}
 """
 
 
-# KF_e-AC with the seed's Section 3.6 values (q = 1, r = 0.01, s0 = 1) departs in yaw within
-# 2 s of case 4 on the T2 with AirSTAR's inherent latencies (README, "The seed's laws on the
-# T2"); the same card without those latencies it flies (the counter-experiment, below).
-DEPARTS = {"kf_ac": "knock-it-off:r_rate"}
+# KF_e-AC with the seed's Section 3.6 values (q = 1, r = 0.01, s0 = 1) departs within 2 s of
+# case 4 on the T2 with AirSTAR's inherent latencies (README, "The seed's laws on the T2"; its
+# roll-rate limit trips first since the elevators roll as in NASA's model, #21, before: the
+# yaw rate's); the same card without those latencies it flies (the counter-experiment, below).
+# CMRAC departs in bank at 0.83 s since #21: the elevator pairs' roll coupling and the rudders'
+# 0.67 / 0.33 roll split make B_bar numerically full rank (singular values 1.13 ... 6e-5, 7e-8),
+# so its B^+ = (B^T B)^-1 B^T has norm 1.4e7 (720 with the rank-4 B_bar before); with the two
+# smallest cut (rank 4) it completes this card (measured; the law is unchanged).
+DEPARTS = {"kf_ac": "knock-it-off:p_rate", "cmrac": "knock-it-off:bank"}
 
 
 def test_every_law_of_the_family_flies_case4_briefly(tmp_path):
