@@ -948,7 +948,8 @@ def loop_latencies(sensors: dict) -> dict:
 
 def aero_wiring() -> dict:
     """NASA's wiring of the T2 aero model the generator follows, each number with its block."""
-    return {"source": f"NASA {SLX}; fractions per coefficient [CX CY CZ Cl Cm Cn]",
+    return {"source": f"NASA {SLX}; values: fractions or flags per coefficient [CX CY CZ "
+                      "Cl Cm Cn], or a spanwise arm y/b",
             **{k: {"value": list(w.value), "block": w.block, "meaning": w.meaning}
                for k, w in AERO_WIRING.items()}}
 
