@@ -20,6 +20,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.report",
     "harness.commands.reproduce",
     "harness.commands.campaign",
+    "harness.commands.study",
 )
 
 

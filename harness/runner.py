@@ -319,12 +319,15 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
 
 def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    transport: str = "in_process", sim: T2Sim | None = None,
-                   scratch_dir: str | Path | None = None) -> tuple[dict, pd.DataFrame]:
+                   scratch_dir: str | Path | None = None,
+                   reference: bool = False) -> tuple[dict, pd.DataFrame]:
     """Fly `card` with one controller and keep nothing on disk: its metrics and its time
-    history (without the law's reference-model and adaptive columns).
+    history (without the law's reference-model and adaptive columns unless `reference`).
 
     For campaigns and sweeps, which keep only metrics: no run folder, Parquet, tlog or
     manifest, and no in-process replay of the law (the check that protects a stored record).
+    With `reference` the law is replayed on the frames it received for its signals (as
+    `harness run` does), so the reference-model metrics (``rms_ref_error``) are measured.
     Over UDP the ground reads the design from a file in a temporary folder of `scratch_dir`.
     """
 
@@ -337,7 +340,12 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
                                         design_path, sim=sim)
     else:
         aircraft, flight = fly_once(card, cond, spec, design_data, transport, sim=sim)
-    history = history_table(aircraft, flight, None)
+    signals = None
+    if reference:
+        n = len(flight.t)
+        _, signals = replay_law(spec.law, design_data, np.array(aircraft.sensed[:n]),
+                                flight.pilot, aircraft.dt, spec.law_params())
+    history = history_table(aircraft, flight, signals)
     verdict, _ = _verdict(flight.verdict)
     return _metrics(history, card, verdict, aircraft.dt), history
 

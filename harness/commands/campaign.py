@@ -22,6 +22,44 @@ def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> No
                         "(its workers need this harness installed)")
 
 
+def add_sweep_options(p: argparse.ArgumentParser) -> None:
+    """The delay-margin bisection's options (`harness sweep`, `harness study`)."""
+    p.add_argument("--resolution", type=float, default=0.005, help="s (default 0.005)")
+    p.add_argument("--max-delay", type=float, default=0.5, help="s (default 0.5)")
+    p.add_argument("--delay-from", type=float, default=1.0,
+                   help="sim time the added latency starts (s, default 1.0)")
+    p.add_argument("--channels", default=None,
+                   help="comma-separated channels or groups (default: the card's latency "
+                        "channels, else all)")
+
+
+def sweep_settings(args: argparse.Namespace, card):
+    """`harness.delay_margin.SweepSettings` of `add_sweep_options`' options for `card`,
+    checked (one-line HarnessError)."""
+    from harness.delay_margin import SweepSettings, card_latency_channels, check_sweepable
+    from harness.sim import FRAME_DT
+    from harness.surfaces import expand_channels
+
+    if args.channels:
+        chans = [c.strip() for c in args.channels.split(",") if c.strip()]
+        try:
+            expand_channels(chans)
+        except ValueError as exc:
+            raise HarnessError(f"--channels: {exc}") from None
+        channels: str | tuple[str, ...] = tuple(chans)
+    else:
+        channels = card_latency_channels(card)
+    if not 0 < args.max_delay <= 1.0:
+        raise HarnessError(f"--max-delay must be in (0, 1] s, got {args.max_delay:g}")
+    if not FRAME_DT - 1e-12 <= args.resolution <= args.max_delay:
+        raise HarnessError(f"--resolution must be in [{FRAME_DT:g}, --max-delay] s (delays "
+                           f"are whole frames of {FRAME_DT:g} s), got {args.resolution:g}")
+    settings = SweepSettings(resolution_s=args.resolution, max_delay_s=args.max_delay,
+                             from_s=args.delay_from, channels=channels)
+    check_sweepable(card, settings)
+    return settings
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "sweep", help="time-delay margin of each controller of a card, by bisection",
@@ -33,13 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "hands-off tail after the last pilot input (harness.stability).")
     p.add_argument("card", type=Path)
     p.add_argument("--delay-margin", action="store_true", help="sweep the time-delay margin")
-    p.add_argument("--resolution", type=float, default=0.005, help="s (default 0.005)")
-    p.add_argument("--max-delay", type=float, default=0.5, help="s (default 0.5)")
-    p.add_argument("--delay-from", type=float, default=1.0,
-                   help="sim time the added latency starts (s, default 1.0)")
-    p.add_argument("--channels", default=None,
-                   help="comma-separated channels or groups (default: the card's latency "
-                        "channels, else all)")
+    add_sweep_options(p)
     p.add_argument("--controllers", default=None, help="comma-separated subset of the card's")
     p.add_argument("--json", action="store_true",
                    help='print {"<controller>": {"delay_margin_s": ..., ...}}')
@@ -102,14 +134,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
     from harness.campaign import close_client
     from harness.cards import load_card
-    from harness.delay_margin import (
-        SweepSettings,
-        card_latency_channels,
-        check_sweepable,
-        controller_margin,
-    )
+    from harness.delay_margin import controller_margin
     from harness.runner import prepare_condition
-    from harness.surfaces import expand_channels
 
     if not args.delay_margin:
         raise HarnessError("say what to sweep: --delay-margin")
@@ -122,20 +148,8 @@ def _sweep(args: argparse.Namespace) -> int:
             raise HarnessError(f"card {card.id} has no controller {', '.join(unknown)} "
                                f"(it flies {', '.join(names)})")
         names = wanted
-    if args.channels:
-        chans = [c.strip() for c in args.channels.split(",") if c.strip()]
-        try:
-            expand_channels(chans)
-        except ValueError as exc:
-            raise HarnessError(f"--channels: {exc}") from None
-        channels: str | tuple[str, ...] = tuple(chans)
-    else:
-        channels = card_latency_channels(card)
-    if not 0 < args.max_delay <= 1.0:
-        raise HarnessError(f"--max-delay must be in (0, 1] s, got {args.max_delay:g}")
-    settings = SweepSettings(resolution_s=args.resolution, max_delay_s=args.max_delay,
-                             from_s=args.delay_from, channels=channels)
-    check_sweepable(card, settings)
+    settings = sweep_settings(args, card)
+    channels = settings.channels
     cond = prepare_condition(card)
     client = _client(args, max(1, min(len(names), os.cpu_count() or 1)))
     try:

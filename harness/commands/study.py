@@ -1,0 +1,107 @@
+"""`harness study`: a grid over law parameters, flown over cards on the campaign machinery."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+from pathlib import Path
+
+from harness import jsonio, progress
+from harness.commands.campaign import _add_cluster_options, _client, add_sweep_options, \
+    sweep_settings
+from harness.errors import HarnessError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from harness.study import MAX_FLIGHTS, MAX_POINTS
+
+    p = subparsers.add_parser(
+        "study", help="trade study: a grid over law parameters, flown over cards",
+        description="Fly every card (files or folders) at every point of the grid of the "
+                    "--vary options (their product), each controller in-process on an "
+                    "embedded Dask LocalCluster (or --scheduler), and with --delay-margin "
+                    "CARD the flown time-delay margin of each controller on CARD (the "
+                    "bisection of `harness sweep`, its options). NAME is CONTROLLER.PARAM, "
+                    "a parameter of that controller's law (its `gains`), or "
+                    "CONTROLLER.learning_rate_scale: one factor on Gamma_kappa2, kappa_12 and "
+                    "kappa_22 of its gain set together (1 = as they are). Results go to "
+                    "--out as they land (re-running flies only what is missing; a "
+                    "controller not varied is flown once per card): table.md/.csv (one row "
+                    "per point), study.png and report.html (RMS error ratio to --reference "
+                    "against the flown margin), study.json (the --json object). At most "
+                    f"{MAX_POINTS} points and {MAX_FLIGHTS} flights (points x cards x "
+                    "controllers). Exit 0 when every task ran (departures are results), "
+                    "1 when a task failed, 2 on bad input (before anything flies).")
+    p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
+    p.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...",
+                   help="a law parameter and its values; repeatable (the grid is the product)")
+    p.add_argument("--reference", default="baseline",
+                   help="controller the ratios are taken against (default baseline)")
+    p.add_argument("--delay-margin", type=Path, default=None, metavar="CARD",
+                   help="also bisect each controller's time-delay margin on CARD")
+    add_sweep_options(p)
+    p.add_argument("--out", type=Path, default=Path("study"),
+                   help="study folder (default ./study)")
+    p.add_argument("--json", action="store_true",
+                   help='print {"points": [{"values", "delay_margin_s", "cards"}]} (deg/s)')
+    progress.add_option(p)
+    _add_cluster_options(p, "the cores")
+    p.set_defaults(func=_study)
+
+
+def _study(args: argparse.Namespace) -> int:
+    from harness.campaign import CampaignStore, close_client
+    from harness.cards import load_card, load_cards
+    from harness.runner import prepare_condition
+    from harness.study import STUDY_IDENTITY, check_names, grid, parse_vary, plan, run_tasks, \
+        assemble, write_reports
+
+    varies = [parse_vary(v) for v in args.vary]
+    cards = load_cards(args.cards)
+    margin_card = load_card(args.delay_margin) if args.delay_margin is not None else None
+    flown = cards + ([margin_card] if margin_card is not None else [])
+    check_names(flown, varies, args.reference)
+    points = grid(varies, len(cards) + (margin_card is not None),
+                  max(len(c.controller_names) for c in flown))
+    settings = sweep_settings(args, margin_card) if margin_card is not None else None
+    store = CampaignStore(args.out, STUDY_IDENTITY)
+    store.done()  # a corrupt result file is refused before anything flies
+    conds = {c.id: prepare_condition(c) for c in flown}
+    tasks, flights, margins = plan(cards, points, conds, margin_card, settings)
+    store.clear_scratch()
+    client = _client(args, os.cpu_count() or 1, store.scratch / "dask")
+    try:
+        errors = run_tasks(tasks, store, client, not args.no_progress)
+    finally:
+        close_client(client)
+    rows = {k: store.read(k) for k in tasks if k not in errors}
+    results = assemble(points, flights, margins, rows, args.reference)
+    title = f"Study: {', '.join(v.name for v in varies)} over {len(cards)} card(s)"
+    command = _command_line(args)
+    paths = write_reports(results, args.out, args.reference, title, command)
+    if args.json:
+        sys.stdout.write(paths["json"].read_text())
+    else:
+        sys.stdout.write(paths["markdown"].read_text())
+        print(f"\n{len(tasks)} task(s); reports {paths['html']}, {paths['plot']}, "
+              f"{paths['csv']}")
+    for key, err in errors.items():
+        print(f"harness: study task {key} failed: {err}", file=sys.stderr)
+    if errors:
+        raise HarnessError(f"{len(errors)} study task(s) failed; re-run the same command to "
+                           f"retry them", exit_code=1)
+    return 0
+
+
+def _command_line(args: argparse.Namespace) -> str:
+    """The study's command line, for the report (what determines its results)."""
+    parts = ["harness", "study", *map(str, args.cards), *(f"--vary={v}" for v in args.vary),
+             f"--reference={args.reference}"]
+    if args.delay_margin is not None:
+        parts += [f"--delay-margin={args.delay_margin}", f"--resolution={args.resolution:g}",
+                  f"--max-delay={args.max_delay:g}", f"--delay-from={args.delay_from:g}"]
+        if args.channels:
+            parts.append(f"--channels={args.channels}")
+    return " ".join(shlex.quote(p) for p in parts)
