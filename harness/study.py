@@ -187,7 +187,7 @@ def point_card(card, cond, point: Mapping[str, float]):
                 where = ".".join(str(x) for x in err["loc"])
                 raise HarnessError(f"--vary at {_point_text(point)}: {card.id} controller "
                                    f"{spec.name}{': ' + where if where else ''}: "
-                                   f"{err['msg']}") from None
+                                   f"{err['msg'].removeprefix('Value error, ')}") from None
         specs.append(spec)
     out = card.model_copy(update={"controllers": specs})
     out._path, out._sha256 = card._path, card._sha256
@@ -309,11 +309,20 @@ def assemble(points: Sequence[Mapping[str, float]], flights: Sequence[Mapping[st
                     "ref_ratio": None if c == reference else _ratios(m, ref, "rms_ref_error")}
                 for c, m in runs.items()}
             if len(runs) == len(keys):
-                criteria[card_id] = [{"expr": r.text, "passed": r.passed}
-                                     for r in card.evaluate_criteria(runs)]
+                criteria[card_id] = [{"expr": r.text, "why": pc.why, "passed": r.passed,
+                                      "detail": r.detail}
+                                     for r, pc in zip(card.evaluate_criteria(runs),
+                                                      card.pass_criteria, strict=True)]
         out.append({"values": dict(point), "delay_margin_s": delay, "cards": per_card,
                     "criteria": criteria})
     return out
+
+
+def criteria_json(points: Sequence[dict]) -> dict:
+    """Each point's values and every card's pass criteria judged on its runs (criteria.json;
+    a card missing a run has none)."""
+    return jsonio.json_safe({"points": [{"values": p["values"], "criteria": p["criteria"]}
+                                        for p in points]})
 
 
 def points_json(points: Sequence[dict]) -> dict:
@@ -458,17 +467,20 @@ def html_report(title: str, command: str, header: list[str], rows: list[list],
 
 def write_reports(points: Sequence[dict], folder: Path, reference: str, title: str,
                   command: str) -> dict[str, Path]:
-    """study.json, table.md, table.csv, study.png and report.html in `folder`; their paths."""
+    """study.json, criteria.json, table.md, table.csv, study.png and report.html in
+    `folder`; their paths."""
     import csv
 
     from harness.files import atomic_path, write_text
     from harness.report import markdown_table
 
     folder = Path(folder)
-    paths = {"json": folder / "study.json", "markdown": folder / "table.md",
+    paths = {"json": folder / "study.json", "criteria": folder / "criteria.json",
+             "markdown": folder / "table.md",
              "csv": folder / "table.csv", "plot": folder / "study.png",
              "html": folder / "report.html"}
     write_text(paths["json"], jsonio.dumps(points_json(points), indent=1) + "\n")
+    write_text(paths["criteria"], jsonio.dumps(criteria_json(points), indent=1) + "\n")
     header, rows = table(points, reference, markdown=True)
     write_text(paths["markdown"], markdown_table(header, rows) + "\n")
     csv_header, csv_rows = table(points, reference, markdown=False)

@@ -41,7 +41,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser("golden-update",
                               help="write a golden file from results (the only way goldens change)")
-    p.add_argument("results", type=Path, help="results folder (results.json) or JSON file")
+    p.add_argument("results", type=Path,
+                   help="results folder (results.json) or JSON file; or a `harness study` "
+                        "folder of the AirSTAR cards: their findings per reading "
+                        "(harness.airstar_readings)")
     p.add_argument("--golden", type=Path, required=True,
                    help="golden JSON to write (its tolerances are kept if it exists)")
     p.set_defaults(func=_golden_update)
@@ -102,6 +105,13 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _golden_update(args: argparse.Namespace) -> int:
+    if (args.results / "criteria.json").is_file():  # a study folder: findings per reading
+        from harness.airstar_readings import readings
+
+        data = readings(args.results)
+        write_text(args.golden, jsonio.dumps(data, indent=2, sort_keys=True) + "\n")
+        print(f"wrote {args.golden} ({len(data['readings'])} readings)")
+        return 0
     results = report.load_result_set(args.results)[0]
     tolerances = None
     if args.golden.exists():

@@ -50,6 +50,32 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _add_cluster_options(p, "the cores")
     p.set_defaults(func=_study)
 
+    p = subparsers.add_parser(
+        "readings", help="the AirSTAR findings under each reading of the delay-margin claim",
+        description="From a `harness study` folder of the AirSTAR cards varying "
+                    "adaptive.learning_rate_scale with --delay-margin: each card's findings "
+                    "(pass criteria) at the main reading (scale 1, the flight gain set) and "
+                    "at the largest scale that flies case 3 to the end with a flown margin "
+                    ">= 0.12 s (harness.airstar_readings).")
+    p.add_argument("study", type=Path, help="study folder")
+    p.add_argument("--json", action="store_true", help="print the readings as JSON")
+    p.set_defaults(func=_readings)
+
+
+def _readings(args: argparse.Namespace) -> int:
+    from harness.airstar_readings import markdown, readings
+
+    data = readings(args.study)
+    if args.json:
+        jsonio.dump(data, sys.stdout, indent=1)
+        print()
+    else:
+        for name, r in data["readings"].items():
+            print(f"{name}: {r['description']}: scale {r['learning_rate_scale']:g}, flown "
+                  f"margins {r['delay_margin_s']}")
+        sys.stdout.write(markdown(data))
+    return 0
+
 
 def _study(args: argparse.Namespace) -> int:
     from harness.campaign import CampaignStore, close_client
@@ -62,14 +88,22 @@ def _study(args: argparse.Namespace) -> int:
     cards = load_cards(args.cards)
     margin_card = load_card(args.delay_margin) if args.delay_margin is not None else None
     flown = cards + ([margin_card] if margin_card is not None else [])
+    same_id = [c for c in cards if margin_card is not None and c.id == margin_card.id]
+    if same_id and same_id[0].sha256 != margin_card.sha256:
+        raise HarnessError(f"--delay-margin {args.delay_margin}: card id {margin_card.id!r} is "
+                           f"also the id of another card ({same_id[0].path})")
     check_names(flown, varies, args.reference)
     points = grid(varies, len(cards) + (margin_card is not None),
                   max(len(c.controller_names) for c in flown))
     settings = sweep_settings(args, margin_card) if margin_card is not None else None
-    store = CampaignStore(args.out, STUDY_IDENTITY)
-    store.done()  # a corrupt result file is refused before anything flies
     conds = {c.id: prepare_condition(c) for c in flown}
     tasks, flights, margins = plan(cards, points, conds, margin_card, settings)
+    try:
+        store = CampaignStore(args.out, STUDY_IDENTITY)
+    except OSError as exc:
+        raise HarnessError(f"--out {args.out}: cannot make the study folder "
+                           f"({exc.strerror or exc})") from None
+    store.done()  # a corrupt result file is refused before anything flies
     store.clear_scratch()
     client = _client(args, os.cpu_count() or 1, store.scratch / "dask")
     try:

@@ -1,0 +1,62 @@
+"""The AirSTAR findings per reading of the seed's delay-margin claim (harness.airstar_readings):
+the choice of each reading's grid point, and (slow) the README's study re-flown against the
+golden tests/golden/airstar_readings.json."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from harness.airstar_readings import ALTERNATIVE, MAIN, reading_points
+from harness.errors import HarnessError
+from harness.inputfiles import read_json_file
+from harness.paths import REPO_ROOT
+
+GOLDEN = REPO_ROOT / "tests" / "golden" / "airstar_readings.json"
+# The README's study (Results): the flight set (1) up to the seed's learning rates (1 / c).
+SCALES = "1,1.76,3.1,4,5.45,9.6,16.9,29.7,52.33"
+
+
+def _point(scale: float, case3: str, margin: float | None) -> dict:
+    return {"values": {"adaptive.learning_rate_scale": scale},
+            "delay_margin_s": {"baseline": 0.185, "adaptive": margin},
+            "cards": {"airstar-case-3": {"adaptive": {"verdict": case3}}}}
+
+
+def test_the_alternative_is_the_largest_scale_flying_case_3_with_0_12_s():
+    points = [_point(1, "completed", 0.18), _point(4, "completed", 0.125),
+              _point(8, "completed", 0.11), _point(16, "knock-it-off:r_rate", 0.13),
+              _point(2, "completed", 0.15)]
+    assert reading_points(points) == {MAIN: 0, ALTERNATIVE: 1}
+    points[1]["delay_margin_s"]["adaptive"] = None  # unstable without added delay
+    assert reading_points(points) == {MAIN: 0, ALTERNATIVE: 4}
+
+
+def test_a_study_without_the_main_point_or_a_qualifying_one_is_refused():
+    with pytest.raises(HarnessError, match="no adaptive.learning_rate_scale = 1"):
+        reading_points([_point(2, "completed", 0.15)])
+    with pytest.raises(HarnessError, match="no point of the grid"):
+        reading_points([_point(1, "knock-it-off:r_rate", 0.15)])
+    with pytest.raises(HarnessError, match="vary adaptive.learning_rate_scale alone"):
+        reading_points([{"values": {"adaptive.kappa_m": 1}}])
+
+
+@pytest.mark.slow
+def test_the_readme_study_gives_the_golden_findings_per_reading(tmp_path):
+    """About 30 min on 2 busy cores: 9 points x 6 cards, 10 bisections on case 1."""
+    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
+    out = tmp_path / "study"
+    res = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "study", str(REPO_ROOT / "test_cards" / "airstar"),
+         "--vary", f"adaptive.learning_rate_scale={SCALES}", "--delay-margin",
+         str(REPO_ROOT / "test_cards" / "airstar" / "case1.yaml"), "--out", str(out),
+         "--no-progress"], env=env, capture_output=True, text=True, timeout=4 * 3600)
+    assert res.returncode == 0, res.stderr
+    res = subprocess.run([sys.executable, "-m", "harness.cli", "readings", str(out), "--json"],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout) == read_json_file(GOLDEN, "golden")
