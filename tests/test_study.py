@@ -14,8 +14,9 @@ import yaml
 
 from harness.cards import load_card
 from harness.cli import main
+from harness.errors import HarnessError
 from harness.paths import REPO_ROOT
-from harness.study import MAX_POINTS, point_card
+from harness.study import MAX_FLIGHTS, MAX_POINTS, Vary, grid, point_card
 
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 ENV = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
@@ -135,6 +136,9 @@ HOSTILE = [
      f"121 points, at most {MAX_POINTS}"),
     (["--vary", "adaptive.kappa_m=" + ",".join(str(i) for i in range(101))], "at most 100"),
     (["--vary", "adaptive.kappa_m=" + "1" * 5000], "longer than"),
+    ([a for f in ("omega1", "tau_s", "xi11", "xi21", "kappa12", "kappa22", "tau1e_s",
+                  "tau2e_s", "kappa_m") for a in ("--vary", f"adaptive.{f}=0.5")],
+     "9 --vary options, at most 8"),
     (["--vary", "adaptive.kappa_m=1", "--reference", "nope"], "--reference"),
     (["--vary", "adaptive.kappa_m=1", "--delay-margin", str(SHORT), "--resolution", "0.001"],
      "--resolution"),
@@ -161,3 +165,10 @@ def test_an_out_that_is_a_file_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "--out" in err[0], err
     assert out.read_text() == "not a folder\n"
+
+
+def test_the_flight_cap_counts_points_cards_and_controllers():
+    varies = [Vary("adaptive", "kappa_m", tuple(float(i) for i in range(100)))]
+    assert len(grid(varies, 10, 2)) == 100  # 2,000 flights: at the cap
+    with pytest.raises(HarnessError, match=f"2200 flights, at most {MAX_FLIGHTS}"):
+        grid(varies, 11, 2)
