@@ -337,9 +337,9 @@ def _fmt(v: float | None, digits: int = 2) -> str:
 
 def table(points: Sequence[dict], reference: str, markdown: bool) -> tuple[list[str], list[list]]:
     """Header and rows, one per grid point: values, flown delay margins, and per card and
-    controller (not the reference) the ratios to the reference (Markdown: p / q / r against
-    the command in one cell, or the verdict of a run that did not complete; CSV: every number
-    in its own column) and the card's criteria passed."""
+    controller (not the reference) the RMS error ratios to the reference (Markdown: p / q / r
+    against the command in one cell, or the verdict of a run that did not complete, and the
+    cards' criteria passed in one cell; CSV: every number in its own column)."""
     names = list(points[0]["values"]) if points else []
     margin_ctrls = list(dict.fromkeys(c for p in points for c in p["delay_margin_s"]))
     pairs = list(dict.fromkeys((card, c) for p in points for card, runs in p["cards"].items()
@@ -347,8 +347,9 @@ def table(points: Sequence[dict], reference: str, markdown: bool) -> tuple[list[
     card_ids = list(dict.fromkeys(card for card, _ in pairs))
     header = [*names, *(f"margin {c} (s)" for c in margin_ctrls)]
     if markdown:
-        header += [f"{card} {c}/{reference} p / q / r" for card, c in pairs]
-        header += [f"{card} criteria" for card in card_ids]
+        one = len({c for _, c in pairs}) == 1
+        header += [f"{card} p / q / r" if one else f"{card} {c} p / q / r" for card, c in pairs]
+        header.append("criteria passed per card")
     else:
         header += [f"{card}.{c}.{k}" for card, c in pairs
                    for k in ("verdict", *(f"{m}.{a}" for m in ("ratio", "ref_ratio",
@@ -372,13 +373,15 @@ def table(points: Sequence[dict], reference: str, markdown: bool) -> tuple[list[
                 row.append(run.get("verdict"))
                 row += [(run.get(m) or {}).get(a) for m in ("ratio", "ref_ratio", "rms_error")
                         for a in AXES]
+        passed = []
         for card in card_ids:
             crit = p["criteria"].get(card)
             n_pass = None if crit is None else sum(c["passed"] for c in crit)
-            if markdown:
-                row.append("-" if crit is None else f"{n_pass}/{len(crit)}" if crit else "none")
-            else:
+            passed.append("-" if crit is None else f"{n_pass}/{len(crit)}" if crit else "none")
+            if not markdown:
                 row += [n_pass, None if crit is None else len(crit)]
+        if markdown:
+            row.append(" ".join(passed))
         rows.append(row)
     return header, rows
 
@@ -421,10 +424,11 @@ def plot_png(points: Sequence[dict], reference: str, title: str) -> bytes:
                                 fontsize=7, color=line.get_color())
         ref_margin = next((p["delay_margin_s"].get(reference) for p in points
                            if p["delay_margin_s"].get(reference) is not None), None)
-        if ref_margin is not None:
+        if ref_margin is not None and with_margin:
             ax.axvline(ref_margin, color="k", ls="--", lw=1)
-            ax.text(ref_margin, ax.get_ylim()[1], f" {reference} {ref_margin:.3f} s",
-                    va="top", ha="left", fontsize=8)
+            ax.set_xlim(right=max(ax.get_xlim()[1], 1.05 * ref_margin))
+            ax.text(ref_margin, ax.get_ylim()[0], f"{reference} {ref_margin:.3f} s ",
+                    va="bottom", ha="right", rotation=90, fontsize=8)
         ax.axhline(1.0, color="0.6", lw=0.8)
         ax.axhline(0.5, color="0.6", lw=0.8, ls=":")
         ax.set_title(f"{axis} rate: RMS error / {reference}'s")
