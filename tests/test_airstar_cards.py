@@ -25,13 +25,16 @@ GOLDEN = REPO_ROOT / "tests" / "golden" / "airstar.json"
 _ROLL = ("the flight gain set's learning rates are 0.019 x the seed's, as large as the seed's "
          "own delay-margin claim allows (flown 0.180 s against the baseline's 0.185 s); at "
          "4x them (c = 0.076) the roll ratios were only 0.83 / 0.94 / 0.81 (cases 4 / 5 / 6) "
-         "and the flown margin fell to 0.14 s, 0.76 of the baseline's")
+         "and the flown margin fell to 0.14 s, 0.76 of the baseline's; up to the seed's own "
+         "learning rates (52.33 x, flown margin 0.04 s, case 3 departs) they reach only "
+         "0.56 / 0.78 / 0.51 (README Results, harness study)")
 # (card id, criterion index) -> why the emulation does not reproduce it (measured values in
 # the README's results table).
 NOT_REPRODUCED: dict[tuple[str, int], str] = {
     ("airstar-case-4", 0): _ROLL + " (ratio 0.95)",
     ("airstar-case-5", 0): _ROLL + " (ratio 0.98)",
-    ("airstar-case-6", 0): "pitch error ratio 0.99, not <= 0.5 (at c = 0.076: 0.98); " + _ROLL,
+    ("airstar-case-6", 0): "pitch error ratio 0.99, not <= 0.5 (at c = 0.076: 0.98; at the "
+                           "seed's learning rates 0.86); " + _ROLL,
     ("airstar-case-6", 1): _ROLL + " (ratio 0.94)",
 }
 
