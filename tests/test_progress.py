@@ -67,6 +67,7 @@ def test_a_real_pty_is_a_terminal(monkeypatch):
 
 
 @pytest.mark.parametrize("argv", [["run", "c.yaml"], ["sweep", "c.yaml", "--delay-margin"],
-                                  ["campaign", "c.yaml", "--monte-carlo", "2", "--seed", "1"]])
+                                  ["campaign", "c.yaml", "--monte-carlo", "2", "--seed", "1"],
+                                  ["study", "c.yaml", "--vary", "adaptive.kappa_m=1"]])
 def test_every_long_command_has_no_progress(argv):
     assert build_parser().parse_args([*argv, "--no-progress"]).no_progress
