@@ -9,8 +9,12 @@ import sys
 from pathlib import Path
 
 from harness import jsonio, progress
-from harness.commands.campaign import _add_cluster_options, _client, add_sweep_options, \
-    sweep_settings
+from harness.commands.campaign import (
+    _add_cluster_options,
+    _client,
+    add_sweep_options,
+    sweep_settings,
+)
 from harness.errors import HarnessError
 
 
@@ -81,8 +85,16 @@ def _study(args: argparse.Namespace) -> int:
     from harness.campaign import CampaignStore, close_client
     from harness.cards import load_card, load_cards
     from harness.runner import prepare_condition
-    from harness.study import STUDY_IDENTITY, check_names, grid, parse_vary, plan, run_tasks, \
-        assemble, write_reports
+    from harness.study import (
+        STUDY_IDENTITY,
+        assemble,
+        check_names,
+        grid,
+        parse_vary,
+        plan,
+        run_tasks,
+        write_reports,
+    )
 
     varies = [parse_vary(v) for v in args.vary]
     cards = load_cards(args.cards)
