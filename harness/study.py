@@ -24,15 +24,21 @@ import io
 import itertools
 import json
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import ValidationError
 
 from harness import design_cache, jsonio
 from harness.errors import HarnessError, printable
 from harness.inputfiles import MAX_MAGNITUDE
+
+if TYPE_CHECKING:
+    from harness.cards import Card
+    from harness.delay_margin import SweepSettings
 
 LEARNING_RATE_SCALE = "learning_rate_scale"
 # The learning rates `learning_rate_scale` multiplies (fields of controllers.design.DFMRACParams).
@@ -154,13 +160,13 @@ def learning_rates(cond, spec) -> dict[str, float | list[float]]:
     from controllers.design import Design
     from harness.runner import controller_design
 
-    dfmrac = Design.from_dict(controller_design(cond, spec))
+    design = Design.from_dict(controller_design(cond, spec))
     gains = spec.gains
-    gamma = gains.get("gamma_kappa2") or dfmrac.gamma_kappa2().tolist()
+    gamma = gains.get("gamma_kappa2") or design.gamma_kappa2().tolist()
     return {"gamma_kappa2": [float(g) for g in (gamma if isinstance(gamma, list) else
-                                                [gamma] * len(dfmrac.channels))],
-            "kappa12": float(gains.get("kappa12", dfmrac.dfmrac.kappa12)),
-            "kappa22": float(gains.get("kappa22", dfmrac.dfmrac.kappa22))}
+                                                [gamma] * len(design.channels))],
+            "kappa12": float(gains.get("kappa12", design.dfmrac.kappa12)),
+            "kappa22": float(gains.get("kappa22", design.dfmrac.kappa22))}
 
 
 def point_card(card, cond, point: Mapping[str, float]):
@@ -194,7 +200,6 @@ def point_card(card, cond, point: Mapping[str, float]):
     return out
 
 
-
 def _point_text(point: Mapping[str, float]) -> str:
     return ", ".join(f"{k}={v:g}" for k, v in point.items())
 
@@ -207,9 +212,9 @@ class Task:
     controller `controller` of `card` (a `point_card`)."""
 
     kind: str
-    card: object
+    card: Card
     controller: str
-    settings: object = None
+    settings: SweepSettings | None = None
 
     @property
     def spec(self):
@@ -254,7 +259,8 @@ def run_tasks(tasks: Mapping[str, tuple[Task, object]], store, client,
     conds = {id(c): c for _, c in todo.values()}
     scattered = dict(zip(conds, client.scatter(list(conds.values()), broadcast=True),
                          strict=True))
-    futures = {client.submit(fly_task, t, scattered[id(c)], k, key=f"study-{k}",
+    stamp = time.time_ns()  # two studies on one cluster never share a Dask key
+    futures = {client.submit(fly_task, t, scattered[id(c)], k, key=f"study-{k}-{stamp}",
                              pure=False, retries=2): k for k, (t, c) in todo.items()}
     bar = progress_bar(len(futures), "study", progress)
     try:

@@ -172,3 +172,31 @@ def test_the_flight_cap_counts_points_cards_and_controllers():
     assert len(grid(varies, 10, 2)) == 100  # 2,000 flights: at the cap
     with pytest.raises(HarnessError, match=f"2200 flights, at most {MAX_FLIGHTS}"):
         grid(varies, 11, 2)
+
+
+def test_a_corrupt_result_in_the_study_folder_is_one_line(tmp_path, capsys):
+    from harness.campaign import CampaignStore
+    from harness.study import STUDY_IDENTITY
+
+    store = CampaignStore(tmp_path, STUDY_IDENTITY)
+    store.path("f-0123").write_bytes(b"\x00{garbage")
+    rc = main(["study", str(SHORT), "--vary", "adaptive.kappa_m=1", "--out", str(tmp_path),
+               "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "f-0123.json" in err[0], err
+
+
+def test_study_on_an_existing_cluster_via_scheduler(study, tmp_path, capsys):
+    """Worker processes of a cluster the study does not own fly the same numbers."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        rc = main(["study", str(SHORT), "--vary", "adaptive.learning_rate_scale=8",
+                   "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "s"),
+                   "--no-progress", "--json"])
+        assert len(cluster.workers) == 1  # left running for its owner
+    assert rc == 0
+    got = json.loads(capsys.readouterr().out)["points"][0]
+    assert got["cards"] == study[0]["points"][1]["cards"]
+    assert got["delay_margin_s"] == {}
