@@ -18,7 +18,7 @@ from harness.paths import REPO_ROOT
 
 GOLDEN = REPO_ROOT / "tests" / "golden" / "airstar_readings.json"
 # The README's study (Results): the flight set (1) up to the seed's learning rates (1 / c).
-SCALES = "1,1.76,3.1,4,5.45,9.6,16.9,29.7,52.33"
+SCALES = "1,1.76,3.1,4,5.45,6,6.6,7.3,9.6,16.9,29.7,52.33"
 
 
 def _point(scale: float, case3: str, margin: float | None) -> dict:
@@ -47,7 +47,7 @@ def test_a_study_without_the_main_point_or_a_qualifying_one_is_refused():
 
 @pytest.mark.slow
 def test_the_readme_study_gives_the_golden_findings_per_reading(tmp_path):
-    """About 30 min on 2 busy cores: 9 points x 6 cards, 10 bisections on case 1."""
+    """About 20-40 min on 2 busy cores: 12 points x 6 cards, 13 bisections on case 1."""
     env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
     out = tmp_path / "study"
     res = subprocess.run(
