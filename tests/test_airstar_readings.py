@@ -60,3 +60,5 @@ def test_the_readme_study_gives_the_golden_findings_per_reading(tmp_path):
                          env=env, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout) == read_json_file(GOLDEN, "golden")
+    readme = (REPO_ROOT / "README.md").read_text()  # README Results: the study's table as is
+    assert (out / "table.md").read_text() in readme
