@@ -200,3 +200,29 @@ def test_study_on_an_existing_cluster_via_scheduler(study, tmp_path, capsys):
     got = json.loads(capsys.readouterr().out)["points"][0]
     assert got["cards"] == study[0]["points"][1]["cards"]
     assert got["delay_margin_s"] == {}
+
+
+def test_an_interrupted_study_keeps_its_results_and_a_rerun_flies_the_rest(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-m", "harness.cli", "study", str(SHORT), "--vary",
+           "adaptive.kappa_m=1,2,3", "--workers", "1", "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 300
+    while not (out / "runs").exists() or not any((out / "runs").iterdir()):
+        assert proc.poll() is None and time.monotonic() < deadline, "ended before SIGINT"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    kept = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+    if proc.returncode == 0:  # the last flight landed before the signal: nothing to resume
+        pytest.skip("the study ended before the signal arrived")
+    assert proc.returncode == 130 and "harness: interrupted" in err.splitlines(), err
+    assert 1 <= len(kept) < 4
+    res = _harness(*cmd[3:])
+    assert res.returncode == 0, res.stderr
+    after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+    assert len(after) == 4 and all(after[k] == v for k, v in kept.items())
