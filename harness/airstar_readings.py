@@ -21,6 +21,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from harness import jsonio
+from harness.closed_loop import COMPLETED
 from harness.errors import HarnessError
 from harness.inputfiles import read_json_file
 
@@ -41,7 +42,7 @@ FORMAT = "airstar-readings/1"
 def _qualifies(point: Mapping) -> bool:
     run = point["cards"].get(CASE3, {}).get(CONTROLLER)
     margin = point["delay_margin_s"].get(CONTROLLER)
-    return bool(run) and run["verdict"] == "completed" and margin is not None \
+    return bool(run) and run["verdict"] == COMPLETED and margin is not None \
         and margin >= MIN_MARGIN_S - 1e-9
 
 

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 from pydantic import ValidationError
 
 from harness import design_cache, jsonio
+from harness.closed_loop import COMPLETED
 from harness.errors import HarnessError, printable
 from harness.inputfiles import MAX_MAGNITUDE
 
@@ -51,7 +52,6 @@ MAX_POINTS = 100
 MAX_FLIGHTS = 2000  # cards x points x controllers (before the unvaried ones are shared)
 MAX_VARY_CHARS = 4096
 STUDY_IDENTITY = {"kind": "study", "format": 1, "transport": "in_process"}
-COMPLETED = "completed"
 
 
 @dataclass(frozen=True)
@@ -332,7 +332,9 @@ def criteria_json(points: Sequence[dict]) -> dict:
 
 
 def points_json(points: Sequence[dict]) -> dict:
-    """The `harness study --json` object (rates in deg/s)."""
+    """The `harness study --json` object (rates in deg/s; a delay margin is null when the
+    controller is unstable without added delay, a ratio null when a run of the pair did not
+    complete)."""
     keep = ("values", "delay_margin_s", "cards")
     return jsonio.json_safe({"points": [{k: p[k] for k in keep} for p in points]})
 
