@@ -22,19 +22,20 @@ from harness.runner import run_cards
 CARDS = [load_card(p) for p in card_files([REPO_ROOT / "test_cards" / "airstar"])]
 GOLDEN = REPO_ROOT / "tests" / "golden" / "airstar.json"
 
-_ROLL = ("the flight gain set's learning rates are 0.019 x the seed's, as large as the seed's "
+_ROLL = ("the flight gain set's learning rates are 0.0186 x the seed's, as large as the seed's "
          "own delay-margin claim allows (flown 0.180 s against the baseline's 0.185 s); at "
-         "4x them (c = 0.076) the roll ratios were only 0.83 / 0.94 / 0.81 (cases 4 / 5 / 6) "
-         "and the flown margin fell to 0.14 s, 0.76 of the baseline's; up to the seed's own "
-         "learning rates (52.33 x, flown margin 0.04 s, case 3 departs) they reach only "
-         "0.56 / 0.78 / 0.51 (README Results, harness study)")
+         "4x them the roll ratios are 0.81 / 0.94 / 0.79 (cases 4 / 5 / 6) and the flown "
+         "margin 0.14 s, 0.76 of the baseline's; the seed's factor of 2 in roll appears only "
+         "near the seed's own learning rates (case 6 from 29.7 x, case 4 at 53.82 x, case 5 "
+         "never: 0.76), where the flown margin is 0.06-0.035 s and case 3 departs (README "
+         "Results, harness study)")
 # (card id, criterion index) -> why the emulation does not reproduce it (measured values in
 # the README's results table).
 NOT_REPRODUCED: dict[tuple[str, int], str] = {
     ("airstar-case-4", 0): _ROLL + " (ratio 0.94)",
     ("airstar-case-5", 0): _ROLL + " (ratio 0.98)",
-    ("airstar-case-6", 0): "pitch error ratio 0.99, not <= 0.5 (at c = 0.076: 0.98; at the "
-                           "seed's learning rates 0.86); " + _ROLL,
+    ("airstar-case-6", 0): "pitch error ratio 0.99, not <= 0.5 (at 4x: 0.98; at the seed's "
+                           "learning rates 0.86); " + _ROLL,
     ("airstar-case-6", 1): _ROLL + " (ratio 0.93)",
 }
 

@@ -18,7 +18,7 @@ from harness.paths import REPO_ROOT
 
 GOLDEN = REPO_ROOT / "tests" / "golden" / "airstar_readings.json"
 # The README's study (Results): the flight set (1) up to the seed's learning rates (1 / c).
-SCALES = "1,1.76,3.1,4,5.45,6,6.6,7.3,9.6,16.9,29.7,52.33"
+SCALES = "1,1.76,3.1,4,5.45,6,6.6,7.3,9.6,16.9,29.7,53.82"
 
 
 def _point(scale: float, case3: str, margin: float | None) -> dict:
