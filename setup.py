@@ -1,13 +1,27 @@
-"""Build of the optional C fast path `harness.link._wire` (metadata: pyproject.toml).
+"""Build of the packages, their data and the optional C fast path `harness.link._wire`
+(metadata: pyproject.toml).
+
+The T2 model's source is the repository's top-level ``aircraft/`` (generated, committed); the
+wheel carries it as ``harness/aircraft_data/`` (found with importlib.resources,
+`harness.paths`), so a non-editable install flies the same files.
 
 The extension is optional: if it cannot be compiled the package installs without it and
 `harness.link.codec` runs its Python code (`codec.NATIVE` is False; the test suite fails on
 that unless HARNESS_ALLOW_PURE_PYTHON=1, so a silently failed build is noticed).
 """
 
-from setuptools import Extension, setup
+from setuptools import Extension, find_namespace_packages, find_packages, setup
+
+# the model folder, installed inside the package (not `harness.aircraft`: that name is kept
+# for the JSBSim code); every file under aircraft/ is run-time data, each folder a data package
+AIRCRAFT_DATA = "harness.aircraft_data"
+DATA_PACKAGES = [AIRCRAFT_DATA, *(f"{AIRCRAFT_DATA}.{name}"
+                                  for name in find_namespace_packages(where="aircraft"))]
 
 setup(
+    packages=[*find_packages(include=["harness*", "controllers*"]), *DATA_PACKAGES],
+    package_dir={AIRCRAFT_DATA: "aircraft"},
+    package_data={name: ["*"] for name in DATA_PACKAGES},
     ext_modules=[
         Extension(
             "harness.link._wire",
