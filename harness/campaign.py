@@ -187,6 +187,8 @@ def make_client(workers: int = 2, scheduler: str | None = None,
     `workers` processes with one thread each (JSBSim is not thread-safe) keeping its scratch
     files in `local_directory` (default: the system's temporary folder).
 
+    Its Dask dashboard listens on 127.0.0.1 only (`dashboard_link`).
+
     One worker runs as a thread of this process instead: a worker process only isolates,
     and starting one (spawn, then importing numpy, scipy, pandas, pydantic and the harness
     again, and loading JSBSim) costs seconds, as long as 10-20 runs of a short card. Only
@@ -205,9 +207,19 @@ def make_client(workers: int = 2, scheduler: str | None = None,
 
     scratch = {} if local_directory is None else {"temporary-directory": str(local_directory)}
     with dask.config.set(scratch):
+        # the dashboard (bokeh) on loopback only, on a free port (`dashboard_link`)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
-                               dashboard_address=None, silence_logs=40)
+                               dashboard_address="127.0.0.1:0", silence_logs=40)
     return Client(cluster)
+
+
+def dashboard_link(client) -> str:
+    """The URL of the Dask dashboard: the embedded cluster's (loopback: Dask's own link names
+    the host's address, where nothing listens), else the scheduler's."""
+    cluster = getattr(client, "cluster", None)
+    if cluster is None:
+        return client.dashboard_link
+    return f"http://127.0.0.1:{cluster.scheduler_info['services']['dashboard']}/status"
 
 
 def close_client(client) -> None:

@@ -247,10 +247,16 @@ class MetricOptions(_Model):
 
 
 class PassCriterion(_Model):
-    """An expression on metrics that must hold, and the finding it encodes."""
+    """An expression on metrics that must hold, and the finding it encodes; or, with
+    `xfail`, a finding known not to hold, and why (`harness.criteria.outcome`)."""
 
     expr: str = Field(max_length=2000)
     why: str = Field(min_length=1, description="the source of the criterion (seed finding)")
+    xfail: str | None = Field(
+        default=None, min_length=1, max_length=2000,
+        description="an expected failure: why the criterion does not hold (measured). Reported "
+                    "XFAIL while it fails; if it holds it is XPASS, which fails the run "
+                    "(strict, as pytest's xfail(strict=True))")
 
     @field_validator("expr")
     @classmethod

@@ -16,6 +16,12 @@ else that cannot be evaluated (e.g. a division by zero) fails the criterion with
 The metrics of a run that did not complete (knock-it-off) are not comparable with a full
 run's (an RMS over 3 s is not an RMS over 20 s): a criterion that reads such a run's metrics
 fails, unless it also reads that run's ``verdict`` or ``flown_s`` (then it handles it).
+
+Outcomes, in pytest's words (`outcome`): a criterion that holds ``passed``, one that does not
+``failed``. A criterion marked as an expected failure (a card's ``xfail: "reason"``) that
+does not hold is ``xfailed``; one that holds is ``xpassed``, which is strict: like
+``failed`` it fails the run (`FAILING`), so a finding that starts to reproduce is noticed and
+its mark removed.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from __future__ import annotations
 import ast
 import math
 import operator
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from harness.metrics import STRING_METRICS
@@ -218,6 +224,29 @@ class CriterionResult:
     passed: bool
     detail: str
     error: str = ""
+
+
+PASSED, FAILED, XFAILED, XPASSED = "passed", "failed", "xfailed", "xpassed"
+OUTCOMES = (PASSED, FAILED, XFAILED, XPASSED)  # the order of a summary line
+FAILING = frozenset({FAILED, XPASSED})  # the outcomes that fail the run (exit 1)
+MARKS = {PASSED: "PASS", FAILED: "FAIL", XFAILED: "XFAIL", XPASSED: "XPASS"}  # in tables
+
+
+def outcome(held: bool, xfail: str | None = None, error: str = "") -> str:
+    """The outcome of a criterion that `held` (or not), marked as an expected failure with
+    the reason `xfail` (or not). One that could not be evaluated (`error`) failed, mark or no
+    mark: that is a defect of the card, not the finding the mark expects."""
+    if error:
+        return FAILED
+    if xfail:
+        return XPASSED if held else XFAILED
+    return PASSED if held else FAILED
+
+
+def tally(outcomes: Iterable[str]) -> str:
+    """pytest's summary words for the outcomes: '9 passed, 4 xfailed' (counts > 0 only)."""
+    seen = list(outcomes)
+    return ", ".join(f"{seen.count(o)} {o}" for o in OUTCOMES if o in seen) or "no pass criteria"
 
 
 def _lookup(runs: Mapping, path: tuple[str, ...]):

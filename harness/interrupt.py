@@ -4,8 +4,8 @@
 the first signal only records itself (`received()`), so the flight loop ends at the next
 frame boundary with the verdict ``interrupted`` and what was flown is recorded; a second
 signal raises KeyboardInterrupt (the user insists). Worker processes (`harness run --jobs N`)
-start `watch_parent` instead: their parent tells them to stop through an event, and a dead
-parent stops them too.
+start `watch_parent` instead: their parent tells them to stop, and which signal it received
+(so a Ctrl-C is reported as SIGINT by every run it ends), and a dead parent stops them too.
 """
 
 from __future__ import annotations
@@ -81,9 +81,23 @@ class StopOnSignals:
 _worker = {"parent": None, "busy": False, "orphaned": False}  # state of a pool worker
 
 
-def watch_parent(stop_event, poll_s: float = 0.2) -> None:
-    """In a worker process: SIGINT/SIGTERM, `stop_event` (a multiprocessing Event the parent
-    sets) or the parent's death (its pid changes) all request a stop (`received()`). An
+class StopRequest:
+    """How a parent stops its pool workers (`watch_parent`): an event, and the signal the
+    parent received, so that the workers' runs name that signal, not one of their own."""
+
+    def __init__(self, context) -> None:
+        self.event = context.Event()
+        self.signum = context.Value("i", 0)
+
+    def set(self, signum: int | None) -> None:
+        """Stop the workers, for `signum` (SIGTERM if None: e.g. the parent is closing)."""
+        self.signum.value = int(signum or signal.SIGTERM)
+        self.event.set()
+
+
+def watch_parent(stop: StopRequest, poll_s: float = 0.2) -> None:
+    """In a worker process: SIGINT/SIGTERM, the parent's `stop` (with the signal the parent
+    received) or the parent's death (its pid changes) all request a stop (`received()`). An
     orphaned worker exits once its task (`worker_task`) has recorded what it flew: nobody
     waits for its result, and its pool's queues would block it forever."""
     _worker["parent"] = os.getppid()
@@ -91,14 +105,14 @@ def watch_parent(stop_event, poll_s: float = 0.2) -> None:
         signal.signal(s, lambda signum, frame: request(signum))
 
     def watch() -> None:
-        while not stop_event.wait(poll_s):
+        while not stop.event.wait(poll_s):
             if os.getppid() != _worker["parent"]:
                 _worker["orphaned"] = True
                 request(signal.SIGHUP)
                 if not _worker["busy"]:
                     os._exit(EXIT_INTERRUPTED)
                 return
-        request(signal.SIGTERM)
+        request(stop.signum.value or signal.SIGTERM)
 
     threading.Thread(target=watch, name="harness-parent-watch", daemon=True).start()
 

@@ -32,7 +32,17 @@ from pydantic import BaseModel, ConfigDict, Field
 from typing_extensions import TypeAliasType
 
 from harness import jsonio, record
-from harness.criteria import Criterion, CriterionError
+from harness.criteria import (
+    FAILING,
+    MARKS,
+    PASSED,
+    XFAILED,
+    XPASSED,
+    Criterion,
+    CriterionError,
+    outcome,
+    tally,
+)
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
 from harness.inputfiles import CardId, ControllerName, read_json_file
@@ -51,8 +61,9 @@ class CardResult:
     """Everything reported about one card: its runs' metrics and the criteria outcomes.
 
     runs: {controller: metrics dict (with 'verdict')}, in the card's controller order;
-    criteria: [{'expr', 'why', 'passed', 'detail'}]; histories: optional time histories
-    (the `harness.metrics` columns) for the plots, not serialized.
+    criteria: [{'expr', 'why', 'xfail', 'passed', 'outcome', 'detail'}] (`evaluate_criteria`);
+    histories: optional time histories (the `harness.metrics` columns) for the plots, not
+    serialized.
     """
 
     card_id: str
@@ -70,11 +81,14 @@ class CardResult:
 
     @property
     def passed(self) -> bool:
-        return all(c["passed"] for c in self.criteria)
+        """No criterion failed or passed against its expected failure (XPASS)."""
+        return not any(c["outcome"] in FAILING for c in self.criteria)
 
 
 def evaluate_criteria(criteria: Sequence[Mapping], runs: Mapping[str, Mapping]) -> list[dict]:
-    """[{'expr', 'why', 'passed', 'detail'}] for criteria [{'expr', 'why'}] on `runs`.
+    """[{'expr', 'why', 'xfail', 'passed', 'outcome', 'detail'}] for criteria
+    [{'expr', 'why', 'xfail'}] on `runs`: `passed` whether the expression held, `outcome`
+    what that means with its `xfail` mark (reason or None; `harness.criteria.outcome`).
 
     Never raises for a criterion: one that is not valid (e.g. in an older results.json) or
     cannot be evaluated is failed, its detail says why."""
@@ -86,8 +100,10 @@ def evaluate_criteria(criteria: Sequence[Mapping], runs: Mapping[str, Mapping]) 
         except CriterionError as exc:
             passed, detail = False, f"not a valid criterion: {exc}"
             error = detail
-        out.append({"expr": c["expr"], "why": c.get("why", ""), "passed": passed,
-                    "detail": detail, **({"error": error} if error else {})})
+        xfail = c.get("xfail")
+        out.append({"expr": c["expr"], "why": c.get("why", ""), "xfail": xfail, "passed": passed,
+                    "outcome": outcome(passed, xfail, error), "detail": detail,
+                    **({"error": error} if error else {})})
     return out
 
 
@@ -98,7 +114,8 @@ def card_result(card, runs: Mapping[str, Mapping],
     if missing:
         raise HarnessError(f"card {card.id}: no run for controller(s) {', '.join(missing)}")
     ordered = {n: dict(runs[n]) for n in card.controller_names}
-    crit = evaluate_criteria([{"expr": p.expr, "why": p.why} for p in card.pass_criteria], ordered)
+    crit = evaluate_criteria([p.model_dump(include={"expr", "why", "xfail"})
+                              for p in card.pass_criteria], ordered)
     return CardResult(card.id, card.title, ordered, crit, card.source, card.sha256, card.seed,
                       dict(histories or {}))
 
@@ -151,6 +168,7 @@ class RunRecord(_Record):
 class CriterionRecord(_Record):
     expr: str = Field(max_length=2000)
     why: str = ""
+    xfail: str | None = Field(default=None, max_length=2000)
 
 
 class CardRecord(_Record):
@@ -313,11 +331,18 @@ def summary_table(results: Sequence[CardResult]) -> tuple[list[str], list[list]]
                                          r.runs[ref].get(metric, {}).get(a)))
                     else:
                         row.append(None)
-        n_pass = sum(c["passed"] for c in r.criteria)
-        row.append(f"{'PASS' if r.passed else 'FAIL'} {n_pass}/{len(r.criteria)}"
-                   if r.criteria else "none")
+        row.append(_criteria_cell(r) if r.criteria else "none")
         rows.append(row)
     return header, rows
+
+
+def _criteria_cell(r: CardResult) -> str:
+    """'PASS 2/3 (1 xfailed)': the card's outcome, the criteria that held of all, and the
+    expected failures (XFAIL, and XPASS, which fails the card)."""
+    marked = [c["outcome"] for c in r.criteria if c["outcome"] in (XFAILED, XPASSED)]
+    held = sum(c["passed"] for c in r.criteria)
+    return (f"{'PASS' if r.passed else 'FAIL'} {held}/{len(r.criteria)}"
+            + (f" ({tally(marked)})" if marked else ""))
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
@@ -351,13 +376,27 @@ def card_markdown(result: CardResult) -> str:
     if result.source:
         lines += [f"Source: {result.source}", ""]
     for c in result.criteria:
-        mark = "PASS" if c["passed"] else "FAIL"
-        detail = f": {c['detail']}" if c["detail"] else ""
-        lines.append(f"- **{mark}** `{c['expr']}` ({c['why']}){detail}")
+        lines.append(f"- **{MARKS[c['outcome']]}** `{c['expr']}` ({c['why']})"
+                     f"{': ' + c['detail'] if c['detail'] else ''}{_expected(c)}")
     if result.criteria:
         lines.append("")
     lines.append(markdown_table(*card_table(result)))
     return "\n".join(lines) + "\n"
+
+
+def _expected(c: Mapping) -> str:
+    """'; expected to fail: REASON' for a criterion marked xfail, else ''."""
+    return f"; expected to fail: {c['xfail']}" if c.get("xfail") else ""
+
+
+def criteria_lines(results: Sequence[CardResult]) -> list[str]:
+    """What `harness run` prints below its table, as pytest -ra does: one line per criterion
+    that did not plainly pass (FAIL, XFAIL with its reason, XPASS), then the tally."""
+    lines = [f"{MARKS[c['outcome']]} {r.card_id}: {c['expr']}"
+             + (f": {c['xfail']}" if c["outcome"] == XFAILED else
+                f" ({c['detail']}){_expected(c)}")
+             for r in results for c in r.criteria if c["outcome"] != PASSED]
+    return [*lines, "pass criteria: " + tally(c["outcome"] for r in results for c in r.criteria)]
 
 
 INCOMPLETE_MARK = " (ko)"
@@ -442,8 +481,9 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
              "</title><style>body{font-family:sans-serif;margin:2em}table{border-collapse:"
              "collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 8px;text-align:"
-             "right}td:first-child,th:first-child{text-align:left}.pass{color:#060}.fail{color:"
-             "#a00}</style></head><body>", f"<h1>{html.escape(title)}</h1>",
+             "right}td:first-child,th:first-child{text-align:left}.passed{color:#060}.failed,"
+             ".xpassed{color:#a00}.xfailed{color:#777}</style></head><body>",
+             f"<h1>{html.escape(title)}</h1>",
              _html_table(*_marked_summary(results)), f"<p>{html.escape(INCOMPLETE_NOTE)}</p>"]
     for r in results:
         parts.append(f"<h2 id='{html.escape(r.card_id)}'>{html.escape(r.card_id)}: "
@@ -451,10 +491,10 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
         if r.source:
             parts.append(f"<p>Source: {html.escape(r.source)}</p>")
         items = "".join(
-            f"<li class='{'pass' if c['passed'] else 'fail'}'>"
-            f"<b>{'PASS' if c['passed'] else 'FAIL'}</b> <code>{html.escape(c['expr'])}</code> "
+            f"<li class='{c['outcome']}'>"
+            f"<b>{MARKS[c['outcome']]}</b> <code>{html.escape(c['expr'])}</code> "
             f"({html.escape(c['why'])}) "
-            f"{html.escape(c['detail'])}</li>" for c in r.criteria)
+            f"{html.escape(c['detail'] + _expected(c))}</li>" for c in r.criteria)
         parts.append(f"<ul>{items}</ul>")
         plotted = {n: r.histories[n] for n in r.controllers if n in r.histories}
         if plotted:
@@ -531,13 +571,18 @@ def _tolerance(tolerances: Mapping, path: str) -> tuple[float, float]:
 
 @dataclass
 class CheckCase:
-    """One JUnit test case: a card's run compared with its golden (or a criterion)."""
+    """One JUnit test case: a card's run compared with its golden, named ``card-id/run``, or
+    a pass criterion, ``card-id: expr``; `time_s` the run's flown sim time (s, its
+    ``flown_s``; 0 for a criterion), so the XML is the same for the same results."""
 
     classname: str
     name: str
     failures: list[str] = field(default_factory=list)
     compared: int = 0
     skipped: str = ""  # why it was not checked (e.g. the card is not in the golden)
+    skip_type: str = ""  # "pytest.xfail" for an expected failure, as pytest writes it
+    failure_type: str = "MetricOutOfTolerance"
+    time_s: float = 0.0
 
 
 def check_against_golden(results: Mapping, golden: Mapping,
@@ -552,12 +597,13 @@ def check_against_golden(results: Mapping, golden: Mapping,
     for gcard in golden["cards"]:
         card = by_id.get(gcard["id"])
         for name, grun in gcard["runs"].items():
-            case = CheckCase(f"golden.{gcard['id']}", name)
+            case = CheckCase(f"golden.{gcard['id']}", f"{gcard['id']}/{name}")
             cases.append(case)
             run = (card or {}).get("runs", {}).get(name)
             if run is None:
                 case.failures.append(f"no run {gcard['id']}/{name} in the results")
                 continue
+            case.time_s = _flown_s(run)
             if run["verdict"] != grun["verdict"]:
                 case.failures.append(f"verdict {run['verdict']!r}, golden {grun['verdict']!r}")
             got = flatten(run["metrics"])
@@ -576,33 +622,52 @@ def check_against_golden(results: Mapping, golden: Mapping,
     golden_ids = {c["id"] for c in golden["cards"]}
     for card in results.get("cards", []):
         if card["id"] not in golden_ids:
-            for name in card.get("runs", {}):
-                cases.append(CheckCase(f"golden.{card['id']}", name,
-                                       skipped="card not in the golden (not checked)"))
+            for name, run in card.get("runs", {}).items():
+                cases.append(CheckCase(f"golden.{card['id']}", f"{card['id']}/{name}",
+                                       skipped="card not in the golden (not checked)",
+                                       time_s=_flown_s(run)))
     if with_criteria:
-        for r in results_from_json(results):
-            for c in r.criteria:
-                case = CheckCase(f"criteria.{r.card_id}", c["expr"])
-                if not c["passed"]:
-                    case.failures.append(f"criterion failed: {c['detail']} ({c['why']})")
-                cases.append(case)
+        cases += [_criterion_case(r.card_id, c) for r in results_from_json(results)
+                  for c in r.criteria]
     return cases
+
+
+def _flown_s(run: Mapping) -> float:
+    flown = run.get("metrics", {}).get("flown_s")
+    return float(flown) if isinstance(flown, (int, float)) and math.isfinite(flown) else 0.0
+
+
+def _criterion_case(card_id: str, c: Mapping) -> CheckCase:
+    """A criterion as pytest reports a test: XFAIL skipped with its reason, XPASS failed."""
+    case = CheckCase(f"criteria.{card_id}", f"{card_id}: {c['expr']}",
+                     failure_type="CriterionFailed")
+    if c["outcome"] == XFAILED:
+        case.skipped, case.skip_type = c["xfail"], "pytest.xfail"
+    elif c["outcome"] == XPASSED:
+        case.failures.append(f"[XPASS(strict)] {c['xfail']} ({c['detail']})")
+        case.failure_type = "XPASS(strict)"
+    elif c["outcome"] in FAILING:
+        case.failures.append(f"criterion failed: {c['detail']} ({c['why']})")
+    return case
 
 
 def junit_xml(cases: Sequence[CheckCase], suite: str = "harness-check") -> str:
     """JUnit XML (one testsuite) for the check cases."""
     failures = sum(bool(c.failures) for c in cases)
     skipped = sum(bool(c.skipped) for c in cases)
-    root = ET.Element("testsuites", name=suite, tests=str(len(cases)), failures=str(failures))
+    total = f"{sum(c.time_s for c in cases):.3f}"
+    root = ET.Element("testsuites", name=suite, tests=str(len(cases)), failures=str(failures),
+                      time=total)
     ts = ET.SubElement(root, "testsuite", name=suite, tests=str(len(cases)),
-                       failures=str(failures), errors="0", skipped=str(skipped))
+                       failures=str(failures), errors="0", skipped=str(skipped), time=total)
     for c in cases:
-        tc = ET.SubElement(ts, "testcase", classname=c.classname, name=c.name)
+        tc = ET.SubElement(ts, "testcase", classname=c.classname, name=c.name,
+                           time=f"{c.time_s:.3f}")
         if c.skipped:
-            ET.SubElement(tc, "skipped", message=c.skipped)
+            ET.SubElement(tc, "skipped", message=c.skipped,
+                          **({"type": c.skip_type} if c.skip_type else {}))
         elif c.failures:
-            f = ET.SubElement(tc, "failure", message=c.failures[0],
-                              type="MetricOutOfTolerance")
+            f = ET.SubElement(tc, "failure", message=c.failures[0], type=c.failure_type)
             f.text = "\n".join(c.failures)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"

@@ -511,7 +511,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
                     raise interrupt.Interrupted(str(exc), finished=results) from None
                 done.update()
             return results
-        stop = multiprocessing.get_context().Event()
+        stop = interrupt.StopRequest(multiprocessing.get_context())
         with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
                                  initargs=(stop,)) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
@@ -526,7 +526,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
                 if pending:
                     for f in futures:
                         f.cancel()
-                    stop.set()
+                    stop.set(interrupt.received())
                     wait(futures)
             signum = interrupt.received()
             if signum is not None:

@@ -16,7 +16,12 @@ CASE4 = REPO_ROOT / "test_cards" / "airstar" / "case4.yaml"
 
 
 def case4_result(adaptive_err=(1.0, 1.0, 0.2), with_histories=True):
+    """Case 4 with synthetic runs; its criteria without their xfail marks (the synthetic
+    adaptive run holds the roll finding the card marks as not reproduced): these tests are
+    about plain PASS/FAIL (tests/test_expected_failures.py tests the marks)."""
     card = load_card(CASE4)
+    card = card.model_copy(update={"pass_criteria": [
+        pc.model_copy(update={"xfail": None}) for pc in card.pass_criteria]})
     hb = synthetic_history(duration_s=21.0, error_deg_s=(4.0, 1.0, 0.2))
     ha = synthetic_history(duration_s=21.0, error_deg_s=adaptive_err)
     runs = {"baseline": run_metrics(hb, card.fault_onsets_s),
@@ -126,7 +131,7 @@ def test_golden_check_tolerances_and_junit(tmp_path, capsys):
     capsys.readouterr()
     assert main(["check", str(far), "--golden", str(golden)]) == 1
     out = capsys.readouterr()
-    assert out.out.startswith("FAIL golden.airstar-case-4/adaptive: ")
+    assert out.out.startswith("FAIL airstar-case-4/adaptive: ")
     # an outcome, not an error: exit 1 without the "error:" of bad input (exit 2)
     assert out.err == f"harness: 1 of 2 checks fail against {golden}\n"
     failures = list(ET.parse(far / "junit.xml").getroot().iter("failure"))
@@ -136,7 +141,7 @@ def test_golden_check_tolerances_and_junit(tmp_path, capsys):
         "rms_error"]["p"] == pytest.approx(1.0)
     assert main(["check", str(far), "--golden", str(golden), "--criteria"]) == 1
     names = [tc.get("name") for tc in ET.parse(far / "junit.xml").getroot().iter("testcase")]
-    assert "adaptive.rms_error.p <= 0.5 * baseline.rms_error.p" in names
+    assert "airstar-case-4: adaptive.rms_error.p <= 0.5 * baseline.rms_error.p" in names
 
 
 def test_a_card_missing_from_the_golden_is_a_skipped_junit_case(tmp_path, capsys):

@@ -95,16 +95,20 @@ def _processes_of(results: Path, pgid: int) -> list[str]:
     return found
 
 
-@pytest.mark.parametrize(("signum", "jobs"), [
-    (signal.SIGINT, 1), pytest.param(signal.SIGTERM, 1, marks=pytest.mark.slow),
-    pytest.param(signal.SIGINT, 2, marks=pytest.mark.slow), (signal.SIGTERM, 2)])
-def test_a_signal_records_the_runs_in_flight_and_leaves_no_process(tmp_path, signum, jobs):
-    """SIGINT to the whole process group (a Ctrl-C) or SIGTERM to the runner alone (`kill`):
-    the runs in flight end at the next frame and are recorded with the verdict
-    'interrupted'; exit 130; no ground process or pool worker survives."""
+@pytest.mark.parametrize(("signum", "jobs", "to_group"), [
+    (signal.SIGINT, 1, True), pytest.param(signal.SIGTERM, 1, False, marks=pytest.mark.slow),
+    pytest.param(signal.SIGINT, 2, True, marks=pytest.mark.slow), (signal.SIGINT, 2, False),
+    pytest.param(signal.SIGTERM, 2, False, marks=pytest.mark.slow)])
+def test_a_signal_records_the_runs_in_flight_and_leaves_no_process(tmp_path, signum, jobs,
+                                                                    to_group):
+    """SIGINT to the whole process group (a Ctrl-C) or to the runner alone (`kill -INT`, an
+    IDE's stop), SIGTERM to the runner (`kill`): the runs in flight end at the next frame and
+    are recorded with the verdict 'interrupted', each naming the signal sent (pool workers
+    the signal did not reach are told the runner's: SIGINT, not SIGTERM); exit 130; no ground
+    process or pool worker survives."""
     proc, results, cards = _start_flying(tmp_path, jobs)
     try:
-        if signum == signal.SIGINT:
+        if to_group:
             os.killpg(proc.pid, signum)
         else:
             os.kill(proc.pid, signum)
@@ -116,10 +120,13 @@ def test_a_signal_records_the_runs_in_flight_and_leaves_no_process(tmp_path, sig
     lines = err.strip().splitlines()
     assert proc.returncode == 130 and len(lines) == 1, err
     assert lines[0].startswith("harness: error: interrupted at t=")
-    assert signal.Signals(signum).name in lines[0] and "recorded" in lines[0]
+    name, other = {signal.SIGINT: ("SIGINT", "SIGTERM"), signal.SIGTERM: ("SIGTERM", "SIGINT")}[
+        signum]
+    assert name in lines[0] and other not in lines[0] and "recorded" in lines[0]
     for card in cards:
         manifest, history = record.read_run(results / card.stem / "baseline")
         assert manifest["verdict"] == "interrupted" and 0 < len(history) < 24000
+        assert manifest["verdict_detail"].endswith(f" by {name}"), manifest["verdict_detail"]
         assert manifest["frames"] == len(history)
     assert leftovers(results) == [] and not (results / record.RESULTS_FILE).exists()
     assert _none_left(results, proc.pid, 10.0) == []

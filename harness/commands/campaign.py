@@ -86,14 +86,17 @@ def _schema(args: argparse.Namespace) -> int:
 
 
 def _client(args: argparse.Namespace, default_workers: int, local_directory: Path | None = None):
-    """The Dask client; the cluster's start-up (tens of seconds) shows as a progress step."""
-    from harness.campaign import make_client
+    """The Dask client; the cluster's start-up (tens of seconds) shows as a progress step,
+    then the dashboard's URL (unless the output is --json)."""
+    from harness.campaign import dashboard_link, make_client
 
     what = (f"connecting to {args.scheduler}" if args.scheduler else
             f"starting {args.workers or default_workers} Dask worker(s)")
     with progress.bar(1, what, not args.no_progress, unit="step") as step:
         client = make_client(args.workers or default_workers, args.scheduler, local_directory)
         step.update()
+    if not getattr(args, "json", False):  # on stdout: stderr keeps one line per error
+        print(f"Dask dashboard: {dashboard_link(client)}", flush=True)
     return client
 
 

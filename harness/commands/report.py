@@ -82,17 +82,21 @@ def _check(args: argparse.Namespace) -> int:
     junit = args.junit or base / "junit.xml"
     write_text(junit, report.junit_xml(cases))
     failed = [c for c in cases if c.failures]
+    xfailed = [c for c in cases if c.skip_type]  # criteria expected to fail (skipped in JUnit)
     unchecked = list(dict.fromkeys(c.classname.removeprefix("golden.") for c in cases
-                                   if c.skipped))
+                                   if c.skipped and not c.skip_type))
     if unchecked:
         print(f"not in the golden (not checked, skipped in the JUnit XML): "
               f"{', '.join(unchecked)}")
+    for c in xfailed:
+        print(f"XFAIL {c.name}: {c.skipped}")
     for c in failed:
-        print(f"FAIL {c.classname}/{c.name}: {c.failures[0]}"
+        print(f"FAIL {c.name}: {c.failures[0]}"
               + (f" (+{len(c.failures) - 1} more)" if len(c.failures) > 1 else ""))
     checked = [c for c in cases if not c.skipped]
-    print(f"{len(checked) - len(failed)}/{len(checked)} checks pass "
-          f"({sum(c.compared for c in cases)} metrics compared); JUnit XML in {junit}")
+    print(f"{len(checked) - len(failed)}/{len(checked)} checks pass"
+          + (f", {len(xfailed)} xfailed" if xfailed else "")
+          + f" ({sum(c.compared for c in cases)} metrics compared); JUnit XML in {junit}")
     if failed:
         # an outcome, not bad input: exit 1 with one line, without the "error:" of exit 2
         print(f"harness: {len(failed)} of {len(checked)} checks fail against {args.golden}",

@@ -12,6 +12,7 @@ from harness import jsonio, progress, record, report
 from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import positive_int
+from harness.criteria import FAILING, MARKS
 from harness.errors import HarnessError
 from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
@@ -28,13 +29,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "reports (summary.md/.csv, report.html, results.json) and prints the summary. "
                     "A previous result set in the results folder is replaced; a folder in use "
                     "by another run, or holding other files, is refused. "
-                    "Exit 0 when every run completed, 1 when one departed (knock-it-off), "
-                    "diverged (non-finite state or commands), lost its link, aborted or its law "
-                    "failed (law-fault: raised, wrong shape or non-finite output; one line names "
-                    "them and the law; everything is saved), 2 on bad input (a bad card, a law "
-                    "name that cannot be loaded) or an unusable results folder or disk, 130 on "
-                    "SIGINT/SIGTERM (the runs in flight are recorded with the verdict "
-                    "'interrupted', no reports are written).")
+                    "Below the table, as pytest -ra: each pass criterion that failed (FAIL), "
+                    "failed as its card expects (XFAIL, with the card's reason) or held against "
+                    "that expectation (XPASS), then a tally ('9 passed, 4 xfailed'). "
+                    "Exit 0 when every run completed and no criterion failed or XPASSed; 1 when "
+                    "a criterion failed or XPASSed, or a run departed (knock-it-off), diverged "
+                    "(non-finite state or commands), lost its link, aborted or its law failed "
+                    "(law-fault: raised, wrong shape or non-finite output); one line names them "
+                    "and everything is saved; 2 on bad input (a bad card, a law name that cannot "
+                    "be loaded) or an unusable results folder or disk; 130 on SIGINT/SIGTERM: "
+                    "the runs in flight are recorded with the verdict 'interrupted', and the "
+                    "reports (results.json) are written for the cards flown in full before the "
+                    "signal, none if there were none.")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
     p.add_argument("--results", type=Path, default=Path("results"),
                    help="result folder (default ./results)")
@@ -116,6 +122,7 @@ def _run(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(report.summary_markdown(results))
         print(f"\nreports: {written[1]} (HTML), {written[0]} (Markdown); runs in {args.results}/")
+        print("\n".join(report.criteria_lines(results)))
         sys.stdout.flush()
     ended = [f"{r.card_id}/{name} {run['verdict']}{_law_fault(args.results, r.card_id, name)}"
              for r in results for name, run in r.runs.items() if run.get("verdict") != COMPLETED]
@@ -127,4 +134,11 @@ def _run(args: argparse.Namespace) -> int:
     if broken:  # not a finding but a criterion that cannot judge these runs
         raise HarnessError(f"{len(broken)} pass criteria could not be evaluated: "
                            f"{'; '.join(broken)}", exit_code=1)
+    judged = [(r.card_id, c) for r in results for c in r.criteria]
+    failing = [f"{card}: {c['expr']} ({MARKS[c['outcome']]})" for card, c in judged
+               if c["outcome"] in FAILING]
+    if failing:  # a finding, not bad input: one line without "error:", as `harness check`
+        print(f"harness: {len(failing)} of {len(judged)} pass criteria fail: "
+              f"{'; '.join(failing)}", file=sys.stderr)
+        return 1
     return 0

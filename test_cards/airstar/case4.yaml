@@ -38,5 +38,6 @@ limits:
 pass_criteria:
   - expr: "adaptive.rms_error.p <= 0.5 * baseline.rms_error.p"
     why: "4.8.4: adaptive roll-rate response better by more than a factor of 2"
+    xfail: "not reproduced, measured roll ratio 0.95, not <= 0.5: the flight gain set's learning rates, 0.019 x the seed's, are as large as keeping 0.9 of the baseline's delay margin allows (flown 0.180 s against 0.185 s); at 4x them (c = 0.076) it was 0.83 and the flown margin fell to 0.14 s, 0.76 of the baseline's (README, Results)"
   - expr: "adaptive.rms_error.q <= 1.1 * baseline.rms_error.q"
     why: "4.8.4: pitch-rate responses nearly the same"

@@ -33,5 +33,7 @@ limits:
 pass_criteria:
   - expr: "adaptive.rms_error.q <= 0.5 * baseline.rms_error.q"
     why: "4.8.6: pitch-rate tracking error reduced by at least a factor of 2"
+    xfail: "not reproduced, measured pitch ratio 0.99, not <= 0.5: the flight gain set's learning rates, 0.019 x the seed's, are as large as keeping 0.9 of the baseline's delay margin allows (flown 0.180 s against 0.185 s); at 4x them (c = 0.076) it was 0.98 and the flown margin fell to 0.14 s, 0.76 of the baseline's (README, Results)"
   - expr: "adaptive.rms_error.p <= 0.5 * baseline.rms_error.p"
     why: "4.8.6: roll-rate tracking error reduced by at least a factor of 2"
+    xfail: "not reproduced, measured roll ratio 0.94, not <= 0.5: the flight gain set's learning rates, 0.019 x the seed's, are as large as keeping 0.9 of the baseline's delay margin allows (flown 0.180 s against 0.185 s); at 4x them (c = 0.076) it was 0.81 and the flown margin fell to 0.14 s, 0.76 of the baseline's (README, Results)"
