@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -133,3 +134,33 @@ def test_run_exits_1_on_xpass_and_junit_reports_like_pytest(tmp_path: Path) -> N
     (failure,) = cases[f"xpass: {HOLDS}"]
     assert failure.tag == "failure" and failure.get("message").startswith(
         f"[XPASS(strict)] {REASON}")
+
+
+def _xunit_viewer() -> str | None:
+    """xunit-viewer (npm), as .ci/run installs it (build/xunit-viewer), or on PATH."""
+    local = REPO_ROOT / "build" / "xunit-viewer" / "node_modules" / ".bin" / "xunit-viewer"
+    return str(local) if local.is_file() else shutil.which("xunit-viewer")
+
+
+@pytest.mark.skipif(_xunit_viewer() is None, reason="xunit-viewer not installed "
+                    "(.ci/run: npm install --prefix build/xunit-viewer xunit-viewer)")
+def test_xunit_viewer_shows_each_run_and_criterion_as_its_own_case(tmp_path: Path) -> None:
+    """The JUnit of `harness check --criteria` as xunit-viewer reads it: one case per run
+    named card-id/run with its time, one per criterion, the XFAIL skipped with its reason."""
+    cards = [parse_card(_card_text(card_id, (HOLDS, None), (FAILS, REASON)), f"{card_id}.yaml")
+             for card_id in ("card-a", "card-b")]
+    runs = {"baseline": {"verdict": "completed", "flown_s": 0.995}}
+    results = report.results_to_json([report.card_result(c, runs) for c in cards])
+    cases = report.check_against_golden(results, report.make_golden(results), True)
+    (tmp_path / "junit.xml").write_text(report.junit_xml(cases))
+    shown = subprocess.run([_xunit_viewer(), "--results", str(tmp_path / "junit.xml"),
+                            "--console", "--output", str(tmp_path / "junit.html")],
+                           capture_output=True, text=True, timeout=120)
+    assert shown.returncode == 0, shown.stderr
+    lines = [line.strip() for line in shown.stdout.splitlines()]
+    for card_id in ("card-a", "card-b"):
+        assert f"✓ {card_id}/baseline time=0.995" in lines
+        assert f"✓ {card_id}: {HOLDS} time=0.000" in lines
+        skipped = lines.index(f"⊘ {card_id}: {FAILS} time=0.000")
+        assert lines[skipped + 1] == f"- {REASON}"
+    assert "4 passed, 2 skipped" in lines, lines[-6:]
