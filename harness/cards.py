@@ -267,6 +267,20 @@ class PassCriterion(_Model):
             raise ValueError(f"bad criterion {value!r}: {exc}") from None
         return value
 
+    @field_validator("xfail")
+    @classmethod
+    def _one_line(cls, value: str | None) -> str | None:
+        """The reason as one line (a folded YAML block's line breaks become spaces), printable:
+        it is printed in tables, on the terminal and in JUnit."""
+        if value is None:
+            return None
+        line = " ".join(value.split())
+        if not line:
+            raise ValueError("xfail needs the reason the criterion is expected to fail")
+        if not line.isprintable():
+            raise ValueError("xfail: the reason must be printable text (no control characters)")
+        return line
+
     @property
     def criterion(self) -> Criterion:
         return Criterion.parse(self.expr)

@@ -60,9 +60,18 @@ def test_tally_counts_in_pytests_words() -> None:
     assert criteria.tally([]) == "no pass criteria"
 
 
-def test_an_empty_reason_is_refused_at_load() -> None:
-    with pytest.raises(CardError, match="xfail"):
-        parse_card(_card_text("empty-reason", (FAILS, "")), "empty-reason.yaml")
+@pytest.mark.parametrize("reason", ["", "   ", "clears\\x1b[2Jthe screen", "bell\\x07"])
+def test_an_empty_or_unprintable_reason_is_refused_at_load(reason: str) -> None:
+    with pytest.raises(CardError, match="xfail") as err:
+        parse_card(_card_text("bad-reason", (FAILS, reason)), "bad-reason.yaml")
+    assert all(str(p).isprintable() for p in err.value.problems)
+
+
+def test_a_folded_reason_is_one_line() -> None:
+    text = _card_text("folded", (FAILS, None)).replace(
+        '    why: "test"', '    why: "test"\n    xfail: >\n      measured:\n      not here\n')
+    (crit,) = parse_card(text, "folded.yaml").pass_criteria
+    assert crit.xfail == "measured: not here"
 
 
 def test_tables_and_json_carry_the_outcome_and_reason() -> None:
