@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="harness", description=__doc__)
     parser.add_argument("--version", action="version", version=f"harness {__version__}")
     # a static completion script, generated once (a completer run at every TAB would import
-    # JSBSim, SciPy and pandas each time): README, "Shell completion"
+    # JSBSim, SciPy and pandas each time): README, Commands
     shtab.add_argument_to(parser, "--print-completion",
                           help="print a shell completion script (bash, zsh, tcsh) and exit")
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)

@@ -33,6 +33,7 @@ from typing_extensions import TypeAliasType
 
 from harness import jsonio, record
 from harness.criteria import (
+    FAILED,
     FAILING,
     MARKS,
     PASSED,
@@ -646,7 +647,7 @@ def _criterion_case(card_id: str, c: Mapping) -> CheckCase:
     elif c["outcome"] == XPASSED:
         case.failures.append(f"[XPASS(strict)] {c['xfail']} ({c['detail']})")
         case.failure_type = "XPASS(strict)"
-    elif c["outcome"] in FAILING:
+    elif c["outcome"] == FAILED:
         case.failures.append(f"criterion failed: {c['detail']} ({c['why']})")
     return case
 
