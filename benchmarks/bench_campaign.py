@@ -115,7 +115,8 @@ def _export(rev: str, dest: Path) -> Path:
 
 def airstar_wall(tree: Path, results: Path) -> float:
     """Wall time (s) of `harness run test_cards/airstar` on the code in `tree` (its exit
-    code is 1 when a card's pass criterion fails, as some of the seed's do)."""
+    code is 1 when a card's pass criterion fails: on trees before the cards marked their
+    unreproduced findings xfail, some of the seed's did)."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "harness.cli", "run", "test_cards/airstar",
