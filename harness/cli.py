@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     # a static completion script, generated once (a completer run at every TAB would import
     # JSBSim, SciPy and pandas each time): README, Commands
     shtab.add_argument_to(parser, "--print-completion",
-                          help="print a shell completion script (bash, zsh, tcsh) and exit")
+                          help="print shtab's completion script for this shell and exit")
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)

@@ -76,6 +76,7 @@ def test_interrupted_campaign_rerun_flies_only_the_missing_runs(tmp_path):
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert f"flew {10 - len(before)} run(s), {len(before)} already complete" in res.stdout
+    assert "Dask dashboard: http://127.0.0.1:" in res.stdout  # its page: test_cli_conventions
     after = _stamps(out)
     assert len(after) == 10 and all(after[k] == v for k, v in before.items())
     rows = pd.read_parquet(out / "runs.parquet")
