@@ -60,7 +60,8 @@ def test_tally_counts_in_pytests_words() -> None:
     assert criteria.tally([]) == "no pass criteria"
 
 
-@pytest.mark.parametrize("reason", ["", "   ", "clears\\x1b[2Jthe screen", "bell\\x07"])
+@pytest.mark.parametrize("reason", ["", "   ", "clears\\x1b[2Jthe screen", "bell\\x07",
+                                    "x" * 2001])
 def test_an_empty_or_unprintable_reason_is_refused_at_load(reason: str) -> None:
     with pytest.raises(CardError, match="xfail") as err:
         parse_card(_card_text("bad-reason", (FAILS, reason)), "bad-reason.yaml")
