@@ -247,10 +247,16 @@ class MetricOptions(_Model):
 
 
 class PassCriterion(_Model):
-    """An expression on metrics that must hold, and the finding it encodes."""
+    """An expression on metrics that must hold, and the finding it encodes; or, with
+    `xfail`, a finding known not to hold, and why (`harness.criteria.outcome`)."""
 
     expr: str = Field(max_length=2000)
     why: str = Field(min_length=1, description="the source of the criterion (seed finding)")
+    xfail: str | None = Field(
+        default=None, min_length=1, max_length=2000,
+        description="an expected failure: why the criterion does not hold (measured). Reported "
+                    "XFAIL while it fails; if it holds it is XPASS, which fails the run "
+                    "(strict, as pytest's xfail(strict=True))")
 
     @field_validator("expr")
     @classmethod
@@ -260,6 +266,20 @@ class PassCriterion(_Model):
         except CriterionError as exc:
             raise ValueError(f"bad criterion {value!r}: {exc}") from None
         return value
+
+    @field_validator("xfail")
+    @classmethod
+    def _one_line(cls, value: str | None) -> str | None:
+        """The reason as one line (a folded YAML block's line breaks become spaces), printable:
+        it is printed in tables, on the terminal and in JUnit."""
+        if value is None:
+            return None
+        line = " ".join(value.split())
+        if not line:
+            raise ValueError("xfail needs the reason the criterion is expected to fail")
+        if not line.isprintable():
+            raise ValueError("xfail: the reason must be printable text (no control characters)")
+        return line
 
     @property
     def criterion(self) -> Criterion:
