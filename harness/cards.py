@@ -61,6 +61,7 @@ from harness.inputfiles import (
     FORMAT_CONFIG,
     LAW_NAME_MAX,
     LAW_NAME_PATTERN,
+    MAX_CSV_BYTES,
     MAX_YAML_BYTES,
     Bounded,
     CardId,
@@ -592,7 +593,8 @@ def load_card(path: str | Path) -> Card:
     for axis in test_inputs.AXES:
         for pti in getattr(card.inputs, axis):
             if isinstance(pti, test_inputs.Trace):
-                digest.update((path.parent / pti.file).read_bytes())
+                trace = path.parent / pti.file
+                digest.update(read_capped(trace, "trace file", MAX_CSV_BYTES))
     card._path = path
     card._sha256 = digest.hexdigest()
     return card

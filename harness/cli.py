@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
 from harness import __version__
 from harness.errors import HarnessError, printable
+
+# Exit code of a command whose stdout was closed by its reader (`harness validate DIR | head`):
+# 128 + SIGPIPE, what a shell shows for a program that SIGPIPE ended; nothing is printed.
+EXIT_BROKEN_PIPE = 141
 
 # Each module registers its sub-commands with `register(subparsers)`.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -43,7 +48,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a reader gone shows here, not as a traceback at exit
+        return code
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except HarnessError as exc:
         lines = str(exc).split("\n")  # one problem a line (harness validate lists several)
         print("\n".join(f"harness: error: {printable(line)}" if i == 0 else printable(line)
@@ -52,6 +62,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("harness: interrupted", file=sys.stderr)
         return 130
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null: its reader is gone, and the interpreter's flush at exit
+    would otherwise print a BrokenPipeError of its own."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a file descriptor (a test's capture)
+        pass
+    finally:
+        os.close(devnull)
 
 
 if __name__ == "__main__":

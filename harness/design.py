@@ -34,6 +34,7 @@ from controllers.errors import ControllerInputError
 from controllers.margins import common_delay_margin
 from controllers.requirements import Requirement
 from harness.errors import HarnessError
+from harness.inputfiles import MAX_JSON_BYTES, decode_text, read_capped
 
 AIRSTAR_ALT_FT = 800.0     # the AirSTAR flight-test condition (Section 4.8)
 AIRSTAR_ALPHA_DEG = 3.0
@@ -173,10 +174,7 @@ def _trim_plant(tp) -> np.ndarray:
 
 def load_design(path: Path, aircraft: str = "gtm_t2") -> Design:
     """Read a design file; one-line HarnessError if missing, malformed or for another aircraft."""
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise HarnessError(f"cannot read design {path}: {exc.strerror}") from None
+    text = decode_text(read_capped(path, "design", MAX_JSON_BYTES), path, "design")
     try:
         return Design.from_json(text, aircraft)
     except ControllerInputError as exc:

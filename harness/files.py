@@ -9,6 +9,7 @@ left on device"); the temporary file or folder is removed.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -41,8 +42,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         os.replace(tmp, path)
     except OSError as exc:
         raise os_error(path, exc) from None
-    finally:
-        tmp.unlink(missing_ok=True)
+    finally:  # never raises: on a read-only file system unlink fails too, hiding the error
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
 
 
 def write_text(path: str | Path, text: str) -> Path:

@@ -4,9 +4,11 @@ Every YAML (cards, campaign files) and JSON file (results, goldens, designs) the
 goes through `read_capped` and `parse_yaml` or `read_json_file`, so a hostile file ends with
 one line naming the file, never a traceback, a RecursionError or minutes of work:
 
+- kind: a regular file (or a symlink to one); a FIFO, device, socket or folder is refused
+  before it is read (`open_regular`: a FIFO opened without blocking, then checked), so
+  none can hang or feed the harness;
 - size: at most `MAX_YAML_BYTES` (1 MiB) for YAML, `MAX_JSON_BYTES` (64 MiB) for JSON,
-  `MAX_CSV_BYTES` (16 MiB) for trace CSVs; only that much is ever read (a FIFO or
-  /dev/zero is refused after the cap, not read to the end);
+  `MAX_CSV_BYTES` (16 MiB) for trace CSVs; only that much is ever read;
 - nesting: at most `MAX_DEPTH` (32) levels of mappings/sequences (a card uses 5);
 - YAML aliases: at most `MAX_YAML_NODES` (100,000) nodes once aliases are expanded, checked
   on the event stream before anything is built ("billion laughs" is refused in
@@ -20,10 +22,12 @@ JSON files are checked against a pydantic model of their format when the caller 
 from __future__ import annotations
 
 import json
+import os
 import re
+import stat
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, BinaryIO
 
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
@@ -86,11 +90,46 @@ def check_law_name(name: str) -> str:
     return name
 
 
-def read_capped(path: str | Path, what: str, cap: int) -> bytes:
-    """The bytes of `path` (at most `cap`); HarnessError if unreadable or larger."""
+_KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
+          (stat.S_ISDIR, "a folder"))
+
+
+def _refuse_irregular(path: Path, what: str, mode: int) -> None:
+    if not stat.S_ISREG(mode):
+        kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+        raise HarnessError(f"{what} {path} is {kind}, not a regular file; refused")
+
+
+def open_regular(path: str | Path, what: str) -> BinaryIO:
+    """`path` opened for reading (binary) if it is a regular file (symlinks followed).
+
+    A FIFO, device, socket or folder is a one-line HarnessError naming `what` and the
+    kind, given before anything is read: the kind is checked by stat, then again on the
+    opened descriptor (opened non-blocking, so a FIFO swapped in between cannot hang the
+    open either). An unreadable or missing file is a one-line HarnessError too.
+    """
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
+        _refuse_irregular(path, what, os.stat(path).st_mode)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    except OSError as exc:
+        raise HarnessError(f"cannot read {what} {path}: {exc.strerror}") from None
+    try:
+        _refuse_irregular(path, what, os.fstat(fd).st_mode)
+        os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return os.fdopen(fd, "rb")
+
+
+def read_capped(path: str | Path, what: str, cap: int) -> bytes:
+    """The bytes of the regular file `path` (at most `cap`; `open_regular`); HarnessError
+    if unreadable, not a regular file or larger."""
+    path = Path(path)
+    try:
+        with open_regular(path, what) as fh:
             raw = fh.read(cap + 1)
     except OSError as exc:
         raise HarnessError(f"cannot read {what} {path}: {exc.strerror}") from None

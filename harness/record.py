@@ -35,7 +35,7 @@ from harness import __version__, jsonio
 from harness.columns import write_parquet
 from harness.errors import HarnessError
 from harness.files import atomic_path, write_text
-from harness.inputfiles import read_json_file
+from harness.inputfiles import open_regular, read_json_file
 
 HISTORY_FILE = "time_history.parquet"
 MANIFEST_FILE = "manifest.json"
@@ -127,8 +127,10 @@ def history_sha256(history: pd.DataFrame) -> str:
     return digest.hexdigest()
 
 
-def _file_sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+def _file_sha256(path: Path, what: str = "run file") -> str:
+    """SHA-256 of the regular file `path` (`open_regular`: a FIFO or device is refused)."""
+    with open_regular(path, what) as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 def software_versions() -> dict[str, str]:
@@ -151,8 +153,8 @@ def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
     `link_stats`: the host-dependent link counters (`LINK_STATS_FILE`).
 
     `card` is a `harness.cards.Card`; `controller` one of its controller names; `verdict`
-    ``completed``, ``knock-it-off:<limit>``, ``diverged``, ``link-lost``, ``interrupted`` or
-    ``aborted``, with `verdict_detail` its one-line description.
+    ``completed``, ``knock-it-off:<limit>``, ``law-fault``, ``diverged``, ``link-lost``,
+    ``replay-mismatch``, ``interrupted`` or ``aborted``, with `verdict_detail` its one-line description.
     """
     spec = next((c for c in card.controllers if c.name == controller), None)
     if spec is None:
@@ -204,7 +206,8 @@ def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
         raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
     path = _run_file(folder, manifest.get("history_file", HISTORY_FILE))
     try:
-        history = pd.read_parquet(path)
+        with open_regular(path, "time history") as fh:
+            history = pd.read_parquet(fh)
     except (OSError, ValueError) as exc:  # pyarrow's errors are OSError/ValueError subclasses
         raise HarnessError(f"cannot read the time history of run {folder}: "
                            f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"

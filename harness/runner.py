@@ -7,8 +7,9 @@ worker's JSBSim T2 reset to the model as loaded (`harness.sim.reused_sim`) with
 errors on the aircraft side), the law in a ground process reached over MAVLink lockstep
 (`harness.closed_loop.fly`), knock-it-off limits checked every frame. After the flight the
 law is replayed in-process on the exact frames it received (the codec is deterministic),
-which must reproduce the commands it sent bit for bit; the replay gives the reference-model
-and adaptive signals for the record. Cards run in parallel processes, one per core by
+which must reproduce the commands it sent bit for bit (a run where it does not is kept, with
+the verdict ``replay-mismatch`` saying where they first differ); the replay gives the
+reference-model and adaptive signals for the record. Cards run in parallel processes, one per core by
 default. `fly_unrecorded` is the same flight for campaigns and sweeps, which keep only
 metrics: nothing written, no replay.
 
@@ -55,6 +56,9 @@ TRANSPORTS = ("udp", "in_process")
 DESIGN_FILE = "design.json"
 METRICS_FILE = "metrics.json"
 INTERRUPTED = "interrupted"
+# The verdict of a run whose law, replayed in-process on the frames it received, does not
+# reproduce the commands it sent: the record is kept, the verdict says where they differ.
+REPLAY_MISMATCH = "replay-mismatch"
 
 
 @dataclass(frozen=True)
@@ -395,9 +399,9 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         extra = {"ground": ground.label,
                  "replay_max_abs_diff_rad": float(np.nanmax(diff)) if diff.size else 0.0}
     elif n and not np.array_equal(sent, flight.surfaces, equal_nan=True):
-        mismatch = int(np.argmax(np.any(sent != flight.surfaces, axis=1)))
-        raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "
-                           f"the commands received over the link at frame {mismatch}")
+        extra = {"replay_mismatch": replay_mismatch(sent, flight.surfaces, dt)}
+        flown = "" if verdict == COMPLETED else f"; the flight itself ended {verdict}"
+        verdict, detail = REPLAY_MISMATCH, _mismatch_text(extra["replay_mismatch"]) + flown
     history = history_table(aircraft, flight, signals)
     metrics = _metrics(history, card, verdict, dt)
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
@@ -406,6 +410,27 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
                             "trim": cond.trim.to_dict(), **extra},
                      hashed_files=(DESIGN_FILE, METRICS_FILE), link_stats=flight.link)
     return metrics, detail
+
+
+def replay_mismatch(sent: np.ndarray, received: np.ndarray, dt: float) -> dict:
+    """Where the replayed commands `sent` (K, 16) rad first differ from those `received`
+    over the link (K, 16) rad: frame, time (s), segment, both values, the largest
+    difference (rad) and the number of frames that differ."""
+    differs = ~((sent == received) | (np.isnan(sent) & np.isnan(received)))
+    rows = np.flatnonzero(differs.any(axis=1))
+    k = int(rows[0])
+    j = int(np.flatnonzero(differs[k])[0])
+    return {"frame": k, "t_s": k * dt, "segment": SEGMENTS[j],
+            "replayed_rad": float(sent[k, j]), "received_rad": float(received[k, j]),
+            "max_abs_diff_rad": float(np.nanmax(np.abs(sent - received))),
+            "frames_differing": int(rows.size)}
+
+
+def _mismatch_text(m: dict) -> str:
+    return (f"the law replayed in-process differs from the commands received over the link "
+            f"from frame {m['frame']} (t={m['t_s']:.3f} s, {m['segment']}: replayed "
+            f"{m['replayed_rad']!r} rad, received {m['received_rad']!r} rad; "
+            f"{m['frames_differing']} frame(s) differ, by up to {m['max_abs_diff_rad']:.3g} rad)")
 
 
 def _metrics(history: pd.DataFrame, card: Card, verdict: str, dt: float) -> dict:

@@ -43,3 +43,29 @@ def wrong_shape(design) -> _Breaking:
 
 def nan(design) -> _Breaking:
     return _Breaking(design, "nan")
+
+
+class _NotReproducible:
+    """The baseline plus, from FAIL_AT_S, a tiny term drawn from the OS's entropy: no replay
+    of it reproduces the commands it sent (the bug the runner's replay check exists for)."""
+
+    name = "not-reproducible"
+
+    def __init__(self, design) -> None:
+        import random
+
+        self.inner = baseline(design)
+        self.noise = random.SystemRandom()
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        out = self.inner.update(t, y, cmd)
+        if t < FAIL_AT_S:
+            return out
+        return out + 1e-3 * self.noise.random()
+
+
+def not_reproducible(design) -> _NotReproducible:
+    return _NotReproducible(design)

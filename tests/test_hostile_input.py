@@ -274,22 +274,22 @@ def test_a_campaign_file_has_the_same_caps(tmp_path, capsys):
     assert "campaign.yaml:" in line and "refused: more than" in line, line
 
 
-def test_endless_files_are_read_only_up_to_their_cap(tmp_path, capsys):
-    """/dev/zero never ends: only the cap is read, then the file is refused."""
+def test_endless_files_are_refused_before_they_are_read(tmp_path, capsys):
+    """/dev/zero never ends: it is a device, refused without reading a byte (issue 24)."""
     card = tmp_path / "zero.yaml"
     card.symlink_to("/dev/zero")
     line = one_error_line(capsys, exit_code=2, code=main(["validate", str(card)]))
-    assert "larger than the limit of 1 MiB" in line
+    assert "zero.yaml is a character device, not a regular file; refused" in line
     (tmp_path / "trace.csv").symlink_to("/dev/zero")
     path = write_card(tmp_path, with_input({"kind": "trace", "start_s": 1.0,
                                             "file": "trace.csv"}))
     line = one_error_line(capsys, exit_code=2, code=main(["validate", str(path)]))
-    assert "trace.csv is larger than the limit of 16 MiB" in line
+    assert "trace.csv is a character device, not a regular file; refused" in line
     results = tmp_path / "results"
     results.mkdir()
     (results / "results.json").symlink_to("/dev/zero")
     line = one_error_line(capsys, exit_code=2, code=main(["report", str(results)]))
-    assert "results.json is larger than the limit of 64 MiB" in line
+    assert "results.json is a character device, not a regular file; refused" in line
 
 
 def test_yaml_uses_the_c_loader_where_present():

@@ -10,6 +10,7 @@ from pathlib import Path
 from harness import jsonio, progress
 from harness.commands import positive_int
 from harness.errors import HarnessError
+from harness.files import write_text
 
 
 def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> None:
@@ -81,7 +82,7 @@ def _schema(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        args.out.write_text(text)
+        write_text(args.out, text)
     return 0
 
 

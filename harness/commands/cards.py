@@ -8,6 +8,7 @@ from pathlib import Path
 
 from harness.cards import CardError, card_files, card_json_schema_text, load_card
 from harness.errors import HarnessError
+from harness.files import write_text
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _schema(args: argparse.Namespace) -> int:
     text = card_json_schema_text()
     if args.output:
-        args.output.write_text(text)
+        write_text(args.output, text)
     else:
         sys.stdout.write(text)
     return 0

@@ -16,7 +16,7 @@ from harness.errors import HarnessError
 from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
 from harness.link.telemetry import parse_telemetry_url
-from harness.runner import TRANSPORTS, run_cards
+from harness.runner import REPLAY_MISMATCH, TRANSPORTS, run_cards
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -31,8 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "Exit 0 when every run completed, 1 when one departed (knock-it-off), "
                     "diverged (non-finite state or commands), lost its link, aborted or its law "
                     "failed (law-fault: raised, wrong shape or non-finite output; one line names "
-                    "them and the law; everything is saved), 2 on bad input (a bad card, a law "
-                    "name that cannot be loaded) or an unusable results folder or disk, 130 on "
+                    "them and the law; everything is saved) or did not reproduce in the "
+                    "in-process replay (replay-mismatch: the run is kept), 2 on bad input (a "
+                    "bad card, a law name that cannot be loaded) or an unusable results folder or disk, 130 on "
                     "SIGINT/SIGTERM (the runs in flight are recorded with the verdict "
                     "'interrupted', no reports are written).")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
@@ -88,7 +89,8 @@ def _law_fault(results: Path, card_id: str, run: str) -> str:
 
     manifest = json.loads((record.run_dir(results, card_id, run) / record.MANIFEST_FILE)
                           .read_text())
-    return f" ({manifest['verdict_detail']})" if manifest["verdict"] == "law-fault" else ""
+    explained = ("law-fault", REPLAY_MISMATCH)
+    return f" ({manifest['verdict_detail']})" if manifest["verdict"] in explained else ""
 
 
 def _run(args: argparse.Namespace) -> int:
