@@ -15,6 +15,7 @@ DIR/histories/ with that check, as `harness run` does.
 
 Layout of a campaign folder::
 
+    DIR/.campaign-lock            the lock of the campaign flying into DIR (its pid)
     DIR/campaign.json             what the campaign is (card hash, seed, dispersions)
     DIR/runs/<run>-<ctrl>.json    one result per (run, controller), written atomically by
                                   the client as its task completes
@@ -50,7 +51,7 @@ from harness import jsonio
 from harness.columns import unit_in_name, write_parquet
 from harness.dispersions import Dispersions, dispersed_card, dispersed_condition, run_seed, sample
 from harness.errors import HarnessError
-from harness.files import atomic_path, write_text
+from harness.files import FolderLock, atomic_path, os_error, write_text
 from harness.inputfiles import read_json_file
 from harness.metrics import metric_unit
 from harness.progress import bar as progress_bar
@@ -67,6 +68,14 @@ RUNS_DIR = "runs"
 SCRATCH_DIR = ".scratch"
 DATASET_FILE = "runs.parquet"
 HISTORIES_DIR = "histories"
+LOCK_FILE = ".campaign-lock"
+
+
+def campaign_lock(folder: str | Path) -> FolderLock:
+    """``with campaign_lock(DIR):`` the campaign folder held by this process alone (a second
+    campaign into it is refused with "in use by pid N"); take it before the folder is read
+    or its scratch cleared."""
+    return FolderLock(folder, LOCK_FILE, "campaign folder", "--out")
 
 
 @dataclass(frozen=True)
@@ -134,14 +143,17 @@ class CampaignStore:
         self.scratch = self.folder / SCRATCH_DIR
         spec_path = self.folder / SPEC_FILE
         text = jsonio.dumps(identity, indent=1, sort_keys=True) + "\n"
-        if spec_path.exists():
-            if read_json_file(spec_path, "campaign file") != json.loads(text):
-                raise HarnessError(f"{self.folder} holds another campaign (card, seed or "
-                                   f"dispersions differ); choose another --out")
-        else:
+        try:
+            if spec_path.exists():
+                if read_json_file(spec_path, "campaign file") != json.loads(text):
+                    raise HarnessError(f"{self.folder} holds another campaign (card, seed or "
+                                       f"dispersions differ); choose another --out")
+            else:
+                self.runs.mkdir(parents=True, exist_ok=True)
+                write_text(spec_path, text)
             self.runs.mkdir(parents=True, exist_ok=True)
-            write_text(spec_path, text)
-        self.runs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise os_error(self.runs, exc, "create") from None
 
     def clear_scratch(self) -> None:
         """Remove what killed workers of an earlier call left in the scratch folder."""

@@ -4,12 +4,14 @@ Every file the harness writes goes to a temporary name beside its place and is r
 it once complete (`atomic_path`, `write_text`), and a run's folder is written as a whole in a
 temporary folder and renamed into place (`StagedFolder`). A full disk or any other OS error
 while writing becomes one `HarnessError` line naming the file ("cannot write X: No space
-left on device"); the temporary file or folder is removed.
+left on device"); the temporary file or folder is removed. A folder one command writes at a
+time (a result set, a campaign) is held with `FolderLock`.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import re
 import shutil
@@ -88,3 +90,47 @@ class StagedFolder:
     def __exit__(self, *exc: object) -> None:
         if not self.published:
             shutil.rmtree(self.path, ignore_errors=True)
+
+
+class FolderLock:
+    """``with FolderLock(folder, name):`` `folder` held by this process alone.
+
+    An exclusive flock on the file `name` in `folder` (created, with the folder), which
+    holds the owner's pid; the kernel drops it when the owner dies, so a killed command never
+    leaves a stale lock. A folder held by another process is a one-line HarnessError
+    "`what` FOLDER is in use by pid N ..."; a folder that cannot be created or locked (a
+    read-only file system) one naming the reason.
+    """
+
+    def __init__(self, folder: str | Path, name: str, what: str, option: str) -> None:
+        self.folder, self.path = Path(folder), Path(folder) / name
+        self.what, self.option = what, option
+        self.fd: int | None = None
+
+    def __enter__(self) -> FolderLock:
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except OSError as exc:
+            raise HarnessError(f"cannot use {self.what} {self.folder}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            owner = os.read(fd, 32).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise HarnessError(f"{self.what} {self.folder} is in use by pid {owner} (another "
+                               f"harness command); wait for it or choose another "
+                               f"{self.option}") from None
+        self.fd = fd
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        except OSError as exc:
+            self.__exit__()
+            raise HarnessError(f"cannot use {self.what} {self.folder}: {exc.strerror}") from None
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.fd is not None:
+            os.close(self.fd)  # releases the lock
+            self.fd = None

@@ -19,7 +19,6 @@ retransmission and duplicate counters) goes to `link_stats.json`, outside that p
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import importlib
 import os
@@ -34,7 +33,7 @@ import pandas as pd
 from harness import __version__, jsonio
 from harness.columns import write_parquet
 from harness.errors import HarnessError
-from harness.files import atomic_path, write_text
+from harness.files import FolderLock, atomic_path, write_text
 from harness.inputfiles import open_regular, read_json_file
 
 HISTORY_FILE = "time_history.parquet"
@@ -53,33 +52,21 @@ def run_dir(results_dir: str | Path, card_id: str, controller: str) -> Path:
 class ResultSetFolder:
     """``with ResultSetFolder(path):`` a results folder taken for one new result set.
 
-    Takes an exclusive lock (flock on `LOCK_FILE`, which holds the owner's pid; the kernel
-    drops it when the owner dies): a folder in use by another run is refused with "in use by
-    pid N". Then clears a previous result set from the folder (results.json first, so a
-    clear that is cut short never leaves a set that looks complete), and refuses a non-empty
-    folder that is not a harness result set (no lock file, no results.json).
+    Takes the folder's lock (`harness.files.FolderLock` on `LOCK_FILE`): a folder in use by
+    another run is refused with "in use by pid N". Then clears a previous result set from
+    the folder (results.json first, so a clear that is cut short never leaves a set that
+    looks complete), and refuses a non-empty folder that is not a harness result set (no
+    lock file, no results.json).
     """
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
-        self._fd: int | None = None
+        self._lock = FolderLock(folder, LOCK_FILE, "results folder", "--results")
 
     def __enter__(self) -> ResultSetFolder:
         folder, lock = self.folder, self.folder / LOCK_FILE
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            was_result_set = lock.exists() or (folder / RESULTS_FILE).exists()
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise HarnessError(f"cannot use results folder {folder}: {exc.strerror}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            owner = os.read(fd, 32).decode(errors="replace").strip() or "unknown"
-            os.close(fd)
-            raise HarnessError(f"results folder {folder} is in use by pid {owner} (another "
-                               f"harness run); wait for it or choose another --results") from None
-        self._fd = fd
+        was_result_set = lock.exists() or (folder / RESULTS_FILE).exists()
+        self._lock.__enter__()
         try:
             others = sorted(p.name for p in folder.iterdir() if p.name != LOCK_FILE)
             if others and not was_result_set:
@@ -95,8 +82,6 @@ class ResultSetFolder:
                     shutil.rmtree(path)
                 else:
                     path.unlink(missing_ok=True)
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         except OSError as exc:
             self.__exit__()
             raise HarnessError(f"cannot clear results folder {folder}: {exc.strerror}") from None
@@ -106,9 +91,7 @@ class ResultSetFolder:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._fd is not None:
-            os.close(self._fd)  # releases the lock
-            self._fd = None
+        self._lock.__exit__()
 
 
 def history_sha256(history: pd.DataFrame) -> str:
@@ -206,7 +189,7 @@ def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
         raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
     path = _run_file(folder, manifest.get("history_file", HISTORY_FILE))
     try:
-        with open_regular(path, "time history") as fh:
+        with open_regular(path, "the time history of run") as fh:
             history = pd.read_parquet(fh)
     except (OSError, ValueError) as exc:  # pyarrow's errors are OSError/ValueError subclasses
         raise HarnessError(f"cannot read the time history of run {folder}: "

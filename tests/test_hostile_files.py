@@ -10,6 +10,7 @@ bind-mounted read-only) in a private mount namespace (`unshare --user --map-root
 from __future__ import annotations
 
 import errno
+import fcntl
 import json
 import os
 import shutil
@@ -170,3 +171,133 @@ def test_a_socket_and_a_folder_are_refused(tmp_path, capsys):
                                         str(tmp_path / "design.json"), "--listen",
                                         "udp:127.0.0.1:0"]))
     assert "is a folder, not a regular file; refused" in line, line
+
+
+# ----- 8. an output that cannot be written is one line, exit 2; a closed stdout is quiet -----
+
+# Runs each harness command line of argv[2] (JSON: name -> argv) in this process and prints
+# {name: {"code", "stderr"}}; an exception escaping `main` is recorded with its traceback.
+DRIVER = """
+import contextlib, io, json, sys, traceback
+from harness.cli import main
+out = {}
+for name, argv in json.loads(sys.argv[2]).items():
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = main(argv)
+        except BaseException:
+            code, err = "raised", io.StringIO(err.getvalue() + traceback.format_exc())
+    out[name] = {"code": code, "stderr": err.getvalue()}
+open(sys.argv[1], "w").write(json.dumps(out))
+"""
+
+
+def readonly_runs(tmp_path: Path, prepare: list[str], commands: dict[str, list[str]],
+                  mnt: Path) -> dict[str, dict]:
+    """`commands` (name -> harness argv) run on a tmpfs at `mnt` that the shell lines
+    `prepare` fill and that is then remounted read-only, in a private mount namespace."""
+    if shutil.which("unshare") is None or subprocess.run(
+            ["unshare", "--user", "--map-root-user", "--mount", "true"]).returncode != 0:
+        pytest.skip("needs `unshare --user --mount` for a real read-only file system")
+    mnt.mkdir()
+    (tmp_path / "driver.py").write_text(DRIVER)
+    report_file = tmp_path / "driver.json"
+    script = ["set -eu", f"mount -t tmpfs -o size=4m tmpfs {mnt}", *prepare,
+              f"mount -o remount,ro {mnt}",
+              f"{sys.executable} {tmp_path}/driver.py {report_file} '{json.dumps(commands)}'"]
+    subprocess.run(["unshare", "--user", "--map-root-user", "--mount", "sh", "-c",
+                    "\n".join(script)], env=ENV, check=True, timeout=300)
+    return json.loads(report_file.read_text())
+
+
+def test_unwritable_outputs_are_one_line_exit_2(tmp_path, result_set):
+    results = _copy(result_set, tmp_path)
+    golden = tmp_path / "golden.json"
+    assert main(["golden-update", str(results), "--golden", str(golden)]) == 0
+    mnt = tmp_path / "ro"
+    card = CARDS / "examples" / "short_doublet.yaml"
+    commands = {
+        "check --junit": ["check", str(results), "--golden", str(golden), "--junit",
+                          f"{mnt}/junit.xml"],
+        "golden-update": ["golden-update", str(results), "--golden", f"{mnt}/golden.json"],
+        "report --out": ["report", str(results), "--out", f"{mnt}/out"],
+        "report --out (new)": ["report", str(results), "--out", f"{mnt}/new/out"],
+        "card-schema -o": ["card-schema", "-o", f"{mnt}/card.schema.json"],
+        "campaign-schema -o": ["campaign-schema", "-o", f"{mnt}/campaign.schema.json"],
+        "campaign --out": ["campaign", str(card), "--monte-carlo", "1", "--seed", "1",
+                           "--out", f"{mnt}/camp", "--no-progress"],
+        "campaign --out (new)": ["campaign", str(card), "--monte-carlo", "1", "--seed", "1",
+                                 "--out", f"{mnt}/new/camp", "--no-progress"],
+    }
+    # the folders exist (the write of a file fails, not a mkdir)
+    runs = readonly_runs(tmp_path, [f"mkdir {mnt}/out {mnt}/camp"], commands, mnt)
+    for name, run in runs.items():
+        lines = run["stderr"].strip().splitlines()
+        assert run["code"] == 2 and len(lines) == 1, (name, run)
+        assert lines[0].startswith("harness: error: cannot "), (name, lines)
+        assert lines[0].endswith(": Read-only file system"), (name, lines)
+        assert str(mnt) in lines[0], (name, lines)
+
+
+def test_a_closed_stdout_ends_quietly(tmp_path):
+    """`harness validate DIR | head -c1`: the reader goes away; no traceback, exit 141."""
+    cards = tmp_path / "cards"
+    cards.mkdir()
+    text = MINIMAL.read_text()
+    for i in range(300):  # ~24 KiB of "ok" lines: more than the pipe (4 KiB) holds
+        (cards / f"c{i:03d}.yaml").write_text(text.replace("id: example-minimal", f"id: c{i}"))
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "validate", str(cards)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=ENV)
+    fcntl.fcntl(proc.stdout.fileno(), fcntl.F_SETPIPE_SZ, 4096)
+    assert proc.stdout.read(1) == b"o"
+    proc.stdout.close()
+    try:
+        err = proc.stderr.read().decode()
+        code = proc.wait(timeout=120)
+    finally:
+        proc.kill()
+    assert err == "" and code == 141, (code, err)
+
+
+# ----- 3. a replay mismatch is a verdict: the run is kept, the suite goes on ---------------
+
+REPLAY_CARD = """
+id: replay
+title: "A law that does not reproduce"
+objective: "A replay mismatch is recorded as the run's verdict."
+condition: {alt_ft: 800, alpha_deg: 3.0}
+controllers:
+  - {name: odd, law: "tests.broken_laws:not_reproducible"}
+  - {name: mine, law: baseline}
+duration_s: 1.0
+inputs:
+  q:
+    - {kind: doublet, start_s: 0.1, width_s: 0.2, amplitude_deg_s: 5.0}
+environment: {seed: 1}
+"""
+
+
+@pytest.mark.parametrize("transport", ["in_process",
+                                       pytest.param("udp", marks=pytest.mark.slow)])
+def test_a_replay_mismatch_is_a_verdict_and_the_run_is_kept(tmp_path, capsys, transport):
+    """The law adds OS entropy from t = 0.5 s: its replay cannot match what it sent."""
+    card = tmp_path / "replay.yaml"
+    card.write_text(REPLAY_CARD)
+    results = tmp_path / "r"
+    code = main(["run", str(card), "--results", str(results), "--transport", transport,
+                 "--jobs", "1", "--no-telemetry", "--no-progress"])
+    line = one_error_line(capsys, code, exit_code=1)
+    assert line.startswith("harness: error: 1 run(s) did not complete: replay/odd "
+                           "replay-mismatch (the law replayed in-process differs from the "
+                           "commands received over the link from frame 100 (t=0.500 s, "), line
+    manifest, history = record.read_run(record.run_dir(results, "replay", "odd"))
+    assert manifest["verdict"] == "replay-mismatch" and len(history) == 200
+    m = manifest["replay_mismatch"]
+    assert m["frame"] == 100 and 0 < m["max_abs_diff_rad"] <= 2e-3, m
+    assert record.read_run(record.run_dir(results, "replay", "mine"))[0]["verdict"] == \
+        "completed"  # the suite went on after the mismatch
+    data = json.loads((results / record.RESULTS_FILE).read_text())
+    assert {n: r["verdict"] for n, r in data["cards"][0]["runs"].items()} == {
+        "odd": "replay-mismatch", "mine": "completed"}
+    assert main(["report", str(results)]) == 0  # a complete, verifiable result set

@@ -168,16 +168,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from harness.campaign import (
-        CampaignStore,
-        close_client,
-        identity,
-        run_campaign,
-        write_results,
-    )
+    from harness.campaign import campaign_lock
     from harness.cards import load_card
     from harness.dispersions import check_applicable, load_campaign_file
-    from harness.runner import prepare_condition
 
     if args.monte_carlo < 1:
         raise HarnessError(f"--monte-carlo must be >= 1, got {args.monte_carlo}")
@@ -193,6 +186,21 @@ def _campaign(args: argparse.Namespace) -> int:
                            f"file with --dispersions FILE")
     check_applicable(card, dispersions)
     folder = args.out or Path("campaigns") / f"{card.id}-seed{args.seed}"
+    with campaign_lock(folder):
+        return _fly_campaign(args, card, dispersions, folder)
+
+
+def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> int:
+    """The campaign into `folder` (held by this process: `campaign_lock`)."""
+    from harness.campaign import (
+        CampaignStore,
+        close_client,
+        identity,
+        run_campaign,
+        write_results,
+    )
+    from harness.runner import prepare_condition
+
     store = CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))
     store.done()  # another campaign or a corrupt run file is refused before anything starts
     store.clear_scratch()
