@@ -2,7 +2,8 @@
 
 Layout of a result set (one folder per card, one per controller)::
 
-    RESULTS/results.json                           all cards' metrics and criteria
+    RESULTS/results.json                           all cards' metrics and criteria, each
+                                                   run's record digest, its own digest
     RESULTS/<card-id>/<controller>/time_history.parquet
     RESULTS/<card-id>/<controller>/manifest.json
     RESULTS/<card-id>/<controller>/link_stats.json  the link's counters (see below)
@@ -15,6 +16,8 @@ truncated, garbled or missing file. It holds nothing that depends on the host's 
 the same card, seed and transport give the same manifest, byte for byte (a lost link, whose
 verdict depends on timing, aside). What does depend on the timing (the link's
 retransmission and duplicate counters) goes to `link_stats.json`, outside that promise.
+results.json keeps a digest of each run's whole record (`record_sha256`: the manifest's
+bytes and every file it lists), so an edited manifest is seen too.
 """
 
 from __future__ import annotations
@@ -34,7 +37,14 @@ from harness import __version__, jsonio
 from harness.columns import write_parquet
 from harness.errors import HarnessError
 from harness.files import FolderLock, atomic_path, write_text
-from harness.inputfiles import open_regular, read_json_file
+from harness.inputfiles import (
+    MAX_JSON_BYTES,
+    decode_text,
+    open_regular,
+    parse_json,
+    read_capped,
+    read_json_file,
+)
 
 HISTORY_FILE = "time_history.parquet"
 MANIFEST_FILE = "manifest.json"
@@ -47,6 +57,12 @@ _VERSIONED = ("numpy", "pandas", "pyarrow", "scipy", "pydantic", "jsbsim", "pyma
 def run_dir(results_dir: str | Path, card_id: str, controller: str) -> Path:
     """Folder of one run inside a result set."""
     return Path(results_dir) / card_id / controller
+
+
+def recorded_runs(results_dir: str | Path) -> list[str]:
+    """"<card-id>/<controller>" of every run folder (one with a manifest) in a result set."""
+    return sorted(f"{m.parent.parent.name}/{m.parent.name}"
+                  for m in Path(results_dir).glob(f"*/*/{MANIFEST_FILE}"))
 
 
 class ResultSetFolder:
@@ -130,10 +146,14 @@ def software_versions() -> dict[str, str]:
 def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
               verdict: str, verdict_detail: str = "", extra: Mapping | None = None,
               csv: bool = False, hashed_files: tuple[str, ...] = (),
-              link_stats: Mapping | None = None) -> Path:
+              link_stats: Mapping | None = None,
+              given_files: Mapping[str, str] | None = None) -> Path:
     """Write one run's time history and manifest into its run `folder`; return the manifest
     path. `hashed_files`: files already in `folder` whose SHA-256 the manifest keeps;
-    `link_stats`: the host-dependent link counters (`LINK_STATS_FILE`).
+    `given_files`: {name: SHA-256} of files in `folder` hashed by the caller when it gave
+    them to the flight (a design file swapped during the run then no longer matches its
+    record instead of being recorded as flown); `link_stats`: the host-dependent link
+    counters (`LINK_STATS_FILE`).
 
     `card` is a `harness.cards.Card`; `controller` one of its controller names; `verdict`
     ``completed``, ``knock-it-off:<limit>``, ``law-fault``, ``diverged``, ``link-lost``,
@@ -165,7 +185,8 @@ def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
         "columns": list(map(str, history.columns)),
         "history_file": HISTORY_FILE,
         "history_sha256": history_sha256(history),
-        "files": {name: _file_sha256(folder / name) for name in hashed_files},
+        "files": dict(sorted({**{name: _file_sha256(folder / name) for name in hashed_files},
+                              **(given_files or {})}.items())),
         "versions": software_versions(),
         **(dict(extra) if extra else {}),
     }
@@ -197,9 +218,11 @@ def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
                            ) from None
     if history_sha256(history) != manifest["history_sha256"]:
         raise HarnessError(f"run {folder}: time history does not match its manifest hash")
-    files = manifest.get("files", {})
-    if not isinstance(files, dict):
-        raise HarnessError(f"run {folder}: {MANIFEST_FILE} has a malformed 'files' entry")
+    files = manifest.get("files")
+    if not isinstance(files, dict):  # write_run always writes it ({} when nothing is hashed)
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} has no 'files' list of hashes "
+                           f"(altered)" if files is None else
+                           f"run {folder}: {MANIFEST_FILE} has a malformed 'files' entry")
     for name, digest in files.items():
         path = _run_file(folder, name)
         try:
@@ -209,3 +232,31 @@ def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
         if actual != digest:
             raise HarnessError(f"run {folder}: {name} does not match its manifest hash")
     return manifest, history
+
+
+def record_sha256(folder: str | Path) -> str:
+    """SHA-256 of a run's whole record: its manifest's bytes and every file the manifest
+    lists (the time history's bytes, so its Parquet metadata too, and `files`), by name.
+
+    results.json keeps it per run (`harness.report.verify_result_set` checks it), so an edit
+    to the manifest (seed, card hash, law, a dropped `files` list) or to any file it lists is
+    seen even where the manifest's own hashes were made to agree. One-line HarnessError on
+    a missing or unreadable file.
+    """
+    folder = Path(folder)
+    raw = read_capped(folder / MANIFEST_FILE, "run manifest", MAX_JSON_BYTES)
+    manifest = parse_json(decode_text(raw, folder / MANIFEST_FILE, "run manifest"),
+                          folder / MANIFEST_FILE, "run manifest", non_finite=True)
+    if not isinstance(manifest, dict):
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
+    files = manifest.get("files")
+    names = {manifest.get("history_file", HISTORY_FILE), *(files if isinstance(files, dict)
+                                                          else ())}
+    digest = hashlib.sha256(f"{MANIFEST_FILE}\0{hashlib.sha256(raw).hexdigest()}\0".encode())
+    for name in sorted(map(str, names)):
+        path = _run_file(folder, name)
+        try:
+            digest.update(f"{name}\0{_file_sha256(path)}\0".encode())
+        except OSError as exc:
+            raise HarnessError(f"run {folder}: cannot read {name}: {exc.strerror}") from None
+    return digest.hexdigest()

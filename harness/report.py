@@ -18,14 +18,16 @@ from __future__ import annotations
 
 import base64
 import csv
+import hashlib
 import html
 import io
+import json
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field
@@ -52,7 +54,8 @@ class CardResult:
 
     runs: {controller: metrics dict (with 'verdict')}, in the card's controller order;
     criteria: [{'expr', 'why', 'passed', 'detail'}]; histories: optional time histories
-    (the `harness.metrics` columns) for the plots, not serialized.
+    (the `harness.metrics` columns) for the plots, not serialized; records: {controller:
+    SHA-256 of its run's record} (`harness.record.record_sha256`), for results.json.
     """
 
     card_id: str
@@ -63,6 +66,7 @@ class CardResult:
     card_sha256: str = ""
     seed: int | None = None
     histories: dict[str, pd.DataFrame] = field(default_factory=dict)
+    records: dict[str, str] = field(default_factory=dict)
 
     @property
     def controllers(self) -> tuple[str, ...]:
@@ -92,15 +96,17 @@ def evaluate_criteria(criteria: Sequence[Mapping], runs: Mapping[str, Mapping]) 
 
 
 def card_result(card, runs: Mapping[str, Mapping],
-                histories: Mapping[str, pd.DataFrame] | None = None) -> CardResult:
-    """Assemble a `CardResult` for `card` (a `harness.cards.Card`) and its runs' metrics."""
+                histories: Mapping[str, pd.DataFrame] | None = None,
+                records: Mapping[str, str] | None = None) -> CardResult:
+    """Assemble a `CardResult` for `card` (a `harness.cards.Card`) and its runs' metrics
+    (`records`: the digests of their run records, see `CardResult`)."""
     missing = [n for n in card.controller_names if n not in runs]
     if missing:
         raise HarnessError(f"card {card.id}: no run for controller(s) {', '.join(missing)}")
     ordered = {n: dict(runs[n]) for n in card.controller_names}
     crit = evaluate_criteria([{"expr": p.expr, "why": p.why} for p in card.pass_criteria], ordered)
     return CardResult(card.id, card.title, ordered, crit, card.source, card.sha256, card.seed,
-                      dict(histories or {}))
+                      dict(histories or {}), dict(records or {}))
 
 
 # ----- JSON --------------------------------------------------------------------------------
@@ -113,6 +119,8 @@ def results_to_json(results: Sequence[CardResult]) -> dict:
         for name, m in r.runs.items():
             metrics = {k: v for k, v in m.items() if k != "verdict"}
             runs[name] = {"verdict": m.get("verdict"), "metrics": metrics}
+            if name in r.records:
+                runs[name]["record_sha256"] = r.records[name]
         cards.append({"id": r.card_id, "title": r.title, "source": r.source,
                       "card_sha256": r.card_sha256, "seed": r.seed, "runs": runs,
                       "criteria": r.criteria, "passed": r.passed})
@@ -127,8 +135,11 @@ def results_from_json(data: Mapping) -> list[CardResult]:
             runs = {name: {"verdict": run["verdict"], **run["metrics"]}
                     for name, run in c["runs"].items()}
             crit = evaluate_criteria(c.get("criteria", []), runs)
+            records = {name: run["record_sha256"] for name, run in c["runs"].items()
+                       if "record_sha256" in run}
             out.append(CardResult(c["id"], c.get("title", c["id"]), runs, crit,
-                                  c.get("source", ""), c.get("card_sha256", ""), c.get("seed")))
+                                  c.get("source", ""), c.get("card_sha256", ""), c.get("seed"),
+                                  records=records))
         return out
     except (KeyError, TypeError, AttributeError) as exc:
         raise HarnessError(f"not a result set: missing or malformed field {exc}") from None
@@ -143,9 +154,13 @@ class _Record(BaseModel):
 Metrics = TypeAliasType("Metrics", "dict[str, float | int | str | bool | None | Metrics]")
 
 
+Sha256 = Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]
+
+
 class RunRecord(_Record):
     verdict: str = Field(max_length=1000)
     metrics: Metrics
+    record_sha256: Sha256 | None = None
 
 
 class CriterionRecord(_Record):
@@ -179,6 +194,8 @@ class ResultSetFile(_Record):
     format: Literal[RESULTS_FORMAT, GOLDEN_FORMAT]
     cards: list[CardRecord]
     tolerances: Tolerances | None = None
+    runs_not_reported: list[str] = []
+    sha256: Sha256 | None = None
 
 
 def load_results_json(path: str | Path) -> dict:
@@ -199,17 +216,41 @@ def load_result_set(path: str | Path) -> tuple[dict, Path | None]:
     if not (path.is_dir() or path.name == record.RESULTS_FILE):
         return data, None
     folder = path if path.is_dir() else path.parent
+    own = data.get("sha256")
+    if own is None or own != result_set_sha256(data):
+        raise HarnessError(f"result set {folder / record.RESULTS_FILE} "
+                           + ("has no digest of its own (written by an older harness, or "
+                              "altered)" if own is None else
+                              "does not match its digest: edited after it was written"))
     verify_result_set(folder, data)
     return data, folder
 
 
+def result_set_sha256(data: Mapping) -> str:
+    """SHA-256 of a result-set JSON's content (everything but its own `sha256`) as
+    canonical JSON (sorted keys, no spaces): results.json keeps it, so a rewritten
+    criterion, verdict, metric or a run dropped from the file is seen."""
+    body = {k: v for k, v in data.items() if k != "sha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def verify_result_set(folder: str | Path, data: Mapping) -> None:
     """Check every run the result-set JSON `data` lists against its run folder in `folder`:
-    its files against its manifest's hashes (`record.read_run`), its verdict and metrics
-    against the run's own. HarnessError naming the first run that does not match."""
+    its files against its manifest's hashes (`record.read_run`), the whole record against
+    its digest in `data` (`record.record_sha256`), its verdict, metrics, card hash and seed
+    against the run's own; and that `folder` holds no run `data` neither lists nor declares
+    in `runs_not_reported` (a run dropped from the set). HarnessError naming the first run that does not match."""
     try:
-        runs = [(c["id"], name, run) for c in data["cards"] for name, run in c["runs"].items()]
-        for card_id, name, run in runs:
+        runs = [(c, name, run) for c in data["cards"] for name, run in c["runs"].items()]
+        listed = {f"{c['id']}/{name}" for c, name, _ in runs}
+        declared = set(data.get("runs_not_reported", []))
+        for run_id in record.recorded_runs(folder):
+            if run_id not in listed | declared:
+                raise HarnessError(f"run {run_id} in {folder} is not in "
+                                   f"{record.RESULTS_FILE}: a run was dropped from the set")
+        for card, name, run in runs:
+            card_id = card["id"]
             run_folder = record.run_dir(folder, str(card_id), str(name))
             if not (run_folder / record.MANIFEST_FILE).is_file():
                 raise HarnessError(f"run {card_id}/{name} of {folder} has no "
@@ -219,6 +260,20 @@ def verify_result_set(folder: str | Path, data: Mapping) -> None:
                 raise HarnessError(f"run {card_id}/{name}: verdict {run['verdict']!r} in "
                                    f"{record.RESULTS_FILE}, {manifest.get('verdict')!r} in its "
                                    f"manifest")
+            for key in ("card_sha256", "seed"):
+                if key in card and manifest.get(key) != card[key]:
+                    raise HarnessError(f"run {card_id}/{name}: {key} {manifest.get(key)!r} in "
+                                       f"its manifest, {card[key]!r} in "
+                                       f"{record.RESULTS_FILE}")
+            digest = run.get("record_sha256")
+            if digest is None:
+                raise HarnessError(f"run {card_id}/{name}: {record.RESULTS_FILE} holds no "
+                                   f"digest of its record (written by an older harness, or "
+                                   f"altered)")
+            if digest != record.record_sha256(run_folder):
+                raise HarnessError(f"run {card_id}/{name}: its manifest or a file it lists "
+                                   f"does not match the record digest in "
+                                   f"{record.RESULTS_FILE} (altered after the run)")
             if "metrics.json" in manifest.get("files", {}):
                 own = read_json_file(run_folder / "metrics.json", "run metrics", non_finite=True)
                 own = jsonio.json_safe({k: v for k, v in own.items() if k != "verdict"})
@@ -470,7 +525,9 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
                   title: str = "Flight test results") -> list[Path]:
     """Write summary.md/.csv, report.html, <card-id>/card.md/.csv and last results.json
     (each file atomically: a results.json on disk means a complete set of reports); return
-    the paths. No card can overwrite a report: card ids and controller names have no dot
+    the paths. results.json holds its own digest (`result_set_sha256`) and names the runs
+    recorded in `out_dir` that `results` does not hold (`runs_not_reported`: those of a
+    card a signal cut short). No card can overwrite a report: card ids and controller names have no dot
     (`harness.inputfiles.CardId`), every report file's name has one."""
     out = Path(out_dir)
     try:
@@ -491,8 +548,13 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
         written.append(write_text(folder / CARD_TABLE_MD, card_markdown(r)))
         write_csv(folder / CARD_TABLE_CSV, *card_table(r))
         written.append(folder / CARD_TABLE_CSV)
-    written.append(write_text(out / "results.json",
-                              jsonio.dumps(results_to_json(results), indent=2) + "\n"))
+    data = results_to_json(results)
+    listed = {f"{r.card_id}/{name}" for r in results for name in r.runs}
+    unreported = [run for run in record.recorded_runs(out) if run not in listed]
+    if unreported:  # e.g. the runs of a card a signal cut short: declared, not dropped
+        data["runs_not_reported"] = unreported
+    data["sha256"] = result_set_sha256(data)
+    written.append(write_text(out / "results.json", jsonio.dumps(data, indent=2) + "\n"))
     return written
 
 

@@ -23,6 +23,7 @@ before its first frame, knock-it-off at frame 0) is recorded with its verdict an
 
 from __future__ import annotations
 
+import hashlib
 import math
 import multiprocessing
 import os
@@ -381,7 +382,9 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
-    design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
+    design_text = jsonio.dumps(design_data) + "\n"
+    design_path = write_text(folder / DESIGN_FILE, design_text)
+    given = {DESIGN_FILE: hashlib.sha256(design_text.encode()).hexdigest()}  # as flown
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
                                 tlog=folder / "link.tlog", telemetry=telemetry,
                                 system_id=system_id, ground=ground)
@@ -408,7 +411,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,
                             "trim": cond.trim.to_dict(), **extra},
-                     hashed_files=(DESIGN_FILE, METRICS_FILE), link_stats=flight.link)
+                     hashed_files=(METRICS_FILE,), given_files=given, link_stats=flight.link)
     return metrics, detail
 
 
@@ -479,9 +482,11 @@ def fly_card(card: Card, results_dir: Path, transport: str = "udp",
     runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
                                       telemetry_system_id(first_system_id + i), ground)
             for i, spec in enumerate(card.controllers)}
-    histories = {spec.name: record.read_run(record.run_dir(results_dir, card.id, spec.name))[1]
-                 for spec in card.controllers}
-    return card_result(card, runs, histories)
+    folders = {spec.name: record.run_dir(results_dir, card.id, spec.name)
+               for spec in card.controllers}
+    histories = {name: record.read_run(folder)[1] for name, folder in folders.items()}
+    records = {name: record.record_sha256(folder) for name, folder in folders.items()}
+    return card_result(card, runs, histories, records)
 
 
 def telemetry_system_id(run_number: int) -> int:

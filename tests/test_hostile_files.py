@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness import record
+from harness import jsonio, record
 from harness.cli import main
 from harness.paths import REPO_ROOT
 
@@ -92,7 +92,8 @@ def result_set(tmp_path_factory) -> Path:
     card = folder.parent / "short.yaml"
     data = yaml.safe_load(MINIMAL.read_text())
     card.write_text(yaml.safe_dump({**data, "duration_s": 1.0, "inputs": {"q": [
-        {"kind": "doublet", "start_s": 0.1, "width_s": 0.2, "amplitude_deg_s": 5.0}]}}))
+        {"kind": "doublet", "start_s": 0.1, "width_s": 0.2, "amplitude_deg_s": 5.0}]},
+        "pass_criteria": [{"expr": "baseline.rms_error.q <= 5", "why": "tracks"}]}))
     code = main(["run", str(card), "--results", str(folder / "r"), "--transport",
                  "in_process", "--jobs", "1", "--no-telemetry", "--no-progress"])
     assert code == 0
@@ -301,3 +302,119 @@ def test_a_replay_mismatch_is_a_verdict_and_the_run_is_kept(tmp_path, capsys, tr
     assert {n: r["verdict"] for n, r in data["cards"][0]["runs"].items()} == {
         "odd": "replay-mismatch", "mine": "completed"}
     assert main(["report", str(results)]) == 0  # a complete, verifiable result set
+
+
+# ----- 9. a result set edited after the fact is refused by report, compare and check ------
+
+def _edit_json(path: Path, edit) -> None:
+    data = json.loads(path.read_text())
+    edit(data)
+    path.write_text(json.dumps(data, indent=2))
+
+
+def _edit_manifest(edit):
+    return lambda results: _edit_json(_only_run(results) / record.MANIFEST_FILE, edit)
+
+
+def _relabel_units(results: Path) -> None:
+    """The time history rewritten with the same values, its roll rate's unit now deg/s."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = _only_run(results) / record.HISTORY_FILE
+    table = pq.read_table(path)
+    fields = [f.with_metadata({**f.metadata, b"unit": b"deg/s"}) if f.name == "p" else f
+              for f in table.schema]
+    pq.write_table(table.cast(pa.schema(fields, metadata=table.schema.metadata)), path)
+
+
+def _drop_run(results: Path) -> None:
+    """The run removed from results.json, whose own digest is then made to agree."""
+    from harness.report import result_set_sha256
+
+    def drop(data):
+        data["cards"][0]["runs"].clear()
+        data["sha256"] = result_set_sha256(data)
+
+    _edit_json(results / record.RESULTS_FILE, drop)
+
+
+def _rewrite_criterion(results: Path) -> None:
+    def rewrite(data):
+        data["cards"][0]["criteria"][0]["expr"] = "baseline.rms_error.q <= 500"
+
+    _edit_json(results / record.RESULTS_FILE, rewrite)
+
+
+TAMPERING = {
+    "manifest lost its files list": (_edit_manifest(lambda m: m.pop("files")),
+                                     "manifest.json has no 'files' list of hashes (altered)"),
+    "manifest seed edited": (_edit_manifest(lambda m: m.update(seed=2)),
+                             "seed 2 in its manifest, 1 in results.json"),
+    "manifest card digest edited": (_edit_manifest(lambda m: m.update(card_sha256="0" * 64)),
+                                    "card_sha256 '0000"),
+    "manifest law edited": (_edit_manifest(lambda m: m["controller"].update(law="dfmrac_alr")),
+                            "its manifest or a file it lists does not match the record "
+                            "digest in results.json (altered after the run)"),
+    "Parquet unit metadata changed": (_relabel_units, "does not match the record digest"),
+    "criterion text rewritten": (_rewrite_criterion,
+                                 "results.json does not match its digest: edited after it "
+                                 "was written"),
+    "run dropped from the set": (_drop_run, "is not in results.json: a run was dropped "
+                                            "from the set"),
+}
+
+
+@pytest.mark.parametrize("tampering", list(TAMPERING))
+def test_tampering_is_refused_by_report_compare_and_check(tmp_path, capsys, result_set,
+                                                          tampering):
+    golden = tmp_path / "golden.json"
+    assert main(["golden-update", str(result_set), "--golden", str(golden)]) == 0
+    capsys.readouterr()
+    results = _copy(result_set, tmp_path)
+    alter, expected = TAMPERING[tampering]
+    alter(results)
+    for argv in (["report", str(results)], ["compare", str(result_set), str(results)],
+                 ["check", str(results), "--golden", str(golden)],
+                 ["golden-update", str(results), "--golden", str(tmp_path / "g2.json")]):
+        line = one_error_line(capsys, main(argv))
+        assert expected in line, (argv[0], line)
+    assert main(["check", str(result_set), "--golden", str(golden)]) == 0  # the original
+
+
+def test_the_design_is_hashed_as_given_to_the_ground(tmp_path):
+    """The design file is swapped while the ground flies it: the manifest keeps the hash
+    of the design the ground was given, so the swapped file no longer matches the record."""
+    import hashlib
+
+    from harness import runner
+    from harness.cards import load_card
+
+    card = load_card(MINIMAL)
+    card = card.model_copy(update={"duration_s": 2.0})
+    cond = runner.prepare_condition(card)
+    spec = card.controllers[0]
+    given = (jsonio.dumps(runner.controller_design(cond, spec)) + "\n").encode()
+    swapped = threading.Event()
+
+    def swap() -> None:  # once frames flow (the ground has read its design): swap it
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not swapped.is_set():
+            for tlog in tmp_path.glob("*/.*.partial/link.tlog"):
+                if tlog.stat().st_size > 0:
+                    design = tlog.parent / runner.DESIGN_FILE
+                    design.write_text(design.read_text() + " ")
+                    swapped.set()
+                    return
+            time.sleep(0.005)
+
+    thread = threading.Thread(target=swap, daemon=True)
+    thread.start()
+    runner.fly_controller(card, cond, spec, tmp_path, "udp", telemetry=None)
+    thread.join(timeout=5)
+    assert swapped.is_set(), "the design was not swapped while the run flew"
+    run = record.run_dir(tmp_path, card.id, spec.name)
+    manifest = json.loads((run / record.MANIFEST_FILE).read_text())
+    assert manifest["files"][runner.DESIGN_FILE] == hashlib.sha256(given).hexdigest()
+    with pytest.raises(Exception, match="design.json does not match its manifest hash"):
+        record.read_run(run)

@@ -31,8 +31,9 @@ def write_result_set(folder, *results):
         card = load_card(CASE4).model_copy(update={"id": result.card_id})
         hists = result.histories or {n: synthetic_history(duration_s=21.0) for n in result.runs}
         for name in result.runs:
-            record.write_run(record.run_dir(folder, card.id, name), card, name, hists[name],
-                             result.runs[name]["verdict"])
+            run = record.run_dir(folder, card.id, name)
+            record.write_run(run, card, name, hists[name], result.runs[name]["verdict"])
+            result.records[name] = record.record_sha256(run)
     return report.write_reports(list(results), folder)
 
 
@@ -178,12 +179,14 @@ def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
     from synthetic import fly_toy
 
     card = load_card(REPO_ROOT / "test_cards" / "airstar" / "case2.yaml")
-    runs, hists = {}, {}
+    runs, hists, records = {}, {}, {}
     for name, tau in (("baseline", 0.3), ("adaptive", 0.15)):
         hist, verdict, detail = fly_toy(card, tau_s=tau)
-        record.write_run(record.run_dir(tmp_path, card.id, name), card, name, hist, verdict, detail)
+        run = record.run_dir(tmp_path, card.id, name)
+        record.write_run(run, card, name, hist, verdict, detail)
         runs[name], hists[name] = run_metrics(hist, card.fault_onsets_s, verdict), hist
-    report.write_reports([report.card_result(card, runs)], tmp_path)  # what the runner does
+        records[name] = record.record_sha256(run)
+    report.write_reports([report.card_result(card, runs, records=records)], tmp_path)
     assert main(["report", str(tmp_path)]) == 0
     assert "airstar-case-2" in capsys.readouterr().out
     html = (tmp_path / "_report" / "report.html").read_text()
