@@ -35,6 +35,7 @@ one-line error naming it.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -68,6 +69,8 @@ RUNS_DIR = "runs"
 SCRATCH_DIR = ".scratch"
 DATASET_FILE = "runs.parquet"
 HISTORIES_DIR = "histories"
+# How long a --scheduler may take to speak once connected to, and to connect (s).
+SCHEDULER_ANSWER_S = 10.0
 LOCK_FILE = ".campaign-lock"
 
 
@@ -207,8 +210,9 @@ def make_client(workers: int = 2, scheduler: str | None = None,
     from distributed import Client, LocalCluster
 
     if scheduler:
+        check_scheduler_answers(scheduler)
         try:
-            return Client(scheduler, timeout="10s")
+            return Client(scheduler, timeout=f"{SCHEDULER_ANSWER_S}s")
         except OSError as exc:
             raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     if workers < 1:
@@ -222,6 +226,32 @@ def make_client(workers: int = 2, scheduler: str | None = None,
     return Client(cluster)
 
 
+def check_scheduler_answers(scheduler: str, limit_s: float = SCHEDULER_ANSWER_S) -> None:
+    """Refuse a tcp:// `scheduler` that does not speak within `limit_s` seconds of being
+    connected to: a Dask scheduler writes its handshake as soon as it accepts a connection,
+    while distributed's own connect waits for it without a bound (a peer that accepts TCP
+    and stays silent would hang the campaign until it closes). One-line HarnessError."""
+    import socket
+    from urllib.parse import urlsplit
+
+    url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    if url.scheme != "tcp" or url.hostname is None:
+        return  # tls://, inproc://, ...: left to distributed
+    try:
+        with socket.create_connection((url.hostname, url.port or 8786), limit_s) as sock:
+            sock.settimeout(limit_s)
+            if not sock.recv(1):
+                raise HarnessError(f"the Dask scheduler at {scheduler} closed the connection "
+                                   f"without answering (not a Dask scheduler?)")
+    except TimeoutError:
+        raise HarnessError(f"the Dask scheduler at {scheduler} accepted the connection but "
+                           f"sent nothing within {limit_s:g} s (not a Dask scheduler, or a "
+                           f"stalled one)") from None
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {reason}") from None
+
+
 def close_client(client) -> None:
     """Close a client from `make_client` and the embedded cluster it owns."""
     cluster = getattr(client, "cluster", None)
@@ -232,12 +262,31 @@ def close_client(client) -> None:
 
 @dataclass(frozen=True)
 class CampaignOutcome:
-    """What one call flew: counts, the errors of tasks that failed, and the result rows."""
+    """What one call flew: counts, the errors of tasks that failed, and the result rows
+    (every result stored, this call's and earlier ones'). `not_flown`: tasks left unflown
+    because the scheduler disappeared (`lost`, its address), neither stored nor failed: a
+    rerun flies them."""
 
     flown: int
     skipped: int
     errors: dict[str, str]
     rows: pd.DataFrame
+    not_flown: int = 0
+    lost: str | None = None
+
+    @property
+    def runs_held(self) -> int:
+        """Distinct runs (of every controller or not) in `rows`."""
+        return int(self.rows["run"].nunique()) if len(self.rows) else 0
+
+
+def _scheduler_lost(client, exc: BaseException) -> bool:
+    """Whether a task's exception says the scheduler went away, not that the run failed."""
+    from distributed.client import FutureCancelledError
+
+    if isinstance(exc, FutureCancelledError) and exc.reason == "scheduler-connection-lost":
+        return True
+    return getattr(client, "status", "running") not in ("running", "newly-created")
 
 
 def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, folder: Path,
@@ -257,6 +306,8 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
     done = store.done()
     todo = [t for t in tasks if t.key not in done]
     errors: dict[str, str] = {}
+    stored = set(done)
+    lost: str | None = None
     if todo:
         tag = hashlib.sha256(json.dumps(identity(card, dispersions, seed, transport),
                                         sort_keys=True).encode()).hexdigest()[:10]
@@ -275,19 +326,25 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
                 try:
                     row = fut.result()
                 except Exception as exc:  # a harness error in one run: report, go on
+                    if _scheduler_lost(client, exc):  # the rest will not fly: not failures
+                        lost = getattr(client.scheduler, "address", None) or "the scheduler"
+                        break
                     errors[task.key] = f"{type(exc).__name__}: {exc}".splitlines()[0]
                 else:
                     store.write(row)
+                    stored.add(row["run_id"])
                     if on_result is not None:
                         on_result(row)
                 bar.update()
         finally:
             bar.close()
             for fut in futures:
-                fut.release()
-    complete = [t.key for t in tasks if t.key not in errors]
-    rows = store.rows(complete)
-    return CampaignOutcome(len(todo) - len(errors), len(tasks) - len(todo), errors, rows)
+                with contextlib.suppress(Exception):  # a lost client cannot release
+                    fut.release()
+    rows = store.rows([t.key for t in tasks if t.key in stored])
+    flown = len(stored - done)
+    return CampaignOutcome(flown, len(tasks) - len(todo), errors, rows,
+                           len(todo) - flown - len(errors), lost)
 
 
 # ----- results ------------------------------------------------------------------------

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from harness import jsonio, progress
@@ -96,6 +99,22 @@ def _client(args: argparse.Namespace, default_workers: int, local_directory: Pat
         client = make_client(args.workers or default_workers, args.scheduler, local_directory)
         step.update()
     return client
+
+
+@contextlib.contextmanager
+def _quiet_distributed() -> Iterator[None]:
+    """distributed's loggers silenced (below CRITICAL) in the block, then restored."""
+    names = ["distributed", *(n for n in list(logging.root.manager.loggerDict)
+                              if n.startswith("distributed."))]
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -206,18 +225,29 @@ def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> 
     store.clear_scratch()
     cond = prepare_condition(card)
     client = _client(args, os.cpu_count() or 1, store.scratch / "dask")
-    try:
-        outcome = run_campaign(card, cond, dispersions, args.seed, args.monte_carlo, folder,
-                               client, progress=not args.no_progress, histories=args.histories)
-    finally:
-        close_client(client)
-    title = f"Campaign {card.id}, {args.monte_carlo} runs, seed {args.seed}"
-    paths = write_results(outcome.rows, folder, title)
-    sys.stdout.write(paths["markdown"].read_text())
-    print(f"\nflew {outcome.flown} run(s), {outcome.skipped} already complete; "
-          f"dataset {paths['dataset']}, plot {paths['plot']}")
+    with _quiet_distributed():  # a lost scheduler is logged as tracebacks; we say one line
+        try:
+            outcome = run_campaign(card, cond, dispersions, args.seed, args.monte_carlo,
+                                   folder, client, progress=not args.no_progress,
+                                   histories=args.histories)
+        finally:
+            close_client(client)
+    total = args.monte_carlo * len(card.controller_names)
+    held = outcome.runs_held
+    counted = f"{held} runs" if held == args.monte_carlo else f"{held} of {args.monte_carlo} runs"
+    if len(outcome.rows):
+        paths = write_results(outcome.rows, folder,
+                              f"Campaign {card.id}, {counted}, seed {args.seed}")
+        sys.stdout.write(paths["markdown"].read_text())
+        print(f"\nflew {outcome.flown} run(s), {outcome.skipped} already complete; "
+              f"dataset {paths['dataset']}, plot {paths['plot']}")
     for key, err in outcome.errors.items():
         print(f"harness: run {key} failed: {err}", file=sys.stderr)
+    if outcome.lost is not None:
+        raise HarnessError(f"the Dask scheduler at {outcome.lost} disappeared: "
+                           f"{len(outcome.rows)} of {total} run(s) are done and stored in "
+                           f"{folder} ({outcome.flown} flown now); {outcome.not_flown} never "
+                           f"flew (not failures): re-run the same command to fly them")
     if outcome.errors:
         print(f"harness: {len(outcome.errors)} run(s) failed; re-run the same command to "
               f"retry them", file=sys.stderr)
