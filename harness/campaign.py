@@ -30,7 +30,10 @@ Re-running the same campaign skips the results already on disk; a campaign folde
 different campaign (card, seed or dispersions) is refused. A worker that dies loses only the
 task it was running, which the scheduler re-runs (`allowed-failures`) and `retries` repeat.
 A killed campaign leaves nothing outside DIR; a corrupt campaign.json or run file is a
-one-line error naming it.
+one-line error naming it. A scheduler that disappears ends the call: the tasks it had not
+completed are neither stored nor failed (`CampaignOutcome.not_flown`), and a rerun flies
+them; a --scheduler that does not speak within SCHEDULER_ANSWER_S of being connected to is
+refused (`check_scheduler_answers`).
 """
 
 from __future__ import annotations
