@@ -93,13 +93,13 @@ class StagedFolder:
 
 
 class FolderLock:
-    """``with FolderLock(folder, name):`` `folder` held by this process alone.
+    """``with FolderLock(folder, name, what, option):`` `folder` held by this process alone.
 
     An exclusive flock on the file `name` in `folder` (created, with the folder), which
     holds the owner's pid; the kernel drops it when the owner dies, so a killed command never
     leaves a stale lock. A folder held by another process is a one-line HarnessError
-    "`what` FOLDER is in use by pid N ..."; a folder that cannot be created or locked (a
-    read-only file system) one naming the reason.
+    "`what` FOLDER is in use by pid N ... choose another `option`"; a folder that cannot
+    be created or locked (a read-only file system) one naming the reason.
     """
 
     def __init__(self, folder: str | Path, name: str, what: str, option: str) -> None:

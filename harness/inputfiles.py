@@ -97,7 +97,7 @@ _KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
 
 def _refuse_irregular(path: Path, what: str, mode: int) -> None:
     if not stat.S_ISREG(mode):
-        kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+        kind = next((name for test, name in _KINDS if test(mode)), "a special file")
         raise HarnessError(f"{what} {path} is {kind}, not a regular file; refused")
 
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib
-import os
 import platform
 import shutil
 from collections.abc import Mapping
@@ -157,7 +156,8 @@ def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
 
     `card` is a `harness.cards.Card`; `controller` one of its controller names; `verdict`
     ``completed``, ``knock-it-off:<limit>``, ``law-fault``, ``diverged``, ``link-lost``,
-    ``replay-mismatch``, ``interrupted`` or ``aborted``, with `verdict_detail` its one-line description.
+    ``replay-mismatch``, ``interrupted`` or ``aborted``, with `verdict_detail` its one-line
+    description.
     """
     spec = next((c for c in card.controllers if c.name == controller), None)
     if spec is None:

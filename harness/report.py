@@ -240,7 +240,8 @@ def verify_result_set(folder: str | Path, data: Mapping) -> None:
     its files against its manifest's hashes (`record.read_run`), the whole record against
     its digest in `data` (`record.record_sha256`), its verdict, metrics, card hash and seed
     against the run's own; and that `folder` holds no run `data` neither lists nor declares
-    in `runs_not_reported` (a run dropped from the set). HarnessError naming the first run that does not match."""
+    in `runs_not_reported` (a run dropped from the set). HarnessError naming the first run
+    that does not match."""
     try:
         runs = [(c, name, run) for c in data["cards"] for name, run in c["runs"].items()]
         listed = {f"{c['id']}/{name}" for c, name, _ in runs}
@@ -527,8 +528,8 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
     (each file atomically: a results.json on disk means a complete set of reports); return
     the paths. results.json holds its own digest (`result_set_sha256`) and names the runs
     recorded in `out_dir` that `results` does not hold (`runs_not_reported`: those of a
-    card a signal cut short). No card can overwrite a report: card ids and controller names have no dot
-    (`harness.inputfiles.CardId`), every report file's name has one."""
+    card a signal cut short). No card can overwrite a report: card ids and controller names
+    have no dot (`harness.inputfiles.CardId`), every report file's name has one."""
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -9,8 +9,8 @@ errors on the aircraft side), the law in a ground process reached over MAVLink l
 law is replayed in-process on the exact frames it received (the codec is deterministic),
 which must reproduce the commands it sent bit for bit (a run where it does not is kept, with
 the verdict ``replay-mismatch`` saying where they first differ); the replay gives the
-reference-model and adaptive signals for the record. Cards run in parallel processes, one per core by
-default. `fly_unrecorded` is the same flight for campaigns and sweeps, which keep only
+reference-model and adaptive signals for the record. Cards run in parallel processes, one
+per core by default. `fly_unrecorded` is the same flight for campaigns and sweeps, which keep only
 metrics: nothing written, no replay.
 
 A run's folder is written in a temporary folder and renamed into place once complete

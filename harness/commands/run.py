@@ -33,9 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "failed (law-fault: raised, wrong shape or non-finite output; one line names "
                     "them and the law; everything is saved) or did not reproduce in the "
                     "in-process replay (replay-mismatch: the run is kept), 2 on bad input (a "
-                    "bad card, a law name that cannot be loaded) or an unusable results folder or disk, 130 on "
-                    "SIGINT/SIGTERM (the runs in flight are recorded with the verdict "
-                    "'interrupted', no reports are written).")
+                    "bad card, a law name that cannot be loaded) or an unusable results folder "
+                    "or disk, 130 on SIGINT/SIGTERM (the runs in flight are recorded with the "
+                    "verdict 'interrupted', no reports are written).")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
     p.add_argument("--results", type=Path, default=Path("results"),
                    help="result folder (default ./results)")
