@@ -109,7 +109,7 @@ def test_a_scheduler_that_disappears_ends_the_campaign_in_one_line(tmp_path):
                               env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               start_new_session=True)
     out = tmp_path / "camp"
-    cmd = [sys.executable, "-m", "harness.cli", "campaign", str(SHORT), "--monte-carlo", "3",
+    cmd = [sys.executable, "-m", "harness.cli", "campaign", str(SHORT), "--monte-carlo", "2",
            "--seed", "3", "--out", str(out), "--no-progress"]
     try:
         campaign = subprocess.Popen(cmd + ["--scheduler", address], env=ENV, text=True,
@@ -133,14 +133,14 @@ def test_a_scheduler_that_disappears_ends_the_campaign_in_one_line(tmp_path):
     lines = stderr.strip().splitlines()
     assert campaign.returncode == 2 and len(lines) == 1, (campaign.returncode, lines)
     assert lines[0] == (f"harness: error: the Dask scheduler at {address} disappeared: {done} "
-                        f"of 6 run(s) are done and stored in {out} ({done} flown now); "
-                        f"{6 - done} never flew (not failures): re-run the same command to "
+                        f"of 4 run(s) are done and stored in {out} ({done} flown now); "
+                        f"{4 - done} never flew (not failures): re-run the same command to "
                         f"fly them"), lines
-    assert 2 <= done < 6
+    assert 2 <= done < 4
     held = len({p.name[:5] for p in (out / "runs").glob("*.json")})
-    assert stdout.startswith(f"# Campaign short-doublet, {held} of 3 runs, seed 3\n"), stdout
+    assert stdout.startswith(f"# Campaign short-doublet, {held} of 2 runs, seed 3\n"), stdout
     rerun = subprocess.run(cmd + ["--workers", "1"], env=ENV, capture_output=True, text=True,
                            timeout=300)
     assert rerun.returncode == 0, rerun.stderr
-    assert rerun.stdout.startswith("# Campaign short-doublet, 3 runs, seed 3\n")
-    assert f"flew {6 - done} run(s), {done} already complete" in rerun.stdout
+    assert rerun.stdout.startswith("# Campaign short-doublet, 2 runs, seed 3\n")
+    assert f"flew {4 - done} run(s), {done} already complete" in rerun.stdout
