@@ -253,7 +253,7 @@ def verify_result_set(folder: str | Path, data: Mapping) -> None:
         for card, name, run in runs:
             card_id = card["id"]
             run_folder = record.run_dir(folder, str(card_id), str(name))
-            if not (run_folder / record.MANIFEST_FILE).is_file():
+            if not (run_folder / record.MANIFEST_FILE).exists():  # (a FIFO: read_run says)
                 raise HarnessError(f"run {card_id}/{name} of {folder} has no "
                                    f"{record.MANIFEST_FILE}: the result set is incomplete")
             manifest, _ = record.read_run(run_folder)

@@ -112,8 +112,8 @@ def _only_run(results: Path) -> Path:
 
 
 @pytest.mark.parametrize("what", ["card", "card-in-folder", "trace", "campaign-file",
-                                  "results.json", "golden", "design", "time-history",
-                                  "metrics.json"])
+                                  "results.json", "golden", "design", "manifest",
+                                  "time-history", "metrics.json"])
 def test_a_fifo_is_refused_in_one_line_without_being_opened(tmp_path, capsys, fifo, what,
                                                             result_set):
     if what == "card":
@@ -141,6 +141,7 @@ def test_a_fifo_is_refused_in_one_line_without_being_opened(tmp_path, capsys, fi
         results = _copy(result_set, tmp_path)
         name = {"results.json": results / record.RESULTS_FILE,
                 "golden": tmp_path / "golden.json",
+                "manifest": _only_run(results) / record.MANIFEST_FILE,
                 "time-history": _only_run(results) / record.HISTORY_FILE,
                 "metrics.json": _only_run(results) / "metrics.json"}[what]
         name.unlink(missing_ok=True)
