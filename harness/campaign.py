@@ -237,10 +237,10 @@ def check_scheduler_answers(scheduler: str, limit_s: float = SCHEDULER_ANSWER_S)
     import socket
     from urllib.parse import urlsplit
 
-    url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
-    if url.scheme != "tcp" or url.hostname is None:
-        return  # tls://, inproc://, ...: left to distributed
     try:
+        url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+        if url.scheme != "tcp" or url.hostname is None:
+            return  # tls://, inproc://, ...: left to distributed
         with socket.create_connection((url.hostname, url.port or 8786), limit_s) as sock:
             sock.settimeout(limit_s)
             if not sock.recv(1):

@@ -11,6 +11,8 @@ import sys
 import threading
 import time
 
+import pytest
+
 from harness.cli import main
 from harness.paths import REPO_ROOT
 
@@ -144,3 +146,29 @@ def test_a_scheduler_that_disappears_ends_the_campaign_in_one_line(tmp_path):
     assert rerun.returncode == 0, rerun.stderr
     assert rerun.stdout.startswith("# Campaign short-doublet, 2 runs, seed 3\n")
     assert f"flew {4 - done} run(s), {done} already complete" in rerun.stdout
+
+
+@pytest.mark.parametrize("address, reason", [
+    ("tcp://127.0.0.1:99999", "Port out of range 0-65535"),
+    ("tcp://[::1", "Invalid IPv6 URL"),
+    ("tcp://127.0.0.1:x", "Port could not be cast to integer value as 'x'"),
+    ("tcp://nonexistent.invalid:8786", ""),
+])
+def test_a_malformed_or_unknown_scheduler_address_is_one_line(address, reason):
+    from harness.campaign import check_scheduler_answers
+    from harness.errors import HarnessError
+
+    with pytest.raises(HarnessError) as err:
+        check_scheduler_answers(address, 2.0)
+    assert str(err.value).startswith(f"cannot reach the Dask scheduler at {address}: {reason}")
+    assert "\n" not in str(err.value)
+
+
+def test_a_refused_scheduler_port_is_one_line():
+    from harness.campaign import check_scheduler_answers
+    from harness.errors import HarnessError
+
+    address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
+    with pytest.raises(HarnessError, match=f"^cannot reach the Dask scheduler at {address}: "
+                                           f"Connection refused$"):
+        check_scheduler_answers(address, 2.0)
