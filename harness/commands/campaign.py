@@ -57,7 +57,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "embedded Dask LocalCluster (or --scheduler). Dispersions come from "
                     "--dispersions FILE or the card's dispersions block (harness.dispersions). "
                     "Results go to --out: one JSON per run as it lands (re-running skips "
-                    "those), runs.parquet, summary.md/.csv and summary.png.")
+                    "those), runs.parquet, summary.md/.csv and summary.png. A --out in use by "
+                    "another campaign is refused; a --scheduler that sends nothing within 10 s "
+                    "of being connected to, or that disappears, ends the campaign with one line "
+                    "(exit 2): the runs stored are kept and re-running flies the rest.")
     p.add_argument("card", type=Path)
     p.add_argument("--monte-carlo", type=int, required=True, metavar="N", help="runs")
     p.add_argument("--seed", type=int, required=True, metavar="S", help="campaign seed")
