@@ -2,9 +2,10 @@
 regular file, what it cannot write is one line, a replay mismatch is a verdict, and a result
 set edited after the fact is refused.
 
-Read-only outputs are real read-only file systems: a tmpfs mounted read-only (or a folder
-bind-mounted read-only) in a private mount namespace (`unshare --user --map-root-user
---mount`), since chmod does not stop root.
+Read-only outputs are a real read-only file system: a tmpfs, filled and then remounted
+read-only in a private mount namespace (`unshare --user --map-root-user --mount`), since
+chmod does not stop root. FIFOs are real FIFOs, watched by a thread that would notice (and
+release) a reader, so a regression fails instead of hanging.
 """
 
 from __future__ import annotations
