@@ -2,7 +2,8 @@
 
 Layout of a result set (one folder per card, one per controller)::
 
-    RESULTS/results.json                           all cards' metrics and criteria
+    RESULTS/results.json                           all cards' metrics and criteria, each
+                                                   run's record digest, its own digest
     RESULTS/<card-id>/<controller>/time_history.parquet
     RESULTS/<card-id>/<controller>/manifest.json
     RESULTS/<card-id>/<controller>/link_stats.json  the link's counters (see below)
@@ -15,14 +16,14 @@ truncated, garbled or missing file. It holds nothing that depends on the host's 
 the same card, seed and transport give the same manifest, byte for byte (a lost link, whose
 verdict depends on timing, aside). What does depend on the timing (the link's
 retransmission and duplicate counters) goes to `link_stats.json`, outside that promise.
+results.json keeps a digest of each run's whole record (`record_sha256`: the manifest's
+bytes and every file it lists), so an edited manifest is seen too.
 """
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import importlib
-import os
 import platform
 import shutil
 from collections.abc import Mapping
@@ -34,8 +35,15 @@ import pandas as pd
 from harness import __version__, jsonio
 from harness.columns import write_parquet
 from harness.errors import HarnessError
-from harness.files import atomic_path, write_text
-from harness.inputfiles import read_json_file
+from harness.files import FolderLock, atomic_path, write_text
+from harness.inputfiles import (
+    MAX_JSON_BYTES,
+    decode_text,
+    open_regular,
+    parse_json,
+    read_capped,
+    read_json_file,
+)
 
 HISTORY_FILE = "time_history.parquet"
 MANIFEST_FILE = "manifest.json"
@@ -50,36 +58,30 @@ def run_dir(results_dir: str | Path, card_id: str, controller: str) -> Path:
     return Path(results_dir) / card_id / controller
 
 
+def recorded_runs(results_dir: str | Path) -> list[str]:
+    """"<card-id>/<controller>" of every run folder (one with a manifest) in a result set."""
+    return sorted(f"{m.parent.parent.name}/{m.parent.name}"
+                  for m in Path(results_dir).glob(f"*/*/{MANIFEST_FILE}"))
+
+
 class ResultSetFolder:
     """``with ResultSetFolder(path):`` a results folder taken for one new result set.
 
-    Takes an exclusive lock (flock on `LOCK_FILE`, which holds the owner's pid; the kernel
-    drops it when the owner dies): a folder in use by another run is refused with "in use by
-    pid N". Then clears a previous result set from the folder (results.json first, so a
-    clear that is cut short never leaves a set that looks complete), and refuses a non-empty
-    folder that is not a harness result set (no lock file, no results.json).
+    Takes the folder's lock (`harness.files.FolderLock` on `LOCK_FILE`): a folder in use by
+    another run is refused with "in use by pid N". Then clears a previous result set from
+    the folder (results.json first, so a clear that is cut short never leaves a set that
+    looks complete), and refuses a non-empty folder that is not a harness result set (no
+    lock file, no results.json).
     """
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
-        self._fd: int | None = None
+        self._lock = FolderLock(folder, LOCK_FILE, "results folder", "--results")
 
     def __enter__(self) -> ResultSetFolder:
         folder, lock = self.folder, self.folder / LOCK_FILE
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            was_result_set = lock.exists() or (folder / RESULTS_FILE).exists()
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise HarnessError(f"cannot use results folder {folder}: {exc.strerror}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            owner = os.read(fd, 32).decode(errors="replace").strip() or "unknown"
-            os.close(fd)
-            raise HarnessError(f"results folder {folder} is in use by pid {owner} (another "
-                               f"harness run); wait for it or choose another --results") from None
-        self._fd = fd
+        was_result_set = lock.exists() or (folder / RESULTS_FILE).exists()
+        self._lock.__enter__()
         try:
             others = sorted(p.name for p in folder.iterdir() if p.name != LOCK_FILE)
             if others and not was_result_set:
@@ -95,8 +97,6 @@ class ResultSetFolder:
                     shutil.rmtree(path)
                 else:
                     path.unlink(missing_ok=True)
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         except OSError as exc:
             self.__exit__()
             raise HarnessError(f"cannot clear results folder {folder}: {exc.strerror}") from None
@@ -106,9 +106,7 @@ class ResultSetFolder:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._fd is not None:
-            os.close(self._fd)  # releases the lock
-            self._fd = None
+        self._lock.__exit__()
 
 
 def history_sha256(history: pd.DataFrame) -> str:
@@ -127,8 +125,10 @@ def history_sha256(history: pd.DataFrame) -> str:
     return digest.hexdigest()
 
 
-def _file_sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+def _file_sha256(path: Path, what: str = "run file") -> str:
+    """SHA-256 of the regular file `path` (`open_regular`: a FIFO or device is refused)."""
+    with open_regular(path, what) as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 def software_versions() -> dict[str, str]:
@@ -145,14 +145,19 @@ def software_versions() -> dict[str, str]:
 def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
               verdict: str, verdict_detail: str = "", extra: Mapping | None = None,
               csv: bool = False, hashed_files: tuple[str, ...] = (),
-              link_stats: Mapping | None = None) -> Path:
+              link_stats: Mapping | None = None,
+              given_files: Mapping[str, str] | None = None) -> Path:
     """Write one run's time history and manifest into its run `folder`; return the manifest
     path. `hashed_files`: files already in `folder` whose SHA-256 the manifest keeps;
-    `link_stats`: the host-dependent link counters (`LINK_STATS_FILE`).
+    `given_files`: {name: SHA-256} of files in `folder` hashed by the caller when it gave
+    them to the flight (a design file swapped during the run then no longer matches its
+    record instead of being recorded as flown); `link_stats`: the host-dependent link
+    counters (`LINK_STATS_FILE`).
 
     `card` is a `harness.cards.Card`; `controller` one of its controller names; `verdict`
-    ``completed``, ``knock-it-off:<limit>``, ``diverged``, ``link-lost``, ``interrupted`` or
-    ``aborted``, with `verdict_detail` its one-line description.
+    ``completed``, ``knock-it-off:<limit>``, ``law-fault``, ``diverged``, ``link-lost``,
+    ``replay-mismatch``, ``interrupted`` or ``aborted``, with `verdict_detail` its one-line
+    description.
     """
     spec = next((c for c in card.controllers if c.name == controller), None)
     if spec is None:
@@ -180,7 +185,8 @@ def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
         "columns": list(map(str, history.columns)),
         "history_file": HISTORY_FILE,
         "history_sha256": history_sha256(history),
-        "files": {name: _file_sha256(folder / name) for name in hashed_files},
+        "files": dict(sorted({**{name: _file_sha256(folder / name) for name in hashed_files},
+                              **(given_files or {})}.items())),
         "versions": software_versions(),
         **(dict(extra) if extra else {}),
     }
@@ -204,16 +210,19 @@ def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
         raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
     path = _run_file(folder, manifest.get("history_file", HISTORY_FILE))
     try:
-        history = pd.read_parquet(path)
+        with open_regular(path, "the time history of run") as fh:
+            history = pd.read_parquet(fh)
     except (OSError, ValueError) as exc:  # pyarrow's errors are OSError/ValueError subclasses
         raise HarnessError(f"cannot read the time history of run {folder}: "
                            f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
                            ) from None
     if history_sha256(history) != manifest["history_sha256"]:
         raise HarnessError(f"run {folder}: time history does not match its manifest hash")
-    files = manifest.get("files", {})
-    if not isinstance(files, dict):
-        raise HarnessError(f"run {folder}: {MANIFEST_FILE} has a malformed 'files' entry")
+    files = manifest.get("files")
+    if not isinstance(files, dict):  # write_run always writes it ({} when nothing is hashed)
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} has no 'files' list of hashes "
+                           f"(altered)" if files is None else
+                           f"run {folder}: {MANIFEST_FILE} has a malformed 'files' entry")
     for name, digest in files.items():
         path = _run_file(folder, name)
         try:
@@ -223,3 +232,31 @@ def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
         if actual != digest:
             raise HarnessError(f"run {folder}: {name} does not match its manifest hash")
     return manifest, history
+
+
+def record_sha256(folder: str | Path) -> str:
+    """SHA-256 of a run's whole record: its manifest's bytes and every file the manifest
+    lists (the time history's bytes, so its Parquet metadata too, and `files`), by name.
+
+    results.json keeps it per run (`harness.report.verify_result_set` checks it), so an edit
+    to the manifest (seed, card hash, law, a dropped `files` list) or to any file it lists is
+    seen even where the manifest's own hashes were made to agree. One-line HarnessError on
+    a missing or unreadable file.
+    """
+    folder = Path(folder)
+    raw = read_capped(folder / MANIFEST_FILE, "run manifest", MAX_JSON_BYTES)
+    manifest = parse_json(decode_text(raw, folder / MANIFEST_FILE, "run manifest"),
+                          folder / MANIFEST_FILE, "run manifest", non_finite=True)
+    if not isinstance(manifest, dict):
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
+    files = manifest.get("files")
+    names = {manifest.get("history_file", HISTORY_FILE), *(files if isinstance(files, dict)
+                                                          else ())}
+    digest = hashlib.sha256(f"{MANIFEST_FILE}\0{hashlib.sha256(raw).hexdigest()}\0".encode())
+    for name in sorted(map(str, names)):
+        path = _run_file(folder, name)
+        try:
+            digest.update(f"{name}\0{_file_sha256(path)}\0".encode())
+        except OSError as exc:
+            raise HarnessError(f"run {folder}: cannot read {name}: {exc.strerror}") from None
+    return digest.hexdigest()

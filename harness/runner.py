@@ -7,9 +7,10 @@ worker's JSBSim T2 reset to the model as loaded (`harness.sim.reused_sim`) with
 errors on the aircraft side), the law in a ground process reached over MAVLink lockstep
 (`harness.closed_loop.fly`), knock-it-off limits checked every frame. After the flight the
 law is replayed in-process on the exact frames it received (the codec is deterministic),
-which must reproduce the commands it sent bit for bit; the replay gives the reference-model
-and adaptive signals for the record. Cards run in parallel processes, one per core by
-default. `fly_unrecorded` is the same flight for campaigns and sweeps, which keep only
+which must reproduce the commands it sent bit for bit (a run where it does not is kept, with
+the verdict ``replay-mismatch`` saying where they first differ); the replay gives the
+reference-model and adaptive signals for the record. Cards run in parallel processes, one
+per core by default. `fly_unrecorded` is the same flight for campaigns and sweeps, which keep only
 metrics: nothing written, no replay.
 
 A run's folder is written in a temporary folder and renamed into place once complete
@@ -22,6 +23,7 @@ before its first frame, knock-it-off at frame 0) is recorded with its verdict an
 
 from __future__ import annotations
 
+import hashlib
 import math
 import multiprocessing
 import os
@@ -55,6 +57,9 @@ TRANSPORTS = ("udp", "in_process")
 DESIGN_FILE = "design.json"
 METRICS_FILE = "metrics.json"
 INTERRUPTED = "interrupted"
+# The verdict of a run whose law, replayed in-process on the frames it received, does not
+# reproduce the commands it sent: the record is kept, the verdict says where they differ.
+REPLAY_MISMATCH = "replay-mismatch"
 
 
 @dataclass(frozen=True)
@@ -385,7 +390,9 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
-    design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
+    design_text = jsonio.dumps(design_data) + "\n"
+    design_path = write_text(folder / DESIGN_FILE, design_text)
+    given = {DESIGN_FILE: hashlib.sha256(design_text.encode()).hexdigest()}  # as flown
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
                                 tlog=folder / "link.tlog", telemetry=telemetry,
                                 system_id=system_id, ground=ground)
@@ -403,17 +410,38 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         extra = {"ground": ground.label,
                  "replay_max_abs_diff_rad": float(np.nanmax(diff)) if diff.size else 0.0}
     elif n and not np.array_equal(sent, flight.surfaces, equal_nan=True):
-        mismatch = int(np.argmax(np.any(sent != flight.surfaces, axis=1)))
-        raise HarnessError(f"{card.id}/{spec.name}: the law replayed in-process differs from "
-                           f"the commands received over the link at frame {mismatch}")
+        extra = {"replay_mismatch": replay_mismatch(sent, flight.surfaces, dt)}
+        flown = "" if verdict == COMPLETED else f"; the flight itself ended {verdict}"
+        verdict, detail = REPLAY_MISMATCH, _mismatch_text(extra["replay_mismatch"]) + flown
     history = history_table(aircraft, flight, signals)
     metrics = _metrics(history, card, verdict, dt)
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,
                             "trim": cond.trim.to_dict(), **extra},
-                     hashed_files=(DESIGN_FILE, METRICS_FILE), link_stats=flight.link)
+                     hashed_files=(METRICS_FILE,), given_files=given, link_stats=flight.link)
     return metrics, detail
+
+
+def replay_mismatch(sent: np.ndarray, received: np.ndarray, dt: float) -> dict:
+    """Where the replayed commands `sent` (K, 16) rad first differ from those `received`
+    over the link (K, 16) rad: frame, time (s), segment, both values, the largest
+    difference (rad) and the number of frames that differ."""
+    differs = ~((sent == received) | (np.isnan(sent) & np.isnan(received)))
+    rows = np.flatnonzero(differs.any(axis=1))
+    k = int(rows[0])
+    j = int(np.flatnonzero(differs[k])[0])
+    return {"frame": k, "t_s": k * dt, "segment": SEGMENTS[j],
+            "replayed_rad": float(sent[k, j]), "received_rad": float(received[k, j]),
+            "max_abs_diff_rad": float(np.nanmax(np.abs(sent - received))),
+            "frames_differing": int(rows.size)}
+
+
+def _mismatch_text(m: dict) -> str:
+    return (f"the law replayed in-process differs from the commands received over the link "
+            f"from frame {m['frame']} (t={m['t_s']:.3f} s, {m['segment']}: replayed "
+            f"{m['replayed_rad']!r} rad, received {m['received_rad']!r} rad; "
+            f"{m['frames_differing']} frame(s) differ, by up to {m['max_abs_diff_rad']:.3g} rad)")
 
 
 def _metrics(history: pd.DataFrame, card: Card, verdict: str, dt: float) -> dict:
@@ -462,9 +490,11 @@ def fly_card(card: Card, results_dir: Path, transport: str = "udp",
     runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
                                       telemetry_system_id(first_system_id + i), ground)
             for i, spec in enumerate(card.controllers)}
-    histories = {spec.name: record.read_run(record.run_dir(results_dir, card.id, spec.name))[1]
-                 for spec in card.controllers}
-    return card_result(card, runs, histories)
+    folders = {spec.name: record.run_dir(results_dir, card.id, spec.name)
+               for spec in card.controllers}
+    histories = {name: record.read_run(folder)[1] for name, folder in folders.items()}
+    records = {name: record.record_sha256(folder) for name, folder in folders.items()}
+    return card_result(card, runs, histories, records)
 
 
 def telemetry_system_id(run_number: int) -> int:

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from harness import jsonio, progress
 from harness.commands import positive_int
 from harness.errors import HarnessError
+from harness.files import write_text
 
 
 def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> None:
@@ -85,7 +89,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "embedded Dask LocalCluster (or --scheduler). Dispersions come from "
                     "--dispersions FILE or the card's dispersions block (harness.dispersions). "
                     "Results go to --out: one JSON per run as it lands (re-running skips "
-                    "those), runs.parquet, summary.md/.csv and summary.png.")
+                    "those), runs.parquet, summary.md/.csv and summary.png. A --out in use by "
+                    "another campaign is refused; a --scheduler that sends nothing within 10 s "
+                    "of being connected to, or that disappears, ends the campaign with one line "
+                    "(exit 2): the runs stored are kept and re-running flies the rest.")
     p.add_argument("card", type=Path)
     p.add_argument("--monte-carlo", type=int, required=True, metavar="N", help="runs")
     p.add_argument("--seed", type=int, required=True, metavar="S", help="campaign seed")
@@ -113,7 +120,7 @@ def _schema(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        args.out.write_text(text)
+        write_text(args.out, text)
     return 0
 
 
@@ -130,6 +137,22 @@ def _client(args: argparse.Namespace, default_workers: int, local_directory: Pat
     if not getattr(args, "json", False):  # on stdout: stderr keeps one line per error
         print(f"Dask dashboard: {dashboard_link(client)}", flush=True)
     return client
+
+
+@contextlib.contextmanager
+def _quiet_distributed() -> Iterator[None]:
+    """distributed's loggers silenced (below CRITICAL) in the block, then restored."""
+    names = ["distributed", *(n for n in list(logging.root.manager.loggerDict)
+                              if n.startswith("distributed."))]
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -184,16 +207,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from harness.campaign import (
-        CampaignStore,
-        close_client,
-        identity,
-        run_campaign,
-        write_results,
-    )
+    from harness.campaign import campaign_lock
     from harness.cards import load_card
     from harness.dispersions import check_applicable, load_campaign_file
-    from harness.runner import prepare_condition
 
     if args.monte_carlo < 1:
         raise HarnessError(f"--monte-carlo must be >= 1, got {args.monte_carlo}")
@@ -209,23 +225,49 @@ def _campaign(args: argparse.Namespace) -> int:
                            f"file with --dispersions FILE")
     check_applicable(card, dispersions)
     folder = args.out or Path("campaigns") / f"{card.id}-seed{args.seed}"
+    with campaign_lock(folder):
+        return _fly_campaign(args, card, dispersions, folder)
+
+
+def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> int:
+    """The campaign into `folder` (held by this process: `campaign_lock`)."""
+    from harness.campaign import (
+        CampaignStore,
+        close_client,
+        identity,
+        run_campaign,
+        write_results,
+    )
+    from harness.runner import prepare_condition
+
     store = CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))
     store.done()  # another campaign or a corrupt run file is refused before anything starts
     store.clear_scratch()
     cond = prepare_condition(card)
     client = _client(args, os.cpu_count() or 1, store.scratch / "dask")
-    try:
-        outcome = run_campaign(card, cond, dispersions, args.seed, args.monte_carlo, folder,
-                               client, progress=not args.no_progress, histories=args.histories)
-    finally:
-        close_client(client)
-    title = f"Campaign {card.id}, {args.monte_carlo} runs, seed {args.seed}"
-    paths = write_results(outcome.rows, folder, title)
-    sys.stdout.write(paths["markdown"].read_text())
-    print(f"\nflew {outcome.flown} run(s), {outcome.skipped} already complete; "
-          f"dataset {paths['dataset']}, plot {paths['plot']}")
+    with _quiet_distributed():  # a lost scheduler is logged as tracebacks; we say one line
+        try:
+            outcome = run_campaign(card, cond, dispersions, args.seed, args.monte_carlo,
+                                   folder, client, progress=not args.no_progress,
+                                   histories=args.histories)
+        finally:
+            close_client(client)
+    total = args.monte_carlo * len(card.controller_names)
+    held = outcome.runs_held
+    counted = f"{held} runs" if held == args.monte_carlo else f"{held} of {args.monte_carlo} runs"
+    if len(outcome.rows):
+        paths = write_results(outcome.rows, folder,
+                              f"Campaign {card.id}, {counted}, seed {args.seed}")
+        sys.stdout.write(paths["markdown"].read_text())
+        print(f"\nflew {outcome.flown} run(s), {outcome.skipped} already complete; "
+              f"dataset {paths['dataset']}, plot {paths['plot']}")
     for key, err in outcome.errors.items():
         print(f"harness: run {key} failed: {err}", file=sys.stderr)
+    if outcome.lost is not None:
+        raise HarnessError(f"the Dask scheduler at {outcome.lost} disappeared: "
+                           f"{len(outcome.rows)} of {total} run(s) are done and stored in "
+                           f"{folder} ({outcome.flown} flown now); {outcome.not_flown} never "
+                           f"flew (not failures): re-run the same command to fly them")
     if outcome.errors:
         print(f"harness: {len(outcome.errors)} run(s) failed; re-run the same command to "
               f"retry them", file=sys.stderr)
