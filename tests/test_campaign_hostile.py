@@ -140,11 +140,12 @@ def test_a_scheduler_that_disappears_ends_the_campaign_in_one_line(tmp_path):
                         f"fly them"), lines
     assert 2 <= done < 4
     held = len({p.name[:5] for p in (out / "runs").glob("*.json")})
-    assert stdout.startswith(f"# Campaign short-doublet, {held} of 2 runs, seed 3\n"), stdout
+    summary = stdout.split("\n", 1)[1] if stdout.startswith("Dask dashboard: ") else stdout
+    assert summary.startswith(f"# Campaign short-doublet, {held} of 2 runs, seed 3\n"), stdout
     rerun = subprocess.run(cmd + ["--workers", "1"], env=ENV, capture_output=True, text=True,
                            timeout=300)
     assert rerun.returncode == 0, rerun.stderr
-    assert rerun.stdout.startswith("# Campaign short-doublet, 2 runs, seed 3\n")
+    assert "\n# Campaign short-doublet, 2 runs, seed 3\n" in "\n" + rerun.stdout
     assert f"flew {4 - done} run(s), {done} already complete" in rerun.stdout
 
 

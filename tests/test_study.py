@@ -163,7 +163,7 @@ def test_an_out_that_is_a_file_is_one_line(tmp_path, capsys):
     out.write_text("not a folder\n")
     rc = main(["study", str(SHORT), "--vary", "adaptive.kappa_m=1", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "--out" in err[0], err
+    assert rc == 2 and len(err) == 1 and str(out) in err[0], err
     assert out.read_text() == "not a folder\n"
 
 
