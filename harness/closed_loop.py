@@ -33,6 +33,7 @@ from harness.columns import write_parquet
 from harness.errors import HarnessError
 from harness.limits import DIVERGED, nonfinite
 from harness.link import codec
+from harness.link.declaration import LawDeclaration, design_file_digest, params_digest
 from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.latency import LinkDelay, SimTimeChannel
 from harness.link.lockstep import (
@@ -110,6 +111,7 @@ class FlightResult:
     verdict: str = COMPLETED
     link: dict = field(default_factory=dict)
     events: list[tuple[float, str]] = field(default_factory=list)  # (t, text) card events
+    declared: dict | None = None  # what the ground declared it hosts (LawDeclaration)
 
     @property
     def completed(self) -> bool:
@@ -157,7 +159,8 @@ class ControlLink:
     computed for frame k - 1 (the trim for frame 0): an explicit one-frame transport delay
     that lets the ground work while the aircraft steps. A silent ground raises `LinkLost`;
     `close()` ends the session and stops the ground process it started. `stats()` gives the
-    link counters.
+    link counters. Before frame 0 the ground's declaration (`declared`) must be this run's
+    law on this design and parameters, else the run is not flown (HarnessError).
     """
 
     def __init__(
@@ -182,6 +185,7 @@ class ControlLink:
         self.tlog: TlogWriter | None = None
         self._client: LockstepClient | None = None
         self.ground_exit: str = ""  # how a ground subprocess ended, if it failed
+        self.declared: LawDeclaration | None = None
 
     def __enter__(self) -> ControlLink:
         self.open()
@@ -194,9 +198,11 @@ class ControlLink:
         from harness.ground import GroundProcess, host_law
 
         o = self.options
+        expected = self._expected()
         if o.transport == "in_process":
             hosted = self._hosted or host_law(self.law, self.design_path, self.params)
-            transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=self._key))
+            transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=self._key,
+                                                   declaration=hosted.declaration))
         else:
             if o.attach is None:
                 self._ground_proc = GroundProcess(self.law, self.design_path,
@@ -213,8 +219,20 @@ class ControlLink:
             transport, AircraftProtocol(self.frame_usec, key=self._key),
             timeout_s=o.timeout_s, retransmit_s=o.retransmit_s,
             on_datagram=self.tlog.record if self.tlog is not None else None,
+            ground_gone=self._ground_proc.gone if self._ground_proc is not None else None,
         )
         self._client.connect()
+        self.declared = self._client.protocol.declared
+        mismatch = ("declared no law (docs/link-protocol.md, session start)"
+                    if self.declared is None else self.declared.mismatch(expected))
+        if mismatch is not None:
+            raise HarnessError(f"the ground {mismatch}; not flown")
+
+    def _expected(self) -> LawDeclaration:
+        """What the ground must declare: this run's law, design file and parameters."""
+        design = (self._hosted.declaration.design_sha256 if self._hosted is not None
+                  else design_file_digest(self.design_path))
+        return LawDeclaration(self.law, design, params_digest(self.params))
 
     def __call__(self, k: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
         """Surface commands (16,) rad for frame k from measurement y (17,), pilot (3,)."""
@@ -378,8 +396,9 @@ def fly(
             control.close(lost=lost)
         if lost and control.ground_exit:
             verdict += f" ({control.ground_exit})"
+    declared = control.declared.to_dict() if control.declared is not None else None
     result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, control.stats(),
-                          event_log)
+                          event_log, declared)
     if out_dir is not None:
         result.save(out_dir)
     return result

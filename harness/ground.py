@@ -5,8 +5,9 @@ module:factory, checked every frame) and wraps it as the per-frame step of
 `lockstep.GroundProtocol`; `serve` runs the protocol on a UDP socket until the aircraft
 closes the link, SIGINT/SIGTERM arrives, its parent process dies or (optionally) the aircraft
 stays silent for `idle_timeout_s`; `GroundProcess` starts `harness ground` as a subprocess
-for a run, in its own session (a Ctrl-C at the terminal reaches the runner, which closes the
-link) and with an idle timeout, so it never outlives the run.
+for a run, in its own session and process group (a Ctrl-C at the terminal reaches the
+runner, which closes the link; stopping it signals the whole group, so a wrapper's children
+go too) and with an idle timeout, so it never outlives the run.
 
 """
 
@@ -17,6 +18,7 @@ import math
 import os
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -27,10 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import jsonio
 from harness.errors import HarnessError, printable
-from harness.inputfiles import check_law_name, read_json_file
+from harness.inputfiles import MAX_JSON_BYTES, check_law_name, decode_text, parse_json, read_capped
 from harness.interrupt import StopOnSignals, signal_name
 from harness.link import codec
+from harness.link.declaration import LawDeclaration
 from harness.link.lockstep import GroundProtocol
 from harness.link.transport import UdpTransport, parse_udp_endpoint
 from harness.paths import REPO_ROOT
@@ -38,11 +42,13 @@ from harness.paths import REPO_ROOT
 
 @dataclass
 class HostedLaw:
-    """A law as the ground runs it: `step(frame) -> segment commands (16,)`, `reset()`."""
+    """A law as the ground runs it: `step(frame) -> segment commands (16,)`, `reset()`, and
+    what the ground declares it hosts."""
 
     name: str
     step: Callable[[codec.DownlinkFrame], np.ndarray]
     reset: Callable[[], None]
+    declaration: LawDeclaration
 
 
 def parse_params(text: str | None) -> dict:
@@ -72,16 +78,25 @@ def _refuse_constant(name: str) -> float:
 
 def host_law(name: str, design_path: str | Path, params: dict | None = None) -> HostedLaw:
     """The law `name` (`harness.laws`) on the design in `design_path` (JSON), checked every
-    frame, ready for `GroundProtocol`."""
-    return hosted_law(name, read_json_file(design_path, "design", non_finite=True), params)
+    frame, ready for `GroundProtocol`; it declares the SHA-256 of the file's bytes."""
+    check_law_name(name)  # before the design: a bad name is the error a user sees first
+    raw = read_capped(design_path, "design", MAX_JSON_BYTES)
+    data = parse_json(decode_text(raw, design_path, "design"), design_path, "design",
+                      non_finite=True)
+    return hosted_law(name, data, params, raw)
 
 
-def hosted_law(name: str, design_data: dict, params: dict | None = None) -> HostedLaw:
-    """The law `name` (`harness.laws`) on a design given as plain data, with `params`."""
+def hosted_law(name: str, design_data: dict, params: dict | None = None,
+               design_raw: bytes | None = None) -> HostedLaw:
+    """The law `name` (`harness.laws`) on a design given as plain data, with `params`;
+    `design_raw`: the file it was read from (None: the design file the harness writes for
+    it, whose digest the ground declares)."""
     from controllers.design import Design
     from harness.laws import build_law
 
     check_law_name(name)  # before the design: a bad name is the error a user sees first
+    if design_raw is None:
+        design_raw = (jsonio.dumps(design_data) + "\n").encode()
     try:
         design = Design.from_dict(design_data)
     except ValueError as exc:  # controllers' input errors are ValueError subclasses
@@ -97,7 +112,7 @@ def hosted_law(name: str, design_data: dict, params: dict | None = None) -> Host
         channels = law.update(frame.time_usec * 1e-6, y, frame.pilot_rates)
         return design.segment_commands(channels)
 
-    return HostedLaw(name, step, law.reset)
+    return HostedLaw(name, step, law.reset, LawDeclaration.of(name, design_raw, params))
 
 
 def serve(
@@ -113,10 +128,8 @@ def serve(
     while True:
         if stop.signal is not None:
             return f"stopped by {signal_name(stop.signal)}"
-        if protocol.closed:
-            if not keep_serving:
-                return "link closed by the aircraft"
-            protocol.closed = False
+        if protocol.closed and not keep_serving:
+            return "link closed by the aircraft"
         datagram = transport.recv(poll_s)
         if datagram is None:
             if idle_timeout_s is not None and time.monotonic() - last_heard > idle_timeout_s:
@@ -125,8 +138,8 @@ def serve(
                 return f"parent process {parent} died"
             continue
         last_heard = time.monotonic()
-        for reply in protocol.handle(datagram):
-            transport.send(reply)
+        for reply in protocol.handle(datagram, transport.last_sender):
+            transport.send(reply)  # to the sender of `datagram`
 
 
 GROUND_PLACEHOLDERS = ("{design}", "{law}", "{params}")
@@ -201,7 +214,8 @@ def _drain(stream, tail: list[str] | None) -> None:
 class GroundProcess:
     """`harness ground` as a subprocess on a free loopback port (the runner's default); it
     exits by itself after `idle_timeout_s` of silence (None: never) or when this process dies.
-    With `command`, that program instead (a launched `ExternalGround`), read the same way."""
+    With `command`, that program instead (a launched `ExternalGround`), read the same way.
+    It runs in a process group of its own, which `terminate` stops as a whole."""
 
     def __init__(
         self, law: str, design_path: str | Path, key_file: str | Path | None = None,
@@ -277,17 +291,43 @@ class GroundProcess:
         except subprocess.TimeoutExpired:
             return None
 
-    def terminate(self, timeout_s: float = 5.0) -> int:
-        """SIGTERM, then SIGKILL if it does not exit in `timeout_s`; returns the exit code.
-        The process's last stderr line stays in `last_message`."""
-        if self.process.poll() is None:
-            self.process.terminate()
+    def gone(self) -> str | None:
+        """None while the program runs; once it has exited, one line: its exit code and its
+        last stderr line."""
+        code = self.process.poll()
+        if code is None:
+            return None
+        for reader in self._readers:  # it has exited: its pipes end unless a child holds them
+            reader.join(0.5)
+        tail = self._stderr_tail[-1] if self._stderr_tail else "(nothing on stderr)"
+        return f"ground process exited with code {code} before the session started: {tail}"
+
+    def _signal_group(self, signum: int) -> bool:
+        """Send `signum` to the program's process group; False if no process is left in it."""
+        try:
+            os.killpg(self.process.pid, signum)
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # the group id was reused by someone else's process
+            return False
+        return True
+
+    def terminate(self, timeout_s: float = 5.0, grace_s: float = 0.2) -> int:
+        """SIGTERM to its process group, up to `timeout_s` for the program to exit (and
+        `grace_s` more for the rest of its group), then SIGKILL to what is left of the group;
+        returns the program's exit code. A wrapper's children (e.g. of ``sh -c '...'``) are
+        in the group, so none is orphaned. The last stderr line stays in `last_message`."""
+        if self._signal_group(signal.SIGTERM):
             try:
                 self.process.wait(timeout_s)
             except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
-        for reader in self._readers:  # the process has exited: its pipes are at their end
+                pass
+            end = time.monotonic() + grace_s
+            while self._signal_group(0) and time.monotonic() < end:
+                time.sleep(0.01)
+            self._signal_group(signal.SIGKILL)
+        self.process.wait()
+        for reader in self._readers:  # the group has exited: its pipes are at their end
             reader.join(timeout_s)
         if self._readers:
             self.last_message = self._stderr_tail[-1] if self._stderr_tail else ""

@@ -8,6 +8,7 @@ import pytest
 
 from harness.closed_loop import Latency, LinkOptions, fly
 from harness.ground import HostedLaw
+from harness.link.declaration import LawDeclaration
 from harness.link.impair import PacketFaults
 from harness.link.latency import LinkDelay
 from harness.link.lockstep import (
@@ -35,8 +36,9 @@ class CountingLaw(RateLaw):
 
 
 def _hosted(law: CountingLaw) -> HostedLaw:
-    return HostedLaw("counting", lambda f: law.update(f.time_usec * 1e-6, f.measurement,
-                                                       f.pilot_rates), law.reset)
+    return HostedLaw(LAW, lambda f: law.update(f.time_usec * 1e-6, f.measurement,
+                                                f.pilot_rates), law.reset,
+                     LawDeclaration.of(LAW, b"a counting law's design", None))
 
 
 def _fly(tmp_path, link=None, latency=None, law=None):

@@ -131,9 +131,12 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def test_spoofed_actuator_commands_are_ignored_with_signing(_fly, design, reference, tmp_path):
-    key_file = tmp_path / "link.key"
-    key_file.write_text(os.urandom(32).hex())
+@pytest.mark.parametrize("signed", [False, True], ids=["unsigned", "signed"])
+def test_spoofed_actuator_commands_from_another_port_are_never_flown(
+        _fly, design, reference, tmp_path, signed):
+    """Issue 24.1: commands for every frame flooded at the aircraft's port from another port
+    never arrive (its socket is connected to the ground's address), signed link or not."""
+    key_file = _key_file(tmp_path) if signed else None
     ground = GroundProcess(LAW, design, key_file=key_file)
     aircraft = ("127.0.0.1", _free_udp_port())
     stop = threading.Event()
@@ -150,15 +153,15 @@ def test_spoofed_actuator_commands_are_ignored_with_signing(_fly, design, refere
     thread = threading.Thread(target=spoof, daemon=True)
     thread.start()
     try:
-        signed = _fly(transport="udp", attach=ground.address, local=aircraft,
+        result = _fly(transport="udp", attach=ground.address, local=aircraft,
                       key_file=key_file)
     finally:
         stop.set()
         thread.join()
         ground.terminate()
-    assert signed.completed
-    assert signed.link["parser"]["unsigned"] > 0  # the spoofs arrived and were dropped
-    assert np.array_equal(signed.measurements, reference.measurements)
+    assert result.completed, result.verdict
+    assert result.link["parser"]["unsigned"] == 0  # not even parsed: the socket drops them
+    assert np.array_equal(result.measurements, reference.measurements)
 
 
 def test_mavlogdump_lists_the_link_message_types(_fly, tmp_path):

@@ -72,7 +72,7 @@ def run_ground(args: argparse.Namespace) -> int:
     law = host_law(args.law, args.design, parse_params(args.params))
     with StopOnSignals() as stop:
         transport = UdpTransport((LOOPBACK, port))
-        protocol = GroundProtocol(law.step, law.reset, key=key)
+        protocol = GroundProtocol(law.step, law.reset, key=key, declaration=law.declaration)
         bound = transport.local_address
         print(f"ground: law {law.name} listening on udp:{bound[0]}:{bound[1]}", flush=True)
         profiler = None
@@ -96,7 +96,8 @@ def run_ground(args: argparse.Namespace) -> int:
     stats = protocol.stats
     dropped = protocol.parser.stats.dropped_by_signing
     print(f"ground: {reason}; {stats.frames} frames, {stats.answered_again} answered again, "
-          f"{stats.ignored} stale, {dropped} dropped by signing", file=sys.stderr, flush=True)
+          f"{stats.ignored} stale, {dropped} dropped by signing, {stats.refused} starts "
+          f"refused, {stats.foreign} messages from strangers", file=sys.stderr, flush=True)
     return 0
 
 

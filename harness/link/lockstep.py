@@ -16,7 +16,14 @@ reordering are recovered by retransmission keyed on the frame time:
 
 Session start: the aircraft sends COMMAND_LONG(MAV_CMD_USER_1, param1=session id,
 param2=frame period in us, param3=index of the first frame) until COMMAND_ACK arrives; a new
-session id resets the law. (float32 params: all three are exact below 2^24.)
+session id resets the law. (float32 params: all three are exact below 2^24.) The accepting
+ack comes with the ground's `LawDeclaration` (STATUSTEXT, severity info), which the aircraft
+compares with its own controller before frame 0.
+Peers: a session belongs to the address that started it; while it is open (not closed, its
+aircraft heard within `SESSION_HOLD_S`) the ground answers a start from any other address
+with COMMAND_ACK TEMPORARILY_REJECTED and ignores everything else that address sends. The
+aircraft's socket is connected to the ground's address, so it hears no one else. With a
+signing key, a start signing refuses is answered COMMAND_ACK DENIED (a key mismatch).
 Close: HEARTBEAT with system_status MAV_STATE_POWEROFF and custom_mode = session id.
 Law fault: when the hosted law breaks its contract in a frame (`harness.laws.LawFault`), the
 ground answers that frame, and every later one of the session, with STATUSTEXT (severity
@@ -39,10 +46,13 @@ import numpy as np
 from harness.errors import HarnessError, LawFault
 from harness.link import codec
 from harness.link import mavlink2 as wire
+from harness.link.declaration import LawDeclaration
 from harness.link.transport import Transport
 
 MAV_CMD_START_LOCKSTEP = 31010  # MAV_CMD_USER_1: start a lockstep session
 MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_TEMPORARILY_REJECTED = 1  # the ground serves another aircraft's session
+MAV_RESULT_DENIED = 2  # signing refused the start (no key, or another key)
 MAV_STATE_ACTIVE = 4
 MAV_STATE_POWEROFF = 7
 MAV_TYPE_FIXED_WING = 1
@@ -52,7 +62,12 @@ _MAX_SESSION = 1 << 24  # session ids and frame periods travel as float32 params
 
 
 MAV_SEVERITY_CRITICAL = 2
+MAV_SEVERITY_INFO = 6
 STATUSTEXT_CHARS = 50
+# A session whose aircraft has been silent this long (wall clock) may be taken over by a
+# start from another address. An aircraft alive in its session is never that silent: it
+# retransmits every 5 ms while it waits, and gives up itself after its 2 s link timeout.
+SESSION_HOLD_S = 1.0
 
 
 class GroundFault(HarnessError):
@@ -61,6 +76,14 @@ class GroundFault(HarnessError):
     def __init__(self, reason: str) -> None:
         super().__init__(f"law-fault: {reason}", exit_code=1)
         self.reason = reason
+
+
+class GroundBusy(HarnessError):
+    """The ground kept answering that it serves another aircraft's session."""
+
+
+class KeyMismatch(HarnessError):
+    """The ground and the aircraft do not sign with the same key (or only one signs)."""
 
 
 class LinkLost(HarnessError):
@@ -81,6 +104,8 @@ class LinkStats:
     retransmissions: int = 0
     answered_again: int = 0  # ground: duplicate frames answered from the cache
     ignored: int = 0  # answers/frames for other times (duplicates, late, stale)
+    refused: int = 0  # ground: session starts answered busy or denied
+    foreign: int = 0  # ground: messages from an address that is not the session's peer
 
 
 class AircraftProtocol:
@@ -101,6 +126,9 @@ class AircraftProtocol:
         self.parser = wire.Parser(key)
         self.stats = LinkStats()
         self.connected = False
+        self.busy = False  # the ground answered that it serves another session
+        self.denied = False  # the ground refused the start's signature
+        self.declared: LawDeclaration | None = None  # what the ground said it hosts
 
     def hello(self) -> bytes:
         return self.packer.pack(
@@ -126,20 +154,35 @@ class AircraftProtocol:
             return self._answers(fast, pending)
         out = []
         fault_chunks = []
+        info_chunks = []
         for m in self.parser.parse(datagram):
             msgid = m.spec.msgid
+            if m.system_id != codec.GROUND_SYSTEM_ID:
+                continue  # not the ground (its peer address is checked by the socket)
             if msgid == wire.HIL_ACTUATOR_CONTROLS.msgid:
                 out += self._answers([codec.decode_uplink(m.values)], pending)
             elif msgid == wire.COMMAND_ACK.msgid:
                 if m.values[0] == MAV_CMD_START_LOCKSTEP and m.values[3] == self.session:
-                    self.connected = True
-            elif (msgid == wire.STATUSTEXT.msgid and m.values[0] <= MAV_SEVERITY_CRITICAL
-                  and m.system_id == codec.GROUND_SYSTEM_ID):
-                fault_chunks.append(m.values[1])
+                    self._acked(m.values[1], info_chunks)
+            elif msgid == wire.STATUSTEXT.msgid:
+                if m.values[0] <= MAV_SEVERITY_CRITICAL:
+                    fault_chunks.append(m.values[1])
+                elif m.values[0] == MAV_SEVERITY_INFO:
+                    info_chunks.append(m.values[1])
         if fault_chunks:
-            text = b"".join(fault_chunks).split(b"\0", 1)[0]
-            raise GroundFault(text.decode("utf-8", "replace") or "(no text)")
+            raise GroundFault(_text(fault_chunks) or "(no text)")
         return out
+
+    def _acked(self, result: int, info_chunks: list[bytes]) -> None:
+        """A COMMAND_ACK of this session's start; `info_chunks`: the STATUSTEXT (info)
+        before it in its datagram, the ground's declaration."""
+        if result == MAV_RESULT_ACCEPTED:
+            self.connected = True
+            self.declared = self.declared or LawDeclaration.parse(_text(info_chunks))
+        elif result == MAV_RESULT_TEMPORARILY_REJECTED:
+            self.busy = True
+        elif result == MAV_RESULT_DENIED:
+            self.denied = True
 
     def _answers(
         self, commands: list[codec.UplinkFrame], pending: Callable[[int], bool]
@@ -154,6 +197,11 @@ class AircraftProtocol:
         return out
 
 
+def _text(chunks: list[bytes]) -> str:
+    """The text of STATUSTEXT chunks (NUL-padded 50-byte pieces)."""
+    return b"".join(chunks).split(b"\0", 1)[0].decode("utf-8", "replace")
+
+
 LawStep = Callable[[codec.DownlinkFrame], np.ndarray]
 
 
@@ -164,32 +212,57 @@ def _valid_start(v: tuple) -> bool:
 
 
 class GroundProtocol:
-    """Sans-IO ground side: `handle(datagram)` returns the datagrams to send back.
+    """Sans-IO ground side: `handle(datagram, sender)` returns the datagrams to send back to
+    `sender`.
 
     `step(frame) -> surfaces (16,)` runs the control law once for a frame; `reset()` restarts
-    it for a new session.
+    it for a new session. `declaration` is what the accepting acks say the ground hosts.
+    A session belongs to the `sender` that started it (None: in-process, one peer only);
+    `clock` (s, monotonic) times how long its aircraft has been silent (`SESSION_HOLD_S`).
     """
 
     def __init__(
         self, step: LawStep, reset: Callable[[], None], key: bytes | None = None,
-        cache_frames: int = 4,
+        cache_frames: int = 4, declaration: LawDeclaration | None = None,
+        clock: Callable[[], float] = time.monotonic, hold_s: float = SESSION_HOLD_S,
     ) -> None:
         self._step = step
         self._reset = reset
+        self.declaration = declaration
         self.packer = wire.Packer(codec.GROUND_SYSTEM_ID, codec.GROUND_COMPONENT_ID, key)
-        self.parser = wire.Parser(key)
+        self.parser = wire.Parser(key, keep_refused=key is not None)
         self.assembler = codec.FrameAssembler()
         self.stats = LinkStats()
         self.session: int | None = None
+        self.peer: object = None  # the address the session belongs to
         self.frame_usec = 0
         self.closed = False
+        self._clock = clock
+        self._hold_s = hold_s
+        self._heard = 0.0  # when the peer was last heard (clock)
         self._last_usec = 0
         self._cache: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
         self._cache_frames = cache_frames
-        self._retired: set[int] = set()  # sessions replaced by a newer one
+        self._retired: set[int] = set()  # sessions closed or replaced by a newer one
         self.fault: str | None = None  # why the law failed in this session (LawFault)
 
-    def handle(self, datagram: bytes) -> list[bytes]:
+    def handle(self, datagram: bytes, sender: object = None) -> list[bytes]:
+        now = self._clock()
+        if sender == self.peer:
+            self._heard = now
+            replies = self._from_peer(datagram)
+        else:
+            replies = self._from_stranger(datagram, sender, now)
+        if self.parser.refused:
+            replies += self._denials()
+        return replies
+
+    def held(self, now: float) -> bool:
+        """The session is open and its aircraft was heard within the hold time."""
+        return (self.session is not None and not self.closed
+                and now - self._heard < self._hold_s)
+
+    def _from_peer(self, datagram: bytes) -> list[bytes]:
         if self.session is not None:  # the usual datagram: exactly one frame's five messages
             fast = codec.read_exact_downlink(self.parser, self.assembler, datagram)
             if fast is not None:
@@ -207,10 +280,39 @@ class GroundProtocol:
             elif msgid == wire.HEARTBEAT.msgid:
                 if m.values[4] == MAV_STATE_POWEROFF and m.values[0] == self.session:
                     self.closed = True
+                    self._retired.add(self.session)
             else:
                 frame_messages.append(m)
         if frame_messages and self.session is not None:
             replies += self._answers(self.assembler.add_datagram(frame_messages))
+        return replies
+
+    def _from_stranger(self, datagram: bytes, sender: object, now: float) -> list[bytes]:
+        """Another address than the session's: only a session start counts. It takes the
+        ground if no session is held (none yet, closed, or its aircraft silent for the hold
+        time), else is answered busy."""
+        replies = []
+        for m in self.parser.parse(datagram):
+            v = m.values
+            if not (m.spec is wire.COMMAND_LONG and v[7] == MAV_CMD_START_LOCKSTEP
+                    and _valid_start(v)):
+                self.stats.foreign += 1
+            elif self.held(now):
+                self.stats.refused += 1
+                replies.append(self._ack(int(v[0]), MAV_RESULT_TEMPORARILY_REJECTED))
+            elif int(v[0]) not in self._retired:
+                self.peer, self._heard = sender, now
+                replies.append(self._start(int(v[0]), int(v[1]), int(v[2])))
+        return replies
+
+    def _denials(self) -> list[bytes]:
+        """DENIED for the session starts signing refused (unsigned or another key)."""
+        replies = [self._ack(int(m.values[0]), MAV_RESULT_DENIED)
+                   for m in self.parser.refused
+                   if m.spec is wire.COMMAND_LONG and m.values[7] == MAV_CMD_START_LOCKSTEP
+                   and _valid_start(m.values)]
+        self.parser.refused.clear()
+        self.stats.refused += len(replies)
         return replies
 
     def _answers(self, frames: list[codec.DownlinkFrame]) -> list[bytes]:
@@ -228,8 +330,17 @@ class GroundProtocol:
             self._cache.clear()
             self.closed = False
             self.fault = None
-        return self.packer.pack(
-            wire.COMMAND_ACK, MAV_CMD_START_LOCKSTEP, MAV_RESULT_ACCEPTED, 100, session,
+        return self._ack(session, MAV_RESULT_ACCEPTED)
+
+    def _ack(self, session: int, result: int) -> bytes:
+        """COMMAND_ACK of a start of `session`; an accepting one after the declaration
+        (packed first: signing timestamps must increase in the order packets are read)."""
+        head = b""
+        if result == MAV_RESULT_ACCEPTED and self.declaration is not None:
+            head = self._statustext(MAV_SEVERITY_INFO, self.declaration.text().encode(),
+                                    session % 0xFFFF + 1)
+        return head + self.packer.pack(
+            wire.COMMAND_ACK, MAV_CMD_START_LOCKSTEP, result, 100, session,
             codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID,
         )
 
@@ -256,14 +367,17 @@ class GroundProtocol:
         self.stats.frames += 1
         return codec.encode_uplink(self.packer, t, surfaces)
 
-
     def _fault_report(self, time_usec: int) -> bytes:
         """STATUSTEXT chunks (critical) with `fault`: the law failed, no commands follow."""
-        raw = self.fault.encode("utf-8")[:255 * STATUSTEXT_CHARS]
         ident = (time_usec // 1000) % 0xFFFF + 1  # 1..65535 (0: not chunked)
+        return self._statustext(MAV_SEVERITY_CRITICAL, self.fault.encode("utf-8"), ident)
+
+    def _statustext(self, severity: int, raw: bytes, ident: int) -> bytes:
+        """`raw` as STATUSTEXT chunks of 50 bytes (id `ident`, chunk_seq 0, 1, ...)."""
+        raw = raw[:255 * STATUSTEXT_CHARS]
         n = len(raw) // STATUSTEXT_CHARS + 1
         return b"".join(
-            self.packer.pack(wire.STATUSTEXT, MAV_SEVERITY_CRITICAL,
+            self.packer.pack(wire.STATUSTEXT, severity,
                              raw[i * STATUSTEXT_CHARS:(i + 1) * STATUSTEXT_CHARS], ident, i)
             for i in range(n))
 
@@ -273,19 +387,24 @@ class LockstepClient:
 
     `timeout_s`: wall-clock time without the awaited answer that ends the run with
     `LinkLost`. `retransmit_s`: wall-clock wait before resending the pending frames (instant
-    in-memory transports resend as soon as nothing is left to receive).
+    in-memory transports resend as soon as nothing is left to receive). `ground_gone()`, if
+    given, says why the ground program is no longer there (it exited) or returns None; it is
+    asked while the session start waits, so a ground that exits before the session ends the
+    run at once with its reason instead of a link loss after `timeout_s`.
     """
 
     def __init__(
         self, transport: Transport, protocol: AircraftProtocol, timeout_s: float = 2.0,
         retransmit_s: float = 0.005,
         on_datagram: Callable[[bytes, bool], None] | None = None,  # (datagram, sent): .tlog
+        ground_gone: Callable[[], str | None] | None = None,
     ) -> None:
         self.transport = transport
         self.protocol = protocol
         self.timeout_s = timeout_s
         self.retransmit_s = retransmit_s
         self.on_datagram = on_datagram
+        self.ground_gone = ground_gone
         self.instant = bool(getattr(transport, "instant", False))
         self._frames: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # sent, not yet answered
         self._answers: dict[int, np.ndarray] = {}
@@ -334,6 +453,7 @@ class LockstepClient:
         now = clock()
         give_up = now + self.timeout_s
         next_resend = now + self.retransmit_s
+        starting = time_usec is None
         while not self._ready(time_usec):
             datagram = recv(max(0.0, min(next_resend, give_up) - now))
             now = clock()
@@ -341,14 +461,43 @@ class LockstepClient:
                 self._receive(datagram)
                 if self._ready(time_usec):
                     return
+            if starting:
+                self._check_start()
             if now >= give_up:
-                raise LinkLost(t_s, self.timeout_s)
+                raise self._start_failure() if starting else LinkLost(t_s, self.timeout_s)
             if now >= next_resend:
                 self._resend()
                 next_resend = now + self.retransmit_s
 
+    def _check_start(self) -> None:
+        """While the session start waits: a refused signature or a ground that exited ends
+        it at once."""
+        if self.protocol.denied:
+            raise KeyMismatch("key mismatch: the ground refused the session start's signature "
+                              "(the aircraft signs with no key or another key than the "
+                              "ground's; --key FILE, a card's link.key_file)")
+        gone = self.ground_gone() if self.ground_gone is not None else None
+        if gone is not None:
+            raise HarnessError(gone)
+
+    def _start_failure(self) -> HarnessError:
+        """Why the session did not start within the timeout: the ground kept answering busy,
+        its packets failed the signature check (a key mismatch), or nothing came (LinkLost)."""
+        parser = self.protocol.parser.stats
+        if parser.unsigned or parser.bad_signature:
+            what = (f"{parser.bad_signature} signed with another key"
+                    if parser.bad_signature else f"{parser.unsigned} unsigned")
+            return KeyMismatch(f"key mismatch: the ground's answers fail the signature check "
+                               f"({what}); give the aircraft and the ground the same key")
+        if self.protocol.busy:
+            return GroundBusy(f"the ground is busy: it kept answering for {self.timeout_s:g} s "
+                              f"that it serves another aircraft's session (another suite on "
+                              f"the same --ground attach:?)")
+        return LinkLost(0.0, self.timeout_s)
+
     def connect(self) -> None:
-        """Start the session (resets the ground law); raises LinkLost at t=0 on silence."""
+        """Start the session (resets the ground law); raises LinkLost at t=0 on silence,
+        GroundBusy or KeyMismatch when the ground answers but will not start it."""
         self._send(self.protocol.hello())
         self._wait(None)
 

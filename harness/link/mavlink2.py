@@ -231,6 +231,11 @@ class Parser:
     key: bytes | None = None
     messages: dict[int, MessageSpec] = field(default_factory=lambda: dict(LINK_MESSAGES))
     stats: ParserStats = field(default_factory=ParserStats)
+    # with `keep_refused`, the packets signing refused (unsigned, wrong key; not replays) are
+    # kept in `refused` for the caller to look at and clear (a ground answers a refused
+    # session start: docs/link-protocol.md, "Signing")
+    keep_refused: bool = False
+    refused: list[Message] = field(default_factory=list)
     _stream_timestamps: dict[tuple[int, int, int], int] = field(default_factory=dict)
 
     def parse(self, data: bytes) -> list[Message]:
@@ -269,7 +274,11 @@ class Parser:
                 stats.bad_crc += 1
                 i += 1  # resynchronise on the next magic byte
                 continue
-            if key is not None and not self._signature_ok(data, i, end, signed, body[4], body[5]):
+            if key is not None and (
+                    refusal := self._refusal(data, i, end, signed, body[4], body[5])):
+                if self.keep_refused and refusal != "replayed":
+                    self.refused.append(Message(spec, body[4], body[5], body[3],
+                                                spec.unpack(data, i + HEADER_LEN, plen)))
                 i = total_end
                 continue
             values = spec.unpack(data, i + HEADER_LEN, plen)
@@ -308,24 +317,26 @@ class Parser:
         self.stats.accepted += len(out)
         return out
 
-    def _signature_ok(
+    def _refusal(
         self, data: bytes, start: int, end: int, signed: bool, sysid: int, compid: int
-    ) -> bool:
+    ) -> str:
+        """Why signing refuses the packet ('unsigned', 'bad_signature', 'replayed'; counted
+        in `stats`), or '' when it is accepted."""
         if not signed:
             self.stats.unsigned += 1
-            return False
+            return "unsigned"
         sig_start = end + 7
         digest = hashlib.sha256(self.key + data[start:sig_start]).digest()[:6]
         if digest != data[sig_start:sig_start + 6]:
             self.stats.bad_signature += 1
-            return False
+            return "bad_signature"
         stream = (data[end], sysid, compid)
         stamp = int.from_bytes(data[end + 1:end + 7], "little")
         if stamp <= self._stream_timestamps.get(stream, -1):
             self.stats.replayed += 1
-            return False
+            return "replayed"
         self._stream_timestamps[stream] = stamp
-        return True
+        return ""
 
 
 def split_packets(data: bytes) -> list[bytes]:

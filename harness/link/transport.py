@@ -46,8 +46,10 @@ def parse_udp_endpoint(text: str) -> tuple[str, int]:
 
 
 class UdpTransport:
-    """A UDP socket bound to `local`; sends to `remote`, or (server side, `remote=None`) to the
-    address of the last datagram received.
+    """A UDP socket bound to `local`; with `remote` it is connected to that peer (the kernel
+    then delivers only the peer's datagrams: nothing sent from another address or port is
+    ever received), else (server side, `remote=None`) it answers the address of the last
+    datagram received (`last_sender`).
 
     `recv` busy-polls for up to `spin_s` (wall clock; default `SPIN_S`, which the environment
     variable HARNESS_LINK_SPIN_S overrides, 0 disables), yielding the core between polls, then
@@ -65,6 +67,14 @@ class UdpTransport:
             self._sock.close()
             raise HarnessError(f"cannot bind UDP {local[0]}:{local[1]}: {exc.strerror}") from None
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        if remote is not None:
+            try:
+                self._sock.connect(remote)
+            except OSError as exc:
+                self._sock.close()
+                raise HarnessError(f"cannot reach UDP {remote[0]}:{remote[1]}: "
+                                   f"{exc.strerror}") from None
+            remote = self._sock.getpeername()  # a host name resolved once, as it is matched
         self._sock.setblocking(False)
         self._timeout = 0.0
         self.spin_s = spin_s
@@ -79,19 +89,14 @@ class UdpTransport:
         return self._sock.fileno()
 
     def send(self, datagram: bytes) -> None:
-        target = self.remote or self.last_sender
-        if target is None:
-            return  # a server that has not heard from anyone yet has no one to answer
         try:
-            self._sock.sendto(datagram, target)
+            if self.remote is not None:
+                self._sock.send(datagram)
+            elif self.last_sender is not None:
+                self._sock.sendto(datagram, self.last_sender)
+            # else: a server that has not heard from anyone yet has no one to answer
         except (BlockingIOError, ConnectionRefusedError):
             pass  # UDP: a full buffer or an ICMP "port unreachable" is just a lost datagram
-
-    def send_to(self, datagram: bytes, target: tuple[str, int]) -> None:
-        try:
-            self._sock.sendto(datagram, target)
-        except (BlockingIOError, ConnectionRefusedError):
-            pass
 
     def recv(self, timeout_s: float) -> bytes | None:
         sock = self._sock
