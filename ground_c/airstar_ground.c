@@ -14,13 +14,17 @@
  * with K1, K2, G, the trims and the mixing read from the design JSON the harness writes
  * (`harness design`, or a run folder's design.json). Unsigned packets only (no signing key).
  *
- *   airstar_ground --design design.json [--listen udp:127.0.0.1:PORT] [--keep-serving]
- *                  [--idle-timeout S]
+ *   airstar_ground --design design.json [--law baseline] [--params '{}']
+ *                  [--listen udp:127.0.0.1:PORT] [--keep-serving] [--idle-timeout S]
  *
  * Prints "ground: law baseline-c listening on udp:127.0.0.1:PORT" once ready; exits 0 when the
  * aircraft closes the link (or after S s of silence), 2 on bad input with one line
- * "airstar_ground: error: ..." on stderr. A non-finite output is reported as a law fault
- * (STATUSTEXT, critical) as the Python ground does.
+ * "airstar_ground: error: ..." on stderr: a design it cannot read, or a --law other than
+ * `baseline` or --params other than {} (the only law it hosts takes no parameters). Every
+ * accepting session-start ack comes with its declaration (law baseline, SHA-256 of the design
+ * file and of the parameters {}), and a session belongs to the address that started it, as
+ * docs/link-protocol.md says. A non-finite output is reported as a law fault (STATUSTEXT,
+ * critical) as the Python ground does.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <arpa/inet.h>
@@ -45,6 +49,8 @@
 #define AIRCRAFT_SYS 1
 #define AIRCRAFT_COMP 1
 #define CMD_START_LOCKSTEP 31010 /* MAV_CMD_USER_1 */
+#define LAW_NAME "baseline"      /* the harness law this program computes (harness.laws) */
+#define SESSION_HOLD_S 1.0       /* a session's aircraft silent this long may be replaced */
 #define STATE_POWEROFF 7
 #define LOCKSTEP_FLAG 1
 #define HIL_MODE (128 | 32)
@@ -65,7 +71,8 @@ static void fail(const char *fmt, ...) {
 
 /* ---- the design: numbers of a few top-level JSON keys, flattened ---------------------- */
 
-static char *read_file(const char *path) {
+/* The file's bytes (NUL-terminated), their number in *size. */
+static char *read_file(const char *path, size_t *size) {
     FILE *f = fopen(path, "rb");
     if (!f) fail("cannot read design %s: %s", path, strerror(errno));
     char *buf = NULL;
@@ -82,7 +89,19 @@ static char *read_file(const char *path) {
     } while (n > 0);
     fclose(f);
     buf[len] = '\0';
+    *size = len;
     return buf;
+}
+
+/* SHA-256 of data as 64 lower-case hex digits, with the MAVLink library's SHA-256 (its
+   signing hash): after the final block the state words are the digest. */
+static void sha256_hex(const void *data, size_t len, char hex[65]) {
+    mavlink_sha256_ctx ctx;
+    uint8_t first48[6];
+    mavlink_sha256_init(&ctx);
+    mavlink_sha256_update(&ctx, data, (uint32_t)len);
+    mavlink_sha256_final_48(&ctx, first48);
+    for (int i = 0; i < 8; i++) snprintf(hex + 8 * i, 9, "%08x", (unsigned)ctx.counter[i]);
 }
 
 /* Flatten the numbers of the value of "key" (a number or nested arrays of numbers) into
@@ -127,13 +146,17 @@ static int design_count(const char *json, const char *key) {
 
 typedef struct {
     int m;                                   /* channels */
+    char sha256[65];                         /* of the design file's bytes */
     double dt;
     double trim_plant[6], trim_channels[MAX_CH], trim_surfaces[N_SEG];
     double k1[3][9], k2[3][3], g[MAX_CH][3], mixing[N_SEG][MAX_CH];
 } Design;
 
 static void load_design(const char *path, Design *d) {
-    char *json = read_file(path);
+    size_t size;
+    char *json = read_file(path, &size);
+    if (strlen(json) != size) fail("design %s holds a NUL byte", path);
+    sha256_hex(json, size, d->sha256);
     if (!strstr(json, "\"airstar-design/1\"")) fail("%s is not an AirSTAR design", path);
     d->m = design_count(json, "channels");
     if (d->m < 1 || d->m > MAX_CH) fail("design has %d channels (1..%d)", d->m, MAX_CH);
@@ -242,9 +265,11 @@ static void decode_frame(const Frame *f, double *y, double *cmd) {
 
 typedef struct {
     int fd;
-    struct sockaddr_in peer;
-    int have_peer;
+    struct sockaddr_in from;         /* sender of the datagram being handled: answers go here */
+    struct sockaddr_in peer;         /* the address the session belongs to */
+    double heard;                    /* when the peer was last heard (now_s) */
     const Design *design;
+    char declaration[200];           /* "law=... design=<sha256> params=<sha256>" */
     Baseline law;
     int32_t session;                 /* 0: none yet */
     int32_t retired[64];
@@ -257,13 +282,25 @@ typedef struct {
     char fault[256];
     Frame frame;
     uint64_t frames;
+    uint8_t out[8192];               /* the answers to one datagram, sent as one datagram */
+    size_t out_len;
 } Ground;
 
+static void flush(Ground *g) {
+    if (g->out_len)
+        sendto(g->fd, g->out, g->out_len, 0, (struct sockaddr *)&g->from, sizeof g->from);
+    g->out_len = 0;
+}
+
 static void send_msg(Ground *g, mavlink_message_t *msg) {
-    uint8_t buf[MAVLINK_MAX_PACKET_LEN];
-    uint16_t len = mavlink_msg_to_send_buffer(buf, msg);
-    if (g->have_peer)
-        sendto(g->fd, buf, len, 0, (struct sockaddr *)&g->peer, sizeof g->peer);
+    if (sizeof g->out - g->out_len < MAVLINK_MAX_PACKET_LEN) flush(g);
+    g->out_len += mavlink_msg_to_send_buffer(g->out + g->out_len, msg);
+}
+
+static double now_s(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
 static void send_commands(Ground *g, uint64_t t, const float *u) {
@@ -273,17 +310,55 @@ static void send_commands(Ground *g, uint64_t t, const float *u) {
     send_msg(g, &msg);
 }
 
-static void send_fault(Ground *g, uint64_t t) {
-    size_t len = strlen(g->fault);
-    uint16_t ident = (uint16_t)((t / 1000) % 0xFFFF + 1);
+/* text as STATUSTEXT chunks of 50 bytes (id ident, chunk_seq 0, 1, ...) */
+static void send_text(Ground *g, uint8_t severity, const char *text, uint16_t ident) {
+    size_t len = strlen(text);
     for (size_t i = 0; i <= len / 50; i++) {
         char chunk[51] = {0};
-        strncpy(chunk, g->fault + 50 * i, 50);
+        strncpy(chunk, text + 50 * i, 50);
         mavlink_message_t msg;
-        mavlink_msg_statustext_pack(GROUND_SYS, GROUND_COMP, &msg, MAV_SEVERITY_CRITICAL,
-                                    chunk, ident, (uint8_t)i);
+        mavlink_msg_statustext_pack(GROUND_SYS, GROUND_COMP, &msg, severity, chunk, ident,
+                                    (uint8_t)i);
         send_msg(g, &msg);
     }
+}
+
+static void send_fault(Ground *g, uint64_t t) {
+    send_text(g, MAV_SEVERITY_CRITICAL, g->fault, (uint16_t)((t / 1000) % 0xFFFF + 1));
+}
+
+/* COMMAND_ACK of a start of `session`; an accepting one after the declaration */
+static void send_ack(Ground *g, int32_t session, uint8_t result) {
+    if (result == MAV_RESULT_ACCEPTED)
+        send_text(g, MAV_SEVERITY_INFO, g->declaration, (uint16_t)(session % 0xFFFF + 1));
+    mavlink_message_t msg;
+    mavlink_msg_command_ack_pack(GROUND_SYS, GROUND_COMP, &msg, CMD_START_LOCKSTEP, result, 100,
+                                 session, AIRCRAFT_SYS, AIRCRAFT_COMP);
+    send_msg(g, &msg);
+}
+
+static int retired(const Ground *g, int32_t session) {
+    for (int i = 0; i < g->n_retired; i++)
+        if (g->retired[i] == session) return 1;
+    return 0;
+}
+
+static void retire(Ground *g, int32_t session) {
+    if (!retired(g, session)) {                   /* oldest forgotten when full */
+        if (g->n_retired == 64) memmove(g->retired, g->retired + 1, 63 * sizeof g->retired[0]);
+        else g->n_retired++;
+        g->retired[g->n_retired - 1] = session;
+    }
+}
+
+/* the session is open and its aircraft was heard within the hold time */
+static int held(const Ground *g) {
+    return g->session != 0 && !g->closed && now_s() - g->heard < SESSION_HOLD_S;
+}
+
+static int from_peer(const Ground *g) {
+    return g->session != 0 && g->from.sin_addr.s_addr == g->peer.sin_addr.s_addr &&
+           g->from.sin_port == g->peer.sin_port;
 }
 
 static int in_range(float v, double lo, double hi) { return v >= lo && v < hi; }
@@ -294,10 +369,15 @@ static void start_session(Ground *g, const mavlink_command_long_t *c) {
         !in_range(c->param3, 0.0, max))
         return;                                   /* malformed (NaN, out of range): ignored */
     int32_t session = (int32_t)c->param1;
-    for (int i = 0; i < g->n_retired; i++)
-        if (g->retired[i] == session) return;    /* a late hello of an earlier run */
+    if (!from_peer(g)) {                          /* another address than the session's */
+        if (held(g)) { send_ack(g, session, MAV_RESULT_TEMPORARILY_REJECTED); return; }
+        if (retired(g, session)) return;
+        g->peer = g->from;                        /* it takes the ground */
+        g->heard = now_s();
+    }
+    if (retired(g, session)) return;              /* a late hello of an earlier run */
     if (session != g->session) {
-        if (g->session != 0 && g->n_retired < 64) g->retired[g->n_retired++] = g->session;
+        if (g->session != 0) retire(g, g->session);
         law_reset(&g->law);
         g->session = session;
         g->frame_usec = (int64_t)c->param2;
@@ -306,11 +386,7 @@ static void start_session(Ground *g, const mavlink_command_long_t *c) {
         g->closed = 0;
         g->fault[0] = '\0';
     }
-    mavlink_message_t msg;
-    mavlink_msg_command_ack_pack(GROUND_SYS, GROUND_COMP, &msg, CMD_START_LOCKSTEP,
-                                 MAV_RESULT_ACCEPTED, 100, session, AIRCRAFT_SYS,
-                                 AIRCRAFT_COMP);
-    send_msg(g, &msg);
+    send_ack(g, session, MAV_RESULT_ACCEPTED);
 }
 
 static void answer_frame(Ground *g) {
@@ -342,9 +418,12 @@ static void answer_frame(Ground *g) {
 }
 
 /* One accepted message. The five downlink messages of a frame come in this order in one
-   datagram; a frame is complete when all five carry its time (us, or ms for the last two). */
+   datagram; a frame is complete when all five carry its time (us, or ms for the last two).
+   From another address than the session's, only a session start counts. */
 static void handle(Ground *g, const mavlink_message_t *m) {
     Frame *f = &g->frame;
+    if (from_peer(g)) g->heard = now_s();
+    else if (m->msgid != MAVLINK_MSG_ID_COMMAND_LONG) return;
     switch (m->msgid) {
     case MAVLINK_MSG_ID_COMMAND_LONG: {
         mavlink_command_long_t c;
@@ -355,8 +434,10 @@ static void handle(Ground *g, const mavlink_message_t *m) {
     case MAVLINK_MSG_ID_HEARTBEAT: {
         mavlink_heartbeat_t hb;
         mavlink_msg_heartbeat_decode(m, &hb);
-        if (hb.system_status == STATE_POWEROFF && (int32_t)hb.custom_mode == g->session)
+        if (hb.system_status == STATE_POWEROFF && (int32_t)hb.custom_mode == g->session) {
             g->closed = 1;
+            retire(g, g->session);
+        }
         break;
     }
     case MAVLINK_MSG_ID_HIL_SENSOR:
@@ -389,18 +470,27 @@ static void handle(Ground *g, const mavlink_message_t *m) {
 static volatile sig_atomic_t stop_signal = 0;
 static void on_signal(int sig) { stop_signal = sig; }
 
-static double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 int main(int argc, char **argv) {
     const char *design_path = NULL, *listen = "udp:127.0.0.1:14560";
     int keep_serving = 0;
     double idle_timeout = 0.0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--design") && i + 1 < argc) design_path = argv[++i];
+        else if (!strcmp(argv[i], "--law") && i + 1 < argc) {
+            if (strcmp(argv[++i], LAW_NAME))
+                fail("law '%.200s' is not hosted here: this program hosts only '" LAW_NAME
+                     "' (the LQR-PI of eqs 2, 146)", argv[i]);
+        } else if (!strcmp(argv[i], "--params") && i + 1 < argc) {
+            const char *p = argv[++i];
+            int braces = 0, other = 0;
+            for (; *p; p++) {
+                if (*p == '{' || *p == '}') braces++;
+                else if (*p != ' ' && *p != '\t') other = 1;
+            }
+            if (braces != 2 || other)
+                fail("--params %.200s: law '" LAW_NAME "' takes no parameters (only {})",
+                     argv[i]);
+        }
         else if (!strcmp(argv[i], "--listen") && i + 1 < argc) listen = argv[++i];
         else if (!strcmp(argv[i], "--keep-serving")) keep_serving = 1;
         else if (!strcmp(argv[i], "--idle-timeout") && i + 1 < argc) {
@@ -408,9 +498,9 @@ int main(int argc, char **argv) {
             idle_timeout = strtod(argv[++i], &end);
             if (*end || !(idle_timeout > 0.0) || !isfinite(idle_timeout))
                 fail("bad --idle-timeout %s", argv[i]);
-        } else fail("unknown argument %s (usage: airstar_ground --design FILE "
-                    "[--listen udp:127.0.0.1:PORT] [--keep-serving] [--idle-timeout S])",
-                    argv[i]);
+        } else fail("unknown argument %s (usage: airstar_ground --design FILE [--law "
+                    LAW_NAME "] [--params '{}'] [--listen udp:127.0.0.1:PORT] "
+                    "[--keep-serving] [--idle-timeout S])", argv[i]);
     }
     if (!design_path) fail("--design FILE is required");
     const char *prefix = "udp:127.0.0.1:";
@@ -425,6 +515,10 @@ int main(int argc, char **argv) {
     static Ground g;
     g.design = &design;
     law_reset(&g.law);
+    char params_sha256[65];
+    sha256_hex("{}", 2, params_sha256);           /* docs/link-protocol.md: no parameters */
+    snprintf(g.declaration, sizeof g.declaration, "law=" LAW_NAME " design=%s params=%s",
+             design.sha256, params_sha256);
 
     g.fd = socket(AF_INET, SOCK_DGRAM, 0);
     struct sockaddr_in addr = {0};
@@ -451,7 +545,6 @@ int main(int argc, char **argv) {
         if (stop_signal) { reason = stop_signal == SIGINT ? "stopped by SIGINT" :
                                     "stopped by SIGTERM"; break; }
         if (g.closed && !keep_serving) { reason = "link closed by the aircraft"; break; }
-        g.closed = 0;
         fd_set rd;
         FD_ZERO(&rd);
         FD_SET(g.fd, &rd);
@@ -469,10 +562,11 @@ int main(int argc, char **argv) {
         ssize_t n = recvfrom(g.fd, buf, sizeof buf, 0, (struct sockaddr *)&from, &flen);
         if (n <= 0) continue;
         last_heard = now_s();
-        g.peer = from;
-        g.have_peer = 1;
+        g.from = from;
+        mavlink_reset_channel_status(MAVLINK_COMM_0);  /* no packet spans two datagrams */
         for (ssize_t i = 0; i < n; i++)
             if (mavlink_parse_char(MAVLINK_COMM_0, buf[i], &msg, &status)) handle(&g, &msg);
+        flush(&g);
     }
     close(g.fd);
     fprintf(stderr, "ground: %s; %llu frames\n", reason, (unsigned long long)g.frames);

@@ -274,10 +274,8 @@ class GroundProcess:
             raise HarnessError(f"ground process did not start within {timeout_s:g} s")
         line = self.process.stdout.readline().strip()
         if "listening on udp:" not in line:
-            exited = self.process.poll() is not None
-            err = self.process.stderr.read().strip().splitlines() if exited else []
-            self.terminate()
-            detail = err[-1] if err else (line or "no output")
+            self.terminate()  # then its stderr is at its end: its last line is why
+            detail = self.last_message or line or "no output"
             raise HarnessError(f"ground process failed to start: {detail}")
         return line
 
