@@ -43,6 +43,7 @@ from pydantic import (
     Field,
     PrivateAttr,
     ValidationError,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
@@ -224,6 +225,28 @@ class LinkSettings(_Model):
                     "of frame k are applied in frame k + 1 (an explicit, deterministic "
                     "one-frame transport delay; the trim in frame 0), the same in-process and "
                     "over UDP")
+    key_file: str | None = Field(
+        default=None, min_length=1, max_length=255,
+        description="MAVLink 2 signing key file (64 hex digits or a passphrase), relative to "
+                    "the card's folder: both sides sign every packet and drop unsigned or "
+                    "wrongly signed ones (`harness run --key` replaces it); never recorded")
+
+    _key_path: Path | None = PrivateAttr(default=None)
+
+    @model_validator(mode="after")
+    def _read_key(self, info: ValidationInfo) -> LinkSettings:
+        from harness.link.mavlink2 import load_signing_key
+
+        if self.key_file is not None:
+            path = Path((info.context or {}).get("base_dir", ".")) / self.key_file
+            load_signing_key(path)  # a ValueError is the card's one-line problem
+            self._key_path = path
+        return self
+
+    @property
+    def key_path(self) -> Path | None:
+        """The signing key file of the card's link (None: unsigned)."""
+        return self._key_path
 
 
 class InherentLatencies(_Model):
@@ -326,6 +349,17 @@ class Card(_Model):
         specs += [ControllerSpec(name=n, law=law, description=f"{law} (--law)")
                   for n, law in overrides.items() if n not in given]
         out = self.model_copy(update={"controllers": specs})
+        out._path, out._sha256 = self._path, self._sha256
+        return out
+
+    def with_key(self, key_file: Path | None) -> Card:
+        """This card with its link signed with the key in `key_file` (`--key`; None: as
+        the card says). The card file and its hash stay the same."""
+        if key_file is None:
+            return self
+        link = self.link.model_copy()
+        link._key_path = Path(key_file)
+        out = self.model_copy(update={"link": link})
         out._path, out._sha256 = self._path, self._sha256
         return out
 

@@ -305,6 +305,7 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
                            f"{transport}")
     options = LinkOptions(transport=transport, tlog=tlog, telemetry=telemetry,
                           telemetry_system_id=system_id, pipeline=card.link.pipeline,
+                          key_file=card.link.key_path,
                           attach=ground.address if ground else None,
                           launch=tuple(ground.command(design_path, spec.law, params))
                           if ground and ground.argv else ())
@@ -403,6 +404,8 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,
+                            "link_signed": card.link.key_path is not None,
+                            "ground_declared": flight.declared,
                             "trim": cond.trim.to_dict(), **extra},
                      hashed_files=(DESIGN_FILE, METRICS_FILE), link_stats=flight.link)
     return metrics, detail
@@ -466,21 +469,24 @@ def telemetry_system_id(run_number: int) -> int:
 
 def _fly_card_file(path: str, results_dir: str, transport: str,
                    telemetry: tuple[str, int] | None, first_system_id: int,
-                   laws: dict[str, str], ground: ExternalGround | None) -> CardResult:
+                   laws: dict[str, str], ground: ExternalGround | None,
+                   key_file: Path | None) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
-        return fly_card(card.with_laws(laws), Path(results_dir), transport, telemetry,
-                        first_system_id, ground)
+        return fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir), transport,
+                        telemetry, first_system_id, ground)
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None,
               telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
               progress: bool = False, laws: dict[str, str] | None = None,
-              ground: ExternalGround | None = None) -> list[CardResult]:
+              ground: ExternalGround | None = None,
+              key_file: Path | None = None) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
 
     `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
+    `key_file` signs every card's link with that key (`Card.with_key`; None: as each says);
     `ground` flies every run against a user's ground program: one already running (one card
     at a time, since it serves one session at a time) or one launched per run.
 
@@ -495,7 +501,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     from harness.progress import bar
 
     laws = laws or {}
-    cards = [c.with_laws(laws) for c in load_cards(paths)]  # all checked before anything flies
+    cards = [c.with_laws(laws).with_key(key_file)  # all checked before anything flies
+             for c in load_cards(paths)]
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
     serial = ground is not None and ground.address is not None
@@ -515,7 +522,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
         with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
                                  initargs=(stop,)) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
-                                   telemetry, i, laws, ground)
+                                   telemetry, i, laws, ground, key_file)
                        for c, i in zip(cards, first_ids, strict=True)]
             pending = set(futures)
             try:

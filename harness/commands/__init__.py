@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def positive_int(text: str) -> int:
@@ -10,3 +11,27 @@ def positive_int(text: str) -> int:
     if not (text.isascii() and text.isdigit()) or int(text) < 1:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
     return int(text)
+
+
+def add_key_option(p: argparse.ArgumentParser) -> None:
+    """`--key FILE` of the commands that fly cards (run, sweep, campaign, and any new one):
+    read with `signing_key_file`, applied with `Card.with_key`."""
+    p.add_argument("--key", type=Path, default=None, metavar="FILE",
+                   help="sign the link with MAVLink 2 signing (a file of 64 hex digits or a "
+                        "passphrase, as `harness ground --key`): every run's packets, both "
+                        "ways; replaces the cards' own link.key_file. The key is never written "
+                        "to a record")
+
+
+def signing_key_file(args: argparse.Namespace) -> Path | None:
+    """`--key` checked before anything flies (a one-line HarnessError), or None."""
+    from harness.errors import HarnessError
+    from harness.link.mavlink2 import load_signing_key
+
+    if args.key is None:
+        return None
+    try:
+        load_signing_key(args.key)
+    except ValueError as exc:
+        raise HarnessError(str(exc)) from None
+    return args.key

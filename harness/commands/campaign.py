@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from harness import jsonio, progress
-from harness.commands import positive_int
+from harness.commands import add_key_option, positive_int, signing_key_file
 from harness.errors import HarnessError
 
 
@@ -45,6 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help='print {"<controller>": {"delay_margin_s": ..., ...}}')
     progress.add_option(p)
     _add_cluster_options(p, "one per controller, at most the cores")
+    add_key_option(p)
     p.set_defaults(func=_sweep)
 
     p = subparsers.add_parser(
@@ -67,6 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "replay check) under OUT/histories/ (default: result rows only; runs "
                         "are flown unrecorded)")
     _add_cluster_options(p, "the cores")
+    add_key_option(p)
     p.set_defaults(func=_campaign)
 
     p = subparsers.add_parser("campaign-schema", help="JSON Schema of campaign files")
@@ -113,7 +115,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     if not args.delay_margin:
         raise HarnessError("say what to sweep: --delay-margin")
-    card = load_card(args.card)
+    card = load_card(args.card).with_key(signing_key_file(args))
     names = list(card.controller_names)
     if args.controllers:
         wanted = [c.strip() for c in args.controllers.split(",") if c.strip()]
@@ -182,7 +184,7 @@ def _campaign(args: argparse.Namespace) -> int:
         raise HarnessError(f"--monte-carlo must be >= 1, got {args.monte_carlo}")
     if not 0 <= args.seed < 2**63:
         raise HarnessError(f"--seed must be in [0, 2**63), got {args.seed}")
-    card = load_card(args.card)
+    card = load_card(args.card).with_key(signing_key_file(args))
     if args.dispersions is not None:
         dispersions = load_campaign_file(args.dispersions)
     elif card.dispersions is not None:

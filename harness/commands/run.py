@@ -11,7 +11,7 @@ from pathlib import Path
 from harness import jsonio, progress, record, report
 from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
-from harness.commands import positive_int
+from harness.commands import add_key_option, positive_int, signing_key_file
 from harness.errors import HarnessError
 from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
@@ -59,6 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "docs/link-protocol.md, e.g. the C ground in ground_c/) instead of "
                         "`harness ground`: one already listening at HOST:PORT, or CMD launched "
                         "per run with {design} {law} {params} filled in")
+    add_key_option(p)
     progress.add_option(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
@@ -96,13 +97,15 @@ def _run(args: argparse.Namespace) -> int:
     if ground is not None and args.transport != "udp":
         raise HarnessError("--ground needs --transport udp (a ground program is reached over UDP)")
     overrides = parse_law_overrides(args.law)
+    key_file = signing_key_file(args)
     for card in load_cards(args.cards):  # a bad card or law before the results folder is touched
         card.with_laws(overrides)
     telemetry = None if args.no_telemetry else parse_telemetry_url(args.telemetry)
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
         try:
             results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
-                                progress=not args.no_progress, laws=overrides, ground=ground)
+                                progress=not args.no_progress, laws=overrides, ground=ground,
+                                key_file=key_file)
         except Interrupted as exc:  # report what was flown in full; the rest stays recorded
             if not exc.finished:
                 raise
