@@ -1,0 +1,272 @@
+"""Who may talk on the link (issue 24, items 1, 2, 4, 6 and 10; docs/link-protocol.md): real
+`harness ground` processes and loopback sockets, the stand-in plant and law of
+tests/link_support.py (no JSBSim), forged traffic from other ports.
+
+* the aircraft hears only its ground (its socket is connected): forged commands (see
+  test_link_udp.py) and forged law faults from another port are never seen;
+* a session belongs to the address that started it: a start from another port while it
+  flies is answered TEMPORARILY_REJECTED and changes nothing; a second aircraft on the same
+  ground ends `aborted` with one line saying the ground is busy; once the first closes (or
+  has been silent for SESSION_HOLD_S) the ground is free;
+* a signing key mismatch is reported as one, whichever side has which key;
+* a launched ground is stopped with its whole process group; one that exits after its banner
+  ends the run `aborted` with its last stderr line.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.closed_loop import LinkOptions, fly
+from harness.ground import GroundProcess
+from harness.link import codec
+from harness.link import mavlink2 as wire
+from harness.link.lockstep import (
+    MAV_CMD_START_LOCKSTEP,
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_TEMPORARILY_REJECTED,
+    MAV_SEVERITY_CRITICAL,
+    GroundProtocol,
+)
+from tests.link_support import DT, LAW, StandInPlant, doublet, write_design
+
+N = 200  # 1 s of sim time
+
+
+@pytest.fixture(scope="module")
+def design(tmp_path_factory) -> Path:
+    return write_design(tmp_path_factory.mktemp("peers"))
+
+
+def _fly(design: Path, n: int = N, on_frame=None, **link):
+    plant = StandInPlant()
+    return fly(plant, plant.frame(), n, DT, LAW, design, pilot=doublet, on_frame=on_frame,
+               link=LinkOptions(telemetry=None, **link))
+
+
+@pytest.fixture(scope="module")
+def reference(design):
+    result = _fly(design)
+    assert result.completed
+    return result
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Flood:
+    """A thread sending `datagram()` to `target` from its own port every millisecond,
+    collecting what comes back, until stopped."""
+
+    def __init__(self, target: tuple[str, int], datagram) -> None:
+        self.target, self.datagram = target, datagram
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.001)
+        self.replies: list[bytes] = []
+        self.sent = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.sock.sendto(self.datagram(), self.target)
+            self.sent += 1
+            try:
+                self.replies.append(self.sock.recv(65535))
+            except (TimeoutError, ConnectionRefusedError):
+                pass
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.sock.close()
+
+
+def test_a_forged_law_fault_from_another_port_is_never_seen(design, reference):
+    """Issue 24.1: a STATUSTEXT 'law fault' from 'system 254' flooded at the aircraft's
+    port from another port does not end a healthy run."""
+    ground = GroundProcess(LAW, design)
+    aircraft = ("127.0.0.1", _free_port())
+    packer = wire.Packer(codec.GROUND_SYSTEM_ID, codec.GROUND_COMPONENT_ID)
+    forged = Flood(aircraft, lambda: packer.pack(wire.STATUSTEXT, MAV_SEVERITY_CRITICAL,
+                                                 b"attacker says the law failed", 7, 0))
+    try:
+        result = _fly(design, transport="udp", attach=ground.address, local=aircraft)
+    finally:
+        forged.stop()
+        ground.terminate()
+    assert forged.sent > 50
+    assert result.completed, result.verdict
+    assert np.array_equal(result.measurements, reference.measurements)
+
+
+def _start(session: int, packer: wire.Packer) -> bytes:
+    return packer.pack(wire.COMMAND_LONG, float(session), 5000.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                       MAV_CMD_START_LOCKSTEP, codec.GROUND_SYSTEM_ID,
+                       codec.GROUND_COMPONENT_ID, 0)
+
+
+def _acks(replies: list[bytes]) -> list[tuple]:
+    """(result, session) of every COMMAND_ACK in `replies`."""
+    parser = wire.Parser()
+    return [(m.values[1], m.values[3]) for d in replies for m in parser.parse(d)
+            if m.spec is wire.COMMAND_ACK]
+
+
+def test_a_session_start_from_another_port_cannot_take_over_a_flying_run(design, reference):
+    """Issue 24.2: while a run flies, session starts with another id from another port are
+    answered TEMPORARILY_REJECTED (never accepted, the law is not reset) and the run is
+    bit-identical to the in-process one; once it has closed, the ground is free again."""
+    ground = GroundProcess(LAW, design, extra_args=("--keep-serving",))
+    attackers = []
+
+    def attack(k, t, y):  # once the run's session has started
+        if k == 5:
+            attackers.append(Flood(ground.address, lambda: _start(4242, wire.Packer(1, 1))))
+        time.sleep(0.0005)  # a run of 0.1 s or more: the attack has time to be answered
+
+    try:
+        result = _fly(design, on_frame=attack, transport="udp", attach=ground.address)
+    finally:
+        for attacker in attackers:
+            attacker.stop()
+        ground.terminate()
+    acks = _acks(attackers[0].replies)
+    assert result.completed, result.verdict
+    assert np.array_equal(result.measurements, reference.measurements)
+    assert np.array_equal(result.surfaces, reference.surfaces)
+    assert acks.count((MAV_RESULT_TEMPORARILY_REJECTED, 4242)) > 20
+    # an accepting ack can only come after the run closed its session (it was flooding on)
+    first = acks.index((MAV_RESULT_ACCEPTED, 4242)) if (MAV_RESULT_ACCEPTED, 4242) in acks \
+        else len(acks)
+    assert set(acks[:first]) == {(MAV_RESULT_TEMPORARILY_REJECTED, 4242)}
+
+
+def test_a_second_aircraft_on_a_busy_ground_is_refused_with_one_line(design, reference):
+    """Issue 24.2, two suites on one `harness ground --keep-serving`: the second waits up to
+    its link timeout, then ends `aborted` saying the ground is busy; the first flies on,
+    bit-identical; after it, the ground serves the next run."""
+    ground = GroundProcess(LAW, design, extra_args=("--keep-serving",))
+    first: dict = {}
+    in_flight = threading.Event()
+
+    def slowly(k, t, y):  # about 1 ms a frame: the first run is still flying for a while
+        time.sleep(0.001)
+        if k == 50:
+            in_flight.set()
+
+    flying = threading.Thread(target=lambda: first.update(
+        r=_fly(design, n=2000, on_frame=slowly, transport="udp", attach=ground.address)))
+    try:
+        flying.start()
+        assert in_flight.wait(30.0)
+        second = _fly(design, transport="udp", attach=ground.address, timeout_s=0.5)
+        assert flying.is_alive()  # the refusal came while the first was flying
+        flying.join()
+        after = _fly(design, transport="udp", attach=ground.address)
+    finally:
+        flying.join()
+        ground.terminate()
+    assert first["r"].completed, first["r"].verdict
+    assert len(second.t) == 0
+    assert second.verdict.startswith("aborted at t=0.000 s: the ground is busy"), second.verdict
+    assert "\n" not in second.verdict
+    assert after.completed
+    assert np.array_equal(after.measurements, reference.measurements)
+
+
+def test_a_held_session_is_freed_by_its_close_or_its_aircraft_s_silence():
+    """The takeover rule (docs/link-protocol.md): another address gets the ground only when
+    the session is closed or its aircraft has been silent for the hold time."""
+    now = [0.0]
+    resets = []
+    ground = GroundProtocol(lambda f: np.zeros(16), lambda: resets.append(now[0]),
+                            clock=lambda: now[0], hold_s=1.0)
+    packer = wire.Packer(1, 1)
+
+    def results(replies):
+        return [a[0] for a in _acks(replies)]
+
+    assert results(ground.handle(_start(1, packer), "A")) == [MAV_RESULT_ACCEPTED]
+    now[0] = 0.9
+    assert results(ground.handle(_start(2, packer), "B")) == [MAV_RESULT_TEMPORARILY_REJECTED]
+    assert ground.peer == "A" and ground.session == 1 and len(resets) == 1
+    now[0] = 1.95  # A silent for 1.95 s: B takes the ground, the law restarts
+    assert results(ground.handle(_start(2, packer), "B")) == [MAV_RESULT_ACCEPTED]
+    assert ground.peer == "B" and ground.session == 2 and len(resets) == 2
+    close = packer.pack(wire.HEARTBEAT, 2, 1, 8, 0, 7, 3)
+    assert ground.handle(close, "A") == [] and not ground.closed  # only B closes B
+    ground.handle(close, "B")
+    assert ground.closed
+    assert results(ground.handle(_start(3, packer), "C")) == [MAV_RESULT_ACCEPTED]
+    assert results(ground.handle(_start(2, packer), "B")) == [MAV_RESULT_TEMPORARILY_REJECTED]
+
+
+def _key(tmp_path: Path, name: str) -> Path:
+    path = tmp_path / name
+    path.write_text(os.urandom(32).hex() + "\n")
+    return path
+
+
+@pytest.mark.parametrize("aircraft_key, ground_key, says", [
+    ("a.key", "b.key", "signed with another key"),
+    (None, "b.key", "refused the session start's signature"),
+    ("a.key", None, "unsigned"),
+], ids=["different-keys", "aircraft-unsigned", "ground-unsigned"])
+def test_a_key_mismatch_is_reported_as_such(design, tmp_path, aircraft_key, ground_key, says):
+    """Issue 24.4: not a plain link loss."""
+    keys = {n: _key(tmp_path, n) for n in ("a.key", "b.key")}
+    ground = GroundProcess(LAW, design, key_file=keys.get(ground_key))
+    try:
+        result = _fly(design, transport="udp", attach=ground.address, timeout_s=0.5,
+                      key_file=keys.get(aircraft_key))
+    finally:
+        ground.terminate()
+    assert result.verdict.startswith("aborted at t=0.000 s: key mismatch"), result.verdict
+    assert says in result.verdict and "\n" not in result.verdict
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_a_launched_ground_behind_a_wrapper_is_stopped_with_its_process_group(design, tmp_path):
+    """Issue 24.6: ``sh -c 'ground & wait'`` (sh forks the ground): the ground, which keeps
+    serving after the run, is stopped with the wrapper, not orphaned."""
+    pid_file = tmp_path / "ground.pid"
+    ground = (f"{sys.executable} -m harness.cli ground --law {LAW} --design {design} "
+              f"--listen udp:127.0.0.1:0 --keep-serving")
+    launch = ("sh", "-c", f"{ground} & echo $! > {pid_file}; wait")
+    result = _fly(design, transport="udp", launch=launch)
+    assert result.completed, result.verdict
+    pid = int(pid_file.read_text())
+    deadline = time.monotonic() + 5.0
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _alive(pid), f"the wrapped ground {pid} outlived its run"
+
+
+def test_a_launched_ground_that_exits_after_its_banner_aborts_with_its_last_line(design):
+    """Issue 24.10: `aborted` with the program's last stderr line, not `link-lost`."""
+    launch = ("sh", "-c", "echo 'ground: law x listening on udp:127.0.0.1:9'; "
+                          "echo 'no licence for this law' >&2; exit 4")
+    result = _fly(design, transport="udp", launch=launch)
+    assert result.verdict == ("aborted at t=0.000 s: ground process exited with code 4 "
+                              "before the session started: no licence for this law")
