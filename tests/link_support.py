@@ -4,14 +4,21 @@
 fills the 17 sensor fields; `make_rate_law(design)` is a PI rate tracker with internal state
 (integrators), a law factory of the `harness.laws` contract on `stand_in_design` (one channel
 per surface segment), loadable by the ground process as ``tests.link_support:make_rate_law``.
+`Flood` sends forged datagrams from a port of its own (`session_start`, `acks_in`).
 """
 
 from __future__ import annotations
 
 import math
+import socket
+import threading
 from pathlib import Path
 
 import numpy as np
+
+from harness.link import codec
+from harness.link import mavlink2 as wire
+from harness.link.lockstep import MAV_CMD_START_LOCKSTEP
 
 N_SURFACES = 16
 DT = 1.0 / 200.0
@@ -140,3 +147,49 @@ class FailingLaw(RateLaw):
 
 def make_failing_law(design) -> FailingLaw:
     return FailingLaw(0.4, 1.5, design.dt_s, design.trim_surfaces)
+
+
+# ----- forged traffic on the link (real sockets) --------------------------------------------
+
+class Flood:
+    """A thread sending `datagram()` to `target` from its own port every millisecond,
+    collecting what comes back, until stopped."""
+
+    def __init__(self, target: tuple[str, int], datagram) -> None:
+        self.target, self.datagram = target, datagram
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.001)
+        self.replies: list[bytes] = []
+        self.sent = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.sock.sendto(self.datagram(), self.target)
+            self.sent += 1
+            try:
+                self.replies.append(self.sock.recv(65535))
+            except (TimeoutError, ConnectionRefusedError):
+                pass
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.sock.close()
+
+
+def session_start(session: int, packer: wire.Packer) -> bytes:
+    """A lockstep session start (docs/link-protocol.md) of `session`, 5 ms frames."""
+    return packer.pack(wire.COMMAND_LONG, float(session), 5000.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                       MAV_CMD_START_LOCKSTEP, codec.GROUND_SYSTEM_ID,
+                       codec.GROUND_COMPONENT_ID, 0)
+
+
+def acks_in(replies: list[bytes]) -> list[tuple]:
+    """(result, session) of every COMMAND_ACK in `replies`."""
+    parser = wire.Parser()
+    return [(m.values[1], m.values[3]) for d in replies for m in parser.parse(d)
+            if m.spec is wire.COMMAND_ACK]

@@ -14,6 +14,7 @@ import selectors
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -217,3 +218,157 @@ def test_a_chatty_launched_ground_does_not_stall_on_a_full_pipe(tmp_path):
     assert proc.address == ("127.0.0.1", 9)
     proc.terminate()
     assert proc.last_message == "last words"
+
+
+def _run_card(tmp_path: Path, ground: str, *args: str, card_text: str = CARD):
+    card = tmp_path / "c_ground.yaml"
+    card.write_text(card_text)
+    return subprocess.run([sys.executable, "-m", "harness.cli", "run", str(card), "--results",
+                           str(tmp_path / "r"), "--no-telemetry", "--ground", ground, *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+def _aborted(tmp_path: Path, out) -> tuple[dict, pd.DataFrame]:
+    """The run's manifest and history after `harness run` ended it `aborted` (exit 1)."""
+    assert out.returncode == 1, out.stderr
+    assert out.stderr.strip().splitlines()[-1].startswith(
+        "harness: error: 1 run(s) did not complete: c-ground/baseline aborted")
+    manifest, history = _history(tmp_path / "r")
+    assert manifest["verdict"] == "aborted" and "\n" not in manifest["verdict_detail"]
+    return manifest, history
+
+
+def test_a_python_ground_hosting_another_law_aborts_the_run_before_frame_0(python_ground_run,
+                                                                         tmp_path):
+    """Issue 19.3: `harness ground --law dfmrac_alr` attached for a card's baseline."""
+    design = record.run_dir(python_ground_run[0], "c-ground", "baseline") / "design.json"
+    from harness.ground import GroundProcess
+
+    ground = GroundProcess("dfmrac_alr", design, extra_args=("--keep-serving",))
+    try:
+        out = _run_card(tmp_path, f"attach:udp:127.0.0.1:{ground.address[1]}")
+    finally:
+        ground.terminate()
+    manifest, history = _aborted(tmp_path, out)
+    assert manifest["verdict_detail"] == ("aborted at t=0.000 s: the ground hosts law "
+                                          "'dfmrac_alr', not the run's 'baseline'; not flown")
+    assert len(history) == 0
+    assert manifest["ground_declared"]["law"] == "dfmrac_alr"
+
+
+@pytest.mark.parametrize("how, says", [
+    ("attach", "the ground hosts law 'baseline', not the run's 'dfmrac_alr'; not flown"),
+    ("launch", "ground process failed to start: airstar_ground: error: law 'dfmrac_alr' is "
+               "not hosted here: this program hosts only 'baseline' (the LQR-PI of eqs 2, "
+               "146)"),
+])
+def test_the_c_ground_flies_no_law_but_its_own(c_ground, python_ground_run, tmp_path, how,
+                                               says):
+    """Issue 19.3: the card's controller flown with another law (--law baseline=dfmrac_alr)
+    against the C ground: attached, it declares 'baseline' and the run aborts before frame
+    0; launched with --law {law}, it refuses the law itself (exit 2, one line)."""
+    design = record.run_dir(python_ground_run[0], "c-ground", "baseline") / "design.json"
+    if how == "attach":
+        ground = CGround(c_ground, design)
+        out = _run_card(tmp_path, f"attach:udp:127.0.0.1:{ground.port}",
+                        "--law", "baseline=dfmrac_alr")
+        ground.proc.kill()
+        ground.finish()
+    else:
+        out = _run_card(tmp_path, f"launch:{c_ground} --law {{law}} --params {{params}} "
+                                  f"--design {{design}} --listen udp:127.0.0.1:0",
+                        "--law", "baseline=dfmrac_alr")
+    manifest, history = _aborted(tmp_path, out)
+    assert manifest["verdict_detail"] == f"aborted at t=0.000 s: {says}"
+    assert len(history) == 0
+
+
+@pytest.mark.slow  # ~15 s more harness run; the law check flies in the default run above
+def test_the_c_ground_declares_the_digest_of_its_design(c_ground, python_ground_run, tmp_path):
+    """Issue 19.3: the C ground on another design file (here: the run's, with one more
+    newline) is not the run's law; its declaration is in the manifest."""
+    import hashlib
+
+    design = tmp_path / "design.json"
+    design.write_bytes((record.run_dir(python_ground_run[0], "c-ground", "baseline")
+                        / "design.json").read_bytes() + b"\n")
+    ground = CGround(c_ground, design)
+    out = _run_card(tmp_path, f"attach:udp:127.0.0.1:{ground.port}")
+    ground.proc.kill()
+    ground.finish()
+    manifest, _ = _aborted(tmp_path, out)
+    assert "the ground hosts law 'baseline' with another design (sha256 " in \
+        manifest["verdict_detail"]
+    assert manifest["ground_declared"] == {
+        "law": "baseline", "design_sha256": hashlib.sha256(design.read_bytes()).hexdigest(),
+        "params_sha256": hashlib.sha256(b"{}").hexdigest()}
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--law", "dfmrac_alr"], "law 'dfmrac_alr' is not hosted here"),
+    (["--params", '{"gamma": 2}'], "law 'baseline' takes no parameters"),
+])
+def test_the_c_ground_refuses_what_it_does_not_host(c_ground, python_ground_run, args, says):
+    design = record.run_dir(python_ground_run[0], "c-ground", "baseline") / "design.json"
+    out = subprocess.run([str(c_ground), "--design", str(design), *args], capture_output=True,
+                         text=True, timeout=30)
+    assert out.returncode == 2 and out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("airstar_ground: error: ") and says in lines[0]
+
+
+def _connected_to(port: int) -> bool:
+    """A UDP socket of this machine is connected to 127.0.0.1:`port` (/proc/net/udp)."""
+    remote = f"0100007F:{port:04X}"
+    lines = Path("/proc/net/udp").read_text().splitlines()[1:]
+    return any(line.split()[2] == remote for line in lines)
+
+
+@pytest.mark.slow  # ~20 s; the Python ground's rule is tested fast in test_link_peers.py
+def test_a_session_start_from_another_port_cannot_take_over_the_c_ground(
+        c_ground, python_ground_run, tmp_path):
+    """Issue 24.2, the C ground: once the run's aircraft has its session (its socket is
+    connected to the ground), a flood of session starts with another id from another port
+    is answered busy, never accepted, and the run flies as with the Python ground."""
+    from harness.link import mavlink2 as wire
+    from harness.link.lockstep import MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED
+    from tests.link_support import Flood, acks_in, session_start
+
+    python_results, harness = python_ground_run
+    design = record.run_dir(python_results, "c-ground", "baseline") / "design.json"
+    ground = CGround(c_ground, design)
+    run = subprocess.Popen([*harness, "--results", str(tmp_path / "c"), "--ground",
+                            f"attach:udp:127.0.0.1:{ground.port}"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not _connected_to(ground.port):
+        assert time.monotonic() < deadline and run.poll() is None, run.stderr.read()
+        time.sleep(0.005)
+    time.sleep(0.2)  # its session start has been answered long since
+    attacker = Flood(("127.0.0.1", ground.port), lambda: session_start(4242, wire.Packer(1, 1)))
+    try:
+        _, stderr = run.communicate(timeout=600)
+    finally:
+        attacker.stop()
+    code, err = ground.finish()
+    assert run.returncode == 0, stderr
+    assert code == 0 and "link closed by the aircraft; 1200 frames" in err, err
+    _same_commands_as_python(tmp_path / "c", python_results)
+    acks = acks_in(attacker.replies)
+    assert acks.count((MAV_RESULT_TEMPORARILY_REJECTED, 4242)) > 20
+    assert (MAV_RESULT_ACCEPTED, 4242) not in acks
+
+
+@pytest.mark.slow  # ~20 s; key mismatches are tested fast in test_link_peers.py
+def test_a_signed_run_against_the_unsigned_c_ground_is_a_key_mismatch(c_ground, tmp_path):
+    """Issue 24.4: the C ground does not sign; `--key` makes that a key mismatch, not a
+    link loss."""
+    key = tmp_path / "link.key"
+    key.write_text("correct horse battery staple\n")
+    out = _run_card(tmp_path, f"launch:{c_ground} --design {{design}} --listen "
+                              f"udp:127.0.0.1:0", "--key", str(key))
+    manifest, _ = _aborted(tmp_path, out)
+    assert manifest["verdict_detail"].startswith(
+        "aborted at t=0.000 s: key mismatch: the ground's answers fail the signature check ("), \
+        manifest["verdict_detail"]
+    assert " unsigned)" in manifest["verdict_detail"]

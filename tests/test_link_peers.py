@@ -30,13 +30,21 @@ from harness.ground import GroundProcess
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.lockstep import (
-    MAV_CMD_START_LOCKSTEP,
     MAV_RESULT_ACCEPTED,
     MAV_RESULT_TEMPORARILY_REJECTED,
     MAV_SEVERITY_CRITICAL,
     GroundProtocol,
 )
-from tests.link_support import DT, LAW, StandInPlant, doublet, write_design
+from tests.link_support import (
+    DT,
+    LAW,
+    Flood,
+    StandInPlant,
+    acks_in,
+    doublet,
+    session_start,
+    write_design,
+)
 
 N = 200  # 1 s of sim time
 
@@ -65,36 +73,6 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-class Flood:
-    """A thread sending `datagram()` to `target` from its own port every millisecond,
-    collecting what comes back, until stopped."""
-
-    def __init__(self, target: tuple[str, int], datagram) -> None:
-        self.target, self.datagram = target, datagram
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.001)
-        self.replies: list[bytes] = []
-        self.sent = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            self.sock.sendto(self.datagram(), self.target)
-            self.sent += 1
-            try:
-                self.replies.append(self.sock.recv(65535))
-            except (TimeoutError, ConnectionRefusedError):
-                pass
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join()
-        self.sock.close()
-
-
 def test_a_forged_law_fault_from_another_port_is_never_seen(design, reference):
     """Issue 24.1: a STATUSTEXT 'law fault' from 'system 254' flooded at the aircraft's
     port from another port does not end a healthy run."""
@@ -113,19 +91,6 @@ def test_a_forged_law_fault_from_another_port_is_never_seen(design, reference):
     assert np.array_equal(result.measurements, reference.measurements)
 
 
-def _start(session: int, packer: wire.Packer) -> bytes:
-    return packer.pack(wire.COMMAND_LONG, float(session), 5000.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                       MAV_CMD_START_LOCKSTEP, codec.GROUND_SYSTEM_ID,
-                       codec.GROUND_COMPONENT_ID, 0)
-
-
-def _acks(replies: list[bytes]) -> list[tuple]:
-    """(result, session) of every COMMAND_ACK in `replies`."""
-    parser = wire.Parser()
-    return [(m.values[1], m.values[3]) for d in replies for m in parser.parse(d)
-            if m.spec is wire.COMMAND_ACK]
-
-
 def test_a_session_start_from_another_port_cannot_take_over_a_flying_run(design, reference):
     """Issue 24.2: while a run flies, session starts with another id from another port are
     answered TEMPORARILY_REJECTED (never accepted, the law is not reset) and the run is
@@ -135,7 +100,7 @@ def test_a_session_start_from_another_port_cannot_take_over_a_flying_run(design,
 
     def attack(k, t, y):  # once the run's session has started
         if k == 5:
-            attackers.append(Flood(ground.address, lambda: _start(4242, wire.Packer(1, 1))))
+            attackers.append(Flood(ground.address, lambda: session_start(4242, wire.Packer(1, 1))))
         time.sleep(0.0005)  # a run of 0.1 s or more: the attack has time to be answered
 
     try:
@@ -144,7 +109,7 @@ def test_a_session_start_from_another_port_cannot_take_over_a_flying_run(design,
         for attacker in attackers:
             attacker.stop()
         ground.terminate()
-    acks = _acks(attackers[0].replies)
+    acks = acks_in(attackers[0].replies)
     assert result.completed, result.verdict
     assert np.array_equal(result.measurements, reference.measurements)
     assert np.array_equal(result.surfaces, reference.surfaces)
@@ -196,23 +161,24 @@ def test_a_held_session_is_freed_by_its_close_or_its_aircraft_s_silence():
     ground = GroundProtocol(lambda f: np.zeros(16), lambda: resets.append(now[0]),
                             clock=lambda: now[0], hold_s=1.0)
     packer = wire.Packer(1, 1)
+    OK, BUSY = MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED
 
-    def results(replies):
-        return [a[0] for a in _acks(replies)]
+    def results(session, sender):
+        return [a[0] for a in acks_in(ground.handle(session_start(session, packer), sender))]
 
-    assert results(ground.handle(_start(1, packer), "A")) == [MAV_RESULT_ACCEPTED]
+    assert results(1, "A") == [OK]
     now[0] = 0.9
-    assert results(ground.handle(_start(2, packer), "B")) == [MAV_RESULT_TEMPORARILY_REJECTED]
+    assert results(2, "B") == [BUSY]
     assert ground.peer == "A" and ground.session == 1 and len(resets) == 1
     now[0] = 1.95  # A silent for 1.95 s: B takes the ground, the law restarts
-    assert results(ground.handle(_start(2, packer), "B")) == [MAV_RESULT_ACCEPTED]
+    assert results(2, "B") == [OK]
     assert ground.peer == "B" and ground.session == 2 and len(resets) == 2
     close = packer.pack(wire.HEARTBEAT, 2, 1, 8, 0, 7, 3)
     assert ground.handle(close, "A") == [] and not ground.closed  # only B closes B
     ground.handle(close, "B")
     assert ground.closed
-    assert results(ground.handle(_start(3, packer), "C")) == [MAV_RESULT_ACCEPTED]
-    assert results(ground.handle(_start(2, packer), "B")) == [MAV_RESULT_TEMPORARILY_REJECTED]
+    assert results(3, "C") == [OK]
+    assert results(2, "B") == [BUSY]
 
 
 def _key(tmp_path: Path, name: str) -> Path:
