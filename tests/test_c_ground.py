@@ -10,6 +10,7 @@ aircraft states within 1e-6 (SI, rad) over the flight. What was measured: bit-id
 
 from __future__ import annotations
 
+import os
 import selectors
 import socket
 import subprocess
@@ -238,6 +239,7 @@ def _aborted(tmp_path: Path, out) -> tuple[dict, pd.DataFrame]:
     return manifest, history
 
 
+@pytest.mark.slow  # ~25 s; the same with the stand-in law flies fast in test_link_peers.py
 def test_a_python_ground_hosting_another_law_aborts_the_run_before_frame_0(python_ground_run,
                                                                          tmp_path):
     """Issue 19.3: `harness ground --law dfmrac_alr` attached for a card's baseline."""
@@ -372,3 +374,32 @@ def test_a_signed_run_against_the_unsigned_c_ground_is_a_key_mismatch(c_ground, 
         "aborted at t=0.000 s: key mismatch: the ground's answers fail the signature check ("), \
         manifest["verdict_detail"]
     assert " unsigned)" in manifest["verdict_detail"]
+
+
+def _readme_block(section: str) -> str:
+    """The first ```bash block of README's `section`."""
+    text = (REPO_ROOT / "README.md").read_text()
+    body = text.split(f"\n## {section}\n", 1)[1].split("\n## ", 1)[0]
+    return body.split("```bash\n", 1)[1].split("```", 1)[0]
+
+
+@pytest.mark.slow  # ~40 s: three harness runs of a 10 s card
+def test_readme_external_ground_example_works_as_written(c_ground, tmp_path):
+    """README, "An external ground program": the commands exactly as printed, from a folder
+    where the repository's ground_c/, test_cards/ and build/ are at hand: the launched run,
+    then one C ground serving two `harness run` in a row (issue 19.3: the second failed when
+    the example did not say --keep-serving)."""
+    block = _readme_block("An external ground program")
+    assert "--keep-serving" in block and block.count("--ground attach:") == 2
+    for name in ("ground_c", "test_cards", "build"):
+        (tmp_path / name).symlink_to(REPO_ROOT / name)
+    env = dict(os.environ, PYTHON=sys.executable,
+               PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]]))
+    out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    manifest, history = _history(tmp_path / "results", "example-minimal")
+    assert manifest["verdict"] == "completed" and len(history) == 2000
+    assert manifest["ground"] == "attach:udp:127.0.0.1:14600"
+    assert manifest["ground_declared"]["law"] == "baseline"
+    assert manifest["replay_max_abs_diff_rad"] == 0.0

@@ -181,6 +181,29 @@ def test_a_held_session_is_freed_by_its_close_or_its_aircraft_s_silence():
     assert results(2, "B") == [BUSY]
 
 
+@pytest.mark.parametrize("ground_law, params, other_design, says", [
+    ("tests.link_support:make_failing_law", None, False,
+     "hosts law 'tests.link_support:make_failing_law', not the run's "
+     "'tests.link_support:make_rate_law'"),
+    (LAW, {"kp": 0.5}, False, f"hosts law '{LAW}' with another parameters (sha256 "),
+    (LAW, None, True, f"hosts law '{LAW}' with another design (sha256 "),
+], ids=["law", "params", "design"])
+def test_a_ground_hosting_another_law_aborts_the_run_before_frame_0(
+        design, tmp_path, ground_law, params, other_design, says):
+    """Issue 19.3 with `harness ground`: another law, other gains, another design file; the
+    run is not flown and what the ground declared is kept."""
+    ground_design = write_design(tmp_path, np.full(16, 0.01)) if other_design else design
+    ground = GroundProcess(ground_law, ground_design, params=params)
+    try:
+        result = _fly(design, transport="udp", attach=ground.address)
+    finally:
+        ground.terminate()
+    assert result.verdict.startswith(f"aborted at t=0.000 s: the ground {says}"), result.verdict
+    assert result.verdict.endswith("; not flown") and "\n" not in result.verdict
+    assert len(result.t) == 0
+    assert result.declared["law"] == ground_law
+
+
 def _key(tmp_path: Path, name: str) -> Path:
     path = tmp_path / name
     path.write_text(os.urandom(32).hex() + "\n")
