@@ -125,9 +125,10 @@ def load_signing_key(path: str | Path) -> bytes:
         fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
         raise ValueError(f"cannot read signing key file {p}: {exc.strerror}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise ValueError(f"signing key file {p} is not a regular file")
     with os.fdopen(fd, "rb") as fh:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            raise ValueError(f"signing key file {p} is not a regular file")
         try:
             raw = fh.read(MAX_KEY_FILE_BYTES + 1)
         except OSError as exc:
