@@ -15,6 +15,7 @@ import selectors
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -403,3 +404,43 @@ def test_readme_external_ground_example_works_as_written(c_ground, tmp_path):
     assert manifest["ground"] == "attach:udp:127.0.0.1:14600"
     assert manifest["ground_declared"]["law"] == "baseline"
     assert manifest["replay_max_abs_diff_rad"] == 0.0
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_a_launched_ground_behind_a_wrapper_is_stopped_with_its_process_group(c_ground,
+                                                                            tmp_path):
+    """Issue 24.6: ``launch:sh -c 'ground & wait'`` (sh forks the ground, which keeps serving
+    and, being C, does not watch its parent): when the run ends the whole process group is
+    stopped, so the ground is not orphaned. The stand-in plant and design of
+    tests/link_support.py (the C ground declares `baseline`, so the run is not flown: what
+    is tested is the stop)."""
+    from harness.closed_loop import LinkOptions, fly
+    from tests.link_support import DT, LAW, StandInPlant, write_design
+
+    design = write_design(tmp_path)
+    pid_file = tmp_path / "ground.pid"
+    ground = f"{c_ground} --design {design} --listen udp:127.0.0.1:0 --keep-serving"
+    launch = ("sh", "-c", f"{ground} & echo $! > {pid_file}; wait")
+    plant = StandInPlant()
+    flight = threading.Thread(target=fly, daemon=True, args=(
+        plant, plant.frame(), 10, DT, LAW, design),
+        kwargs={"link": LinkOptions(transport="udp", launch=launch, telemetry=None)})
+    flight.start()
+    flight.join(60.0)  # the run ends (it used to block on the orphan's pipes)
+    pid = int(pid_file.read_text())
+    deadline = time.monotonic() + 5.0
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    alive = _alive(pid)
+    if alive:
+        os.kill(pid, 9)
+    assert not alive, f"the wrapped ground {pid} outlived its run"
+    flight.join(10.0)
+    assert not flight.is_alive(), "the run blocked after it ended"

@@ -9,32 +9,31 @@ tests/link_support.py (no JSBSim), forged traffic from other ports.
   ground ends `aborted` with one line saying the ground is busy; once the first closes (or
   has been silent for SESSION_HOLD_S) the ground is free;
 * a signing key mismatch is reported as one, whichever side has which key;
-* a launched ground is stopped with its whole process group; one that exits after its banner
-  ends the run `aborted` with its last stderr line.
+* a launched ground that exits after its banner ends the run `aborted` with its last stderr
+  line (one behind a wrapper is stopped with its process group: test_c_ground.py).
 """
 
 from __future__ import annotations
 
 import os
 import socket
-import sys
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from pymavlink.dialects.v20.ardupilotmega import (  # the standard's numbers, not the harness's
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_TEMPORARILY_REJECTED,
+    MAV_SEVERITY_CRITICAL,
+)
 
 from harness.closed_loop import LinkOptions, fly
 from harness.ground import GroundProcess
 from harness.link import codec
 from harness.link import mavlink2 as wire
-from harness.link.lockstep import (
-    MAV_RESULT_ACCEPTED,
-    MAV_RESULT_TEMPORARILY_REJECTED,
-    MAV_SEVERITY_CRITICAL,
-    GroundProtocol,
-)
+from harness.link.lockstep import GroundProtocol
 from tests.link_support import (
     DT,
     LAW,
@@ -226,30 +225,6 @@ def test_a_key_mismatch_is_reported_as_such(design, tmp_path, aircraft_key, grou
         ground.terminate()
     assert result.verdict.startswith("aborted at t=0.000 s: key mismatch"), result.verdict
     assert says in result.verdict and "\n" not in result.verdict
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
-def test_a_launched_ground_behind_a_wrapper_is_stopped_with_its_process_group(design, tmp_path):
-    """Issue 24.6: ``sh -c 'ground & wait'`` (sh forks the ground): the ground, which keeps
-    serving after the run, is stopped with the wrapper, not orphaned."""
-    pid_file = tmp_path / "ground.pid"
-    ground = (f"{sys.executable} -m harness.cli ground --law {LAW} --design {design} "
-              f"--listen udp:127.0.0.1:0 --keep-serving")
-    launch = ("sh", "-c", f"{ground} & echo $! > {pid_file}; wait")
-    result = _fly(design, transport="udp", launch=launch)
-    assert result.completed, result.verdict
-    pid = int(pid_file.read_text())
-    deadline = time.monotonic() + 5.0
-    while _alive(pid) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not _alive(pid), f"the wrapped ground {pid} outlived its run"
 
 
 def test_a_launched_ground_that_exits_after_its_banner_aborts_with_its_last_line(design):
