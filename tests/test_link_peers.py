@@ -80,13 +80,20 @@ def test_a_forged_law_fault_from_another_port_is_never_seen(design, reference):
     packer = wire.Packer(codec.GROUND_SYSTEM_ID, codec.GROUND_COMPONENT_ID)
     forged = Flood(aircraft, lambda: packer.pack(wire.STATUSTEXT, MAV_SEVERITY_CRITICAL,
                                                  b"attacker says the law failed", 7, 0))
+    sent = []
+
+    def slowly(k, t, y):  # 0.5 ms a frame or more: the flood overlaps the whole run
+        time.sleep(0.0005)
+        sent.append(forged.sent)
+
     try:
-        result = _fly(design, transport="udp", attach=ground.address, local=aircraft)
+        result = _fly(design, on_frame=slowly, transport="udp", attach=ground.address,
+                      local=aircraft)
     finally:
         forged.stop()
         ground.terminate()
-    assert forged.sent > 50
     assert result.completed, result.verdict
+    assert sent[-1] - sent[0] > 20  # forged datagrams arrived while it flew
     assert np.array_equal(result.measurements, reference.measurements)
 
 
