@@ -333,8 +333,12 @@ def test_a_session_start_from_another_port_cannot_take_over_the_c_ground(
     """Issue 24.2, the C ground: once the run's aircraft has its session (its socket is
     connected to the ground), a flood of session starts with another id from another port
     is answered busy, never accepted, and the run flies as with the Python ground."""
+    from pymavlink.dialects.v20.ardupilotmega import (
+        MAV_RESULT_ACCEPTED,
+        MAV_RESULT_TEMPORARILY_REJECTED,
+    )
+
     from harness.link import mavlink2 as wire
-    from harness.link.lockstep import MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED
     from tests.link_support import Flood, acks_in, session_start
 
     python_results, harness = python_ground_run
