@@ -20,6 +20,8 @@ import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from harness.inputfiles import MAX_JSON_BYTES, read_capped
+
 _HEX64 = r"[0-9a-f]{64}"
 _TEXT = re.compile(rf"law=(\S{{1,200}}) design=({_HEX64}) params=({_HEX64})")
 
@@ -31,8 +33,6 @@ def design_digest(raw: bytes) -> str:
 
 def design_file_digest(path: str | Path) -> str:
     """SHA-256 (hex) of the design file at `path`; one-line HarnessError if unreadable."""
-    from harness.inputfiles import MAX_JSON_BYTES, read_capped
-
     return design_digest(read_capped(path, "design", MAX_JSON_BYTES))
 
 
