@@ -17,6 +17,8 @@ optional; when a key is set, unsigned and wrongly signed packets are dropped and
 from __future__ import annotations
 
 import hashlib
+import os
+import stat
 import struct
 import time
 from collections.abc import Iterable
@@ -109,21 +111,42 @@ LINK_MESSAGES: dict[int, MessageSpec] = {
 }
 
 
+MAX_KEY_FILE_BYTES = 4096  # a key file is 64 hex digits or a passphrase: a line, not a document
+
+
 def load_signing_key(path: str | Path) -> bytes:
     """A 32-byte MAVLink 2 signing key from a file: 64 hex digits, or any passphrase whose
-    SHA-256 is the key (MAVProxy's convention)."""
+    SHA-256 is the key (MAVProxy's convention). The file must be a regular file (a FIFO or
+    device is refused without blocking on it) of at most `MAX_KEY_FILE_BYTES`, UTF-8 text;
+    anything else is a one-line ValueError naming the file. The key itself is never in
+    a message."""
     p = Path(path)
     try:
-        text = p.read_text().strip()
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
         raise ValueError(f"cannot read signing key file {p}: {exc.strerror}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise ValueError(f"signing key file {p} is not a regular file")
+    with os.fdopen(fd, "rb") as fh:
+        try:
+            raw = fh.read(MAX_KEY_FILE_BYTES + 1)
+        except OSError as exc:
+            raise ValueError(f"cannot read signing key file {p}: {exc.strerror}") from None
+    if len(raw) > MAX_KEY_FILE_BYTES:
+        raise ValueError(f"signing key file {p} is larger than {MAX_KEY_FILE_BYTES} bytes "
+                         f"(a key is 64 hex digits or a one-line passphrase)")
+    try:
+        text = raw.decode("utf-8").strip()
+    except UnicodeDecodeError:
+        raise ValueError(f"signing key file {p} is not UTF-8 text") from None
     if not text:
         raise ValueError(f"signing key file {p} is empty")
     try:
-        raw = bytes.fromhex(text)
+        key = bytes.fromhex(text)
     except ValueError:
-        raw = b""
-    return raw if len(raw) == 32 else hashlib.sha256(text.encode()).digest()
+        key = b""
+    return key if len(key) == 32 else hashlib.sha256(text.encode()).digest()
 
 
 def signing_timestamp_now() -> int:
@@ -231,6 +254,11 @@ class Parser:
     key: bytes | None = None
     messages: dict[int, MessageSpec] = field(default_factory=lambda: dict(LINK_MESSAGES))
     stats: ParserStats = field(default_factory=ParserStats)
+    # with `keep_refused`, the packets signing refused (unsigned, wrong key; not replays) are
+    # kept in `refused` for the caller to look at and clear (a ground answers a refused
+    # session start: docs/link-protocol.md, "Signing")
+    keep_refused: bool = False
+    refused: list[Message] = field(default_factory=list)
     _stream_timestamps: dict[tuple[int, int, int], int] = field(default_factory=dict)
 
     def parse(self, data: bytes) -> list[Message]:
@@ -269,7 +297,11 @@ class Parser:
                 stats.bad_crc += 1
                 i += 1  # resynchronise on the next magic byte
                 continue
-            if key is not None and not self._signature_ok(data, i, end, signed, body[4], body[5]):
+            if key is not None and (
+                    refusal := self._refusal(data, i, end, signed, body[4], body[5])):
+                if self.keep_refused and refusal != "replayed":
+                    self.refused.append(Message(spec, body[4], body[5], body[3],
+                                                spec.unpack(data, i + HEADER_LEN, plen)))
                 i = total_end
                 continue
             values = spec.unpack(data, i + HEADER_LEN, plen)
@@ -308,24 +340,26 @@ class Parser:
         self.stats.accepted += len(out)
         return out
 
-    def _signature_ok(
+    def _refusal(
         self, data: bytes, start: int, end: int, signed: bool, sysid: int, compid: int
-    ) -> bool:
+    ) -> str:
+        """Why signing refuses the packet ('unsigned', 'bad_signature', 'replayed'; counted
+        in `stats`), or '' when it is accepted."""
         if not signed:
             self.stats.unsigned += 1
-            return False
+            return "unsigned"
         sig_start = end + 7
         digest = hashlib.sha256(self.key + data[start:sig_start]).digest()[:6]
         if digest != data[sig_start:sig_start + 6]:
             self.stats.bad_signature += 1
-            return False
+            return "bad_signature"
         stream = (data[end], sysid, compid)
         stamp = int.from_bytes(data[end + 1:end + 7], "little")
         if stamp <= self._stream_timestamps.get(stream, -1):
             self.stats.replayed += 1
-            return False
+            return "replayed"
         self._stream_timestamps[stream] = stamp
-        return True
+        return ""
 
 
 def split_packets(data: bytes) -> list[bytes]:
