@@ -33,6 +33,7 @@ from harness.columns import write_parquet
 from harness.errors import HarnessError
 from harness.limits import DIVERGED, nonfinite
 from harness.link import codec
+from harness.link.gcs import GcsUrl
 from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.latency import LinkDelay, SimTimeChannel
 from harness.link.lockstep import (
@@ -44,8 +45,7 @@ from harness.link.lockstep import (
     LockstepClient,
 )
 from harness.link.mavlink2 import load_signing_key
-from harness.link.telemetry import DEFAULT_ENDPOINT as TELEMETRY_ENDPOINT
-from harness.link.telemetry import MAV_STATE_CRITICAL, GroundStationTelemetry
+from harness.link.telemetry import DEFAULT_TELEMETRY, MAV_STATE_CRITICAL, GroundStationTelemetry
 from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
 
@@ -89,7 +89,7 @@ class LinkOptions:
     uplink_faults: PacketFaults = PacketFaults()
     pipeline: bool = False
     tlog: str | Path | None = None
-    telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT  # ground station; None: off
+    telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY  # ground stations; None, (): off
     telemetry_rate_hz: float = 10.0
     telemetry_system_id: int = codec.AIRCRAFT_SYSTEM_ID  # one per run of a parallel suite
 
@@ -316,7 +316,8 @@ def fly(
         control.open()
         if options.telemetry or control.tlog is not None:
             telemetry = GroundStationTelemetry(
-                dt, options.telemetry, options.telemetry_rate_hz, options.telemetry_system_id,
+                dt, options.telemetry or (), options.telemetry_rate_hz,
+                options.telemetry_system_id,
                 control.tlog.record_packet if control.tlog is not None else None)
             telemetry.status(f"run start: law {law}")
             telemetry.frame(y, throttle_fn(0.0))

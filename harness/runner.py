@@ -45,7 +45,8 @@ from harness.ground import ExternalGround
 from harness.limits import DIVERGED
 from harness.link import codec
 from harness.link import mavlink2 as wire
-from harness.link.telemetry import DEFAULT_ENDPOINT as TELEMETRY_ENDPOINT
+from harness.link.gcs import GcsUrl
+from harness.link.telemetry import DEFAULT_TELEMETRY
 from harness.report import CardResult, card_result
 from harness.sensor_path import FrameDelay, SensorPath
 from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, model_params, reused_sim
@@ -286,12 +287,12 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
 
 def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_data: dict,
              transport: str, design_path: Path | None = None, tlog: Path | None = None,
-             sim: T2Sim | None = None, telemetry: tuple[str, int] | None = None,
+             sim: T2Sim | None = None, telemetry: tuple[GcsUrl, ...] | None = None,
              system_id: int = codec.AIRCRAFT_SYSTEM_ID,
              ground: ExternalGround | None = None) -> tuple[CardAircraft, FlightResult]:
     """One flight of `card` with `spec` (the law hosted from `design_data` in this process
     for the in-process transport, else from `design_path` by a ground subprocess, or by the
-    user's ground program `ground`), published to the ground station at `telemetry` (None:
+    user's ground program `ground`), published to the ground stations `telemetry` (None:
     off) as MAVLink `system_id`."""
     from harness.ground import hosted_law
 
@@ -344,12 +345,12 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    results_dir: Path, transport: str = "udp",
-                   telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+                   telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
                    system_id: int = codec.AIRCRAFT_SYSTEM_ID,
                    ground: ExternalGround | None = None) -> dict:
     """Fly `card` with one controller; write its run folder; return its metrics.
 
-    telemetry: ground-station address (None: off) the run is published to as `system_id`.
+    telemetry: the ground stations (None: off) the run is published to as `system_id`.
     `ground`: a user's ground program (any implementation of docs/link-protocol.md, attached
     to or launched) instead of a `harness ground` subprocess; the card's law is then only
     replayed in-process for the reference-model signals, and its largest difference from the
@@ -372,7 +373,7 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
-              transport: str, telemetry: tuple[str, int] | None,
+              transport: str, telemetry: tuple[GcsUrl, ...] | None,
               system_id: int, ground: ExternalGround | None) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
@@ -442,7 +443,7 @@ def _verdict(flight_verdict: str) -> tuple[str, str]:
 
 
 def fly_card(card: Card, results_dir: Path, transport: str = "udp",
-             telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+             telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
              first_system_id: int = codec.AIRCRAFT_SYSTEM_ID,
              ground: ExternalGround | None = None) -> CardResult:
     """Every controller of one card; the card's result with its pass criteria evaluated.
@@ -465,7 +466,7 @@ def telemetry_system_id(run_number: int) -> int:
 
 
 def _fly_card_file(path: str, results_dir: str, transport: str,
-                   telemetry: tuple[str, int] | None, first_system_id: int,
+                   telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
                    laws: dict[str, str], ground: ExternalGround | None) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
@@ -475,7 +476,7 @@ def _fly_card_file(path: str, results_dir: str, transport: str,
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None,
-              telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+              telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
               progress: bool = False, laws: dict[str, str] | None = None,
               ground: ExternalGround | None = None) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
@@ -484,7 +485,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     `ground` flies every run against a user's ground program: one already running (one card
     at a time, since it serves one session at a time) or one launched per run.
 
-    Every run is published to the ground station at `telemetry` (None: off) with its own
+    Every run is published to the ground stations `telemetry` (None: off) with its own
     system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
     `progress`: a bar of cards flown on stderr (`harness.progress`).
     A stop request (`harness.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs

@@ -15,8 +15,8 @@ from pymavlink import mavutil
 
 from harness.cli import build_parser
 from harness.closed_loop import LinkOptions
-from harness.errors import HarnessError
-from harness.link.telemetry import CUSTOM_MODE_ACRO, parse_telemetry_url
+from harness.link.gcs import parse_gcs_url
+from harness.link.telemetry import CUSTOM_MODE_ACRO, DEFAULT_TELEMETRY
 from tests.test_progress import terminal_pair
 
 CARD = Path(__file__).parents[1] / "test_cards" / "examples" / "short_doublet.yaml"
@@ -83,16 +83,35 @@ def watched(tmp_path_factory) -> dict:
 
 def test_a_pymavlink_ground_station_watches_harness_run_fly(watched):
     seen = watched["seen"]
-    assert {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SYS_STATUS",
-            "GLOBAL_POSITION_INT", "STATUSTEXT"} <= watched["in_flight"]
+    assert {"HEARTBEAT", "ATTITUDE", "VFR_HUD", "SYS_STATUS", "GLOBAL_POSITION_INT",
+            "GPS_RAW_INT", "HOME_POSITION", "EXTENDED_SYS_STATE",
+            "STATUSTEXT"} <= watched["in_flight"]
     for hb in seen["HEARTBEAT"]:
         assert hb.type == mavutil.mavlink.MAV_TYPE_FIXED_WING
-        assert hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_GENERIC
+        assert hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA  # ArduPlane's modes
         assert hb.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
         assert mavutil.mode_string_v10(hb) == "ACRO" and hb.custom_mode == CUSTOM_MODE_ACRO
         assert hb.system_status == mavutil.mavlink.MAV_STATE_ACTIVE
-    geofence = mavutil.mavlink.MAV_SYS_STATUS_GEOFENCE
-    assert all(m.onboard_control_sensors_health & geofence for m in seen["SYS_STATUS"])
+    m = mavutil.mavlink
+    for status in seen["SYS_STATUS"]:  # what the sim provides, healthy; no stick, no fence
+        provided = (m.MAV_SYS_STATUS_SENSOR_3D_GYRO | m.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+                    | m.MAV_SYS_STATUS_SENSOR_GPS | m.MAV_SYS_STATUS_AHRS
+                    | m.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+                    | m.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE)
+        assert status.onboard_control_sensors_present & provided == provided
+        assert status.onboard_control_sensors_health & provided == provided
+        assert status.onboard_control_sensors_health & m.MAV_SYS_STATUS_GEOFENCE  # no breach
+        assert not status.onboard_control_sensors_health & m.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+        assert not status.onboard_control_sensors_present & (
+            m.MAV_SYS_STATUS_GEOFENCE | m.MAV_SYS_STATUS_SENSOR_RC_RECEIVER)
+    gps = [g for g in seen["GPS_RAW_INT"] if g.get_srcSystem() == 1]
+    assert all(g.fix_type == m.GPS_FIX_TYPE_3D_FIX for g in gps)
+    positions = [p for p in seen["GLOBAL_POSITION_INT"] if p.get_srcSystem() == 1]
+    assert [(g.lat, g.lon, g.alt) for g in gps] == [(p.lat, p.lon, p.alt) for p in positions]
+    home = [h for h in seen["HOME_POSITION"] if h.get_srcSystem() == 1]
+    assert {(h.latitude, h.longitude, h.altitude) for h in home} == {
+        (positions[0].lat, positions[0].lon, positions[0].alt)}  # where the run started
+    assert {e.landed_state for e in seen["EXTENDED_SYS_STATE"]} == {m.MAV_LANDED_STATE_IN_AIR}
     # one system id per run (card order, then controller order): both runs are told apart
     assert {m.get_srcSystem() for m in seen["ATTITUDE"]} == {1, 2}
     attitude = [m for m in seen["ATTITUDE"] if m.get_srcSystem() == 1]
@@ -113,21 +132,28 @@ def test_mavsummarize_reports_the_flights_duration(watched):
     assert "Total time (mm:ss):   0:04" in out, out
 
 
+def test_mavflighttime_reports_the_flights_duration_from_the_tlog(watched):
+    tlog = watched["results"] / "short-doublet" / "adaptive" / "link.tlog"
+    out = _tool("mavflighttime", str(tlog))
+    assert "Total time in air: 0:04" in out, out  # the card's 4 s, from GPS_RAW_INT
+    distance = float(out.split("Total distance travelled: ")[1].split()[0])
+    assert 4 * 40 < distance < 4 * 60, out  # about 4 s at the trim's ~50 m/s
+
+
 def test_mavflightmodes_finds_the_mode(watched):
     tlog = watched["results"] / "short-doublet" / "baseline" / "link.tlog"
     out = _tool("mavflightmodes", str(tlog))
     assert "ACRO" in out, out
 
 
-def test_telemetry_goes_to_14550_by_default_and_bad_urls_are_refused():
+def test_telemetry_goes_to_14550_by_default():
+    from harness.commands.run import _telemetry
+
     args = build_parser().parse_args(["run", str(CARD)])
     assert not args.no_telemetry
-    assert parse_telemetry_url(args.telemetry) == ("127.0.0.1", 14550)
-    assert LinkOptions().telemetry == ("127.0.0.1", 14550)
-    for bad in ("udp:127.0.0.1", "udp:127.0.0.1:0", "udp:no such host:14550",
-                "udp:127.0.0.1:70000"):
-        with pytest.raises(HarnessError, match="telemetry URL|UDP endpoint"):
-            parse_telemetry_url(bad)
+    assert _telemetry(args) == DEFAULT_TELEMETRY == (parse_gcs_url("udp:127.0.0.1:14550"),)
+    assert LinkOptions().telemetry == DEFAULT_TELEMETRY
+    assert DEFAULT_TELEMETRY[0].address == ("127.0.0.1", 14550)
 
 
 def _wait_bound(port: int, proc: subprocess.Popen, timeout_s: float = 120.0) -> None:

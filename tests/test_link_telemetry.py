@@ -9,6 +9,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from harness.closed_loop import LinkOptions, fly
+from harness.link.gcs import parse_gcs_url
 from harness.link.telemetry import GroundStationTelemetry
 from tests.link_support import DT, LAW, StandInPlant, doublet, write_design
 
@@ -19,7 +20,8 @@ def test_ground_station_receives_the_run_at_10_hz_of_sim_time(tmp_path):
     gcs.settimeout(0.5)
     plant = StandInPlant()
     result = fly(plant, plant.frame(), 400, DT, LAW, write_design(tmp_path), pilot=doublet,
-                 link=LinkOptions(telemetry=gcs.getsockname()),
+                 link=LinkOptions(telemetry=(
+                     parse_gcs_url("udpout:{}:{}".format(*gcs.getsockname())),)),
                  events=lambda k, t: ["doublet start"] if k == 40 else [])
     assert result.completed
     assert result.events == [(40 * DT, "doublet start")]

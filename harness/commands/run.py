@@ -15,7 +15,7 @@ from harness.commands import positive_int
 from harness.errors import HarnessError
 from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
-from harness.link.telemetry import parse_telemetry_url
+from harness.link.gcs import DEFAULT_URL, endpoint, parse_gcs_urls
 from harness.runner import TRANSPORTS, run_cards
 
 
@@ -43,11 +43,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "protocol without sockets")
     p.add_argument("--jobs", type=positive_int, default=None,
                    help="cards flown at once (default: cores)")
-    p.add_argument("--telemetry", metavar="URL", default="udp:127.0.0.1:14550",
-                   help="ground station the runs are published to while they fly (HEARTBEAT, "
-                        "ATTITUDE, VFR_HUD, ...; run i of the suite is MAVLink system i); "
-                        "default udp:127.0.0.1:14550, the port MAVProxy and QGroundControl "
-                        "listen on")
+    p.add_argument("--telemetry", metavar="URL", action="append", default=None,
+                   help="a ground station the runs are published to while they fly (HEARTBEAT, "
+                        "ATTITUDE, GPS_RAW_INT, ...; run i of the suite is MAVLink system i); "
+                        "repeatable, one per ground station; pymavlink's forms udpout:HOST:PORT "
+                        "(or udp:, as MAVProxy's --out), udpin:HOST:PORT, tcp:HOST:PORT, "
+                        f"tcpin:HOST:PORT; default {DEFAULT_URL}, where MAVProxy and "
+                        "QGroundControl listen")
     p.add_argument("--no-telemetry", action="store_true",
                    help="publish nothing (each run's link.tlog still records the telemetry)")
     p.add_argument("--law", action="append", default=[], metavar="RUN=LAW",
@@ -82,6 +84,24 @@ def parse_law_overrides(items: list[str]) -> dict[str, str]:
     return out
 
 
+def _telemetry(args: argparse.Namespace) -> tuple | None:
+    """The ground stations of --telemetry/--no-telemetry, checked before anything flies."""
+    if args.no_telemetry:
+        if args.telemetry:
+            raise HarnessError("--telemetry and --no-telemetry contradict each other")
+        return None
+    urls = parse_gcs_urls(args.telemetry or [DEFAULT_URL])
+    single = [u.text for u in urls if u.scheme != "udpout"]
+    if single and args.jobs not in (None, 1):
+        raise HarnessError(f"--telemetry {single[0]} is one connection to one ground station: "
+                           f"it needs --jobs 1 (runs in parallel cannot share it)")
+    if single:
+        args.jobs = 1  # the runs fly one after the other in this process, on that connection
+    for url in urls:  # opened now, kept for every run: a dead ground station is bad input
+        endpoint(url)
+    return urls
+
+
 def _law_fault(results: Path, card_id: str, run: str) -> str:
     """' (why)' for a run that ended with a law fault: the one line naming the law."""
     from harness import record
@@ -98,7 +118,7 @@ def _run(args: argparse.Namespace) -> int:
     overrides = parse_law_overrides(args.law)
     for card in load_cards(args.cards):  # a bad card or law before the results folder is touched
         card.with_laws(overrides)
-    telemetry = None if args.no_telemetry else parse_telemetry_url(args.telemetry)
+    telemetry = _telemetry(args)
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
         try:
             results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
