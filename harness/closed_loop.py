@@ -48,6 +48,8 @@ from harness.link.mavlink2 import load_signing_key
 from harness.link.telemetry import DEFAULT_TELEMETRY, MAV_STATE_CRITICAL, GroundStationTelemetry
 from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
+from harness.pacing import Pacer
+from harness.pilot import LiveStick
 
 COMPLETED = "completed"
 SURFACE_NAMES = tuple(f"surface_{i}" for i in range(codec.N_SURFACES))  # FlightResult.table
@@ -110,6 +112,8 @@ class FlightResult:
     verdict: str = COMPLETED
     link: dict = field(default_factory=dict)
     events: list[tuple[float, str]] = field(default_factory=list)  # (t, text) card events
+    stick: np.ndarray | None = None  # (K, len(pilot.STICK_COLUMNS)) of a piloted run
+    pacing: dict | None = None  # `harness.pacing.Pacer.stats` of a real-time run
 
     @property
     def completed(self) -> bool:
@@ -278,6 +282,8 @@ def fly(
     out_dir: str | Path | None = None,
     hosted=None,
     params: dict | None = None,
+    pacer: Pacer | None = None,
+    stick: LiveStick | None = None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
 
@@ -291,6 +297,9 @@ def fly(
     `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs;
     `params` are the law's parameters (`harness.laws.build_law`). A law that breaks its
     contract ends the run with the verdict "law-fault: <one line naming the law>".
+    `pacer` releases each frame at its wall-clock deadline (`harness.pacing`; None: as fast
+    as the CPU allows); `stick` adds a pilot's stick (`harness.pilot`, live or recorded) to
+    the pilot command of each frame, and its record to the result.
     """
     latency = latency or Latency()
     options = link or LinkOptions()
@@ -319,6 +328,7 @@ def fly(
                 dt, options.telemetry or (), options.telemetry_rate_hz,
                 options.telemetry_system_id,
                 control.tlog.record_packet if control.tlog is not None else None)
+            telemetry.piloted = stick is not None
             telemetry.status(f"run start: law {law}")
             telemetry.frame(y, throttle_fn(0.0))
         for k in range(n_frames):
@@ -340,7 +350,19 @@ def fly(
                     event_log.append((t, text))
                     if telemetry is not None:
                         telemetry.status(text, "notice")
-            pc = pilot_ch.push(np.asarray(pilot_fn(t), dtype=float))
+            if pacer is not None:
+                pacer.wait(k)
+            command = np.asarray(pilot_fn(t), dtype=float)
+            if stick is not None:  # the pilot's stick on top of the card's inputs, as AirSTAR
+                rates, texts = stick.poll(k)
+                command = command + rates
+                for text in texts:
+                    event_log.append((t, text))
+                    if telemetry is not None:
+                        telemetry.stick_live = text == "stick live"
+                        telemetry.sys_status()
+                        telemetry.status(text, "notice" if telemetry.stick_live else "warning")
+            pc = pilot_ch.push(command)
             u = control(k, down.push(y), pc)
             bad = nonfinite(u, SURFACE_NAMES)
             if bad is not None:
@@ -380,7 +402,8 @@ def fly(
         if lost and control.ground_exit:
             verdict += f" ({control.ground_exit})"
     result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, control.stats(),
-                          event_log)
+                          event_log, stick.record()[:k] if stick is not None else None,
+                          pacer.stats() if pacer is not None else None)
     if out_dir is not None:
         result.save(out_dir)
     return result

@@ -13,8 +13,9 @@ since Parquet does not keep NaN payload bits) and of the run's other determinist
 (`files`), so two runs can be compared by hash and `read_run`/`verify_run` detect a
 truncated, garbled or missing file. It holds nothing that depends on the host's timing:
 the same card, seed and transport give the same manifest, byte for byte (a lost link, whose
-verdict depends on timing, aside). What does depend on the timing (the link's
-retransmission and duplicate counters) goes to `link_stats.json`, outside that promise.
+verdict depends on timing, and a real-time run's wall-clock `pacing` aside). What does
+depend on the timing (the link's retransmission and duplicate counters) goes to
+`link_stats.json`, outside that promise.
 """
 
 from __future__ import annotations

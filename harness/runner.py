@@ -45,8 +45,10 @@ from harness.ground import ExternalGround
 from harness.limits import DIVERGED
 from harness.link import codec
 from harness.link import mavlink2 as wire
-from harness.link.gcs import GcsUrl
+from harness.link.gcs import GcsUrl, endpoint
 from harness.link.telemetry import DEFAULT_TELEMETRY
+from harness.pacing import Pacer
+from harness.pilot import STICK_COLUMNS, LiveStick, RecordedStick, StickScaling
 from harness.report import CardResult, card_result
 from harness.sensor_path import FrameDelay, SensorPath
 from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, model_params, reused_sim
@@ -56,6 +58,26 @@ TRANSPORTS = ("udp", "in_process")
 DESIGN_FILE = "design.json"
 METRICS_FILE = "metrics.json"
 INTERRUPTED = "interrupted"
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    """How a run meets people: real-time pacing, a pilot's stick, an outside view.
+
+    rate: real-time rate R (`harness.pacing`; None: batch, as fast as the CPU allows).
+    stick: fly the first ground station's MANUAL_CONTROL with this scaling (`harness.pilot`;
+    None: no pilot). recorded_stick: a recorded stick (`pilot.STICK_COLUMNS` rows) flown
+    again instead (`harness replay`). flightgear: (host, port) JSBSim's FlightGear native-FDM
+    output is sent to (`harness.outside_view`; None: off).
+    """
+
+    rate: float | None = None
+    stick: StickScaling | None = None
+    recorded_stick: np.ndarray | None = None
+    flightgear: tuple[str, int] | None = None
+
+
+BATCH = LiveOptions()
 
 
 @dataclass(frozen=True)
@@ -282,6 +304,9 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
         cols[key] = np.array([s[key] for s in signals[:n]])
     for key in (aircraft.fault_rows[0] if aircraft.fault_rows else {}):
         cols[key] = np.array([r[key] for r in aircraft.fault_rows[:n]])
+    if flight.stick is not None:  # what the pilot did is data
+        for j, name in enumerate(STICK_COLUMNS):
+            cols[name] = flight.stick[:n, j]
     return pd.DataFrame(cols)
 
 
@@ -289,11 +314,12 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
              transport: str, design_path: Path | None = None, tlog: Path | None = None,
              sim: T2Sim | None = None, telemetry: tuple[GcsUrl, ...] | None = None,
              system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-             ground: ExternalGround | None = None) -> tuple[CardAircraft, FlightResult]:
+             ground: ExternalGround | None = None,
+             live: LiveOptions = BATCH) -> tuple[CardAircraft, FlightResult]:
     """One flight of `card` with `spec` (the law hosted from `design_data` in this process
     for the in-process transport, else from `design_path` by a ground subprocess, or by the
     user's ground program `ground`), published to the ground stations `telemetry` (None:
-    off) as MAVLink `system_id`."""
+    off) as MAVLink `system_id`, paced, piloted and viewed as `live` says."""
     from harness.ground import hosted_law
 
     if transport not in TRANSPORTS:
@@ -310,11 +336,19 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
                           launch=tuple(ground.command(design_path, spec.law, params))
                           if ground and ground.argv else ())
     hosted = hosted_law(spec.law, design_data, params) if design_path is None else None
+    stick = None
+    if live.recorded_stick is not None:
+        stick = RecordedStick(live.recorded_stick, system_id, dt, live.stick or StickScaling())
+    elif live.stick is not None:
+        if not telemetry:
+            raise HarnessError("a piloted run needs a ground station (--telemetry) for its stick")
+        stick = LiveStick(endpoint(telemetry[0]), system_id, dt, live.stick)
     flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
                  design_path, pilot=card.pilot_command, throttle=cond.trim.throttle,
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
                  on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted,
-                 params=params)
+                 params=params, pacer=Pacer(dt, live.rate) if live.rate else None,
+                 stick=stick)
     return aircraft, flight
 
 
@@ -347,7 +381,7 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    results_dir: Path, transport: str = "udp",
                    telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
                    system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-                   ground: ExternalGround | None = None) -> dict:
+                   ground: ExternalGround | None = None, live: LiveOptions = BATCH) -> dict:
     """Fly `card` with one controller; write its run folder; return its metrics.
 
     telemetry: the ground stations (None: off) the run is published to as `system_id`.
@@ -355,15 +389,16 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
     to or launched) instead of a `harness ground` subprocess; the card's law is then only
     replayed in-process for the reference-model signals, and its largest difference from the
     commands received is recorded (``replay_max_abs_diff_rad``) instead of required to be 0.
-    The folder is written whole in a temporary folder and renamed into place. Raises
-    `interrupt.Interrupted` before flying when a stop was requested, and after recording a
-    run the stop ended."""
+    `live`: pacing, pilot and outside view (`LiveOptions`; the manifest records a real-time
+    run's pacing and a piloted run's stick scaling). The folder is written whole in a
+    temporary folder and renamed into place. Raises `interrupt.Interrupted` before flying
+    when a stop was requested, and after recording a run the stop ended."""
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
     _check_not_stopped()
     with StagedFolder(record.run_dir(results_dir, card.id, spec.name)) as staged:
         metrics, detail = _fly_into(staged.path, card, cond, spec, transport, telemetry,
-                                    system_id, ground)
+                                    system_id, ground, live)
         staged.publish()
     if metrics["verdict"] == INTERRUPTED:
         raise interrupt.Interrupted(
@@ -374,14 +409,15 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
               transport: str, telemetry: tuple[GcsUrl, ...] | None,
-              system_id: int, ground: ExternalGround | None) -> tuple[dict, str]:
+              system_id: int, ground: ExternalGround | None,
+              live: LiveOptions) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
     design_path = write_text(folder / DESIGN_FILE, jsonio.dumps(design_data) + "\n")
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
                                 tlog=folder / "link.tlog", telemetry=telemetry,
-                                system_id=system_id, ground=ground)
+                                system_id=system_id, ground=ground, live=live)
     dt = aircraft.dt
     n = len(flight.t)
     verdict, detail = _verdict(flight.verdict)
@@ -391,6 +427,13 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     if card.link.pipeline:  # frame k applies what was computed for frame k - 1
         sent = np.vstack([cond.trim.surfaces_rad[None, :], sent[:-1]])[:n]
     extra: dict = {}
+    if flight.pacing is not None:  # wall-clock statistics: outside the manifest's promise
+        extra["pacing"] = flight.pacing
+    if flight.stick is not None:
+        scaling = live.stick or StickScaling()
+        extra["pilot"] = {"system_id": system_id, "deadband": scaling.deadband,
+                          "max_rates_deg_s": list(scaling.max_rates_deg_s),
+                          "replayed": live.recorded_stick is not None}
     if ground is not None:
         diff = np.abs(sent - flight.surfaces) if n else np.zeros(1)
         extra = {"ground": ground.label,
@@ -445,15 +488,15 @@ def _verdict(flight_verdict: str) -> tuple[str, str]:
 def fly_card(card: Card, results_dir: Path, transport: str = "udp",
              telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
              first_system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-             ground: ExternalGround | None = None) -> CardResult:
+             ground: ExternalGround | None = None, live: LiveOptions = BATCH) -> CardResult:
     """Every controller of one card; the card's result with its pass criteria evaluated.
 
     The i-th controller's run is published to `telemetry` as system first_system_id + i;
-    `ground`: see `fly_controller`."""
+    `ground`, `live`: see `fly_controller`."""
     _check_not_stopped()
     cond = prepare_condition(card)
     runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
-                                      telemetry_system_id(first_system_id + i), ground)
+                                      telemetry_system_id(first_system_id + i), ground, live)
             for i, spec in enumerate(card.controllers)}
     histories = {spec.name: record.read_run(record.run_dir(results_dir, card.id, spec.name))[1]
                  for spec in card.controllers}
@@ -467,18 +510,20 @@ def telemetry_system_id(run_number: int) -> int:
 
 def _fly_card_file(path: str, results_dir: str, transport: str,
                    telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
-                   laws: dict[str, str], ground: ExternalGround | None) -> CardResult:
+                   laws: dict[str, str], ground: ExternalGround | None,
+                   live: LiveOptions) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
         return fly_card(card.with_laws(laws), Path(results_dir), transport, telemetry,
-                        first_system_id, ground)
+                        first_system_id, ground, live)
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None,
               telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
               progress: bool = False, laws: dict[str, str] | None = None,
-              ground: ExternalGround | None = None) -> list[CardResult]:
+              ground: ExternalGround | None = None,
+              live: LiveOptions = BATCH) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
 
     `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
@@ -487,7 +532,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
 
     Every run is published to the ground stations `telemetry` (None: off) with its own
     system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
-    `progress`: a bar of cards flown on stderr (`harness.progress`).
+    `progress`: a bar of cards flown on stderr (`harness.progress`). `live`: real-time
+    pacing, pilot and outside view (`LiveOptions`; a piloted run flies one card at a time).
     A stop request (`harness.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
     in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
     and raises `interrupt.Interrupted` with the cards flown in full as its `finished`; worker
@@ -499,7 +545,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     cards = [c.with_laws(laws) for c in load_cards(paths)]  # all checked before anything flies
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
-    serial = ground is not None and ground.address is not None
+    serial = (ground is not None and ground.address is not None) or live.stick is not None
     jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
     first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
     with bar(len(cards), "flying cards", progress, unit="card") as done:
@@ -507,7 +553,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
             results = []
             for c, i in zip(cards, first_ids, strict=True):
                 try:
-                    results.append(fly_card(c, results_dir, transport, telemetry, i, ground))
+                    results.append(fly_card(c, results_dir, transport, telemetry, i, ground,
+                                            live))
                 except interrupt.Interrupted as exc:
                     raise interrupt.Interrupted(str(exc), finished=results) from None
                 done.update()
@@ -516,7 +563,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
         with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
                                  initargs=(stop,)) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
-                                   telemetry, i, laws, ground)
+                                   telemetry, i, laws, ground, live)
                        for c, i in zip(cards, first_ids, strict=True)]
             pending = set(futures)
             try:

@@ -68,13 +68,15 @@ def test_the_same_ground_station_twice_is_refused():
     (["--telemetry", "udpout:127.0.0.1:14550", "--no-telemetry"], "contradict"),
     (["--telemetry", "udp:nohost.invalid:14550"], "neither an IPv4 address"),
 ])
-def test_harness_run_refuses_a_bad_ground_station_in_one_line(tmp_path, args, says):
-    out = _harness("run", str(CARD), "--results", str(tmp_path / "r"),
-                   *[a.format(dead=_free_port()) for a in args])
-    assert out.returncode == 2, out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and says in lines[0], out.stderr
-    assert "Name or service not known" not in out.stderr
+def test_harness_run_refuses_a_bad_ground_station_in_one_line(tmp_path, capsys, args, says):
+    from harness.cli import main
+
+    code = main(["run", str(CARD), "--results", str(tmp_path / "r"),
+                 *[a.format(dead=_free_port()) for a in args]])
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and says in lines[0], err
+    assert "Name or service not known" not in err
     assert not (tmp_path / "r").exists()  # refused before anything is flown
 
 

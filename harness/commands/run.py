@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from pathlib import Path
 
-from harness import jsonio, progress, record, report
+from harness import jsonio, pacing, progress, record, report
 from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import positive_int
@@ -16,7 +17,8 @@ from harness.errors import HarnessError
 from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
 from harness.link.gcs import DEFAULT_URL, endpoint, parse_gcs_urls
-from harness.runner import TRANSPORTS, run_cards
+from harness.pilot import DEFAULT_DEADBAND, DEFAULT_MAX_RATES_DEG_S, StickScaling
+from harness.runner import TRANSPORTS, LiveOptions, run_cards
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -61,11 +63,90 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "docs/link-protocol.md, e.g. the C ground in ground_c/) instead of "
                         "`harness ground`: one already listening at HOST:PORT, or CMD launched "
                         "per run with {design} {law} {params} filled in")
+    add_live_options(p)
     progress.add_option(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
                         "metrics}}}]} (rates in deg/s) instead of the table")
     p.set_defaults(func=_run)
+
+
+def _rate(text: str) -> float:
+    """argparse type of --rate: a finite number > 0 and <= 100."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= 100):
+        raise argparse.ArgumentTypeError(f"expected a number > 0 and <= 100, got {text[:40]!r}")
+    return value
+
+
+def _max_rates(text: str) -> tuple[float, float, float]:
+    """argparse type of --stick-max-rates: P,Q,R in deg/s."""
+    try:
+        rates = tuple(float(v) for v in text.split(","))
+        return StickScaling(rates).max_rates_deg_s  # type: ignore[arg-type]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected P,Q,R: three rates in (0, 360] deg/s, "
+                                         f"got {text[:40]!r}") from None
+
+
+def _deadband(text: str) -> float:
+    try:
+        return StickScaling(deadband=float(text)).deadband
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a fraction of full stick in [0, 1), got "
+                                         f"{text[:40]!r}") from None
+
+
+def add_live_options(p: argparse.ArgumentParser) -> None:
+    """--realtime, --rate, --pilot, --stick-max-rates, --stick-deadband, --flightgear."""
+    g = p.add_argument_group("real-time and piloted runs")
+    g.add_argument("--realtime", action="store_true",
+                   help="release frame k at t0 + k dt / R of wall clock (same lockstep link); "
+                        "each run's pacing (lateness p50/p99/max, overruns) is printed and in "
+                        "its manifest")
+    g.add_argument("--rate", type=_rate, default=None, metavar="R",
+                   help="with --realtime: sim seconds per wall second (default 1; 0.5 is "
+                        "half speed)")
+    g.add_argument("--pilot", action="store_true",
+                   help="fly the first --telemetry ground station's stick (MANUAL_CONTROL to "
+                        "the run's system id: y roll, x pitch, r yaw rate) on top of the "
+                        "card's inputs; recorded; one card at a time")
+    g.add_argument("--stick-max-rates", type=_max_rates, default=DEFAULT_MAX_RATES_DEG_S,
+                   metavar="P,Q,R", help="full-stick roll, pitch, yaw rates, deg/s (default "
+                   f"{','.join(f'{v:g}' for v in DEFAULT_MAX_RATES_DEG_S)})")
+    g.add_argument("--stick-deadband", type=_deadband, default=DEFAULT_DEADBAND,
+                   metavar="FRACTION", help=f"stick deadband, fraction of full stick "
+                                            f"(default {DEFAULT_DEADBAND:g})")
+
+
+def live_options(args: argparse.Namespace) -> LiveOptions:
+    """The LiveOptions of the parsed --realtime/--rate/--pilot/... options."""
+    if args.rate is not None and not args.realtime:
+        raise HarnessError("--rate needs --realtime")
+    if args.pilot and args.no_telemetry:
+        raise HarnessError("--pilot needs a ground station: it contradicts --no-telemetry")
+    stick = (StickScaling(args.stick_max_rates, args.stick_deadband) if args.pilot else None)
+    return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick)
+
+
+def print_pacing(results: list, results_dir: Path, out=None) -> None:
+    """Each real-time run's pacing (from its manifest); a warning for a run that could not
+    keep up (its verdict stays the physics')."""
+    for r in results:
+        for name in r.runs:
+            manifest = json.loads((record.run_dir(results_dir, r.card_id, name)
+                                   / record.MANIFEST_FILE).read_text())
+            stats = manifest.get("pacing")
+            if stats is None:
+                continue
+            print(f"pacing {r.card_id}/{name}: {pacing.describe(stats)}", file=out or sys.stdout)
+            if stats["overruns"]:
+                print(f"harness: warning: {r.card_id}/{name} did not keep up with real time "
+                      f"(R={stats['rate']:g}): {stats['overruns']} of {stats['frames']} frames "
+                      f"released more than one period late", file=sys.stderr)
 
 
 def parse_law_overrides(items: list[str]) -> dict[str, str]:
@@ -119,10 +200,12 @@ def _run(args: argparse.Namespace) -> int:
     for card in load_cards(args.cards):  # a bad card or law before the results folder is touched
         card.with_laws(overrides)
     telemetry = _telemetry(args)
+    live = live_options(args)
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
         try:
             results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
-                                progress=not args.no_progress, laws=overrides, ground=ground)
+                                progress=not args.no_progress, laws=overrides, ground=ground,
+                                live=live)
         except Interrupted as exc:  # report what was flown in full; the rest stays recorded
             if not exc.finished:
                 raise
@@ -133,9 +216,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         jsonio.dump(report.results_to_json(results), sys.stdout)
         print()
+        print_pacing(results, args.results, sys.stderr)
     else:
         sys.stdout.write(report.summary_markdown(results))
         print(f"\nreports: {written[1]} (HTML), {written[0]} (Markdown); runs in {args.results}/")
+        print_pacing(results, args.results)
         sys.stdout.flush()
     ended = [f"{r.card_id}/{name} {run['verdict']}{_law_fault(args.results, r.card_id, name)}"
              for r in results for name, run in r.runs.items() if run.get("verdict") != COMPLETED]

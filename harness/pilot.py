@@ -1,0 +1,147 @@
+"""The pilot in the loop: a ground station's stick (MAVLink MANUAL_CONTROL, what
+QGroundControl's joystick and virtual joystick send) as body-rate commands.
+
+Axes, as QGroundControl maps a stick in a rate mode: y (roll stick) -> p, x (pitch stick)
+-> q, r (rudder) -> r; z (throttle) is recorded but flies nothing (throttle stays the
+trim's). Per axis (`stick_rates`): INT16_MAX means "axis not in use" (0); a value is clamped
+to -1000..1000, a deadband of `deadband` x 1000 around the centre gives 0 and the rest is
+rescaled so full stick is the axis' stated maximum rate (continuous at the deadband's edge).
+The stick is summed with the card's programmed test inputs, as on AirSTAR.
+
+Accepted: MANUAL_CONTROL (MAVLink 2) whose target is the run's system id, from the ground
+station's address (`harness.link.gcs` drops other senders); anything else is counted and
+ignored. A stick silent for more than `SILENCE_S` of sim time falls back to neutral, with a
+STATUSTEXT and ``stick_live`` 0 in the record; it is live again with its next packet.
+
+What the pilot did is data: per frame, the stick in effect (raw axes, the frame its packet
+arrived in, live or not) and its rate commands are columns of the time history
+(`STICK_COLUMNS`); `RecordedStick` flies them again without a pilot, bit for bit
+(`harness replay`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from harness.link import mavlink2 as wire
+from harness.link.gcs import GcsEndpoint
+
+INT16_MAX = 32767
+FULL_STICK = 1000
+SILENCE_S = 0.5
+#: Full-stick rates (deg/s) when none are given: an assumption (the NASA data holds no
+#: AirSTAR stick gradient), twice the largest programmed test input of the AirSTAR cards
+#: (20 deg/s doublets) in roll, that input in pitch, half of it in yaw.
+DEFAULT_MAX_RATES_DEG_S = (40.0, 20.0, 10.0)
+DEFAULT_DEADBAND = 0.05  # of full stick
+MANUAL_CONTROL = wire.spec_of("MANUAL_CONTROL")
+#: Time-history columns of a piloted run: raw axes (NaN: no packet yet), the frame the
+#: packet in effect arrived in (-1: none), live (1) or fallen back to neutral (0), rates.
+STICK_COLUMNS = ("stick_x", "stick_y", "stick_z", "stick_r", "stick_frame", "stick_live",
+                 "p_stick", "q_stick", "r_stick")
+
+
+@dataclass(frozen=True)
+class StickScaling:
+    """Full-stick body rates (deg/s: p, q, r) and the deadband (fraction of full stick)."""
+
+    max_rates_deg_s: tuple[float, float, float] = DEFAULT_MAX_RATES_DEG_S
+    deadband: float = DEFAULT_DEADBAND
+
+    def __post_init__(self) -> None:
+        if len(self.max_rates_deg_s) != 3 or not all(
+                math.isfinite(v) and 0 < v <= 360 for v in self.max_rates_deg_s):
+            raise ValueError(f"stick maximum rates must be three numbers in (0, 360] deg/s, "
+                             f"got {self.max_rates_deg_s}")
+        if not (math.isfinite(self.deadband) and 0 <= self.deadband < 1):
+            raise ValueError(f"stick deadband must be in [0, 1), got {self.deadband}")
+
+
+def _axis(value: float, deadband: float) -> float:
+    """One raw axis -> -1..1 of full stick (see the module's rules)."""
+    if value == INT16_MAX or value != value:
+        return 0.0
+    v = min(FULL_STICK, max(-FULL_STICK, value)) / FULL_STICK
+    if abs(v) <= deadband:
+        return 0.0
+    return math.copysign((abs(v) - deadband) / (1.0 - deadband), v)
+
+
+def stick_rates(x: float, y: float, r: float, scaling: StickScaling) -> np.ndarray:
+    """Raw MANUAL_CONTROL axes -> body-rate commands (p, q, r) rad/s (3,)."""
+    db = scaling.deadband
+    p_max, q_max, r_max = (math.radians(v) for v in scaling.max_rates_deg_s)
+    return np.array([_axis(y, db) * p_max, _axis(x, db) * q_max, _axis(r, db) * r_max])
+
+
+class LiveStick:
+    """The stick of the ground station at `endpoint`, read once per frame (`poll`).
+
+    system_id: the run's MAVLink system (MANUAL_CONTROL.target must name it); dt: frame
+    period (s). `ignored_target`: packets for another system; `rows`: the record, one per
+    polled frame (`STICK_COLUMNS`).
+    """
+
+    def __init__(self, endpoint: GcsEndpoint, system_id: int, dt: float,
+                 scaling: StickScaling = StickScaling()) -> None:
+        self.endpoint = endpoint
+        self.system_id = system_id
+        self.scaling = scaling
+        self.silence_frames = int(round(SILENCE_S / dt))
+        self._parser = wire.Parser(messages={MANUAL_CONTROL.msgid: MANUAL_CONTROL})
+        self._raw = (math.nan,) * 4
+        self._arrived = -1
+        self._live = False
+        self.ignored_target = 0
+        self.rows: list[tuple[float, ...]] = []
+
+    def poll(self, k: int) -> tuple[np.ndarray, list[str]]:
+        """Frame k: the stick's rate commands (3,) rad/s and the events to announce."""
+        for datagram in self.endpoint.receive():
+            for msg in self._parser.parse(datagram):
+                x, y, z, r, _buttons, target = msg.values[:6]
+                if target != self.system_id:
+                    self.ignored_target += 1
+                    continue
+                self._raw, self._arrived = (float(x), float(y), float(z), float(r)), k
+        return self._step(k)
+
+    def _step(self, k: int) -> tuple[np.ndarray, list[str]]:
+        texts = []
+        live = self._arrived >= 0 and k - self._arrived <= self.silence_frames
+        if live != self._live:
+            texts.append("stick live" if live else
+                         f"stick silent {SILENCE_S:g} s: neutral")
+            self._live = live
+        x, y, z, r = self._raw
+        rates = stick_rates(x, y, r, self.scaling) if live else np.zeros(3)
+        self.rows.append((x, y, z, r, float(self._arrived), float(live), *rates))
+        return rates, texts
+
+    def record(self) -> np.ndarray:
+        """(K, len(STICK_COLUMNS)) of every polled frame."""
+        return np.array(self.rows, dtype=float).reshape(len(self.rows), len(STICK_COLUMNS))
+
+
+class RecordedStick(LiveStick):
+    """A recorded stick (`STICK_COLUMNS` of a time history) flown again: frame k has the
+    stick that was in effect at frame k, its rates computed by the same code."""
+
+    def __init__(self, recorded: np.ndarray, system_id: int, dt: float,
+                 scaling: StickScaling = StickScaling()) -> None:
+        self.recorded = np.asarray(recorded, dtype=float)
+        self.system_id = system_id
+        self.scaling = scaling
+        self.silence_frames = int(round(SILENCE_S / dt))
+        self._live = False
+        self.ignored_target = 0
+        self.rows = []
+
+    def poll(self, k: int) -> tuple[np.ndarray, list[str]]:
+        row = self.recorded[min(k, len(self.recorded) - 1)]
+        self._raw = tuple(row[:4])
+        self._arrived = int(row[4])
+        return self._step(k)
