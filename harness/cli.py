@@ -17,6 +17,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "harness.commands.link",
     "harness.commands.cards",
     "harness.commands.run",
+    "harness.commands.replay",
     "harness.commands.report",
     "harness.commands.reproduce",
     "harness.commands.campaign",

@@ -95,6 +95,7 @@ class LiveStick:
         self._raw = (math.nan,) * 4
         self._arrived = -1
         self._live = False
+        self.accepted = 0
         self.ignored_target = 0
         self.rows: list[tuple[float, ...]] = []
 
@@ -106,6 +107,7 @@ class LiveStick:
                 if target != self.system_id:
                     self.ignored_target += 1
                     continue
+                self.accepted += 1
                 self._raw, self._arrived = (float(x), float(y), float(z), float(r)), k
         return self._step(k)
 
@@ -121,6 +123,13 @@ class LiveStick:
         self.rows.append((x, y, z, r, float(self._arrived), float(live), *rates))
         return rates, texts
 
+    def counters(self) -> dict[str, int]:
+        """What arrived (timing-dependent: the run's link_stats.json, not its manifest)."""
+        return {"accepted": self.accepted, "other_system": self.ignored_target,
+                "other_address": self.endpoint.foreign if self.endpoint else 0,
+                "bad_packets": self._parser.stats.bad_crc + self._parser.stats.unknown
+                if self._parser else 0}
+
     def record(self) -> np.ndarray:
         """(K, len(STICK_COLUMNS)) of every polled frame."""
         return np.array(self.rows, dtype=float).reshape(len(self.rows), len(STICK_COLUMNS))
@@ -133,11 +142,13 @@ class RecordedStick(LiveStick):
     def __init__(self, recorded: np.ndarray, system_id: int, dt: float,
                  scaling: StickScaling = StickScaling()) -> None:
         self.recorded = np.asarray(recorded, dtype=float)
+        self.endpoint = None
+        self._parser = None
         self.system_id = system_id
         self.scaling = scaling
         self.silence_frames = int(round(SILENCE_S / dt))
         self._live = False
-        self.ignored_target = 0
+        self.accepted = self.ignored_target = 0
         self.rows = []
 
     def poll(self, k: int) -> tuple[np.ndarray, list[str]]:

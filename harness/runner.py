@@ -433,7 +433,9 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         scaling = live.stick or StickScaling()
         extra["pilot"] = {"system_id": system_id, "deadband": scaling.deadband,
                           "max_rates_deg_s": list(scaling.max_rates_deg_s),
-                          "replayed": live.recorded_stick is not None}
+                          "replayed": live.recorded_stick is not None,
+                          "events": [f"t={t:.3f}s {text}" for t, text in flight.events
+                                     if text.startswith("stick")]}
     if ground is not None:
         diff = np.abs(sent - flight.surfaces) if n else np.zeros(1)
         extra = {"ground": ground.label,
