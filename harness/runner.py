@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from harness import design_cache, interrupt, jsonio, record
+from harness.announce import announcements
 from harness.cards import Card, ControllerSpec, load_cards
 from harness.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
 from harness.disturbances import gust_properties
@@ -163,6 +164,7 @@ class CardAircraft:
                                           self.sim["metrics/bw-ft"] * FT)
         self._faults: FaultState | None = None
         self._change_frames = {_first_frame_at(tc, self.dt) for tc in card.fault_change_times_s}
+        self._calls = announcements(card, lambda t: _first_frame_at(t, self.dt))
         self.k = 0
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
@@ -214,11 +216,13 @@ class CardAircraft:
         return self._sense(self.frame)
 
     def card_events(self, k: int, t: float) -> list[str]:
-        """closed_loop's event hook: faults starting or ending at frame k (STATUSTEXT)."""
+        """closed_loop's event hook: the test conductor's calls of frame k (events ahead and
+        inputs starting, `harness.announce`) and faults starting or ending (STATUSTEXT)."""
+        calls = self._calls.get(k, [])
         if k not in self._change_frames:
-            return []
+            return calls
         active = self.card.fault_state(t).active
-        return [f"fault {f.kind} {'on' if i in active else 'off'}"
+        return calls + [f"fault {f.kind} {'on' if i in active else 'off'}"
                 for i, f in enumerate(self.card.faults)
                 if k in {_first_frame_at(f.start_s, self.dt),
                          _first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]

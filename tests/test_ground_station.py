@@ -120,6 +120,22 @@ def test_a_pymavlink_ground_station_watches_harness_run_fly(watched):
     texts = [m.text for m in seen["STATUSTEXT"] if m.get_srcSystem() == 2]
     assert texts[0] == "run start: law dfmrac_alr" and texts[-1] == "run end: completed"
     assert "fault cm_alpha on" in texts
+    # the test conductor's calls, before the events and when they happen (harness.announce)
+    calls = ["pitch doublet in 0.5 s", "C_m_alpha -30 % in 1 s", "pitch doublet now",
+             "fault cm_alpha on"]
+    assert [t for t in texts if t in calls] == calls
+
+
+def test_the_conductors_calls_of_an_airstar_card():
+    from harness.announce import announcements
+    from harness.cards import load_card
+    from harness.runner import _first_frame_at
+
+    card = load_card(CARD.parents[1] / "airstar" / "case4.yaml")
+    assert announcements(card, lambda t: _first_frame_at(t, 0.005)) == {
+        0: ["C_m_alpha -50 % in 2 s", "C_l_p +0.2 in 2 s", "pitch doublet in 5 s"],
+        400: ["pitch doublet in 3 s"], 1000: ["pitch doublet now"],
+        1800: ["roll pulse in 5 s"], 2200: ["roll pulse in 3 s"], 2800: ["roll pulse now"]}
 
 
 def test_harness_run_draws_its_progress_on_a_terminal(watched):
@@ -199,6 +215,7 @@ def test_mavproxy_shows_the_vehicle_armed_in_acro_without_warnings(tmp_path):
         gcs.terminate()
         out, _ = gcs.communicate(timeout=30)
     for line in ("Detected vehicle 1:1", "Detected vehicle 2:1", "ARMED", "Mode ACRO",
-                 "AP: fault cm_alpha on", "AP: run end: completed"):
+                 "AP: pitch doublet in 0.5 s", "AP: C_m_alpha -30 % in 1 s",
+                 "AP: pitch doublet now", "AP: fault cm_alpha on", "AP: run end: completed"):
         assert line in out, (line, out)
     assert "fence breach" not in out and "Mode(0x" not in out, out
