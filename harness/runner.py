@@ -48,6 +48,7 @@ from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.gcs import GcsUrl, endpoint
 from harness.link.telemetry import DEFAULT_TELEMETRY
+from harness.outside_view import stream_from
 from harness.pacing import Pacer
 from harness.pilot import STICK_COLUMNS, LiveStick, RecordedStick, StickScaling
 from harness.report import CardResult, card_result
@@ -328,6 +329,9 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
 
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
+    if live.flightgear is not None:  # a new JSBSim: its output stays with the instance
+        sim = T2Sim()
+        stream_from(sim, *live.flightgear)
     aircraft = CardAircraft(card, cond, sim)
     dt = aircraft.dt
     params = spec.law_params()
@@ -539,7 +543,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     Every run is published to the ground stations `telemetry` (None: off) with its own
     system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
     `progress`: a bar of cards flown on stderr (`harness.progress`). `live`: real-time
-    pacing, pilot and outside view (`LiveOptions`; a piloted run flies one card at a time).
+    pacing, pilot and outside view (`LiveOptions`; with a stick or an outside view the
+    cards fly one at a time).
     A stop request (`harness.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
     in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
     and raises `interrupt.Interrupted` with the cards flown in full as its `finished`; worker
@@ -551,7 +556,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     cards = [c.with_laws(laws) for c in load_cards(paths)]  # all checked before anything flies
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
-    serial = (ground is not None and ground.address is not None) or live.stick is not None
+    serial = ((ground is not None and ground.address is not None) or live.stick is not None
+              or live.flightgear is not None)  # one stick, one outside view: one run at a time
     jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
     first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
     with bar(len(cards), "flying cards", progress, unit="card") as done:

@@ -183,6 +183,13 @@ class T2Sim:
             self._pristine[name] = float(self._fdm[name])
         self._fdm[name] = float(value)
 
+    def add_output(self, directive: Path) -> bool:
+        """Add a JSBSim output directive (an ``<output>`` file, read now) and switch output
+        on for this instance (e.g. FlightGear's packet: `harness.outside_view`)."""
+        ok = bool(self._fdm.set_output_directive(str(directive)))
+        self._fdm.enable_output()
+        return ok
+
     def reset(self) -> None:
         """Back to the model as loaded, for the next run on this instance (~1 ms, not the
         ~0.2 s of a load): every property written through this wrapper (faults, damage,

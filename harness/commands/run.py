@@ -17,6 +17,7 @@ from harness.errors import HarnessError
 from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
 from harness.link.gcs import DEFAULT_URL, endpoint, parse_gcs_urls
+from harness.outside_view import parse_flightgear_url
 from harness.pilot import DEFAULT_DEADBAND, DEFAULT_MAX_RATES_DEG_S, StickScaling
 from harness.runner import TRANSPORTS, LiveOptions, run_cards
 
@@ -120,6 +121,10 @@ def add_live_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--stick-deadband", type=_deadband, default=DEFAULT_DEADBAND,
                    metavar="FRACTION", help=f"stick deadband, fraction of full stick "
                                             f"(default {DEFAULT_DEADBAND:g})")
+    g.add_argument("--flightgear", metavar="udp:HOST:PORT", default=None,
+                   help="stream JSBSim's FlightGear native-FDM packet (~60 Hz of sim time) "
+                        "there: fgfs --native-fdm=socket,in,60,,PORT,udp --fdm=null; one card "
+                        "at a time")
 
 
 def live_options(args: argparse.Namespace) -> LiveOptions:
@@ -129,7 +134,9 @@ def live_options(args: argparse.Namespace) -> LiveOptions:
     if args.pilot and args.no_telemetry:
         raise HarnessError("--pilot needs a ground station: it contradicts --no-telemetry")
     stick = (StickScaling(args.stick_max_rates, args.stick_deadband) if args.pilot else None)
-    return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick)
+    view = parse_flightgear_url(args.flightgear) if args.flightgear is not None else None
+    return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick,
+                       flightgear=view)
 
 
 def print_pacing(results: list, results_dir: Path, out=None) -> None:
