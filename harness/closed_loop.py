@@ -48,6 +48,7 @@ from harness.link.mavlink2 import load_signing_key
 from harness.link.telemetry import DEFAULT_TELEMETRY, MAV_STATE_CRITICAL, GroundStationTelemetry
 from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
+from harness.live_display import LiveDisplay
 from harness.pacing import Pacer
 from harness.pilot import LiveStick
 
@@ -284,6 +285,7 @@ def fly(
     params: dict | None = None,
     pacer: Pacer | None = None,
     stick: LiveStick | None = None,
+    display: LiveDisplay | None = None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
 
@@ -299,7 +301,8 @@ def fly(
     contract ends the run with the verdict "law-fault: <one line naming the law>".
     `pacer` releases each frame at its wall-clock deadline (`harness.pacing`; None: as fast
     as the CPU allows); `stick` adds a pilot's stick (`harness.pilot`, live or recorded) to
-    the pilot command of each frame, and its record to the result.
+    the pilot command of each frame, and its record to the result; `display` is shown
+    each frame (`harness.live_display`; it only reads).
     """
     latency = latency or Latency()
     options = link or LinkOptions()
@@ -323,6 +326,8 @@ def fly(
     lost = False
     try:
         control.open()
+        if display is not None:
+            display.link_stats, display.stick = control.stats, stick
         if options.telemetry or control.tlog is not None:
             telemetry = GroundStationTelemetry(
                 dt, options.telemetry or (), options.telemetry_rate_hz,
@@ -377,6 +382,8 @@ def fly(
             y = np.asarray(plant.step(u_applied, thr), dtype=float)
             if telemetry is not None:
                 telemetry.frame(y, thr)
+            if display is not None:
+                display.frame(y, pc)
         else:
             k = n_frames
     except LinkLost as exc:

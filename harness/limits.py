@@ -112,3 +112,16 @@ class Limits(BaseModel):
             if not rate <= bound:
                 return KnockItOff(f"{axis}_rate", rate, bound, t, "deg/s")
         return None
+
+    def margins(self, frame) -> list[tuple[str, float, str]]:
+        """(limit, distance to its nearer bound, unit) of every limit at `frame` (card
+        units; negative: exceeded), for a live display."""
+        out = [("bank", self.bank_deg - abs(frame.phi) / DEG, "deg")]
+        for name, value, rng, unit in (
+                ("alpha", frame.alpha / DEG, self.alpha_deg, "deg"),
+                ("load_factor", -frame.az / G0, self.load_factor_g, "g"),
+                ("altitude", frame.h / FT, self.alt_ft, "ft")):
+            out.append((name, min(value - rng.min, rng.max - value), unit))
+        for axis, bound in (("p", self.p_deg_s), ("q", self.q_deg_s), ("r", self.r_deg_s)):
+            out.append((f"{axis}_rate", bound - abs(getattr(frame, axis)) / DEG, "deg/s"))
+        return out

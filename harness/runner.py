@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import sys
 import tempfile
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
@@ -48,6 +49,7 @@ from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.gcs import GcsUrl, endpoint
 from harness.link.telemetry import DEFAULT_TELEMETRY
+from harness.live_display import LiveDisplay
 from harness.outside_view import stream_from
 from harness.pacing import Pacer
 from harness.pilot import STICK_COLUMNS, LiveStick, RecordedStick, StickScaling
@@ -70,13 +72,15 @@ class LiveOptions:
     stick: fly the first ground station's MANUAL_CONTROL with this scaling (`harness.pilot`;
     None: no pilot). recorded_stick: a recorded stick (`pilot.STICK_COLUMNS` rows) flown
     again instead (`harness replay`). flightgear: (host, port) JSBSim's FlightGear native-FDM
-    output is sent to (`harness.outside_view`; None: off).
+    output is sent to (`harness.outside_view`; None: off). display: the live terminal
+    display on stderr.
     """
 
     rate: float | None = None
     stick: StickScaling | None = None
     recorded_stick: np.ndarray | None = None
     flightgear: tuple[str, int] | None = None
+    display: bool = False  # the live terminal display on stderr (`harness.live_display`)
 
 
 BATCH = LiveOptions()
@@ -356,7 +360,8 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
                  on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted,
                  params=params, pacer=Pacer(dt, live.rate) if live.rate else None,
-                 stick=stick)
+                 stick=stick, display=LiveDisplay(f"{card.id}/{spec.name}", card, sys.stderr)
+                 if live.display else None)
     return aircraft, flight
 
 
@@ -557,7 +562,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
     serial = ((ground is not None and ground.address is not None) or live.stick is not None
-              or live.flightgear is not None)  # one stick, one outside view: one run at a time
+              or live.flightgear is not None or live.display)  # one at a time: one terminal
     jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
     first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
     with bar(len(cards), "flying cards", progress, unit="card") as done:

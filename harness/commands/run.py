@@ -107,7 +107,9 @@ def add_live_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--realtime", action="store_true",
                    help="release frame k at t0 + k dt / R of wall clock (same lockstep link); "
                         "each run's pacing (lateness p50/p99/max, overruns) is printed and in "
-                        "its manifest")
+                        "its manifest; on a terminal a live display (timeline, rates against "
+                        "commands, distance to the limits, link health) replaces the bar and "
+                        "the cards fly one at a time")
     g.add_argument("--rate", type=_rate, default=None, metavar="R",
                    help="with --realtime: sim seconds per wall second (default 1; 0.5 is "
                         "half speed)")
@@ -135,8 +137,9 @@ def live_options(args: argparse.Namespace) -> LiveOptions:
         raise HarnessError("--pilot needs a ground station: it contradicts --no-telemetry")
     stick = (StickScaling(args.stick_max_rates, args.stick_deadband) if args.pilot else None)
     view = parse_flightgear_url(args.flightgear) if args.flightgear is not None else None
+    display = args.realtime and not args.no_progress and sys.stderr.isatty()
     return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick,
-                       flightgear=view)
+                       flightgear=view, display=display)
 
 
 def print_pacing(results: list, results_dir: Path, out=None) -> None:
@@ -211,8 +214,8 @@ def _run(args: argparse.Namespace) -> int:
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
         try:
             results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
-                                progress=not args.no_progress, laws=overrides, ground=ground,
-                                live=live)
+                                progress=not (args.no_progress or live.display),
+                                laws=overrides, ground=ground, live=live)
         except Interrupted as exc:  # report what was flown in full; the rest stays recorded
             if not exc.finished:
                 raise
