@@ -4,6 +4,10 @@ a `harness ground` process, next to a baseline measured in the same run: the pac
 (the same sleeps, no flight), which is what the operating system gives any 200 Hz loop on
 this machine at this moment. The goal of issue 23 is p99 lateness under 2 ms.
 
+A third leg flies the in-process run piloted (`--pilot`) while another process floods it
+with 5000 MANUAL_CONTROL a second from the ground station's address: its p99 against the
+quiet in-process leg's is the flood's cost.
+
 Prints p50/p99/max lateness (ms), overruns (frames released more than one 5 ms period late)
 and the ratio of each leg's p99 to the baseline's, and the load average (the machine is
 shared: a loaded machine inflates every leg, the baseline too).
@@ -15,13 +19,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
+import socket
+import time
 from pathlib import Path
 
 from harness import pacing
 from harness.cards import parse_card
+from harness.link.gcs import parse_gcs_url
 from harness.pacing import Pacer
+from harness.pilot import StickScaling
 from harness.runner import LiveOptions, controller_design, fly_once, prepare_condition
+
+FLOOD_HZ = 5000
 
 CARD = """
 id: bench-realtime
@@ -33,9 +44,9 @@ controllers:
 duration_s: {seconds}
 inputs:
   q:
-    - {{kind: doublet, start_s: 2.0, width_s: 1.0, amplitude_deg_s: 5.0}}
+    - {{kind: doublet, start_s: 1.0, width_s: 1.0, amplitude_deg_s: 5.0}}
   p:
-    - {{kind: doublet, start_s: 5.0, width_s: 1.0, amplitude_deg_s: 10.0}}
+    - {{kind: doublet, start_s: 4.0, width_s: 1.0, amplitude_deg_s: 10.0}}
 environment: {{seed: 1}}
 """
 
@@ -46,6 +57,43 @@ def baseline(seconds: float, dt: float) -> dict:
     for k in range(int(round(seconds / dt))):
         pacer.wait(k)
     return pacer.stats()
+
+
+def flood(sock: socket.socket, stop, rate_hz: float = FLOOD_HZ) -> None:
+    """A ground station on `sock`: waits for the vehicle's telemetry, then sends it
+    MANUAL_CONTROL (a gentle roll stick) at `rate_hz` until `stop` is set."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    packet = mav.manual_control_encode(1, 0, 100, 500, 0, 0).pack(mav)
+    sock.settimeout(60)
+    _, vehicle = sock.recvfrom(65535)
+    t0, sent = time.perf_counter(), 0
+    while not stop.is_set():
+        due = int((time.perf_counter() - t0) * rate_hz)
+        for _ in range(due - sent):
+            sock.sendto(packet, vehicle)
+        sent = max(sent, due)
+        time.sleep(0.001)
+
+
+def flooded_leg(card, cond, spec, design) -> dict:
+    """The in-process leg, piloted, under a MANUAL_CONTROL flood from another process."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    url = parse_gcs_url(f"udpout:127.0.0.1:{sock.getsockname()[1]}")
+    stop = multiprocessing.Event()
+    flooder = multiprocessing.Process(target=flood, args=(sock, stop), daemon=True)
+    flooder.start()
+    try:
+        _, flight = fly_once(card, cond, spec, design, "in_process", telemetry=(url,),
+                             live=LiveOptions(rate=1.0, stick=StickScaling()))
+    finally:
+        stop.set()
+        flooder.join(5)
+        sock.close()
+    assert flight.completed, flight.verdict
+    return {**flight.pacing, "stick_accepted": flight.link["stick"]["accepted"]}
 
 
 def main() -> None:
@@ -69,6 +117,7 @@ def main() -> None:
             _, flight = fly_once(card, cond, spec, design, transport, path, live=live)
             assert flight.completed, flight.verdict
             rows[transport] = flight.pacing
+        rows[f"in_process + {FLOOD_HZ} Hz stick"] = flooded_leg(card, cond, spec, design)
     finally:
         design_path.unlink(missing_ok=True)
     base_p99 = rows["baseline (pacer alone)"]["lateness_ms"]["p99"]

@@ -50,7 +50,7 @@ from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
 from harness.live_display import LiveDisplay
 from harness.pacing import Pacer
-from harness.pilot import LiveStick
+from harness.pilot import Stick
 
 COMPLETED = "completed"
 SURFACE_NAMES = tuple(f"surface_{i}" for i in range(codec.N_SURFACES))  # FlightResult.table
@@ -284,7 +284,7 @@ def fly(
     hosted=None,
     params: dict | None = None,
     pacer: Pacer | None = None,
-    stick: LiveStick | None = None,
+    stick: Stick | None = None,
     display: LiveDisplay | None = None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
@@ -363,10 +363,10 @@ def fly(
                 command = command + rates
                 for text in texts:
                     event_log.append((t, text))
-                    if telemetry is not None:
-                        telemetry.stick_live = text == "stick live"
+                    if telemetry is not None:  # the RC receiver's health follows the stick
+                        telemetry.stick_live = stick.live
                         telemetry.sys_status()
-                        telemetry.status(text, "notice" if telemetry.stick_live else "warning")
+                        telemetry.status(text, "notice" if stick.live else "warning")
             pc = pilot_ch.push(command)
             u = control(k, down.push(y), pc)
             bad = nonfinite(u, SURFACE_NAMES)

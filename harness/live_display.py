@@ -70,7 +70,7 @@ class LiveDisplay:
         if now - self._last < REDRAW_S:
             return
         self._last = now
-        live = None if self.stick is None else bool(self.stick.rows and self.stick.rows[-1][5])
+        live = None if self.stick is None else self.stick.live
         lines = render(self.label, self.card, y, command, self.link_stats(), live)
         up = f"\x1b[{self._drawn}F" if self._drawn else ""
         self.stream.write(up + "".join(f"\x1b[2K{line}\n" for line in lines))

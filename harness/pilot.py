@@ -77,27 +77,57 @@ def stick_rates(x: float, y: float, r: float, scaling: StickScaling) -> np.ndarr
     return np.array([_axis(y, db) * p_max, _axis(x, db) * q_max, _axis(r, db) * r_max])
 
 
-class LiveStick:
+class Stick:
+    """What both sticks share: the silence rule, the rates and the record."""
+
+    def __init__(self, system_id: int, dt: float, scaling: StickScaling) -> None:
+        self.system_id = system_id
+        self.scaling = scaling
+        self.silence_frames = int(round(SILENCE_S / dt))
+        self._raw: tuple[float, ...] = (math.nan,) * 4
+        self._arrived = -1
+        self.live = False
+        self.rows: list[tuple[float, ...]] = []
+
+    def _step(self, k: int) -> tuple[np.ndarray, list[str]]:
+        """Frame k with the stick last received: its rates and the change of state, if any."""
+        texts = []
+        live = self._arrived >= 0 and k - self._arrived <= self.silence_frames
+        if live != self.live:
+            texts.append("stick live" if live else f"stick silent {SILENCE_S:g} s: neutral")
+            self.live = live
+        x, y, z, r = self._raw
+        rates = stick_rates(x, y, r, self.scaling) if live else np.zeros(3)
+        self.rows.append((x, y, z, r, float(self._arrived), float(live), *rates))
+        return rates, texts
+
+    def poll(self, k: int) -> tuple[np.ndarray, list[str]]:
+        """Frame k: the stick's rate commands (3,) rad/s and the events to announce."""
+        raise NotImplementedError
+
+    def counters(self) -> dict[str, int]:
+        """What arrived, for link_stats.json (none for a recorded stick)."""
+        return {}
+
+    def record(self) -> np.ndarray:
+        """(K, len(STICK_COLUMNS)) of every polled frame."""
+        return np.array(self.rows, dtype=float).reshape(len(self.rows), len(STICK_COLUMNS))
+
+
+class LiveStick(Stick):
     """The stick of the ground station at `endpoint`, read once per frame (`poll`).
 
     system_id: the run's MAVLink system (MANUAL_CONTROL.target must name it); dt: frame
-    period (s). `ignored_target`: packets for another system; `rows`: the record, one per
-    polled frame (`STICK_COLUMNS`).
+    period (s). `rows`: the record, one per polled frame (`STICK_COLUMNS`).
     """
 
     def __init__(self, endpoint: GcsEndpoint, system_id: int, dt: float,
                  scaling: StickScaling = StickScaling()) -> None:
+        super().__init__(system_id, dt, scaling)
         self.endpoint = endpoint
-        self.system_id = system_id
-        self.scaling = scaling
-        self.silence_frames = int(round(SILENCE_S / dt))
         self._parser = wire.Parser(messages={MANUAL_CONTROL.msgid: MANUAL_CONTROL})
-        self._raw = (math.nan,) * 4
-        self._arrived = -1
-        self._live = False
         self.accepted = 0
-        self.ignored_target = 0
-        self.rows: list[tuple[float, ...]] = []
+        self.other_system = 0
 
     def poll(self, k: int) -> tuple[np.ndarray, list[str]]:
         """Frame k: the stick's rate commands (3,) rad/s and the events to announce."""
@@ -105,54 +135,30 @@ class LiveStick:
             for msg in self._parser.parse(datagram):
                 x, y, z, r, _buttons, target = msg.values[:6]
                 if target != self.system_id:
-                    self.ignored_target += 1
+                    self.other_system += 1
                     continue
                 self.accepted += 1
                 self._raw, self._arrived = (float(x), float(y), float(z), float(r)), k
         return self._step(k)
 
-    def _step(self, k: int) -> tuple[np.ndarray, list[str]]:
-        texts = []
-        live = self._arrived >= 0 and k - self._arrived <= self.silence_frames
-        if live != self._live:
-            texts.append("stick live" if live else
-                         f"stick silent {SILENCE_S:g} s: neutral")
-            self._live = live
-        x, y, z, r = self._raw
-        rates = stick_rates(x, y, r, self.scaling) if live else np.zeros(3)
-        self.rows.append((x, y, z, r, float(self._arrived), float(live), *rates))
-        return rates, texts
-
     def counters(self) -> dict[str, int]:
         """What arrived (timing-dependent: the run's link_stats.json, not its manifest)."""
-        return {"accepted": self.accepted, "other_system": self.ignored_target,
-                "other_address": self.endpoint.foreign if self.endpoint else 0,
-                "bad_packets": self._parser.stats.bad_crc + self._parser.stats.unknown
-                if self._parser else 0}
-
-    def record(self) -> np.ndarray:
-        """(K, len(STICK_COLUMNS)) of every polled frame."""
-        return np.array(self.rows, dtype=float).reshape(len(self.rows), len(STICK_COLUMNS))
+        stats = self._parser.stats
+        return {"accepted": self.accepted, "other_system": self.other_system,
+                "other_address": self.endpoint.foreign,
+                "bad_packets": stats.bad_crc + stats.unknown}
 
 
-class RecordedStick(LiveStick):
-    """A recorded stick (`STICK_COLUMNS` of a time history) flown again: frame k has the
-    stick that was in effect at frame k, its rates computed by the same code."""
+class RecordedStick(Stick):
+    """A recorded stick (`STICK_COLUMNS` rows of a time history) flown again: frame k has
+    the stick that was in effect at frame k, its rates computed by the same code."""
 
     def __init__(self, recorded: np.ndarray, system_id: int, dt: float,
                  scaling: StickScaling = StickScaling()) -> None:
+        super().__init__(system_id, dt, scaling)
         self.recorded = np.asarray(recorded, dtype=float)
-        self.endpoint = None
-        self._parser = None
-        self.system_id = system_id
-        self.scaling = scaling
-        self.silence_frames = int(round(SILENCE_S / dt))
-        self._live = False
-        self.accepted = self.ignored_target = 0
-        self.rows = []
 
     def poll(self, k: int) -> tuple[np.ndarray, list[str]]:
         row = self.recorded[min(k, len(self.recorded) - 1)]
-        self._raw = tuple(row[:4])
-        self._arrived = int(row[4])
+        self._raw, self._arrived = tuple(row[:4]), int(row[4])
         return self._step(k)

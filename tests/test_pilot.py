@@ -217,3 +217,74 @@ def test_harness_replay_flies_the_recorded_stick_bit_identically(piloted, tmp_pa
     assert "bit-identical" in out.stdout
     original = json.loads((piloted["run_folder"] / "manifest.json").read_text())
     assert original["pilot"]["replayed"] is False
+
+
+def test_stick_rules_axis_by_axis():
+    s = StickScaling((40.0, 20.0, 10.0), 0.05)
+    full = np.radians([40.0, 20.0, 10.0])
+    assert np.array_equal(stick_rates(0, 0, 0, s), np.zeros(3))
+    assert np.array_equal(stick_rates(-1000, 1000, 1000, s), np.array([1, -1, 1]) * full)
+    assert np.array_equal(stick_rates(-32768, 32000, 5000, s), np.array([1, -1, 1]) * full)
+    assert np.array_equal(stick_rates(INT16_MAX, INT16_MAX, INT16_MAX, s), np.zeros(3))
+    assert np.array_equal(stick_rates(50, -50, 49, s), np.zeros(3))  # the deadband's edge
+    p_just_out = stick_rates(0, 51, 0, s)[0]
+    assert 0 < p_just_out < full[0] * 0.002  # continuous at the edge: no jump
+    with pytest.raises(ValueError, match="maximum rates"):
+        StickScaling((40.0, float("nan"), 10.0))
+    with pytest.raises(ValueError, match="deadband"):
+        StickScaling(deadband=1.0)
+
+
+def test_the_stick_reader_ignores_hostile_datagrams():
+    """Random bytes, a bad checksum, MAVLink 1, a truncated packet, a stick for another
+    system: none flies; the next good stick does."""
+    from harness.link.gcs import GcsEndpoint, parse_gcs_url
+    from harness.pilot import LiveStick
+
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    ep = GcsEndpoint(parse_gcs_url(f"udpout:127.0.0.1:{gcs.getsockname()[1]}"))
+    try:
+        ep.send(b"hello")  # the vehicle's port, as its telemetry gives it
+        _, vehicle = gcs.recvfrom(100)
+        stick = LiveStick(ep, SYSTEM, 0.005)
+        mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        good = mav.manual_control_encode(SYSTEM, 0, 800, 500, 0, 0).pack(mav)
+        bad_crc = good[:-2] + bytes([good[-2] ^ 0xFF, good[-1]])
+        from pymavlink.dialects.v10 import ardupilotmega as mavlink1
+
+        mav1 = mavlink1.MAVLink(None, srcSystem=255)
+        v1 = mav1.manual_control_encode(SYSTEM, 0, -900, 0, 0, 0).pack(mav1)
+        assert v1[0] == 0xFE  # MAVLink 1
+        other = mav.manual_control_encode(SYSTEM + 1, 0, -900, 0, 0, 0).pack(mav)
+        rng = np.random.default_rng(1)
+        for datagram in (rng.bytes(300), bad_crc, v1, good[:9], other, b"\xfd" * 64,
+                         bytes(60000)):
+            gcs.sendto(datagram, vehicle)
+        time.sleep(0.05)
+        rates, _ = stick.poll(0)
+        assert np.array_equal(rates, np.zeros(3)) and not stick.live
+        assert stick.counters()["other_system"] == 1 and stick.counters()["accepted"] == 0
+        gcs.sendto(good, vehicle)
+        time.sleep(0.05)
+        rates, texts = stick.poll(1)
+        assert rates[0] > 0 and texts == ["stick live"]
+    finally:
+        ep.close()
+        gcs.close()
+
+
+def test_replay_refuses_a_card_changed_since_the_run(piloted, tmp_path):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(piloted["run_folder"], run)
+    card = tmp_path / "changed.yaml"
+    card.write_text(CARD_TEXT.replace("seed: 3", "seed: 4"))
+    manifest = json.loads((run / "manifest.json").read_text())
+    manifest["card_file"] = str(card)
+    (run / "manifest.json").write_text(json.dumps(manifest))
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "replay", str(run), "--results",
+                          str(tmp_path / "again")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "changed since run" in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
