@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from harness.errors import HarnessError
 from harness.link.gcs import GcsEndpoint, parse_gcs_url, parse_gcs_urls, split_stream
@@ -131,8 +132,7 @@ def test_udpin_answers_the_first_sender_only_and_tcp_streams_are_cut_at_packets(
         first, second = (socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2))
         first.bind(("127.0.0.1", 0))
         second.bind(("127.0.0.1", 0))
-        mav = mavutil.mavlink.MAVLink(None, srcSystem=255)
-        mav.WIRE_PROTOCOL_VERSION = "2.0"
+        mav = mavlink2.MAVLink(None, srcSystem=255)
         hb = mav.heartbeat_encode(6, 8, 0, 0, 0).pack(mav)
         first.sendto(hb, ("127.0.0.1", port))
         time.sleep(0.05)
@@ -147,3 +147,31 @@ def test_udpin_answers_the_first_sender_only_and_tcp_streams_are_cut_at_packets(
         gcs_end.close()
     buffer = bytearray(b"junk" + hb + hb[:5])
     assert split_stream(buffer) == [hb] and buffer == hb[:5]
+
+
+def test_tcpin_serves_the_first_ground_station_and_takes_it_back_after_it_hangs_up():
+    port = _free_port()
+    vehicle = GcsEndpoint(parse_gcs_url(f"tcpin:127.0.0.1:{port}"))
+    mav = mavlink2.MAVLink(None, srcSystem=1)  # MAVLink 2, as the vehicle and its sticks
+    hb = mav.heartbeat_encode(1, 3, 0, 4, 4).pack(mav)
+    try:
+        for _ in range(2):  # a ground station, then another after the first hung up
+            gcs = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=255)
+            deadline = time.monotonic() + 10
+            msg = None
+            while msg is None and time.monotonic() < deadline:
+                vehicle.send(hb)
+                msg = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=0.1)
+            assert msg is not None and msg.custom_mode == 4
+            gcs.write(mav.manual_control_encode(1, 0, 300, 500, 0, 0).pack(mav))  # MAVLink 2
+            got: list[bytes] = []
+            while not got and time.monotonic() < deadline:
+                got = vehicle.receive()
+                time.sleep(0.01)
+            assert [len(p) for p in got] == [len(mav.manual_control_encode(
+                1, 0, 300, 500, 0, 0).pack(mav))], got  # one whole packet out of the stream
+            gcs.close()
+            time.sleep(0.1)
+            vehicle.receive()  # sees the hang-up: the port is free for the next one
+    finally:
+        vehicle.close()
