@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from harness import record
 from harness.cards import ControllerSpec, load_card
 from harness.errors import HarnessError
@@ -48,10 +50,18 @@ def replay_run(run_folder: str | Path, results_dir: str | Path) -> tuple[dict, d
         if missing:
             raise HarnessError(f"run {run_folder}: piloted, but its history has no "
                                f"{', '.join(missing)}")
-        system_id = int(pilot["system_id"])
-        scaling = StickScaling(tuple(pilot["max_rates_deg_s"]), float(pilot["deadband"]))
-        live = LiveOptions(stick=scaling,
-                           recorded_stick=history[list(STICK_COLUMNS)].to_numpy(dtype=float))
+        stick = history[list(STICK_COLUMNS)].to_numpy(dtype=float)
+        try:
+            system_id = int(pilot["system_id"])
+            scaling = StickScaling(tuple(pilot["max_rates_deg_s"]), float(pilot["deadband"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise HarnessError(f"run {run_folder}: its manifest's pilot record is not usable "
+                               f"({type(exc).__name__}: {str(exc)[:120]})") from None
+        frames = stick[:, STICK_COLUMNS.index("stick_frame")]
+        if not (1 <= system_id <= 255 and np.isfinite(frames).all()):
+            raise HarnessError(f"run {run_folder}: its stick record is not usable (system id "
+                               f"{system_id}, arrival frames must be finite)")
+        live = LiveOptions(stick=scaling, recorded_stick=stick)
     cond = prepare_condition(card)
     with record.ResultSetFolder(results_dir):
         fly_controller(card, cond, spec, results_dir, transport, telemetry=None,

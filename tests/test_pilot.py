@@ -288,3 +288,18 @@ def test_replay_refuses_a_card_changed_since_the_run(piloted, tmp_path):
                           str(tmp_path / "again")], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "changed since run" in out.stderr, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("what", ["missing", "a file", "not a run"])
+def test_replay_of_what_is_not_a_run_is_one_line(tmp_path, what):
+    target = tmp_path / "run"
+    if what == "a file":
+        target.write_text("x")
+    elif what == "not a run":
+        target.mkdir()
+        (target / "manifest.json").write_text('{"a": [[[[]]]]}')
+    out = subprocess.run([sys.executable, "-m", "harness.cli", "replay", str(target),
+                          "--results", str(tmp_path / "again")], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert "Traceback" not in out.stderr
