@@ -100,3 +100,26 @@ def test_bad_live_options_are_one_line_errors(tmp_path, capsys, args, says):
     assert code == 2 and says in err, err
     assert len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "r").exists()
+
+
+def test_sigint_during_a_real_time_run_records_it_up_to_there(tmp_path):
+    """Ctrl-C while a run waits for its deadlines: recorded 'interrupted' with its pacing, exit
+    130, nothing left running (the pacer sleeps at most a frame period at a time)."""
+    import signal
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "run", str(CARD), "--results", str(tmp_path),
+         "--realtime", "--no-telemetry", "--transport", "in_process", "--jobs", "1"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    staging = tmp_path / "short-doublet"
+    while not list(staging.glob(".baseline.*.partial/design.json")):  # the first run is flying
+        assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(1.5)  # inside the first run's 4 s of wall time
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    manifest = json.loads((tmp_path / "short-doublet" / "baseline" / "manifest.json").read_text())
+    assert manifest["verdict"] == "interrupted"
+    assert 0 < manifest["frames"] < 800 and manifest["pacing"]["frames"] >= manifest["frames"]
