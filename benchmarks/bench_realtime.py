@@ -61,11 +61,12 @@ def baseline(seconds: float, dt: float) -> dict:
 
 def flood(sock: socket.socket, stop, rate_hz: float = FLOOD_HZ) -> None:
     """A ground station on `sock`: waits for the vehicle's telemetry, then sends it
-    MANUAL_CONTROL (a gentle roll stick) at `rate_hz` until `stop` is set."""
+    MANUAL_CONTROL (a stick inside the deadband: read and parsed, flying nothing, so the
+    flight is the quiet leg's) at `rate_hz` until `stop` is set."""
     from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
     mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
-    packet = mav.manual_control_encode(1, 0, 100, 500, 0, 0).pack(mav)
+    packet = mav.manual_control_encode(1, 0, 30, 500, 0, 0).pack(mav)
     sock.settimeout(60)
     _, vehicle = sock.recvfrom(65535)
     t0, sent = time.perf_counter(), 0
