@@ -13,7 +13,21 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk", reason="pip install 'mavsdk>=3,<4' (the test extra)")
 
-CARD = Path(__file__).parents[1] / "test_cards" / "examples" / "short_doublet.yaml"
+# one run (one vehicle: a System is the first one MAVSDK discovers) of 8 s of wall time,
+# long enough for mavsdk_server to start, discover it and serve every stream
+CARD = """
+id: mavsdk-watch
+title: "A run for MAVSDK to watch"
+objective: "Fly long enough in real time for a ground station to connect and see it."
+condition: {alt_ft: 800, alpha_deg: 3.0}
+controllers:
+  - {name: baseline, law: baseline}
+duration_s: 8
+inputs:
+  q:
+    - {kind: doublet, start_s: 2.0, width_s: 0.5, amplitude_deg_s: 5.0}
+environment: {seed: 5}
+"""
 
 
 def _free_port(kind: int) -> int:
@@ -35,11 +49,13 @@ async def _first(stream, accept=lambda v: True, timeout_s: float = 20.0):
 async def _watch(results: Path) -> tuple[dict, int, str]:
     from mavsdk import System
 
+    card = results.parent / "mavsdk_watch.yaml"
+    card.write_text(CARD)
     port = _free_port(socket.SOCK_DGRAM)
     drone = System(port=_free_port(socket.SOCK_STREAM))  # its own gRPC port: tests run beside
     run = await asyncio.create_subprocess_exec(
-        sys.executable, "-m", "harness.cli", "run", str(CARD), "--results", str(results),
-        "--realtime", "--rate", "2", "--no-progress", "--telemetry", f"udpout:127.0.0.1:{port}",
+        sys.executable, "-m", "harness.cli", "run", str(card), "--results", str(results),
+        "--realtime", "--no-progress", "--telemetry", f"udpout:127.0.0.1:{port}",
         stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE)
     seen: dict = {}
     try:
