@@ -4,5 +4,5 @@
 wire precision), `transport` (UDP, in-memory: bytes only), `impair` (packet loss, duplication,
 reordering on a transport), `latency` (sim-time FIFO delay/jitter/loss per direction),
 `lockstep` (the frame-by-frame protocol with retransmission), `tlog`, `telemetry` (ground
-station view).
+station view), `gcs` (ground-station endpoints: pymavlink's URL forms).
 """

@@ -127,12 +127,11 @@ class GcsEndpoint:
 
     `peer` is the ground station's address once known (None before: a ``udpin:`` nobody
     sent to yet, a ``tcpin:`` nobody connected to). `foreign` counts datagrams from any
-    other address, which are dropped.
+    other address, which are dropped; `dropped`, packets a full TCP buffer could not take.
     """
 
     def __init__(self, url: GcsUrl) -> None:
         self.url = url
-        self.sent = 0
         self.dropped = 0
         self.foreign = 0
         self.peer: tuple[str, int] | None = None
@@ -195,7 +194,6 @@ class GcsEndpoint:
         if sock.type == socket.SOCK_DGRAM:
             try:
                 sock.sendto(packet, self.peer)
-                self.sent += 1
             except OSError:
                 pass  # nobody listening is fine
             return
@@ -204,7 +202,6 @@ class GcsEndpoint:
             return
         self._pending += packet
         self._flush()
-        self.sent += 1
 
     def _flush(self) -> None:
         try:

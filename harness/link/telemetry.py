@@ -108,11 +108,6 @@ class GroundStationTelemetry:
         self.piloted = piloted
         self.stick_live = False
 
-    @property
-    def sent(self) -> int:
-        """Packets handed to the ground stations' sockets (all of them)."""
-        return sum(link.sent for link in self.links)
-
     def _send(self, packet: bytes) -> None:
         if self._record is not None:
             self._record(packet, self._t_usec)
