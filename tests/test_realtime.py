@@ -22,6 +22,20 @@ def _harness(*args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=300)
 
 
+_TELEMETRY_IDS = {1, 24, 30, 33, 74, 242, 245, 253}  # SYS_STATUS, GPS_RAW_INT, ATTITUDE...
+
+
+def _tlog(path: Path) -> list[tuple[int, bytes]]:
+    """(stamp us, MAVLink 2 packet) of every entry of a .tlog."""
+    data, out, i = path.read_bytes(), [], 0
+    while i < len(data):
+        stamp = int.from_bytes(data[i:i + 8], "big")
+        n = 12 + data[i + 9] + (13 if data[i + 10] & 1 else 0)
+        out.append((stamp, data[i + 8:i + 8 + n]))
+        i += 8 + n
+    return out
+
+
 def test_pacer_statistics_from_a_scripted_clock():
     """A clock that is always late by the scripted amount: the pacer never sleeps, and its
     statistics are those lateness values (ms) exactly."""
@@ -78,6 +92,11 @@ def test_harness_run_realtime_records_its_pacing_and_flies_the_batch_history(tmp
         assert 0 <= stats["lateness_ms"]["p50"] <= stats["lateness_ms"]["p99"] \
             <= stats["lateness_ms"]["max"]
         assert f"pacing short-doublet/{run}: R=4, 800 frames" in paced.stdout
+        tlogs = [_tlog(tmp_path / side / "short-doublet" / run / "link.tlog")
+                 for side in ("paced", "batch")]
+        assert [s for s, _ in tlogs[0]] == [s for s, _ in tlogs[1]]  # sim time, fixed date
+        telemetry = [[p for _, p in t if p[6] == 1 and p[7] in _TELEMETRY_IDS] for t in tlogs]
+        assert telemetry[0] == telemetry[1] and len(telemetry[0]) > 100
     assert "pacing" not in batch.stdout
 
 

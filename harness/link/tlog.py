@@ -1,22 +1,25 @@
 """MAVLink telemetry log (.tlog): each packet preceded by a big-endian uint64 timestamp (us).
 
 This is the format pymavlink's `mavlogdump.py`, MAVProxy and Mission Planner read. Timestamps
-are the wall-clock time at the start of the run plus the SIM time of the frame, so packets are
-spaced in sim time and the file still carries a plausible date. A run's link.tlog holds the
-lockstep link's packets and the ground-station telemetry (`harness.link.telemetry`: HEARTBEAT
-at 1 Hz, so `mavsummarize.py` reports the flight's duration and `mavflightmodes.py` its mode).
+are a fixed date (`EPOCH_USEC`, 2015-01-01T00:00:00Z, MAVLink's signing epoch) plus the SIM
+time of the frame, so packets are spaced in sim time, the file carries a plausible date and
+its stamps do not depend on when or how fast the run was flown (a real-time run's telemetry
+repeats a batch run's, stamps and bytes). A run's
+link.tlog holds the lockstep link's packets and the ground-station telemetry
+(`harness.link.telemetry`: HEARTBEAT at 1 Hz, so `mavsummarize.py` reports the flight's
+duration and `mavflightmodes.py` its mode).
 """
 
 from __future__ import annotations
 
 import struct
-import time
 from pathlib import Path
 
 from harness.files import os_error
 from harness.link.mavlink2 import split_packets
 
 _STAMP = struct.Struct(">Q")
+EPOCH_USEC = 1_420_070_400_000_000  # 2015-01-01T00:00:00Z
 
 
 class TlogWriter:
@@ -30,7 +33,7 @@ class TlogWriter:
             self._file = open(self.path, "wb")  # noqa: SIM115 - closed by close()
         except OSError as exc:
             raise os_error(self.path, exc) from None
-        self._base_usec = int(time.time() * 1e6)
+        self._base_usec = EPOCH_USEC
         self.sim_time_usec = 0
         self.packets = 0
 
