@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-mavsdk = pytest.importorskip("mavsdk", reason="pip install 'mavsdk>=3,<4' (the test extra)")
+# not skipped when missing: the test extra installs it ('mavsdk>=3,<4'), and CI must run this
 
 # one run (one vehicle: a System is the first one MAVSDK discovers) of 8 s of wall time,
 # long enough for mavsdk_server to start, discover it and serve every stream
