@@ -22,6 +22,7 @@ import json
 import multiprocessing
 import os
 import socket
+import tempfile
 import time
 from pathlib import Path
 
@@ -106,8 +107,7 @@ def main() -> None:
     cond = prepare_condition(card)
     spec = card.controllers[0]
     design = controller_design(cond, spec)
-    workdir = Path(os.environ.get("TMPDIR", "/tmp"))
-    design_path = workdir / f"bench-realtime-{os.getpid()}.json"
+    design_path = Path(tempfile.gettempdir()) / f"bench-realtime-{os.getpid()}.json"
     design_path.write_text(json.dumps(design))
     live = LiveOptions(rate=1.0)
     rows: dict[str, dict] = {}
