@@ -34,6 +34,7 @@ from harness.errors import HarnessError
 from harness.limits import DIVERGED, nonfinite
 from harness.link import codec
 from harness.link.declaration import LawDeclaration, design_file_digest, params_digest
+from harness.link.gcs import GcsUrl
 from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.latency import LinkDelay, SimTimeChannel
 from harness.link.lockstep import (
@@ -45,10 +46,12 @@ from harness.link.lockstep import (
     LockstepClient,
 )
 from harness.link.mavlink2 import load_signing_key
-from harness.link.telemetry import DEFAULT_ENDPOINT as TELEMETRY_ENDPOINT
-from harness.link.telemetry import MAV_STATE_CRITICAL, GroundStationTelemetry
+from harness.link.telemetry import DEFAULT_TELEMETRY, MAV_STATE_CRITICAL, GroundStationTelemetry
 from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
+from harness.live_display import LiveDisplay
+from harness.pacing import Pacer
+from harness.pilot import Stick
 
 COMPLETED = "completed"
 SURFACE_NAMES = tuple(f"surface_{i}" for i in range(codec.N_SURFACES))  # FlightResult.table
@@ -90,7 +93,7 @@ class LinkOptions:
     uplink_faults: PacketFaults = PacketFaults()
     pipeline: bool = False
     tlog: str | Path | None = None
-    telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT  # ground station; None: off
+    telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY  # ground stations; None, (): off
     telemetry_rate_hz: float = 10.0
     telemetry_system_id: int = codec.AIRCRAFT_SYSTEM_ID  # one per run of a parallel suite
 
@@ -112,6 +115,8 @@ class FlightResult:
     link: dict = field(default_factory=dict)
     events: list[tuple[float, str]] = field(default_factory=list)  # (t, text) card events
     declared: dict | None = None  # what the ground declared it hosts (LawDeclaration)
+    stick: np.ndarray | None = None  # (K, len(pilot.STICK_COLUMNS)) of a piloted run
+    pacing: dict | None = None  # `harness.pacing.Pacer.stats` of a real-time run
 
     @property
     def completed(self) -> bool:
@@ -296,6 +301,9 @@ def fly(
     out_dir: str | Path | None = None,
     hosted=None,
     params: dict | None = None,
+    pacer: Pacer | None = None,
+    stick: Stick | None = None,
+    display: LiveDisplay | None = None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
 
@@ -309,6 +317,10 @@ def fly(
     `hosted` (a `harness.ground.HostedLaw`) skips building the law for in-process runs;
     `params` are the law's parameters (`harness.laws.build_law`). A law that breaks its
     contract ends the run with the verdict "law-fault: <one line naming the law>".
+    `pacer` releases each frame at its wall-clock deadline (`harness.pacing`; None: as fast
+    as the CPU allows); `stick` adds a pilot's stick (`harness.pilot`, live or recorded) to
+    the pilot command of each frame, and its record to the result; `display` is shown
+    each frame (`harness.live_display`; it only reads).
     """
     latency = latency or Latency()
     options = link or LinkOptions()
@@ -332,10 +344,14 @@ def fly(
     lost = False
     try:
         control.open()
+        if display is not None:
+            display.link_stats, display.stick = control.stats, stick
         if options.telemetry or control.tlog is not None:
             telemetry = GroundStationTelemetry(
-                dt, options.telemetry, options.telemetry_rate_hz, options.telemetry_system_id,
+                dt, options.telemetry or (), options.telemetry_rate_hz,
+                options.telemetry_system_id,
                 control.tlog.record_packet if control.tlog is not None else None)
+            telemetry.piloted = stick is not None
             telemetry.status(f"run start: law {law}")
             telemetry.frame(y, throttle_fn(0.0))
         for k in range(n_frames):
@@ -357,7 +373,19 @@ def fly(
                     event_log.append((t, text))
                     if telemetry is not None:
                         telemetry.status(text, "notice")
-            pc = pilot_ch.push(np.asarray(pilot_fn(t), dtype=float))
+            if pacer is not None:
+                pacer.wait(k)
+            command = np.asarray(pilot_fn(t), dtype=float)
+            if stick is not None:  # the pilot's stick on top of the card's inputs, as AirSTAR
+                rates, texts = stick.poll(k)
+                command = command + rates
+                for text in texts:
+                    event_log.append((t, text))
+                    if telemetry is not None:  # the RC receiver's health follows the stick
+                        telemetry.stick_live = stick.live
+                        telemetry.sys_status()
+                        telemetry.status(text, "notice" if stick.live else "warning")
+            pc = pilot_ch.push(command)
             u = control(k, down.push(y), pc)
             bad = nonfinite(u, SURFACE_NAMES)
             if bad is not None:
@@ -372,6 +400,8 @@ def fly(
             y = np.asarray(plant.step(u_applied, thr), dtype=float)
             if telemetry is not None:
                 telemetry.frame(y, thr)
+            if display is not None:
+                display.frame(y, pc)
         else:
             k = n_frames
     except LinkLost as exc:
@@ -399,6 +429,12 @@ def fly(
     declared = control.declared.to_dict() if control.declared is not None else None
     result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, control.stats(),
                           event_log, declared)
+    link_stats = control.stats()
+    if stick is not None:
+        link_stats["stick"] = stick.counters()
+    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, link_stats,
+                          event_log, stick.record()[:k] if stick is not None else None,
+                          pacer.stats() if pacer is not None else None)
     if out_dir is not None:
         result.save(out_dir)
     return result

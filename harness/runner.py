@@ -27,6 +27,7 @@ import hashlib
 import math
 import multiprocessing
 import os
+import sys
 import tempfile
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
@@ -37,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from harness import design_cache, interrupt, jsonio, record
+from harness.announce import announcements
 from harness.cards import Card, ControllerSpec, load_cards
 from harness.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
 from harness.disturbances import gust_properties
@@ -47,7 +49,12 @@ from harness.ground import ExternalGround
 from harness.limits import DIVERGED
 from harness.link import codec
 from harness.link import mavlink2 as wire
-from harness.link.telemetry import DEFAULT_ENDPOINT as TELEMETRY_ENDPOINT
+from harness.link.gcs import GcsUrl, endpoint
+from harness.link.telemetry import DEFAULT_TELEMETRY
+from harness.live_display import LiveDisplay
+from harness.outside_view import stream_from
+from harness.pacing import Pacer
+from harness.pilot import STICK_COLUMNS, LiveStick, RecordedStick, StickScaling
 from harness.report import CardResult, card_result
 from harness.sensor_path import FrameDelay, SensorPath
 from harness.sim import FT, SEGMENTS, SENSOR_FIELDS, SensorFrame, T2Sim, model_params, reused_sim
@@ -60,6 +67,28 @@ INTERRUPTED = "interrupted"
 # The verdict of a run whose law, replayed in-process on the frames it received, does not
 # reproduce the commands it sent: the record is kept, the verdict says where they differ.
 REPLAY_MISMATCH = "replay-mismatch"
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    """How a run meets people: real-time pacing, a pilot's stick, an outside view.
+
+    rate: real-time rate R (`harness.pacing`; None: batch, as fast as the CPU allows).
+    stick: fly the first ground station's MANUAL_CONTROL with this scaling (`harness.pilot`;
+    None: no pilot). recorded_stick: a recorded stick (`pilot.STICK_COLUMNS` rows) flown
+    again instead (`harness replay`). flightgear: (host, port) JSBSim's FlightGear native-FDM
+    output is sent to (`harness.outside_view`; None: off). display: the live terminal
+    display on stderr.
+    """
+
+    rate: float | None = None
+    stick: StickScaling | None = None
+    recorded_stick: np.ndarray | None = None
+    flightgear: tuple[str, int] | None = None
+    display: bool = False  # the live terminal display on stderr (`harness.live_display`)
+
+
+BATCH = LiveOptions()
 
 
 @dataclass(frozen=True)
@@ -145,6 +174,7 @@ class CardAircraft:
                                           self.sim["metrics/bw-ft"] * FT)
         self._faults: FaultState | None = None
         self._change_frames = {_first_frame_at(tc, self.dt) for tc in card.fault_change_times_s}
+        self._calls = announcements(card, lambda t: _first_frame_at(t, self.dt))
         self.k = 0
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
@@ -196,11 +226,13 @@ class CardAircraft:
         return self._sense(self.frame)
 
     def card_events(self, k: int, t: float) -> list[str]:
-        """closed_loop's event hook: faults starting or ending at frame k (STATUSTEXT)."""
+        """closed_loop's event hook: the test conductor's calls of frame k (events ahead and
+        inputs starting, `harness.announce`) and faults starting or ending (STATUSTEXT)."""
+        calls = self._calls.get(k, [])
         if k not in self._change_frames:
-            return []
+            return calls
         active = self.card.fault_state(t).active
-        return [f"fault {f.kind} {'on' if i in active else 'off'}"
+        return calls + [f"fault {f.kind} {'on' if i in active else 'off'}"
                 for i, f in enumerate(self.card.faults)
                 if k in {_first_frame_at(f.start_s, self.dt),
                          _first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]
@@ -286,22 +318,29 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
         cols[key] = np.array([s[key] for s in signals[:n]])
     for key in (aircraft.fault_rows[0] if aircraft.fault_rows else {}):
         cols[key] = np.array([r[key] for r in aircraft.fault_rows[:n]])
+    if flight.stick is not None:  # what the pilot did is data
+        for j, name in enumerate(STICK_COLUMNS):
+            cols[name] = flight.stick[:n, j]
     return pd.DataFrame(cols)
 
 
 def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_data: dict,
              transport: str, design_path: Path | None = None, tlog: Path | None = None,
-             sim: T2Sim | None = None, telemetry: tuple[str, int] | None = None,
+             sim: T2Sim | None = None, telemetry: tuple[GcsUrl, ...] | None = None,
              system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-             ground: ExternalGround | None = None) -> tuple[CardAircraft, FlightResult]:
+             ground: ExternalGround | None = None,
+             live: LiveOptions = BATCH) -> tuple[CardAircraft, FlightResult]:
     """One flight of `card` with `spec` (the law hosted from `design_data` in this process
     for the in-process transport, else from `design_path` by a ground subprocess, or by the
-    user's ground program `ground`), published to the ground station at `telemetry` (None:
-    off) as MAVLink `system_id`."""
+    user's ground program `ground`), published to the ground stations `telemetry` (None:
+    off) as MAVLink `system_id`, paced, piloted and viewed as `live` says."""
     from harness.ground import hosted_law
 
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
+    if live.flightgear is not None:  # a new JSBSim: its output stays with the instance
+        sim = T2Sim()
+        stream_from(sim, *live.flightgear)
     aircraft = CardAircraft(card, cond, sim)
     dt = aircraft.dt
     params = spec.law_params()
@@ -315,11 +354,20 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
                           launch=tuple(ground.command(design_path, spec.law, params))
                           if ground and ground.argv else ())
     hosted = hosted_law(spec.law, design_data, params) if design_path is None else None
+    stick = None
+    if live.recorded_stick is not None:
+        stick = RecordedStick(live.recorded_stick, system_id, dt, live.stick or StickScaling())
+    elif live.stick is not None:
+        if not telemetry:
+            raise HarnessError("a piloted run needs a ground station (--telemetry) for its stick")
+        stick = LiveStick(endpoint(telemetry[0]), system_id, dt, live.stick)
     flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
                  design_path, pilot=card.pilot_command, throttle=cond.trim.throttle,
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
                  on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted,
-                 params=params)
+                 params=params, pacer=Pacer(dt, live.rate) if live.rate else None,
+                 stick=stick, display=LiveDisplay(f"{card.id}/{spec.name}", card, sys.stderr)
+                 if live.display else None)
     return aircraft, flight
 
 
@@ -358,25 +406,26 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    results_dir: Path, transport: str = "udp",
-                   telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+                   telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
                    system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-                   ground: ExternalGround | None = None) -> dict:
+                   ground: ExternalGround | None = None, live: LiveOptions = BATCH) -> dict:
     """Fly `card` with one controller; write its run folder; return its metrics.
 
-    telemetry: ground-station address (None: off) the run is published to as `system_id`.
+    telemetry: the ground stations (None: off) the run is published to as `system_id`.
     `ground`: a user's ground program (any implementation of docs/link-protocol.md, attached
     to or launched) instead of a `harness ground` subprocess; the card's law is then only
     replayed in-process for the reference-model signals, and its largest difference from the
     commands received is recorded (``replay_max_abs_diff_rad``) instead of required to be 0.
-    The folder is written whole in a temporary folder and renamed into place. Raises
-    `interrupt.Interrupted` before flying when a stop was requested, and after recording a
-    run the stop ended."""
+    `live`: pacing, pilot and outside view (`LiveOptions`; the manifest records a real-time
+    run's pacing and a piloted run's stick scaling). The folder is written whole in a
+    temporary folder and renamed into place. Raises `interrupt.Interrupted` before flying
+    when a stop was requested, and after recording a run the stop ended."""
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
     _check_not_stopped()
     with StagedFolder(record.run_dir(results_dir, card.id, spec.name)) as staged:
         metrics, detail = _fly_into(staged.path, card, cond, spec, transport, telemetry,
-                                    system_id, ground)
+                                    system_id, ground, live)
         staged.publish()
     if metrics["verdict"] == INTERRUPTED:
         raise interrupt.Interrupted(
@@ -386,8 +435,9 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 
 
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
-              transport: str, telemetry: tuple[str, int] | None,
-              system_id: int, ground: ExternalGround | None) -> tuple[dict, str]:
+              transport: str, telemetry: tuple[GcsUrl, ...] | None,
+              system_id: int, ground: ExternalGround | None,
+              live: LiveOptions) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
@@ -396,7 +446,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     given = {DESIGN_FILE: hashlib.sha256(design_text.encode()).hexdigest()}  # as flown
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
                                 tlog=folder / "link.tlog", telemetry=telemetry,
-                                system_id=system_id, ground=ground)
+                                system_id=system_id, ground=ground, live=live)
     dt = aircraft.dt
     n = len(flight.t)
     verdict, detail = _verdict(flight.verdict)
@@ -406,6 +456,15 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     if card.link.pipeline:  # frame k applies what was computed for frame k - 1
         sent = np.vstack([cond.trim.surfaces_rad[None, :], sent[:-1]])[:n]
     extra: dict = {}
+    if flight.pacing is not None:  # wall-clock statistics: outside the manifest's promise
+        extra["pacing"] = flight.pacing
+    if flight.stick is not None:
+        scaling = live.stick or StickScaling()
+        extra["pilot"] = {"system_id": system_id, "deadband": scaling.deadband,
+                          "max_rates_deg_s": list(scaling.max_rates_deg_s),
+                          "replayed": live.recorded_stick is not None,
+                          "events": [f"t={t:.3f}s {text}" for t, text in flight.events
+                                     if text.startswith("stick")]}
     if ground is not None:
         diff = np.abs(sent - flight.surfaces) if n else np.zeros(1)
         extra = {"ground": ground.label,
@@ -481,17 +540,17 @@ def _verdict(flight_verdict: str) -> tuple[str, str]:
 
 
 def fly_card(card: Card, results_dir: Path, transport: str = "udp",
-             telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+             telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
              first_system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-             ground: ExternalGround | None = None) -> CardResult:
+             ground: ExternalGround | None = None, live: LiveOptions = BATCH) -> CardResult:
     """Every controller of one card; the card's result with its pass criteria evaluated.
 
     The i-th controller's run is published to `telemetry` as system first_system_id + i;
-    `ground`: see `fly_controller`."""
+    `ground`, `live`: see `fly_controller`."""
     _check_not_stopped()
     cond = prepare_condition(card)
     runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
-                                      telemetry_system_id(first_system_id + i), ground)
+                                      telemetry_system_id(first_system_id + i), ground, live)
             for i, spec in enumerate(card.controllers)}
     folders = {spec.name: record.run_dir(results_dir, card.id, spec.name)
                for spec in card.controllers}
@@ -506,21 +565,22 @@ def telemetry_system_id(run_number: int) -> int:
 
 
 def _fly_card_file(path: str, results_dir: str, transport: str,
-                   telemetry: tuple[str, int] | None, first_system_id: int,
+                   telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
                    laws: dict[str, str], ground: ExternalGround | None,
-                   key_file: Path | None) -> CardResult:
+                   key_file: Path | None, live: LiveOptions) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
         return fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir), transport,
-                        telemetry, first_system_id, ground)
+                        telemetry, first_system_id, ground, live)
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None,
-              telemetry: tuple[str, int] | None = TELEMETRY_ENDPOINT,
+              telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
               progress: bool = False, laws: dict[str, str] | None = None,
               ground: ExternalGround | None = None,
-              key_file: Path | None = None) -> list[CardResult]:
+              key_file: Path | None = None,
+              live: LiveOptions = BATCH) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
 
     `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
@@ -528,9 +588,11 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     `ground` flies every run against a user's ground program: one already running (one card
     at a time, since it serves one session at a time) or one launched per run.
 
-    Every run is published to the ground station at `telemetry` (None: off) with its own
+    Every run is published to the ground stations `telemetry` (None: off) with its own
     system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
-    `progress`: a bar of cards flown on stderr (`harness.progress`).
+    `progress`: a bar of cards flown on stderr (`harness.progress`). `live`: real-time
+    pacing, pilot and outside view (`LiveOptions`; with a stick or an outside view the
+    cards fly one at a time).
     A stop request (`harness.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
     in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
     and raises `interrupt.Interrupted` with the cards flown in full as its `finished`; worker
@@ -543,7 +605,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
              for c in load_cards(paths)]
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
-    serial = ground is not None and ground.address is not None
+    serial = ((ground is not None and ground.address is not None) or live.stick is not None
+              or live.flightgear is not None or live.display)  # one at a time: one terminal
     jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
     first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
     with bar(len(cards), "flying cards", progress, unit="card") as done:
@@ -551,7 +614,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
             results = []
             for c, i in zip(cards, first_ids, strict=True):
                 try:
-                    results.append(fly_card(c, results_dir, transport, telemetry, i, ground))
+                    results.append(fly_card(c, results_dir, transport, telemetry, i, ground,
+                                            live))
                 except interrupt.Interrupted as exc:
                     raise interrupt.Interrupted(str(exc), finished=results) from None
                 done.update()
@@ -560,7 +624,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
         with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
                                  initargs=(stop,)) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
-                                   telemetry, i, laws, ground, key_file)
+                                   telemetry, i, laws, ground, key_file, live)
                        for c, i in zip(cards, first_ids, strict=True)]
             pending = set(futures)
             try:

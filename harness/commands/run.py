@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from pathlib import Path
 
-from harness import jsonio, progress, record, report
+from harness import jsonio, pacing, progress, record, report
 from harness.cards import load_cards
 from harness.closed_loop import COMPLETED
 from harness.commands import add_key_option, positive_int, signing_key_file
@@ -16,8 +17,10 @@ from harness.criteria import FAILING, MARKS
 from harness.errors import HarnessError
 from harness.ground import parse_ground
 from harness.interrupt import Interrupted, StopOnSignals
-from harness.link.telemetry import parse_telemetry_url
-from harness.runner import REPLAY_MISMATCH, TRANSPORTS, run_cards
+from harness.link.gcs import DEFAULT_URL, endpoint, parse_gcs_urls
+from harness.outside_view import parse_flightgear_url
+from harness.pilot import DEFAULT_DEADBAND, DEFAULT_MAX_RATES_DEG_S, StickScaling
+from harness.runner import REPLAY_MISMATCH, TRANSPORTS, LiveOptions, run_cards
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,9 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "a criterion failed or XPASSed, or a run departed (knock-it-off), diverged "
                     "(non-finite state or commands), lost its link, aborted or its law failed "
                     "(law-fault: raised, wrong shape or non-finite output) or did not reproduce "
-                    "in the in-process replay (replay-mismatch: the run is kept); one line names "
-                    "them and everything is saved; 2 on bad input (a bad card, a law name that cannot "
-                    "be loaded) or an unusable results folder or disk; 130 on SIGINT/SIGTERM: "
+                    "in the in-process replay (replay-mismatch: the run is kept); one line "
+                    "names them and everything is saved; 2 on bad input (a bad card, a law name "
+                    "that cannot be loaded) or an unusable results folder or disk; 130 on SIGINT/SIGTERM: "
                     "the runs in flight are recorded with the verdict 'interrupted', and the "
                     "reports (results.json) are written for the cards flown in full before the "
                     "signal, none if there were none.")
@@ -50,11 +53,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "protocol without sockets")
     p.add_argument("--jobs", type=positive_int, default=None,
                    help="cards flown at once (default: cores)")
-    p.add_argument("--telemetry", metavar="URL", default="udp:127.0.0.1:14550",
-                   help="ground station the runs are published to while they fly (HEARTBEAT, "
-                        "ATTITUDE, VFR_HUD, ...; run i of the suite is MAVLink system i); "
-                        "default udp:127.0.0.1:14550, the port MAVProxy and QGroundControl "
-                        "listen on")
+    p.add_argument("--telemetry", metavar="URL", action="append", default=None,
+                   help="a ground station the runs are published to while they fly (HEARTBEAT, "
+                        "ATTITUDE, GPS_RAW_INT, ...; run i of the suite is MAVLink system i); "
+                        "repeatable, one per ground station; pymavlink's forms udpout:HOST:PORT "
+                        "(or udp:, as MAVProxy's --out), udpin:HOST:PORT, tcp:HOST:PORT, "
+                        f"tcpin:HOST:PORT; default {DEFAULT_URL}, where MAVProxy and "
+                        "QGroundControl listen")
     p.add_argument("--no-telemetry", action="store_true",
                    help="publish nothing (each run's link.tlog still records the telemetry)")
     p.add_argument("--law", action="append", default=[], metavar="RUN=LAW",
@@ -67,11 +72,99 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "`harness ground`: one already listening at HOST:PORT, or CMD launched "
                         "per run with {design} {law} {params} filled in")
     add_key_option(p)
+    add_live_options(p)
     progress.add_option(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
                         "metrics}}}]} (rates in deg/s) instead of the table")
     p.set_defaults(func=_run)
+
+
+def _rate(text: str) -> float:
+    """argparse type of --rate: a finite number > 0 and <= 100."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= 100):
+        raise argparse.ArgumentTypeError(f"expected a number > 0 and <= 100, got {text[:40]!r}")
+    return value
+
+
+def _max_rates(text: str) -> tuple[float, float, float]:
+    """argparse type of --stick-max-rates: P,Q,R in deg/s."""
+    try:
+        rates = tuple(float(v) for v in text.split(","))
+        return StickScaling(rates).max_rates_deg_s  # type: ignore[arg-type]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected P,Q,R: three rates in (0, 360] deg/s, "
+                                         f"got {text[:40]!r}") from None
+
+
+def _deadband(text: str) -> float:
+    try:
+        return StickScaling(deadband=float(text)).deadband
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a fraction of full stick in [0, 1), got "
+                                         f"{text[:40]!r}") from None
+
+
+def add_live_options(p: argparse.ArgumentParser) -> None:
+    """--realtime, --rate, --pilot, --stick-max-rates, --stick-deadband, --flightgear."""
+    g = p.add_argument_group("real-time and piloted runs")
+    g.add_argument("--realtime", action="store_true",
+                   help="release frame k at t0 + k dt / R of wall clock (same lockstep link); "
+                        "each run's pacing (lateness p50/p99/max, overruns) is printed and in "
+                        "its manifest; on a terminal a live display (timeline, rates against "
+                        "commands, distance to the limits, link health) replaces the bar and "
+                        "the cards fly one at a time")
+    g.add_argument("--rate", type=_rate, default=None, metavar="R",
+                   help="with --realtime: sim seconds per wall second (default 1; 0.5 is "
+                        "half speed)")
+    g.add_argument("--pilot", action="store_true",
+                   help="fly the first --telemetry ground station's stick (MANUAL_CONTROL to "
+                        "the run's system id: y roll, x pitch, r yaw rate) on top of the "
+                        "card's inputs; recorded; one card at a time")
+    g.add_argument("--stick-max-rates", type=_max_rates, default=DEFAULT_MAX_RATES_DEG_S,
+                   metavar="P,Q,R", help="full-stick roll, pitch, yaw rates, deg/s (default "
+                   f"{','.join(f'{v:g}' for v in DEFAULT_MAX_RATES_DEG_S)})")
+    g.add_argument("--stick-deadband", type=_deadband, default=DEFAULT_DEADBAND,
+                   metavar="FRACTION", help=f"stick deadband, fraction of full stick "
+                                            f"(default {DEFAULT_DEADBAND:g})")
+    g.add_argument("--flightgear", metavar="udp:HOST:PORT", default=None,
+                   help="stream JSBSim's FlightGear native-FDM packet (~60 Hz of sim time) "
+                        "there: fgfs --native-fdm=socket,in,60,,PORT,udp --fdm=null; one card "
+                        "at a time")
+
+
+def live_options(args: argparse.Namespace) -> LiveOptions:
+    """The LiveOptions of the parsed --realtime/--rate/--pilot/... options."""
+    if args.rate is not None and not args.realtime:
+        raise HarnessError("--rate needs --realtime")
+    if args.pilot and args.no_telemetry:
+        raise HarnessError("--pilot needs a ground station: it contradicts --no-telemetry")
+    stick = (StickScaling(args.stick_max_rates, args.stick_deadband) if args.pilot else None)
+    view = parse_flightgear_url(args.flightgear) if args.flightgear is not None else None
+    display = args.realtime and not args.no_progress and sys.stderr.isatty()
+    return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick,
+                       flightgear=view, display=display)
+
+
+def print_pacing(results: list, results_dir: Path, out=None) -> None:
+    """Each real-time run's pacing (from its manifest); a warning for a run that could not
+    keep up (its verdict stays the physics')."""
+    for r in results:
+        for name in r.runs:
+            manifest = json.loads((record.run_dir(results_dir, r.card_id, name)
+                                   / record.MANIFEST_FILE).read_text())
+            stats = manifest.get("pacing")
+            if stats is None:
+                continue
+            print(f"pacing {r.card_id}/{name}: {pacing.describe(stats)}", file=out or sys.stdout)
+            if stats["overruns"]:
+                print(f"harness: warning: {r.card_id}/{name} did not keep up with real time "
+                      f"(R={stats['rate']:g}): {stats['overruns']} of {stats['frames']} frames "
+                      f"released more than one period late", file=sys.stderr)
 
 
 def parse_law_overrides(items: list[str]) -> dict[str, str]:
@@ -88,6 +181,24 @@ def parse_law_overrides(items: list[str]) -> dict[str, str]:
             raise HarnessError(f"--law gives run {run!r} twice")
         out[run] = check_law_name(law)
     return out
+
+
+def _telemetry(args: argparse.Namespace) -> tuple | None:
+    """The ground stations of --telemetry/--no-telemetry, checked before anything flies."""
+    if args.no_telemetry:
+        if args.telemetry:
+            raise HarnessError("--telemetry and --no-telemetry contradict each other")
+        return None
+    urls = parse_gcs_urls(args.telemetry or [DEFAULT_URL])
+    single = [u.text for u in urls if u.scheme != "udpout"]
+    if single and args.jobs not in (None, 1):
+        raise HarnessError(f"--telemetry {single[0]} is one connection to one ground station: "
+                           f"it needs --jobs 1 (runs in parallel cannot share it)")
+    if single:
+        args.jobs = 1  # the runs fly one after the other in this process, on that connection
+    for url in urls:  # opened now, kept for every run: a dead ground station is bad input
+        endpoint(url)
+    return urls
 
 
 def _law_fault(results: Path, card_id: str, run: str) -> str:
@@ -108,12 +219,13 @@ def _run(args: argparse.Namespace) -> int:
     key_file = signing_key_file(args)
     for card in load_cards(args.cards):  # a bad card or law before the results folder is touched
         card.with_laws(overrides)
-    telemetry = None if args.no_telemetry else parse_telemetry_url(args.telemetry)
+    telemetry = _telemetry(args)
+    live = live_options(args)
     with StopOnSignals(force_second=True), record.ResultSetFolder(args.results):
         try:
             results = run_cards(args.cards, args.results, args.transport, args.jobs, telemetry,
-                                progress=not args.no_progress, laws=overrides, ground=ground,
-                                key_file=key_file)
+                                progress=not (args.no_progress or live.display),
+                                laws=overrides, ground=ground, key_file=key_file, live=live)
         except Interrupted as exc:  # report what was flown in full; the rest stays recorded
             if not exc.finished:
                 raise
@@ -124,10 +236,12 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         jsonio.dump(report.results_to_json(results), sys.stdout)
         print()
+        print_pacing(results, args.results, sys.stderr)
     else:
         sys.stdout.write(report.summary_markdown(results))
         print(f"\nreports: {written[1]} (HTML), {written[0]} (Markdown); runs in {args.results}/")
         print("\n".join(report.criteria_lines(results)))
+        print_pacing(results, args.results)
         sys.stdout.flush()
     ended = [f"{r.card_id}/{name} {run['verdict']}{_law_fault(args.results, r.card_id, name)}"
              for r in results for name, run in r.runs.items() if run.get("verdict") != COMPLETED]
