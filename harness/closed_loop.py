@@ -426,15 +426,14 @@ def fly(
             control.close(lost=lost)
         if lost and control.ground_exit:
             verdict += f" ({control.ground_exit})"
-    declared = control.declared.to_dict() if control.declared is not None else None
-    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, control.stats(),
-                          event_log, declared)
     link_stats = control.stats()
     if stick is not None:
         link_stats["stick"] = stick.counters()
-    result = FlightResult(dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, link_stats,
-                          event_log, stick.record()[:k] if stick is not None else None,
-                          pacer.stats() if pacer is not None else None)
+    result = FlightResult(
+        dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, link_stats, event_log,
+        declared=control.declared.to_dict() if control.declared is not None else None,
+        stick=stick.record()[:k] if stick is not None else None,
+        pacing=pacer.stats() if pacer is not None else None)
     if out_dir is not None:
         result.save(out_dir)
     return result

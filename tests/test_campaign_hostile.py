@@ -15,20 +15,9 @@ import pytest
 
 from harness.cli import main
 from harness.paths import REPO_ROOT
+from tests.cli_support import ENV, one_error_line
 
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
-    [str(REPO_ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
-
-
-def one_error_line(capsys, code: int, exit_code: int = 2) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == exit_code, err
-    assert len(err) == 1, err
-    assert err[0].startswith("harness: error: "), err[0]
-    return err[0]
-
-
 def test_a_campaign_folder_in_use_is_refused_with_the_pid(tmp_path, capsys):
     """A second campaign into the --out of one that is flying is refused before it reads or
     clears anything (the first one's scratch and results stay as they are)."""

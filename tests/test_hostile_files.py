@@ -27,21 +27,10 @@ import yaml
 from harness import jsonio, record
 from harness.cli import main
 from harness.paths import REPO_ROOT
+from tests.cli_support import ENV, one_error_line
 
 CARDS = REPO_ROOT / "test_cards"
 MINIMAL = CARDS / "examples" / "minimal.yaml"
-ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
-    [str(REPO_ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
-
-
-def one_error_line(capsys, code: int, exit_code: int = 2) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == exit_code, err
-    assert len(err) == 1, err
-    assert err[0].startswith("harness: error: "), err[0]
-    return err[0]
-
-
 # ----- 5. anything that is not a regular file is refused before it is opened --------------
 
 class FifoGuard:

@@ -31,7 +31,11 @@ def test_every_seed_law_is_an_entry_point_with_a_case4_card():
     assert cards == set(FAMILY)
     case4 = (REPO_ROOT / "test_cards" / "airstar" / "case4.yaml").read_text()
     tail = case4[case4.index("duration_s:"):]
-    for p in LAWS_DIR.glob("*.yaml"):  # the case 4 card, only the adaptive law differs
+    # the case 4 card, only the adaptive law differs (and so do the expected failures, which
+    # are DF-MRAC + ALR's: the laws' cards mark none)
+    tail = "".join(line for line in tail.splitlines(keepends=True)
+                   if not line.lstrip().startswith("xfail:"))
+    for p in LAWS_DIR.glob("*.yaml"):
         assert p.read_text().endswith(tail), p
 
 
