@@ -202,6 +202,7 @@ def test_study_on_an_existing_cluster_via_scheduler(study, tmp_path, capsys):
     assert got["delay_margin_s"] == {}
 
 
+@pytest.mark.slow  # 12-20 s; the default run keeps "a rerun flies nothing"
 def test_an_interrupted_study_keeps_its_results_and_a_rerun_flies_the_rest(tmp_path):
     import signal
     import time
