@@ -49,7 +49,8 @@ def _stamps(folder: Path) -> dict[str, tuple[int, int]]:
             for p in (folder / "runs").glob("*.json")}
 
 
-@pytest.mark.slow  # 12-20 s; the default run keeps the lost-scheduler rerun of tests/test_campaign_hostile.py
+# 12-20 s; the default run keeps the lost-scheduler rerun of tests/test_campaign_hostile.py
+@pytest.mark.slow
 def test_interrupted_campaign_rerun_flies_only_the_missing_runs(tmp_path):
     out = tmp_path / "camp"
     cmd = [sys.executable, "-m", "harness.cli", "campaign", str(SHORT), "--monte-carlo", "5",

@@ -201,7 +201,8 @@ def test_cmrac_rejects_what_it_cannot_model():
         DFMRACUpdate(0.5, 200.0, 0.01, "cmrac", 0.1, lambda_f=0.0)
 
 
-@pytest.mark.slow  # 12-20 s; the reproduction of Section 4.6.1 is in the slow suite with the other examples
+# 12-20 s; the reproduction of Section 4.6.1 is in the slow suite with the other examples
+@pytest.mark.slow
 def test_cmrac_flies_the_section_4_6_1_roll_example():
     """`roll-square-wave` (Section 4.6.1, eq 145, square-wave ideal weight, 12 s, dt = 0.2 ms):
     DF-MRAC + CMRAC (kappa_m = 0.1, lambda_f = 10 rad/s, both chosen, not tuned) stays bounded.

@@ -41,8 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "(law-fault: raised, wrong shape or non-finite output) or did not reproduce "
                     "in the in-process replay (replay-mismatch: the run is kept); one line "
                     "names them and everything is saved; 2 on bad input (a bad card, a law name "
-                    "that cannot be loaded) or an unusable results folder or disk; 130 on SIGINT/SIGTERM: "
-                    "the runs in flight are recorded with the verdict 'interrupted', and the "
+                    "that cannot be loaded) or an unusable results folder or disk; 130 on "
+                    "SIGINT/SIGTERM: the runs in flight are recorded with the verdict 'interrupted', and the "
                     "reports (results.json) are written for the cards flown in full before the "
                     "signal, none if there were none.")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
