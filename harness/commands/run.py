@@ -42,9 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "in the in-process replay (replay-mismatch: the run is kept); one line "
                     "names them and everything is saved; 2 on bad input (a bad card, a law name "
                     "that cannot be loaded) or an unusable results folder or disk; 130 on "
-                    "SIGINT/SIGTERM: the runs in flight are recorded with the verdict 'interrupted', and the "
-                    "reports (results.json) are written for the cards flown in full before the "
-                    "signal, none if there were none.")
+                    "SIGINT/SIGTERM: the runs in flight are recorded with the verdict "
+                    "'interrupted', and the reports (results.json) are written for the cards "
+                    "flown in full before the signal, none if there were none.")
     p.add_argument("cards", nargs="+", type=Path, help="card files or folders of cards")
     p.add_argument("--results", type=Path, default=Path("results"),
                    help="result folder (default ./results)")
