@@ -145,6 +145,8 @@ HOSTILE = [
     (["--vary", "adaptive.kappa_m=1", "--delay-margin", str(SHORT), "--max-delay", "nan"],
      "--max-delay"),
     (["--vary", "adaptive.kappa_m=1", "--delay-margin", "/dev/null"], "/dev/null"),
+    (["--vary", "adaptive.kappa_m=1", "--key", "/dev/null"], "signing key file /dev/null"),
+    (["--vary", "adaptive.kappa_m=1", "--key", "/nonexistent/key"], "cannot read signing key"),
 ]
 
 

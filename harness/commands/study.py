@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from harness import jsonio, progress
+from harness.commands import add_key_option, signing_key_file
 from harness.commands.campaign import (
     _add_cluster_options,
     _client,
@@ -50,6 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="study folder (default ./study)")
     p.add_argument("--json", action="store_true",
                    help='print {"points": [{"values", "delay_margin_s", "cards"}]} (deg/s)')
+    add_key_option(p)  # the study flies in-process: checked and carried like sweep's and campaign's
     progress.add_option(p)
     _add_cluster_options(p, "the cores")
     p.set_defaults(func=_study)
@@ -97,8 +99,10 @@ def _study(args: argparse.Namespace) -> int:
     )
 
     varies = [parse_vary(v) for v in args.vary]
-    cards = load_cards(args.cards)
-    margin_card = load_card(args.delay_margin) if args.delay_margin is not None else None
+    key_file = signing_key_file(args)
+    cards = [c.with_key(key_file) for c in load_cards(args.cards)]
+    margin_card = (load_card(args.delay_margin).with_key(key_file)
+                   if args.delay_margin is not None else None)
     flown = cards + ([margin_card] if margin_card is not None else [])
     same_id = [c for c in cards if margin_card is not None and c.id == margin_card.id]
     if same_id and same_id[0].sha256 != margin_card.sha256:
