@@ -47,8 +47,9 @@ def parse_udp_endpoint(text: str) -> tuple[str, int]:
 
 class UdpTransport:
     """A UDP socket bound to `local`; with `remote` it is connected to that peer (the kernel
-    then delivers only the peer's datagrams: nothing sent from another address or port is
-    ever received), else (server side, `remote=None`) it answers the address of the last
+    then delivers only the peer's datagrams, and `recv` drops any other sender's that were
+    queued between bind and connect: nothing sent from another address or port is ever
+    received), else (server side, `remote=None`) it answers the address of the last
     datagram received (`last_sender`).
 
     `recv` busy-polls for up to `spin_s` (wall clock; default `SPIN_S`, which the environment
@@ -119,6 +120,8 @@ class UdpTransport:
                 return None
             except ConnectionRefusedError:
                 continue  # ICMP from an earlier send to a closed port
+            if self.remote is not None and sender != self.remote:
+                continue  # queued before connect() (the kernel filters only what comes after)
             self.last_sender = sender
             return data
 
@@ -140,6 +143,8 @@ class UdpTransport:
                 continue
             except ConnectionRefusedError:
                 continue
+            if self.remote is not None and sender != self.remote:
+                continue  # queued before connect()
             self.last_sender = sender
             return data
 
