@@ -42,6 +42,12 @@ def dumps(value: Any, **kwargs: Any) -> str:
     return json.dumps(json_safe(value), allow_nan=False, **kwargs)
 
 
+def file_text(value: Any) -> str:
+    """The text of a JSON file the harness writes (`dumps` and one newline): a design file's
+    text, whose bytes the ground's declared design digest is taken of."""
+    return dumps(value) + "\n"
+
+
 def dump(value: Any, fp: IO[str], **kwargs: Any) -> None:
     """`json.dump` of `json_safe(value)` to the text stream `fp`."""
     json.dump(json_safe(value), fp, allow_nan=False, **kwargs)
