@@ -1,7 +1,10 @@
 """Plug-in laws that break the contract at t = 0.5 s (tests/test_plugin_laws.py): each wraps
-the shipped baseline and then raises, returns the wrong shape or returns NaN."""
+the shipped baseline and then raises, returns the wrong shape, returns NaN or stops being
+reproducible."""
 
 from __future__ import annotations
+
+import random
 
 import numpy as np
 
@@ -28,6 +31,8 @@ class _Breaking:
             raise np.linalg.LinAlgError("Singular matrix")
         if self.how == "shape":
             return out[:2]
+        if self.how == "entropy":
+            return out + 1e-3 * random.SystemRandom().random()
         out = out.copy()
         out[1] = np.nan
         return out
@@ -45,27 +50,7 @@ def nan(design) -> _Breaking:
     return _Breaking(design, "nan")
 
 
-class _NotReproducible:
-    """The baseline plus, from FAIL_AT_S, a tiny term drawn from the OS's entropy: no replay
-    of it reproduces the commands it sent (the bug the runner's replay check exists for)."""
-
-    name = "not-reproducible"
-
-    def __init__(self, design) -> None:
-        import random
-
-        self.inner = baseline(design)
-        self.noise = random.SystemRandom()
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-    def update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        out = self.inner.update(t, y, cmd)
-        if t < FAIL_AT_S:
-            return out
-        return out + 1e-3 * self.noise.random()
-
-
-def not_reproducible(design) -> _NotReproducible:
-    return _NotReproducible(design)
+def not_reproducible(design) -> _Breaking:
+    """From FAIL_AT_S a tiny term drawn from the OS's entropy: no replay of it reproduces the
+    commands it sent (the bug the runner's replay check exists for)."""
+    return _Breaking(design, "entropy")
