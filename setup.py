@@ -3,7 +3,7 @@
 
 The T2 model's source is the repository's top-level ``aircraft/`` (generated, committed); the
 wheel carries it as ``harness/aircraft_data/`` (found with importlib.resources,
-`harness.paths`), so a non-editable install flies the same files.
+`harness.core.paths`), so a non-editable install flies the same files.
 
 The extension is optional: if it cannot be compiled the package installs without it and
 `harness.link.codec` runs its Python code (`codec.NATIVE` is False; the test suite fails on

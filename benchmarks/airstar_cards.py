@@ -4,7 +4,7 @@ baseline and DF-MRAC+ALR at the seed's gains, and print verdicts and RMS rate-er
     PYTHONPATH=$PWD python benchmarks/airstar_cards.py [--lqr old|new] [--cases 1 3 4 5 6]
 
 No turbulence and no sensor noise (a deterministic look at stability and tracking): the
-card's pilot inputs, its latency (harness.faults.ChannelDelay on every segment) and its
+card's pilot inputs, its latency (harness.cards.faults.ChannelDelay on every segment) and its
 C_m_alpha / C_l_p changes (FaultState.apply_to for method aero, feedback_surfaces for
 method feedback, from the sensed alpha and p as AirSTAR did). A run departs when |p|, |q| or
 |r| exceeds 200 deg/s or alpha leaves the card's limits. RMS errors (deg/s) over the whole
@@ -21,13 +21,13 @@ import numpy as np
 
 from controllers.design import LQRWeights
 from controllers.law import make_law
-from harness.cards import load_card
-from harness.design import design_from_trim
-from harness.faults import ChannelDelay, FeedbackDerivatives, fault_state
-from harness.inputs import rate_command
-from harness.linearize import cm_alpha
-from harness.sim import T2Sim
-from harness.trim import trim
+from harness.aircraft.linearize import cm_alpha
+from harness.aircraft.sim import T2Sim
+from harness.aircraft.trim import trim
+from harness.cards.card import load_card
+from harness.cards.faults import ChannelDelay, FeedbackDerivatives, fault_state
+from harness.cards.inputs import rate_command
+from harness.flight.design import design_from_trim
 
 CARDS = Path(__file__).resolve().parents[1] / "test_cards" / "airstar"
 # The previous engineer's weights (reference-model poles at -0.067 and -0.081 1/s).

@@ -6,7 +6,7 @@ speed-up, in one run; optionally `harness run test_cards/airstar` before and aft
 
 The card is test_cards/examples/short_doublet.yaml (4 s = 800 frames, its own dispersions),
 flown with one controller so every task is one 4 s flight. First the reference: the same
-card and law flown in-process in this process (`harness.runner.fly_once`: the aircraft set-up
+card and law flown in-process in this process (`harness.flight.runner.fly_once`: the aircraft set-up
 and the closed loop through the codec, the fastest of --repeat flights), giving frames per
 second. Then per worker count, a fresh campaign folder and a fresh LocalCluster:
 
@@ -38,10 +38,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness.campaign import close_client, make_client, run_campaign
-from harness.cards import load_card
-from harness.paths import REPO_ROOT
-from harness.runner import controller_design, fly_once, prepare_condition
+from harness.campaigns.campaign import close_client, make_client, run_campaign
+from harness.cards.card import load_card
+from harness.core.paths import REPO_ROOT
+from harness.flight.runner import controller_design, fly_once, prepare_condition
 
 CARD = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 WIRE_C = "harness/link/_wire.c"

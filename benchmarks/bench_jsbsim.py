@@ -2,7 +2,7 @@
 
     python3 benchmarks/bench_jsbsim.py [--seconds 60] [--repeats 3]
 
-Prints steps/s of each (best of the repeats), their ratio, and the T2 through harness.sim
+Prints steps/s of each (best of the repeats), their ratio, and the T2 through harness.aircraft.sim
 (property I/O of one frame included) as a third line. A benchmark, not a test.
 """
 
@@ -13,8 +13,8 @@ import time
 
 import jsbsim
 
-from harness.sim import T2Sim
-from harness.trim import trim
+from harness.aircraft.sim import T2Sim
+from harness.aircraft.trim import trim
 
 
 def _raw_steps_per_s(fdm: jsbsim.FGFDMExec, n: int) -> float:
@@ -62,7 +62,7 @@ def main() -> None:
     print(f"raw JSBSim T2 (gtm_t2)      {r_t2:12,.0f} steps/s  {r_t2 * dt:8.1f}x real time")
     print(f"raw JSBSim bundled 737      {r_737:12,.0f} steps/s  {r_737 * dt:8.1f}x real time")
     print(f"ratio T2 / 737              {r_t2 / r_737:12.3f}")
-    print(f"T2 via harness.sim.step     {r_wrap:12,.0f} steps/s  "
+    print(f"T2 via harness.aircraft.sim.step     {r_wrap:12,.0f} steps/s  "
           f"({r_wrap / r_t2:.3f} of raw T2)")
 
 

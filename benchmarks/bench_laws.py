@@ -19,7 +19,7 @@ BUDGET_S = 50e-6
 def load_design(argv: list[str]) -> Design:
     if len(argv) > 1:
         return Design.from_json(Path(argv[1]).read_text())
-    from harness.design import t2_design
+    from harness.flight.design import t2_design
 
     return t2_design()
 

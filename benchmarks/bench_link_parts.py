@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from harness.aircraft.sim import T2Sim
+from harness.aircraft.trim import trim
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.lockstep import AircraftProtocol, GroundProtocol, LocalGround, LockstepClient
-from harness.sim import T2Sim
-from harness.trim import trim
 
 
 def best_us(fn, number: int = 4000) -> float:
@@ -74,13 +74,13 @@ def main() -> None:
         k[0] += 1
 
     rows.append(("in-process lockstep exchange, null law", best_us(exchange)))
-    rows.append(("JSBSim T2 step (harness.sim.T2Sim.step)", best_us(
+    rows.append(("JSBSim T2 step (harness.aircraft.sim.T2Sim.step)", best_us(
         lambda: sim.step(surfaces, tp.throttle), 2000)))
     rows.append(("  of which FGFDMExec.run()", best_us(sim._fdm.run, 2000)))
     try:
         from controllers.design import Design
         from controllers.law import make_law
-        from harness.bench import t2_design
+        from harness.campaigns.bench import t2_design
 
         design = Design.from_dict(t2_design(tp, sim))
         law = make_law(args.law, design)

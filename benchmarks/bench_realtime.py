@@ -26,12 +26,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness import pacing
-from harness.cards import parse_card
+from harness.cards.card import parse_card
+from harness.flight import pacing
+from harness.flight.pacing import Pacer
+from harness.flight.pilot import StickScaling
+from harness.flight.runner import LiveOptions, controller_design, fly_once, prepare_condition
 from harness.link.gcs import parse_gcs_url
-from harness.pacing import Pacer
-from harness.pilot import StickScaling
-from harness.runner import LiveOptions, controller_design, fly_once, prepare_condition
 
 FLOOD_HZ = 5000
 

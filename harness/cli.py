@@ -9,7 +9,7 @@ import sys
 from collections.abc import Sequence
 
 from harness import __version__
-from harness.errors import HarnessError, printable
+from harness.core.errors import HarnessError, printable
 
 # Exit code of a command whose stdout was closed by its reader (`harness validate DIR | head`):
 # 128 + SIGPIPE, what a shell shows for a program that SIGPIPE ended; nothing is printed.

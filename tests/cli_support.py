@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from harness.paths import REPO_ROOT
+from harness.core.paths import REPO_ROOT
 
 # a `harness` subprocess imports this checkout (ahead of any PYTHONPATH already set)
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(

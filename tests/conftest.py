@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from harness.sim import T2Sim
-from harness.trim import TrimPoint, trim
+from harness.aircraft.sim import T2Sim
+from harness.aircraft.trim import TrimPoint, trim
 
 
 @pytest.fixture(scope="session")

@@ -2,7 +2,7 @@
 
 `StandInPlant` is a stable discrete linear system in the rates and aerodynamic angles that
 fills the 17 sensor fields; `make_rate_law(design)` is a PI rate tracker with internal state
-(integrators), a law factory of the `harness.laws` contract on `stand_in_design` (one channel
+(integrators), a law factory of the `harness.flight.laws` contract on `stand_in_design` (one channel
 per surface segment), loadable by the ground process as ``tests.link_support:make_rate_law``.
 `Flood` sends forged datagrams from a port of its own (`session_start`, `acks_in`).
 """
@@ -68,7 +68,7 @@ class StandInPlant:
 
 class RateLaw:
     """PI tracking of the pilot's (p, q, r) command about trim, in the T2's surface layout and
-    sign conventions (harness.sim.SEGMENTS)."""
+    sign conventions (harness.aircraft.sim.SEGMENTS)."""
 
     def __init__(self, kp: float, ki: float, dt: float, trim: np.ndarray | None = None) -> None:
         self.kp, self.ki, self.dt = kp, ki, dt
@@ -91,7 +91,7 @@ class RateLaw:
 
 
 def make_rate_law(design, kp: float = 0.4, ki: float = 1.5) -> RateLaw:
-    """Factory of the law contract (harness.laws) on a `stand_in_design`."""
+    """Factory of the law contract (harness.flight.laws) on a `stand_in_design`."""
     return RateLaw(kp, ki, design.dt_s, design.trim_surfaces)
 
 
@@ -99,8 +99,8 @@ def stand_in_design(trim_surfaces: np.ndarray | None = None):
     """A `controllers.design.Design` for the stand-in: one channel per surface segment
     (identity mixing), the plain sensor order; the model matrices are zeros (unused)."""
     from controllers.design import AIRCRAFT_ID, Design
+    from harness.aircraft.sim import SEGMENTS
     from harness.link.codec import MEASUREMENT_FIELDS
-    from harness.sim import SEGMENTS
 
     trim = np.zeros(N_SURFACES) if trim_surfaces is None else np.asarray(trim_surfaces, float)
     m = len(SEGMENTS)

@@ -5,9 +5,9 @@ from types import SimpleNamespace
 import numpy as np
 import pandas as pd
 
-from harness.disturbances import SENSOR_FIELDS
-from harness.faults import ChannelDelay
-from harness.surfaces import SEGMENTS
+from harness.aircraft.disturbances import SENSOR_FIELDS
+from harness.aircraft.surfaces import SEGMENTS
+from harness.cards.faults import ChannelDelay
 
 DEG = np.pi / 180
 

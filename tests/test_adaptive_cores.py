@@ -136,7 +136,7 @@ def test_stacked_gains_equal_the_separate_gains_of_eqs_154_155():
 def test_dfmrac_with_different_gain_delays_keeps_each_delay(trim_800ft_alpha3, sim):
     """tau_2e != tau_1e: each gain is its own core; K_2e matches a standalone eq 155 core."""
     from controllers.law import make_law
-    from harness.design import design_from_trim
+    from harness.flight.design import design_from_trim
 
     design = design_from_trim(trim_800ft_alpha3, sim)
     law = make_law("dfmrac_alr", design, tau2e_s=0.25)

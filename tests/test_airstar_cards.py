@@ -21,9 +21,9 @@ import sys
 
 import pytest
 
-from harness import report
-from harness.cards import card_files, load_card
-from harness.paths import REPO_ROOT
+from harness.cards.card import card_files, load_card
+from harness.core.paths import REPO_ROOT
+from harness.results import report
 
 SUITE = REPO_ROOT / "test_cards" / "airstar"
 CARDS = [load_card(p) for p in card_files([SUITE])]

@@ -11,7 +11,7 @@ import pytest
 
 from controllers.design import Design, with_margins
 from controllers.law import make_law
-from harness.design import design_from_trim
+from harness.flight.design import design_from_trim
 
 DEG = np.pi / 180.0
 
@@ -218,9 +218,9 @@ def test_cards_choose_the_gain_set_by_name(t2):
     from pydantic import ValidationError
 
     from controllers.design import DFMRACParams
-    from harness.cards import ControllerSpec
-    from harness.laws import build_law
-    from harness.runner import controller_design
+    from harness.cards.card import ControllerSpec
+    from harness.flight.laws import build_law
+    from harness.flight.runner import controller_design
 
     cond = SimpleNamespace(design=t2.to_dict())
     flight = Design.from_dict(controller_design(cond, ControllerSpec(name="a", law="dfmrac_alr")))

@@ -12,7 +12,7 @@ import json
 import pytest
 
 from harness.cli import main
-from harness.paths import REPO_ROOT
+from harness.core.paths import REPO_ROOT
 
 
 @pytest.mark.slow

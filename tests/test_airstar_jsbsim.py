@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from controllers.law import make_law
-from harness.design import design_from_trim
+from harness.flight.design import design_from_trim
 
 DEG = np.pi / 180.0
 

@@ -11,8 +11,8 @@ import pytest
 from controllers.design import AIRSTAR_CHANNELS, PLANT_STATES, Design
 from controllers.errors import AllocationError, ControllerInputError, DesignMismatchError
 from controllers.law import LAW_NAMES, ControlLaw, make_law
-from harness.design import design_from_trim
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
+from harness.flight.design import design_from_trim
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The AirSTAR findings per reading of the seed's delay-margin claim (harness.airstar_readings):
+"""The AirSTAR findings per reading of the seed's delay-margin claim (harness.results.airstar_readings):
 the choice of each reading's grid point, and (slow) the README's study re-flown against the
 golden tests/golden/airstar_readings.json."""
 
@@ -11,10 +11,10 @@ import sys
 
 import pytest
 
-from harness.airstar_readings import ALTERNATIVE, MAIN, reading_points
-from harness.errors import HarnessError
-from harness.inputfiles import read_json_file
-from harness.paths import REPO_ROOT
+from harness.core.errors import HarnessError
+from harness.core.inputfiles import read_json_file
+from harness.core.paths import REPO_ROOT
+from harness.results.airstar_readings import ALTERNATIVE, MAIN, reading_points
 
 GOLDEN = REPO_ROOT / "tests" / "golden" / "airstar_readings.json"
 # The README's study (Results): the flight set (1) up to the seed's learning rates (1 / c).

@@ -23,9 +23,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness import record
-from harness.paths import REPO_ROOT
-from harness.sim import SEGMENTS
+from harness.aircraft.sim import SEGMENTS
+from harness.core.paths import REPO_ROOT
+from harness.flight import record
 
 SOURCE = REPO_ROOT / "ground_c" / "airstar_ground.c"
 BINARY = REPO_ROOT / "build" / "ground_c" / "airstar_ground"
@@ -205,7 +205,7 @@ def test_a_chatty_launched_ground_does_not_stall_on_a_full_pipe(tmp_path):
     the harness reads both as they come, and keeps the last stderr line."""
     import time
 
-    from harness.ground import GroundProcess
+    from harness.flight.ground import GroundProcess
 
     done = tmp_path / "done"
     script = ("import sys, time; print('x listening on udp:127.0.0.1:9', flush=True); "
@@ -245,7 +245,7 @@ def test_a_python_ground_hosting_another_law_aborts_the_run_before_frame_0(pytho
                                                                          tmp_path):
     """Issue 19.3: `harness ground --law dfmrac_alr` attached for a card's baseline."""
     design = record.run_dir(python_ground_run[0], "c-ground", "baseline") / "design.json"
-    from harness.ground import GroundProcess
+    from harness.flight.ground import GroundProcess
 
     ground = GroundProcess("dfmrac_alr", design, extra_args=("--keep-serving",))
     try:
@@ -425,7 +425,7 @@ def test_a_launched_ground_behind_a_wrapper_is_stopped_with_its_process_group(c_
     stopped, so the ground is not orphaned. The stand-in plant and design of
     tests/link_support.py (the C ground declares `baseline`, so the run is not flown: what
     is tested is the stop)."""
-    from harness.closed_loop import LinkOptions, fly
+    from harness.flight.closed_loop import LinkOptions, fly
     from tests.link_support import DT, LAW, StandInPlant, write_design
 
     design = write_design(tmp_path)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.campaign import (
+from harness.campaigns.campaign import (
     CampaignStore,
     close_client,
     fly_run,
@@ -23,9 +23,9 @@ from harness.campaign import (
     summary_table,
     write_results,
 )
-from harness.cards import load_card
-from harness.errors import HarnessError
-from harness.paths import REPO_ROOT
+from harness.cards.card import load_card
+from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
 
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 
@@ -39,7 +39,7 @@ def baseline_card():
 
 @pytest.fixture(scope="module")
 def cond(baseline_card):
-    from harness.runner import prepare_condition
+    from harness.flight.runner import prepare_condition
 
     return prepare_condition(baseline_card)
 
@@ -120,7 +120,7 @@ def test_a_killed_worker_loses_no_other_result(tmp_path, baseline_card, cond):
 
 
 def test_a_folder_of_another_campaign_is_refused(tmp_path, baseline_card):
-    from harness.campaign import identity
+    from harness.campaigns.campaign import identity
 
     CampaignStore(tmp_path, identity(baseline_card, baseline_card.dispersions, 1, "in_process"))
     with pytest.raises(HarnessError, match="holds another campaign"):
@@ -180,7 +180,7 @@ def test_campaign_on_an_existing_cluster_via_scheduler(tmp_path, capsys):
 
 def test_a_corrupt_campaign_or_run_file_is_one_line(tmp_path):
     """Both are refused before any cluster starts, naming the file (exit 2)."""
-    from harness.campaign import identity
+    from harness.campaigns.campaign import identity
 
     card = load_card(SHORT)
     cmd = [sys.executable, "-m", "harness.cli", "campaign", str(SHORT), "--monte-carlo", "1",
@@ -206,7 +206,7 @@ def test_an_unrecorded_run_gives_the_recorded_runs_row_and_writes_nothing(tmp_pa
                                                                          baseline_card, cond):
     """A campaign skips the record (Parquet, tlog, manifest, replay) unless it keeps
     histories; its result row is the same either way, and a kept history is a full record."""
-    from harness import record
+    from harness.flight import record
 
     task = plan(baseline_card, baseline_card.dispersions, 9, 2)[1]
     cwd_before = set(Path.cwd().iterdir())

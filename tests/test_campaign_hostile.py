@@ -14,7 +14,7 @@ import time
 import pytest
 
 from harness.cli import main
-from harness.paths import REPO_ROOT
+from harness.core.paths import REPO_ROOT
 from tests.cli_support import ENV, one_error_line
 
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
@@ -46,7 +46,7 @@ def test_a_campaign_folder_in_use_is_refused_with_the_pid(tmp_path, capsys):
 
 
 def test_a_scheduler_that_accepts_but_never_speaks_is_bounded(tmp_path, capsys):
-    from harness.campaign import SCHEDULER_ANSWER_S
+    from harness.campaigns.campaign import SCHEDULER_ANSWER_S
 
     server = socket.create_server(("127.0.0.1", 0))
     accepted: list[socket.socket] = []
@@ -145,8 +145,8 @@ def test_a_scheduler_that_disappears_ends_the_campaign_in_one_line(tmp_path):
     ("tcp://nonexistent.invalid:8786", ""),
 ])
 def test_a_malformed_or_unknown_scheduler_address_is_one_line(address, reason):
-    from harness.campaign import check_scheduler_answers
-    from harness.errors import HarnessError
+    from harness.campaigns.campaign import check_scheduler_answers
+    from harness.core.errors import HarnessError
 
     with pytest.raises(HarnessError) as err:
         check_scheduler_answers(address, 2.0)
@@ -155,8 +155,8 @@ def test_a_malformed_or_unknown_scheduler_address_is_one_line(address, reason):
 
 
 def test_a_refused_scheduler_port_is_one_line():
-    from harness.campaign import check_scheduler_answers
-    from harness.errors import HarnessError
+    from harness.campaigns.campaign import check_scheduler_answers
+    from harness.core.errors import HarnessError
 
     address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
     with pytest.raises(HarnessError, match=f"^cannot reach the Dask scheduler at {address}: "

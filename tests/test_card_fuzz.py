@@ -20,9 +20,9 @@ import yaml
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from harness.cards import Card, CardError, parse_card
-from harness.errors import HarnessError
-from harness.paths import REPO_ROOT
+from harness.cards.card import Card, CardError, parse_card
+from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
 
 SHIPPED = sorted((REPO_ROOT / "test_cards").rglob("*.yaml"))
 SHORT = [REPO_ROOT / "test_cards" / "examples" / n for n in ("minimal.yaml", "short_doublet.yaml")]
@@ -104,8 +104,8 @@ _CONDITIONS: dict = {}
 def fly_to_verdicts(card: Card) -> dict[str, str] | None:
     """Fly an accepted card in-process with every controller: {controller: verdict}; None if
     its condition cannot be trimmed (`harness validate --trim` refuses it)."""
-    from harness.report import card_result
-    from harness.runner import fly_controller, prepare_condition
+    from harness.flight.runner import fly_controller, prepare_condition
+    from harness.results.report import card_result
 
     key = card.condition.model_dump_json()
     if key not in _CONDITIONS:

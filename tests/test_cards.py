@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import yaml
 
-from harness.cards import CardError, card_json_schema, load_card, load_cards
+from harness.aircraft.surfaces import SEGMENT_INDEX
+from harness.cards.card import CardError, card_json_schema, load_card, load_cards
 from harness.cli import main
-from harness.paths import REPO_ROOT
-from harness.surfaces import SEGMENT_INDEX
+from harness.core.paths import REPO_ROOT
 
 CARDS = REPO_ROOT / "test_cards"
 DEG = np.pi / 180
@@ -230,8 +230,8 @@ def test_validate_with_trim(tmp_path, capsys):
 
 
 def test_every_card_controller_builds_through_harness_laws(sim, trim_800ft_alpha3):
-    from harness.design import design_from_trim
-    from harness.laws import build_law
+    from harness.flight.design import design_from_trim
+    from harness.flight.laws import build_law
 
     design = design_from_trim(trim_800ft_alpha3, sim)
     for card in load_cards([CARDS]):

@@ -17,7 +17,7 @@ import pytest
 from packaging.version import Version
 
 from harness.cli import build_parser
-from harness.paths import REPO_ROOT
+from harness.core.paths import REPO_ROOT
 
 ENV = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
 
@@ -69,7 +69,7 @@ def test_run_help_says_what_an_interrupted_run_writes() -> None:
 def test_campaign_prints_a_dashboard_that_answers() -> None:
     """The embedded cluster's dashboard: bokeh is installed with the package, the dashboard
     listens on loopback and its status page is Dask's (not 'Dask needs bokeh')."""
-    from harness.campaign import close_client, dashboard_link, make_client
+    from harness.campaigns.campaign import close_client, dashboard_link, make_client
 
     client = make_client(1)
     try:

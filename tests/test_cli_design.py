@@ -10,8 +10,8 @@ import pytest
 from controllers.design import Design
 from controllers.law import make_law
 from harness.cli import main
-from harness.design import load_design
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
+from harness.flight.design import load_design
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from harness.cards import load_card
-from harness.delay_margin import (
+from harness.campaigns.delay_margin import (
     SweepSettings,
     bisect_margin,
     card_latency_channels,
@@ -13,9 +12,10 @@ from harness.delay_margin import (
     probe_card,
     quiet_from,
 )
-from harness.errors import HarnessError
-from harness.faults import Latency
-from harness.paths import REPO_ROOT
+from harness.cards.card import load_card
+from harness.cards.faults import Latency
+from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
 
 DT = 1 / 200
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
@@ -52,7 +52,7 @@ def test_a_resolution_finer_than_a_frame_is_refused():
 
 
 def test_a_card_without_a_hands_off_tail_or_a_late_onset_is_refused():
-    from harness.delay_margin import check_sweepable
+    from harness.campaigns.delay_margin import check_sweepable
 
     card = load_card(SHORT)
     with pytest.raises(HarnessError, match="leaves 1 s hands-off"):
@@ -87,7 +87,7 @@ def test_baseline_margin_on_the_t2_is_the_linear_one_with_the_vehicle_loop():
     from controllers.analysis import baseline_loop_gain
     from controllers.design import Design
     from controllers.margins import common_delay_margin
-    from harness.runner import prepare_condition
+    from harness.flight.runner import prepare_condition
 
     card = load_card(SHORT)
     card = card.model_copy(update={"controllers": card.controllers[:1], "faults": [],

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from controllers.design import Design, DFMRACParams, with_margins
-from harness import design_cache
-from harness.cards import ControllerSpec, parse_card
-from harness.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
-from harness.runner import _prepare_condition, controller_design, prepare_condition
+from harness.cards.card import ControllerSpec, parse_card
+from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
+from harness.flight import design_cache
+from harness.flight.runner import _prepare_condition, controller_design, prepare_condition
 
 CARD = """
 id: cache-test

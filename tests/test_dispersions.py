@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from harness.cards import load_card
-from harness.dispersions import (
+from harness.cards.card import load_card
+from harness.cards.dispersions import (
     Dispersions,
     check_applicable,
     dispersed_card,
@@ -17,9 +17,9 @@ from harness.dispersions import (
     run_seed,
     sample,
 )
-from harness.errors import HarnessError
-from harness.faults import CmAlpha, Latency
-from harness.paths import REPO_ROOT
+from harness.cards.faults import CmAlpha, Latency
+from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
 
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 CASE1 = REPO_ROOT / "test_cards" / "airstar" / "case1.yaml"
@@ -70,7 +70,7 @@ def test_dispersed_card_applies_every_value(card):
 def test_initial_offsets_move_the_start_state_only():
     from dataclasses import dataclass
 
-    from harness.trim import TrimPoint
+    from harness.aircraft.trim import TrimPoint
 
     tp = TrimPoint(alt_ft=800.0, airspeed_ft_s=150.0, alpha_deg=3.0, beta_deg=0.0,
                    theta_deg=3.0, phi_deg=0.0, elevator_deg=-2.0, aileron_deg=0.0,
@@ -123,7 +123,7 @@ def test_campaign_file_errors_are_one_line_naming_the_field(tmp_path, text, expe
 def test_committed_campaign_schema_is_current():
     import json
 
-    from harness.dispersions import campaign_json_schema
+    from harness.cards.dispersions import campaign_json_schema
 
     committed = json.loads((REPO_ROOT / "campaign_files" / "campaign.schema.json").read_text())
     assert committed == campaign_json_schema(), \

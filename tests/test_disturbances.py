@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from harness import t2_data
-from harness.disturbances import (
+from harness.aircraft import t2_data
+from harness.aircraft.disturbances import (
     SENSOR_FIELDS,
     DrydenTurbulence,
     SensorErrors,
@@ -64,7 +64,7 @@ def test_body_to_ned_and_gust_properties():
 
 
 def test_jsbsim_turbulence_seeded_in_the_t2(trim_800ft_alpha3):
-    from harness.sim import T2Sim
+    from harness.aircraft.sim import T2Sim
 
     props = jsbsim_turbulence_properties(random_stream(9, "turbulence"), 15.0, 3)
     assert props == jsbsim_turbulence_properties(random_stream(9, "turbulence"), 15.0, 3)

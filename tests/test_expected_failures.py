@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from harness import criteria, report
-from harness.cards import CardError, parse_card
-from harness.paths import REPO_ROOT
+from harness.cards.card import CardError, criteria, parse_card
+from harness.core.paths import REPO_ROOT
+from harness.results import report
 
 CARD = """\
 id: {id}

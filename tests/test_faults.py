@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from pydantic import TypeAdapter
 
-from harness.faults import ChannelDelay, Fault, FeedbackDerivatives, fault_state, onset_times
-from harness.surfaces import SEGMENT_INDEX, SEGMENTS
+from harness.aircraft.surfaces import SEGMENT_INDEX, SEGMENTS
+from harness.cards.faults import ChannelDelay, Fault, FeedbackDerivatives, fault_state, onset_times
 
 ADAPTER = TypeAdapter(list[Fault])
 
@@ -122,8 +122,8 @@ def test_airstar_feedback_reproduces_the_aero_increments(sim, trim_800ft_alpha3)
     the aero-model fault does not have, dCm = -0.006 at p = 30 deg/s (a down-going aileron
     pitches the T2 nose down more than an up-going one pitches it up).
     """
-    from harness.linearize import cm_alpha
-    from harness.sim import AircraftState
+    from harness.aircraft.linearize import cm_alpha
+    from harness.aircraft.sim import AircraftState
 
     tp = trim_800ft_alpha3
     d = FeedbackDerivatives.from_trim(tp, sim)

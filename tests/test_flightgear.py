@@ -14,16 +14,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import record
-from harness.errors import HarnessError
-from harness.link import codec
-from harness.outside_view import (
+from harness.core.errors import HarnessError
+from harness.flight import record
+from harness.flight.outside_view import (
     FG_NET_FDM_VERSION,
     PACKET_BYTES,
     decode,
     frames_per_packet,
     parse_flightgear_url,
 )
+from harness.link import codec
 
 CARD = Path(__file__).parents[1] / "test_cards" / "examples" / "short_doublet.yaml"
 DT = 0.005

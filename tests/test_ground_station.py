@@ -14,7 +14,7 @@ import pytest
 from pymavlink import mavutil
 
 from harness.cli import build_parser
-from harness.closed_loop import LinkOptions
+from harness.flight.closed_loop import LinkOptions
 from harness.link.gcs import parse_gcs_url
 from harness.link.telemetry import CUSTOM_MODE_ACRO, DEFAULT_TELEMETRY
 from tests.test_progress import terminal_pair
@@ -120,16 +120,16 @@ def test_a_pymavlink_ground_station_watches_harness_run_fly(watched):
     texts = [m.text for m in seen["STATUSTEXT"] if m.get_srcSystem() == 2]
     assert texts[0] == "run start: law dfmrac_alr" and texts[-1] == "run end: completed"
     assert "fault cm_alpha on" in texts
-    # the test conductor's calls, before the events and when they happen (harness.announce)
+    # the test conductor's calls, before the events and when they happen (harness.flight.announce)
     calls = ["pitch doublet in 0.5 s", "C_m_alpha -30 % in 1 s", "pitch doublet now",
              "fault cm_alpha on"]
     assert [t for t in texts if t in calls] == calls
 
 
 def test_the_conductors_calls_of_an_airstar_card():
-    from harness.announce import announcements
-    from harness.cards import load_card
-    from harness.runner import _first_frame_at
+    from harness.cards.card import load_card
+    from harness.flight.announce import announcements
+    from harness.flight.runner import _first_frame_at
 
     card = load_card(CARD.parents[1] / "airstar" / "case4.yaml")
     assert announcements(card, lambda t: _first_frame_at(t, 0.005)) == {

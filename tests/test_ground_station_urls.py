@@ -13,7 +13,7 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
 from harness.link.gcs import GcsEndpoint, parse_gcs_url, parse_gcs_urls, split_stream
 
 CARD = Path(__file__).parents[1] / "test_cards" / "examples" / "short_doublet.yaml"

@@ -24,9 +24,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness import jsonio, record
 from harness.cli import main
-from harness.paths import REPO_ROOT
+from harness.core import jsonio
+from harness.core.paths import REPO_ROOT
+from harness.flight import record
 from tests.cli_support import ENV, one_error_line
 
 CARDS = REPO_ROOT / "test_cards"
@@ -321,7 +322,7 @@ def _relabel_units(results: Path) -> None:
 
 def _drop_run(results: Path) -> None:
     """The run removed from results.json, whose own digest is then made to agree."""
-    from harness.report import result_set_sha256
+    from harness.results.report import result_set_sha256
 
     def drop(data):
         data["cards"][0]["runs"].clear()
@@ -378,8 +379,8 @@ def test_the_design_is_hashed_as_given_to_the_ground(tmp_path):
     of the design the ground was given, so the swapped file no longer matches the record."""
     import hashlib
 
-    from harness import runner
-    from harness.cards import load_card
+    from harness.cards.card import load_card
+    from harness.flight import runner
 
     card = load_card(MINIMAL)
     card = card.model_copy(update={"duration_s": 2.0})

@@ -16,10 +16,10 @@ import sys
 import pytest
 import yaml
 
-from harness import report
 from harness.cli import main
-from harness.inputfiles import MAX_DEPTH, MAX_YAML_BYTES, MAX_YAML_NODES
-from harness.paths import REPO_ROOT
+from harness.core.inputfiles import MAX_DEPTH, MAX_YAML_BYTES, MAX_YAML_NODES
+from harness.core.paths import REPO_ROOT
+from harness.results import report
 
 CARDS = REPO_ROOT / "test_cards"
 MINIMAL = yaml.safe_load((CARDS / "examples" / "minimal.yaml").read_text())
@@ -96,7 +96,7 @@ def test_hostile_trace_csv_fails_validation(tmp_path, capsys, csv_text, expected
 
 
 def test_card_schema_declares_the_ranges():
-    from harness.cards import card_json_schema
+    from harness.cards.card import card_json_schema
 
     defs = card_json_schema()["$defs"]
     amp = defs["Doublet"]["properties"]["amplitude_deg_s"]
@@ -198,7 +198,7 @@ def test_hostile_designs_and_laws_for_the_ground_process(tmp_path, capsys, desig
 
 
 def test_garbled_manifest_is_one_line(tmp_path, capsys):
-    from harness.record import MANIFEST_FILE
+    from harness.flight.record import MANIFEST_FILE
 
     card = load_minimal()
     result = report.CardResult(card.id, card.title, {"baseline": {"verdict": "completed"}})
@@ -211,7 +211,7 @@ def test_garbled_manifest_is_one_line(tmp_path, capsys):
 
 
 def load_minimal():
-    from harness.cards import load_card
+    from harness.cards.card import load_card
 
     return load_card(CARDS / "examples" / "minimal.yaml")
 
@@ -293,7 +293,7 @@ def test_endless_files_are_refused_before_they_are_read(tmp_path, capsys):
 
 
 def test_yaml_uses_the_c_loader_where_present():
-    from harness import inputfiles
+    from harness.core import inputfiles
 
     if yaml.__with_libyaml__:
         assert inputfiles.SafeLoader is yaml.CSafeLoader

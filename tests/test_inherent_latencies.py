@@ -1,4 +1,4 @@
-"""AirSTAR's inherent loop latencies (harness.sensor_path, the uplink): what each element does
+"""AirSTAR's inherent loop latencies (harness.aircraft.sensor_path, the uplink): what each element does
 to a signal, that a flown card applies them where they act, and that a card can turn them off."""
 
 from __future__ import annotations
@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import record
-from harness.cards import CardError, parse_card
-from harness.runner import fly_card
-from harness.sensor_path import FrameDelay, SensorPath
-from harness.sim import FRAME_DT, SEGMENTS, SENSOR_FIELDS, model_params
+from harness.aircraft.sensor_path import FrameDelay, SensorPath
+from harness.aircraft.sim import FRAME_DT, SEGMENTS, SENSOR_FIELDS, model_params
+from harness.cards.card import CardError, parse_card
+from harness.flight import record
+from harness.flight.runner import fly_card
 
 LAT = model_params()["loop_latencies"]
 

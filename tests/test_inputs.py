@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
-from harness.inputs import TestInput, rate_command
+from harness.cards.inputs import TestInput, rate_command
 
 DT = 1 / 200
 DEG = np.pi / 180

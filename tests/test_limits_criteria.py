@@ -5,8 +5,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from harness.criteria import Criterion, CriterionError
-from harness.limits import Limits
+from harness.cards.criteria import Criterion, CriterionError
+from harness.cards.limits import Limits
 
 DEG = np.pi / 180
 
@@ -106,8 +106,8 @@ def test_a_criterion_that_cannot_be_evaluated_fails_with_its_reason():
 
 
 def test_reports_are_written_when_a_criterion_cannot_be_evaluated(tmp_path):
-    from harness import report
-    from harness.cards import parse_card
+    from harness.cards.card import parse_card
+    from harness.results import report
 
     card = parse_card("""
 id: unevaluable

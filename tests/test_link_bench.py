@@ -7,7 +7,7 @@ import os
 import subprocess
 import sys
 
-from harness.paths import REPO_ROOT
+from harness.core.paths import REPO_ROOT
 
 
 def test_bench_json_has_the_three_rates_and_ratios():

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.closed_loop import Latency, LinkOptions, fly
-from harness.ground import HostedLaw
+from harness.flight.closed_loop import Latency, LinkOptions, fly
+from harness.flight.ground import HostedLaw
 from harness.link.declaration import LawDeclaration
 from harness.link.impair import PacketFaults
 from harness.link.latency import LinkDelay
@@ -126,7 +126,7 @@ def test_silent_ground_ends_with_link_lost():
 
 
 def test_a_plant_error_ends_the_run_and_keeps_what_was_flown(tmp_path):
-    from harness.errors import HarnessError
+    from harness.core.errors import HarnessError
 
     class Stalling(StandInPlant):
         def step(self, surfaces, throttle):

@@ -29,8 +29,8 @@ from pymavlink.dialects.v20.ardupilotmega import (  # the standard's numbers, no
     MAV_SEVERITY_CRITICAL,
 )
 
-from harness.closed_loop import LinkOptions, fly
-from harness.ground import GroundProcess
+from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.ground import GroundProcess
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.lockstep import GroundProtocol

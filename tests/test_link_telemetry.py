@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from harness.closed_loop import LinkOptions, fly
+from harness.flight.closed_loop import LinkOptions, fly
 from harness.link.gcs import parse_gcs_url
 from harness.link.telemetry import GroundStationTelemetry
 from tests.link_support import DT, LAW, StandInPlant, doublet, write_design

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
 from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.transport import MemoryTransport, UdpTransport, parse_udp_endpoint
 

@@ -15,15 +15,15 @@ import time
 import numpy as np
 import pytest
 
-from harness.closed_loop import LinkOptions, fly
-from harness.ground import GroundProcess
+from harness.aircraft.sim import FRAME_DT as DT
+from harness.aircraft.sim import T2Sim
+from harness.aircraft.trim import trim
+from harness.core.paths import REPO_ROOT
+from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.ground import GroundProcess
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.impair import PacketFaults
-from harness.paths import REPO_ROOT
-from harness.sim import FRAME_DT as DT
-from harness.sim import T2Sim
-from harness.trim import trim
 from tests.link_support import doublet, write_design
 
 N = 300  # 1.5 s of sim time
@@ -52,7 +52,7 @@ def t2(trim_point):
 
 @pytest.fixture(scope="module")
 def design(tmp_path_factory, trim_point):
-    from harness.design import design_from_trim
+    from harness.flight.design import design_from_trim
 
     path = tmp_path_factory.mktemp("design") / "design.json"
     path.write_text(design_from_trim(trim_point).to_json())
@@ -242,7 +242,7 @@ def test_pipelined_udp_is_bit_identical_to_pipelined_in_process(_fly):
 
 
 def test_control_link_in_a_runner_loop_matches_fly(t2, design, reference):
-    from harness.closed_loop import ControlLink
+    from harness.flight.closed_loop import ControlLink
 
     a = t2()
     y = a.y0.as_array()

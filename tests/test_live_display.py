@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.cards import load_card
+from harness.cards.card import load_card
+from harness.flight.live_display import render
 from harness.link import codec
-from harness.live_display import render
 from tests.test_ground_station import _drain
 from tests.test_progress import terminal_pair
 

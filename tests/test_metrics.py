@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from synthetic import DEG, synthetic_history
 
-from harness.metrics import (
+from harness.results.metrics import (
     MetricSettings,
     flatten,
     is_known_metric,

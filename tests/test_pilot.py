@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from harness import record
-from harness.cards import load_card
-from harness.pilot import INT16_MAX, STICK_COLUMNS, StickScaling, stick_rates
+from harness.cards.card import load_card
+from harness.flight import record
+from harness.flight.pilot import INT16_MAX, STICK_COLUMNS, StickScaling, stick_rates
 
 CARD_TEXT = """
 id: piloted
@@ -238,8 +238,8 @@ def test_stick_rules_axis_by_axis():
 def test_the_stick_reader_ignores_hostile_datagrams():
     """Random bytes, a bad checksum, MAVLink 1, a truncated packet, a stick for another
     system: none flies; the next good stick does."""
+    from harness.flight.pilot import LiveStick
     from harness.link.gcs import GcsEndpoint, parse_gcs_url
-    from harness.pilot import LiveStick
 
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", 0))

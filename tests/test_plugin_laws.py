@@ -1,4 +1,4 @@
-"""Plug-in laws (harness.laws): the one door (entry points, module:factory), the example
+"""Plug-in laws (harness.flight.laws): the one door (entry points, module:factory), the example
 package flying AirSTAR case 1, and broken plug-ins ending runs with one line."""
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import pandas as pd
 import pytest
 
 import controllers.law as shipped
-from harness import laws, record
 from harness.cli import main
-from harness.errors import HarnessError
-from harness.paths import REPO_ROOT
+from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
+from harness.flight import laws, record
 
 EXAMPLE = REPO_ROOT / "examples" / "airstar_example_law"
 CASE1 = REPO_ROOT / "test_cards" / "airstar" / "case1.yaml"
@@ -59,7 +59,7 @@ def test_unknown_and_unimportable_laws_are_one_line_errors():
 
 @pytest.fixture(scope="module")
 def trim_design(trim_800ft_alpha3, sim):
-    from harness.design import design_from_trim
+    from harness.flight.design import design_from_trim
 
     return design_from_trim(trim_800ft_alpha3, sim)
 
@@ -178,7 +178,7 @@ def test_bad_law_options_are_one_line_errors(arg, msg, short_card, tmp_path, cap
                                   '[1, 2]', '{"g": [1, [2]]}', '{"g": true}', "{" * 100_000,
                                   '{"gamma": Infinity}', "not json"])
 def test_ground_law_parameters_refuse_hostile_json_in_one_line(text):
-    from harness.ground import parse_params
+    from harness.flight.ground import parse_params
 
     with pytest.raises(HarnessError, match="law parameters") as err:
         parse_params(text)
@@ -186,7 +186,7 @@ def test_ground_law_parameters_refuse_hostile_json_in_one_line(text):
 
 
 def test_ground_law_parameters_reach_the_factory():
-    from harness.ground import parse_params
+    from harness.flight.ground import parse_params
 
     assert parse_params('{"gamma": 5, "gamma_kappa2": [1, 2.5]}') == {
         "gamma": 5, "gamma_kappa2": (1.0, 2.5)}

@@ -13,8 +13,8 @@ import time
 
 import pytest
 
-from harness import progress
 from harness.cli import build_parser
+from harness.core import progress
 
 
 class _Terminal(io.StringIO):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.pacing import Pacer, describe
+from harness.flight.pacing import Pacer, describe
 
 CARD = Path(__file__).parents[1] / "test_cards" / "examples" / "short_doublet.yaml"
 

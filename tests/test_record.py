@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from synthetic import fly_toy
 
-from harness import record
-from harness.cards import load_card, parse_card
-from harness.errors import HarnessError
-from harness.paths import REPO_ROOT
+from harness.cards.card import load_card, parse_card
+from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
+from harness.flight import record
 
 CASE3 = REPO_ROOT / "test_cards" / "airstar" / "case3.yaml"
 

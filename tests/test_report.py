@@ -6,11 +6,12 @@ import xml.etree.ElementTree as ET
 import pytest
 from synthetic import synthetic_history
 
-from harness import record, report
-from harness.cards import load_card
+from harness.cards.card import load_card
 from harness.cli import main
-from harness.metrics import run_metrics
-from harness.paths import REPO_ROOT
+from harness.core.paths import REPO_ROOT
+from harness.flight import record
+from harness.results import report
+from harness.results.metrics import run_metrics
 
 CASE4 = REPO_ROOT / "test_cards" / "airstar" / "case4.yaml"
 

@@ -14,8 +14,8 @@ import pytest
 
 from controllers.kalman_modification import KFAdaptiveGain, KFeModification, StepInput
 from controllers.plants import WING_ROCK_ALPHA, WING_ROCK_ALPHA_CH3
-from harness import jsonio
 from harness.cli import main
+from harness.core import jsonio
 from harness.reproduce import design_aids
 from harness.reproduce.registry import SCENARIOS
 from harness.reproduce.scenario import ClaimCheck, Scenario, checked_results, verdicts

@@ -19,9 +19,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness import record
-from harness.cards import parse_card
-from harness.paths import REPO_ROOT
+from harness.cards.card import parse_card
+from harness.core.paths import REPO_ROOT
+from harness.flight import record
 
 CARD = """\
 id: {id}
@@ -215,7 +215,7 @@ def test_a_ground_process_nobody_talks_to_exits_by_itself(tmp_path, result_set):
 
 NAN_IN_JSBSIM = """\
 import math, sys
-from harness import runner
+from harness.flight import runner
 step = runner.CardAircraft.step
 def blow_up(self, surfaces, throttle):  # a numerical blow-up inside JSBSim at t = 1 s
     if self.k == 200:
@@ -399,7 +399,7 @@ def test_a_results_folder_in_use_is_refused_with_the_pid(tmp_path, result_set):
 INSPECT = """\
 import json, sys
 from pathlib import Path
-from harness import record
+from harness.flight import record
 results = Path(sys.argv[1])
 runs = {}
 for manifest in results.glob("*/*/manifest.json"):

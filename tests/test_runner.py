@@ -10,9 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness import record
-from harness.cards import parse_card
-from harness.runner import fly_card
+from harness.cards.card import parse_card
+from harness.flight import record
+from harness.flight.runner import fly_card
 
 CARD = """
 id: runner-test

@@ -13,10 +13,10 @@ import pandas as pd
 import pytest
 
 from controllers.seed_laws import SEED_LAWS
-from harness import laws, record
-from harness.cards import CardError, parse_card
-from harness.paths import REPO_ROOT
-from harness.runner import fly_card
+from harness.cards.card import CardError, parse_card
+from harness.core.paths import REPO_ROOT
+from harness.flight import laws, record
+from harness.flight.runner import fly_card
 
 LAWS_DIR = REPO_ROOT / "test_cards" / "laws"
 FAMILY = (*SEED_LAWS, "mrac", "dfmrac", "dfmrac_alr")
@@ -41,7 +41,7 @@ def test_every_seed_law_is_an_entry_point_with_a_case4_card():
 
 @pytest.fixture(scope="module")
 def t2_design(sim, trim_800ft_alpha3):
-    from harness.design import design_from_trim
+    from harness.flight.design import design_from_trim
 
     return design_from_trim(trim_800ft_alpha3, sim)
 

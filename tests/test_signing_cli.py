@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from harness import record
 from harness.cli import main
+from harness.flight import record
 from harness.link import mavlink2 as wire
 
 CARD = """

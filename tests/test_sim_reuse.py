@@ -9,11 +9,11 @@ import tempfile
 import pandas as pd
 import pytest
 
-from harness import record
-from harness.cards import parse_card
-from harness.errors import HarnessError
-from harness.runner import CardAircraft, fly_unrecorded, prepare_condition
-from harness.sim import T2Sim, reused_sim
+from harness.aircraft.sim import T2Sim, reused_sim
+from harness.cards.card import parse_card
+from harness.core.errors import HarnessError
+from harness.flight import record
+from harness.flight.runner import CardAircraft, fly_unrecorded, prepare_condition
 
 CLEAN = """
 id: reuse-clean

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.stability import assess, window_envelopes
+from harness.flight.stability import assess, window_envelopes
 
 T = np.arange(0.0, 10.0, 0.005)
 W = 2 * np.pi * 1.5  # a short-period-like 1.5 Hz oscillation

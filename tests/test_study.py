@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.cards import load_card
+from harness.campaigns.study import MAX_FLIGHTS, MAX_POINTS, Vary, grid, point_card
+from harness.cards.card import load_card
 from harness.cli import main
-from harness.errors import HarnessError
-from harness.paths import REPO_ROOT
-from harness.study import MAX_FLIGHTS, MAX_POINTS, Vary, grid, point_card
+from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
 
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 ENV = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
@@ -43,7 +43,7 @@ def study(tmp_path_factory) -> tuple[dict, Path]:
 
 def _card_with_gains(tmp: Path, scale: float) -> Path:
     """The short card as a file whose adaptive controller carries the point's gains."""
-    from harness.runner import prepare_condition
+    from harness.flight.runner import prepare_condition
 
     card = load_card(SHORT)
     pc = point_card(card, prepare_condition(card), {"adaptive.learning_rate_scale": scale})
@@ -91,7 +91,7 @@ def test_study_json_is_harness_run_and_sweep_of_the_same_gains(study, tmp_path):
 
 
 def test_scale_one_flies_the_gain_set_as_it_is_and_a_rerun_flies_nothing(study):
-    from harness.runner import controller_design, prepare_condition
+    from harness.flight.runner import controller_design, prepare_condition
 
     card = load_card(SHORT)
     cond = prepare_condition(card)
@@ -177,8 +177,8 @@ def test_the_flight_cap_counts_points_cards_and_controllers():
 
 
 def test_a_corrupt_result_in_the_study_folder_is_one_line(tmp_path, capsys):
-    from harness.campaign import CampaignStore
-    from harness.study import STUDY_IDENTITY
+    from harness.campaigns.campaign import CampaignStore
+    from harness.campaigns.study import STUDY_IDENTITY
 
     store = CampaignStore(tmp_path, STUDY_IDENTITY)
     store.path("f-0123").write_bytes(b"\x00{garbage")

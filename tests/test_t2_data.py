@@ -4,9 +4,9 @@ import math
 
 import pytest
 
-from harness import t2_data
-from harness.faults import DAMAGE_CASE_NAMES
-from harness.sim import SEGMENTS
+from harness.aircraft import t2_data
+from harness.aircraft.sim import SEGMENTS
+from harness.cards.faults import DAMAGE_CASE_NAMES
 
 
 def test_sensor_errors_in_si():

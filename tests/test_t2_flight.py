@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from harness.linearize import cm_alpha, linearize, modes
-from harness.sim import DAMAGE_CASES, FT, T2Sim
-from harness.trim import ELEVATOR, trim
+from harness.aircraft.linearize import cm_alpha, linearize, modes
+from harness.aircraft.sim import DAMAGE_CASES, FT, T2Sim
+from harness.aircraft.trim import ELEVATOR, trim
 
 
 def _mode(ms, name):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness import modelgen
-from harness.paths import AIRCRAFT_ROOT, shared_data_dir
-from harness.sim import DAMAGE_CASES, SEGMENTS, T2Sim, model_params
+from harness.aircraft import modelgen
+from harness.aircraft.sim import DAMAGE_CASES, SEGMENTS, T2Sim, model_params
+from harness.core.paths import AIRCRAFT_ROOT, shared_data_dir
 
 DATA = shared_data_dir()
 needs_shared = pytest.mark.skipif(not (DATA / "t2_aero.npz").is_file(),
@@ -67,7 +67,7 @@ def test_damage_mass_properties_are_exact(sim: T2Sim, trim_800ft_alpha3, case: i
 
 
 def test_unknown_aircraft_path_is_refused(tmp_path) -> None:
-    from harness.errors import HarnessError
+    from harness.core.errors import HarnessError
 
     with pytest.raises(HarnessError, match="unknown aircraft"):
         T2Sim(aircraft_dir=tmp_path)

@@ -2,7 +2,7 @@
 
 Each test evaluates a coefficient from NASA's tables (``t2_aero.npz``) as the block of NASA
 GTM_DesignSim v1308 (``gtm_design/gtm_design.slx``) named in it does, with the block's numbers
-written here as read from the block (not taken from `harness.modelgen`), and compares it with
+written here as read from the block (not taken from `harness.aircraft.modelgen`), and compares it with
 finite differences of the generated JSBSim model evaluated through the jsbsim API: the body
 forces and the moments JSBSim reports about the cg, moved back to NASA's reference point.
 """
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import RegularGridInterpolator
 
-from harness.paths import AIRCRAFT_ROOT, T2_MODEL_NAME, shared_data_dir
+from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME, shared_data_dir
 
 DATA = shared_data_dir()
 pytestmark = pytest.mark.skipif(not (DATA / "t2_aero.npz").is_file(),

@@ -11,13 +11,13 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from harness import record
-from harness.cards import parse_card
-from harness.columns import CONVENTIONS, history_column, write_parquet
+from harness.aircraft.sim import SEGMENTS, T2Sim
+from harness.cards.card import parse_card
+from harness.core.columns import CONVENTIONS, history_column, write_parquet
+from harness.flight import record
+from harness.flight.runner import fly_card
 from harness.link import codec
-from harness.metrics import metric_unit
-from harness.runner import fly_card
-from harness.sim import SEGMENTS, T2Sim
+from harness.results.metrics import metric_unit
 
 CARD = """
 id: units-test

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness import jsonio
-from harness.errors import HarnessError
-from harness.paths import AIRCRAFT_ROOT, T2_MODEL_NAME, shared_data_dir
+from harness.core import jsonio
+from harness.core.errors import HarnessError
+from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME, shared_data_dir
 
 
 def _add_condition(p: argparse.ArgumentParser) -> None:
@@ -45,9 +45,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _solve(args: argparse.Namespace, with_model: bool) -> dict:
-    from harness.linearize import linearize, modes
-    from harness.sim import T2Sim
-    from harness.trim import trim
+    from harness.aircraft.linearize import linearize, modes
+    from harness.aircraft.sim import T2Sim
+    from harness.aircraft.trim import trim
 
     sim = T2Sim(aircraft_dir=args.aircraft_dir)
     tp = trim(args.alt_ft, alpha_deg=args.alpha_deg, airspeed_ft_s=args.airspeed_ft_s,
@@ -116,7 +116,7 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from harness import modelgen
+    from harness.aircraft import modelgen
 
     data = args.data or shared_data_dir()
     if not (data / "t2_aero.npz").is_file():

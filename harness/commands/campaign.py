@@ -10,10 +10,10 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-from harness import jsonio, progress
 from harness.commands import add_key_option, positive_int, signing_key_file
-from harness.errors import HarnessError
-from harness.files import write_text
+from harness.core import jsonio, progress
+from harness.core.errors import HarnessError
+from harness.core.files import write_text
 
 
 def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> None:
@@ -38,11 +38,11 @@ def add_sweep_options(p: argparse.ArgumentParser) -> None:
 
 
 def sweep_settings(args: argparse.Namespace, card):
-    """`harness.delay_margin.SweepSettings` of `add_sweep_options`' options for `card`,
+    """`harness.campaigns.delay_margin.SweepSettings` of `add_sweep_options`' options for `card`,
     checked (one-line HarnessError)."""
-    from harness.delay_margin import SweepSettings, card_latency_channels, check_sweepable
-    from harness.sim import FRAME_DT
-    from harness.surfaces import expand_channels
+    from harness.aircraft.sim import FRAME_DT
+    from harness.aircraft.surfaces import expand_channels
+    from harness.campaigns.delay_margin import SweepSettings, card_latency_channels, check_sweepable
 
     if args.channels:
         chans = [c.strip() for c in args.channels.split(",") if c.strip()]
@@ -72,7 +72,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "none), in calm air without sensor noise, and bisect on the delay until "
                     "the largest stable and smallest unstable delays are --resolution apart. "
                     "Unstable = knocked off, or a rate-error oscillation not decaying over the "
-                    "hands-off tail after the last pilot input (harness.stability).")
+                    "hands-off tail after the last pilot input (harness.flight.stability).")
     p.add_argument("card", type=Path)
     p.add_argument("--delay-margin", action="store_true", help="sweep the time-delay margin")
     add_sweep_options(p)
@@ -88,7 +88,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "campaign", help="Monte Carlo campaign of a card on Dask (resumable)",
         description="Fly N dispersed runs of a card, every controller on each, on an "
                     "embedded Dask LocalCluster (or --scheduler). Dispersions come from "
-                    "--dispersions FILE or the card's dispersions block (harness.dispersions). "
+                    "--dispersions FILE or the card's dispersions block (harness.cards.dispersions). "
                     "Results go to --out: one JSON per run as it lands (re-running skips "
                     "those), runs.parquet, summary.md/.csv and summary.png. A --out in use by "
                     "another campaign is refused; a --scheduler that sends nothing within 10 s "
@@ -116,7 +116,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _schema(args: argparse.Namespace) -> int:
-    from harness.dispersions import campaign_json_schema_text
+    from harness.cards.dispersions import campaign_json_schema_text
 
     text = campaign_json_schema_text()
     if args.out is None:
@@ -129,7 +129,7 @@ def _schema(args: argparse.Namespace) -> int:
 def _client(args: argparse.Namespace, default_workers: int, local_directory: Path | None = None):
     """The Dask client; the cluster's start-up (tens of seconds) shows as a progress step,
     then the dashboard's URL (unless the output is --json)."""
-    from harness.campaign import dashboard_link, make_client
+    from harness.campaigns.campaign import dashboard_link, make_client
 
     what = (f"connecting to {args.scheduler}" if args.scheduler else
             f"starting {args.workers or default_workers} Dask worker(s)")
@@ -160,10 +160,10 @@ def _quiet_distributed() -> Iterator[None]:
 def _sweep(args: argparse.Namespace) -> int:
     from distributed import as_completed
 
-    from harness.campaign import close_client
-    from harness.cards import load_card
-    from harness.delay_margin import controller_margin
-    from harness.runner import prepare_condition
+    from harness.campaigns.campaign import close_client
+    from harness.campaigns.delay_margin import controller_margin
+    from harness.cards.card import load_card
+    from harness.flight.runner import prepare_condition
 
     if not args.delay_margin:
         raise HarnessError("say what to sweep: --delay-margin")
@@ -209,9 +209,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from harness.campaign import campaign_lock
-    from harness.cards import load_card
-    from harness.dispersions import check_applicable, load_campaign_file
+    from harness.campaigns.campaign import campaign_lock
+    from harness.cards.card import load_card
+    from harness.cards.dispersions import check_applicable, load_campaign_file
 
     if args.monte_carlo < 1:
         raise HarnessError(f"--monte-carlo must be >= 1, got {args.monte_carlo}")
@@ -233,14 +233,14 @@ def _campaign(args: argparse.Namespace) -> int:
 
 def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> int:
     """The campaign into `folder` (held by this process: `campaign_lock`)."""
-    from harness.campaign import (
+    from harness.campaigns.campaign import (
         CampaignStore,
         close_client,
         identity,
         run_campaign,
         write_results,
     )
-    from harness.runner import prepare_condition
+    from harness.flight.runner import prepare_condition
 
     store = CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))
     store.done()  # another campaign or a corrupt run file is refused before anything starts

@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.cards import CardError, card_files, card_json_schema_text, load_card
-from harness.errors import HarnessError
-from harness.files import write_text
+from harness.cards.card import CardError, card_files, card_json_schema_text, load_card
+from harness.core.errors import HarnessError
+from harness.core.files import write_text
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,7 +34,7 @@ def _schema(args: argparse.Namespace) -> int:
 
 
 def _trim(card):
-    from harness.trim import trim
+    from harness.aircraft.trim import trim
 
     return trim(**card.condition.trim_kwargs())
 

@@ -14,9 +14,9 @@ from pathlib import Path
 
 from controllers.analysis import adaptive_loop_margins
 from controllers.design import AXES, DESIGN_STATES
-from harness import jsonio
-from harness.design import AIRSTAR_ALPHA_DEG, AIRSTAR_ALT_FT, DesignReport, design_report
-from harness.errors import HarnessError
+from harness.core import jsonio
+from harness.core.errors import HarnessError
+from harness.flight.design import AIRSTAR_ALPHA_DEG, AIRSTAR_ALT_FT, DesignReport, design_report
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

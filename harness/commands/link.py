@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -56,8 +56,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_ground(args: argparse.Namespace) -> int:
-    from harness.ground import host_law, parse_params, serve
-    from harness.interrupt import StopOnSignals
+    from harness.core.interrupt import StopOnSignals
+    from harness.flight.ground import host_law, parse_params, serve
     from harness.link.lockstep import GroundProtocol
     from harness.link.mavlink2 import load_signing_key
     from harness.link.transport import LOOPBACK, UdpTransport, parse_udp_endpoint
@@ -102,6 +102,6 @@ def run_ground(args: argparse.Namespace) -> int:
 
 
 def run_bench(args: argparse.Namespace) -> int:
-    from harness.bench import main as bench_main
+    from harness.campaigns.bench import main as bench_main
 
     return bench_main(args)

@@ -7,8 +7,8 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from harness import jsonio
-from harness.errors import HarnessError
+from harness.core import jsonio
+from harness.core.errors import HarnessError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

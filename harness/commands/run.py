@@ -9,18 +9,20 @@ import re
 import sys
 from pathlib import Path
 
-from harness import jsonio, pacing, progress, record, report
-from harness.cards import load_cards
-from harness.closed_loop import COMPLETED
+from harness.cards.card import load_cards
+from harness.cards.criteria import FAILING, MARKS
 from harness.commands import add_key_option, positive_int, signing_key_file
-from harness.criteria import FAILING, MARKS
-from harness.errors import HarnessError
-from harness.ground import parse_ground
-from harness.interrupt import Interrupted, StopOnSignals
+from harness.core import jsonio, progress
+from harness.core.errors import HarnessError
+from harness.core.interrupt import Interrupted, StopOnSignals
+from harness.flight import pacing, record
+from harness.flight.closed_loop import COMPLETED
+from harness.flight.ground import parse_ground
+from harness.flight.outside_view import parse_flightgear_url
+from harness.flight.pilot import DEFAULT_DEADBAND, DEFAULT_MAX_RATES_DEG_S, StickScaling
+from harness.flight.runner import REPLAY_MISMATCH, TRANSPORTS, LiveOptions, run_cards
 from harness.link.gcs import DEFAULT_URL, endpoint, parse_gcs_urls
-from harness.outside_view import parse_flightgear_url
-from harness.pilot import DEFAULT_DEADBAND, DEFAULT_MAX_RATES_DEG_S, StickScaling
-from harness.runner import REPLAY_MISMATCH, TRANSPORTS, LiveOptions, run_cards
+from harness.results import report
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -169,7 +171,7 @@ def print_pacing(results: list, results_dir: Path, out=None) -> None:
 
 def parse_law_overrides(items: list[str]) -> dict[str, str]:
     """``RUN=LAW`` options -> {RUN: LAW}, each part validated (one-line errors)."""
-    from harness.inputfiles import check_law_name
+    from harness.core.inputfiles import check_law_name
 
     out: dict[str, str] = {}
     for item in items:
@@ -203,7 +205,7 @@ def _telemetry(args: argparse.Namespace) -> tuple | None:
 
 def _law_fault(results: Path, card_id: str, run: str) -> str:
     """' (why)' for a run that ended with a law fault: the one line naming the law."""
-    from harness import record
+    from harness.flight import record
 
     manifest = json.loads((record.run_dir(results, card_id, run) / record.MANIFEST_FILE)
                           .read_text())

@@ -8,7 +8,6 @@ import shlex
 import sys
 from pathlib import Path
 
-from harness import jsonio, progress
 from harness.commands import add_key_option, signing_key_file
 from harness.commands.campaign import (
     _add_cluster_options,
@@ -16,11 +15,12 @@ from harness.commands.campaign import (
     add_sweep_options,
     sweep_settings,
 )
-from harness.errors import HarnessError
+from harness.core import jsonio, progress
+from harness.core.errors import HarnessError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from harness.study import MAX_FLIGHTS, MAX_POINTS
+    from harness.campaigns.study import MAX_FLIGHTS, MAX_POINTS
 
     p = subparsers.add_parser(
         "study", help="trade study: a grid over law parameters, flown over cards",
@@ -62,14 +62,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "adaptive.learning_rate_scale with --delay-margin: each card's findings "
                     "(pass criteria) at the main reading (scale 1, the flight gain set) and "
                     "at the largest scale that flies case 3 to the end with a flown margin "
-                    ">= 0.12 s (harness.airstar_readings).")
+                    ">= 0.12 s (harness.results.airstar_readings).")
     p.add_argument("study", type=Path, help="study folder")
     p.add_argument("--json", action="store_true", help="print the readings as JSON")
     p.set_defaults(func=_readings)
 
 
 def _readings(args: argparse.Namespace) -> int:
-    from harness.airstar_readings import markdown, readings
+    from harness.results.airstar_readings import markdown, readings
 
     data = readings(args.study)
     if args.json:
@@ -84,10 +84,8 @@ def _readings(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from harness.campaign import CampaignStore, close_client
-    from harness.cards import load_card, load_cards
-    from harness.runner import prepare_condition
-    from harness.study import (
+    from harness.campaigns.campaign import CampaignStore, close_client
+    from harness.campaigns.study import (
         STUDY_IDENTITY,
         assemble,
         check_names,
@@ -97,6 +95,8 @@ def _study(args: argparse.Namespace) -> int:
         run_tasks,
         write_reports,
     )
+    from harness.cards.card import load_card, load_cards
+    from harness.flight.runner import prepare_condition
 
     varies = [parse_vary(v) for v in args.vary]
     key_file = signing_key_file(args)

@@ -40,7 +40,7 @@ does not pass through the downlink latency FIFO unless a card says so.
 
 Uplink (ground -> aircraft): HIL_ACTUATOR_CONTROLS with ``time_usec`` echoing the frame,
 ``flags`` = HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP, ``controls[16]`` = the 16 surface segments
-of `harness.sim.SEGMENTS` in RADIANS (float32; not MAVLink's normalised -1..1), ``mode`` =
+of `harness.aircraft.sim.SEGMENTS` in RADIANS (float32; not MAVLink's normalised -1..1), ``mode`` =
 armed + HIL. Throttle is not commanded by the ground laws; it stays on the aircraft side.
 
 Both an in-process run and a link run pass through this codec, so both see the same precision.
@@ -67,7 +67,7 @@ import numpy as np
 
 from harness.link import mavlink2 as wire
 
-#: Measurement vector order (same as `harness.sim.SENSOR_FIELDS`).
+#: Measurement vector order (same as `harness.aircraft.sim.SENSOR_FIELDS`).
 MEASUREMENT_FIELDS: tuple[str, ...] = (
     "t", "p", "q", "r", "alpha", "beta", "V", "u", "v", "w",
     "phi", "theta", "psi", "ax", "ay", "az", "h",
@@ -79,7 +79,7 @@ N_PILOT = 3
 AIRCRAFT_SYSTEM_ID, AIRCRAFT_COMPONENT_ID = 1, 1  # the aircraft (MAV_COMP_ID_AUTOPILOT1)
 GROUND_SYSTEM_ID, GROUND_COMPONENT_ID = 254, 191  # the ground control-law computer
 
-#: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION: the sim's initial position (harness.sim).
+#: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION: the sim's initial position (harness.aircraft.sim).
 NOMINAL_ORIGIN: tuple[int, int] = (370_870_000, -763_813_000)
 _LAT, _LON = NOMINAL_ORIGIN
 

@@ -20,7 +20,7 @@ import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from harness.inputfiles import MAX_JSON_BYTES, read_capped
+from harness.core.inputfiles import MAX_JSON_BYTES, read_capped
 
 _HEX64 = r"[0-9a-f]{64}"
 _TEXT = re.compile(rf"law=(\S{{1,200}}) design=({_HEX64}) params=({_HEX64})")

@@ -26,7 +26,7 @@ import errno
 import socket
 from dataclasses import dataclass, field
 
-from harness.errors import HarnessError, printable
+from harness.core.errors import HarnessError, printable
 
 SCHEMES = ("udpout", "udp", "udpin", "tcp", "tcpin")
 DEFAULT_URL = "udpout:127.0.0.1:14550"

@@ -15,7 +15,7 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
-from harness.files import os_error
+from harness.core.files import os_error
 from harness.link.mavlink2 import split_packets
 
 _STAMP = struct.Struct(">Q")

@@ -12,7 +12,7 @@ import socket
 import time
 from typing import Protocol
 
-from harness.errors import HarnessError
+from harness.core.errors import HarnessError
 
 LOOPBACK = "127.0.0.1"
 _MAX_DATAGRAM = 65_535

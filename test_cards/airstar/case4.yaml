@@ -14,7 +14,7 @@ notes: >
   the baseline's roll rate in Figure 59 spans about -15 to +20 deg/s, consistent with a
   pulse of this size on a lightly damped roll mode), and 6 s after it to see the roll
   oscillation. Light turbulence excites the lightly damped roll mode as real air did.
-  On the emulated T2 at this condition C_m_alpha = -1.72 /rad and C_l_p = -0.363 (harness.linearize.cm_alpha; central difference in p), so the card leaves C_m_alpha = -0.86 /rad and C_l_p = -0.163; the added feedback needs about 0.5 deg of elevator per deg of alpha change (C_m_delta_e = -1.80 /rad, four segments) and 1.6 deg of antisymmetric aileron at 30 deg/s of roll rate (C_l_delta_a = 0.079 /rad).
+  On the emulated T2 at this condition C_m_alpha = -1.72 /rad and C_l_p = -0.363 (harness.aircraft.linearize.cm_alpha; central difference in p), so the card leaves C_m_alpha = -0.86 /rad and C_l_p = -0.163; the added feedback needs about 0.5 deg of elevator per deg of alpha change (C_m_delta_e = -1.80 /rad, four segments) and 1.6 deg of antisymmetric aileron at 30 deg/s of roll rate (C_l_delta_a = 0.079 /rad).
 condition: {alt_ft: 800, alpha_deg: 3.0}
 controllers:
   - {name: baseline, law: baseline}

@@ -9,9 +9,9 @@ from airstar_example_law import make_law
 
 @pytest.fixture(scope="module")
 def design():
-    from harness.design import design_from_trim
-    from harness.sim import T2Sim
-    from harness.trim import trim
+    from harness.aircraft.sim import T2Sim
+    from harness.aircraft.trim import trim
+    from harness.flight.design import design_from_trim
 
     sim = T2Sim()
     return design_from_trim(trim(800.0, alpha_deg=3.0, sim=sim), sim)

@@ -1,0 +1,9 @@
+"""The aircraft: the JSBSim T2 and its physics, independent of any card or link.
+
+`modelgen` (the JSBSim model from NASA's GTM_DesignSim data), `sim` (the JSBSim wrapper at
+200 Hz), `trim`, `linearize`, `surfaces` (the 16 surface segments and their groups),
+`t2_data` (NASA's T2 numbers in SI), `sensor_path` (AirSTAR's inherent loop latencies),
+`disturbances` (seeded turbulence and sensor errors).
+
+May import: `harness.core`.
+"""

@@ -1,0 +1,171 @@
+"""Random disturbances of a run, each from its own stream seeded by the card.
+
+- `random_stream(seed, name)`: an independent, reproducible numpy Generator per named stream
+  (``"sensor_noise"``, ``"turbulence"``, ...), so adding a stream never changes another one.
+- `SensorErrors`: T2 sensor white noise (1 sigma) and constant bias from NASA's flight-data
+  estimates (`harness.aircraft.t2_data`, generated from t2_params.toml [sensors.*]).
+- `DrydenTurbulence`: MIL-F-8785C Dryden gusts (u, v, w linear, p rotational) in body axes,
+  discretized exactly (Van Loan) and started from the stationary distribution; the linear
+  gusts enter JSBSim through `gust_properties` (``atmosphere/gust-*-fps``, NED; JSBSim zeroes
+  ``turb-*`` itself when its own turbulence is off, and has no input for rotational gusts).
+- `jsbsim_turbulence_properties`: JSBSim's own MIL-F-8785C Dryden model (turb-type 3), which
+  also drives p, q, r gusts into the aero rates, seeded through ``atmosphere/randomseed``.
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+from scipy.linalg import block_diag, expm, solve_discrete_lyapunov
+
+from harness.aircraft import t2_data
+from harness.aircraft.sim import SENSOR_FIELDS  # order of SensorFrame.as_array()
+
+FT = 0.3048
+KT = 1852.0 / 3600.0
+# MIL-F-8785C wind speed at 20 ft (kt) for the named low-altitude intensities, and the
+# probability-of-exceedance curve index JSBSim's milspec model takes for each (3 = 1e-2,
+# 4 = 1e-3, 6 = 1e-5).
+W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
+JSBSIM_SEVERITY = {"light": 3, "moderate": 4, "severe": 6}
+
+
+def random_stream(seed: int, name: str) -> np.random.Generator:
+    """Generator for stream `name` of a card seeded with `seed` (PCG64, stable across runs)."""
+    return np.random.Generator(np.random.PCG64(
+        np.random.SeedSequence(entropy=seed, spawn_key=(zlib.crc32(name.encode()),))))
+
+
+class SensorErrors:
+    """Adds NASA's T2 sensor noise and bias to a true sensor vector (SENSOR_FIELDS order).
+
+    u, v, w (not measured on T2) and t stay exact. `noise_scale` and `bias_scale` multiply
+    the tabulated values (0 turns a part off). Draws one normal per field every frame, so the
+    stream position depends only on the frame count.
+    """
+
+    def __init__(self, rng: np.random.Generator, noise_scale: float = 1.0,
+                 bias_scale: float = 1.0) -> None:
+        self._rng = rng
+        self.std = noise_scale * np.array([t2_data.SENSOR_NOISE_STD.get(f, 0.0)
+                                           for f in SENSOR_FIELDS])
+        self.bias = bias_scale * np.array([t2_data.SENSOR_BIAS.get(f, 0.0)
+                                           for f in SENSOR_FIELDS])
+
+    def apply(self, true_values: np.ndarray) -> np.ndarray:
+        """Measured values (17,) for the true values (17,), SI units."""
+        z = self._rng.standard_normal(len(SENSOR_FIELDS))
+        return np.asarray(true_values, dtype=float) + self.bias + self.std * z
+
+
+def dryden_scales(h_m: float, w20_kt: float) -> tuple[np.ndarray, np.ndarray]:
+    """MIL-F-8785C scale lengths L_u, L_v, L_w (m) and intensities sigma_u, v, w (m/s).
+
+    Low-altitude model (h < 1000 ft): L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2,
+    sigma_w = 0.1 W20, sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4 (h in ft).
+    Above 1000 ft the model is held at its 1000 ft value (isotropic, L = 1000 ft, sigma =
+    0.1 W20): a simplification of the standard's medium/high-altitude model, whose sigma comes
+    from exceedance charts; give ``sigma_m_s`` to `DrydenTurbulence` to set it explicitly.
+    """
+    h_ft = float(np.clip(h_m / FT, 10.0, 1000.0))
+    k = 0.177 + 0.000823 * h_ft
+    l_uv = h_ft / k**1.2
+    sigma_w = 0.1 * w20_kt * KT
+    sigma_uv = sigma_w / k**0.4
+    return (np.array([l_uv, l_uv, h_ft]) * FT, np.array([sigma_uv, sigma_uv, sigma_w]))
+
+
+class DrydenTurbulence:
+    """Body-axis Dryden gusts [u_g, v_g, w_g] (m/s) and p_g (rad/s), one sample per `step`.
+
+    Filters (MIL-F-8785C, V true airspeed, b span):
+      H_u = s_u sqrt(2 L_u / (pi V)) / (1 + L_u s / V)
+      H_v = s_v sqrt(L_v / (pi V)) (1 + sqrt(3) L_v s / V) / (1 + L_v s / V)^2, H_w alike
+      H_p = s_w sqrt(0.8 / V) (pi / (4 b))^(1/6) / (L_w^(1/3) (1 + 4 b s / (pi V)))
+    driven by white noise of spectral density pi (the normalisation for which H_u gives the
+    variance s_u^2). The parameters are frozen at the flight condition (V_m_s, h_m) given.
+    """
+
+    def __init__(self, rng: np.random.Generator, dt: float, airspeed_m_s: float, h_m: float,
+                 span_m: float, w20_kt: float, sigma_m_s: float | None = None) -> None:
+        lengths, sigmas = dryden_scales(h_m, w20_kt)
+        if sigma_m_s is not None:
+            sigmas = np.full(3, float(sigma_m_s))
+        v = float(airspeed_m_s)
+        lu, lv, lw = lengths
+        blocks = [self._first_order(lu / v, sigmas[0] * np.sqrt(2 * lu / (np.pi * v))),
+                  self._second_order(lv / v, sigmas[1] * np.sqrt(lv / (np.pi * v))),
+                  self._second_order(lw / v, sigmas[2] * np.sqrt(lw / (np.pi * v)))]
+        k_p = sigmas[2] * np.sqrt(0.8 / v) * (np.pi / (4 * span_m)) ** (1 / 6) / lw ** (1 / 3)
+        blocks.append(self._first_order(4 * span_m / (np.pi * v), k_p))
+        a = block_diag(*[b[0] for b in blocks])
+        b = block_diag(*[b[1] for b in blocks])
+        self._c = block_diag(*[b[2] for b in blocks])
+        n = a.shape[0]
+        q = np.pi * (b @ b.T)
+        m = expm(np.block([[-a, q], [np.zeros((n, n)), a.T]]) * dt)
+        self._phi = m[n:, n:].T
+        qd = self._phi @ m[:n, n:]
+        self._qd_chol = np.linalg.cholesky(0.5 * (qd + qd.T) + 1e-18 * np.eye(n))
+        p0 = solve_discrete_lyapunov(self._phi, qd)
+        self._p0_chol = np.linalg.cholesky(0.5 * (p0 + p0.T) + 1e-18 * np.eye(n))
+        self._rng = rng
+        self._x = self._p0_chol @ rng.standard_normal(n)
+
+    @staticmethod
+    def _first_order(tau: float, gain: float):
+        """K / (1 + tau s) as (A, B, C)."""
+        return np.array([[-1 / tau]]), np.array([[1.0]]), np.array([[gain / tau]])
+
+    @staticmethod
+    def _second_order(tau: float, gain: float):
+        """K (1 + sqrt(3) tau s) / (1 + tau s)^2 as (A, B, C), controllable canonical form."""
+        a = np.array([[0.0, 1.0], [-1 / tau**2, -2 / tau]])
+        c = np.array([[gain / tau**2, gain * np.sqrt(3) / tau]])
+        return a, np.array([[0.0], [1.0]]), c
+
+    def step(self) -> np.ndarray:
+        """Advance one frame; return [u_g, v_g, w_g] (m/s, body) and p_g (rad/s), shape (4,)."""
+        y = self._c @ self._x
+        self._x = self._phi @ self._x + self._qd_chol @ self._rng.standard_normal(len(self._x))
+        return y
+
+
+def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> np.ndarray:
+    """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad)."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    c_bn = np.array([  # body <- NED
+        [ct * cp, ct * sp, -st],
+        [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],
+        [cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct],
+    ])
+    return c_bn.T @ np.asarray(vec_body, dtype=float)
+
+
+def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,
+                    psi: float) -> dict[str, float]:
+    """JSBSim gust inputs (ft/s, NED) for body-axis linear gusts [u_g, v_g, w_g] (m/s)."""
+    n, e, d = body_to_ned(gust_body_m_s[:3], phi, theta, psi) / FT
+    return {"atmosphere/gust-north-fps": float(n), "atmosphere/gust-east-fps": float(e),
+            "atmosphere/gust-down-fps": float(d)}
+
+
+def jsbsim_turbulence_properties(rng: np.random.Generator, w20_kt: float,
+                                 severity: int) -> dict[str, float]:
+    """Properties that switch on JSBSim's seeded milspec Dryden turbulence.
+
+    Set them once after `initialize` and never again during the run: writing
+    ``atmosphere/randomseed`` restarts JSBSim's generator. The seed is drawn from `rng`.
+    Measured with JSBSim 1.3.3: the realisation repeats bit for bit in a fresh FDM (a new
+    `T2Sim`) given the same calls, and in one put back by `T2Sim.reset`, but not in an FDM
+    only re-initialised by JSBSim after earlier use (even one only used to trim).
+    """
+    return {
+        "atmosphere/turb-type": 3.0,
+        "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps": w20_kt * KT / FT,
+        "atmosphere/turbulence/milspec/severity": float(severity),
+        "atmosphere/randomseed": float(rng.integers(1, 2**31 - 1)),
+    }

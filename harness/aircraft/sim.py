@@ -1,0 +1,416 @@
+"""JSBSim wrapper for the T2: load from the repo, initialise, step at 200 Hz, SI sensor frames.
+
+SI units and radians at this boundary; JSBSim's feet live only inside this module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import threading
+import warnings
+from dataclasses import astuple, dataclass, fields
+from functools import cache
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from harness.core.errors import HarnessError
+from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
+
+FT = 0.3048  # m per ft
+_TWO_PI = 2.0 * math.pi
+FRAME_DT = 1.0 / 200.0  # s, AirSTAR telemetry and control frame
+
+SEGMENTS: tuple[str, ...] = (
+    "elevator_lo", "elevator_li", "elevator_ri", "elevator_ro",
+    "aileron_l", "aileron_r", "rudder_u", "rudder_l",
+    "spoiler_ib_l", "spoiler_ob_l", "spoiler_ib_r", "spoiler_ob_r",
+    "flap_lo", "flap_li", "flap_ri", "flap_ro",
+)
+DAMAGE_CASES: tuple[str, ...] = (
+    "Rudder Off", "Vertical Tail Off", "Left Outboard Flap Off", "Left Wingtip(25%) Off",
+    "Left Elevator Off", "Left Stabilizer Off",
+)
+
+
+class SensorFrame(NamedTuple):
+    """What the aircraft's sensors report in one frame (true values; noise is added later).
+
+    t [s]; p q r [rad/s] body rates; alpha beta [rad]; V [m/s] true airspeed; u v w [m/s] body
+    velocity; phi theta psi [rad]; ax ay az [m/s^2] body-axis specific force (accelerometer,
+    az ~ -g in level flight); h [m] altitude above sea level.
+    """
+
+    t: float
+    p: float
+    q: float
+    r: float
+    alpha: float
+    beta: float
+    V: float
+    u: float
+    v: float
+    w: float
+    phi: float
+    theta: float
+    psi: float
+    ax: float
+    ay: float
+    az: float
+    h: float
+
+    def as_array(self) -> np.ndarray:
+        """The 17 fields in SENSOR_FIELDS order, float64."""
+        return np.array(self, dtype=float)
+
+
+# A NamedTuple (not a frozen dataclass): built once per frame, and tuple construction is ~4x
+# cheaper than a frozen dataclass's per-field __setattr__.
+SENSOR_FIELDS: tuple[str, ...] = SensorFrame._fields
+
+# JSBSim properties behind each sensor field, in SENSOR_FIELDS order (JSBSim units: ft, ft/s,
+# lbf; `T2Sim.frame` converts to SI).
+_SENSOR_PROPS: tuple[str, ...] = (
+    "simulation/sim-time-sec",
+    "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+    "aero/alpha-rad", "aero/beta-rad",
+    "velocities/vt-fps", "velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
+    "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+    "forces/fbx-total-lbs", "forces/fby-total-lbs", "forces/fbz-total-lbs",  # / mass
+    "position/h-sl-ft",
+)
+
+
+@dataclass(frozen=True)
+class AircraftState:
+    """Rigid-body state in SI: u v w [m/s], p q r [rad/s], phi theta psi [rad], h [m]."""
+
+    u: float
+    v: float
+    w: float
+    p: float
+    q: float
+    r: float
+    phi: float
+    theta: float
+    psi: float
+    h: float
+
+    def as_array(self) -> np.ndarray:
+        return np.array(astuple(self), dtype=float)
+
+    @classmethod
+    def from_array(cls, x: np.ndarray) -> AircraftState:
+        return cls(*(float(v) for v in x))
+
+
+STATE_NAMES: tuple[str, ...] = tuple(f.name for f in fields(AircraftState))
+
+
+@cache
+def model_params(model_dir: Path = AIRCRAFT_ROOT / T2_MODEL_NAME) -> dict:
+    """The generated run-time parameters of the model (t2_params.json)."""
+    return json.loads((model_dir / "t2_params.json").read_text())
+
+
+def _quiet_jsbsim() -> None:
+    import jsbsim
+
+    jsbsim.FGJSBBase().debug_lvl = 0
+
+
+class T2Sim:
+    """The T2 in JSBSim, stepped at a fixed frame rate.
+
+    Parameters
+    ----------
+    aircraft_dir: folder holding ``<model>/<model>.xml`` (default: the repo's ``aircraft/``).
+    model: aircraft name (default ``gtm_t2``).
+    dt: frame step [s]; the model is generated for 1/200 s (command delay and ECU in frames).
+    """
+
+    def __init__(self, aircraft_dir: Path | None = None, model: str = T2_MODEL_NAME,
+                 dt: float = FRAME_DT) -> None:
+        import jsbsim
+
+        aircraft_dir = Path(aircraft_dir) if aircraft_dir is not None else AIRCRAFT_ROOT
+        xml = aircraft_dir / model / f"{model}.xml"
+        if not xml.is_file():
+            raise HarnessError(f"unknown aircraft: no JSBSim model at {xml}")
+        params_file = aircraft_dir / model / "t2_params.json"
+        generated_dt = (json.loads(params_file.read_text())["frame_dt_s"]
+                        if params_file.is_file() else dt)
+        if not math.isclose(dt, generated_dt, rel_tol=1e-12):
+            raise HarnessError(f"the model {model} was generated for dt = {generated_dt} s, "
+                               f"not {dt} s")
+        _quiet_jsbsim()
+        # JSBSim resolves aircraft as <root>/<aircraft path>/<model>; never its bundled ones.
+        self._fdm = jsbsim.FGFDMExec(str(aircraft_dir.parent), None)
+        self._fdm.set_debug_level(0)
+        self._fdm.set_aircraft_path(aircraft_dir.name)
+        self._fdm.disable_output()
+        # Before loading: JSBSim discretises filters and delays with the dt of load time.
+        self._fdm.set_dt(dt)
+        with _silenced_stdout():
+            ok = self._fdm.load_model(model)
+        if not ok:
+            raise HarnessError(f"JSBSim could not load the aircraft model {xml}")
+        self.dt = dt
+        self.model = model
+        pm = self._fdm.get_property_manager()
+        self._node = lambda name: pm.get_node(name, False)
+        # bound methods, looked up once: a frame calls them 36 times
+        self._sensor_getters = [self._node(n).get_double_value for n in _SENSOR_PROPS]
+        self._psi: float | None = None  # last heading reported, for unwrapping
+        self._cmd_setters = [self._node(f"fcs/{s}-cmd-rad").set_double_value for s in SEGMENTS]
+        self._pos_nodes = [self._node(f"fcs/{s}-pos-rad") for s in SEGMENTS]
+        self._thr_setters = [self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
+                             for i in (0, 1)]
+        self._mass = self._node("inertia/mass-slugs").get_double_value
+        self._pristine: dict[str, float] = {}  # property -> its value as loaded, once written
+
+    # ------------------------------------------------------------------ properties
+
+    def __getitem__(self, name: str) -> float:
+        return float(self._fdm[name])
+
+    def __setitem__(self, name: str, value: float) -> None:
+        if name not in self._pristine:
+            self._pristine[name] = float(self._fdm[name])
+        self._fdm[name] = float(value)
+
+    def add_output(self, directive: Path) -> bool:
+        """Add a JSBSim output directive (an ``<output>`` file, read now) and switch output
+        on for this instance (e.g. FlightGear's packet: `harness.flight.outside_view`)."""
+        ok = bool(self._fdm.set_output_directive(str(directive)))
+        self._fdm.enable_output()
+        return ok
+
+    def reset(self) -> None:
+        """Back to the model as loaded, for the next run on this instance (~1 ms, not the
+        ~0.2 s of a load): every property written through this wrapper (faults, damage,
+        turbulence, gusts) gets its loaded value back; JSBSim re-initialises every model
+        (FCS filters and actuators, engines, mass balance, the accelerations) and its clock
+        with every model switched off for the IC pass that re-initialisation ends with, so
+        no model output is left computed at the previous state (a run's first IC pass reads
+        the accelerations, hence alphadot, of the pass before: a new FDM has zeros there);
+        and the initial-condition object is put back where a new FDM has it (position,
+        attitude, velocities, the latitude mode), since JSBSim's IC setters work from the
+        IC's previous state. Without either, the first frames differ in the last bits;
+        with both, a run repeats a new FDM's bit for bit, JSBSim's seeded turbulence and
+        NASA's damage cases included (tests/test_sim_reuse.py).
+        """
+        for name, value in self._pristine.items():
+            self._fdm[name] = value
+        self._pristine.clear()
+        switches = {n.rpartition(" ")[0]: 0.0 for n in
+                    self._fdm.query_property_catalog("simulation/models/").splitlines() if n}
+        for name in switches:
+            switches[name], self._fdm[name] = self._fdm[name], 0.0
+        self._fdm.reset_to_initial_conditions(0)
+        for name, on in switches.items():
+            self._fdm[name] = on
+        try:
+            with tempfile.NamedTemporaryFile("w", suffix=".xml") as f:
+                f.write(_IC_AS_LOADED)
+                f.flush()
+                self._fdm.get_ic().load(f.name, False)
+        except OSError as exc:  # e.g. a full temporary folder
+            raise HarnessError(f"cannot reset the JSBSim model: writing its initial "
+                               f"conditions failed: {exc.strerror or exc}") from None
+        self._fdm["ic/lat-gc-rad"] = 0.0  # the latitude mode of a new IC: geocentric
+
+    @property
+    def time(self) -> float:
+        return float(self._fdm.get_sim_time())
+
+    def surface_positions(self) -> np.ndarray:
+        """Actual surface positions (after delay, actuator, stuck faults) [rad], shape (16,)."""
+        return np.array([n.get_double_value() for n in self._pos_nodes])
+
+    def inertia_tensor(self) -> np.ndarray:
+        """Current inertia tensor about the cg, body axes [slug ft^2], shape (3, 3)."""
+        with warnings.catch_warnings():  # jsbsim returns a numpy.matrix
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            return np.array(self._fdm.get_mass_balance().get_J(), dtype=float)
+
+    # ------------------------------------------------------------------ faults
+
+    def set_damage(self, case: int) -> None:
+        """Select NASA's damage case 1..6 (0 = undamaged); see DAMAGE_CASES."""
+        if not 0 <= int(case) <= len(DAMAGE_CASES):
+            raise HarnessError(f"unknown damage case {case}: use 0..{len(DAMAGE_CASES)}")
+        self["fault/damage-case"] = int(case)
+
+    def set_aero_increments(self, dCm_alpha: float = 0.0, alpha_ref: float = 0.0,
+                            dCl_p: float = 0.0) -> None:
+        """dCm = dCm_alpha (alpha - alpha_ref) [1/rad, rad]; dCl = dCl_p p b/(2V)."""
+        self["fault/dCm_alpha"] = dCm_alpha
+        self["fault/alpha_ref-rad"] = alpha_ref
+        self["fault/dCl_p"] = dCl_p
+
+    def set_effectiveness(self, segment: str, value: float) -> None:
+        """Aero effectiveness of one segment, 0..1."""
+        if segment not in SEGMENTS:
+            raise HarnessError(f"unknown surface segment {segment!r}; known: {', '.join(SEGMENTS)}")
+        if not 0.0 <= value <= 1.0:
+            raise HarnessError(f"effectiveness of {segment} must be in 0..1, got {value}")
+        self[f"fault/{segment}/effectiveness"] = value
+
+    def set_stuck(self, segment: str, stuck: bool, position_rad: float | None = None) -> None:
+        """Freeze a segment at position_rad (default: where it is now)."""
+        if segment not in SEGMENTS:
+            raise HarnessError(f"unknown surface segment {segment!r}; known: {', '.join(SEGMENTS)}")
+        if position_rad is None:
+            position_rad = self._fdm[f"fcs/{segment}-pos-rad"]
+        self[f"fault/{segment}/stuck-rad"] = position_rad
+        self[f"fault/{segment}/stuck"] = 1.0 if stuck else 0.0
+
+    # ------------------------------------------------------------------ initialise and step
+
+    def _set_inputs(self, surfaces: np.ndarray, throttle: float | np.ndarray) -> None:
+        values = surfaces.tolist() if isinstance(surfaces, np.ndarray) else list(surfaces)
+        if len(values) != len(SEGMENTS):
+            raise ValueError(f"surface command must have {len(SEGMENTS)} values, "
+                             f"got {len(values)}")
+        for setter, v in zip(self._cmd_setters, values, strict=True):
+            setter(v)
+        left, right = ((throttle, throttle) if isinstance(throttle, (int, float))
+                       else (float(throttle[0]), float(throttle[1])))
+        self._thr_setters[0](left)
+        self._thr_setters[1](right)
+
+    def _set_ic(self, state: AircraftState) -> None:
+        if state.h < 0.0:
+            raise HarnessError(f"altitude must be >= 0 ft, got {state.h / FT:.1f} ft")
+        f = self._fdm
+        f["ic/h-sl-ft"] = state.h / FT
+        f["ic/u-fps"], f["ic/v-fps"], f["ic/w-fps"] = state.u / FT, state.v / FT, state.w / FT
+        f["ic/p-rad_sec"], f["ic/q-rad_sec"], f["ic/r-rad_sec"] = state.p, state.q, state.r
+        f["ic/phi-rad"], f["ic/theta-rad"], f["ic/psi-true-rad"] = state.phi, state.theta, state.psi
+        f["ic/lat-geod-deg"], f["ic/long-gc-deg"] = 37.0870, -76.3813  # NASA Wallops-like site
+        f["gear/gear-cmd-norm"] = 0.0
+
+    def _settle_engines(self, throttle: float | np.ndarray) -> None:
+        """Put both spool models at their steady state for the given throttle."""
+        thr = np.broadcast_to(np.asarray(throttle, dtype=float), (2,))
+        for side, t in zip(("left", "right"), thr, strict=True):
+            rpm = float(np.interp(100.0 * np.clip(t, 0.0, 1.0), *_rpm_table()))
+            self._fdm[f"propulsion/{side}/spool-x1"] = 0.0
+            self._fdm[f"propulsion/{side}/spool-x2"] = rpm / 0.7314  # C x = rpm, A x + B u = 0
+
+    def initialize(self, state: AircraftState, surfaces: np.ndarray, throttle: float,
+                   gear_down: bool = False) -> SensorFrame:
+        """Start at `state` with actuators, delays and engines at steady state."""
+        self._set_inputs(surfaces, throttle)
+        self._set_ic(state)
+        self._fdm["gear/gear-cmd-norm"] = 1.0 if gear_down else 0.0
+        self._fdm["gear/gear-pos-norm"] = 1.0 if gear_down else 0.0
+        self._settle_engines(throttle)
+        # Trim status makes JSBSim's actuators and delays start at their inputs.
+        self._fdm.set_trim_status(True)
+        self._fdm.run_ic()
+        self._fdm.set_trim_status(False)
+        self._psi = None
+        return self.frame()
+
+    def step(self, surfaces: np.ndarray, throttle: float | np.ndarray) -> SensorFrame:
+        """Apply the surface commands [rad] (16,) and throttle (0..1) and advance one frame."""
+        self._set_inputs(surfaces, throttle)
+        if not self._fdm.run():
+            raise HarnessError(f"JSBSim stopped at t={self.time:.3f} s")
+        return self.frame()
+
+    def frame(self) -> SensorFrame:
+        """The sensor frame of the current state (SI); psi unwrapped from the initial heading
+        (continuous through north, so the link's quaternion does not flip sign either)."""
+        (t, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, fx, fy, fz, h) = [
+            get() for get in self._sensor_getters]
+        m = self._mass()  # slug; lbf/slug = ft/s^2
+        if self._psi is not None:  # JSBSim wraps psi to [0, 2 pi): keep it continuous
+            psi += _TWO_PI * round((self._psi - psi) / _TWO_PI)
+        self._psi = psi
+        return SensorFrame(t, p, q, r, alpha, beta, vt * FT, u * FT, v * FT, w * FT, phi, theta,
+                           psi, fx / m * FT, fy / m * FT, fz / m * FT, h * FT)
+
+    # ------------------------------------------------------------------ equations of motion
+
+    def derivatives(self, state: AircraftState, surfaces: np.ndarray,
+                    throttle: float | np.ndarray) -> np.ndarray:
+        """State derivative (10,) in SI at `state`, surfaces at the given positions [rad].
+
+        Order: u v w p q r phi theta psi h (STATE_NAMES). Engines at steady state for the
+        throttle (the spool lag is not part of the rigid-body state).
+        """
+        self.initialize(state, surfaces, throttle)
+        f = self._fdm
+        udot = f["accelerations/udot-ft_sec2"] * FT
+        vdot = f["accelerations/vdot-ft_sec2"] * FT
+        wdot = f["accelerations/wdot-ft_sec2"] * FT
+        pdot = f["accelerations/pdot-rad_sec2"]
+        qdot = f["accelerations/qdot-rad_sec2"]
+        rdot = f["accelerations/rdot-rad_sec2"]
+        return np.concatenate([[udot, vdot, wdot, pdot, qdot, rdot],
+                               euler_kinematics(state)])
+
+
+_worker = threading.local()
+
+# A JSBSim initialisation file (format 2) giving the IC object the state a new FDM starts
+# from: at the ECEF point (semimajor axis of JSBSim's WGS84 ellipsoid, 0, 0), i.e. latitude,
+# longitude and altitude 0, level attitude, at rest.
+_IC_AS_LOADED = """<?xml version="1.0"?>
+<initialize name="as-loaded" version="2.0">
+  <position frame="ECEF"><x unit="FT">20925646.32546</x><y unit="FT">0</y><z unit="FT">0</z>
+  </position>
+  <orientation unit="RAD" frame="LOCAL"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orientation>
+</initialize>
+"""
+
+
+def reused_sim() -> T2Sim:
+    """This thread's T2 (the repo's model at 200 Hz), `reset` to the model as loaded: one
+    JSBSim load per worker instead of one per run. The instance is shared: a caller keeps it
+    only until it asks for the next one."""
+    sim = getattr(_worker, "sim", None)
+    if sim is None:
+        sim = _worker.sim = T2Sim()
+    else:
+        sim.reset()
+    return sim
+
+
+def euler_kinematics(s: AircraftState) -> np.ndarray:
+    """phi_dot, theta_dot, psi_dot [rad/s] and h_dot [m/s] of a flat-earth rigid body."""
+    sphi, cphi = math.sin(s.phi), math.cos(s.phi)
+    sth, cth = math.sin(s.theta), math.cos(s.theta)
+    phid = s.p + (s.q * sphi + s.r * cphi) * math.tan(s.theta)
+    thetad = s.q * cphi - s.r * sphi
+    psid = (s.q * sphi + s.r * cphi) / cth
+    hdot = s.u * sth - s.v * sphi * cth - s.w * cphi * cth
+    return np.array([phid, thetad, psid, hdot])
+
+
+@cache
+def _rpm_table() -> tuple[np.ndarray, np.ndarray]:
+    """NASA's throttle % -> RPM % table, as generated into the model parameters."""
+    eng = model_params()["engines"]
+    return np.array(eng["thrust_table_throttle_pct"]), np.array(eng["thrust_table_rpm_pct"])
+
+
+class _silenced_stdout:
+    """JSBSim prints its banner from C++ on fd 1; keep stdout clean for --json users."""
+
+    def __enter__(self) -> None:
+        self._saved = os.dup(1)
+        self._null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(self._null, 1)
+
+    def __exit__(self, *exc: object) -> None:
+        os.dup2(self._saved, 1)
+        os.close(self._saved)
+        os.close(self._null)

@@ -1,0 +1,462 @@
+"""Monte Carlo campaigns of a card on Dask: plan, fly, store resumably, summarise.
+
+A campaign is (card, dispersions, seed); run i draws its values (`harness.cards.dispersions`) and
+flies every controller of the card on them, one Dask task per (run, controller), in-process
+transport (the same codec as the link, no sockets; one JSBSim per worker process, reset to
+the model as loaded between runs, one thread per worker since JSBSim is not thread-safe). The
+trim and design are done once, on the client, and shipped to the workers; a controller's
+gains are applied once per worker (`harness.flight.design_cache`).
+
+A campaign keeps its result rows and, only with `histories`, each run's record. Runs are
+flown unrecorded (`harness.flight.runner.fly_unrecorded`): no Parquet, tlog or manifest is written
+and thrown away, and the in-process replay of the law (which checks that a stored record is
+what the law computed) is skipped; with `histories` every run is recorded under
+DIR/histories/ with that check, as `harness run` does.
+
+Layout of a campaign folder::
+
+    DIR/.campaign-lock            the lock of the campaign flying into DIR (its pid)
+    DIR/campaign.json             what the campaign is (card hash, seed, dispersions)
+    DIR/runs/<run>-<ctrl>.json    one result per (run, controller), written atomically by
+                                  the client as its task completes
+    DIR/runs.parquet              one row per (run, controller) of every result
+    DIR/summary.md, summary.csv   percentiles of each metric per controller, failure rates
+    DIR/summary.png               the metrics' distributions per controller
+    DIR/.scratch/                 the workers' scratch folders (Dask's spill space, a UDP
+                                  run's design file), cleared when a campaign starts
+    DIR/histories/<run>/<card-id>/<ctrl>/   with `histories` only: the run's record
+
+Re-running the same campaign skips the results already on disk; a campaign folder holding a
+different campaign (card, seed or dispersions) is refused. A worker that dies loses only the
+task it was running, which the scheduler re-runs (`allowed-failures`) and `retries` repeat.
+A killed campaign leaves nothing outside DIR; a corrupt campaign.json or run file is a
+one-line error naming it. A scheduler that disappears ends the call: the tasks it had not
+completed are neither stored nor failed (`CampaignOutcome.not_flown`), and a rerun flies
+them; a --scheduler that does not speak within SCHEDULER_ANSWER_S of being connected to is
+refused (`check_scheduler_answers`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import shutil
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness.cards.dispersions import (
+    Dispersions,
+    dispersed_card,
+    dispersed_condition,
+    run_seed,
+    sample,
+)
+from harness.core import jsonio
+from harness.core.columns import unit_in_name, write_parquet
+from harness.core.errors import HarnessError
+from harness.core.files import FolderLock, atomic_path, os_error, write_text
+from harness.core.inputfiles import read_json_file
+from harness.core.progress import bar as progress_bar
+from harness.results.metrics import metric_unit
+
+MAIN_METRICS: tuple[str, ...] = (
+    "rms_error.p", "rms_error.q", "rms_error.r",
+    "peak_error.p", "peak_error.q", "peak_error.r",
+    "final_rms_error.p", "final_rms_error.q", "final_rms_error.r",
+    "flown_s",
+)
+PERCENTILES: tuple[int, ...] = (5, 50, 95)
+SPEC_FILE = "campaign.json"
+RUNS_DIR = "runs"
+SCRATCH_DIR = ".scratch"
+DATASET_FILE = "runs.parquet"
+HISTORIES_DIR = "histories"
+# How long a --scheduler may take to speak once connected to, and to connect (s).
+SCHEDULER_ANSWER_S = 10.0
+LOCK_FILE = ".campaign-lock"
+
+
+def campaign_lock(folder: str | Path) -> FolderLock:
+    """``with campaign_lock(DIR):`` the campaign folder held by this process alone (a second
+    campaign into it is refused with "in use by pid N"); take it before the folder is read
+    or its scratch cleared."""
+    return FolderLock(folder, LOCK_FILE, "campaign folder", "--out")
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One (run, controller) of a campaign: its seed and dispersed values."""
+
+    index: int
+    controller: str
+    seed: int
+    values: dict[str, float]
+
+    @property
+    def key(self) -> str:
+        return f"{self.index:05d}-{self.controller}"
+
+
+def plan(card, dispersions: Dispersions, seed: int, n_runs: int) -> list[RunTask]:
+    """Every (run, controller) of runs 0..n_runs-1, run-major."""
+    out = []
+    for i in range(n_runs):
+        values = sample(dispersions, seed, i)
+        s = run_seed(seed, i)
+        out += [RunTask(i, c, s, values) for c in card.controller_names]
+    return out
+
+
+def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
+            transport: str = "in_process", scratch_dir: str | None = None,
+            histories: str | Path | None = None) -> dict:
+    """Fly one task (in a worker); its result row (verdict, dispersed values, main metrics).
+
+    Unrecorded (`harness.flight.runner.fly_unrecorded`; what it writes goes to a temporary folder
+    in `scratch_dir`, default the system's) unless `histories` is a folder: then the run's
+    record (Parquet, tlog, manifest, with the replay check) goes to
+    `histories/<run>/<card-id>/<controller>/`.
+    """
+    from harness.flight.runner import fly_controller, fly_unrecorded
+    from harness.results.metrics import flatten
+
+    run_card = dispersed_card(card, dispersions, task.values, task.seed)
+    run_cond = dispersed_condition(cond, task.values)
+    spec = next(c for c in run_card.controllers if c.name == task.controller)
+    if scratch_dir is not None:
+        Path(scratch_dir).mkdir(parents=True, exist_ok=True)
+    if histories is None:
+        metrics, _ = fly_unrecorded(run_card, run_cond, spec, transport, scratch_dir=scratch_dir)
+    else:
+        metrics = fly_controller(run_card, run_cond, spec,
+                                 Path(histories) / f"{task.index:05d}", transport,
+                                 telemetry=None)
+    flat = flatten(metrics)
+    row: dict = {"run": task.index, "run_id": task.key, "seed": task.seed,
+                 "controller": task.controller, "verdict": metrics["verdict"]}
+    row.update({f"d.{k}": v for k, v in task.values.items()})
+    row.update({m: flat.get(m) for m in MAIN_METRICS})
+    return row
+
+
+class CampaignStore:
+    """A campaign folder: its identity, and the results written atomically, keyed by run."""
+
+    def __init__(self, folder: str | Path, identity: dict) -> None:
+        self.folder = Path(folder)
+        self.runs = self.folder / RUNS_DIR
+        self.scratch = self.folder / SCRATCH_DIR
+        spec_path = self.folder / SPEC_FILE
+        text = jsonio.dumps(identity, indent=1, sort_keys=True) + "\n"
+        try:
+            if spec_path.exists():
+                if read_json_file(spec_path, "campaign file") != json.loads(text):
+                    raise HarnessError(f"{self.folder} holds another campaign (card, seed or "
+                                       f"dispersions differ); choose another --out")
+            else:
+                self.runs.mkdir(parents=True, exist_ok=True)
+                write_text(spec_path, text)
+            self.runs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise os_error(self.runs, exc, "create") from None
+
+    def clear_scratch(self) -> None:
+        """Remove what killed workers of an earlier call left in the scratch folder."""
+        shutil.rmtree(self.scratch, ignore_errors=True)
+
+    def path(self, key: str) -> Path:
+        return self.runs / f"{key}.json"
+
+    def done(self) -> set[str]:
+        """Keys of the results on disk (each checked: `read`)."""
+        keys = {p.stem for p in self.runs.glob("*.json")}
+        for key in keys:
+            self.read(key)
+        return keys
+
+    def read(self, key: str) -> dict:
+        """The stored result `key`; a corrupt one is a one-line HarnessError naming it."""
+        row = read_json_file(self.path(key), "campaign run file", non_finite=True)
+        if not isinstance(row, dict) or row.get("run_id") != key or not all(
+                isinstance(row.get(f), str) for f in ("controller", "verdict")):
+            raise HarnessError(f"campaign run file {self.path(key)} is not a result of run "
+                               f"{key}; delete it to fly that run again")
+        return row
+
+    def write(self, row: dict) -> None:
+        write_text(self.path(row["run_id"]), jsonio.dumps(row, sort_keys=True) + "\n")
+
+    def rows(self, keys: Iterable[str]) -> pd.DataFrame:
+        """The stored results of `keys`, in that order."""
+        return pd.DataFrame([self.read(k) for k in keys])
+
+
+def identity(card, dispersions: Dispersions, seed: int, transport: str) -> dict:
+    """What makes two campaigns the same (the run count is not: a campaign can grow)."""
+    return {"card_id": card.id, "card_sha256": card.sha256, "seed": seed,
+            "dispersions": dispersions.model_dump(mode="json"), "transport": transport,
+            "controllers": list(card.controller_names)}
+
+
+def make_client(workers: int = 2, scheduler: str | None = None,
+                local_directory: str | Path | None = None):
+    """A Dask client: of the cluster at `scheduler`, else of an embedded LocalCluster of
+    `workers` processes with one thread each (JSBSim is not thread-safe) keeping its scratch
+    files in `local_directory` (default: the system's temporary folder).
+
+    Its Dask dashboard listens on 127.0.0.1 only (`dashboard_link`).
+
+    One worker runs as a thread of this process instead: a worker process only isolates,
+    and starting one (spawn, then importing numpy, scipy, pandas, pydantic and the harness
+    again, and loading JSBSim) costs seconds, as long as 10-20 runs of a short card. Only
+    that thread flies JSBSim while the campaign runs (`harness.aircraft.sim.reused_sim` is per
+    thread); a crash of JSBSim then ends the command, and re-running it resumes."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        check_scheduler_answers(scheduler)
+        try:
+            return Client(scheduler, timeout=f"{SCHEDULER_ANSWER_S}s")
+        except OSError as exc:
+            raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    if workers < 1:
+        raise HarnessError(f"--workers must be >= 1, got {workers}")
+    import dask
+
+    scratch = {} if local_directory is None else {"temporary-directory": str(local_directory)}
+    with dask.config.set(scratch):
+        # the dashboard (bokeh) on loopback only, on a free port (`dashboard_link`)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
+                               dashboard_address="127.0.0.1:0", silence_logs=40)
+    return Client(cluster)
+
+
+def dashboard_link(client) -> str:
+    """The URL of the Dask dashboard: the embedded cluster's (loopback: Dask's own link names
+    the host's address, where nothing listens), else the scheduler's."""
+    cluster = getattr(client, "cluster", None)
+    if cluster is None:
+        return client.dashboard_link
+    return f"http://127.0.0.1:{cluster.scheduler_info['services']['dashboard']}/status"
+
+
+def check_scheduler_answers(scheduler: str, limit_s: float = SCHEDULER_ANSWER_S) -> None:
+    """Refuse a tcp:// `scheduler` that does not speak within `limit_s` seconds of being
+    connected to: a Dask scheduler writes its handshake as soon as it accepts a connection,
+    while distributed's own connect waits for it without a bound (a peer that accepts TCP
+    and stays silent would hang the campaign until it closes). One-line HarnessError."""
+    import socket
+    from urllib.parse import urlsplit
+
+    try:
+        url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+        if url.scheme != "tcp" or url.hostname is None:
+            return  # tls://, inproc://, ...: left to distributed
+        with socket.create_connection((url.hostname, url.port or 8786), limit_s) as sock:
+            sock.settimeout(limit_s)
+            if not sock.recv(1):
+                raise HarnessError(f"the Dask scheduler at {scheduler} closed the connection "
+                                   f"without answering (not a Dask scheduler?)")
+    except TimeoutError:
+        raise HarnessError(f"the Dask scheduler at {scheduler} accepted the connection but "
+                           f"sent nothing within {limit_s:g} s (not a Dask scheduler, or a "
+                           f"stalled one)") from None
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {reason}") from None
+
+
+def close_client(client) -> None:
+    """Close a client from `make_client` and the embedded cluster it owns."""
+    cluster = getattr(client, "cluster", None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+@dataclass(frozen=True)
+class CampaignOutcome:
+    """What one call flew: counts, the errors of tasks that failed, and the result rows
+    (every result stored, this call's and earlier ones'). `not_flown`: tasks left unflown
+    because the scheduler disappeared (`lost`, its address), neither stored nor failed: a
+    rerun flies them."""
+
+    flown: int
+    skipped: int
+    errors: dict[str, str]
+    rows: pd.DataFrame
+    not_flown: int = 0
+    lost: str | None = None
+
+    @property
+    def runs_held(self) -> int:
+        """Distinct runs (of every controller or not) in `rows`."""
+        return int(self.rows["run"].nunique()) if len(self.rows) else 0
+
+
+def _scheduler_lost(client, exc: BaseException) -> bool:
+    """Whether a task's exception says the scheduler went away, not that the run failed."""
+    from distributed.client import FutureCancelledError
+
+    if isinstance(exc, FutureCancelledError) and exc.reason == "scheduler-connection-lost":
+        return True
+    return getattr(client, "status", "running") not in ("running", "newly-created")
+
+
+def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, folder: Path,
+                 client, transport: str = "in_process", progress: bool = True,
+                 on_result: Callable[[dict], None] | None = None,
+                 retries: int = 2, histories: bool = False) -> CampaignOutcome:
+    """Fly the missing tasks of runs 0..n_runs-1 on `client`; store each result as it lands.
+
+    `cond` is `harness.flight.runner.prepare_condition(card)`; `on_result(row)` is called after
+    each result is stored (the tests use it to kill a worker mid-campaign). `histories`
+    also records every run under `folder`/histories (a folder the workers must share).
+    """
+    from distributed import as_completed
+
+    store = CampaignStore(folder, identity(card, dispersions, seed, transport))
+    tasks = plan(card, dispersions, seed, n_runs)
+    done = store.done()
+    todo = [t for t in tasks if t.key not in done]
+    errors: dict[str, str] = {}
+    stored = set(done)
+    lost: str | None = None
+    if todo:
+        tag = hashlib.sha256(json.dumps(identity(card, dispersions, seed, transport),
+                                        sort_keys=True).encode()).hexdigest()[:10]
+        card_f, cond_f, disp_f = client.scatter([card, cond, dispersions], broadcast=True)
+        scratch = str(store.scratch.resolve())
+        hist_dir = str(Path(folder).resolve() / HISTORIES_DIR) if histories else None
+        futures = [client.submit(fly_run, card_f, cond_f, disp_f, t, transport, scratch,
+                                 hist_dir,
+                                 key=f"campaign-{tag}-{t.key}-{time.time_ns()}",
+                                 retries=retries, pure=False) for t in todo]
+        bar = progress_bar(len(todo), card.id, progress)
+        by_key = {f.key: t for f, t in zip(futures, todo, strict=True)}
+        try:
+            for fut in as_completed(futures):
+                task = by_key[fut.key]
+                try:
+                    row = fut.result()
+                except Exception as exc:  # a harness error in one run: report, go on
+                    if _scheduler_lost(client, exc):  # the rest will not fly: not failures
+                        lost = getattr(client.scheduler, "address", None) or "the scheduler"
+                        break
+                    errors[task.key] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                else:
+                    store.write(row)
+                    stored.add(row["run_id"])
+                    if on_result is not None:
+                        on_result(row)
+                bar.update()
+        finally:
+            bar.close()
+            for fut in futures:
+                with contextlib.suppress(Exception):  # a lost client cannot release
+                    fut.release()
+    rows = store.rows([t.key for t in tasks if t.key in stored])
+    flown = len(stored - done)
+    return CampaignOutcome(flown, len(tasks) - len(todo), errors, rows,
+                           len(todo) - flown - len(errors), lost)
+
+
+# ----- results ------------------------------------------------------------------------
+
+def summary_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per controller and metric: n, mean, percentiles, max; and the failure rate.
+
+    A run fails when its verdict is not 'completed' (knock-it-off, link lost, aborted). The
+    metrics of failed runs are included (they cover the flown part of the run).
+    """
+    out = []
+    for ctrl, group in rows.groupby("controller", sort=False):
+        failed = float((group["verdict"] != "completed").mean())
+        out.append({"controller": ctrl, "metric": "failure_rate", "n": len(group),
+                    "mean": failed, **{f"p{q}": math.nan for q in PERCENTILES}, "max": math.nan})
+        for m in MAIN_METRICS:
+            x = pd.to_numeric(group[m], errors="coerce").dropna().to_numpy()
+            pct = np.percentile(x, PERCENTILES) if x.size else [math.nan] * len(PERCENTILES)
+            out.append({"controller": ctrl, "metric": m, "n": int(x.size),
+                        "mean": float(x.mean()) if x.size else math.nan,
+                        **{f"p{q}": float(v) for q, v in zip(PERCENTILES, pct, strict=True)},
+                        "max": float(x.max()) if x.size else math.nan})
+    return pd.DataFrame(out)
+
+
+def summary_markdown(table: pd.DataFrame, title: str) -> str:
+    """The summary table as Markdown (rates in deg/s, times in s)."""
+    cols = ["controller", "metric", "n", "mean", *(f"p{q}" for q in PERCENTILES), "max"]
+    lines = [f"# {title}", "", "Rates in deg/s, times in s; failure_rate = fraction of runs "
+             "not completed (knock-it-off, link lost, aborted).", "",
+             "| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for rec in table.to_dict("records"):
+        cells = [rec["controller"], rec["metric"], str(rec["n"])]
+        cells += ["" if (isinstance(rec[c], float) and math.isnan(rec[c])) else f"{rec[c]:.4g}"
+                  for c in cols[3:]]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def summary_plot(rows: pd.DataFrame, path: Path, title: str) -> None:
+    """Box plots of the RMS tracking errors per controller and the failure rates (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ctrls = list(dict.fromkeys(rows["controller"]))
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.6))
+    for ax, axis in zip(axes[:3], ("p", "q", "r"), strict=True):
+        data = [pd.to_numeric(rows.loc[rows["controller"] == c, f"rms_error.{axis}"],
+                              errors="coerce").dropna().to_numpy() for c in ctrls]
+        ax.boxplot(data, tick_labels=ctrls)
+        ax.set_title(f"RMS {axis} error (deg/s)")
+    fail = [float((rows.loc[rows["controller"] == c, "verdict"] != "completed").mean())
+            for c in ctrls]
+    axes[3].bar(ctrls, fail)
+    axes[3].set_ylim(0, 1)
+    axes[3].set_title("failure rate")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, format="png")
+    plt.close(fig)
+
+
+_RUN_COLUMNS = {"run": ("int", "run index"), "run_id": ("", "run key"),
+                "seed": ("int", "the run's random seed"), "controller": ("", "controller name"),
+                "verdict": ("", "the run's verdict")}
+
+
+def _dataset_column(name: str) -> tuple[str, str] | None:
+    """(unit, description) of a runs.parquet column: run keys, d.<dispersion>, metrics."""
+    if name in _RUN_COLUMNS:
+        return _RUN_COLUMNS[name]
+    if name.startswith("d."):
+        unit = unit_in_name(name)
+        return (unit, f"dispersed value {name[2:]}") if unit else None
+    unit = metric_unit(name)
+    return (unit, f"metric {name}") if unit is not None else None
+
+
+def write_results(rows: pd.DataFrame, folder: Path, title: str) -> dict[str, Path]:
+    """runs.parquet, summary.md/.csv and summary.png in `folder`; their paths."""
+    folder = Path(folder)
+    paths = {"dataset": folder / DATASET_FILE, "markdown": folder / "summary.md",
+             "csv": folder / "summary.csv", "plot": folder / "summary.png"}
+    with atomic_path(paths["dataset"]) as tmp:
+        write_parquet(rows, tmp, _dataset_column)
+    table = summary_table(rows)
+    write_text(paths["markdown"], summary_markdown(table, title))
+    with atomic_path(paths["csv"]) as tmp:
+        table.to_csv(tmp, index=False)
+    with atomic_path(paths["plot"]) as tmp:
+        summary_plot(rows, tmp, title)
+    return paths

@@ -1,0 +1,439 @@
+"""Closed-loop flight of a plant with a control law, in-process or over the MAVLink link.
+
+Both ways run the same code: the aircraft-side lockstep client, the codec (so the law always
+sees the float32 wire precision) and the ground protocol; only the transport differs (an
+in-memory call into a `GroundProtocol` in this process, or UDP to a `harness ground`
+subprocess or an already running one). That is why an in-process run and a link run give
+bit-identical time histories.
+
+`ControlLink` is the per-frame call a runner uses inside its own loop; `fly` is a minimal
+closed loop on top of it. Per frame k (period dt, sim time t_k = k dt):
+    y_seen = downlink FIFO(y_k);  pilot = pilot FIFO(pilot(t_k))      (sim-time latency)
+    u_k    = ground law(t_k, y_seen, pilot)                           (over the link)
+    u_app  = uplink FIFO(u_k)  [or u_(k-1) first with `pipeline`]     (sim-time latency)
+    y_k+1  = plant.step(u_app, throttle(t_k))
+
+`pipeline=True` lets the aircraft and the ground work in parallel with an explicit
+one-frame transport delay on the surface commands (the trim command is applied in frame 0);
+the in-process run then has exactly the same delay, so the two stay bit-identical.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from harness.cards.limits import DIVERGED, nonfinite
+from harness.core import interrupt, jsonio
+from harness.core.columns import write_parquet
+from harness.core.errors import HarnessError
+from harness.flight.live_display import LiveDisplay
+from harness.flight.pacing import Pacer
+from harness.flight.pilot import Stick
+from harness.link import codec
+from harness.link.declaration import LawDeclaration, design_file_digest, params_digest
+from harness.link.gcs import GcsUrl
+from harness.link.impair import FaultyTransport, PacketFaults
+from harness.link.latency import LinkDelay, SimTimeChannel
+from harness.link.lockstep import (
+    AircraftProtocol,
+    GroundFault,
+    GroundProtocol,
+    LinkLost,
+    LocalGround,
+    LockstepClient,
+)
+from harness.link.mavlink2 import load_signing_key
+from harness.link.telemetry import DEFAULT_TELEMETRY, MAV_STATE_CRITICAL, GroundStationTelemetry
+from harness.link.tlog import TlogWriter
+from harness.link.transport import UdpTransport
+
+COMPLETED = "completed"
+SURFACE_NAMES = tuple(f"surface_{i}" for i in range(codec.N_SURFACES))  # FlightResult.table
+
+
+class Plant(Protocol):
+    """What the closed loop flies: `step(surfaces (16,) rad, throttle) -> sensor frame`."""
+
+    def step(self, surface_cmd: np.ndarray, throttle: float): ...
+
+
+@dataclass(frozen=True)
+class Latency:
+    """Sim-time latency/jitter/sample loss per direction (see `harness.link.latency`)."""
+
+    downlink: LinkDelay = LinkDelay()
+    uplink: LinkDelay = LinkDelay()  # AirSTAR Case 3 input-channel latency goes here
+    pilot: LinkDelay = LinkDelay()  # the pilot is at the ground station: none by default
+
+
+@dataclass(frozen=True)
+class LinkOptions:
+    """How the law is reached.
+
+    transport: "in_process" (same codec and protocol, no sockets) or "udp".
+    attach: (host, port) of a running ground program; launch: the command line of one to
+    start for this run (`harness.flight.ground.ExternalGround.command`); neither starts
+    `harness ground` as a subprocess.
+    """
+
+    transport: str = "in_process"
+    attach: tuple[str, int] | None = None
+    launch: tuple[str, ...] = ()
+    local: tuple[str, int] = ("127.0.0.1", 0)  # the aircraft's own UDP address
+    key_file: str | Path | None = None
+    timeout_s: float = 2.0
+    retransmit_s: float = 0.005
+    downlink_faults: PacketFaults = PacketFaults()
+    uplink_faults: PacketFaults = PacketFaults()
+    pipeline: bool = False
+    tlog: str | Path | None = None
+    telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY  # ground stations; None, (): off
+    telemetry_rate_hz: float = 10.0
+    telemetry_system_id: int = codec.AIRCRAFT_SYSTEM_ID  # one per run of a parallel suite
+
+    def __post_init__(self) -> None:
+        if self.transport not in ("in_process", "udp"):
+            raise ValueError(f"transport must be 'in_process' or 'udp', got {self.transport!r}")
+
+
+@dataclass
+class FlightResult:
+    """Time histories (frame k: t_k, y_k, pilot_k, applied surfaces_k) and the verdict."""
+
+    dt: float
+    t: np.ndarray  # (K,) s
+    measurements: np.ndarray  # (K, 17) aircraft-side sensor frames (not wire-quantised)
+    pilot: np.ndarray  # (K, 3) rad/s
+    surfaces: np.ndarray  # (K, 16) rad, applied to the plant in frame k
+    verdict: str = COMPLETED
+    link: dict = field(default_factory=dict)
+    events: list[tuple[float, str]] = field(default_factory=list)  # (t, text) card events
+    declared: dict | None = None  # what the ground declared it hosts (LawDeclaration)
+    stick: np.ndarray | None = None  # (K, len(pilot.STICK_COLUMNS)) of a piloted run
+    pacing: dict | None = None  # `harness.flight.pacing.Pacer.stats` of a real-time run
+
+    @property
+    def completed(self) -> bool:
+        return self.verdict == COMPLETED
+
+    def table(self):
+        import pandas as pd
+
+        cols = {"t": self.t}
+        for i, name in enumerate(codec.MEASUREMENT_FIELDS[1:], start=1):
+            cols[name] = self.measurements[:, i]
+        for i, name in enumerate(("p_cmd", "q_cmd", "r_cmd")):
+            cols[name] = self.pilot[:, i]
+        for i, name in enumerate(SURFACE_NAMES):
+            cols[name] = self.surfaces[:, i]
+        return pd.DataFrame(cols)
+
+    def save(self, directory: str | Path) -> Path:
+        """Write `time_history.parquet` and `flight.json` (verdict, link counters)."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        write_parquet(self.table(), out / "time_history.parquet")
+        summary = {"verdict": self.verdict, "frames": len(self.t), "dt": self.dt,
+                   "events": self.events, "link": self.link}
+        (out / "flight.json").write_text(jsonio.dumps(summary, indent=1, default=str))
+        return out
+
+
+def frame_period_usec(dt: float) -> int:
+    """dt (s) as whole microseconds; the link keys frames on integer us."""
+    us = round(dt * 1e6)
+    if us < 1000 or not math.isclose(us * 1e-6, dt, rel_tol=1e-9):
+        raise ValueError(f"frame period {dt} s must be a whole number of us and >= 1 ms")
+    return us
+
+
+class ControlLink:
+    """The ground control law as the aircraft side sees it: one call per frame, always
+    through the codec and the lockstep protocol (in-process or over UDP).
+
+    ``with ControlLink(law, design_path, dt, options) as link:`` connects (starting a
+    `harness ground` subprocess or the `options.launch` program, or reaching the one at
+    `options.attach`, or hosting the law in this process); ``link(k, y, pilot)`` returns the
+    surface commands (16,) for frame k. With ``options.pipeline`` it returns the commands
+    computed for frame k - 1 (the trim for frame 0): an explicit one-frame transport delay
+    that lets the ground work while the aircraft steps. A silent ground raises `LinkLost`;
+    `close()` ends the session and stops the ground process it started. `stats()` gives the
+    link counters. Before frame 0 the ground's declaration (`declared`) must be this run's
+    law on this design and parameters, else the run is not flown (HarnessError).
+    """
+
+    def __init__(
+        self, law: str, design_path: str | Path | None, dt: float,
+        options: LinkOptions | None = None, initial_surfaces: np.ndarray | None = None,
+        hosted=None, params: dict | None = None,
+    ) -> None:
+        self.law = law
+        self.params = params or {}
+        self.design_path = design_path
+        self.options = options or LinkOptions()
+        self.frame_usec = frame_period_usec(dt)
+        self.trim = (np.zeros(codec.N_SURFACES) if initial_surfaces is None
+                     else np.asarray(initial_surfaces, dtype=float))
+        self._hosted = hosted
+        try:
+            self._key = (load_signing_key(self.options.key_file) if self.options.key_file
+                         else None)
+        except ValueError as exc:
+            raise HarnessError(str(exc)) from None
+        self._ground_proc = None
+        self.tlog: TlogWriter | None = None
+        self._client: LockstepClient | None = None
+        self.ground_exit: str = ""  # how a ground subprocess ended, if it failed
+        self.declared: LawDeclaration | None = None
+
+    def __enter__(self) -> ControlLink:
+        self.open()
+        return self
+
+    def __exit__(self, exc_type: type | None, exc: BaseException | None, tb: object) -> None:
+        self.close(lost=isinstance(exc, LinkLost))
+
+    def open(self) -> None:
+        from harness.flight.ground import GroundProcess, host_law
+
+        o = self.options
+        expected = self._expected()
+        if o.transport == "in_process":
+            hosted = self._hosted or host_law(self.law, self.design_path, self.params)
+            transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=self._key,
+                                                   declaration=hosted.declaration))
+        else:
+            if o.attach is None:
+                self._ground_proc = GroundProcess(self.law, self.design_path,
+                                                  key_file=o.key_file, params=self.params,
+                                                  command=list(o.launch) or None)
+                address = self._ground_proc.address
+            else:
+                address = o.attach
+            transport = UdpTransport(o.local, remote=address)
+        if o.downlink_faults.active or o.uplink_faults.active:
+            transport = FaultyTransport(transport, o.downlink_faults, o.uplink_faults)
+        self.tlog = TlogWriter(o.tlog) if o.tlog else None
+        self._client = LockstepClient(
+            transport, AircraftProtocol(self.frame_usec, key=self._key),
+            timeout_s=o.timeout_s, retransmit_s=o.retransmit_s,
+            on_datagram=self.tlog.record if self.tlog is not None else None,
+            ground_gone=self._ground_proc.gone if self._ground_proc is not None else None,
+        )
+        self._client.connect()
+        self.declared = self._client.protocol.declared
+        mismatch = ("declared no law (docs/link-protocol.md, session start)"
+                    if self.declared is None else self.declared.mismatch(expected))
+        if mismatch is not None:
+            raise HarnessError(f"the ground {mismatch}; not flown")
+
+    def _expected(self) -> LawDeclaration:
+        """What the ground must declare: this run's law, design file and parameters."""
+        design = (self._hosted.declaration.design_sha256 if self._hosted is not None
+                  else design_file_digest(self.design_path))
+        return LawDeclaration(self.law, design, params_digest(self.params))
+
+    def __call__(self, k: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
+        """Surface commands (16,) rad for frame k from measurement y (17,), pilot (3,)."""
+        t_usec = k * self.frame_usec
+        if self.tlog is not None:
+            self.tlog.sim_time_usec = t_usec
+        client = self._client
+        if self.options.pipeline:
+            client.send_frame(t_usec, y, pilot)
+            return client.commands(t_usec - self.frame_usec) if k else self.trim
+        return client.exchange(t_usec, y, pilot)
+
+    def close(self, lost: bool = False) -> None:
+        """End the session (not announced if the link is already lost) and clean up."""
+        if self._client is not None and not lost:
+            self._client.close()
+        if self._ground_proc is not None:
+            self._ground_proc.wait(2.0)  # it exits by itself when the link closes
+            code = self._ground_proc.terminate()
+            if code not in (0, None, -15):
+                self.ground_exit = (f"ground process exited {code}: "
+                                    f"{self._ground_proc.last_message}")
+            self._ground_proc = None
+        if self.tlog is not None:
+            self.tlog.close()
+
+    def stats(self) -> dict:
+        client = self._client
+        if client is None:
+            return {}
+        stats = {"aircraft": asdict(client.protocol.stats),
+                 "parser": asdict(client.protocol.parser.stats)}
+        if isinstance(client.transport, FaultyTransport):
+            sp, rp = client.transport.send_pipe, client.transport.recv_pipe
+            stats["faults"] = {"downlink_lost": sp.lost, "downlink_duplicated": sp.duplicated,
+                               "uplink_lost": rp.lost, "uplink_duplicated": rp.duplicated}
+        inner = getattr(client.transport, "inner", client.transport)
+        if isinstance(inner, LocalGround):
+            stats["ground"] = asdict(inner.ground.stats)
+        return stats
+
+
+def _interrupted(t: float, signum: int) -> str:
+    return f"interrupted at t={t:.3f} s by {interrupt.signal_name(signum)}"
+
+
+def fly(
+    plant: Plant,
+    y0: np.ndarray,
+    n_frames: int,
+    dt: float,
+    law: str,
+    design_path: str | Path | None,
+    pilot: Callable[[float], np.ndarray] | None = None,
+    throttle: float | Callable[[float], float] = 0.0,
+    initial_surfaces: np.ndarray | None = None,
+    latency: Latency | None = None,
+    link: LinkOptions | None = None,
+    on_frame: Callable[[int, float, np.ndarray], str | None] | None = None,
+    events: Callable[[int, float], Sequence[str]] | None = None,
+    out_dir: str | Path | None = None,
+    hosted=None,
+    params: dict | None = None,
+    pacer: Pacer | None = None,
+    stick: Stick | None = None,
+    display: LiveDisplay | None = None,
+) -> FlightResult:
+    """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
+
+    `on_frame(k, t, y)` runs before each frame (fault injection, abort limits); returning a
+    string ends the run with that verdict. `events(k, t)` names the card events of frame k:
+    they are recorded in the result and sent to the ground station as STATUSTEXT. The run
+    also ends, before frame k is flown, with the verdict "diverged: ..." when the measurement
+    y_k or the law's commands u_k are not finite, "interrupted at t=..." on a stop request
+    (`harness.core.interrupt`, SIGINT/SIGTERM) and "link lost at t=..." on a lost link; whatever
+    was flown is returned and, with `out_dir`, saved.
+    `hosted` (a `harness.flight.ground.HostedLaw`) skips building the law for in-process runs;
+    `params` are the law's parameters (`harness.flight.laws.build_law`). A law that breaks its
+    contract ends the run with the verdict "law-fault: <one line naming the law>".
+    `pacer` releases each frame at its wall-clock deadline (`harness.flight.pacing`; None: as fast
+    as the CPU allows); `stick` adds a pilot's stick (`harness.flight.pilot`, live or recorded) to
+    the pilot command of each frame, and its record to the result; `display` is shown
+    each frame (`harness.flight.live_display`; it only reads).
+    """
+    latency = latency or Latency()
+    options = link or LinkOptions()
+    y = np.array(y0, dtype=float)  # a SensorFrame or any sequence in MEASUREMENT_FIELDS order
+    pilot_fn = pilot or (lambda t: np.zeros(3))
+    throttle_fn = throttle if callable(throttle) else (lambda t, c=float(throttle): c)
+    control = ControlLink(law, design_path, dt, options, initial_surfaces, hosted, params)
+
+    down = SimTimeChannel(latency.downlink, y, stream=0)
+    up = SimTimeChannel(latency.uplink, control.trim, stream=1)
+    pilot_ch = SimTimeChannel(latency.pilot, np.asarray(pilot_fn(0.0), dtype=float), stream=2)
+
+    ts = np.zeros(n_frames)
+    ys = np.zeros((n_frames, codec.N_MEASUREMENTS))
+    ps = np.zeros((n_frames, 3))
+    us = np.zeros((n_frames, codec.N_SURFACES))
+    telemetry: GroundStationTelemetry | None = None
+    verdict = COMPLETED
+    k = 0
+    event_log: list[tuple[float, str]] = []
+    lost = False
+    try:
+        control.open()
+        if display is not None:
+            display.link_stats, display.stick = control.stats, stick
+        if options.telemetry or control.tlog is not None:
+            telemetry = GroundStationTelemetry(
+                dt, options.telemetry or (), options.telemetry_rate_hz,
+                options.telemetry_system_id,
+                control.tlog.record_packet if control.tlog is not None else None)
+            telemetry.piloted = stick is not None
+            telemetry.status(f"run start: law {law}")
+            telemetry.frame(y, throttle_fn(0.0))
+        for k in range(n_frames):
+            t = k * dt
+            if interrupt.received() is not None:
+                verdict = _interrupted(t, interrupt.received())
+                break
+            if on_frame is not None:
+                stop = on_frame(k, t, y)
+                if stop:
+                    verdict = stop
+                    break
+            bad = nonfinite(y, codec.MEASUREMENT_FIELDS)
+            if bad is not None:
+                verdict = f"{DIVERGED}: measurement not finite ({bad}) at t={t:.3f} s"
+                break
+            if events is not None:
+                for text in events(k, t):
+                    event_log.append((t, text))
+                    if telemetry is not None:
+                        telemetry.status(text, "notice")
+            if pacer is not None:
+                pacer.wait(k)
+            command = np.asarray(pilot_fn(t), dtype=float)
+            if stick is not None:  # the pilot's stick on top of the card's inputs, as AirSTAR
+                rates, texts = stick.poll(k)
+                command = command + rates
+                for text in texts:
+                    event_log.append((t, text))
+                    if telemetry is not None:  # the RC receiver's health follows the stick
+                        telemetry.stick_live = stick.live
+                        telemetry.sys_status()
+                        telemetry.status(text, "notice" if stick.live else "warning")
+            pc = pilot_ch.push(command)
+            u = control(k, down.push(y), pc)
+            bad = nonfinite(u, SURFACE_NAMES)
+            if bad is not None:
+                verdict = f"{DIVERGED}: law's surface commands not finite ({bad}) at t={t:.3f} s"
+                break
+            u_applied = up.push(u)
+            ts[k] = t
+            ys[k] = y
+            ps[k] = pc
+            us[k] = u_applied
+            thr = throttle_fn(t)
+            y = np.asarray(plant.step(u_applied, thr), dtype=float)
+            if telemetry is not None:
+                telemetry.frame(y, thr)
+            if display is not None:
+                display.frame(y, pc)
+        else:
+            k = n_frames
+    except LinkLost as exc:
+        verdict = str(exc)
+        lost = True
+    except KeyboardInterrupt:  # SIGINT without `interrupt.StopOnSignals`: the same verdict
+        verdict = _interrupted(k * dt, 2)
+    except GroundFault as exc:  # the law failed in frame k: nothing was applied for it
+        verdict = str(exc)
+    except HarnessError as exc:  # e.g. JSBSim stopped: end the run, keep what was flown
+        verdict = f"aborted at t={k * dt:.3f} s: {exc}"
+    finally:
+        try:
+            if telemetry is not None:  # before the link closes: the .tlog gets the end too
+                if verdict != COMPLETED:
+                    telemetry.state = MAV_STATE_CRITICAL
+                    telemetry.heartbeat()
+                telemetry.status(f"run end: {verdict}", "info" if verdict == COMPLETED
+                                 else "critical")
+                telemetry.close()
+        finally:  # a full disk under the tlog must not leave the ground process running
+            control.close(lost=lost)
+        if lost and control.ground_exit:
+            verdict += f" ({control.ground_exit})"
+    link_stats = control.stats()
+    if stick is not None:
+        link_stats["stick"] = stick.counters()
+    result = FlightResult(
+        dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, link_stats, event_log,
+        declared=control.declared.to_dict() if control.declared is not None else None,
+        stick=stick.record()[:k] if stick is not None else None,
+        pacing=pacer.stats() if pacer is not None else None)
+    if out_dir is not None:
+        result.save(out_dir)
+    return result

@@ -1,0 +1,264 @@
+"""Recording of runs: Parquet time histories and a manifest JSON per run.
+
+Layout of a result set (one folder per card, one per controller)::
+
+    RESULTS/results.json                           all cards' metrics and criteria, each
+                                                   run's record digest, its own digest
+    RESULTS/<card-id>/<controller>/time_history.parquet
+    RESULTS/<card-id>/<controller>/manifest.json
+    RESULTS/<card-id>/<controller>/link_stats.json  the link's counters (see below)
+
+The manifest holds the card hash, seed, software versions, verdict, the SHA-256 of the time
+history's values (`history_sha256`, independent of the Parquet writer; NaN canonicalised,
+since Parquet does not keep NaN payload bits) and of the run's other deterministic files
+(`files`), so two runs can be compared by hash and `read_run`/`verify_run` detect a
+truncated, garbled or missing file. It holds nothing that depends on the host's timing:
+the same card, seed and transport give the same manifest, byte for byte (a lost link, whose
+verdict depends on timing, and a real-time run's wall-clock `pacing` aside). What does
+depend on the timing (the link's retransmission and duplicate counters) goes to
+`link_stats.json`, outside that promise. results.json keeps a digest of each run's whole
+record (`record_sha256`: the manifest's bytes and every file it lists), so an edited
+manifest is seen too.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import platform
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness import __version__
+from harness.core import jsonio
+from harness.core.columns import write_parquet
+from harness.core.errors import HarnessError
+from harness.core.files import FolderLock, atomic_path, write_text
+from harness.core.inputfiles import (
+    MAX_JSON_BYTES,
+    decode_text,
+    open_regular,
+    parse_json,
+    read_capped,
+    read_json_file,
+)
+
+HISTORY_FILE = "time_history.parquet"
+MANIFEST_FILE = "manifest.json"
+LINK_STATS_FILE = "link_stats.json"
+RESULTS_FILE = "results.json"
+LOCK_FILE = ".harness-lock"  # a result set's lock; its presence marks a harness result set
+_VERSIONED = ("numpy", "pandas", "pyarrow", "scipy", "pydantic", "jsbsim", "pymavlink")
+
+
+def run_dir(results_dir: str | Path, card_id: str, controller: str) -> Path:
+    """Folder of one run inside a result set."""
+    return Path(results_dir) / card_id / controller
+
+
+def recorded_runs(results_dir: str | Path) -> list[str]:
+    """"<card-id>/<controller>" of every run folder (one with a manifest) in a result set."""
+    return sorted(f"{m.parent.parent.name}/{m.parent.name}"
+                  for m in Path(results_dir).glob(f"*/*/{MANIFEST_FILE}"))
+
+
+class ResultSetFolder:
+    """``with ResultSetFolder(path):`` a results folder taken for one new result set.
+
+    Takes the folder's lock (`harness.core.files.FolderLock` on `LOCK_FILE`): a folder in use by
+    another run is refused with "in use by pid N". Then clears a previous result set from
+    the folder (results.json first, so a clear that is cut short never leaves a set that
+    looks complete), and refuses a non-empty folder that is not a harness result set (no
+    lock file, no results.json).
+    """
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        self._lock = FolderLock(folder, LOCK_FILE, "results folder", "--results")
+
+    def __enter__(self) -> ResultSetFolder:
+        folder, lock = self.folder, self.folder / LOCK_FILE
+        was_result_set = lock.exists() or (folder / RESULTS_FILE).exists()
+        self._lock.__enter__()
+        try:
+            others = sorted(p.name for p in folder.iterdir() if p.name != LOCK_FILE)
+            if others and not was_result_set:
+                lock.unlink()
+                raise HarnessError(f"results folder {folder} holds files that are not a "
+                                   f"harness result set ({', '.join(others[:3])}"
+                                   f"{', ...' if len(others) > 3 else ''}); choose an empty "
+                                   f"or new --results")
+            (folder / RESULTS_FILE).unlink(missing_ok=True)
+            for name in others:
+                path = folder / name
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink(missing_ok=True)
+        except OSError as exc:
+            self.__exit__()
+            raise HarnessError(f"cannot clear results folder {folder}: {exc.strerror}") from None
+        except HarnessError:
+            self.__exit__()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._lock.__exit__()
+
+
+def history_sha256(history: pd.DataFrame) -> str:
+    """SHA-256 over column names, dtypes and values (C order, little-endian); every NaN is
+    hashed as the one canonical quiet NaN, so a history hashes the same after Parquet."""
+    digest = hashlib.sha256()
+    for name in history.columns:
+        col = history[name].to_numpy()
+        digest.update(f"{name}\0{col.dtype.str}\0".encode())
+        if col.dtype == object:
+            digest.update("\0".join(map(str, col)).encode())
+            continue
+        if col.dtype.kind == "f":
+            col = np.where(np.isnan(col), col.dtype.type(np.nan), col)
+        digest.update(np.ascontiguousarray(col).astype(col.dtype.newbyteorder("<")).tobytes())
+    return digest.hexdigest()
+
+
+def _file_sha256(path: Path, what: str = "run file") -> str:
+    """SHA-256 of the regular file `path` (`open_regular`: a FIFO or device is refused)."""
+    with open_regular(path, what) as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of Python, the harness and the packages a run depends on."""
+    out = {"python": platform.python_version(), "harness": __version__}
+    for name in _VERSIONED:
+        try:
+            out[name] = str(importlib.import_module(name).__version__)
+        except (ImportError, AttributeError):
+            out[name] = "not installed"
+    return out
+
+
+def write_run(folder: str | Path, card, controller: str, history: pd.DataFrame,
+              verdict: str, verdict_detail: str = "", extra: Mapping | None = None,
+              csv: bool = False, hashed_files: tuple[str, ...] = (),
+              link_stats: Mapping | None = None,
+              given_files: Mapping[str, str] | None = None) -> Path:
+    """Write one run's time history and manifest into its run `folder`; return the manifest
+    path. `hashed_files`: files already in `folder` whose SHA-256 the manifest keeps;
+    `given_files`: {name: SHA-256} of files in `folder` hashed by the caller when it gave
+    them to the flight (a design file swapped during the run then no longer matches its
+    record instead of being recorded as flown); `link_stats`: the host-dependent link
+    counters (`LINK_STATS_FILE`).
+
+    `card` is a `harness.cards.card.Card`; `controller` one of its controller names; `verdict`
+    ``completed``, ``knock-it-off:<limit>``, ``law-fault``, ``diverged``, ``link-lost``,
+    ``replay-mismatch``, ``interrupted`` or ``aborted``, with `verdict_detail` its one-line
+    description.
+    """
+    spec = next((c for c in card.controllers if c.name == controller), None)
+    if spec is None:
+        raise HarnessError(f"card {card.id} has no controller {controller!r}")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with atomic_path(folder / HISTORY_FILE) as tmp:
+        write_parquet(history, tmp)
+    if csv:
+        with atomic_path(folder / "time_history.csv") as tmp:
+            history.to_csv(tmp, index=False)
+    if link_stats is not None:
+        write_text(folder / LINK_STATS_FILE, jsonio.dumps(link_stats, indent=1, sort_keys=True))
+    t = history["t"].to_numpy() if "t" in history and len(history) else np.zeros(1)
+    manifest = {
+        "card_id": card.id,
+        "card_file": str(card.path) if card.path else None,
+        "card_sha256": card.sha256,
+        "seed": card.seed,
+        "controller": spec.model_dump(mode="json"),
+        "verdict": verdict,
+        "verdict_detail": verdict_detail,
+        "frames": int(len(history)),
+        "flown_s": float(t[-1] - t[0]),
+        "columns": list(map(str, history.columns)),
+        "history_file": HISTORY_FILE,
+        "history_sha256": history_sha256(history),
+        "files": dict(sorted({**{name: _file_sha256(folder / name) for name in hashed_files},
+                              **(given_files or {})}.items())),
+        "versions": software_versions(),
+        **(dict(extra) if extra else {}),
+    }
+    return write_text(folder / MANIFEST_FILE, jsonio.dumps(manifest, indent=2, sort_keys=True)
+                      + "\n")
+
+
+def _run_file(folder: Path, name: object) -> Path:
+    """`name` (from a manifest) as a file of `folder`; a path elsewhere is an altered run."""
+    if not isinstance(name, str) or Path(name).name != name or name in ("", ".", ".."):
+        raise HarnessError(f"run {folder}: manifest names a file outside the run: {name!r}")
+    return folder / name
+
+
+def read_run(folder: str | Path) -> tuple[dict, pd.DataFrame]:
+    """Manifest and time history of a run folder, every file checked against the manifest's
+    hashes; a missing, truncated, garbled or altered file is a one-line HarnessError."""
+    folder = Path(folder)
+    manifest = read_json_file(folder / MANIFEST_FILE, "run manifest", non_finite=True)
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("history_sha256"), str):
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
+    path = _run_file(folder, manifest.get("history_file", HISTORY_FILE))
+    try:
+        with open_regular(path, "the time history of run") as fh:
+            history = pd.read_parquet(fh)
+    except (OSError, ValueError) as exc:  # pyarrow's errors are OSError/ValueError subclasses
+        raise HarnessError(f"cannot read the time history of run {folder}: "
+                           f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                           ) from None
+    if history_sha256(history) != manifest["history_sha256"]:
+        raise HarnessError(f"run {folder}: time history does not match its manifest hash")
+    files = manifest.get("files")
+    if not isinstance(files, dict):  # write_run always writes it ({} when nothing is hashed)
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} has no 'files' list of hashes "
+                           f"(altered)" if files is None else
+                           f"run {folder}: {MANIFEST_FILE} has a malformed 'files' entry")
+    for name, digest in files.items():
+        path = _run_file(folder, name)
+        try:
+            actual = _file_sha256(path)
+        except OSError as exc:
+            raise HarnessError(f"run {folder}: cannot read {name}: {exc.strerror}") from None
+        if actual != digest:
+            raise HarnessError(f"run {folder}: {name} does not match its manifest hash")
+    return manifest, history
+
+
+def record_sha256(folder: str | Path) -> str:
+    """SHA-256 of a run's whole record: its manifest's bytes and every file the manifest
+    lists (the time history's bytes, so its Parquet metadata too, and `files`), by name.
+
+    results.json keeps it per run (`harness.results.report.verify_result_set` checks it), so an edit
+    to the manifest (seed, card hash, law, a dropped `files` list) or to any file it lists is
+    seen even where the manifest's own hashes were made to agree. One-line HarnessError on
+    a missing or unreadable file.
+    """
+    folder = Path(folder)
+    raw = read_capped(folder / MANIFEST_FILE, "run manifest", MAX_JSON_BYTES)
+    manifest = parse_json(decode_text(raw, folder / MANIFEST_FILE, "run manifest"),
+                          folder / MANIFEST_FILE, "run manifest", non_finite=True)
+    if not isinstance(manifest, dict):
+        raise HarnessError(f"run {folder}: {MANIFEST_FILE} is not a run manifest")
+    files = manifest.get("files")
+    names = {manifest.get("history_file", HISTORY_FILE), *(files if isinstance(files, dict)
+                                                          else ())}
+    digest = hashlib.sha256(f"{MANIFEST_FILE}\0{hashlib.sha256(raw).hexdigest()}\0".encode())
+    for name in sorted(map(str, names)):
+        path = _run_file(folder, name)
+        try:
+            digest.update(f"{name}\0{_file_sha256(path)}\0".encode())
+        except OSError as exc:
+            raise HarnessError(f"run {folder}: cannot read {name}: {exc.strerror}") from None
+    return digest.hexdigest()

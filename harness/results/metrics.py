@@ -1,0 +1,234 @@
+"""Run metrics from a recorded time history (pandas DataFrame), in report units.
+
+Time-history columns (SI, radians; one row per frame, uniform frame time):
+
+=====================  =====================================================================
+``t``                  sim time (s), increasing
+``p q r``              true body rates (rad/s)
+``p_cmd q_cmd r_cmd``  pilot rate commands (rad/s), what the card's inputs commanded
+``p_ref q_ref r_ref``  reference-model rates (rad/s); optional (reference metrics are None)
+``<seg>_cmd``          surface command of segment <seg> sent to the aircraft (rad), 16 SEGMENTS
+``<seg>_pos``          actual surface position (rad); optional (falls back to ``<seg>_cmd``)
+``fault_*``            fault state, `harness.cards.faults.FaultState.record` (not used here)
+=====================  =====================================================================
+
+Other columns (alpha, phi, adaptive weights, ...) are kept by the recorder and ignored here.
+
+Metrics (a nested dict whose dotted paths the pass criteria use), deg/s, deg and s:
+
+- ``rms_error.<axis>``, ``peak_error.<axis>``: actual minus command over the whole run;
+- ``rms_ref_error.<axis>``, ``peak_ref_error.<axis>``: actual minus reference model;
+- ``final_rms_error.<axis>``: RMS error against the command over the last ``settle_window_s``
+  of the run (whether the run settled: a sustained or growing oscillation shows here);
+- ``windows.<w>.<any of the four above>.<axis>``: the same in each window, ``pre_fault`` =
+  [0, first onset) and ``fault_k`` = [k-th distinct fault onset, next onset or end);
+- ``rms_surface_rate.<seg|group>`` (deg/s): RMS rate of the actual surface;
+- ``saturated_s.<seg|group>`` (s): time the command lies beyond a position limit by more than
+  ``saturation_tolerance_deg`` (for a group: any of its segments);
+- ``rate_saturated_s.<seg|group>`` (s): time the surface moves at 99 % or more of the actuator
+  rate limit (300 deg/s on T2), from the position (the command when no position is recorded);
+- ``recovery_time_s.fault_k.<axis>`` (s): from the onset to the start of the first
+  ``recovery_hold_s`` of in-band error following the error's first exit from the band
+  (0 if it never leaves; None if it does not recover inside the window). Error against the
+  reference model when recorded, else against the command; band = max(``recovery_band_deg_s``,
+  ``recovery_band_fraction`` x peak |command| in the window);
+- ``flown_s``: sim time covered; ``verdict``: the run's verdict string.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from harness.aircraft import t2_data
+from harness.aircraft.surfaces import SEGMENTS, SURFACE_GROUPS
+
+AXES: tuple[str, ...] = ("p", "q", "r")
+RAD2DEG = 180.0 / np.pi
+ERROR_GROUPS: tuple[str, ...] = ("rms_error", "peak_error", "rms_ref_error", "peak_ref_error")
+PER_AXIS_GROUPS: tuple[str, ...] = (*ERROR_GROUPS, "final_rms_error")
+SURFACE_METRIC_GROUPS: tuple[str, ...] = ("rms_surface_rate", "saturated_s", "rate_saturated_s")
+SCALARS: tuple[str, ...] = ("flown_s", "verdict")
+STRING_METRICS: tuple[str, ...] = ("verdict",)  # every other metric is a number (or None)
+
+
+@dataclass(frozen=True)
+class MetricSettings:
+    """Thresholds of the recovery and saturation metrics (card units)."""
+
+    recovery_band_deg_s: float = 2.0
+    recovery_band_fraction: float = 0.1
+    recovery_hold_s: float = 1.0
+    saturation_tolerance_deg: float = 0.1
+    settle_window_s: float = 2.0
+
+
+def window_names(n_onsets: int) -> tuple[str, ...]:
+    """Names of the windows for `n_onsets` distinct fault onsets."""
+    return ("pre_fault",) + tuple(f"fault_{k}" for k in range(1, n_onsets + 1))
+
+
+def is_known_metric(path: Sequence[str], n_onsets: int) -> bool:
+    """Whether `path` (below the controller name) names a metric this module computes."""
+    path = tuple(path)
+    members = {*SEGMENTS, *SURFACE_GROUPS}
+    if len(path) == 1:
+        return path[0] in SCALARS
+    if len(path) == 2:
+        return ((path[0] in PER_AXIS_GROUPS and path[1] in AXES)
+                or (path[0] in SURFACE_METRIC_GROUPS and path[1] in members))
+    if len(path) == 3 and path[0] == "recovery_time_s":
+        return path[1] in window_names(n_onsets)[1:] and path[2] in AXES
+    if len(path) == 4 and path[0] == "windows":
+        return (path[1] in window_names(n_onsets) and path[2] in ERROR_GROUPS
+                and path[3] in AXES)
+    return False
+
+
+def _rms(x: np.ndarray) -> float | None:
+    return float(np.sqrt(np.mean(x**2))) if x.size else None
+
+
+def _peak(x: np.ndarray) -> float | None:
+    return float(np.max(np.abs(x))) if x.size else None
+
+
+def _axis_errors(df: pd.DataFrame, mask: np.ndarray) -> dict[str, dict[str, float | None]]:
+    out: dict[str, dict[str, float | None]] = {g: {} for g in ERROR_GROUPS}
+    for axis in AXES:
+        err = (df[axis].to_numpy() - df[f"{axis}_cmd"].to_numpy())[mask] * RAD2DEG
+        out["rms_error"][axis] = _rms(err)
+        out["peak_error"][axis] = _peak(err)
+        if f"{axis}_ref" in df:
+            ref_err = (df[axis].to_numpy() - df[f"{axis}_ref"].to_numpy())[mask] * RAD2DEG
+            out["rms_ref_error"][axis] = _rms(ref_err)
+            out["peak_ref_error"][axis] = _peak(ref_err)
+        else:
+            out["rms_ref_error"][axis] = out["peak_ref_error"][axis] = None
+    return out
+
+
+def recovery_time(t: np.ndarray, err: np.ndarray, band: float, hold_s: float) -> float | None:
+    """Recovery time (s) from t[0]: see the module docstring. err and band in one unit."""
+    outside = np.abs(err) > band
+    if not outside.any():
+        return 0.0
+    first_exit = int(np.argmax(outside))
+    inside = ~outside
+    for i in range(first_exit + 1, len(t)):
+        if not inside[i]:
+            continue
+        j = np.searchsorted(t, t[i] + hold_s - 1e-9)
+        if j >= len(t):
+            return None  # not enough window left to confirm a hold
+        if inside[i:j + 1].all():
+            return float(t[i] - t[0])
+    return None
+
+
+def _surface_metrics(df: pd.DataFrame, dt: float, limits: Mapping[str, tuple[float, float]],
+                     tol_rad: float, rate_limit_rad_s: float) -> dict[str, dict[str, float]]:
+    rate_rms: dict[str, float] = {}
+    saturated: dict[str, np.ndarray] = {}
+    rate_sat: dict[str, np.ndarray] = {}
+    rates: dict[str, np.ndarray] = {}
+    rate_limit = 0.99 * rate_limit_rad_s * RAD2DEG
+    for seg in SEGMENTS:
+        cmd_col = f"{seg}_cmd"
+        if cmd_col not in df:
+            continue
+        cmd = df[cmd_col].to_numpy()
+        pos = df[f"{seg}_pos"].to_numpy() if f"{seg}_pos" in df else cmd
+        rates[seg] = np.diff(pos) / dt * RAD2DEG
+        rate_rms[seg] = _rms(rates[seg]) or 0.0
+        rate_sat[seg] = np.abs(rates[seg]) >= rate_limit
+        lo, hi = limits[seg]
+        saturated[seg] = (cmd < lo - tol_rad) | (cmd > hi + tol_rad)
+    sat_s = {seg: float(m.sum() * dt) for seg, m in saturated.items()}
+    rate_sat_s = {seg: float(m.sum() * dt) for seg, m in rate_sat.items()}
+    for group, segs in SURFACE_GROUPS.items():
+        present = [s for s in segs if s in rates]
+        if not present:
+            continue
+        rate_rms[group] = _rms(np.concatenate([rates[s] for s in present])) or 0.0
+        sat_s[group] = float(np.any([saturated[s] for s in present], axis=0).sum() * dt)
+        rate_sat_s[group] = float(np.any([rate_sat[s] for s in present], axis=0).sum() * dt)
+    return {"rms_surface_rate": rate_rms, "saturated_s": sat_s, "rate_saturated_s": rate_sat_s}
+
+
+def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
+                verdict: str = "completed", settings: MetricSettings = MetricSettings(),
+                surface_limits_rad: Mapping[str, tuple[float, float]] | None = None) -> dict:
+    """All metrics of one run (nested dict, deg/s / s); see the module docstring."""
+    missing = [c for c in ("t", *AXES, *(f"{a}_cmd" for a in AXES)) if c not in history]
+    if missing:
+        raise ValueError(f"time history lacks columns {missing}")
+    if len(history) < 2:
+        raise ValueError("time history needs at least two frames")
+    t = history["t"].to_numpy(dtype=float)
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise ValueError("time history column t must increase")
+    limits = surface_limits_rad or t2_data.SURFACE_LIMITS_RAD
+    out: dict = {"verdict": verdict, "flown_s": float(t[-1] - t[0])}
+    out.update(_axis_errors(history, np.ones(len(t), dtype=bool)))
+    tail = t >= t[-1] - settings.settle_window_s + 1e-9
+    out["final_rms_error"] = {a: _axis_errors(history, tail)["rms_error"][a] for a in AXES}
+    out.update(_surface_metrics(history, dt, limits, settings.saturation_tolerance_deg / RAD2DEG,
+                                t2_data.SURFACE_RATE_LIMIT_RAD_S))
+
+    onsets = sorted(set(float(x) for x in fault_onsets_s))
+    bounds = [t[0] - 1.0, *onsets, np.inf]
+    names = window_names(len(onsets))
+    out["windows"] = {}
+    out["recovery_time_s"] = {}
+    if not onsets:
+        return out
+    for k, name in enumerate(names):
+        mask = (t >= bounds[k]) & (t < bounds[k + 1])
+        if mask.any():
+            out["windows"][name] = _axis_errors(history, mask)
+        else:
+            out["windows"][name] = {g: dict.fromkeys(AXES) for g in ERROR_GROUPS}
+        if k == 0:
+            continue
+        rec: dict[str, float | None] = {}
+        for axis in AXES:
+            if not mask.any():
+                rec[axis] = None
+                continue
+            target = f"{axis}_ref" if f"{axis}_ref" in history else f"{axis}_cmd"
+            err = (history[axis].to_numpy() - history[target].to_numpy())[mask] * RAD2DEG
+            cmd_peak = float(np.max(np.abs(history[f"{axis}_cmd"].to_numpy()[mask]))) * RAD2DEG
+            band = max(settings.recovery_band_deg_s, settings.recovery_band_fraction * cmd_peak)
+            rec[axis] = recovery_time(t[mask], err, band, settings.recovery_hold_s)
+        out["recovery_time_s"][name] = rec
+    return out
+
+
+_METRIC_UNITS = {**dict.fromkeys(PER_AXIS_GROUPS, "deg/s"), "rms_surface_rate": "deg/s",
+                 "saturated_s": "s", "rate_saturated_s": "s", "recovery_time_s": "s",
+                 "flown_s": "s", "verdict": ""}
+
+
+def metric_unit(path: str) -> str | None:
+    """Unit of a dotted metric path ('rms_error.p' -> 'deg/s', 'verdict' -> ''), None if
+    it is not a metric of this module."""
+    parts = path.split(".")
+    group = parts[2] if parts[0] == "windows" and len(parts) > 2 else parts[0]
+    return _METRIC_UNITS.get(group)
+
+
+def flatten(metrics: Mapping, prefix: str = "") -> dict[str, object]:
+    """{'rms_error.p': 1.2, ...}: dotted paths of a nested metrics dict."""
+    flat: dict[str, object] = {}
+    for key, value in metrics.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, path + "."))
+        else:
+            flat[path] = value
+    return flat
