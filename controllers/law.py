@@ -21,7 +21,7 @@ Contract (`ControlLaw`), the same for the shipped laws and for a user's plug-in:
 * Optional ``factory.param_names`` (tuple of str): the gains it accepts, so that a card with an
   unknown gain is refused when it is loaded (otherwise the factory's signature is used).
 
-How a law is named (cards, command line) is `harness.flight.laws`: an entry point of the group
+How a law is named (cards, command line) is `harness.cards.law_names`: an entry point of the group
 ``airstar_harness.laws`` (the shipped laws are registered there, pointing at the factories
 below) or ``module:factory``.
 """
@@ -111,7 +111,7 @@ dfmrac.param_names = tuple(f.name for f in fields(DFMRACParams) if f.name != "ka
 
 def make_law(name: str, design: Design, **params) -> ControlLaw:
     """Build a shipped law by name (`SHIPPED`, `ALIASES`); `params` override fields of its
-    parameter set, e.g. make_law("mrac", d, gamma=100.0). Plug-ins: `harness.flight.laws`."""
+    parameter set, e.g. make_law("mrac", d, gamma=100.0). Plug-ins: `harness.cards.law_names`."""
     key = ALIASES.get(name, name)
     factory = SHIPPED.get(key)
     if factory is None:

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from harness.aircraft.surfaces import SEGMENT_INDEX
-from harness.cards.card import CardError, card_json_schema, load_card, load_cards
+from harness.cards.card import card_json_schema, load_card, load_cards
+from harness.cards.problems import CardError
 from harness.cli import main
 from harness.core.paths import REPO_ROOT
 

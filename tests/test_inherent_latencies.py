@@ -11,7 +11,8 @@ import pytest
 
 from harness.aircraft.sensor_path import FrameDelay, SensorPath
 from harness.aircraft.sim import FRAME_DT, SEGMENTS, SENSOR_FIELDS, model_params
-from harness.cards.card import CardError, parse_card
+from harness.cards.card import parse_card
+from harness.cards.problems import CardError
 from harness.flight import record
 from harness.flight.runner import fly_card
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from harness.core import signing_key
 from harness.link import codec
 from harness.link import mavlink2 as wire
 
@@ -189,16 +190,16 @@ def test_signing_key_files_hex_or_passphrase(tmp_path):
 
     hex_file = tmp_path / "hex.key"
     hex_file.write_text(KEY.hex() + "\n")
-    assert wire.load_signing_key(hex_file) == KEY
+    assert signing_key.load_signing_key(hex_file) == KEY
     phrase = tmp_path / "phrase.key"
     phrase.write_text("correct horse battery staple\n")
-    assert wire.load_signing_key(phrase) == hashlib.sha256(b"correct horse battery staple").digest()
+    assert signing_key.load_signing_key(phrase) == hashlib.sha256(b"correct horse battery staple").digest()
     empty = tmp_path / "empty.key"
     empty.write_text("")
     with pytest.raises(ValueError, match="is empty"):
-        wire.load_signing_key(empty)
+        signing_key.load_signing_key(empty)
     with pytest.raises(ValueError, match="cannot read signing key file"):
-        wire.load_signing_key(tmp_path / "missing.key")
+        signing_key.load_signing_key(tmp_path / "missing.key")
 
 
 def test_pack_many_equals_packing_one_by_one():

@@ -4,13 +4,8 @@ import numpy as np
 import pytest
 from synthetic import DEG, synthetic_history
 
-from harness.results.metrics import (
-    MetricSettings,
-    flatten,
-    is_known_metric,
-    recovery_time,
-    run_metrics,
-)
+from harness.cards.metric_names import MetricSettings, is_known_metric
+from harness.results.metrics import flatten, recovery_time, run_metrics
 
 
 def test_constant_and_sine_errors():

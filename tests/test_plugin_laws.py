@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 import controllers.law as shipped
+from harness.cards import law_names
 from harness.cli import main
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
@@ -25,11 +26,11 @@ INSTALL_HINT = f"install the example plug-in: python3 -m pip install -e {EXAMPLE
 
 
 def test_the_shipped_laws_come_through_the_entry_point_door():
-    installed = laws.installed_laws()
+    installed = law_names.installed_laws()
     for name, factory in shipped.SHIPPED.items():
         assert installed[name].value == f"controllers.law:{factory.__name__}"
-        assert laws.load_factory(name) is factory
-    assert laws.load_factory("adaptive") is shipped.dfmrac_alr
+        assert law_names.load_factory(name) is factory
+    assert law_names.load_factory("adaptive") is shipped.dfmrac_alr
 
 
 @pytest.mark.parametrize("name", ["os:getcwd", "builtins:print", "json:loads"])
@@ -43,18 +44,18 @@ def test_an_arbitrary_callable_is_not_a_law(name, trim_design):
                                   ":nan", "a b:c", "os:getcwd\n"])
 def test_bad_law_names_are_refused_in_one_line(name):
     with pytest.raises(HarnessError, match="bad control law name"):
-        laws.load_factory(name)
+        law_names.load_factory(name)
 
 
 def test_unknown_and_unimportable_laws_are_one_line_errors():
     for name in ("pid", "Bad-Name", "os.path"):  # well formed, not installed
         with pytest.raises(HarnessError, match=f"unknown control law '{name}' .*baseline"):
-            laws.load_factory(name)
+            law_names.load_factory(name)
     with pytest.raises(HarnessError, match="cannot import control law 'tests.broken_import_law"
                                            ":make_law': ModuleNotFoundError"):
-        laws.load_factory("tests.broken_import_law:make_law")
+        law_names.load_factory("tests.broken_import_law:make_law")
     with pytest.raises(HarnessError, match="module 'tests.broken_laws' has no attribute 'nope'"):
-        laws.load_factory("tests.broken_laws:nope")
+        law_names.load_factory("tests.broken_laws:nope")
 
 
 @pytest.fixture(scope="module")
@@ -65,9 +66,9 @@ def trim_design(trim_800ft_alpha3, sim):
 
 
 def test_the_example_plugin_is_installed():
-    assert "example_lqr_pi" in laws.installed_laws(), INSTALL_HINT
+    assert "example_lqr_pi" in law_names.installed_laws(), INSTALL_HINT
     dist = metadata.distribution("airstar-example-law")
-    assert Path(laws.load_factory("example_lqr_pi").__code__.co_filename).is_relative_to(
+    assert Path(law_names.load_factory("example_lqr_pi").__code__.co_filename).is_relative_to(
         EXAMPLE), f"{dist.name} is not the editable install of {EXAMPLE}"
 
 
@@ -78,7 +79,7 @@ def _manifest(results: Path, card_id: str, run: str) -> dict:
 def test_example_plugin_flies_case1_by_entry_point_and_by_module_factory(tmp_path):
     """Over UDP: the ground subprocess loads the plug-in both ways; the same law gives the
     same history bit for bit, and the card's criteria are judged on it."""
-    assert "example_lqr_pi" in laws.installed_laws(), INSTALL_HINT
+    assert "example_lqr_pi" in law_names.installed_laws(), INSTALL_HINT
     out = subprocess.run(
         [sys.executable, "-m", "harness.cli", "run", str(CASE1), "--results", str(tmp_path),
          "--law", "baseline=example_lqr_pi", "--law", "adaptive=airstar_example_law:make_law",

@@ -13,7 +13,9 @@ import pandas as pd
 import pytest
 
 from controllers.seed_laws import SEED_LAWS
-from harness.cards.card import CardError, parse_card
+from harness.cards import law_names
+from harness.cards.card import parse_card
+from harness.cards.problems import CardError
 from harness.core.paths import REPO_ROOT
 from harness.flight import laws, record
 from harness.flight.runner import fly_card
@@ -23,10 +25,10 @@ FAMILY = (*SEED_LAWS, "mrac", "dfmrac", "dfmrac_alr")
 
 
 def test_every_seed_law_is_an_entry_point_with_a_case4_card():
-    installed = laws.installed_laws()
+    installed = law_names.installed_laws()
     for name, factory in SEED_LAWS.items():
         assert installed[name].value == f"controllers.seed_laws:{name}"
-        assert laws.load_factory(name) is factory
+        assert law_names.load_factory(name) is factory
     cards = {p.stem for p in LAWS_DIR.glob("*.yaml")}
     assert cards == set(FAMILY)
     case4 = (REPO_ROOT / "test_cards" / "airstar" / "case4.yaml").read_text()

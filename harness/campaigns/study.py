@@ -133,7 +133,7 @@ def grid(varies: Sequence[Vary], n_cards: int, n_controllers: int) -> list[dict[
 
 def check_names(cards: Sequence, varies: Sequence[Vary], reference: str) -> None:
     """Every varied controller and the reference on every card, every parameter its law's."""
-    from harness.flight.laws import param_names
+    from harness.cards.law_names import param_names
 
     for card in cards:
         names = card.controller_names

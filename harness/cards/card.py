@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -55,11 +54,21 @@ from harness.aircraft import disturbances
 from harness.aircraft.sim import FRAME_DT
 from harness.cards import faults as fault_schedule
 from harness.cards import inputs as test_inputs
+from harness.cards import law_names, metric_names
 from harness.cards.criteria import Criterion, CriterionError, CriterionResult
 from harness.cards.dispersions import Dispersions
 from harness.cards.limits import KnockItOff, Limits
+from harness.cards.problems import (
+    CardError,
+    LineMap,
+    Problem,
+    data_path,
+    format_path,
+    model_json_schema,
+    pydantic_message,
+)
 from harness.core import jsonio
-from harness.core.errors import HarnessError, printable
+from harness.core.errors import HarnessError
 from harness.core.inputfiles import (
     FORMAT_CONFIG,
     LAW_NAME_MAX,
@@ -73,8 +82,7 @@ from harness.core.inputfiles import (
     parse_yaml,
     read_capped,
 )
-from harness.flight import laws
-from harness.results import metrics as run_metrics
+from harness.core.signing_key import load_signing_key
 
 CARD_SUFFIXES = (".yaml", ".yml")
 
@@ -109,7 +117,7 @@ class Condition(_Model):
 class ControllerSpec(_Model):
     """A controller to fly: a run name (used in criteria and reports), its law, overrides.
 
-    `law` names a control law (`harness.flight.laws`): an entry point of the group
+    `law` names a control law (`harness.cards.law_names`): an entry point of the group
     ``airstar_harness.laws`` - the shipped ``baseline`` (robust-servo LQR-PI), ``dfmrac_alr``
     (DF-MRAC with ALR, eqs 153-155), ``dfmrac`` (the same with kappa_m = 0), ``mrac`` (eq 7)
     and the seed's other laws (README, "The seed's laws on the T2"), or a user's plug-in - or
@@ -134,14 +142,14 @@ class ControllerSpec(_Model):
     @classmethod
     def _loadable_law(cls, law: str) -> str:
         try:
-            laws.load_factory(law)  # unknown entry points, import errors: one line here
+            law_names.load_factory(law)  # unknown entry points, import errors: one line here
         except HarnessError as exc:
             raise ValueError(str(exc)) from None
         return law
 
     @model_validator(mode="after")
     def _known_gains(self) -> ControllerSpec:
-        allowed = laws.param_names(self.law)
+        allowed = law_names.param_names(self.law)
         unknown = sorted(set(self.gains) - set(allowed)) if allowed is not None else []
         if unknown:
             known = ", ".join(allowed) if allowed else "none"
@@ -238,8 +246,6 @@ class LinkSettings(_Model):
 
     @model_validator(mode="after")
     def _read_key(self, info: ValidationInfo) -> LinkSettings:
-        from harness.link.mavlink2 import load_signing_key
-
         if self.key_file is not None:
             path = Path((info.context or {}).get("base_dir", ".")) / self.key_file
             load_signing_key(path)  # a ValueError is the card's one-line problem
@@ -364,7 +370,7 @@ class Card(_Model):
         if not overrides:
             return self
         for law in overrides.values():
-            laws.load_factory(law)
+            law_names.load_factory(law)
         given = {c.name: c for c in self.controllers}
         specs = [ControllerSpec(name=c.name, law=overrides[c.name],
                                 description=f"{overrides[c.name]} in place of {c.law} (--law)")
@@ -442,8 +448,8 @@ class Card(_Model):
                                                          tb.w20, tb.severity)
 
     @property
-    def metric_settings(self) -> run_metrics.MetricSettings:
-        return run_metrics.MetricSettings(**self.metrics.model_dump())
+    def metric_settings(self) -> metric_names.MetricSettings:
+        return metric_names.MetricSettings(**self.metrics.model_dump())
 
     def evaluate_criteria(self, runs: Mapping[str, Mapping]) -> list[CriterionResult]:
         """Evaluate every pass criterion on {controller name: metrics dict}."""
@@ -451,104 +457,6 @@ class Card(_Model):
 
 
 # ----- problems and loading -----------------------------------------------------------
-
-@dataclass(frozen=True)
-class Problem:
-    """One thing wrong with a card: where (file, line, field path) and what."""
-
-    file: str
-    line: int | None
-    field: str
-    message: str
-
-    def __str__(self) -> str:
-        where = f"{self.file}:{self.line}" if self.line else self.file
-        return printable(f"{where}: {self.field}: {self.message}" if self.field else
-                         f"{where}: {self.message}")
-
-
-class CardError(HarnessError):
-    """A card that cannot be flown; one line per problem."""
-
-    def __init__(self, problems: list[Problem]) -> None:
-        super().__init__("\n".join(str(p) for p in problems))
-        self.problems = problems
-
-
-def _format_path(path: Iterable) -> str:
-    out = ""
-    for part in path:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
-class _LineMap:
-    """Line numbers (1-based) of every key/item of a composed YAML document."""
-
-    def __init__(self, node: yaml.Node | None) -> None:
-        self.lines: dict[tuple, int] = {}
-        self.duplicates: list[tuple[tuple, int]] = []
-        if node is not None:
-            self.lines[()] = node.start_mark.line + 1
-            self._walk(node, ())
-
-    def _walk(self, node: yaml.Node, path: tuple) -> None:
-        if isinstance(node, yaml.MappingNode):
-            seen: set = set()
-            for key, value in node.value:
-                k = key.value
-                if k in seen:
-                    self.duplicates.append((path + (k,), key.start_mark.line + 1))
-                seen.add(k)
-                self.lines[path + (k,)] = key.start_mark.line + 1
-                self._walk(value, path + (k,))
-        elif isinstance(node, yaml.SequenceNode):
-            for i, item in enumerate(node.value):
-                self.lines[path + (i,)] = item.start_mark.line + 1
-                self._walk(item, path + (i,))
-
-    def line(self, path: tuple) -> int | None:
-        """Line of `path`, or of its nearest ancestor present in the file."""
-        while path not in self.lines and path:
-            path = path[:-1]
-        return self.lines.get(path)
-
-
-def _data_path(data: Any, loc: tuple, names_field: bool) -> tuple:
-    """Keep the parts of a pydantic `loc` that exist in the data (drop union/tag labels).
-
-    names_field: the error is about a missing or unknown field, whose name ends the path.
-    """
-    path: list = []
-    node = data
-    for i, part in enumerate(loc):
-        if isinstance(node, Mapping) and part in node:
-            node = node[part]
-            path.append(part)
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
-            node = node[part]
-            path.append(part)
-        elif names_field and i == len(loc) - 1 and isinstance(node, Mapping):
-            path.append(part)
-    return tuple(path)
-
-
-def _message(err: Mapping) -> str:
-    kind, msg, ctx = err["type"], err["msg"], err.get("ctx") or {}
-    if kind == "missing":
-        return "required field is missing"
-    if kind == "extra_forbidden":
-        return "unknown field"
-    if kind == "union_tag_invalid":
-        return f"unknown kind {ctx.get('tag')!r} (expected one of: {ctx.get('expected_tags')})"
-    if kind == "union_tag_not_found":
-        return "needs a 'kind' field"
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
-    if isinstance(err.get("input"), (str, int, float, bool)) and kind not in ("value_error",):
-        msg += f" (got {err['input']!r})"
-    return msg
-
 
 def _semantic_problems(card: Card) -> list[tuple[tuple, str]]:
     """Cross-field checks pydantic cannot express field by field: (path, message)."""
@@ -583,7 +491,7 @@ def _semantic_problems(card: Card) -> list[tuple[tuple, str]]:
             if ref[0] not in names:
                 out.append((("pass_criteria", i, "expr"),
                             f"unknown controller {ref[0]!r} (card flies {', '.join(names)})"))
-            elif not run_metrics.is_known_metric(ref[1:], n_onsets):
+            elif not metric_names.is_known_metric(ref[1:], n_onsets):
                 out.append((("pass_criteria", i, "expr"),
                             f"unknown metric {'.'.join(ref[1:])!r} for this card"))
     return out
@@ -605,8 +513,8 @@ def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) ->
     if not isinstance(data, dict):
         got = "an empty file" if data is None else f"a {type(data).__name__}"
         raise CardError([Problem(file, 1, "", f"a card must be a YAML mapping, got {got}")])
-    lines = _LineMap(node)
-    problems = [Problem(file, ln, _format_path(p), "key given twice")
+    lines = LineMap(node)
+    problems = [Problem(file, ln, format_path(p), "key given twice")
                 for p, ln in lines.duplicates]
     try:
         card = Card.model_validate(data, context={"base_dir": base_dir or Path(".")})
@@ -614,7 +522,7 @@ def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) ->
         found: list[tuple[tuple, dict]] = []
         for err in exc.errors():
             names_field = err["type"] in ("missing", "extra_forbidden")
-            found.append((_data_path(data, tuple(err["loc"]), names_field), err))
+            found.append((data_path(data, tuple(err["loc"]), names_field), err))
         # One line per field: a union reports each of its branches; keep the deepest.
         kept: list[tuple[tuple, dict]] = []
         for path, err in found:
@@ -623,9 +531,9 @@ def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) ->
             if any(p == path for p, _ in kept):
                 continue
             kept.append((path, err))
-        problems += [Problem(file, lines.line(p), _format_path(p), _message(e)) for p, e in kept]
+        problems += [Problem(file, lines.line(p), format_path(p), pydantic_message(e)) for p, e in kept]
         raise CardError(problems) from None
-    problems += [Problem(file, lines.line(p), _format_path(p), m)
+    problems += [Problem(file, lines.line(p), format_path(p), m)
                  for p, m in _semantic_problems(card)]
     if problems:
         raise CardError(problems)
@@ -687,14 +595,6 @@ def load_cards(paths: Iterable[str | Path]) -> list[Card]:
     if problems:
         raise CardError(problems)
     return cards
-
-
-def model_json_schema(model: type[BaseModel], title: str) -> dict:
-    """JSON Schema (draft 2020-12) of a file format's pydantic model, for editors."""
-    schema = model.model_json_schema()
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["title"] = title
-    return schema
 
 
 def card_json_schema() -> dict:

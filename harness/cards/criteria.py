@@ -7,7 +7,7 @@ them are metric paths (``adaptive.rms_error.p``, ``baseline.windows.fault_1.peak
 Anything else (subscripts, other calls, lambdas, dunder attributes) is rejected at load time.
 
 Types are checked at load time too: every metric is a number except ``verdict`` (a string,
-`harness.results.metrics.STRING_METRICS`); ``+ - * /``, unary ``-``, ``abs`` (one argument) and
+`harness.cards.metric_names.STRING_METRICS`); ``+ - * /``, unary ``-``, ``abs`` (one argument) and
 ``min``/``max`` (two or more) take numbers; ``< <= > >=`` compare numbers, ``== !=`` two
 values of the same type; ``and``/``or``/``not`` take comparisons; the whole is a comparison.
 A comparison involving a missing or NaN metric is false, and the result says which; anything
@@ -32,7 +32,7 @@ import operator
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
-from harness.results.metrics import STRING_METRICS
+from harness.cards.metric_names import STRING_METRICS
 
 _CMP = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
         ast.Eq: operator.eq, ast.NotEq: operator.ne}

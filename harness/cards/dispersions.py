@@ -37,6 +37,15 @@ from harness.aircraft.disturbances import random_stream
 from harness.aircraft.trim import TrimPoint
 from harness.cards.faults import ClP, CmAlpha, Latency, SurfaceFailure, _check_channels
 from harness.cards.inputs import MAX_TIME_S
+from harness.cards.problems import (
+    CardError,
+    LineMap,
+    Problem,
+    data_path,
+    format_path,
+    model_json_schema,
+    pydantic_message,
+)
 from harness.core import jsonio
 from harness.core.errors import HarnessError
 from harness.core.inputfiles import (
@@ -267,8 +276,6 @@ def dispersed_condition(cond, values: dict[str, float]):
 
 def load_campaign_file(path: str | Path) -> Dispersions:
     """The dispersions of a campaign file; HarnessError lines ``file:line: field: message``."""
-    from harness.cards.card import CardError, Problem, _data_path, _format_path, _LineMap, _message
-
     path = Path(path)
     text = decode_text(read_capped(path, "campaign file", MAX_YAML_BYTES), path,
                        "campaign file")
@@ -284,12 +291,12 @@ def load_campaign_file(path: str | Path) -> Dispersions:
     try:
         return CampaignFile.model_validate(data).dispersions
     except ValidationError as exc:
-        lines = _LineMap(node)
+        lines = LineMap(node)
         problems = []
         for err in exc.errors():
             names_field = err["type"] in ("missing", "extra_forbidden")
-            p = _data_path(data, tuple(err["loc"]), names_field)
-            problem = Problem(str(path), lines.line(p), _format_path(p), _message(err))
+            p = data_path(data, tuple(err["loc"]), names_field)
+            problem = Problem(str(path), lines.line(p), format_path(p), pydantic_message(err))
             if str(problem) not in map(str, problems):
                 problems.append(problem)
         raise CardError(problems) from None
@@ -297,8 +304,6 @@ def load_campaign_file(path: str | Path) -> Dispersions:
 
 def campaign_json_schema() -> dict:
     """JSON Schema of a campaign file."""
-    from harness.cards.card import model_json_schema
-
     return model_json_schema(CampaignFile, "Monte Carlo campaign file (airstar-harness)")
 
 

@@ -26,7 +26,7 @@ def add_key_option(p: argparse.ArgumentParser) -> None:
 def signing_key_file(args: argparse.Namespace) -> Path | None:
     """`--key` checked before anything flies (a one-line HarnessError), or None."""
     from harness.core.errors import HarnessError
-    from harness.link.mavlink2 import load_signing_key
+    from harness.core.signing_key import load_signing_key
 
     if args.key is None:
         return None

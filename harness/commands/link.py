@@ -57,9 +57,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_ground(args: argparse.Namespace) -> int:
     from harness.core.interrupt import StopOnSignals
+    from harness.core.signing_key import load_signing_key
     from harness.flight.ground import host_law, parse_params, serve
     from harness.link.lockstep import GroundProtocol
-    from harness.link.mavlink2 import load_signing_key
     from harness.link.transport import LOOPBACK, UdpTransport, parse_udp_endpoint
 
     host, port = parse_udp_endpoint(args.listen)

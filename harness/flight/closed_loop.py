@@ -32,6 +32,7 @@ from harness.cards.limits import DIVERGED, nonfinite
 from harness.core import interrupt, jsonio
 from harness.core.columns import write_parquet
 from harness.core.errors import HarnessError
+from harness.core.signing_key import load_signing_key
 from harness.flight.live_display import LiveDisplay
 from harness.flight.pacing import Pacer
 from harness.flight.pilot import Stick
@@ -48,7 +49,6 @@ from harness.link.lockstep import (
     LocalGround,
     LockstepClient,
 )
-from harness.link.mavlink2 import load_signing_key
 from harness.link.telemetry import DEFAULT_TELEMETRY, MAV_STATE_CRITICAL, GroundStationTelemetry
 from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport

@@ -51,13 +51,8 @@ from harness.core.errors import HarnessError
 from harness.core.files import atomic_path, write_text
 from harness.core.inputfiles import CardId, ControllerName, read_json_file
 from harness.flight import record
-from harness.results.metrics import (
-    AXES,
-    PER_AXIS_GROUPS,
-    SURFACE_METRIC_GROUPS,
-    flatten,
-    metric_unit,
-)
+from harness.cards.metric_names import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS
+from harness.results.metrics import flatten, metric_unit
 
 RESULTS_FORMAT = "airstar-harness-results/1"
 GOLDEN_FORMAT = "airstar-harness-golden/1"
