@@ -107,6 +107,7 @@ def fly_to_verdicts(card: Card) -> dict[str, str] | None:
     its condition cannot be trimmed (`harness validate --trim` refuses it)."""
     from harness.flight.runner import fly_controller, prepare_condition
     from harness.results.report import card_result
+    from harness.results.suite import card_metrics
 
     key = card.condition.model_dump_json()
     if key not in _CONDITIONS:
@@ -118,7 +119,8 @@ def fly_to_verdicts(card: Card) -> dict[str, str] | None:
     if cond is None:
         return None
     with tempfile.TemporaryDirectory() as folder:
-        runs = {s.name: fly_controller(card, cond, s, Path(folder), "in_process")
+        runs = {s.name: fly_controller(card, cond, s, Path(folder), "in_process",
+                                          measure=card_metrics)
                 for s in card.controllers}
     card_result(card, runs)  # the criteria evaluate (or say why not) without raising
     return {name: m["verdict"] for name, m in runs.items()}

@@ -381,6 +381,7 @@ def test_the_design_is_hashed_as_given_to_the_ground(tmp_path):
 
     from harness.cards.card import load_card
     from harness.flight import runner
+    from harness.results.suite import card_metrics
 
     card = load_card(MINIMAL)
     card = card.model_copy(update={"duration_s": 2.0})
@@ -402,7 +403,8 @@ def test_the_design_is_hashed_as_given_to_the_ground(tmp_path):
 
     thread = threading.Thread(target=swap, daemon=True)
     thread.start()
-    runner.fly_controller(card, cond, spec, tmp_path, "udp", telemetry=None)
+    runner.fly_controller(card, cond, spec, tmp_path, "udp", telemetry=None,
+                              measure=card_metrics)
     thread.join(timeout=5)
     assert swapped.is_set(), "the design was not swapped while the run flew"
     run = record.run_dir(tmp_path, card.id, spec.name)

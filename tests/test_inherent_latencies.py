@@ -14,7 +14,7 @@ from harness.aircraft.sim import FRAME_DT, SEGMENTS, SENSOR_FIELDS, model_params
 from harness.cards.card import parse_card
 from harness.cards.problems import CardError
 from harness.flight import record
-from harness.flight.runner import fly_card
+from harness.results.suite import fly_card
 
 LAT = model_params()["loop_latencies"]
 

@@ -12,7 +12,7 @@ import pytest
 
 from harness.cards.card import parse_card
 from harness.flight import record
-from harness.flight.runner import fly_card
+from harness.results.suite import fly_card
 
 CARD = """
 id: runner-test

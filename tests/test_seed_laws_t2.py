@@ -18,7 +18,7 @@ from harness.cards.card import parse_card
 from harness.cards.problems import CardError
 from harness.core.paths import REPO_ROOT
 from harness.flight import laws, record
-from harness.flight.runner import fly_card
+from harness.results.suite import fly_card
 
 LAWS_DIR = REPO_ROOT / "test_cards" / "laws"
 FAMILY = (*SEED_LAWS, "mrac", "dfmrac", "dfmrac_alr")

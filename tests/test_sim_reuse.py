@@ -14,6 +14,7 @@ from harness.cards.card import parse_card
 from harness.core.errors import HarnessError
 from harness.flight import record
 from harness.flight.runner import CardAircraft, fly_unrecorded, prepare_condition
+from harness.results.suite import card_metrics
 
 CLEAN = """
 id: reuse-clean
@@ -59,7 +60,8 @@ def _with_damage(text: str) -> str:
 
 def _fly(text: str, sim: T2Sim) -> pd.DataFrame:
     card = parse_card(text, "reuse.yaml")
-    _, history = fly_unrecorded(card, prepare_condition(card), card.controllers[0], sim=sim)
+    _, history = fly_unrecorded(card, prepare_condition(card), card.controllers[0], sim=sim,
+                                measure=card_metrics)
     return history
 
 

@@ -15,9 +15,9 @@ from harness.aircraft.sim import SEGMENTS, T2Sim
 from harness.cards.card import parse_card
 from harness.core.columns import CONVENTIONS, history_column, write_parquet
 from harness.flight import record
-from harness.flight.runner import fly_card
 from harness.link import codec
 from harness.results.metrics import metric_unit
+from harness.results.suite import fly_card
 
 CARD = """
 id: units-test

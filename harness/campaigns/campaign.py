@@ -126,6 +126,7 @@ def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
     """
     from harness.flight.runner import fly_controller, fly_unrecorded
     from harness.results.metrics import flatten
+    from harness.results.suite import card_metrics
 
     run_card = dispersed_card(card, dispersions, task.values, task.seed)
     run_cond = dispersed_condition(cond, task.values)
@@ -133,11 +134,12 @@ def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
     if scratch_dir is not None:
         Path(scratch_dir).mkdir(parents=True, exist_ok=True)
     if histories is None:
-        metrics, _ = fly_unrecorded(run_card, run_cond, spec, transport, scratch_dir=scratch_dir)
+        metrics, _ = fly_unrecorded(run_card, run_cond, spec, transport, scratch_dir=scratch_dir,
+                                    measure=card_metrics)
     else:
         metrics = fly_controller(run_card, run_cond, spec,
                                  Path(histories) / f"{task.index:05d}", transport,
-                                 telemetry=None)
+                                 telemetry=None, measure=card_metrics)
     flat = flatten(metrics)
     row: dict = {"run": task.index, "run_id": task.key, "seed": task.seed,
                  "controller": task.controller, "verdict": metrics["verdict"]}

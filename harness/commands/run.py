@@ -20,9 +20,10 @@ from harness.flight.closed_loop import COMPLETED
 from harness.flight.ground import parse_ground
 from harness.flight.outside_view import parse_flightgear_url
 from harness.flight.pilot import DEFAULT_DEADBAND, DEFAULT_MAX_RATES_DEG_S, StickScaling
-from harness.flight.runner import REPLAY_MISMATCH, TRANSPORTS, LiveOptions, run_cards
+from harness.flight.runner import REPLAY_MISMATCH, TRANSPORTS, LiveOptions
 from harness.link.gcs import DEFAULT_URL, endpoint, parse_gcs_urls
 from harness.results import report
+from harness.results.suite import run_cards
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -1,36 +1,35 @@
-"""The test-card runner: fly each card once per controller over the link, record, judge.
+"""The test-card runner: fly a card's controllers over the link and record each run.
 
-Per card: trim the T2 at the card's condition, linearize, design (harness.flight.design; once per
-condition and gain set in a process, `harness.flight.design_cache`), then per controller: the
-worker's JSBSim T2 reset to the model as loaded (`harness.aircraft.sim.reused_sim`) with
+Per card: trim the T2 at the card's condition, linearize, design (harness.flight.design; once
+per condition and gain set in a process, `harness.flight.design_cache`), then per controller:
+the worker's JSBSim T2 reset to the model as loaded (`harness.aircraft.sim.reused_sim`) with
 `CardAircraft` (faults, input-channel latency, AirSTAR-style feedback, turbulence and sensor
 errors on the aircraft side), the law in a ground process reached over MAVLink lockstep
-(`harness.flight.closed_loop.fly`), knock-it-off limits checked every frame. After the flight the
-law is replayed in-process on the exact frames it received (the codec is deterministic),
+(`harness.flight.closed_loop.fly`), knock-it-off limits checked every frame. After the flight
+the law is replayed in-process on the exact frames it received (the codec is deterministic),
 which must reproduce the commands it sent bit for bit (a run where it does not is kept, with
 the verdict ``replay-mismatch`` saying where they first differ); the replay gives the
-reference-model and adaptive signals for the record. Cards run in parallel processes, one
-per core by default. `fly_unrecorded` is the same flight for campaigns and sweeps, which keep only
-metrics: nothing written, no replay.
+reference-model and adaptive signals for the record. `fly_unrecorded` is the same flight for
+campaigns and sweeps, which keep only metrics: nothing written, no replay. What a run's
+metrics are is the caller's `Measure` (the results layer's, `harness.results.suite`, which
+also flies whole suites of cards and judges them).
 
 A run's folder is written in a temporary folder and renamed into place once complete
-(`harness.core.files.StagedFolder`): a run folder that exists is a complete record, whatever its
-verdict. A run stopped by SIGINT/SIGTERM (`harness.core.interrupt`) is recorded up to the stop
-with the verdict ``interrupted``, then `Interrupted` ends the whole set; a run whose state
-or commands turn non-finite ends ``diverged``; a run that flew no frame at all (ground dead
-before its first frame, knock-it-off at frame 0) is recorded with its verdict and no metrics.
+(`harness.core.files.StagedFolder`): a run folder that exists is a complete record, whatever
+its verdict. A run stopped by SIGINT/SIGTERM (`harness.core.interrupt`) is recorded up to the
+stop with the verdict ``interrupted``, then `Interrupted` ends the whole set; a run whose
+state or commands turn non-finite ends ``diverged``; a run that flew no frame at all (ground
+dead before its first frame, knock-it-off at frame 0) is recorded with its verdict and no
+metrics.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
-import multiprocessing
-import os
 import sys
 import tempfile
-from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, wait
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,7 +48,7 @@ from harness.aircraft.sim import (
     reused_sim,
 )
 from harness.aircraft.trim import TrimPoint, trim
-from harness.cards.card import Card, ControllerSpec, load_cards
+from harness.cards.card import Card, ControllerSpec
 from harness.cards.faults import ChannelDelay, FaultState, FeedbackDerivatives
 from harness.cards.limits import DIVERGED
 from harness.core import interrupt, jsonio
@@ -67,9 +66,11 @@ from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.gcs import GcsUrl, endpoint
 from harness.link.telemetry import DEFAULT_TELEMETRY
-from harness.results.report import CardResult, card_result
 
 TRANSPORTS = ("udp", "in_process")
+# What a run's record says about it: measure(card, history, verdict, dt) -> metrics (JSON-able
+# dict with at least "verdict"); the results layer's `harness.results.suite.card_metrics`.
+Measure = Callable[[Card, pd.DataFrame, str, float], dict]
 DESIGN_FILE = "design.json"
 METRICS_FILE = "metrics.json"
 INTERRUPTED = "interrupted"
@@ -383,7 +384,7 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
 def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    transport: str = "in_process", sim: T2Sim | None = None,
                    scratch_dir: str | Path | None = None,
-                   reference: bool = False) -> tuple[dict, pd.DataFrame]:
+                   reference: bool = False, *, measure: Measure) -> tuple[dict, pd.DataFrame]:
     """Fly `card` with one controller and keep nothing on disk: its metrics and its time
     history (without the law's reference-model and adaptive columns unless `reference`).
 
@@ -410,15 +411,16 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
                                 flight.pilot, aircraft.dt, spec.law_params())
     history = history_table(aircraft, flight, signals)
     verdict, _ = _verdict(flight.verdict)
-    return _metrics(history, card, verdict, aircraft.dt), history
+    return measure(card, history, verdict, aircraft.dt), history
 
 
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
                    results_dir: Path, transport: str = "udp",
                    telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
                    system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-                   ground: ExternalGround | None = None, live: LiveOptions = BATCH) -> dict:
-    """Fly `card` with one controller; write its run folder; return its metrics.
+                   ground: ExternalGround | None = None, live: LiveOptions = BATCH, *,
+                   measure: Measure) -> dict:
+    """Fly `card` with one controller; write its run folder; return its metrics (`measure`).
 
     telemetry: the ground stations (None: off) the run is published to as `system_id`.
     `ground`: a user's ground program (any implementation of docs/link-protocol.md, attached
@@ -431,10 +433,10 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
     when a stop was requested, and after recording a run the stop ended."""
     if transport not in TRANSPORTS:
         raise HarnessError(f"unknown transport {transport!r}; use one of {', '.join(TRANSPORTS)}")
-    _check_not_stopped()
+    check_not_stopped()
     with StagedFolder(record.run_dir(results_dir, card.id, spec.name)) as staged:
         metrics, detail = _fly_into(staged.path, card, cond, spec, transport, telemetry,
-                                    system_id, ground, live)
+                                    system_id, ground, live, measure)
         staged.publish()
     if metrics["verdict"] == INTERRUPTED:
         raise interrupt.Interrupted(
@@ -446,7 +448,7 @@ def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
 def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerSpec,
               transport: str, telemetry: tuple[GcsUrl, ...] | None,
               system_id: int, ground: ExternalGround | None,
-              live: LiveOptions) -> tuple[dict, str]:
+              live: LiveOptions, measure: Measure) -> tuple[dict, str]:
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
@@ -483,7 +485,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         flown = "" if verdict == COMPLETED else f"; the flight itself ended {verdict}"
         verdict, detail = REPLAY_MISMATCH, _mismatch_text(extra["replay_mismatch"]) + flown
     history = history_table(aircraft, flight, signals)
-    metrics = _metrics(history, card, verdict, dt)
+    metrics = measure(card, history, verdict, dt)
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,
@@ -515,17 +517,8 @@ def _mismatch_text(m: dict) -> str:
             f"{m['frames_differing']} frame(s) differ, by up to {m['max_abs_diff_rad']:.3g} rad)")
 
 
-def _metrics(history: pd.DataFrame, card: Card, verdict: str, dt: float) -> dict:
-    """The run's metrics (harness.results.metrics); a run of fewer than 2 frames has nothing to
-    measure: its verdict says what happened."""
-    from harness.results.metrics import run_metrics
-
-    if len(history) >= 2:
-        return run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
-    return {"verdict": verdict, "flown_s": float(len(history) * dt)}
-
-
-def _check_not_stopped() -> None:
+def check_not_stopped() -> None:
+    """Raise `interrupt.Interrupted` when a stop (SIGINT/SIGTERM) was requested."""
     signum = interrupt.received()
     if signum is not None:
         raise interrupt.Interrupted(f"interrupted by {interrupt.signal_name(signum)}")
@@ -546,112 +539,3 @@ def _verdict(flight_verdict: str) -> tuple[str, str]:
         if flight_verdict.startswith(prefix):
             return short, flight_verdict
     return "aborted", flight_verdict
-
-
-def fly_card(card: Card, results_dir: Path, transport: str = "udp",
-             telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
-             first_system_id: int = codec.AIRCRAFT_SYSTEM_ID,
-             ground: ExternalGround | None = None, live: LiveOptions = BATCH) -> CardResult:
-    """Every controller of one card; the card's result with its pass criteria evaluated.
-
-    The i-th controller's run is published to `telemetry` as system first_system_id + i;
-    `ground`, `live`: see `fly_controller`."""
-    _check_not_stopped()
-    cond = prepare_condition(card)
-    runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
-                                      telemetry_system_id(first_system_id + i), ground, live)
-            for i, spec in enumerate(card.controllers)}
-    folders = {spec.name: record.run_dir(results_dir, card.id, spec.name)
-               for spec in card.controllers}
-    histories = {name: record.read_run(folder)[1] for name, folder in folders.items()}
-    records = {name: record.record_sha256(folder) for name, folder in folders.items()}
-    return card_result(card, runs, histories, records)
-
-
-def telemetry_system_id(run_number: int) -> int:
-    """The MAVLink system id (1..255) of the run_number-th run (1-based) of a suite."""
-    return 1 + (run_number - 1) % 255
-
-
-def _fly_card_file(path: str, results_dir: str, transport: str,
-                   telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
-                   laws: dict[str, str], ground: ExternalGround | None,
-                   key_file: Path | None, live: LiveOptions) -> CardResult:
-    with interrupt.worker_task():
-        (card,) = load_cards([path])
-        return fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir), transport,
-                        telemetry, first_system_id, ground, live)
-
-
-def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
-              jobs: int | None = None,
-              telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
-              progress: bool = False, laws: dict[str, str] | None = None,
-              ground: ExternalGround | None = None,
-              key_file: Path | None = None,
-              live: LiveOptions = BATCH) -> list[CardResult]:
-    """Fly every card under `paths` (files or folders), in parallel processes; card order.
-
-    `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
-    `key_file` signs every card's link with that key (`Card.with_key`; None: as each says);
-    `ground` flies every run against a user's ground program: one already running (one card
-    at a time, since it serves one session at a time) or one launched per run.
-
-    Every run is published to the ground stations `telemetry` (None: off) with its own
-    system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
-    `progress`: a bar of cards flown on stderr (`harness.core.progress`). `live`: real-time
-    pacing, pilot and outside view (`LiveOptions`; with a stick or an outside view the
-    cards fly one at a time).
-    A stop request (`harness.core.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
-    in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
-    and raises `interrupt.Interrupted` with the cards flown in full as its `finished`; worker
-    processes are stopped and joined first.
-    """
-    from harness.core.progress import bar
-
-    laws = laws or {}
-    cards = [c.with_laws(laws).with_key(key_file)  # all checked before anything flies
-             for c in load_cards(paths)]
-    results_dir = Path(results_dir)
-    results_dir.mkdir(parents=True, exist_ok=True)
-    serial = ((ground is not None and ground.address is not None) or live.stick is not None
-              or live.flightgear is not None or live.display)  # one at a time: one terminal
-    jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
-    first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
-    with bar(len(cards), "flying cards", progress, unit="card") as done:
-        if jobs == 1:
-            results = []
-            for c, i in zip(cards, first_ids, strict=True):
-                try:
-                    results.append(fly_card(c, results_dir, transport, telemetry, i, ground,
-                                            live))
-                except interrupt.Interrupted as exc:
-                    raise interrupt.Interrupted(str(exc), finished=results) from None
-                done.update()
-            return results
-        stop = interrupt.StopRequest(multiprocessing.get_context())
-        with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
-                                 initargs=(stop,)) as pool:
-            futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
-                                   telemetry, i, laws, ground, key_file, live)
-                       for c, i in zip(cards, first_ids, strict=True)]
-            pending = set(futures)
-            try:
-                while pending and interrupt.received() is None:
-                    pending = wait(pending, timeout=0.2).not_done
-                    done.update(len(futures) - len(pending) - done.n)
-            finally:  # on a stop: nothing new starts, the runs in flight stop and are recorded
-                if pending:
-                    for f in futures:
-                        f.cancel()
-                    stop.set(interrupt.received())
-                    wait(futures)
-            signum = interrupt.received()
-            if signum is not None:
-                ended = [f for f in futures if not f.cancelled()]
-                recorded = [str(f.exception()) for f in ended
-                            if isinstance(f.exception(), interrupt.Interrupted)]
-                raise interrupt.Interrupted(
-                    "; ".join(recorded) or f"interrupted by {interrupt.signal_name(signum)}",
-                    finished=[f.result() for f in ended if f.exception() is None])
-            return [f.result() for f in futures]

@@ -46,12 +46,12 @@ from harness.cards.criteria import (
     outcome,
     tally,
 )
+from harness.cards.metric_names import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS
 from harness.core import jsonio
 from harness.core.errors import HarnessError
 from harness.core.files import atomic_path, write_text
 from harness.core.inputfiles import CardId, ControllerName, read_json_file
 from harness.flight import record
-from harness.cards.metric_names import AXES, PER_AXIS_GROUPS, SURFACE_METRIC_GROUPS
 from harness.results.metrics import flatten, metric_unit
 
 RESULTS_FORMAT = "airstar-harness-results/1"

@@ -1,0 +1,155 @@
+"""A suite of cards flown and judged: every controller of every card, then its card result.
+
+The flights and their records are `harness.flight.runner`'s; this layer measures each run
+(`card_metrics`: `harness.results.metrics` with the card's fault onsets and thresholds, written
+into the run's record as ``metrics.json``) and evaluates the card's pass criteria into a
+`CardResult` (`harness.results.report`). Cards fly in parallel processes, one per core by
+default.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, wait
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from harness.cards.card import Card, load_cards
+from harness.core import interrupt
+from harness.flight import record
+from harness.flight.ground import ExternalGround
+from harness.flight.runner import (
+    BATCH,
+    LiveOptions,
+    check_not_stopped,
+    fly_controller,
+    prepare_condition,
+)
+from harness.link import codec
+from harness.link.gcs import GcsUrl
+from harness.link.telemetry import DEFAULT_TELEMETRY
+from harness.results.metrics import run_metrics
+from harness.results.report import CardResult, card_result
+
+
+def card_metrics(card: Card, history: pd.DataFrame, verdict: str, dt: float) -> dict:
+    """The run's metrics (`harness.results.metrics`) with the card's fault onsets and metric
+    thresholds; a run of fewer than 2 frames has nothing to measure: its verdict says what
+    happened. The `harness.flight.runner.Measure` of every judged flight."""
+    if len(history) >= 2:
+        return run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
+    return {"verdict": verdict, "flown_s": float(len(history) * dt)}
+
+
+def fly_card(card: Card, results_dir: Path, transport: str = "udp",
+             telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
+             first_system_id: int = codec.AIRCRAFT_SYSTEM_ID,
+             ground: ExternalGround | None = None, live: LiveOptions = BATCH) -> CardResult:
+    """Every controller of one card; the card's result with its pass criteria evaluated.
+
+    The i-th controller's run is published to `telemetry` as system first_system_id + i;
+    `ground`, `live`: see `fly_controller`."""
+    check_not_stopped()
+    cond = prepare_condition(card)
+    runs = {spec.name: fly_controller(card, cond, spec, results_dir, transport, telemetry,
+                                      telemetry_system_id(first_system_id + i), ground, live,
+                                      measure=card_metrics)
+            for i, spec in enumerate(card.controllers)}
+    folders = {spec.name: record.run_dir(results_dir, card.id, spec.name)
+               for spec in card.controllers}
+    histories = {name: record.read_run(folder)[1] for name, folder in folders.items()}
+    records = {name: record.record_sha256(folder) for name, folder in folders.items()}
+    return card_result(card, runs, histories, records)
+
+
+def telemetry_system_id(run_number: int) -> int:
+    """The MAVLink system id (1..255) of the run_number-th run (1-based) of a suite."""
+    return 1 + (run_number - 1) % 255
+
+
+def _fly_card_file(path: str, results_dir: str, transport: str,
+                   telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
+                   laws: dict[str, str], ground: ExternalGround | None,
+                   key_file: Path | None, live: LiveOptions) -> CardResult:
+    with interrupt.worker_task():
+        (card,) = load_cards([path])
+        return fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir), transport,
+                        telemetry, first_system_id, ground, live)
+
+
+def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
+              jobs: int | None = None,
+              telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
+              progress: bool = False, laws: dict[str, str] | None = None,
+              ground: ExternalGround | None = None,
+              key_file: Path | None = None,
+              live: LiveOptions = BATCH) -> list[CardResult]:
+    """Fly every card under `paths` (files or folders), in parallel processes; card order.
+
+    `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
+    `key_file` signs every card's link with that key (`Card.with_key`; None: as each says);
+    `ground` flies every run against a user's ground program: one already running (one card
+    at a time, since it serves one session at a time) or one launched per run.
+
+    Every run is published to the ground stations `telemetry` (None: off) with its own
+    system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
+    `progress`: a bar of cards flown on stderr (`harness.core.progress`). `live`: real-time
+    pacing, pilot and outside view (`LiveOptions`; with a stick or an outside view the
+    cards fly one at a time).
+    A stop request (`harness.core.interrupt`, e.g. SIGTERM inside `StopOnSignals`) ends the runs
+    in flight at their next frame (recorded, verdict ``interrupted``), flies nothing more
+    and raises `interrupt.Interrupted` with the cards flown in full as its `finished`; worker
+    processes are stopped and joined first.
+    """
+    from harness.core.progress import bar
+
+    laws = laws or {}
+    cards = [c.with_laws(laws).with_key(key_file)  # all checked before anything flies
+             for c in load_cards(paths)]
+    results_dir = Path(results_dir)
+    results_dir.mkdir(parents=True, exist_ok=True)
+    serial = ((ground is not None and ground.address is not None) or live.stick is not None
+              or live.flightgear is not None or live.display)  # one at a time: one terminal
+    jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
+    first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
+    with bar(len(cards), "flying cards", progress, unit="card") as done:
+        if jobs == 1:
+            results = []
+            for c, i in zip(cards, first_ids, strict=True):
+                try:
+                    results.append(fly_card(c, results_dir, transport, telemetry, i, ground,
+                                            live))
+                except interrupt.Interrupted as exc:
+                    raise interrupt.Interrupted(str(exc), finished=results) from None
+                done.update()
+            return results
+        stop = interrupt.StopRequest(multiprocessing.get_context())
+        with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
+                                 initargs=(stop,)) as pool:
+            futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
+                                   telemetry, i, laws, ground, key_file, live)
+                       for c, i in zip(cards, first_ids, strict=True)]
+            pending = set(futures)
+            try:
+                while pending and interrupt.received() is None:
+                    pending = wait(pending, timeout=0.2).not_done
+                    done.update(len(futures) - len(pending) - done.n)
+            finally:  # on a stop: nothing new starts, the runs in flight stop and are recorded
+                if pending:
+                    for f in futures:
+                        f.cancel()
+                    stop.set(interrupt.received())
+                    wait(futures)
+            signum = interrupt.received()
+            if signum is not None:
+                ended = [f for f in futures if not f.cancelled()]
+                recorded = [str(f.exception()) for f in ended
+                            if isinstance(f.exception(), interrupt.Interrupted)]
+                raise interrupt.Interrupted(
+                    "; ".join(recorded) or f"interrupted by {interrupt.signal_name(signum)}",
+                    finished=[f.result() for f in ended if f.exception() is None])
+            return [f.result() for f in futures]
