@@ -1,0 +1,62 @@
+"""The layering of docs/architecture.md is checked by import-linter, and the check can fail.
+
+`lint-imports` reads the contracts in pyproject.toml. On the repository it passes; on a copy
+of the packages with one deliberate upward import (the core importing the flight layer, the
+cards importing the link, the controllers importing the harness, a cycle inside the cards) it
+fails and names the import.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from harness.core.paths import REPO_ROOT
+
+# the `test` extra installs it (pyproject.toml); beside this interpreter in a venv
+LINT = shutil.which("lint-imports", path=str(Path(sys.executable).parent)) or "lint-imports"
+
+
+def _lint(root: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    return subprocess.run([LINT, "--no-cache"], cwd=root, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def _copy(tmp_path: Path) -> Path:
+    root = tmp_path / "repo"
+    ignore = shutil.ignore_patterns("__pycache__", "*.so", "*.c")
+    for package in ("harness", "controllers"):
+        shutil.copytree(REPO_ROOT / package, root / package, ignore=ignore)
+    shutil.copy(REPO_ROOT / "pyproject.toml", root / "pyproject.toml")
+    return root
+
+
+def test_the_repository_keeps_every_contract():
+    result = _lint(REPO_ROOT)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
+    assert "0 broken" in result.stdout
+
+
+@pytest.mark.parametrize(("module", "line", "named"), [
+    ("harness/core/errors.py", "import harness.flight.runner", "harness.core.errors -> "
+                                                              "harness.flight.runner"),
+    ("harness/cards/limits.py", "from harness.link import codec", "harness.cards.limits -> "
+                                                                  "harness.link.codec"),
+    ("controllers/law.py", "import harness.core.jsonio", "controllers.law -> "
+                                                         "harness.core.jsonio"),
+    ("harness/cards/inputs.py", "import harness.cards.card",
+     "No cycles are allowed in harness.cards."),
+])
+def test_a_deliberate_upward_import_breaks_the_check(tmp_path, module, line, named):
+    root = _copy(tmp_path)
+    path = root / module
+    path.write_text(path.read_text() + f"\n{line}  # deliberately against the layering\n")
+    result = _lint(root)
+    assert result.returncode == 1, result.stdout[-3000:] + result.stderr[-2000:]
+    assert "BROKEN" in result.stdout and named in result.stdout, result.stdout[-3000:]
