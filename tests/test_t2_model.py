@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.aircraft import modelgen
+from harness.aircraft import modelgen, t2_source
 from harness.aircraft.sim import DAMAGE_CASES, SEGMENTS, T2Sim, model_params
+from harness.aircraft.t2_mass import nasa_inertia_tensor
 from harness.core.paths import AIRCRAFT_ROOT, shared_data_dir
 
 DATA = shared_data_dir()
@@ -29,7 +30,7 @@ def test_model_carries_nasa_attribution() -> None:
 
 
 def test_segment_order_matches_generator() -> None:
-    assert tuple(s[0] for s in modelgen._SEGMENT_KEYS) == SEGMENTS
+    assert tuple(s[0] for s in t2_source._SEGMENT_KEYS) == SEGMENTS
 
 
 def test_mass_properties_are_nasas(sim: T2Sim, trim_800ft_alpha3) -> None:
@@ -37,7 +38,7 @@ def test_mass_properties_are_nasas(sim: T2Sim, trim_800ft_alpha3) -> None:
                    trim_800ft_alpha3.throttle)
     J = sim.inertia_tensor()
     # NASA's tensor [Ixx -Ixy -Ixz; -Ixy Iyy -Iyz; -Ixz -Iyz Izz]
-    expected = modelgen.nasa_inertia_tensor(1.221, 4.655, 5.587, 0.274, 0.0, 0.006)
+    expected = nasa_inertia_tensor(1.221, 4.655, 5.587, 0.274, 0.0, 0.006)
     np.testing.assert_allclose(J, expected, atol=1e-9)
     assert sim["inertia/weight-lbs"] == pytest.approx(57.75)
     # cg at 21.99 % MAC: x_s = (4.5462 + 0.2199 * 0.9153) ft aft of the ARS origin
@@ -55,7 +56,7 @@ def test_damage_mass_properties_are_exact(sim: T2Sim, trim_800ft_alpha3, case: i
         sim.step(tp.surfaces_rad, tp.throttle)
         J = sim.inertia_tensor()
         dIxx, dIyy, dIzz, dIxz, dIyz, dIxy = d["dinertia"]
-        expected = modelgen.nasa_inertia_tensor(1.221 + dIxx, 4.655 + dIyy, 5.587 + dIzz,
+        expected = nasa_inertia_tensor(1.221 + dIxx, 4.655 + dIyy, 5.587 + dIzz,
                                                 0.274 + dIxz, 0.0 + dIyz, 0.006 + dIxy)
         np.testing.assert_allclose(J, expected, atol=1e-6)
         assert sim["inertia/weight-lbs"] == pytest.approx(57.75 + d["dweight_lb"], abs=1e-6)

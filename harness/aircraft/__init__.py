@@ -1,9 +1,10 @@
 """The aircraft: the JSBSim T2 and its physics, independent of any card or link.
 
-`modelgen` (the JSBSim model from NASA's GTM_DesignSim data), `sim` (the JSBSim wrapper at
-200 Hz), `trim`, `linearize`, `surfaces` (the 16 surface segments and their groups),
-`t2_data` (NASA's T2 numbers in SI), `sensor_path` (AirSTAR's inherent loop latencies),
-`disturbances` (seeded turbulence and sensor errors).
+`modelgen` (the JSBSim model from NASA's GTM_DesignSim data; its parts `t2_source`, `t2_mass`,
+`jsbsim_xml`, `t2_aero_xml`, `t2_systems_xml`), `sim` (the JSBSim wrapper at 200 Hz), `trim`,
+`linearize`, `surfaces` (the 16 surface segments and their groups), `t2_data` (NASA's T2
+numbers in SI), `sensor_path` (AirSTAR's inherent loop latencies), `disturbances` (seeded
+turbulence and sensor errors).
 
 May import: `harness.core`.
 """
