@@ -23,7 +23,8 @@ import pytest
 
 from harness.cards.card import card_files, load_card
 from harness.core.paths import REPO_ROOT
-from harness.results import report
+from harness.results.golden import check_against_golden
+from harness.results.result_set import load_results_json, results_from_json
 
 SUITE = REPO_ROOT / "test_cards" / "airstar"
 CARDS = [load_card(p) for p in card_files([SUITE])]
@@ -54,7 +55,7 @@ def suite(tmp_path_factory) -> tuple[subprocess.CompletedProcess, dict]:
 
 @pytest.fixture(scope="module")
 def results(suite) -> dict:
-    return {r.card_id: r for r in report.results_from_json(suite[1])}
+    return {r.card_id: r for r in results_from_json(suite[1])}
 
 
 def test_readme_first_command_exits_0_naming_its_expected_failures(suite) -> None:
@@ -81,6 +82,6 @@ def test_seed_finding(results: dict, card_id: str, index: int) -> None:
 
 
 def test_metrics_match_the_golden(suite) -> None:
-    golden = report.load_results_json(GOLDEN)
-    bad = [c for c in report.check_against_golden(suite[1], golden) if c.failures]
+    golden = load_results_json(GOLDEN)
+    bad = [c for c in check_against_golden(suite[1], golden) if c.failures]
     assert not bad, "; ".join(f"{c.name}: {c.failures[:3]}" for c in bad)

@@ -105,7 +105,7 @@ def fly_to_verdicts(card: Card) -> dict[str, str] | None:
     """Fly an accepted card in-process with every controller: {controller: verdict}; None if
     its condition cannot be trimmed (`harness validate --trim` refuses it)."""
     from harness.flight.runner import fly_controller, prepare_condition
-    from harness.results.report import card_result
+    from harness.results.result_set import card_result
 
     key = card.condition.model_dump_json()
     if key not in _CONDITIONS:

@@ -16,7 +16,9 @@ import pytest
 
 from harness.cards.card import CardError, criteria, parse_card
 from harness.core.paths import REPO_ROOT
-from harness.results import report
+from harness.results.golden import check_against_golden, junit_xml, make_golden
+from harness.results.result_set import card_result, results_from_json, results_to_json
+from harness.results.tables import card_markdown, criteria_lines, summary_table
 
 CARD = """\
 id: {id}
@@ -78,16 +80,16 @@ def test_a_folded_reason_is_one_line() -> None:
 def test_tables_and_json_carry_the_outcome_and_reason() -> None:
     card = parse_card(_card_text("marks", (HOLDS, None), (FAILS, REASON), (HOLDS, REASON)),
                       "marks.yaml")
-    result = report.card_result(card, {"baseline": {"verdict": "completed", "flown_s": 1.0}})
+    result = card_result(card, {"baseline": {"verdict": "completed", "flown_s": 1.0}})
     assert [c["outcome"] for c in result.criteria] == ["passed", "xfailed", "xpassed"]
     assert not result.passed  # XPASS is strict
-    assert report.summary_table([result])[1][0][-1] == "FAIL 2/3 (1 xfailed, 1 xpassed)"
-    md = report.card_markdown(result)
+    assert summary_table([result])[1][0][-1] == "FAIL 2/3 (1 xfailed, 1 xpassed)"
+    md = card_markdown(result)
     assert f"- **XFAIL** `{FAILS}` (test): " in md and f"expected to fail: {REASON}" in md
     assert f"- **XPASS** `{HOLDS}` (test)" in md
-    back = report.results_from_json(json.loads(json.dumps(report.results_to_json([result]))))
+    back = results_from_json(json.loads(json.dumps(results_to_json([result]))))
     assert back[0].criteria == result.criteria  # re-evaluated with the marks from the JSON
-    assert report.criteria_lines([result]) == [
+    assert criteria_lines([result]) == [
         f"XFAIL marks: {FAILS}: {REASON}",
         f"XPASS marks: {HOLDS} (baseline.flown_s = 1); expected to fail: {REASON}",
         "pass criteria: 1 passed, 1 xfailed, 1 xpassed"]
@@ -160,9 +162,9 @@ def test_xunit_viewer_shows_each_run_and_criterion_as_its_own_case(tmp_path: Pat
     cards = [parse_card(_card_text(card_id, (HOLDS, None), (FAILS, REASON)), f"{card_id}.yaml")
              for card_id in ("card-a", "card-b")]
     runs = {"baseline": {"verdict": "completed", "flown_s": 0.995}}
-    results = report.results_to_json([report.card_result(c, runs) for c in cards])
-    cases = report.check_against_golden(results, report.make_golden(results), True)
-    (tmp_path / "junit.xml").write_text(report.junit_xml(cases))
+    results = results_to_json([card_result(c, runs) for c in cards])
+    cases = check_against_golden(results, make_golden(results), True)
+    (tmp_path / "junit.xml").write_text(junit_xml(cases))
     shown = subprocess.run([_xunit_viewer(), "--results", str(tmp_path / "junit.xml"),
                             "--console", "--output", str(tmp_path / "junit.html")],
                            capture_output=True, text=True, timeout=120)

@@ -322,7 +322,7 @@ def _relabel_units(results: Path) -> None:
 
 def _drop_run(results: Path) -> None:
     """The run removed from results.json, whose own digest is then made to agree."""
-    from harness.results.report import result_set_sha256
+    from harness.results.result_set import result_set_sha256
 
     def drop(data):
         data["cards"][0]["runs"].clear()

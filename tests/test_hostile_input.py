@@ -19,7 +19,8 @@ import yaml
 from harness.cli import main
 from harness.core.inputfiles import MAX_DEPTH, MAX_YAML_BYTES, MAX_YAML_NODES
 from harness.core.paths import REPO_ROOT
-from harness.results import report
+from harness.results.report_folder import write_reports
+from harness.results.result_set import GOLDEN_FORMAT, RESULTS_FORMAT, CardResult
 
 CARDS = REPO_ROOT / "test_cards"
 MINIMAL = yaml.safe_load((CARDS / "examples" / "minimal.yaml").read_text())
@@ -152,7 +153,7 @@ DEEP_JSON = "[" * 100_000 + "]" * 100_000
 def test_hostile_result_sets(tmp_path, capsys, content, expected, command):
     (tmp_path / "results.json").write_bytes(content)
     good = tmp_path / "good"
-    report.write_reports([], good)
+    write_reports([], good)
     argv = {"report": ["report", str(tmp_path)],
             "check": ["check", str(good), "--golden", str(tmp_path / "results.json")],
             "compare": ["compare", str(good), str(tmp_path)]}[command]
@@ -162,9 +163,9 @@ def test_hostile_result_sets(tmp_path, capsys, content, expected, command):
 
 def test_golden_with_a_bad_tolerance(tmp_path, capsys):
     good = tmp_path / "good"
-    report.write_reports([], good)
+    write_reports([], good)
     golden = tmp_path / "golden.json"
-    golden.write_text(json.dumps({"format": report.GOLDEN_FORMAT, "cards": [],
+    golden.write_text(json.dumps({"format": GOLDEN_FORMAT, "cards": [],
                                   "tolerances": {"default": {"rel": "five"}}}))
     line = one_error_line(capsys, exit_code=2,
                           code=main(["check", str(good), "--golden", str(golden)]))
@@ -201,8 +202,8 @@ def test_garbled_manifest_is_one_line(tmp_path, capsys):
     from harness.flight.record import MANIFEST_FILE
 
     card = load_minimal()
-    result = report.CardResult(card.id, card.title, {"baseline": {"verdict": "completed"}})
-    report.write_reports([result], tmp_path)
+    result = CardResult(card.id, card.title, {"baseline": {"verdict": "completed"}})
+    write_reports([result], tmp_path)
     run = tmp_path / card.id / "baseline"
     run.mkdir(parents=True)
     (run / MANIFEST_FILE).write_text(DEEP_JSON)
@@ -237,13 +238,13 @@ def test_names_are_bounded_slugs(tmp_path, capsys, card, field, expected):
 def test_no_card_id_overwrites_a_report(tmp_path):
     card = load_minimal()
     runs = {"baseline": {"verdict": "completed", "rms_error": {"p": 1.0}}}
-    results = [report.CardResult(cid, card.title, runs) for cid in ("summary", "report", "x")]
-    written = report.write_reports(results, tmp_path)
+    results = [CardResult(cid, card.title, runs) for cid in ("summary", "report", "x")]
+    written = write_reports(results, tmp_path)
     assert len(set(written)) == len(written)  # no file written twice
     assert (tmp_path / "summary.md").read_text().startswith("# Flight test results")
     assert (tmp_path / "summary" / "card.md").read_text().startswith("## summary")
     assert json.loads((tmp_path / "results.json").read_text())["format"] == \
-        report.RESULTS_FORMAT
+        RESULTS_FORMAT
 
 
 # ----- 9. deep, large and alias-bombed YAML ---------------------------------------------

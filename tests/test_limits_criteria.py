@@ -107,7 +107,8 @@ def test_a_criterion_that_cannot_be_evaluated_fails_with_its_reason():
 
 def test_reports_are_written_when_a_criterion_cannot_be_evaluated(tmp_path):
     from harness.cards.card import parse_card
-    from harness.results import report
+    from harness.results.report_folder import write_reports
+    from harness.results.result_set import card_result
 
     card = parse_card("""
 id: unevaluable
@@ -122,9 +123,9 @@ pass_criteria:
   - {expr: "adaptive.rms_error.r < 1", why: "a metric of the wrong type"}
 """)
     runs = {"adaptive": {"verdict": "completed", "rms_error": {"p": 1.0, "q": 0.0, "r": [1.0]}}}
-    result = report.card_result(card, runs)
+    result = card_result(card, runs)
     assert [c["passed"] for c in result.criteria] == [False, False]
     assert result.criteria[0]["detail"] == "division by zero"
     assert result.criteria[1]["detail"].startswith("cannot be evaluated:")
-    report.write_reports([result], tmp_path)
+    write_reports([result], tmp_path)
     assert "FAIL 0/2" in (tmp_path / "summary.md").read_text()

@@ -10,8 +10,16 @@ from harness.cards.card import load_card
 from harness.cli import main
 from harness.core.paths import REPO_ROOT
 from harness.flight import record
-from harness.results import report
 from harness.results.metrics import run_metrics
+from harness.results.plots import four_panel_figure, four_panel_png
+from harness.results.report_folder import write_reports
+from harness.results.result_set import (
+    RESULTS_FORMAT,
+    card_result,
+    results_from_json,
+    results_to_json,
+)
+from harness.results.tables import INCOMPLETE_NOTE, card_table, summary_markdown, summary_table
 
 CASE4 = REPO_ROOT / "test_cards" / "airstar" / "case4.yaml"
 
@@ -28,7 +36,7 @@ def case4_result(adaptive_err=(1.0, 1.0, 0.2), with_histories=True):
     runs = {"baseline": run_metrics(hb, card.fault_onsets_s),
             "adaptive": run_metrics(ha, card.fault_onsets_s)}
     hist = {"baseline": hb, "adaptive": ha} if with_histories else None
-    return report.card_result(card, runs, hist)
+    return card_result(card, runs, hist)
 
 
 def write_result_set(folder, *results):
@@ -40,12 +48,12 @@ def write_result_set(folder, *results):
             run = record.run_dir(folder, card.id, name)
             record.write_run(run, card, name, hists[name], result.runs[name]["verdict"])
             result.records[name] = record.record_sha256(run)
-    return report.write_reports(list(results), folder)
+    return write_reports(list(results), folder)
 
 
 def test_card_table_rows_columns_and_ratio():
     r = case4_result()
-    header, rows = report.card_table(r)
+    header, rows = card_table(r)
     assert header == ["metric", "unit", "baseline", "adaptive", "adaptive/baseline"]
     by_metric = {row[0]: row for row in rows}
     assert by_metric["rms_error.p"][1] == "deg/s"
@@ -61,7 +69,7 @@ def test_card_table_rows_columns_and_ratio():
 def test_summary_markdown_and_failures():
     good, bad = case4_result(), case4_result(adaptive_err=(3.0, 1.0, 0.2))
     bad.card_id = "airstar-case-4-bad"
-    header, rows = report.summary_table([good, bad])
+    header, rows = summary_table([good, bad])
     assert header[:3] == ["card", "baseline verdict", "adaptive verdict"]
     assert rows[0][header.index("adaptive/baseline rms p")] == pytest.approx(0.25)
     # both errors: against the pilot command and against the reference model
@@ -69,23 +77,23 @@ def test_summary_markdown_and_failures():
     assert rows[0][-1] == "PASS 2/2" and rows[1][-1] == "FAIL 1/2"
     aborted = case4_result()
     aborted.runs["adaptive"]["verdict"] = "knock-it-off:r_rate"
-    assert "0.25 (ko)" in report.summary_markdown([aborted])
-    assert report.INCOMPLETE_NOTE in report.summary_markdown([aborted])
-    assert "(ko)" not in report.summary_markdown([good])
-    md = report.summary_markdown([good, bad])
+    assert "0.25 (ko)" in summary_markdown([aborted])
+    assert INCOMPLETE_NOTE in summary_markdown([aborted])
+    assert "(ko)" not in summary_markdown([good])
+    md = summary_markdown([good, bad])
     lines = md.strip().splitlines()
     assert len(lines) == 4 and lines[1].startswith("|--") and " 0.25 |" in lines[2]
 
 
 def test_json_shape_and_round_trip():
     r = case4_result()
-    data = json.loads(json.dumps(report.results_to_json([r])))
+    data = json.loads(json.dumps(results_to_json([r])))
     run = data["cards"][0]["runs"]["adaptive"]
     assert data["cards"][0]["id"] == "airstar-case-4"
     assert run["verdict"] == "completed"
     assert set(run["metrics"]["rms_error"]) == {"p", "q", "r"}
     assert run["metrics"]["rms_error"]["p"] == pytest.approx(1.0)  # deg/s
-    back = report.results_from_json(data)[0]
+    back = results_from_json(data)[0]
     assert back.passed and back.runs["adaptive"]["verdict"] == "completed"
 
 
@@ -95,7 +103,7 @@ def test_the_controllers_roll_and_pitch_panels_share_their_y_scale():
     r = case4_result()
     hist = dict(r.histories)
     hist["adaptive"] = hist["adaptive"].assign(p=hist["adaptive"]["p"] * 5.0)  # larger swing
-    fig = report.four_panel_figure(hist)
+    fig = four_panel_figure(hist)
     (bp, bq), (ap, aq) = fig.axes[0:2], fig.axes[2:4]
     assert bp.get_ylim() == ap.get_ylim() and bq.get_ylim() == aq.get_ylim()
     low, high = ap.get_ylim()
@@ -105,9 +113,9 @@ def test_the_controllers_roll_and_pitch_panels_share_their_y_scale():
 
 def test_html_png_and_written_files(tmp_path):
     r = case4_result()
-    png = report.four_panel_png(r.histories, "case 4")
+    png = four_panel_png(r.histories, "case 4")
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
-    paths = report.write_reports([r], tmp_path)
+    paths = write_reports([r], tmp_path)
     html = (tmp_path / "report.html").read_text()
     assert "data:image/png;base64," in html and "airstar-case-4" in html
     csv_lines = (tmp_path / "airstar-case-4" / "card.csv").read_text().splitlines()
@@ -192,7 +200,7 @@ def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
         record.write_run(run, card, name, hist, verdict, detail)
         runs[name], hists[name] = run_metrics(hist, card.fault_onsets_s, verdict), hist
         records[name] = record.record_sha256(run)
-    report.write_reports([report.card_result(card, runs, records=records)], tmp_path)
+    write_reports([card_result(card, runs, records=records)], tmp_path)
     assert main(["report", str(tmp_path)]) == 0
     assert "airstar-case-2" in capsys.readouterr().out
     html = (tmp_path / "_report" / "report.html").read_text()
@@ -200,13 +208,13 @@ def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
 
 
 def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
-    data = report.results_to_json([case4_result(with_histories=False)])
+    data = results_to_json([case4_result(with_histories=False)])
     data["cards"][0]["criteria"][0]["expr"] = "adaptive.rms_error.p <= open('x')"
     results = tmp_path / "exported.json"  # a result-set JSON outside a results folder
     results.write_text(json.dumps(data))
     assert main(["report", str(results)]) == 0  # the report is written, the criterion fails
     capsys.readouterr()
-    rebuilt = report.results_from_json(json.loads(results.read_text()))
+    rebuilt = results_from_json(json.loads(results.read_text()))
     assert not rebuilt[0].criteria[0]["passed"]
     assert rebuilt[0].criteria[0]["detail"].startswith("not a valid criterion: call 'open'")
     results.write_text("{not json")
@@ -215,11 +223,11 @@ def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     results.write_text(json.dumps({"cards": [{"id": "x"}]}))
     assert main(["report", str(results)]) == 2
     assert "is malformed: format: Field required" in capsys.readouterr().err
-    results.write_text(json.dumps(report.results_to_json([case4_result(with_histories=False)])))
+    results.write_text(json.dumps(results_to_json([case4_result(with_histories=False)])))
     golden = tmp_path / "g.json"
     golden.write_text(json.dumps({"format": "something-else", "cards": []}))
     assert main(["check", str(results), "--golden", str(golden)]) == 2
     assert "g.json is malformed: format: Input should be" in capsys.readouterr().err
-    golden.write_text(json.dumps({"format": report.RESULTS_FORMAT, "cards": []}))
+    golden.write_text(json.dumps({"format": RESULTS_FORMAT, "cards": []}))
     assert main(["check", str(results), "--golden", str(golden)]) == 2
     assert "golden file has format" in capsys.readouterr().err

@@ -287,7 +287,7 @@ def _axes(values: Mapping | None) -> dict[str, float | None]:
 
 def _ratios(run: Mapping, ref: Mapping, metric: str) -> dict[str, float | None] | None:
     """Per axis run / ref of `metric`, None when either run did not complete."""
-    from harness.results.report import ratio
+    from harness.results.tables import ratio
 
     if run.get("verdict") != COMPLETED or ref.get("verdict") != COMPLETED:
         return None
@@ -463,7 +463,7 @@ def html_report(title: str, command: str, header: list[str], rows: list[list],
     """Self-contained HTML: the command, the table and the plot."""
     import html
 
-    from harness.results.report import _html_table
+    from harness.results.tables import html_table
 
     img = base64.b64encode(png).decode()
     return "\n".join([
@@ -473,7 +473,7 @@ def html_report(title: str, command: str, header: list[str], rows: list[list],
         "</style></head><body>", f"<h1>{html.escape(title)}</h1>",
         f"<p><code>{html.escape(command)}</code></p>",
         f"<img alt='improvement against flown delay margin' src='data:image/png;base64,{img}'>",
-        _html_table(header, rows), "<p>Ratios: RMS rate error (deg/s) of the controller over "
+        html_table(header, rows), "<p>Ratios: RMS rate error (deg/s) of the controller over "
         "the reference's on the same card, against the pilot command; '-' where a run did "
         "not complete.</p></body></html>"])
 
@@ -485,7 +485,7 @@ def write_reports(points: Sequence[dict], folder: Path, reference: str, title: s
     import csv
 
     from harness.core.files import atomic_path, write_text
-    from harness.results.report import markdown_table
+    from harness.results.tables import markdown_table
 
     folder = Path(folder)
     paths = {"json": folder / "study.json", "criteria": folder / "criteria.json",

@@ -2,8 +2,8 @@
 
 Goldens change only through ``harness golden-update``; ``harness check`` never writes them.
 Given a results folder, ``report``, ``check`` and ``compare`` first verify every run it lists
-against its manifest (`report.verify_result_set`): a result set with a run missing, truncated
-or altered is refused with one line (exit 2) instead of being compared.
+against its manifest (`harness.results.result_set.verify_result_set`): a result set with a
+run missing, truncated or altered is refused with one line (exit 2) instead of being compared.
 """
 
 from __future__ import annotations
@@ -15,7 +15,15 @@ from pathlib import Path
 from harness.core import jsonio
 from harness.core.files import write_text
 from harness.flight import record
-from harness.results import report
+from harness.results.golden import check_against_golden, junit_xml, make_golden
+from harness.results.report_folder import REBUILT_REPORTS, write_reports
+from harness.results.result_set import (
+    load_result_set,
+    load_results_json,
+    results_from_json,
+    results_to_json,
+)
+from harness.results.tables import compare_results, markdown_table, summary_markdown
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("report", help="rebuild reports from a saved result set")
     p.add_argument("results", type=Path, help="results folder (with results.json) or JSON file")
     p.add_argument("--out", type=Path,
-                   help=f"report folder (default RESULTS/{report.REBUILT_REPORTS})")
+                   help=f"report folder (default RESULTS/{REBUILT_REPORTS})")
     p.add_argument("--json", action="store_true", help="print the results JSON instead")
     p.set_defaults(func=_report)
 
@@ -62,30 +70,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _report(args: argparse.Namespace) -> int:
-    data, folder = report.load_result_set(args.results)
-    results = report.results_from_json(data)
+    data, folder = load_result_set(args.results)
+    results = results_from_json(data)
     if args.json:
-        print(jsonio.dumps(report.results_to_json(results), indent=2))
+        print(jsonio.dumps(results_to_json(results), indent=2))
         return 0
     base = args.results if args.results.is_dir() else args.results.parent
     if folder is not None:  # verified: every run is there; its history feeds the plots
         for r in results:
             for name in r.controllers:
                 r.histories[name] = record.read_run(record.run_dir(folder, r.card_id, name))[1]
-    out = args.out or base / report.REBUILT_REPORTS
-    report.write_reports(results, out)
-    sys.stdout.write(report.summary_markdown(results))
+    out = args.out or base / REBUILT_REPORTS
+    write_reports(results, out)
+    sys.stdout.write(summary_markdown(results))
     print(f"reports in {out}")
     return 0
 
 
 def _check(args: argparse.Namespace) -> int:
-    results, _ = report.load_result_set(args.results)
-    golden = report.load_results_json(args.golden)
-    cases = report.check_against_golden(results, golden, args.criteria)
+    results, _ = load_result_set(args.results)
+    golden = load_results_json(args.golden)
+    cases = check_against_golden(results, golden, args.criteria)
     base = args.results if args.results.is_dir() else args.results.parent
     junit = args.junit or base / "junit.xml"
-    write_text(junit, report.junit_xml(cases))
+    write_text(junit, junit_xml(cases))
     failed = [c for c in cases if c.failures]
     xfailed = [c for c in cases if c.skip_type]  # criteria expected to fail (skipped in JUnit)
     unchecked = list(dict.fromkeys(c.classname.removeprefix("golden.") for c in cases
@@ -118,21 +126,20 @@ def _golden_update(args: argparse.Namespace) -> int:
         write_text(args.golden, jsonio.dumps(data, indent=2, sort_keys=True) + "\n")
         print(f"wrote {args.golden} ({len(data['readings'])} readings)")
         return 0
-    results = report.load_result_set(args.results)[0]
+    results = load_result_set(args.results)[0]
     tolerances = None
     if args.golden.exists():
-        tolerances = report.load_results_json(args.golden).get("tolerances")
-    golden = report.make_golden(results, tolerances)
+        tolerances = load_results_json(args.golden).get("tolerances")
+    golden = make_golden(results, tolerances)
     write_text(args.golden, jsonio.dumps(golden, indent=2, sort_keys=True) + "\n")
     print(f"wrote {args.golden} ({len(golden['cards'])} cards)")
     return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
-    header, rows = report.compare_results(report.load_result_set(args.a)[0],
-                                          report.load_result_set(args.b)[0])
+    header, rows = compare_results(load_result_set(args.a)[0], load_result_set(args.b)[0])
     if not rows:
         print("no differences")
         return 0
-    print(report.markdown_table(header, rows))
+    print(markdown_table(header, rows))
     return 0

@@ -22,7 +22,9 @@ from harness.flight.outside_view import parse_flightgear_url
 from harness.flight.pilot import DEFAULT_DEADBAND, DEFAULT_MAX_RATES_DEG_S, StickScaling
 from harness.flight.runner import REPLAY_MISMATCH, TRANSPORTS, LiveOptions, run_cards
 from harness.link.gcs import DEFAULT_URL, endpoint, parse_gcs_urls
-from harness.results import report
+from harness.results.report_folder import write_reports
+from harness.results.result_set import results_to_json
+from harness.results.tables import criteria_lines, summary_markdown
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -231,18 +233,18 @@ def _run(args: argparse.Namespace) -> int:
         except Interrupted as exc:  # report what was flown in full; the rest stays recorded
             if not exc.finished:
                 raise
-            report.write_reports(exc.finished, args.results)
+            write_reports(exc.finished, args.results)
             raise Interrupted(f"{exc}; the reports (results.json) hold the "
                               f"{len(exc.finished)} card(s) flown in full") from None
-        written = report.write_reports(results, args.results)
+        written = write_reports(results, args.results)
     if args.json:
-        jsonio.dump(report.results_to_json(results), sys.stdout)
+        jsonio.dump(results_to_json(results), sys.stdout)
         print()
         print_pacing(results, args.results, sys.stderr)
     else:
-        sys.stdout.write(report.summary_markdown(results))
+        sys.stdout.write(summary_markdown(results))
         print(f"\nreports: {written[1]} (HTML), {written[0]} (Markdown); runs in {args.results}/")
-        print("\n".join(report.criteria_lines(results)))
+        print("\n".join(criteria_lines(results)))
         print_pacing(results, args.results)
         sys.stdout.flush()
     ended = [f"{r.card_id}/{name} {run['verdict']}{_law_fault(args.results, r.card_id, name)}"

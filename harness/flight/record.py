@@ -240,10 +240,10 @@ def record_sha256(folder: str | Path) -> str:
     """SHA-256 of a run's whole record: its manifest's bytes and every file the manifest
     lists (the time history's bytes, so its Parquet metadata too, and `files`), by name.
 
-    results.json keeps it per run (`harness.results.report.verify_result_set` checks it), so an edit
-    to the manifest (seed, card hash, law, a dropped `files` list) or to any file it lists is
-    seen even where the manifest's own hashes were made to agree. One-line HarnessError on
-    a missing or unreadable file.
+    results.json keeps it per run (`harness.results.result_set.verify_result_set` checks it), so
+    an edit to the manifest (seed, card hash, law, a dropped `files` list) or to any file it
+    lists is seen even where the manifest's own hashes were made to agree. One-line
+    HarnessError on a missing or unreadable file.
     """
     folder = Path(folder)
     raw = read_capped(folder / MANIFEST_FILE, "run manifest", MAX_JSON_BYTES)

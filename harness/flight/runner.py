@@ -67,7 +67,7 @@ from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.gcs import GcsUrl, endpoint
 from harness.link.telemetry import DEFAULT_TELEMETRY
-from harness.results.report import CardResult, card_result
+from harness.results.result_set import CardResult, card_result
 
 TRANSPORTS = ("udp", "in_process")
 DESIGN_FILE = "design.json"

@@ -1,7 +1,10 @@
 """Results: what a recorded run and a result set say - metrics, verdicts, reports, goldens.
 
-`metrics` (run metrics from a recorded history), `report` (tables, plots, JSON, goldens,
-JUnit), `airstar_readings` (the seed's AirSTAR findings under each reading).
+`metrics` (run metrics from a recorded history), `result_set` (the per-card results, their
+JSON and its verification against the run records), `tables` (Markdown, CSV and HTML tables),
+`plots` (four-panel plots, the HTML report), `report_folder` (writes a result set's reports),
+`golden` (checks against a golden file, JUnit XML), `airstar_readings` (the seed's AirSTAR
+findings under each reading).
 
 May import: `harness.core`, `harness.aircraft`, `harness.cards`, `harness.link`,
 `harness.flight`.
