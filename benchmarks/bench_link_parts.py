@@ -22,7 +22,8 @@ from harness.aircraft.sim import T2Sim
 from harness.aircraft.trim import trim
 from harness.link import codec
 from harness.link import mavlink2 as wire
-from harness.link.lockstep import AircraftProtocol, GroundProtocol, LocalGround, LockstepClient
+from harness.link.lockstep import AircraftProtocol, GroundProtocol
+from harness.link.lockstep_io import LocalGround, LockstepClient
 
 
 def best_us(fn, number: int = 4000) -> float:

@@ -11,13 +11,8 @@ from harness.flight.ground import HostedLaw
 from harness.link.declaration import LawDeclaration
 from harness.link.impair import PacketFaults
 from harness.link.latency import LinkDelay
-from harness.link.lockstep import (
-    AircraftProtocol,
-    GroundProtocol,
-    LinkLost,
-    LocalGround,
-    LockstepClient,
-)
+from harness.link.lockstep import AircraftProtocol, GroundProtocol, LinkLost
+from harness.link.lockstep_io import LocalGround, LockstepClient
 from tests.link_support import DT, LAW, RateLaw, StandInPlant, doublet, write_design
 
 N = 400

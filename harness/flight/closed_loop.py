@@ -40,14 +40,8 @@ from harness.link.declaration import LawDeclaration, design_file_digest, params_
 from harness.link.gcs import GcsUrl
 from harness.link.impair import FaultyTransport, PacketFaults
 from harness.link.latency import LinkDelay, SimTimeChannel
-from harness.link.lockstep import (
-    AircraftProtocol,
-    GroundFault,
-    GroundProtocol,
-    LinkLost,
-    LocalGround,
-    LockstepClient,
-)
+from harness.link.lockstep import AircraftProtocol, GroundFault, GroundProtocol, LinkLost
+from harness.link.lockstep_io import LocalGround, LockstepClient
 from harness.link.mavlink2 import load_signing_key
 from harness.link.telemetry import DEFAULT_TELEMETRY, MAV_STATE_CRITICAL, GroundStationTelemetry
 from harness.link.tlog import TlogWriter

@@ -1,4 +1,4 @@
-"""Lockstep protocol of the control link (sans-IO state machines + a small IO driver).
+"""Lockstep protocol of the control link: the sans-IO state machines of both sides.
 
 The aircraft sends frame k (`codec.encode_downlink`, keyed on the frame time in us) and steps
 only when HIL_ACTUATOR_CONTROLS for exactly that time arrives. Loss, duplication and
@@ -31,6 +31,11 @@ MAV_SEVERITY_CRITICAL, the one-line reason in 50-character chunks: id = low 16 b
 frame time in ms + 1, chunk_seq 0, 1, ...; the last chunk shorter than 50 or NUL-padded) and
 no commands; the aircraft ends the run with `GroundFault` (verdict ``law-fault``).
 The full specification: docs/link-protocol.md.
+
+`AircraftProtocol` builds the aircraft's datagrams and recognises the ground's answers;
+`GroundProtocol` answers a datagram with the datagrams to send back. Neither touches a socket
+or a timer: `harness.link.lockstep_io` drives the aircraft side over a transport (wall-clock
+retransmission and timeouts) and holds the in-process ground transport.
 """
 
 from __future__ import annotations
@@ -47,7 +52,6 @@ from harness.core.errors import HarnessError, LawFault
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.declaration import LawDeclaration
-from harness.link.transport import Transport
 
 MAV_CMD_START_LOCKSTEP = 31010  # MAV_CMD_USER_1: start a lockstep session
 MAV_RESULT_ACCEPTED = 0
@@ -380,165 +384,3 @@ class GroundProtocol:
             self.packer.pack(wire.STATUSTEXT, severity,
                              raw[i * STATUSTEXT_CHARS:(i + 1) * STATUSTEXT_CHARS], ident, i)
             for i in range(n))
-
-
-class LockstepClient:
-    """Aircraft-side driver of `AircraftProtocol` over a transport (wall-clock timers only).
-
-    `timeout_s`: wall-clock time without the awaited answer that ends the run with
-    `LinkLost`. `retransmit_s`: wall-clock wait before resending the pending frames (instant
-    in-memory transports resend as soon as nothing is left to receive). `ground_gone()`, if
-    given, says why the ground program is no longer there (it exited) or returns None; it is
-    asked while the session start waits, so a ground that exits before the session ends the
-    run at once with its reason instead of a link loss after `timeout_s`.
-    """
-
-    def __init__(
-        self, transport: Transport, protocol: AircraftProtocol, timeout_s: float = 2.0,
-        retransmit_s: float = 0.005,
-        on_datagram: Callable[[bytes, bool], None] | None = None,  # (datagram, sent): .tlog
-        ground_gone: Callable[[], str | None] | None = None,
-    ) -> None:
-        self.transport = transport
-        self.protocol = protocol
-        self.timeout_s = timeout_s
-        self.retransmit_s = retransmit_s
-        self.on_datagram = on_datagram
-        self.ground_gone = ground_gone
-        self.instant = bool(getattr(transport, "instant", False))
-        self._frames: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # sent, not yet answered
-        self._answers: dict[int, np.ndarray] = {}
-
-    def _send(self, datagram: bytes) -> None:
-        self.transport.send(datagram)
-        if self.on_datagram is not None:
-            self.on_datagram(datagram, True)
-
-    def _receive(self, datagram: bytes) -> None:
-        if self.on_datagram is not None:
-            self.on_datagram(datagram, False)
-        frames = self._frames
-        for answer in self.protocol.receive(datagram, frames.__contains__):
-            del frames[answer.time_usec]
-            self._answers[answer.time_usec] = answer.surfaces
-
-    def _resend(self) -> None:
-        self.protocol.stats.retransmissions += 1
-        if not self.protocol.connected:
-            self._send(self.protocol.hello())
-            return
-        frame = self.protocol.frame
-        self._send(b"".join(frame(t, *self._frames[t]) for t in sorted(self._frames)))
-
-    def _ready(self, time_usec: int | None) -> bool:
-        return self.protocol.connected if time_usec is None else time_usec in self._answers
-
-    def _wait(self, time_usec: int | None) -> None:
-        """Receive until the answer for `time_usec` (None: the session ack) is in."""
-        recv = self.transport.recv
-        t_s = 0.0 if time_usec is None else time_usec * 1e-6
-        if self.instant:
-            polls = 0
-            while not self._ready(time_usec):
-                datagram = recv(0.0)
-                if datagram is not None:
-                    self._receive(datagram)
-                    continue
-                polls += 1
-                if polls > 10_000:
-                    raise LinkLost(t_s, self.timeout_s)
-                self._resend()
-            return
-        clock = time.monotonic
-        now = clock()
-        give_up = now + self.timeout_s
-        next_resend = now + self.retransmit_s
-        starting = time_usec is None
-        while not self._ready(time_usec):
-            datagram = recv(max(0.0, min(next_resend, give_up) - now))
-            now = clock()
-            if datagram is not None:
-                self._receive(datagram)
-                if self._ready(time_usec):
-                    return
-            if starting:
-                self._check_start()
-            if now >= give_up:
-                raise self._start_failure() if starting else LinkLost(t_s, self.timeout_s)
-            if now >= next_resend:
-                self._resend()
-                next_resend = now + self.retransmit_s
-
-    def _check_start(self) -> None:
-        """While the session start waits: a refused signature or a ground that exited ends
-        it at once."""
-        if self.protocol.denied:
-            raise KeyMismatch("key mismatch: the ground refused the session start's signature "
-                              "(the aircraft signs with no key or another key than the "
-                              "ground's; --key FILE, a card's link.key_file)")
-        gone = self.ground_gone() if self.ground_gone is not None else None
-        if gone is not None:
-            raise HarnessError(gone)
-
-    def _start_failure(self) -> HarnessError:
-        """Why the session did not start within the timeout: the ground kept answering busy,
-        its packets failed the signature check (a key mismatch), or nothing came (LinkLost)."""
-        parser = self.protocol.parser.stats
-        if parser.unsigned or parser.bad_signature:
-            what = (f"{parser.bad_signature} signed with another key"
-                    if parser.bad_signature else f"{parser.unsigned} unsigned")
-            return KeyMismatch(f"key mismatch: the ground's answers fail the signature check "
-                               f"({what}); give the aircraft and the ground the same key")
-        if self.protocol.busy:
-            return GroundBusy(f"the ground is busy: it kept answering for {self.timeout_s:g} s "
-                              f"that it serves another aircraft's session (another suite on "
-                              f"the same --ground attach:?)")
-        return LinkLost(0.0, self.timeout_s)
-
-    def connect(self) -> None:
-        """Start the session (resets the ground law); raises LinkLost at t=0 on silence,
-        GroundBusy or KeyMismatch when the ground answers but will not start it."""
-        self._send(self.protocol.hello())
-        self._wait(None)
-
-    def send_frame(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> None:
-        """Send frame k; its commands are collected by `commands(time_usec)`."""
-        self._frames[time_usec] = (y, pilot)
-        self._send(self.protocol.frame(time_usec, y, pilot))
-
-    def commands(self, time_usec: int) -> np.ndarray:
-        """The commands of `time_usec`, waiting (and retransmitting) until they arrive."""
-        answers = self._answers
-        if time_usec not in answers:
-            self._wait(time_usec)
-        self.protocol.stats.frames += 1
-        return answers.pop(time_usec)
-
-    def exchange(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
-        """Strict lockstep: send frame k and return its surface commands (16,)."""
-        self.send_frame(time_usec, y, pilot)
-        return self.commands(time_usec)
-
-    def close(self) -> None:
-        """Tell the ground the run is over (sent a few times: it may be lost)."""
-        for _ in range(3):
-            self._send(self.protocol.goodbye())
-
-
-class LocalGround:
-    """An instant in-memory transport whose far end is a `GroundProtocol` in this thread."""
-
-    instant = True
-
-    def __init__(self, ground: GroundProtocol) -> None:
-        self.ground = ground
-        self._inbox: collections.deque[bytes] = collections.deque()
-
-    def send(self, datagram: bytes) -> None:
-        self._inbox.extend(self.ground.handle(datagram))
-
-    def recv(self, timeout_s: float = 0.0) -> bytes | None:
-        return self._inbox.popleft() if self._inbox else None
-
-    def close(self) -> None:
-        pass
