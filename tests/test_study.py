@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.campaigns.study import MAX_FLIGHTS, MAX_POINTS, Vary, grid, point_card
+from harness.campaigns.study.grid import MAX_FLIGHTS, MAX_POINTS, Vary, grid, point_card
 from harness.cards.card import load_card
 from harness.cli import main
 from harness.core.errors import HarnessError
@@ -178,7 +178,7 @@ def test_the_flight_cap_counts_points_cards_and_controllers():
 
 def test_a_corrupt_result_in_the_study_folder_is_one_line(tmp_path, capsys):
     from harness.campaigns.campaign import CampaignStore
-    from harness.campaigns.study import STUDY_IDENTITY
+    from harness.campaigns.study.tasks import STUDY_IDENTITY
 
     store = CampaignStore(tmp_path, STUDY_IDENTITY)
     store.path("f-0123").write_bytes(b"\x00{garbage")

@@ -20,7 +20,7 @@ from harness.core.errors import HarnessError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from harness.campaigns.study import MAX_FLIGHTS, MAX_POINTS
+    from harness.campaigns.study.grid import MAX_FLIGHTS, MAX_POINTS
 
     p = subparsers.add_parser(
         "study", help="trade study: a grid over law parameters, flown over cards",
@@ -85,16 +85,9 @@ def _readings(args: argparse.Namespace) -> int:
 
 def _study(args: argparse.Namespace) -> int:
     from harness.campaigns.campaign import CampaignStore, close_client
-    from harness.campaigns.study import (
-        STUDY_IDENTITY,
-        assemble,
-        check_names,
-        grid,
-        parse_vary,
-        plan,
-        run_tasks,
-        write_reports,
-    )
+    from harness.campaigns.study.grid import check_names, grid, parse_vary
+    from harness.campaigns.study.reports import assemble, write_reports
+    from harness.campaigns.study.tasks import STUDY_IDENTITY, plan, run_tasks
     from harness.cards.card import load_card, load_cards
     from harness.flight.runner import prepare_condition
 

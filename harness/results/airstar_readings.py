@@ -47,7 +47,8 @@ def _qualifies(point: Mapping) -> bool:
 
 
 def reading_points(points: list[Mapping]) -> dict[str, int]:
-    """{reading: index of its grid point} in a study's points (`harness.campaigns.study.points_json`)."""
+    """{reading: index of its grid point} in a study's points
+    (`harness.campaigns.study.reports.points_json`)."""
     if not points or SCALE not in points[0]["values"] or len(points[0]["values"]) != 1:
         raise HarnessError(f"the study must vary {SCALE} alone")
     if not any(CASE3 in p["cards"] for p in points) or not any(
