@@ -3,7 +3,7 @@
 The flights and their records are `harness.flight.runner`'s; this layer measures each run
 (`card_metrics`: `harness.results.metrics` with the card's fault onsets and thresholds, written
 into the run's record as ``metrics.json``) and evaluates the card's pass criteria into a
-`CardResult` (`harness.results.report`). Cards fly in parallel processes, one per core by
+`CardResult` (`harness.results.result_set`). Cards fly in parallel processes, one per core by
 default.
 """
 
@@ -33,7 +33,7 @@ from harness.link import codec
 from harness.link.gcs import GcsUrl
 from harness.link.telemetry import DEFAULT_TELEMETRY
 from harness.results.metrics import run_metrics
-from harness.results.report import CardResult, card_result
+from harness.results.result_set import CardResult, card_result
 
 
 def card_metrics(card: Card, history: pd.DataFrame, verdict: str, dt: float) -> dict:
