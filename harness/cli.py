@@ -15,19 +15,24 @@ from harness.core.errors import HarnessError, printable
 # 128 + SIGPIPE, what a shell shows for a program that SIGPIPE ended; nothing is printed.
 EXIT_BROKEN_PIPE = 141
 
-# Each module registers its sub-commands with `register(subparsers)`.
-COMMAND_MODULES: tuple[str, ...] = (
-    "harness.commands.aircraft",
-    "harness.commands.design",
-    "harness.commands.link",
-    "harness.commands.cards",
-    "harness.commands.run",
-    "harness.commands.replay",
-    "harness.commands.report",
-    "harness.commands.reproduce",
-    "harness.commands.campaign",
-    "harness.commands.study",
-)
+# Each module registers its sub-commands with `register(subparsers)`; the verbs it registers
+# are listed here so that `harness VERB` imports that module only (a `harness ground` that the
+# runner starts for every run need not import the whole command line: tests/test_cli_conventions
+# checks the lists against what the modules register).
+COMMAND_MODULES: dict[str, tuple[str, ...]] = {
+    "harness.commands.aircraft": ("trim", "linearize", "generate-model"),
+    "harness.commands.design": ("design",),
+    "harness.commands.link": ("ground", "bench"),
+    "harness.commands.cards": ("card-schema", "validate"),
+    "harness.commands.run": ("run",),
+    "harness.commands.replay": ("replay",),
+    "harness.commands.report": ("report", "check", "golden-update", "compare"),
+    "harness.commands.reproduce": ("reproduce",),
+    "harness.commands.campaign": ("sweep", "campaign", "campaign-schema"),
+    "harness.commands.study": ("study", "readings"),
+}
+VERB_MODULE: dict[str, str] = {verb: module for module, verbs in COMMAND_MODULES.items()
+                               for verb in verbs}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,7 +42,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(modules: Sequence[str] = tuple(COMMAND_MODULES)) -> argparse.ArgumentParser:
+    """The command line with the sub-commands of `modules` (default: all)."""
     import shtab
 
     parser = _Parser(prog="harness", description=__doc__)
@@ -47,13 +53,15 @@ def build_parser() -> argparse.ArgumentParser:
     shtab.add_argument_to(parser, "--print-completion",
                           help="print shtab's completion script for this shell and exit")
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMAND_MODULES:
+    for name in modules:
         importlib.import_module(name).register(subparsers)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    verb_module = VERB_MODULE.get(argv[0]) if argv else None
+    parser = build_parser((verb_module,) if verb_module else tuple(COMMAND_MODULES))
     args = parser.parse_args(argv)
     try:
         code = int(args.func(args) or 0)

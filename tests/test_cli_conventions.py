@@ -132,3 +132,19 @@ def test_mavlogdump_exports_a_tlog_as_csv(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr[-300:]
     header, *rows = res.stdout.strip().splitlines()
     assert "ATTITUDE.roll" in header.split(",") and len(rows) == 20
+
+
+def test_each_verb_is_listed_with_the_module_that_registers_it():
+    """`harness VERB` imports only VERB's module (cli.VERB_MODULE): the lists must be what
+    the modules register, or a verb would be missing from its own command line."""
+    import argparse
+
+    from harness.cli import COMMAND_MODULES, VERB_MODULE
+
+    for module, verbs in COMMAND_MODULES.items():
+        parser = build_parser((module,))
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        assert tuple(sub.choices) == verbs, module
+    full = build_parser()
+    sub = next(a for a in full._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) == set(VERB_MODULE)
