@@ -1,6 +1,6 @@
-"""The AirSTAR findings per reading of the seed's delay-margin claim (harness.results.airstar_readings):
-the choice of each reading's grid point, and (slow) the README's study re-flown against the
-golden tests/golden/airstar_readings.json."""
+"""The AirSTAR findings per reading of the seed's delay-margin claim
+(harness.results.airstar_readings): the choice of each reading's grid point, and (slow) the
+README's study re-flown against the golden tests/golden/airstar_readings.json."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""AirSTAR's inherent loop latencies (harness.aircraft.sensor_path, the uplink): what each element does
-to a signal, that a flown card applies them where they act, and that a card can turn them off."""
+"""AirSTAR's inherent loop latencies (harness.aircraft.sensor_path, the uplink): what each element
+does to a signal, that a flown card applies them where they act, and that a card can turn them
+off."""
 
 from __future__ import annotations
 

@@ -193,7 +193,8 @@ def test_signing_key_files_hex_or_passphrase(tmp_path):
     assert signing_key.load_signing_key(hex_file) == KEY
     phrase = tmp_path / "phrase.key"
     phrase.write_text("correct horse battery staple\n")
-    assert signing_key.load_signing_key(phrase) == hashlib.sha256(b"correct horse battery staple").digest()
+    passphrase_key = hashlib.sha256(b"correct horse battery staple").digest()
+    assert signing_key.load_signing_key(phrase) == passphrase_key
     empty = tmp_path / "empty.key"
     empty.write_text("")
     with pytest.raises(ValueError, match="is empty"):

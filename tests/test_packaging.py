@@ -16,7 +16,8 @@ AIRCRAFT_SOURCE = paths.REPO_ROOT / "aircraft"
 
 def test_the_wheel_carries_the_model_as_package_data(tmp_path: Path) -> None:
     """Every file of the repo's aircraft/ is in the wheel, byte for byte, under
-    harness/aircraft_data/ (where `harness.core.paths` finds it installed); no top-level aircraft/."""
+    harness/aircraft_data/ (where `harness.core.paths` finds it installed); no top-level
+    aircraft/."""
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w",
                     str(tmp_path), str(paths.REPO_ROOT)], check=True, capture_output=True,
                    timeout=300)

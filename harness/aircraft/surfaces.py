@@ -1,9 +1,9 @@
 """T2 control-surface segments: groups and channel names for cards, faults and metrics.
 
-`SEGMENTS` is `harness.aircraft.sim`'s order of the surface command vector (16 segments, radians). Sign
-convention (from the sim contract): elevator + trailing edge down (nose-down moment), ailerons
-+ trailing edge down each side, rudder + trailing edge left (nose-left), spoilers + up,
-flaps + down.
+`SEGMENTS` is `harness.aircraft.sim`'s order of the surface command vector (16 segments,
+radians). Sign convention (from the sim contract): elevator + trailing edge down (nose-down
+moment), ailerons + trailing edge down each side, rudder + trailing edge left (nose-left),
+spoilers + up, flaps + down.
 """
 
 from __future__ import annotations

@@ -3,8 +3,9 @@
 A probe flies the card with one latency fault of `delay_s` on the swept channels from
 `from_s` (replacing the card's own latency faults: the swept delay is the total input delay
 on those channels), in calm air and without sensor noise (the bias stays), so the test sees
-the loop and not the weather. A probe is flown unrecorded (`harness.flight.runner.fly_unrecorded`:
-nothing written, no replay check). `harness.flight.stability.assess` judges the time history: the rate
+the loop and not the weather. A probe is flown unrecorded
+(`harness.flight.runner.fly_unrecorded`: nothing written, no replay check).
+`harness.flight.stability.assess` judges the time history: the rate
 errors (true rate minus pilot command, deg/s) over the hands-off tail after the last pilot
 input, or a knock-it-off. Delays are whole frames of the sim (dt = 5 ms); the bisection keeps
 [largest stable, smallest unstable] and stops when they are at most `resolution_s` apart.

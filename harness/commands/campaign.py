@@ -88,7 +88,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "campaign", help="Monte Carlo campaign of a card on Dask (resumable)",
         description="Fly N dispersed runs of a card, every controller on each, on an "
                     "embedded Dask LocalCluster (or --scheduler). Dispersions come from "
-                    "--dispersions FILE or the card's dispersions block (harness.cards.dispersions). "
+                    "--dispersions FILE or the card's dispersions block "
+                    "(harness.cards.dispersions). "
                     "Results go to --out: one JSON per run as it lands (re-running skips "
                     "those), runs.parquet, summary.md/.csv and summary.png. A --out in use by "
                     "another campaign is refused; a --scheduler that sends nothing within 10 s "

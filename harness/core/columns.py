@@ -52,8 +52,8 @@ CONVENTIONS = {
     "earth_axes": "NED (north, east, down), flat earth",
     "euler": "3-2-1 (psi, then theta, then phi), body relative to NED",
     "heading": "psi unwrapped: continuous, not wrapped to [0, 2 pi)",
-    "surfaces": "harness.aircraft.surfaces: elevator, ailerons and flaps + trailing edge down, rudder "
-                "+ trailing edge left, spoilers + up",
+    "surfaces": "harness.aircraft.surfaces: elevator, ailerons and flaps + trailing edge down, "
+                "rudder + trailing edge left, spoilers + up",
 }
 
 _SEGMENT = r"(elevator|aileron|rudder|spoiler|flap)_[a-z_]+"
@@ -73,7 +73,8 @@ _HISTORY: tuple[tuple[str, str, str], ...] = (
     (_SEGMENT + r"_cmd", "rad", "surface command received over the link"),
     (_SEGMENT + r"_applied", "rad", "surface command after injected latency and feedback"),
     (_SEGMENT + r"_pos", "rad", "actual surface position"),
-    (r"surface_\d+", "rad", "surface command applied to segment i of harness.aircraft.sim.SEGMENTS"),
+    (r"surface_\d+", "rad",
+     "surface command applied to segment i of harness.aircraft.sim.SEGMENTS"),
     (r"u_ad_.+", "rad", "adaptive element's share of the channel command"),
     (r"w_norm|k1e_norm|k2e_norm", "1", "Frobenius norm of adaptive weights (seed units)"),
     (r"fault_active", "bool", "a card fault is active"),

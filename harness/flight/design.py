@@ -115,7 +115,8 @@ def faulted_plants(tp, sim) -> dict[str, np.ndarray]:
 
 def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | None = None,
                      **design_options) -> Design:
-    """The design at a harness.aircraft.trim.TrimPoint, from harness.aircraft.linearize (HarnessError on failure).
+    """The design at a harness.aircraft.trim.TrimPoint, from harness.aircraft.linearize
+    (HarnessError on failure).
 
     design_options go to controllers.design.design_airstar (channels, ganging, weights, ...).
     The adaptive parameters are the `flight` gain set at this condition
@@ -165,7 +166,8 @@ def vehicle_loop() -> LoopDynamics:
 
 
 def _trim_plant(tp) -> np.ndarray:
-    """u v w (m/s), p q r (rad/s) at the trim point (the first 6 of harness.aircraft.sim.STATE_NAMES)."""
+    """u v w (m/s), p q r (rad/s) at the trim point (the first 6 of
+    harness.aircraft.sim.STATE_NAMES)."""
     from harness.aircraft.sim import STATE_NAMES
 
     x = tp.state.as_array()

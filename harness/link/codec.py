@@ -79,7 +79,8 @@ N_PILOT = 3
 AIRCRAFT_SYSTEM_ID, AIRCRAFT_COMPONENT_ID = 1, 1  # the aircraft (MAV_COMP_ID_AUTOPILOT1)
 GROUND_SYSTEM_ID, GROUND_COMPONENT_ID = 254, 191  # the ground control-law computer
 
-#: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION: the sim's initial position (harness.aircraft.sim).
+#: (lat, lon) in degE7 sent in HIL_STATE_QUATERNION: the sim's initial position
+#: (harness.aircraft.sim).
 NOMINAL_ORIGIN: tuple[int, int] = (370_870_000, -763_813_000)
 _LAT, _LON = NOMINAL_ORIGIN
 

@@ -99,7 +99,8 @@ def scenario_json(scenario: Scenario, results: Mapping[str, Results],
     """A scenario as JSON: its readings (name, description, chosen lines), the metrics of every
     (case, law) each reading flies (an alternative's other runs are the main reading's) with
     `diverged_at` (s, or null) beside them, and the claims.
-    Non-finite metrics (a diverged run's RMS error) become null when encoded (harness.core.jsonio)."""
+    Non-finite metrics (a diverged run's RMS error) become null when encoded
+    (harness.core.jsonio)."""
     return {
         "section": scenario.section, "summary": scenario.summary,
         "main_reading": scenario.reading,
