@@ -67,6 +67,15 @@ def four_panel_png(histories: Mapping[str, pd.DataFrame], title: str = "") -> by
     return buf.getvalue()
 
 
+def card_plot_png(result: CardResult) -> bytes | None:
+    """The card's four-panel plot as PNG: rendered already (`CardResult.plot_png`), else from
+    its histories; None when it has none."""
+    if result.plot_png is not None:
+        return result.plot_png
+    plotted = {n: result.histories[n] for n in result.controllers if n in result.histories}
+    return four_panel_png(plotted, result.card_id) if plotted else None
+
+
 def html_report(results: Sequence[CardResult], title: str = "Flight test results") -> str:
     """Self-contained HTML: summary, then per card criteria, table and four-panel plot."""
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
@@ -87,9 +96,9 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
             f"({html.escape(c['why'])}) "
             f"{html.escape(c['detail'] + xfail_note(c))}</li>" for c in r.criteria)
         parts.append(f"<ul>{items}</ul>")
-        plotted = {n: r.histories[n] for n in r.controllers if n in r.histories}
-        if plotted:
-            png = base64.b64encode(four_panel_png(plotted, r.card_id)).decode()
+        plot = card_plot_png(r)
+        if plot is not None:
+            png = base64.b64encode(plot).decode()
             parts.append(f"<img alt='{html.escape(r.card_id)} roll and pitch rate' "
                          f"src='data:image/png;base64,{png}'>")
         parts.append(html_table(*card_table(r)))

@@ -43,7 +43,9 @@ class CardResult:
     criteria: [{'expr', 'why', 'xfail', 'passed', 'outcome', 'detail'}] (`evaluate_criteria`);
     histories: optional time histories (the `harness.results.metrics` columns) for the plots, not
     serialized; records: {controller: SHA-256 of its run's record}
-    (`harness.flight.record.record_sha256`), for results.json.
+    (`harness.flight.record.record_sha256`), for results.json; plot_png: the four-panel plot
+    (`harness.results.plots.card_plot_png`) when it was rendered where the card was flown,
+    not serialized.
     """
 
     card_id: str
@@ -55,6 +57,7 @@ class CardResult:
     seed: int | None = None
     histories: dict[str, pd.DataFrame] = field(default_factory=dict)
     records: dict[str, str] = field(default_factory=dict)
+    plot_png: bytes | None = None
 
     @property
     def controllers(self) -> tuple[str, ...]:

@@ -33,6 +33,7 @@ from harness.link import codec
 from harness.link.gcs import GcsUrl
 from harness.link.telemetry import DEFAULT_TELEMETRY
 from harness.results.metrics import run_metrics
+from harness.results.plots import card_plot_png
 from harness.results.result_set import CardResult, card_result
 
 
@@ -77,8 +78,12 @@ def _fly_card_file(path: str, results_dir: str, transport: str,
                    key_file: Path | None, live: LiveOptions) -> CardResult:
     with interrupt.worker_task():
         (card,) = load_cards([path])
-        return fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir), transport,
-                        telemetry, first_system_id, ground, live)
+        result = fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir),
+                          transport, telemetry, first_system_id, ground, live)
+    # the plot is drawn here, in parallel with the other workers' cards, and the histories
+    # (megabytes per run) stay on disk instead of being pickled back to the parent
+    result.plot_png, result.histories = card_plot_png(result), {}
+    return result
 
 
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
