@@ -67,6 +67,58 @@ AIRSTAR_GANGING: dict[str, tuple[float, float, float]] = {
 # left spoilers, right spoilers, stabilizer): mapped to the channels by surface type.
 AIRSTAR_GAMMA_KAPPA2 = {"elevator_left": 10.0, "elevator_right": 10.0, "aileron_left": 1.0,
                         "aileron_right": 1.0, "rudder_upper": 10.0, "rudder_lower": 10.0}
+# ---- channel sets: which independent channels the design has (`CHANNEL_SETS`) ----------------
+# `airstar` is the set above. `seed-gtm-6` is the seed's Section 4.7 set, "M = 6 independent
+# control channels: elevator, aileron, rudder, left and right spoilers, and stabilizer" (the
+# text after eq 152), which is the input grouping of NASA GTM_DesignSim's linear model
+# (gtm_design/mfiles/linmodel.m: Elevator = the four elevator segments, Aileron = left +
+# right, Rudder = upper + lower, L/R Spoiler = inboard + outboard, Stabilizer, in degrees).
+# Mapping decisions on the T2 (README, "The GTM damage cards of Section 4.7"):
+# * aileron: one differential channel, + = left trailing edge down, right up (the sign of
+#   harness.trim.surfaces_from_controls), so "-aileron_r" below: weight -1;
+# * spoilers: the T2's panels deflect up only (0..15 deg inboard, 0..45 deg outboard,
+#   aircraft/gtm_t2/t2_params.json). Each side's channel stays two-sided in the design, about
+#   the spoilers' trim of 0, and the negative half is cut at the surface's stop by the T2's
+#   position limit (as GTM_DesignSim's position limits cut it on the GTM); its B column is the
+#   upward slope (harness.seed_channels: a one-sided difference; a central difference at the
+#   stop halves it). No preload, so trim, drag and the undamaged plant are as in `airstar`;
+# * stabilizer: the T2's horizontal stabilizer is ground-set (NASA's T2 data fix stab = 0,
+#   ../shared/data/gtm_t2/README.md; only the GTM simulation can trim with it, trimgtm.m
+#   'stab'), so no commanded stabilizer exists. The inboard elevator pair stands for it and
+#   the outboard pair is the elevator channel: two distinct pitch effectors of the horizontal
+#   tail, together the four elevators of NASA's Elevator input; the nominal law gangs both to
+#   pitch, so its pitch is the `airstar` set's (both elevators together);
+# * the nominal law (u_n through G, eq 151) uses elevator + stabilizer, aileron and rudder;
+#   the spoilers are reached only by the adaptive element's direct per-channel output
+#   W^T beta of eq 152 (their ganging is 0: a one-sided surface cannot serve a two-sided G).
+AIRSTAR = "airstar"
+SEED_GTM_6 = "seed-gtm-6"
+SEED_GTM_6_CHANNELS: dict[str, tuple[str, ...]] = {
+    "elevator": ("elevator_lo", "elevator_ro"),
+    "aileron": ("aileron_l", "-aileron_r"),
+    "rudder": ("rudder_u", "rudder_l"),
+    "spoilers_left": ("spoiler_ib_l", "spoiler_ob_l"),
+    "spoilers_right": ("spoiler_ib_r", "spoiler_ob_r"),
+    "stabilizer": ("elevator_li", "elevator_ri"),
+}
+SEED_GTM_6_GANGING: dict[str, tuple[float, float, float]] = {
+    "elevator": (0.0, 1.0, 0.0),
+    "aileron": (1.0, 0.0, 0.0),
+    "rudder": (0.0, 0.0, 1.0),
+    "spoilers_left": (0.0, 0.0, 0.0),
+    "spoilers_right": (0.0, 0.0, 0.0),
+    "stabilizer": (0.0, 1.0, 0.0),
+}
+# Gamma_kappa2 = diag[10 1 10 10 50 10] of eq 153 in the seed's channel order, as printed.
+SEED_GTM_6_GAMMA_KAPPA2 = {"elevator": 10.0, "aileron": 1.0, "rudder": 10.0,
+                           "spoilers_left": 10.0, "spoilers_right": 50.0, "stabilizer": 10.0}
+# Spoiler segments of a channel set whose design B columns are the upward (one-sided) slope.
+ONE_SIDED_SEGMENTS = ("spoiler_ib_l", "spoiler_ob_l", "spoiler_ib_r", "spoiler_ob_r")
+CHANNEL_SETS: dict[str, tuple[dict, dict]] = {
+    AIRSTAR: (AIRSTAR_CHANNELS, AIRSTAR_GANGING),
+    SEED_GTM_6: (SEED_GTM_6_CHANNELS, SEED_GTM_6_GANGING),
+}
+CHANNEL_SET_NAMES = tuple(CHANNEL_SETS)
 SEED_Q_M = (1e-4, 1e-2, 1e-3, 60.0, 30.0, 15.0, 10.0, 10.0, 10.0)  # Section 4.7, eq 8
 FT_PER_M = 1.0 / 0.3048
 DEG_PER_RAD = 180.0 / np.pi
@@ -168,8 +220,13 @@ class DFMRACParams:
 
 
 SEED_GTM = "seed-gtm"
+# The same gains read with NASA's linear model taking surface inputs in radians (velocities
+# still ft/s): one of the damage cards' readings (harness.damage_readings). GTM_DesignSim's
+# linmodel.m takes them in degrees (its trim biases and limits are degrees, trimgtm.m), the
+# `seed-gtm` set.
+SEED_GTM_RAD = "seed-gtm-rad"
 FLIGHT = "flight"
-GAIN_SET_NAMES = (FLIGHT, SEED_GTM)
+GAIN_SET_NAMES = (FLIGHT, SEED_GTM, SEED_GTM_RAD)
 
 
 @dataclass(frozen=True)
@@ -235,7 +292,8 @@ class Design:
         """Gamma_kappa2 of eq 153 as a per-channel vector (M,)."""
         if self.dfmrac.gamma_kappa2:
             return np.asarray(self.dfmrac.gamma_kappa2, dtype=float)
-        return np.array([AIRSTAR_GAMMA_KAPPA2.get(c, 10.0) for c in self.channels])
+        table = {**AIRSTAR_GAMMA_KAPPA2, **SEED_GTM_6_GAMMA_KAPPA2}
+        return np.array([table.get(c, 10.0) for c in self.channels])
 
     def adaptive_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The adaptive element's coordinates: D_x (n,), B_bar = D_x B / c (n, M) per channel
@@ -270,6 +328,12 @@ class Design:
         """The `seed-gtm` gain set: the seed's Section 4.7 values in the seed's units."""
         return self.with_adaptive_units(SEED_STATE_SCALE).with_params(
             dfmrac=DFMRACParams(), gain_set=SEED_GTM)
+
+    def with_seed_gains_rad(self) -> Design:
+        """The `seed-gtm-rad` gain set: the seed's values, velocities in ft/s, channels in rad
+        (B_bar = D_x B, 57.3x the `seed-gtm` set's per channel unit)."""
+        return replace(self.with_seed_gains(), adaptive_channel_scale=1.0,
+                       gain_set=SEED_GTM_RAD)
 
     # ---- serialization -------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -356,14 +420,16 @@ class Design:
 # ---- design steps ------------------------------------------------------------------------
 
 def mixing_matrix(segments: tuple[str, ...], channels: dict[str, tuple[str, ...]]) -> np.ndarray:
-    """(n_seg, M) 0/1 matrix: segment s moves with channel c if s is listed under c."""
+    """(n_seg, M) matrix: segment s moves with channel c (weight 1) if s is listed under c,
+    against it (weight -1) if listed as "-s" (the seed's one differential aileron)."""
     mix = np.zeros((len(segments), len(channels)))
     for j, segs in enumerate(channels.values()):
-        for s in segs:
+        for entry in segs:
+            s, w = (entry[1:], -1.0) if entry.startswith("-") else (entry, 1.0)
             if s not in segments:
                 raise AllocationError(f"channel segment {s!r} is not a surface of the model")
-            mix[segments.index(s), j] = 1.0
-    if np.any(mix.sum(axis=1) > 1):
+            mix[segments.index(s), j] = w
+    if np.any(np.abs(mix).sum(axis=1) > 1):
         raise AllocationError("a surface segment is assigned to more than one channel")
     return mix
 
@@ -462,8 +528,8 @@ def design_airstar(a_full: np.ndarray, b_full: np.ndarray, states: tuple[str, ..
     d_x = np.asarray(state_scale or airspeed_units(trim_plant), dtype=float)
     p = lyapunov_p(d_x[:, None] * a_m / d_x[None, :], np.diag(q_m_arr))
     trim_surfaces = np.asarray(trim_surfaces, dtype=float)
-    counts = mix.sum(axis=0)
-    trim_channels = (mix.T @ trim_surfaces) / counts
+    counts = np.abs(mix).sum(axis=0)
+    trim_channels = (mix.T @ trim_surfaces) / counts  # the mean (signed) trim of its segments
     design = Design(
         aircraft=aircraft, condition=dict(condition), dt_s=float(dt_s),
         sensor_fields=tuple(sensor_fields), channels=names, segments=segments, mixing=mix,

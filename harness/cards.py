@@ -48,7 +48,7 @@ from pydantic import (
     model_validator,
 )
 
-from controllers.design import FLIGHT, GAIN_SET_NAMES
+from controllers.design import AIRSTAR, CHANNEL_SET_NAMES, FLIGHT, GAIN_SET_NAMES
 from controllers.errors import ControllerInputError
 from controllers.law import check_gains
 from harness import disturbances, jsonio, laws
@@ -124,7 +124,11 @@ class ControllerSpec(_Model):
     design: dict[str, Any] = Field(default_factory=dict,
                                    description="overrides of the design step (free form)")
     gain_set: Literal[GAIN_SET_NAMES] = Field(
-        default=FLIGHT, description="DF-MRAC's named gain set (flight, seed-gtm)")
+        default=FLIGHT, description="DF-MRAC's named gain set (flight, seed-gtm, seed-gtm-rad)")
+    # the design's independent channels (controllers.design.CHANNEL_SETS): the AirSTAR
+    # six (elevator, aileron, rudder left/right or upper/lower) or the seed's Section 4.7 set
+    channels: Literal[CHANNEL_SET_NAMES] = Field(
+        default=AIRSTAR, description="the design's channel set (airstar, seed-gtm-6)")
     gains: dict[str, Bounded | list[Bounded]] = Field(
         default_factory=dict, description="the law's parameters")
 

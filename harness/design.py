@@ -114,10 +114,11 @@ def faulted_plants(tp, sim) -> dict[str, np.ndarray]:
 
 
 def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | None = None,
-                     **design_options) -> Design:
+                     linear_model=None, **design_options) -> Design:
     """The design at a harness.trim.TrimPoint, from harness.linearize (HarnessError on failure).
 
-    design_options go to controllers.design.design_airstar (channels, ganging, weights, ...).
+    design_options go to controllers.design.design_airstar (channels, ganging, weights, ...);
+    linear_model: the linearization at `tp` to design from (default: harness.linearize's).
     The adaptive parameters are the `flight` gain set at this condition
     (controllers.analysis.flight_gain_set), Gamma times `gamma_scale`.
     """
@@ -128,7 +129,7 @@ def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | No
         raise HarnessError(f"--gamma-scale must be > 0, got {gamma_scale}")
     if kappa_e is not None and not (kappa_e > 0.0 and math.isfinite(kappa_e)):
         raise HarnessError(f"--kappa-e must be > 0 (eqs 142-143), got {kappa_e}")
-    lm = linearize(tp, sim)
+    lm = linear_model if linear_model is not None else linearize(tp, sim)
     condition = {"alt_ft": float(tp.alt_ft), "alpha_deg": float(tp.alpha_deg),
                  "airspeed_ft_s": float(tp.airspeed_ft_s), "theta_deg": float(tp.theta_deg),
                  "damage_case": int(tp.damage_case)}

@@ -126,17 +126,26 @@ def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
     if spec.design:
         raise HarnessError(f"controller {spec.name}: design overrides are not supported yet "
                            f"({', '.join(sorted(spec.design))})")
-    return design_cache.cached(
-        "controller-design", {"design": cond.design, "gain_set": spec.gain_set},
-        lambda: _controller_design(cond, spec))
+    key = {"design": cond.design, "gain_set": spec.gain_set}
+    if spec.channels != "airstar":  # the default's key (and cache) as before channel sets
+        key["channels"] = spec.channels
+    return design_cache.cached("controller-design", key,
+                               lambda: _controller_design(cond, spec))
 
 
 def _controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
-    from controllers.design import SEED_GTM, Design
+    from controllers.design import AIRSTAR, SEED_GTM, SEED_GTM_RAD, Design
 
-    design = Design.from_dict(cond.design)
+    if spec.channels == AIRSTAR:
+        design = Design.from_dict(cond.design)
+    else:  # the seed's channel set: designed again at the trim (harness.seed_channels)
+        from harness.seed_channels import channel_set_design
+
+        design = channel_set_design(cond.trim, spec.channels, T2Sim())
     if spec.gain_set == SEED_GTM:
         design = design.with_seed_gains()
+    elif spec.gain_set == SEED_GTM_RAD:
+        design = design.with_seed_gains_rad()
     return design.to_dict()
 
 
