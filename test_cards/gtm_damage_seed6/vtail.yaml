@@ -28,7 +28,8 @@ limits:
   alpha_deg: {min: -5, max: 14}
   alt_ft: {min: 8000, max: 12000}
 pass_criteria:
+  - expr: "baseline.verdict != 'completed'"
+    why: "4.7.2, Figure 51: the nominal controller is unstable for this damage case (its yaw acts through G on the rudder alone, eq 151)"
   - expr: "dfmrac.verdict == 'completed'"
     why: "4.7.2, Figure 52: DF-MRAC recovers the upset and flies the case to the end"
-  - expr: "baseline.verdict != 'completed' or dfmrac.rms_error.p < baseline.rms_error.p"
-    why: "4.7.2, Figures 51-52: the nominal controller is unstable (knocked off), DF-MRAC tracks"
+    xfail: "not reproduced: the seed's Gamma_kappa2 departs the undamaged T2: DF-MRAC and DF-MRAC + ALR leave in yaw rate at 1.6 s, before the damage at 2 s (3.8 s without the inherent latencies; with Gamma ~ 0, eqs 154-155 alone, they fly the undamaged card to the end); at 0.05-0.5 x the seed's Gamma every controller departs in yaw rate 1.45 s after the damage (open-loop yaw mode +5.05 /s), the spoilers raised at most 0.9 deg (0.1 x) to 3.0 deg (0.5 x) of their 15 deg when the sideslip passes the 2.1 deg the six channels can balance (1.05-1.1 s after the damage), while a baseline designed on the damaged plant with yaw on the spoilers holds it (README)"

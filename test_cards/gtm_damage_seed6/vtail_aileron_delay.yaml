@@ -31,5 +31,7 @@ limits:
 pass_criteria:
   - expr: "adaptive.rms_error.p < dfmrac.rms_error.p"
     why: "4.7.2, Figures 53-54: ALR improves the time-delay margin of DF-MRAC"
+    xfail: "not reproduced: the seed's Gamma_kappa2 departs the undamaged T2: DF-MRAC and DF-MRAC + ALR leave in yaw rate at 1.6 s, before the damage at 2 s (3.8 s without the inherent latencies; with Gamma ~ 0, eqs 154-155 alone, they fly the undamaged card to the end); both adaptive runs depart before the damage and the delay, so neither is comparable (README)"
   - expr: "adaptive.verdict == 'completed'"
     why: "Figure 54: DF-MRAC with ALR flies the case to the end"
+    xfail: "not reproduced: the seed's Gamma_kappa2 departs the undamaged T2: DF-MRAC and DF-MRAC + ALR leave in yaw rate at 1.6 s, before the damage at 2 s (3.8 s without the inherent latencies; with Gamma ~ 0, eqs 154-155 alone, they fly the undamaged card to the end) (README)"

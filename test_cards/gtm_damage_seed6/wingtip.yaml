@@ -30,5 +30,7 @@ limits:
 pass_criteria:
   - expr: "dfmrac.rms_error.p < baseline.rms_error.p"
     why: "4.7.1, Figures 47-48: DF-MRAC improves the roll response over the nominal controller"
+    xfail: "not reproduced: the seed's Gamma_kappa2 departs the undamaged T2: DF-MRAC and DF-MRAC + ALR leave in yaw rate at 1.6 s, before the damage at 2 s (3.8 s without the inherent latencies; with Gamma ~ 0, eqs 154-155 alone, they fly the undamaged card to the end); at 0.1 x the seed's Gamma without the inherent latencies it holds (DF-MRAC 5.37 against the baseline's 7.36 deg/s RMS roll-rate error, README)"
   - expr: "dfmrac.verdict == 'completed' and adaptive.verdict == 'completed'"
     why: "the adaptive designs fly the damage case to the end"
+    xfail: "not reproduced: the seed's Gamma_kappa2 departs the undamaged T2: DF-MRAC and DF-MRAC + ALR leave in yaw rate at 1.6 s, before the damage at 2 s (3.8 s without the inherent latencies; with Gamma ~ 0, eqs 154-155 alone, they fly the undamaged card to the end) (README)"
