@@ -32,6 +32,7 @@ from harness.paths import REPO_ROOT
 FORMAT = "damage-readings/1"
 CARDS = REPO_ROOT / "test_cards" / "gtm_damage_seed6"
 MAIN = "deg+latencies"
+RUN_ORDER = ("baseline", "dfmrac", "adaptive")  # the cards' controllers, as the table shows them
 # name -> (gain set of the adaptive controllers, AirSTAR's inherent latencies on)
 READINGS: dict[str, tuple[str, bool]] = {
     MAIN: (SEED_GTM, True),
@@ -102,11 +103,11 @@ def readings(paths: Sequence[str | Path] = (CARDS,)) -> dict:
 def markdown(data: Mapping) -> str:
     """One row per card and finding, a verdict column per reading (with the runs' verdicts:
     b/d/a = baseline, dfmrac, adaptive; ok = completed, else what departed at which time)."""
-    names = list(data["readings"])
+    names = [n for n in READINGS if n in data["readings"]]  # the main reading first
     first = data["readings"][names[0]]["cards"]
     lines = ["| card | finding | " + " | ".join(names) + " |",
              "|---|---|" + "---|" * len(names)]
-    for card, body in first.items():
+    for card, body in sorted(first.items()):
         for j, c in enumerate(body["findings"]):
             cells = ["holds" if data["readings"][n]["cards"][card]["findings"][j]["passed"]
                      else "fails" for n in names]
@@ -117,7 +118,8 @@ def markdown(data: Mapping) -> str:
             cells.append(", ".join(
                 f"{k[0]}: " + ("ok" if r["verdict"] == "completed"
                                else f"{r['verdict'].split(':')[-1]} {r['flown_s']:g} s")
-                for k, r in runs.items()))
+                for k, r in sorted(runs.items(), key=lambda kv: (
+                    RUN_ORDER.index(kv[0]) if kv[0] in RUN_ORDER else len(RUN_ORDER), kv[0]))))
         lines.append(f"| {card} | runs | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

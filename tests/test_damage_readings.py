@@ -146,7 +146,7 @@ def test_the_seed_gamma_departs_the_undamaged_t2_and_k1e_k2e_alone_do_not(cards)
 def test_a_tenth_of_the_seed_gamma_without_latencies_keeps_the_wingtip_finding(cards):
     """README: at 0.1 x the seed's Gamma_kappa2, latencies off, the wing tip card's DF-MRAC
     flies to the end and tracks roll better than the baseline (4.7.1's finding), while with
-    the vertical tail off every controller still departs in yaw 1.45 s after the damage."""
+    the vertical tail off every controller still departs in yaw about 1.45 s after the damage."""
     g10 = {"gamma_kappa2": [0.1 * g for g in SEED_GAMMA]}
     wt = _fly(cards["gtm-damage-wingtip-seed6"], "deg", gains=g10)
     assert wt["dfmrac"]["verdict"] == wt["adaptive"]["verdict"] == "completed"
@@ -191,7 +191,8 @@ def test_the_damage_cards_give_the_golden_findings_per_reading():
     data = json.loads(res.stdout)
     golden = json.loads(GOLDEN.read_text())
     assert data == golden
-    assert list(data["readings"]) == ["deg+latencies", "deg", "rad+latencies", "rad"]
+    assert data["main"] == "deg+latencies"
+    assert set(data["readings"]) == {"deg+latencies", "deg", "rad+latencies", "rad"}
     readme = (REPO_ROOT / "README.md").read_text()
     from harness.damage_readings import markdown
 
