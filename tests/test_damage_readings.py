@@ -131,7 +131,8 @@ SEED_GAMMA = [10.0, 1.0, 10.0, 10.0, 50.0, 10.0]
 def test_the_seed_gamma_departs_the_undamaged_t2_and_k1e_k2e_alone_do_not(cards):
     """README: with the seed's Gamma_kappa2 DF-MRAC departs before the damage (1.6 s; 3.8 s
     without the inherent latencies) and with no damage at all; with Gamma ~ 0 (eqs 154-155
-    alone) it flies the undamaged card to the end. ~1 min."""
+    alone) it flies the undamaged card to the end; our channel set departs later (3.4 s), as the
+    seed set does with its lumped channels' Gamma halved. ~30 s."""
     vt = cards["gtm-damage-vtail-seed6"]
     runs = _fly(vt, faults=[])
     assert runs["baseline"]["verdict"] == "completed"
@@ -140,6 +141,16 @@ def test_the_seed_gamma_departs_the_undamaged_t2_and_k1e_k2e_alone_do_not(cards)
     assert _fly(vt, "deg", faults=[])["dfmrac"]["flown_s"] == pytest.approx(3.8, abs=0.1)
     tiny = _fly(vt, gains={"gamma_kappa2": [1e-9] * 6}, faults=[])
     assert tiny["dfmrac"]["verdict"] == tiny["adaptive"]["verdict"] == "completed"
+    # our channel set departs too, later; halving the lumped channels' Gamma gives its times
+    from harness.cards import load_cards
+
+    ours = load_cards([REPO_ROOT / "test_cards" / "gtm_damage" / "vtail.yaml"])[0]
+    ours_runs = _fly(ours, faults=[])
+    halved = _fly(vt, gains={"gamma_kappa2": [10.0, 0.5, 5.0, 1e-9, 1e-9, 10.0]}, faults=[])
+    for name in ("dfmrac", "adaptive"):
+        assert ours_runs[name]["verdict"] == halved[name]["verdict"] == "knock-it-off:r_rate"
+        assert ours_runs[name]["flown_s"] > 3.3
+        assert halved[name]["flown_s"] == pytest.approx(ours_runs[name]["flown_s"], abs=0.1)
 
 
 @pytest.mark.slow
