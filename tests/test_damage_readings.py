@@ -157,15 +157,26 @@ def test_the_seed_gamma_departs_the_undamaged_t2_and_k1e_k2e_alone_do_not(cards)
 def test_a_tenth_of_the_seed_gamma_without_latencies_keeps_the_wingtip_finding(cards):
     """README: at 0.1 x the seed's Gamma_kappa2, latencies off, the wing tip card's DF-MRAC
     flies to the end and tracks roll better than the baseline (4.7.1's finding), while with
-    the vertical tail off every controller still departs in yaw about 1.45 s after the damage."""
+    the vertical tail off every controller still departs in yaw about 1.45 s after the damage,
+    also with the spoilers' Gamma raised; with the rudder delay ALR does not improve on it."""
     g10 = {"gamma_kappa2": [0.1 * g for g in SEED_GAMMA]}
     wt = _fly(cards["gtm-damage-wingtip-seed6"], "deg", gains=g10)
     assert wt["dfmrac"]["verdict"] == wt["adaptive"]["verdict"] == "completed"
     assert wt["dfmrac"]["rms_error_p_deg_s"] < wt["baseline"]["rms_error_p_deg_s"]
+    delayed = _fly(cards["gtm-damage-wingtip-rudder-delay-seed6"], "deg", gains=g10)
+    assert delayed["dfmrac"]["verdict"] == delayed["adaptive"]["verdict"] == "completed"
+    # Figure 50's finding (ALR better with the rudder delay) does not appear
+    assert delayed["adaptive"]["rms_error_p_deg_s"] >= delayed["dfmrac"]["rms_error_p_deg_s"]
     vt = _fly(cards["gtm-damage-vtail-seed6"], "deg", gains=g10)
     for run in vt.values():
         assert run["verdict"] == "knock-it-off:r_rate"
         assert run["flown_s"] == pytest.approx(3.45, abs=0.05)
+    # nor with the spoilers' Gamma 10 (the rest 0.1 x), which the undamaged T2 tolerates
+    g = {"gamma_kappa2": [1.0, 0.1, 1.0, 10.0, 10.0, 1.0]}
+    assert _fly(cards["gtm-damage-vtail-seed6"], "deg", gains=g)["dfmrac"]["verdict"] == \
+        "knock-it-off:r_rate"
+    assert _fly(cards["gtm-damage-vtail-seed6"], "deg", gains=g, faults=[])["dfmrac"][
+        "verdict"] == "completed"
 
 
 @pytest.mark.slow
