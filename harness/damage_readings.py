@@ -16,8 +16,11 @@ things Section 4.7 does not say change what its gains do on our design:
 
 Readings: every combination, the first (`deg`, latencies on) the main one, the cards as
 written. Each finding (a card's pass criterion) is judged on the runs of each reading, with
-each run's verdict and, for a departure, what departed when (`harness readings-damage`
-writes / checks tests/golden/damage_readings.json through `harness golden-update`).
+each run's verdict and, for a departure, what departed when. ``python -m
+harness.damage_readings --golden-update tests/golden/damage_readings.json`` writes the golden,
+``--check`` compares a re-flight with it (the slow tests/test_damage_readings.py). The
+module is new and standalone (not a `harness` sub-command) so that the harness/ restructuring
+on main only has to move it.
 """
 
 from __future__ import annotations
