@@ -42,6 +42,23 @@ def test_the_seed_channel_set_a_card_selects(tmp_path):
     assert {c.channels for c in default.controllers} == {"airstar"}
 
 
+def test_each_reading_sets_the_adaptive_gain_set_and_the_inherent_latencies():
+    from harness.cards import load_cards
+    from harness.damage_readings import MAIN, READINGS, markdown, reading_card
+
+    card = load_cards([CARDS / "wingtip.yaml"])[0]
+    assert READINGS[MAIN] == ("seed-gtm", True)  # the cards as written
+    for name, (gain_set, latencies) in READINGS.items():
+        r = reading_card(card, name)
+        assert [c.gain_set for c in r.controllers] == ["flight", gain_set, gain_set]
+        assert r.latencies.sensor_path is r.latencies.uplink is latencies
+        assert r.sha256 == card.sha256 and r.faults == card.faults
+    golden = json.loads(GOLDEN.read_text())
+    table = markdown(golden).splitlines()
+    assert table[0] == "| card | finding | deg+latencies | deg | rad+latencies | rad |"
+    assert sum(1 for line in table if line.endswith("| holds | holds | holds | holds |")) == 1
+
+
 @pytest.fixture(scope="module")
 def damage_trim():
     from harness.sim import T2Sim
