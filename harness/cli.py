@@ -30,6 +30,7 @@ COMMAND_MODULES: dict[str, tuple[str, ...]] = {
     "harness.commands.reproduce": ("reproduce",),
     "harness.commands.campaign": ("sweep", "campaign", "campaign-schema"),
     "harness.commands.study": ("study", "readings"),
+    "harness.commands.readings": ("damage-readings",),
 }
 VERB_MODULE: dict[str, str] = {verb: module for module, verbs in COMMAND_MODULES.items()
                                for verb in verbs}
