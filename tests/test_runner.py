@@ -170,3 +170,26 @@ def test_run_cli_departure_exits_1_with_one_line_and_keeps_the_data(tmp_path: Pa
     for name in ("baseline", "adaptive"):
         manifest, history = record.read_run(tmp_path / "r" / "runner-test" / name)
         assert manifest["verdict"] == "knock-it-off:q_rate" and len(history) > 100
+
+
+def test_the_link_stops_busy_polling_when_lockstep_pairs_outnumber_the_cores(monkeypatch):
+    """`run_cards` workers (and their grounds) get HARNESS_LINK_SPIN_S=0 when aircraft and
+    ground processes outnumber the cores; a value the user set is kept; and a transport made
+    under it blocks at once."""
+    from harness.link.transport import SPIN_ENV, UdpTransport
+    from harness.results.suite import worker_environ
+
+    monkeypatch.delenv(SPIN_ENV, raising=False)
+    monkeypatch.setattr("os.sched_getaffinity", lambda pid: {0, 1})
+    assert worker_environ(2, "udp") == {SPIN_ENV: "0"}
+    assert worker_environ(1, "udp") == {}  # one pair on two cores: spinning pays
+    assert worker_environ(2, "in_process") == {}
+    monkeypatch.setenv(SPIN_ENV, "0.001")
+    assert worker_environ(2, "udp") == {}
+    t = UdpTransport()
+    assert t.spin_s == 0.001
+    t.close()
+    monkeypatch.setenv(SPIN_ENV, "0")
+    t = UdpTransport()
+    assert t.spin_s == 0.0
+    t.close()

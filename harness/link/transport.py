@@ -16,7 +16,15 @@ from harness.core.errors import HarnessError
 
 LOOPBACK = "127.0.0.1"
 _MAX_DATAGRAM = 65_535
-SPIN_S = float(os.environ.get("HARNESS_LINK_SPIN_S", "0.005"))  # busy-poll before blocking
+SPIN_ENV = "HARNESS_LINK_SPIN_S"  # busy-poll time of a UDP receive (s); 0: block at once
+DEFAULT_SPIN_S = 0.005
+
+
+def link_spin_s() -> float:
+    """How long a UDP receive busy-polls before it blocks (s): $HARNESS_LINK_SPIN_S, else
+    `DEFAULT_SPIN_S`. Read when a transport is made, so a process sets it for its children
+    (`harness.results.suite.run_cards` turns it off when the cores are oversubscribed)."""
+    return float(os.environ.get(SPIN_ENV, DEFAULT_SPIN_S))
 _yield = getattr(os, "sched_yield", lambda: None)
 
 
@@ -52,14 +60,14 @@ class UdpTransport:
     received), else (server side, `remote=None`) it answers the address of the last
     datagram received (`last_sender`).
 
-    `recv` busy-polls for up to `spin_s` (wall clock; default `SPIN_S`, which the environment
-    variable HARNESS_LINK_SPIN_S overrides, 0 disables), yielding the core between polls, then
+    `recv` busy-polls for up to `spin_s` (wall clock; default `link_spin_s()`: 5 ms, or the
+    environment variable HARNESS_LINK_SPIN_S, 0 disables), yielding the core between polls, then
     waits with the socket's own timeout; it returns one datagram per call.
     """
 
     def __init__(
         self, local: tuple[str, int] = (LOOPBACK, 0), remote: tuple[str, int] | None = None,
-        spin_s: float = SPIN_S,
+        spin_s: float | None = None,
     ) -> None:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -78,7 +86,7 @@ class UdpTransport:
             remote = self._sock.getpeername()  # a host name resolved once, as it is matched
         self._sock.setblocking(False)
         self._timeout = 0.0
-        self.spin_s = spin_s
+        self.spin_s = link_spin_s() if spin_s is None else spin_s
         self.remote = remote
         self.last_sender: tuple[str, int] | None = None
 

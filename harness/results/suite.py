@@ -32,6 +32,7 @@ from harness.flight.runner import (
 from harness.link import codec
 from harness.link.gcs import GcsUrl
 from harness.link.telemetry import DEFAULT_TELEMETRY
+from harness.link.transport import SPIN_ENV
 from harness.results.metrics import run_metrics
 from harness.results.plots import card_plot_png
 from harness.results.result_set import CardResult, card_result
@@ -86,6 +87,24 @@ def _fly_card_file(path: str, results_dir: str, transport: str,
     return result
 
 
+def worker_environ(jobs: int, transport: str) -> dict[str, str]:
+    """Environment of the runner's `jobs` worker processes (and so of their grounds): the link
+    does not busy-poll when the lockstep pairs (an aircraft and its ground: two busy
+    processes each) outnumber the cores. Spinning on a shared core takes it from the very
+    peer it waits for: on 2 cores with 2 jobs the AirSTAR suite used half the CPU and 0.78 x
+    the wall time without it (benchmarks/bench_suite.py). A $HARNESS_LINK_SPIN_S the user
+    set is kept."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if transport != "udp" or SPIN_ENV in os.environ or 2 * jobs <= (cores or 1):
+        return {}
+    return {SPIN_ENV: "0"}
+
+
+def _start_worker(stop: interrupt.StopRequest, environ: dict[str, str]) -> None:
+    os.environ.update(environ)
+    interrupt.watch_parent(stop)
+
+
 def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: str = "udp",
               jobs: int | None = None,
               telemetry: tuple[GcsUrl, ...] | None = DEFAULT_TELEMETRY,
@@ -133,8 +152,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
                 done.update()
             return results
         stop = interrupt.StopRequest(multiprocessing.get_context())
-        with ProcessPoolExecutor(max_workers=jobs, initializer=interrupt.watch_parent,
-                                 initargs=(stop,)) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_start_worker,
+                                 initargs=(stop, worker_environ(jobs, transport))) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
                                    telemetry, i, laws, ground, key_file, live)
                        for c, i in zip(cards, first_ids, strict=True)]
