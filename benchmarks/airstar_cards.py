@@ -24,9 +24,9 @@ from controllers.law import make_law
 from harness.aircraft.linearize import cm_alpha
 from harness.aircraft.sim import T2Sim
 from harness.aircraft.trim import trim
-from harness.cards.card import load_card
 from harness.cards.faults import ChannelDelay, FeedbackDerivatives, fault_state
 from harness.cards.inputs import rate_command
+from harness.cards.loading import load_card
 from harness.flight.design import design_from_trim
 
 CARDS = Path(__file__).resolve().parents[1] / "test_cards" / "airstar"

@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 
 from harness.campaigns.campaign import close_client, make_client, run_campaign
-from harness.cards.card import load_card
+from harness.cards.loading import load_card
 from harness.core.paths import REPO_ROOT
 from harness.flight.runner import controller_design, fly_once, prepare_condition
 

@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.flight import pacing
 from harness.flight.pacing import Pacer
 from harness.flight.pilot import StickScaling

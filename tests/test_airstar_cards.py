@@ -21,7 +21,7 @@ import sys
 
 import pytest
 
-from harness.cards.card import card_files, load_card
+from harness.cards.loading import card_files, load_card
 from harness.core.paths import REPO_ROOT
 from harness.results import report
 

@@ -23,7 +23,7 @@ from harness.campaigns.campaign import (
     summary_table,
     write_results,
 )
-from harness.cards.card import load_card
+from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
 

@@ -20,7 +20,8 @@ import yaml
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from harness.cards.card import Card, parse_card
+from harness.cards.card import Card
+from harness.cards.loading import parse_card
 from harness.cards.problems import CardError
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT

@@ -8,11 +8,15 @@ import numpy as np
 import pytest
 import yaml
 
+from harness.aircraft.disturbances import SensorErrors
 from harness.aircraft.surfaces import SEGMENT_INDEX
-from harness.cards.card import card_json_schema, load_card, load_cards
+from harness.cards.faults import fault_state
+from harness.cards.inputs import rate_command
+from harness.cards.loading import card_json_schema, load_card, load_cards
 from harness.cards.problems import CardError
 from harness.cli import main
 from harness.core.paths import REPO_ROOT
+from harness.flight.plan import compile_card, pilot_commands
 
 CARDS = REPO_ROOT / "test_cards"
 DEG = np.pi / 180
@@ -45,12 +49,12 @@ def test_airstar_cards_follow_section_4_8():
     assert c2.inputs.q[0].start_s <= c2.inputs.p[0].start_s < c2.inputs.p[0].end_s <= \
         c2.inputs.q[0].end_s  # simultaneous
     c3 = cards["airstar-case-3"]
-    assert np.all(c3.fault_state(c3.duration_s - 0.01).latency_s == pytest.approx(0.1))
+    assert np.all(fault_state(c3.faults, c3.duration_s - 0.01).latency_s == pytest.approx(0.1))
     assert max(f.delay_s for f in c3.faults) == 0.1
     for cid, frac, inc in (("airstar-case-4", -0.5, 0.2), ("airstar-case-5", -0.5, 0.2),
                            ("airstar-case-6", -0.75, 0.3)):
         c = cards[cid]
-        st = c.fault_state(c.duration_s - 0.01)
+        st = fault_state(c.faults, c.duration_s - 0.01)
         assert (st.cm_alpha_fraction, st.cl_p_increment) == (frac, inc)
         assert st.cm_alpha_method == st.cl_p_method == "feedback"
     c4 = cards["airstar-case-4"]
@@ -66,7 +70,7 @@ def test_gtm_damage_cards_follow_section_4_7():
     for c in cards.values():
         assert (c.condition.alt_ft, c.condition.alpha_deg) == (10000, 2.0)
         assert [s.law for s in c.controllers] == ["baseline", "dfmrac", "dfmrac_alr"]
-    end = {k: c.fault_state(c.duration_s - 0.01) for k, c in cards.items()}
+    end = {k: fault_state(c.faults, c.duration_s - 0.01) for k, c in cards.items()}
     assert end["gtm-damage-wingtip"].damage_case == 4
     assert end["gtm-damage-vtail"].damage_case == 2
     lat = end["gtm-damage-wingtip-rudder-delay"].latency_s
@@ -179,33 +183,68 @@ def test_card_schema_command(capsys):
     assert {"id", "inputs", "faults", "pass_criteria"} <= set(schema["properties"])
 
 
-def test_runner_facing_api():
+def plan_of(card, airspeed_m_s=50.0, h_m=244.0, span_m=2.09):
+    """The card compiled at 200 Hz (no trim needed: the gusts' condition is given)."""
+    return compile_card(card, 0.005, airspeed_m_s, h_m, span_m)
+
+
+def test_the_compiled_plan_is_what_the_flight_reads():
     card = load_card(CARDS / "airstar" / "case4.yaml")
     assert card.duration_s == 21 and card.controller_names == ("baseline", "adaptive")
-    cmd = card.pilot_command(5.5)
-    assert cmd.shape == (3,) and cmd[1] == pytest.approx(10 * DEG) and cmd[0] == 0
-    assert card.pilot_command(np.arange(0, 21, 0.005)).shape == (4200, 3)
-    assert card.pilot_command(14.5)[0] == pytest.approx(15 * DEG)
-    assert card.fault_state(1.0).active == () and len(card.fault_state(3.0).active) == 2
-    assert card.fault_onsets_s == (2.0,)
+    plan = plan_of(card)
+    assert plan.n_frames == 4200 and plan.pilot.shape == (4200, 3)
+    cmd = plan.pilot[1100]  # t = 5.5 s
+    assert cmd[1] == pytest.approx(10 * DEG) and cmd[0] == 0
+    assert plan.pilot[2900][0] == pytest.approx(15 * DEG)  # t = 14.5 s
+    # bit for bit the card's inputs evaluated at each frame time k * dt
+    inputs = {"p": card.inputs.p, "q": card.inputs.q, "r": card.inputs.r}
+    each = np.array([rate_command(inputs, k * 0.005) for k in range(plan.n_frames)])
+    assert each.tobytes() == plan.pilot.tobytes()
+    assert plan.change_frames == (400,) and plan.fault_onsets_s == (2.0,)
+    assert plan.fault_states[0].active == () and len(plan.fault_states[400].active) == 2
+    assert plan.fault_states[400].record() == fault_state(card.faults, 400 * 0.005).record()
+    assert np.all(plan.latency_frames[400] == 0)
     ok = SimpleNamespace(t=3.0, phi=0.1, alpha=0.05, az=-9.8, h=244.0, p=0.0, q=0.0, r=0.0)
-    assert card.knock_it_off(ok) is None
+    assert plan.limits.check(ok) is None
     bad = SimpleNamespace(**{**vars(ok), "alpha": 13 * DEG})
-    assert card.knock_it_off(bad).verdict == "knock-it-off:alpha"
-    assert card.sensor_errors().apply(np.zeros(17)).shape == (17,)
-    turb = card.turbulence(0.005, 50.0, 244.0, 2.09)
-    assert turb is None  # AirSTAR cards use JSBSim's own seeded turbulence
-    props = card.jsbsim_turbulence_properties()
+    assert plan.limits.check(bad).verdict == "knock-it-off:alpha"
+    # sensor errors: one (17,) row a sensed frame (the initial frame first), fixed bias
+    assert plan.sensor_bias.shape == (17,) and plan.sensor_noise.shape == (4201, 17)
+    errors = SensorErrors(plan.random_stream("sensor_noise"), 1.0, 1.0)
+    assert np.array_equal(errors.apply(np.zeros(17)), plan.sensor_bias + plan.sensor_noise[0])
+    assert plan.gusts is None  # AirSTAR cards use JSBSim's own seeded turbulence
+    props = plan.jsbsim_turbulence
     assert props["atmosphere/turb-type"] == 3
     assert props["atmosphere/turbulence/milspec/severity"] == 3
-    assert props == card.jsbsim_turbulence_properties()  # same seed, same JSBSim seed
-    catalog = load_card(CARDS / "examples" / "pti_catalog.yaml")
-    assert catalog.turbulence(0.005, 50.0, 244.0, 2.09).step().shape == (4,)
-    assert catalog.jsbsim_turbulence_properties() == {}
-    assert load_card(CARDS / "gtm_damage" / "vtail.yaml").turbulence(0.005, 60, 3048, 2.09) is None
+    assert props == plan_of(card).jsbsim_turbulence  # same seed, same JSBSim seed
+    catalog = plan_of(load_card(CARDS / "examples" / "pti_catalog.yaml"))
+    assert catalog.gusts.shape == (catalog.n_frames, 4) and np.all(np.isfinite(catalog.gusts))
+    assert catalog.jsbsim_turbulence == {}
+    assert plan_of(load_card(CARDS / "gtm_damage" / "vtail.yaml"), 60, 3048).gusts is None
     runs = {"baseline": {"verdict": "completed", "rms_error": {"p": 4.0, "q": 2.0}},
             "adaptive": {"verdict": "completed", "rms_error": {"p": 1.0, "q": 2.1}}}
     assert [r.passed for r in card.evaluate_criteria(runs)] == [True, True]
+
+
+@pytest.mark.parametrize("path", all_card_files(), ids=lambda p: p.stem)
+def test_the_plan_samples_every_input_kind_bit_for_bit(path):
+    """The vectorised pilot command equals each frame's own evaluation (a chirp's power
+    included), so flying the plan records what evaluating the card per frame did."""
+    card = load_card(path)
+    n = int(round(card.duration_s / 0.005))
+    inputs = {"p": card.inputs.p, "q": card.inputs.q, "r": card.inputs.r}
+    each = np.array([rate_command(inputs, k * 0.005) for k in range(n)]).reshape(n, 3)
+    assert each.tobytes() == pilot_commands(card, n, 0.005).tobytes()
+
+
+def test_card_module_imports_no_physics_link_flight_or_results():
+    import ast
+
+    tree = ast.parse((REPO_ROOT / "harness" / "cards" / "card.py").read_text())
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert not [m for m in imported if m and m.startswith(
+        ("harness.aircraft", "harness.link", "harness.flight", "harness.results"))]
 
 
 def _write(folder: Path, text: str, name: str = "card.yaml") -> Path:

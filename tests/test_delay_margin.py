@@ -12,8 +12,8 @@ from harness.campaigns.delay_margin import (
     probe_card,
     quiet_from,
 )
-from harness.cards.card import load_card
 from harness.cards.faults import Latency
+from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
 

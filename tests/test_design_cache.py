@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from controllers.design import Design, DFMRACParams, with_margins
-from harness.cards.card import ControllerSpec, parse_card
+from harness.cards.card import ControllerSpec
+from harness.cards.loading import parse_card
 from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
 from harness.flight import design_cache
 from harness.flight.runner import _prepare_condition, controller_design, prepare_condition

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from harness.cards.card import load_card
 from harness.cards.dispersions import (
     Dispersions,
     check_applicable,
@@ -18,6 +17,7 @@ from harness.cards.dispersions import (
     sample,
 )
 from harness.cards.faults import CmAlpha, Latency
+from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
 

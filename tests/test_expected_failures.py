@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from harness.cards import criteria
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.cards.problems import CardError
 from harness.core.paths import REPO_ROOT
 from harness.results import report

@@ -5,7 +5,14 @@ import pytest
 from pydantic import TypeAdapter
 
 from harness.aircraft.surfaces import SEGMENT_INDEX, SEGMENTS
-from harness.cards.faults import ChannelDelay, Fault, FeedbackDerivatives, fault_state, onset_times
+from harness.cards.faults import (
+    ChannelDelay,
+    Fault,
+    FeedbackDerivatives,
+    delay_frames,
+    fault_state,
+    onset_times,
+)
 
 ADAPTER = TypeAdapter(list[Fault])
 
@@ -87,6 +94,25 @@ def test_channel_delay_fifo():
     assert np.array_equal(outs[:, 1], np.arange(40.0))
     with pytest.raises(ValueError, match="delay outside"):
         cd.push(np.zeros(2), np.array([0.5, 0.0]))
+
+
+def test_the_ring_buffer_by_frame_gives_what_the_delays_in_seconds_give():
+    rng = np.random.default_rng(3)
+    by_s, by_frame = ChannelDelay(0.005, n_channels=3), ChannelDelay(0.005, n_channels=3)
+    for cd in (by_s, by_frame):
+        cd.reset(np.array([0.1, 0.2, 0.3]))
+    steps = [np.array([0.0, 0.0, 0.0]), np.array([0.02, 0.02, 0.02]),
+             np.array([0.1, 0.0, 0.03]), np.array([1.0, 0.5, 0.0])]  # uniform and mixed
+    for k in range(1000):
+        delay_s = steps[k // 250]
+        frames = delay_frames(delay_s, 0.005) if k % 250 == 0 else frames  # once a state
+        u = rng.standard_normal(3)
+        a, b = by_s.push(u, delay_s), by_frame.push_frames(u, frames)
+        assert a.tobytes() == b.tobytes()
+        b[:] = np.nan  # a new array: the buffer keeps its own copy
+    assert np.array_equal(delay_frames(np.array([0.02, 0.1]), 0.005), [4, 20])
+    with pytest.raises(ValueError, match="delay outside"):
+        by_frame.push_frames(np.zeros(3), np.array([0, 201, 0]))
 
 
 def test_apply_to_the_t2_sim(sim, trim_800ft_alpha3):

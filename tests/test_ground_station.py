@@ -127,7 +127,7 @@ def test_a_pymavlink_ground_station_watches_harness_run_fly(watched):
 
 
 def test_the_conductors_calls_of_an_airstar_card():
-    from harness.cards.card import load_card
+    from harness.cards.loading import load_card
     from harness.flight.announce import announcements
     from harness.flight.runner import _first_frame_at
 

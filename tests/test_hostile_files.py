@@ -379,7 +379,7 @@ def test_the_design_is_hashed_as_given_to_the_ground(tmp_path):
     of the design the ground was given, so the swapped file no longer matches the record."""
     import hashlib
 
-    from harness.cards.card import load_card
+    from harness.cards.loading import load_card
     from harness.flight import runner
     from harness.results.suite import card_metrics
 

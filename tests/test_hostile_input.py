@@ -96,7 +96,7 @@ def test_hostile_trace_csv_fails_validation(tmp_path, capsys, csv_text, expected
 
 
 def test_card_schema_declares_the_ranges():
-    from harness.cards.card import card_json_schema
+    from harness.cards.loading import card_json_schema
 
     defs = card_json_schema()["$defs"]
     amp = defs["Doublet"]["properties"]["amplitude_deg_s"]
@@ -211,7 +211,7 @@ def test_garbled_manifest_is_one_line(tmp_path, capsys):
 
 
 def load_minimal():
-    from harness.cards.card import load_card
+    from harness.cards.loading import load_card
 
     return load_card(CARDS / "examples" / "minimal.yaml")
 

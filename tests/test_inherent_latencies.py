@@ -1,5 +1,6 @@
-"""AirSTAR's inherent loop latencies (harness.aircraft.sensor_path, the uplink): what each element does
-to a signal, that a flown card applies them where they act, and that a card can turn them off."""
+"""AirSTAR's inherent loop latencies (harness.aircraft.sensor_path, the uplink): what each element
+does to a signal, that a flown card applies them where they act, and that a card can turn them
+off."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 
 from harness.aircraft.sensor_path import FrameDelay, SensorPath
 from harness.aircraft.sim import FRAME_DT, SEGMENTS, SENSOR_FIELDS, model_params
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.cards.problems import CardError
 from harness.flight import record
 from harness.results.suite import fly_card

@@ -106,7 +106,7 @@ def test_a_criterion_that_cannot_be_evaluated_fails_with_its_reason():
 
 
 def test_reports_are_written_when_a_criterion_cannot_be_evaluated(tmp_path):
-    from harness.cards.card import parse_card
+    from harness.cards.loading import parse_card
     from harness.results import report
 
     card = parse_card("""

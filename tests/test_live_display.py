@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.cards.card import load_card
+from harness.cards.loading import load_card
 from harness.flight.live_display import render
 from harness.link import codec
 from tests.test_ground_station import _drain

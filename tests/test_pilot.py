@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from harness.cards.card import load_card
+from harness.cards.loading import load_card
 from harness.flight import record
 from harness.flight.pilot import INT16_MAX, STICK_COLUMNS, StickScaling, stick_rates
+from harness.flight.plan import pilot_commands
 
 CARD_TEXT = """
 id: piloted
@@ -149,11 +150,12 @@ def test_the_recorded_roll_rate_command_follows_the_stick(piloted):
     assert set(STICK_COLUMNS) <= set(h.columns)
     scaling = StickScaling()
     live = h["stick_live"].to_numpy() == 1
+    pti_at = pilot_commands(card, len(h), 0.005)  # the card's PTI at the frame times
     for row in h.itertuples():
         expected = (stick_rates(row.stick_x, row.stick_y, row.stick_r, scaling)
                     if row.stick_live else np.zeros(3))
         assert (row.p_stick, row.q_stick, row.r_stick) == tuple(expected)
-        pti = card.pilot_command(row.t)
+        pti = pti_at[row.Index]
         assert row.p_cmd == pti[0] + row.p_stick  # the stick on top of the card's PTI
         assert row.q_cmd == pti[1] + row.q_stick and row.r_cmd == pti[2] + row.r_stick
     flown = h[live]

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from synthetic import fly_toy
 
-from harness.cards.card import load_card, parse_card
+from harness.cards.loading import load_card, parse_card
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
 from harness.flight import record
+from harness.flight.plan import compile_card
 
 CASE3 = REPO_ROOT / "test_cards" / "airstar" / "case3.yaml"
 
@@ -23,7 +24,7 @@ def with_harness_dryden(card):
 
 def test_same_card_and_seed_give_identical_manifests(tmp_path):
     card = with_harness_dryden(load_card(CASE3))  # latency steps, turbulence, sensor noise
-    assert card.turbulence(0.005, 50.0, 244.0, 2.09) is not None
+    assert compile_card(card, 0.005, 50.0, 244.0, 2.09).gusts is not None
     manifests = []
     for out in ("a", "b"):
         hist, verdict, detail = fly_toy(card)

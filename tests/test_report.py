@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import pytest
 from synthetic import synthetic_history
 
-from harness.cards.card import load_card
+from harness.cards.loading import load_card
 from harness.cli import main
 from harness.core.paths import REPO_ROOT
 from harness.flight import record

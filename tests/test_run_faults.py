@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.core.paths import REPO_ROOT
 from harness.flight import record
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.flight import record
 from harness.results.suite import fly_card
 

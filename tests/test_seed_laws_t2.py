@@ -14,7 +14,7 @@ import pytest
 
 from controllers.seed_laws import SEED_LAWS
 from harness.cards import law_names
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.cards.problems import CardError
 from harness.core.paths import REPO_ROOT
 from harness.flight import laws, record

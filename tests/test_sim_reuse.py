@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from harness.aircraft.sim import T2Sim, reused_sim
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.core.errors import HarnessError
 from harness.flight import record
 from harness.flight.runner import CardAircraft, fly_unrecorded, prepare_condition

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from harness.campaigns.study import MAX_FLIGHTS, MAX_POINTS, Vary, grid, point_card
-from harness.cards.card import load_card
+from harness.cards.loading import load_card
 from harness.cli import main
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT

@@ -12,7 +12,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from harness.aircraft.sim import SEGMENTS, T2Sim
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.core.columns import CONVENTIONS, history_column, write_parquet
 from harness.flight import record
 from harness.link import codec

@@ -24,11 +24,6 @@ from harness.aircraft.sim import SENSOR_FIELDS  # order of SensorFrame.as_array(
 
 FT = 0.3048
 KT = 1852.0 / 3600.0
-# MIL-F-8785C wind speed at 20 ft (kt) for the named low-altitude intensities, and the
-# probability-of-exceedance curve index JSBSim's milspec model takes for each (3 = 1e-2,
-# 4 = 1e-3, 6 = 1e-5).
-W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
-JSBSIM_SEVERITY = {"light": 3, "moderate": 4, "severe": 6}
 
 
 def random_stream(seed: int, name: str) -> np.random.Generator:
@@ -57,6 +52,11 @@ class SensorErrors:
         """Measured values (17,) for the true values (17,), SI units."""
         z = self._rng.standard_normal(len(SENSOR_FIELDS))
         return np.asarray(true_values, dtype=float) + self.bias + self.std * z
+
+    def noise(self, n_frames: int) -> np.ndarray:
+        """(n_frames, 17) the scaled noise of the next n_frames frames at once: row j is
+        what the j-th `apply` from here would add besides the bias (the same draws)."""
+        return self.std * self._rng.standard_normal((n_frames, len(SENSOR_FIELDS)))
 
 
 def dryden_scales(h_m: float, w20_kt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -19,11 +19,11 @@ from typing import NamedTuple
 import numpy as np
 
 from harness.core.errors import HarnessError
+from harness.core.frame import FRAME_DT  # s, AirSTAR telemetry and control frame
 from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
 
 FT = 0.3048  # m per ft
 _TWO_PI = 2.0 * math.pi
-FRAME_DT = 1.0 / 200.0  # s, AirSTAR telemetry and control frame
 
 SEGMENTS: tuple[str, ...] = (
     "elevator_lo", "elevator_li", "elevator_ri", "elevator_ro",

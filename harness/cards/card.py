@@ -1,47 +1,29 @@
-"""Flight test cards: the YAML format, its schema, and loading with precise problem reports.
+"""Flight test cards: the YAML format and its schema. A card is data.
 
 A card says what to fly (flight condition, controllers, duration), what the pilot does
 (programmed test inputs per axis, `harness.cards.inputs`), what the test conductor injects (fault
-schedule, `harness.cards.faults`), the air and sensors (`harness.aircraft.disturbances`, seeded from the
-card), when to knock it off (`harness.cards.limits`) and how to judge the runs (pass criteria,
-`harness.cards.criteria`, on `harness.results.metrics`). Units are in the field names (``alt_ft``,
-``amplitude_deg_s``); everything a `Card` method returns is SI / radians.
+schedule, `harness.cards.faults`), the air and sensors (`harness.cards.environment`, seeded from
+the card), when to knock it off (`harness.cards.limits`) and how to judge the runs (pass criteria,
+`harness.cards.criteria`, on the metrics of `harness.results.metrics`). Units are in the field
+names (``alt_ft``, ``amplitude_deg_s``).
 
-`load_card` reports every problem as one line ``file:line: field.path: message``; the
-runner needs only the `Card` methods: `controllers`, `duration_s`, `pilot_command(t)`,
-`fault_state(t)`, `knock_it_off(frame)`, `random_stream(name)`, `sensor_errors()`,
-`turbulence(...)`, `evaluate_criteria(runs)`. Flying a card is then, per frame of `dt`::
-
-    tp = trim(**card.condition.trim_kwargs())
-    cm_a, alpha_ref = linearize.cm_alpha(tp), radians(tp.alpha_deg)
-    fifo = ChannelDelay(dt); fifo.reset(tp.surfaces_rad)
-    sensors, turb = card.sensor_errors(), card.turbulence(dt, V_trim, h_trim, span)
-    for k in range(round(card.duration_s / dt)):
-        t = k * dt
-        faults = card.fault_state(t)      # apply_to(sim, cm_a, alpha_ref) when it changes
-        meas = sensors.apply(frame.as_array())
-        u = law(t, meas, card.pilot_command(t))          # over the link
-        u = fifo.push(u, faults.latency_s) + faults.feedback_surfaces(...)  # method: feedback
-        frame = sim.step(u, throttle)     # before: gust_properties(turb.step(), ...) to sim
-        record the row (harness.results.metrics columns)
-        if (koi := card.knock_it_off(frame)): verdict = koi.verdict; break
-    metrics = run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
+Loading (`harness.cards.loading.load_card`) reports every problem as one line
+``file:line: field.path: message``. This module imports no physics, link, flight or results
+code: what a flight needs from a card (pilot command sampled per frame, fault states per change
+frame, limits, random streams, sensor errors, turbulence) is compiled from it by
+`harness.flight.plan.compile_plan(card, cond, dt)`, and the flight layer reads that plan.
 """
 
 from __future__ import annotations
 
-import hashlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
-import yaml
 from pydantic import (
     BaseModel,
     Field,
     PrivateAttr,
-    ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
@@ -50,41 +32,24 @@ from pydantic import (
 from controllers.design import FLIGHT, GAIN_SET_NAMES
 from controllers.errors import ControllerInputError
 from controllers.law import check_gains
-from harness.aircraft import disturbances
-from harness.aircraft.sim import FRAME_DT
 from harness.cards import faults as fault_schedule
 from harness.cards import inputs as test_inputs
-from harness.cards import law_names, metric_names
+from harness.cards import law_names
 from harness.cards.criteria import Criterion, CriterionError, CriterionResult
 from harness.cards.dispersions import Dispersions
-from harness.cards.limits import KnockItOff, Limits
-from harness.cards.problems import (
-    CardError,
-    LineMap,
-    Problem,
-    data_path,
-    format_path,
-    model_json_schema,
-    pydantic_message,
-)
-from harness.core import jsonio
+from harness.cards.environment import Environment
+from harness.cards.limits import Limits
 from harness.core.errors import HarnessError
+from harness.core.frame import FRAME_DT
 from harness.core.inputfiles import (
     FORMAT_CONFIG,
     LAW_NAME_MAX,
     LAW_NAME_PATTERN,
-    MAX_CSV_BYTES,
-    MAX_YAML_BYTES,
     Bounded,
     CardId,
     ControllerName,
-    YamlLimitError,
-    parse_yaml,
-    read_capped,
 )
 from harness.core.signing_key import load_signing_key
-
-CARD_SUFFIXES = (".yaml", ".yml")
 
 
 class _Model(BaseModel):
@@ -172,59 +137,6 @@ class Inputs(_Model):
     p: list[test_inputs.TestInput] = Field(default_factory=list, description="roll rate")
     q: list[test_inputs.TestInput] = Field(default_factory=list, description="pitch rate")
     r: list[test_inputs.TestInput] = Field(default_factory=list, description="yaw rate")
-
-
-class SensorSettings(_Model):
-    """Scales on NASA's T2 sensor noise and bias (1 = as estimated from flight data)."""
-
-    noise_scale: float = Field(default=1.0, ge=0.0, le=10.0)
-    bias_scale: float = Field(default=1.0, ge=0.0, le=10.0)
-
-
-class TurbulenceSettings(_Model):
-    """Dryden turbulence: a named intensity or W20 (kt), optional explicit sigma (ft/s).
-
-    model ``dryden``: the harness's seeded Dryden gusts (`Card.turbulence`), linear gusts fed
-    to the sim each frame; ``jsbsim``: JSBSim's own seeded milspec Dryden model, which also
-    gives rotational gusts (`Card.jsbsim_turbulence_properties`, set once per run).
-    """
-
-    intensity: Literal["none", "light", "moderate", "severe"] = "none"
-    w20_kt: float | None = Field(default=None, gt=0.0, le=100.0)
-    sigma_ft_s: float | None = Field(default=None, gt=0.0, le=50.0)
-    model: Literal["dryden", "jsbsim"] = "dryden"
-
-    @model_validator(mode="after")
-    def _jsbsim_fields(self) -> TurbulenceSettings:
-        if self.model == "jsbsim" and self.sigma_ft_s is not None:
-            raise ValueError("sigma_ft_s is not an input of JSBSim's model (use model: dryden)")
-        return self
-
-    @property
-    def enabled(self) -> bool:
-        return self.intensity != "none" or self.w20_kt is not None or self.sigma_ft_s is not None
-
-    @property
-    def w20(self) -> float:
-        """Wind speed at 20 ft (kt): given, or the standard's value for the intensity."""
-        if self.w20_kt is not None:
-            return self.w20_kt
-        return disturbances.W20_KT.get(self.intensity, disturbances.W20_KT["light"])
-
-    @property
-    def severity(self) -> int:
-        """JSBSim's exceedance-curve index: the intensity's, else from W20 (kt)."""
-        if self.intensity in disturbances.JSBSIM_SEVERITY:
-            return disturbances.JSBSIM_SEVERITY[self.intensity]
-        return 3 if self.w20 <= 15.0 else (4 if self.w20 <= 30.0 else 6)
-
-
-class Environment(_Model):
-    """Random disturbances; every stream is seeded from `seed`."""
-
-    seed: int = Field(ge=0, lt=2**63)
-    sensors: SensorSettings = SensorSettings()
-    turbulence: TurbulenceSettings = TurbulenceSettings()
 
 
 class LinkSettings(_Model):
@@ -392,215 +304,6 @@ class Card(_Model):
         out._path, out._sha256 = self._path, self._sha256
         return out
 
-    def pilot_command(self, t: float | np.ndarray) -> np.ndarray:
-        """Pilot rate command [p, q, r] (rad/s) at sim time t (s): (3,) or t.shape + (3,)."""
-        return test_inputs.rate_command(
-            {"p": self.inputs.p, "q": self.inputs.q, "r": self.inputs.r}, t)
-
-    def fault_state(self, t: float) -> fault_schedule.FaultState:
-        """Faults in force at sim time t (s)."""
-        return fault_schedule.fault_state(self.faults, t)
-
-    @property
-    def fault_onsets_s(self) -> tuple[float, ...]:
-        """Distinct fault start times (s): the metric window boundaries."""
-        return fault_schedule.onset_times(self.faults)
-
-    @property
-    def fault_change_times_s(self) -> tuple[float, ...]:
-        """Sim times (s) at which the fault state changes (apply it to the sim then)."""
-        return fault_schedule.change_times(self.faults)
-
-    def knock_it_off(self, frame) -> KnockItOff | None:
-        """The knock-it-off limit `frame` (SensorFrame-like, SI) exceeds, or None."""
-        return self.limits.check(frame)
-
-    def random_stream(self, name: str) -> np.random.Generator:
-        """The card's seeded random stream `name` (e.g. 'sensor_noise', 'turbulence')."""
-        return disturbances.random_stream(self.environment.seed, name)
-
-    def sensor_errors(self) -> disturbances.SensorErrors:
-        """T2 sensor noise and bias on the 'sensor_noise' stream."""
-        s = self.environment.sensors
-        return disturbances.SensorErrors(self.random_stream("sensor_noise"),
-                                         s.noise_scale, s.bias_scale)
-
-    def turbulence(self, dt: float, airspeed_m_s: float, h_m: float,
-                   span_m: float) -> disturbances.DrydenTurbulence | None:
-        """Harness Dryden gusts ('turbulence' stream) at the trim condition; None if calm or
-        if the card uses JSBSim's model."""
-        tb = self.environment.turbulence
-        if not tb.enabled or tb.model != "dryden":
-            return None
-        sigma = tb.sigma_ft_s * disturbances.FT if tb.sigma_ft_s is not None else None
-        return disturbances.DrydenTurbulence(self.random_stream("turbulence"), dt,
-                                             airspeed_m_s, h_m, span_m, tb.w20, sigma)
-
-    def jsbsim_turbulence_properties(self) -> dict[str, float]:
-        """JSBSim properties for its seeded turbulence (model: jsbsim), else {}.
-
-        Set once after the sim is initialised; the seed comes from the 'turbulence' stream.
-        """
-        tb = self.environment.turbulence
-        if not tb.enabled or tb.model != "jsbsim":
-            return {}
-        return disturbances.jsbsim_turbulence_properties(self.random_stream("turbulence"),
-                                                         tb.w20, tb.severity)
-
-    @property
-    def metric_settings(self) -> metric_names.MetricSettings:
-        return metric_names.MetricSettings(**self.metrics.model_dump())
-
     def evaluate_criteria(self, runs: Mapping[str, Mapping]) -> list[CriterionResult]:
         """Evaluate every pass criterion on {controller name: metrics dict}."""
         return [pc.criterion.evaluate(runs) for pc in self.pass_criteria]
-
-
-# ----- problems and loading -----------------------------------------------------------
-
-def _semantic_problems(card: Card) -> list[tuple[tuple, str]]:
-    """Cross-field checks pydantic cannot express field by field: (path, message)."""
-    out: list[tuple[tuple, str]] = []
-    # harness.aircraft.trim trims the clean configuration only (flaps 0, gear up).
-    if card.condition.flaps_deg != 0.0:
-        out.append((("condition", "flaps_deg"), "only flaps_deg: 0 can be trimmed (harness.aircraft.trim)"))
-    if card.condition.gear != "up":
-        out.append((("condition", "gear"), "only gear: up can be trimmed (harness.aircraft.trim)"))
-    names = [c.name for c in card.controllers]
-    for i, name in enumerate(names):
-        if name in names[:i]:
-            out.append((("controllers", i, "name"), f"controller name {name!r} used twice"))
-    for axis in test_inputs.AXES:
-        for i, pti in enumerate(getattr(card.inputs, axis)):
-            if pti.start_s >= card.duration_s:
-                out.append((("inputs", axis, i, "start_s"),
-                            f"input starts at {pti.start_s:g} s, at or after the end of the "
-                            f"card (duration_s = {card.duration_s:g} s)"))
-            elif pti.end_s > card.duration_s + 1e-9:
-                out.append((("inputs", axis, i),
-                            f"input ends at {pti.end_s:g} s, after the end of the card "
-                            f"(duration_s = {card.duration_s:g} s)"))
-    for i, fault in enumerate(card.faults):
-        if fault.start_s >= card.duration_s:
-            out.append((("faults", i, "start_s"),
-                        f"fault at {fault.start_s:g} s is at or after the end of the card "
-                        f"(duration_s = {card.duration_s:g} s)"))
-    n_onsets = len(card.fault_onsets_s)
-    for i, pc in enumerate(card.pass_criteria):
-        for ref in pc.criterion.references:
-            if ref[0] not in names:
-                out.append((("pass_criteria", i, "expr"),
-                            f"unknown controller {ref[0]!r} (card flies {', '.join(names)})"))
-            elif not metric_names.is_known_metric(ref[1:], n_onsets):
-                out.append((("pass_criteria", i, "expr"),
-                            f"unknown metric {'.'.join(ref[1:])!r} for this card"))
-    return out
-
-
-def parse_card(text: str, file: str = "<card>", base_dir: Path | None = None) -> Card:
-    """Parse and validate card text; CardError lists every problem (file:line: path: msg)."""
-    try:
-        node, data = parse_yaml(text)
-    except YamlLimitError as exc:
-        raise CardError([Problem(file, exc.line, "", f"refused: {exc}")]) from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise CardError([Problem(file, mark.line + 1 if mark else None, "",
-                                 f"not valid YAML: {what}")]) from None
-    except ValueError as exc:  # e.g. binary junk PyYAML rejects while reading
-        raise CardError([Problem(file, None, "", f"not valid YAML: {exc}")]) from None
-    if not isinstance(data, dict):
-        got = "an empty file" if data is None else f"a {type(data).__name__}"
-        raise CardError([Problem(file, 1, "", f"a card must be a YAML mapping, got {got}")])
-    lines = LineMap(node)
-    problems = [Problem(file, ln, format_path(p), "key given twice")
-                for p, ln in lines.duplicates]
-    try:
-        card = Card.model_validate(data, context={"base_dir": base_dir or Path(".")})
-    except ValidationError as exc:
-        found: list[tuple[tuple, dict]] = []
-        for err in exc.errors():
-            names_field = err["type"] in ("missing", "extra_forbidden")
-            found.append((data_path(data, tuple(err["loc"]), names_field), err))
-        # One line per field: a union reports each of its branches; keep the deepest.
-        kept: list[tuple[tuple, dict]] = []
-        for path, err in found:
-            if any(p[:len(path)] == path for p, _ in found if len(p) > len(path)):
-                continue
-            if any(p == path for p, _ in kept):
-                continue
-            kept.append((path, err))
-        problems += [Problem(file, lines.line(p), format_path(p), pydantic_message(e)) for p, e in kept]
-        raise CardError(problems) from None
-    problems += [Problem(file, lines.line(p), format_path(p), m)
-                 for p, m in _semantic_problems(card)]
-    if problems:
-        raise CardError(problems)
-    card._sha256 = hashlib.sha256(text.encode()).hexdigest()
-    return card
-
-
-def load_card(path: str | Path) -> Card:
-    """Load and validate a card file; CardError (a HarnessError) lists every problem."""
-    path = Path(path)
-    try:
-        raw = read_capped(path, "card", MAX_YAML_BYTES)
-    except HarnessError as exc:
-        raise CardError([Problem(str(path), None, "", str(exc))]) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise CardError([Problem(str(path), None, "", "not valid YAML: not UTF-8 text")]) from None
-    card = parse_card(text, str(path), path.parent)
-    digest = hashlib.sha256(raw)
-    for axis in test_inputs.AXES:
-        for pti in getattr(card.inputs, axis):
-            if isinstance(pti, test_inputs.Trace):
-                trace = path.parent / pti.file
-                digest.update(read_capped(trace, "trace file", MAX_CSV_BYTES))
-    card._path = path
-    card._sha256 = digest.hexdigest()
-    return card
-
-
-def card_files(paths: Iterable[str | Path]) -> list[Path]:
-    """Expand directories into their card files (sorted); files are kept as given."""
-    out: list[Path] = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            found = sorted(f for f in p.rglob("*") if f.suffix in CARD_SUFFIXES)
-            if not found:
-                raise HarnessError(f"no card files (*.yaml) in {p}")
-            out += found
-        else:
-            out.append(p)
-    return out
-
-
-def load_cards(paths: Iterable[str | Path]) -> list[Card]:
-    """Load every card under `paths`; CardError lists the problems of all of them."""
-    cards, problems = [], []
-    for f in card_files(paths):
-        try:
-            cards.append(load_card(f))
-        except CardError as exc:
-            problems += exc.problems
-    first_file: dict[str, Path] = {}
-    for card in cards:
-        if card.id in first_file:
-            problems.append(Problem(str(card.path), None, "id",
-                                    f"card id {card.id!r} also used by {first_file[card.id]}"))
-        first_file.setdefault(card.id, card.path)
-    if problems:
-        raise CardError(problems)
-    return cards
-
-
-def card_json_schema() -> dict:
-    """JSON Schema of the card format."""
-    return model_json_schema(Card, "Flight test card (airstar-harness)")
-
-
-def card_json_schema_text() -> str:
-    return jsonio.dumps(card_json_schema(), indent=2, sort_keys=True) + "\n"

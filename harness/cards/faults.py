@@ -233,7 +233,8 @@ class FaultState:
         return props
 
     def apply_to(self, sim, cm_alpha_nominal: float, alpha_ref_rad: float) -> None:
-        """Set this state on a `harness.aircraft.sim.T2Sim` (idempotent; call when the state changes).
+        """Set this state on a `harness.aircraft.sim.T2Sim` (idempotent; call when the state
+        changes).
 
         A segment stuck without ``stuck_deg`` is frozen where the sim has it at that call.
         """
@@ -317,12 +318,23 @@ def change_times(faults: list) -> tuple[float, ...]:
     return tuple(sorted({f.start_s for f in faults} | ends))
 
 
-class ChannelDelay:
-    """Per-channel transport delay as a FIFO in sim time (whole frames of `dt`).
+def delay_frames(delay_s: np.ndarray, dt: float, max_delay_s: float = 1.0) -> np.ndarray:
+    """Per-channel delays `delay_s` (s) in whole frames of `dt` (int array); ValueError
+    outside 0..max_delay_s."""
+    frames = np.rint(np.asarray(delay_s, dtype=float) / dt).astype(int)
+    if np.any(frames < 0) or np.any(frames > int(round(max_delay_s / dt))):
+        raise ValueError(f"delay outside 0..{int(round(max_delay_s / dt)) * dt:g} s")
+    return frames
 
-    `push` stores this frame's commands and returns, per channel i, the command stored
-    round(delay_s[i] / dt) frames earlier. Before that much history exists the output is the
-    value given to `reset` (the trim command), so a delay never invents a command.
+
+class ChannelDelay:
+    """Per-channel transport delay: a ring buffer of whole frames of `dt`, indexed by frame.
+
+    `push_frames` stores this frame's commands and returns, per channel i, the command stored
+    frames[i] frames earlier (`delay_frames`: the delays in frames, computed once per fault
+    state, not per frame); `push` takes the delays in seconds. Before that much history exists
+    the output is the value given to `reset` (the trim command), so a delay never invents a
+    command. One delay on every channel reads one row of the buffer.
     """
 
     def __init__(self, dt: float, n_channels: int = N_SEG, max_delay_s: float = 1.0) -> None:
@@ -330,9 +342,14 @@ class ChannelDelay:
             raise ValueError(f"dt must be > 0, got {dt}")
         self.dt = dt
         self.n_channels = n_channels
+        self.max_delay_s = max_delay_s
         self.max_frames = int(round(max_delay_s / dt))
-        self._buf = np.zeros((self.max_frames + 1, n_channels))
+        self._n = self.max_frames + 1
+        self._buf = np.zeros((self._n, n_channels))
+        self._columns = np.arange(n_channels)
         self._k = 0
+        self._last: np.ndarray | None = None  # the frames of the last call, and what
+        self._uniform: int | None = None  # they are: one delay for all channels, or None
 
     def reset(self, initial: np.ndarray) -> None:
         """Fill the history with `initial` (n_channels,) and restart."""
@@ -341,11 +358,21 @@ class ChannelDelay:
 
     def push(self, command: np.ndarray, delay_s: np.ndarray) -> np.ndarray:
         """Store `command` (n_channels,) for this frame; return the delayed commands."""
-        n = self.max_frames + 1
-        frames = np.rint(np.asarray(delay_s, dtype=float) / self.dt).astype(int)
-        if np.any(frames < 0) or np.any(frames > self.max_frames):
-            raise ValueError(f"delay outside 0..{self.max_frames * self.dt:g} s")
-        self._buf[self._k % n] = command
-        out = self._buf[(self._k - frames) % n, np.arange(self.n_channels)]
-        self._k += 1
-        return out
+        return self.push_frames(command, delay_frames(delay_s, self.dt, self.max_delay_s))
+
+    def push_frames(self, command: np.ndarray, frames: np.ndarray) -> np.ndarray:
+        """Store `command` (n_channels,); return per channel the command of frames[i] frames
+        ago (frames: (n_channels,) int in 0..max_frames, from `delay_frames`), a new array."""
+        if frames is not self._last:
+            if np.any(frames < 0) or np.any(frames > self.max_frames):
+                raise ValueError(f"delay outside 0..{self.max_frames * self.dt:g} s")
+            self._last = frames
+            first = int(frames[0]) if len(frames) else 0
+            self._uniform = first if np.all(frames == first) else None
+        k, n = self._k, self._n
+        self._k = k + 1
+        row = k % n
+        self._buf[row] = command
+        if self._uniform is not None:
+            return self._buf[(k - self._uniform) % n].copy()
+        return self._buf[(k - frames) % n, self._columns]

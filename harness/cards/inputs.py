@@ -178,7 +178,12 @@ class Chirp(_Input):
             phase = 2 * np.pi * (f0 * tau + (f1 - f0) * tau**2 / (2 * big_t))
         else:
             k = f1 / f0
-            phase = 2 * np.pi * f0 * big_t * (k ** (tau / big_t) - 1.0) / np.log(k)
+            x = tau / big_t
+            # k ** x in Python's float power (libm pow) for an array too: numpy's vectorised
+            # pow differs from it in the last bit, and a time alone (np.float64) takes it.
+            growth = (np.array([k ** v for v in x.ravel().tolist()]).reshape(x.shape)
+                      if np.ndim(x) else k ** x)
+            phase = 2 * np.pi * f0 * big_t * (growth - 1.0) / np.log(k)
         y = self.amplitude_deg_s * DEG * np.sin(phase)
         return np.where(_window(t, self.start_s, self.end_s), y, 0.0)
 

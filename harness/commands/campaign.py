@@ -88,7 +88,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "campaign", help="Monte Carlo campaign of a card on Dask (resumable)",
         description="Fly N dispersed runs of a card, every controller on each, on an "
                     "embedded Dask LocalCluster (or --scheduler). Dispersions come from "
-                    "--dispersions FILE or the card's dispersions block (harness.cards.dispersions). "
+                    "--dispersions FILE or the card's dispersions block "
+                    "(harness.cards.dispersions). "
                     "Results go to --out: one JSON per run as it lands (re-running skips "
                     "those), runs.parquet, summary.md/.csv and summary.png. A --out in use by "
                     "another campaign is refused; a --scheduler that sends nothing within 10 s "
@@ -162,7 +163,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     from harness.campaigns.campaign import close_client
     from harness.campaigns.delay_margin import controller_margin
-    from harness.cards.card import load_card
+    from harness.cards.loading import load_card
     from harness.flight.runner import prepare_condition
 
     if not args.delay_margin:
@@ -210,8 +211,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _campaign(args: argparse.Namespace) -> int:
     from harness.campaigns.campaign import campaign_lock
-    from harness.cards.card import load_card
     from harness.cards.dispersions import check_applicable, load_campaign_file
+    from harness.cards.loading import load_card
 
     if args.monte_carlo < 1:
         raise HarnessError(f"--monte-carlo must be >= 1, got {args.monte_carlo}")

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.cards.card import card_files, card_json_schema_text, load_card
+from harness.cards.loading import card_files, card_json_schema_text, load_card
 from harness.cards.problems import CardError
 from harness.core.errors import HarnessError
 from harness.core.files import write_text

@@ -9,8 +9,8 @@ import re
 import sys
 from pathlib import Path
 
-from harness.cards.card import load_cards
 from harness.cards.criteria import FAILING, MARKS
+from harness.cards.loading import load_cards
 from harness.commands import add_key_option, positive_int, signing_key_file
 from harness.core import jsonio, progress
 from harness.core.errors import HarnessError

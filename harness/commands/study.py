@@ -95,7 +95,7 @@ def _study(args: argparse.Namespace) -> int:
         run_tasks,
         write_reports,
     )
-    from harness.cards.card import load_card, load_cards
+    from harness.cards.loading import load_card, load_cards
     from harness.flight.runner import prepare_condition
 
     varies = [parse_vary(v) for v in args.vary]

@@ -291,7 +291,7 @@ def fly(
     dt: float,
     law: str,
     design_path: str | Path | None,
-    pilot: Callable[[float], np.ndarray] | None = None,
+    pilot: Callable[[float], np.ndarray] | np.ndarray | None = None,
     throttle: float | Callable[[float], float] = 0.0,
     initial_surfaces: np.ndarray | None = None,
     latency: Latency | None = None,
@@ -306,6 +306,10 @@ def fly(
     display: LiveDisplay | None = None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
+
+    `pilot` is the pilot rate command [p, q, r] (rad/s): a function of sim time, or an
+    (n_frames, 3) array sampled at the frame times (a card's compiled plan,
+    `harness.flight.plan.FlightPlan.pilot`), read by frame.
 
     `on_frame(k, t, y)` runs before each frame (fault injection, abort limits); returning a
     string ends the run with that verdict. `events(k, t)` names the card events of frame k:
@@ -325,13 +329,23 @@ def fly(
     latency = latency or Latency()
     options = link or LinkOptions()
     y = np.array(y0, dtype=float)  # a SensorFrame or any sequence in MEASUREMENT_FIELDS order
-    pilot_fn = pilot or (lambda t: np.zeros(3))
+    if pilot is None:
+        pilot_frames = np.zeros((max(n_frames, 1), 3))
+    elif callable(pilot):
+        pilot_frames = None
+    else:
+        pilot_frames = np.asarray(pilot, dtype=float)
+        if pilot_frames.ndim != 2 or pilot_frames.shape[1] != 3 or (
+                len(pilot_frames) < max(n_frames, 1)):
+            raise ValueError(f"pilot: an ({n_frames}, 3) array of rate commands, got shape "
+                             f"{pilot_frames.shape}")
     throttle_fn = throttle if callable(throttle) else (lambda t, c=float(throttle): c)
     control = ControlLink(law, design_path, dt, options, initial_surfaces, hosted, params)
 
     down = SimTimeChannel(latency.downlink, y, stream=0)
     up = SimTimeChannel(latency.uplink, control.trim, stream=1)
-    pilot_ch = SimTimeChannel(latency.pilot, np.asarray(pilot_fn(0.0), dtype=float), stream=2)
+    pilot_ch = SimTimeChannel(latency.pilot, pilot_frames[0] if pilot_frames is not None
+                              else np.asarray(pilot(0.0), dtype=float), stream=2)
 
     ts = np.zeros(n_frames)
     ys = np.zeros((n_frames, codec.N_MEASUREMENTS))
@@ -375,7 +389,8 @@ def fly(
                         telemetry.status(text, "notice")
             if pacer is not None:
                 pacer.wait(k)
-            command = np.asarray(pilot_fn(t), dtype=float)
+            command = (pilot_frames[k] if pilot_frames is not None
+                       else np.asarray(pilot(t), dtype=float))
             if stick is not None:  # the pilot's stick on top of the card's inputs, as AirSTAR
                 rates, texts = stick.poll(k)
                 command = command + rates

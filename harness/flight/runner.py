@@ -39,7 +39,6 @@ import pandas as pd
 from harness.aircraft.disturbances import gust_properties
 from harness.aircraft.sensor_path import FrameDelay, SensorPath
 from harness.aircraft.sim import (
-    FT,
     SEGMENTS,
     SENSOR_FIELDS,
     SensorFrame,
@@ -62,15 +61,17 @@ from harness.flight.live_display import LiveDisplay
 from harness.flight.outside_view import stream_from
 from harness.flight.pacing import Pacer
 from harness.flight.pilot import STICK_COLUMNS, LiveStick, RecordedStick, StickScaling
+from harness.flight.plan import FlightPlan, compile_plan, first_frame_at
 from harness.link import codec
 from harness.link import mavlink2 as wire
 from harness.link.gcs import GcsUrl, endpoint
 from harness.link.telemetry import DEFAULT_TELEMETRY
 
 TRANSPORTS = ("udp", "in_process")
-# What a run's record says about it: measure(card, history, verdict, dt) -> metrics (JSON-able
-# dict with at least "verdict"); the results layer's `harness.results.suite.card_metrics`.
-Measure = Callable[[Card, pd.DataFrame, str, float], dict]
+# What a run's record says about it: measure(plan, history, verdict) -> metrics (JSON-able
+# dict with at least "verdict"), from the flight's compiled plan (fault onsets, metric
+# thresholds, dt); the results layer's `harness.results.suite.card_metrics`.
+Measure = Callable[[FlightPlan, pd.DataFrame, str], dict]
 DESIGN_FILE = "design.json"
 METRICS_FILE = "metrics.json"
 INTERRUPTED = "interrupted"
@@ -153,38 +154,45 @@ def _controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
 class CardAircraft:
     """The aircraft side of a card: JSBSim plus what the test conductor injects there.
 
-    Each frame: the fault state at t (set on the sim when it changes), AirSTAR's uplink
-    delay and the test conductor's per-channel input latency FIFO on the commanded surfaces,
-    AirSTAR-style alpha and p feedback through the surfaces, harness Dryden gusts, one JSBSim
-    step, NASA's sensor noise and bias and AirSTAR's sensor path (harness.aircraft.sensor_path) on
-    what goes down the link. Keeps the true frames and everything applied, for the record.
+    Flies the card's compiled `FlightPlan` (`harness.flight.plan`; compiled here unless
+    given), indexing it by frame k. Each frame: the fault state of the plan when k is a change
+    frame (set on the sim when the active faults change), AirSTAR's uplink delay and the test
+    conductor's per-channel input latency ring buffer on the commanded surfaces,
+    AirSTAR-style alpha and p feedback through the surfaces, the plan's Dryden gusts, one
+    JSBSim step, the plan's sensor noise and bias and AirSTAR's sensor path
+    (harness.aircraft.sensor_path) on what goes down the link. Keeps the true frames and
+    everything applied, for the record.
     """
 
-    def __init__(self, card: Card, cond: FlightCondition, sim: T2Sim | None = None) -> None:
+    def __init__(self, card: Card, cond: FlightCondition, sim: T2Sim | None = None,
+                 plan: FlightPlan | None = None) -> None:
         self.card = card
         self.cond = cond
-        jsbsim_turbulence = card.jsbsim_turbulence_properties()
         self.sim = sim if sim is not None else reused_sim()
         tp = cond.trim
         self.frame = self.sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
-        for name, value in jsbsim_turbulence.items():
-            self.sim[name] = value
         self.dt = self.sim.dt
+        self.plan = plan if plan is not None else compile_plan(card, cond, self.dt)
+        if self.plan.dt != self.dt:
+            raise HarnessError(f"the flight plan is for dt = {self.plan.dt} s, the sim steps "
+                               f"{self.dt} s")
+        for name, value in self.plan.jsbsim_turbulence.items():
+            self.sim[name] = value
         self.alpha_ref = math.radians(tp.alpha_deg)
         self.delay = ChannelDelay(self.dt)
         self.delay.reset(tp.surfaces_rad)
-        self.sensors = card.sensor_errors()
+        self._bias, self._noise = self.plan.sensor_bias, self.plan.sensor_noise
         latencies = model_params()["loop_latencies"]
         self.sensor_path = (SensorPath(SENSOR_FIELDS, latencies, self.dt)
                             if card.latencies.sensor_path else None)
         self.uplink = FrameDelay(round(latencies["uplink_delay_s"] / self.dt)
                                  if card.latencies.uplink else 0)
         self.uplink.reset(tp.surfaces_rad)
-        self.turbulence = card.turbulence(self.dt, tp.airspeed_ft_s * FT, tp.alt_ft * FT,
-                                          self.sim["metrics/bw-ft"] * FT)
+        self._gusts = self.plan.gusts
+        self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
         self._faults: FaultState | None = None
-        self._change_frames = {_first_frame_at(tc, self.dt) for tc in card.fault_change_times_s}
-        self._calls = announcements(card, lambda t: _first_frame_at(t, self.dt))
+        self._change_frames = frozenset(self.plan.change_frames)
+        self._calls = announcements(card, lambda t: first_frame_at(t, self.dt))
         self.k = 0
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
@@ -192,47 +200,58 @@ class CardAircraft:
         self.positions: list[np.ndarray] = []
         self.fault_rows: list[dict[str, float]] = []
         self.events: list[str] = []
-        self._apply_faults(0.0)
+        self._apply_faults(0)
         self.y0 = self._sense(self.frame)
 
     def _sense(self, frame: SensorFrame) -> np.ndarray:
-        y = self.sensors.apply(frame.as_array())
+        """The j-th sensed frame: true + bias + the plan's noise row j, then the sensor path."""
+        j = len(self.sensed)
+        y = np.array(frame, dtype=float)
+        y += self._bias
+        y += self._noise[j]
         if self.sensor_path is not None:
-            if not self.sensed:
+            if not j:
                 self.sensor_path.reset(y)
             y = self.sensor_path.apply(y)
         self.sensed.append(y)
         return y
 
-    def _apply_faults(self, t: float) -> None:
-        fs = self.card.fault_state(t)
+    def _apply_faults(self, k: int) -> None:
+        """Frame k's fault state from the plan, set on the sim when the active faults change."""
+        fs = self.plan.fault_states[k]
         if self._faults is None or fs.active != self._faults.active:
             fs.apply_to(self.sim, self.cond.cm_alpha, self.alpha_ref)
             if self._faults is not None or fs.active:
                 names = [self.card.faults[i].kind for i in fs.active] or ["none"]
-                self.events.append(f"t={t:.3f}s faults: {', '.join(names)}")
-        self._faults = fs
+                self.events.append(f"t={k * self.dt:.3f}s faults: {', '.join(names)}")
+        if fs is not self._faults:
+            self._faults = fs
+            self._latency = self.plan.latency_frames[k]
+            self._record = fs.record()
+            self._feedback = ((fs.cm_alpha_method == "feedback" and fs.cm_alpha_fraction != 0.0)
+                              or (fs.cl_p_method == "feedback" and fs.cl_p_increment != 0.0))
 
     def step(self, surfaces: np.ndarray, throttle: float) -> np.ndarray:
         """Frame k: the commanded surfaces (16,) rad as received over the link -> sensed y."""
-        t = self.k * self.dt
-        if self.k in self._change_frames:
-            self._apply_faults(t)
-        fs = self._faults
+        k = self.k
+        if k in self._change_frames:
+            self._apply_faults(k)
         f = self.frame
-        u = self.delay.push(self.uplink.push(surfaces), fs.latency_s)
-        u = u + fs.feedback_surfaces(f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha,
-                                     self.cond.feedback)
-        if self.turbulence is not None:
-            for name, value in gust_properties(self.turbulence.step(), f.phi, f.theta,
-                                               f.psi).items():
+        u = self.delay.push_frames(self.uplink.push(surfaces), self._latency)
+        if self._feedback:
+            u = u + self._faults.feedback_surfaces(f.alpha, f.p, f.V, self.alpha_ref,
+                                                   self.cond.cm_alpha, self.cond.feedback)
+        else:  # the same sum (a -0.0 command is applied as +0.0 either way)
+            u = u + self._no_feedback
+        if self._gusts is not None:
+            for name, value in gust_properties(self._gusts[k], f.phi, f.theta, f.psi).items():
                 self.sim[name] = value
         self.applied.append(u)
-        self.fault_rows.append(fs.record())
+        self.fault_rows.append(self._record)  # shared by the frames of one fault state
         self.frame = self.sim.step(u, throttle)
         self.positions.append(self.sim.surface_positions())
         self.true_frames.append(self.frame)
-        self.k += 1
+        self.k = k + 1
         return self._sense(self.frame)
 
     def card_events(self, k: int, t: float) -> list[str]:
@@ -241,16 +260,16 @@ class CardAircraft:
         calls = self._calls.get(k, [])
         if k not in self._change_frames:
             return calls
-        active = self.card.fault_state(t).active
+        active = self.plan.fault_states[k].active
         return calls + [f"fault {f.kind} {'on' if i in active else 'off'}"
                 for i, f in enumerate(self.card.faults)
-                if k in {_first_frame_at(f.start_s, self.dt),
-                         _first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]
+                if k in {first_frame_at(f.start_s, self.dt),
+                         first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]
 
     def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
         """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k (a
         non-finite value trips a limit and ends the run as diverged)."""
-        hit = self.card.knock_it_off(self.true_frames[k])
+        hit = self.plan.limits.check(self.true_frames[k])
         if hit is None:
             return None
         if not math.isfinite(hit.value):
@@ -258,16 +277,7 @@ class CardAircraft:
         return f"{hit.verdict}: {hit}"
 
 
-def _first_frame_at(t_s: float, dt: float) -> int:
-    """The first frame k whose time k dt (as the loop computes it) is at or after t_s."""
-    if not math.isfinite(t_s):
-        return -1
-    k = max(0, math.ceil(t_s / dt))
-    while k > 0 and (k - 1) * dt >= t_s:
-        k -= 1
-    while k * dt < t_s:
-        k += 1
-    return k
+_first_frame_at = first_frame_at  # the name `announce` callers and tests know
 
 
 def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.ndarray,
@@ -372,7 +382,7 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
             raise HarnessError("a piloted run needs a ground station (--telemetry) for its stick")
         stick = LiveStick(endpoint(telemetry[0]), system_id, dt, live.stick)
     flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
-                 design_path, pilot=card.pilot_command, throttle=cond.trim.throttle,
+                 design_path, pilot=aircraft.plan.pilot, throttle=cond.trim.throttle,
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
                  on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted,
                  params=params, pacer=Pacer(dt, live.rate) if live.rate else None,
@@ -411,7 +421,7 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
                                 flight.pilot, aircraft.dt, spec.law_params())
     history = history_table(aircraft, flight, signals)
     verdict, _ = _verdict(flight.verdict)
-    return measure(card, history, verdict, aircraft.dt), history
+    return measure(aircraft.plan, history, verdict), history
 
 
 def fly_controller(card: Card, cond: FlightCondition, spec: ControllerSpec,
@@ -485,7 +495,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         flown = "" if verdict == COMPLETED else f"; the flight itself ended {verdict}"
         verdict, detail = REPLAY_MISMATCH, _mismatch_text(extra["replay_mismatch"]) + flown
     history = history_table(aircraft, flight, signals)
-    metrics = measure(card, history, verdict, dt)
+    metrics = measure(aircraft.plan, history, verdict)
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     record.write_run(folder, card, spec.name, history, verdict, detail,
                      extra={"events": aircraft.events, "transport": transport,

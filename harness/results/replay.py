@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.cards.card import ControllerSpec, load_card
+from harness.cards.card import ControllerSpec
+from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.flight import record
 from harness.flight.pilot import STICK_COLUMNS, StickScaling

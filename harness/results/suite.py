@@ -18,10 +18,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.cards.card import Card, load_cards
+from harness.cards.card import Card
+from harness.cards.loading import load_cards
 from harness.core import interrupt
 from harness.flight import record
 from harness.flight.ground import ExternalGround
+from harness.flight.plan import FlightPlan
 from harness.flight.runner import (
     BATCH,
     LiveOptions,
@@ -36,13 +38,14 @@ from harness.results.metrics import run_metrics
 from harness.results.report import CardResult, card_result
 
 
-def card_metrics(card: Card, history: pd.DataFrame, verdict: str, dt: float) -> dict:
-    """The run's metrics (`harness.results.metrics`) with the card's fault onsets and metric
-    thresholds; a run of fewer than 2 frames has nothing to measure: its verdict says what
-    happened. The `harness.flight.runner.Measure` of every judged flight."""
+def card_metrics(plan: FlightPlan, history: pd.DataFrame, verdict: str) -> dict:
+    """The run's metrics (`harness.results.metrics`) with the fault onsets and metric
+    thresholds of the flight's plan (`harness.flight.plan`, compiled from the card); a run of
+    fewer than 2 frames has nothing to measure: its verdict says what happened. The
+    `harness.flight.runner.Measure` of every judged flight."""
     if len(history) >= 2:
-        return run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
-    return {"verdict": verdict, "flown_s": float(len(history) * dt)}
+        return run_metrics(history, plan.fault_onsets_s, verdict, plan.metric_settings)
+    return {"verdict": verdict, "flown_s": float(len(history) * plan.dt)}
 
 
 def fly_card(card: Card, results_dir: Path, transport: str = "udp",

@@ -1,0 +1,178 @@
+"""A card compiled into what a flight needs: the card is data, the plan is what the flight reads.
+
+`compile_plan(card, cond, dt)` turns a loaded `harness.cards.card.Card` and its flight
+condition (`harness.flight.runner.FlightCondition`: the trim airspeed and altitude and the
+reference span) into a `FlightPlan`: plain data and arrays, sampled at the frame rate, that the
+runner (`harness.flight.runner.CardAircraft`, `fly_once`) and the closed loop index by frame
+instead of evaluating the card's input and fault objects every frame. Frame k is at sim time
+t_k = k * dt (the float product, as the loop computes it); N = round(duration_s / dt) frames.
+
+What the plan holds (SI units, radians):
+
+- ``pilot``: (N, 3) float64, the programmed rate command [p, q, r] (rad/s) at t_k: the card's
+  inputs (`harness.cards.inputs.rate_command`) evaluated vectorised at the same float times,
+  so bit for bit what evaluating them at each t_k gives.
+- ``change_frames``: the frames (< N, ascending) where the schedule can change: the first
+  frame at or after each fault start and end. ``fault_states``: {frame k: `FaultState`} at
+  frame 0 and at every change frame, each evaluated at t_k; ``latency_frames``: {k: (16,) int}
+  the input-channel delay of that state in whole frames (for `ChannelDelay.push_frames`),
+  checked here; ``fault_onsets_s``: the distinct fault start times (s), the metric windows.
+- ``limits``: the card's knock-it-off limits (`harness.cards.limits.Limits`, card units, checked
+  on the true state each frame); ``metric_settings``: the recovery and saturation thresholds.
+- ``seed`` and `random_stream(name)`: the card's seeded streams
+  (`harness.aircraft.disturbances.random_stream`).
+- ``sensor_bias``: (17,) and ``sensor_noise``: (N + 1, 17) float64, NASA's T2 sensor bias and
+  scaled white noise (SENSOR_FIELDS order, SI) of the ``sensor_noise`` stream, row j for the
+  j-th sensed frame (row 0: the initial frame): measured = true + bias + noise[j], exactly
+  `harness.aircraft.disturbances.SensorErrors.apply` drawing one row per frame.
+- ``gusts``: (N, 4) float64 or None, the harness Dryden gusts [u_g, v_g, w_g] (m/s, body) and
+  p_g (rad/s) of frame k (`DrydenTurbulence.step` on the ``turbulence`` stream at the trim
+  airspeed and altitude; None when calm or with JSBSim's model); ``jsbsim_turbulence``: the
+  JSBSim properties of JSBSim's own seeded model (set once per run; {} unless model jsbsim).
+
+A plan is compiled once per flight (a dispersed campaign run is its own card); compiling costs
+one pass over the gust recursion and a few vectorised evaluations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from harness.aircraft import disturbances
+from harness.aircraft.sim import FT
+from harness.cards import faults as fault_schedule
+from harness.cards.card import Card
+from harness.cards.faults import FaultState
+from harness.cards.inputs import rate_command
+from harness.cards.limits import Limits
+from harness.cards.metric_names import MetricSettings
+
+
+@dataclass(frozen=True)
+class FlightPlan:
+    """What a flight of a card needs, indexed by frame (see the module docstring)."""
+
+    dt: float
+    n_frames: int
+    pilot: np.ndarray  # (N, 3) rad/s
+    fault_states: dict[int, FaultState]
+    change_frames: tuple[int, ...]  # frames (< N) where a fault starts or ends, ascending
+    latency_frames: dict[int, np.ndarray]  # (16,) int per state
+    fault_onsets_s: tuple[float, ...]
+    limits: Limits
+    metric_settings: MetricSettings
+    seed: int
+    sensor_bias: np.ndarray  # (17,)
+    sensor_noise: np.ndarray  # (N + 1, 17)
+    gusts: np.ndarray | None  # (N, 4)
+    jsbsim_turbulence: dict[str, float] = field(default_factory=dict)
+
+    def random_stream(self, name: str) -> np.random.Generator:
+        """The card's seeded random stream `name` (a new Generator at its start)."""
+        return disturbances.random_stream(self.seed, name)
+
+
+def first_frame_at(t_s: float, dt: float) -> int:
+    """The first frame k whose time k dt (as the loop computes it) is at or after t_s
+    (-1 for t_s = inf: never)."""
+    if not math.isfinite(t_s):
+        return -1
+    k = max(0, math.ceil(t_s / dt))
+    while k > 0 and (k - 1) * dt >= t_s:
+        k -= 1
+    while k * dt < t_s:
+        k += 1
+    return k
+
+
+def frame_times(n_frames: int, dt: float) -> np.ndarray:
+    """(n_frames,) the frame times k * dt (s), bit for bit the loop's `k * dt`."""
+    return np.arange(n_frames, dtype=float) * dt
+
+
+def pilot_commands(card: Card, n_frames: int, dt: float) -> np.ndarray:
+    """(n_frames, 3) the card's rate command [p, q, r] (rad/s) at the frame times."""
+    inputs = {"p": card.inputs.p, "q": card.inputs.q, "r": card.inputs.r}
+    return rate_command(inputs, frame_times(n_frames, dt))
+
+
+def change_frames(card: Card, n_frames: int, dt: float) -> tuple[int, ...]:
+    """The first frames at or after each start and end of a fault, within the flight."""
+    return tuple(sorted({k for tc in fault_schedule.change_times(card.faults)
+                         if 0 <= (k := first_frame_at(tc, dt)) < n_frames}))
+
+
+def fault_plan(card: Card, frames: tuple[int, ...], dt: float,
+               ) -> tuple[dict[int, FaultState], dict[int, np.ndarray]]:
+    """({frame: fault state at t_k}, {frame: per-channel latency in frames}) at frame 0 and
+    at the change `frames`."""
+    states = {k: fault_schedule.fault_state(card.faults, k * dt) for k in sorted({0, *frames})}
+    latency = {k: fault_schedule.delay_frames(fs.latency_s, dt) for k, fs in states.items()}
+    return states, latency
+
+
+def sensor_errors(card: Card, n_sensed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(bias (17,), noise (n_sensed, 17)) of the card's sensor errors: what
+    `disturbances.SensorErrors` adds to n_sensed successive frames."""
+    s = card.environment.sensors
+    errors = disturbances.SensorErrors(
+        disturbances.random_stream(card.seed, "sensor_noise"), s.noise_scale, s.bias_scale)
+    return errors.bias, errors.noise(n_sensed)
+
+
+def gust_sequence(card: Card, n_frames: int, dt: float, airspeed_m_s: float, h_m: float,
+                  span_m: float) -> np.ndarray | None:
+    """(n_frames, 4) the harness Dryden gusts of the card at the trim condition; None if calm
+    or if the card uses JSBSim's model."""
+    tb = card.environment.turbulence
+    if not tb.enabled or tb.model != "dryden":
+        return None
+    sigma = tb.sigma_ft_s * FT if tb.sigma_ft_s is not None else None
+    turb = disturbances.DrydenTurbulence(disturbances.random_stream(card.seed, "turbulence"),
+                                         dt, airspeed_m_s, h_m, span_m, tb.w20, sigma)
+    out = np.empty((n_frames, 4))
+    for k in range(n_frames):
+        out[k] = turb.step()
+    return out
+
+
+def jsbsim_turbulence(card: Card) -> dict[str, float]:
+    """JSBSim properties for its seeded turbulence (model: jsbsim), else {}."""
+    tb = card.environment.turbulence
+    if not tb.enabled or tb.model != "jsbsim":
+        return {}
+    return disturbances.jsbsim_turbulence_properties(
+        disturbances.random_stream(card.seed, "turbulence"), tb.w20, tb.severity)
+
+
+def compile_card(card: Card, dt: float, airspeed_m_s: float, h_m: float,
+                 span_m: float) -> FlightPlan:
+    """The plan of `card` at frame period `dt` (s), its gusts at true airspeed `airspeed_m_s`,
+    altitude `h_m` and reference span `span_m`."""
+    n = int(round(card.duration_s / dt))
+    changes = change_frames(card, n, dt)
+    states, latency = fault_plan(card, changes, dt)
+    bias, noise = sensor_errors(card, n + 1)
+    return FlightPlan(
+        dt=dt, n_frames=n, pilot=pilot_commands(card, n, dt), fault_states=states,
+        change_frames=changes, latency_frames=latency,
+        fault_onsets_s=fault_schedule.onset_times(card.faults),
+        limits=card.limits, metric_settings=metric_settings(card), seed=card.seed,
+        sensor_bias=bias, sensor_noise=noise,
+        gusts=gust_sequence(card, n, dt, airspeed_m_s, h_m, span_m),
+        jsbsim_turbulence=jsbsim_turbulence(card))
+
+
+def compile_plan(card: Card, cond, dt: float) -> FlightPlan:
+    """The plan of `card` at its flight condition `cond` (`runner.FlightCondition`: gusts at
+    the trim airspeed and altitude, with the reference span of its feedback derivatives)."""
+    tp = cond.trim
+    return compile_card(card, dt, tp.airspeed_ft_s * FT, tp.alt_ft * FT, cond.feedback.span_m)
+
+
+def metric_settings(card: Card) -> MetricSettings:
+    """The card's recovery and saturation thresholds (`harness.results.metrics`)."""
+    return MetricSettings(**card.metrics.model_dump())
