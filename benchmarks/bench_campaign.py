@@ -1,28 +1,40 @@
-"""Benchmark: how much of a campaign's wall time goes into flying, and the 1 -> 2 worker
-speed-up, in one run; optionally `harness run test_cards/airstar` before and after a change.
+"""Benchmark: how fast a card flies against the bare closed loop, how much of a campaign's
+wall time goes into flying, and the 1 -> 2 worker speed-up, in one run; optionally `harness
+run test_cards/airstar` before and after a change.
 
     PYTHONPATH=$PWD python benchmarks/bench_campaign.py [--runs 20] [--workers 1,2]
-        [--controller baseline] [--airstar-baseline REV]
+        [--controller baseline] [--bare-seconds 60] [--airstar-baseline REV]
 
 The card is test_cards/examples/short_doublet.yaml (4 s = 800 frames, its own dispersions),
-flown with one controller so every task is one 4 s flight. First the reference: the same
-card and law flown in-process in this process (`harness.flight.runner.fly_once`: the aircraft set-up
-and the closed loop through the codec, the fastest of --repeat flights), giving frames per
-second. Then per worker count, a fresh campaign folder and a fresh LocalCluster:
+flown with one controller so every task is one 4 s flight. First, in this process, best of
+--repeat each, interleaved:
 
-    efficiency = frames flown / reference frames per second / campaign wall time
+- the bare closed loop of `harness bench` (`harness.campaigns.bench`: JSBSim and the law
+  in-process through the codec, rate doublets, no card) with the card's law and design,
+  --bare-seconds long (60 s, `harness bench`'s default), frames per second;
+- the reference: the card flown in-process (`harness.flight.runner.fly_once`: the aircraft
+  set-up with its compiled plan, and the closed loop through the codec), frames per second.
+
+    flight ratio = reference frames/s / bare closed loop frames/s     (goal >= 0.8)
+
+Then per worker count, a fresh campaign folder and a fresh LocalCluster:
+
+    efficiency = frames flown / bare closed loop frames per second / campaign wall time
+                                                                      (goal >= 0.7 on 1)
 
 with the wall time from the cluster start to the last result stored (the cluster's shutdown
-is printed apart). 1.0 would be a campaign that only flies (n.00 on n workers). The CPU
-efficiency is the same ratio in CPU seconds (the reference's, and the campaign processes'
-from the first submission), which other users of a shared machine do not move. The
-speed-up is the ratio of the 1- and 2-worker campaign times (cluster start excluded).
+is printed apart); the same ratio against the reference is printed too (1.0 would be a
+campaign that only flies the card, n.00 on n workers). The CPU efficiency is that ratio in
+CPU seconds (the reference's, and the campaign processes' from the first submission),
+which other users of a shared machine do not move; "cores busy" is the campaign's CPU time
+over its time. The speed-up is the ratio of the 1- and 2-worker campaign times (cluster
+start excluded). The machine may be shared: the load average is printed.
 
 `--airstar-baseline REV` also times `harness run test_cards/airstar` (the six AirSTAR cards
 over UDP, one process per core) on the commit REV (exported with `git archive` to a scratch
 folder, with this tree's built C codec when its source is unchanged) and on this tree, one
 after the other, and prints both wall times, their ratio and the largest change of any
-metric between the two result sets. The machine may be shared: the load average is printed.
+metric between the two result sets.
 """
 
 from __future__ import annotations
@@ -47,22 +59,57 @@ CARD = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 WIRE_C = "harness/link/_wire.c"
 
 
-def reference_fps(card, cond, repeat: int) -> tuple[float, float]:
-    """In-process frames per second of the card's (only) controller, best of `repeat`, in
-    wall time and in CPU time of this process."""
+def _card_flight(card, cond, spec, design):
+    """One in-process flight of the card: (frames, wall s, CPU s)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    _, flight = fly_once(card, cond, spec, design, "in_process")
+    return len(flight.t), time.perf_counter() - t0, time.process_time() - c0
+
+
+def _bare_flight(cond, law: str, design, frames: int):
+    """One flight of `harness bench`'s bare closed loop (in-process leg) with `law` on
+    `design`: (frames, wall s, CPU s). Setup (sim, hosted law) not timed, as there."""
+    from harness.aircraft.sim import FRAME_DT, T2Sim
+    from harness.campaigns.bench import rate_doublets
+    from harness.flight.closed_loop import LinkOptions, fly
+    from harness.flight.ground import hosted_law
+
+    tp = cond.trim
+    plant = T2Sim()
+    y0 = plant.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+    hosted = hosted_law(law, design, {})
+    t0, c0 = time.perf_counter(), time.process_time()
+    result = fly(plant, y0, frames, FRAME_DT, law, None, pilot=rate_doublets,
+                 throttle=tp.throttle, initial_surfaces=tp.surfaces_rad,
+                 link=LinkOptions(telemetry=None), hosted=hosted)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if not result.completed:
+        raise SystemExit(f"bare closed loop did not complete: {result.verdict}")
+    return frames, wall, cpu
+
+
+def reference_fps(card, cond, repeat: int, bare_seconds: float) -> dict:
+    """Frames per second (wall and CPU of this process) of the card flown in-process and of
+    the bare closed loop with its law, each the best of `repeat` (interleaved; one warm-up
+    flight of each first)."""
     spec = card.controllers[0]
     design = controller_design(cond, spec)
-    best, best_cpu = math.inf, math.inf
-    for _ in range(repeat + 1):  # the first flight warms the caches up
-        t0, c0 = time.perf_counter(), time.process_time()
-        _, flight = fly_once(card, cond, spec, design, "in_process")
-        best = min(best, time.perf_counter() - t0)
-        best_cpu = min(best_cpu, time.process_time() - c0)
-    return len(flight.t) / best, len(flight.t) / best_cpu
+    bare_frames = int(round(bare_seconds / 0.005))
+    best = {"card": (0.0, 0.0), "bare": (0.0, 0.0)}
+    for i in range(repeat + 1):  # the first flights warm the caches up
+        for key, run in (("bare", lambda: _bare_flight(cond, spec.law, design, bare_frames)),
+                         ("card", lambda: _card_flight(card, cond, spec, design))):
+            frames, wall, cpu = run()
+            if i:
+                best[key] = (max(best[key][0], frames / wall), max(best[key][1], frames / cpu))
+    return {"card_fps": best["card"][0], "card_cpu_fps": best["card"][1],
+            "bare_fps": best["bare"][0], "bare_cpu_fps": best["bare"][1],
+            "bare_frames": bare_frames, "law": spec.law}
 
 
 def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
-                 ref_fps: float, ref_cpu_fps: float) -> dict:
+                 ref_fps: float, ref_cpu_fps: float, bare_fps: float,
+                 bare_cpu_fps: float) -> dict:
     """One campaign on a new cluster of `workers`: times, CPU and efficiencies.
 
     CPU is what the campaign's processes used (client, scheduler and workers), so the CPU
@@ -93,8 +140,11 @@ def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
     return {"workers": workers, "flown": out.flown, "errors": len(out.errors),
             "failed": int((out.rows["verdict"] != "completed").sum()), "frames": frames,
             "start_s": start_s, "fly_s": fly_s, "wall_s": wall_s, "close_s": close_s,
-            "cpu_s": cpu, "efficiency": frames / ref_fps / wall_s,
-            "cpu_efficiency": frames / ref_cpu_fps / cpu,
+            "cpu_s": cpu, "fps": frames / wall_s,
+            "efficiency": frames / bare_fps / wall_s,
+            "cpu_efficiency": frames / bare_cpu_fps / cpu,
+            "efficiency_vs_card": frames / ref_fps / wall_s,
+            "cpu_efficiency_vs_card": frames / ref_cpu_fps / cpu,
             "load": os.getloadavg()[0]}
 
 
@@ -160,6 +210,8 @@ def main() -> None:
     ap.add_argument("--workers", default="1,2",
                     help="comma-separated worker counts ('' for no campaign)")
     ap.add_argument("--repeat", type=int, default=5, help="reference flights (best of)")
+    ap.add_argument("--bare-seconds", type=float, default=60.0,
+                    help="length of the bare closed loop flight (s; harness bench: 60)")
     ap.add_argument("--airstar-baseline", default=None, metavar="REV",
                     help="also time harness run test_cards/airstar on REV and on this tree")
     args = ap.parse_args()
@@ -170,22 +222,31 @@ def main() -> None:
     print(f"card {card.id} ({card.duration_s:g} s), controller {args.controller}, "
           f"{args.runs} runs, seed {args.seed}, {os.cpu_count()} cores, "
           f"1-min load before {os.getloadavg()[0]:.2f}")
-    ref, ref_cpu = reference_fps(card, cond, args.repeat)
-    print(f"in-process reference: {ref:.0f} frames/s ({800 / ref:.3f} s per 800-frame run, "
-          f"best of {args.repeat}; {ref_cpu:.0f} frames per CPU second)")
+    ref = reference_fps(card, cond, args.repeat, args.bare_seconds)
+    bare, bare_cpu = ref["bare_fps"], ref["bare_cpu_fps"]
+    print(f"bare closed loop (harness bench, law {ref['law']}, {ref['bare_frames']} frames): "
+          f"{bare:.0f} frames/s ({bare_cpu:.0f} frames per CPU second), best of {args.repeat}")
+    print(f"in-process card flight (fly_once): {ref['card_fps']:.0f} frames/s "
+          f"({800 / ref['card_fps']:.3f} s per 800-frame run; {ref['card_cpu_fps']:.0f} frames "
+          f"per CPU second), best of {args.repeat}")
+    print(f"flight ratio card / bare loop: {ref['card_fps'] / bare:.2f} "
+          f"(CPU: {ref['card_cpu_fps'] / bare_cpu:.2f}); goal >= 0.8")
     legs: dict[int, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for n in (int(w) for w in args.workers.split(",") if w):
             leg = legs[n] = campaign_leg(card, cond, args.seed, args.runs, n,
-                                         Path(tmp) / f"w{n}", ref, ref_cpu)
+                                         Path(tmp) / f"w{n}", ref["card_fps"],
+                                         ref["card_cpu_fps"], bare, bare_cpu)
             print(f"{n} worker(s): {leg['flown']} runs, {leg['frames']} frames; wall "
                   f"{leg['wall_s']:.1f} s = cluster start {leg['start_s']:.1f} s + campaign "
-                  f"{leg['fly_s']:.1f} s (+ shutdown {leg['close_s']:.1f} s); efficiency "
-                  f"{leg['efficiency']:.2f} (ideal {n}.00); CPU {leg['cpu_s']:.1f} s = "
+                  f"{leg['fly_s']:.1f} s (+ shutdown {leg['close_s']:.1f} s); "
+                  f"{leg['fps']:.0f} frames/s; efficiency {leg['efficiency']:.2f} of the bare "
+                  f"loop (goal >= 0.7 on 1; ideal {n}.00), {leg['efficiency_vs_card']:.2f} of "
+                  f"the card flight; CPU {leg['cpu_s']:.1f} s = "
                   f"{leg['cpu_s'] / leg['fly_s']:.2f} cores busy, CPU efficiency "
-                  f"{leg['cpu_efficiency']:.2f}; "
-                  f"1-min load after {leg['load']:.2f}; {leg['failed']} not completed, "
-                  f"{leg['errors']} errors")
+                  f"{leg['cpu_efficiency']:.2f} ({leg['cpu_efficiency_vs_card']:.2f} of the "
+                  f"card's); 1-min load after {leg['load']:.2f}; {leg['failed']} not "
+                  f"completed, {leg['errors']} errors")
     if 1 in legs and 2 in legs:
         print(f"speed-up 2 vs 1 worker: {legs[1]['fly_s'] / legs[2]['fly_s']:.2f}x "
               f"(campaign time; with the cluster start "

@@ -73,11 +73,12 @@ class SensorPath:
         tau = 1.0 / (2.0 * math.pi * latencies["anti_aliasing_hz"])
         self.filter_pole = math.exp(-dt / tau)          # y_f' = a y_f + (1 - a) y, per frame
         self._a = np.where(self._filtered, self.filter_pole, 0.0)
+        self._b = 1.0 - self._a                          # the input's weight, once
         self.ins_hold = _frames(1.0 / latencies["ins_rate_hz"], dt, "the INS period")
         self._ins_delay = FrameDelay(_frames(latencies["ins_extra_delay_s"], dt,
                                              "the INS delay"))
         self._bus = FrameDelay(_frames(latencies["sensor_bus_delay_s"], dt, "the bus delay"))
-        self._time = np.array([fields.index("t")] if "t" in fields else [], dtype=np.intp)
+        self._time = fields.index("t") if "t" in fields else None
         self._state = np.zeros(n)
         self._held = np.zeros(len(self._att))
         self._k = 0
@@ -94,12 +95,13 @@ class SensorPath:
     def apply(self, y: np.ndarray) -> np.ndarray:
         y = np.asarray(y, dtype=float)
         if self._k % self.ins_hold == 0:                # the INS samples at 50 Hz
-            self._held = y[self._att].copy()
+            self._held = y[self._att]                   # (fancy indexing copies)
         self._k += 1
         s = self._state
         s *= self._a                                    # anti-aliasing (exact ZOH form)
-        s += (1.0 - self._a) * y
+        s += self._b * y
         s[self._att] = self._ins_delay.push(self._held)
         out = self._bus.push(s)
-        out[self._time] = y[self._time]                 # the frame's time stamp stays
+        if self._time is not None:
+            out[self._time] = y[self._time]             # the frame's time stamp stays
         return out

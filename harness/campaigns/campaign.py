@@ -64,6 +64,7 @@ from harness.core.errors import HarnessError
 from harness.core.files import FolderLock, atomic_path, os_error, write_text
 from harness.core.inputfiles import read_json_file
 from harness.core.progress import bar as progress_bar
+from harness.core.threads import ONE_CORE_ENV, one_core
 from harness.results.metrics import metric_unit
 
 MAIN_METRICS: tuple[str, ...] = (
@@ -233,10 +234,15 @@ def make_client(workers: int = 2, scheduler: str | None = None,
     import dask
 
     scratch = {} if local_directory is None else {"temporary-directory": str(local_directory)}
+    # One worker, one core (`harness.core.threads`): the in-process worker's native pools
+    # here, a worker process's through its environment (set before it imports numpy).
+    one_core()
+    process_env = {"env": dict(ONE_CORE_ENV)} if workers > 1 else {}
     with dask.config.set(scratch):
         # the dashboard (bokeh) on loopback only, on a free port (`dashboard_link`)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
-                               dashboard_address="127.0.0.1:0", silence_logs=40)
+                               dashboard_address="127.0.0.1:0", silence_logs=40,
+                               **process_env)
     return Client(cluster)
 
 

@@ -40,6 +40,7 @@ from harness.core.inputfiles import (
 )
 from harness.core.interrupt import StopOnSignals, signal_name
 from harness.core.paths import REPO_ROOT
+from harness.core.threads import one_core_env
 from harness.link import codec
 from harness.link.declaration import LawDeclaration
 from harness.link.lockstep import GroundProtocol
@@ -240,7 +241,7 @@ class GroundProcess:
                 cmd += ["--key", str(key_file)]
         else:  # a user's ground program (`ExternalGround.command`), started the same way
             cmd = command
-        env = dict(os.environ)
+        env = one_core_env()  # one law, one core: no native thread pool (harness.core.threads)
         env["PYTHONPATH"] = os.pathsep.join(
             p for p in (env.get("PYTHONPATH", ""), str(REPO_ROOT)) if p
         )

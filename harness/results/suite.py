@@ -21,6 +21,7 @@ import pandas as pd
 from harness.cards.card import Card
 from harness.cards.loading import load_cards
 from harness.core import interrupt
+from harness.core.threads import one_core
 from harness.flight import record
 from harness.flight.ground import ExternalGround
 from harness.flight.plan import FlightPlan
@@ -78,6 +79,7 @@ def _fly_card_file(path: str, results_dir: str, transport: str,
                    telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
                    laws: dict[str, str], ground: ExternalGround | None,
                    key_file: Path | None, live: LiveOptions) -> CardResult:
+    one_core()  # a worker process flies on one core (harness.core.threads)
     with interrupt.worker_task():
         (card,) = load_cards([path])
         return fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir), transport,
@@ -111,6 +113,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     from harness.core.progress import bar
 
     laws = laws or {}
+    one_core()  # each flight on one core; forked workers and ground processes inherit it
     cards = [c.with_laws(laws).with_key(key_file)  # all checked before anything flies
              for c in load_cards(paths)]
     results_dir = Path(results_dir)
