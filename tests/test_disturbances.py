@@ -47,6 +47,21 @@ def test_dryden_variance_matches_mil_spec():
     assert np.array_equal(np.array([again.step() for _ in range(100)]), y[:100])
 
 
+def test_dryden_sequence_and_sensor_noise_are_the_frames_draws_at_once():
+    """A flight plan draws the gusts and the sensor noise of every frame up front: bit for
+    bit what stepping frame by frame gives."""
+    dt, v, h = 0.005, 50.0, 244.0
+    a = DrydenTurbulence(random_stream(3, "turbulence"), dt, v, h, 2.0875, w20_kt=30.0)
+    b = DrydenTurbulence(random_stream(3, "turbulence"), dt, v, h, 2.0875, w20_kt=30.0)
+    each = np.array([a.step() for _ in range(500)])
+    assert each.tobytes() == b.sequence(500).tobytes()
+    assert np.array_equal(a.step(), b.step())  # and the state goes on from there
+    se = SensorErrors(random_stream(1, "sensor_noise"), noise_scale=2.0, bias_scale=0.5)
+    at_once = SensorErrors(random_stream(1, "sensor_noise"), noise_scale=2.0, bias_scale=0.5)
+    rows = np.array([se.apply(np.zeros(17)) for _ in range(50)])
+    assert rows.tobytes() == (np.zeros(17) + at_once.bias + at_once.noise(50)).tobytes()
+
+
 def test_dryden_low_altitude_scales():
     lengths, sigmas = dryden_scales(1000 * 0.3048, 30.0)  # isotropic at 1000 ft
     assert np.allclose(lengths, 1000 * 0.3048)

@@ -34,6 +34,32 @@ def test_each_limit(kw, limit):
     assert "knock-it-off" in str(koi) and "t=1.000 s" in str(koi)
 
 
+def test_the_per_frame_checker_judges_every_frame_as_check_does():
+    """`LimitCheck` (the bounds read once) gives `Limits.check`'s answer: inside, outside,
+    exactly on a bound and NaN, for every limit."""
+    lim = Limits(bank_deg=30.0, alpha_deg={"min": -4.0, "max": 12.0})
+    check = lim.checker()
+    rng = np.random.default_rng(1)
+    names = ("phi", "alpha", "az", "h", "p", "q", "r")
+    on_bound = {"phi": 30 * DEG, "alpha": 12 * DEG, "az": -3.5 * 9.80665, "h": 200 * 0.3048,
+                "p": -200 * DEG, "q": 100 * DEG, "r": -100 * DEG}
+    frames = [frame(), *(frame(**{n: v}) for n, v in on_bound.items()),
+              *(frame(**{n: np.nan}) for n in names)]
+    for _ in range(2000):
+        kw = {n: float(v) for n, v in zip(names, rng.normal(
+            [0, 3 * DEG, -9.8, 244, 0, 0, 0], [0.4, 0.12, 12, 60, 2.5, 1.3, 1.3]), strict=True)}
+        frames.append(frame(**kw))
+    hits = 0
+    for f in frames:
+        expected, got = lim.check(f), check(f)
+        assert (got is None) == (expected is None)
+        if expected is not None:
+            hits += 1
+            assert (got.limit, got.value, got.bound) == (expected.limit, expected.value,
+                                                         expected.bound) or np.isnan(got.value)
+    assert 100 < hits < len(frames) - 100
+
+
 def test_limit_hits_at_the_right_time():
     lim = Limits(bank_deg=30.0)
     dt = 0.005

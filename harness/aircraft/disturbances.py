@@ -131,6 +131,18 @@ class DrydenTurbulence:
         self._x = self._phi @ self._x + self._qd_chol @ self._rng.standard_normal(len(self._x))
         return y
 
+    def sequence(self, n_frames: int) -> np.ndarray:
+        """(n_frames, 4) the next n_frames `step`s at once: the same draws (taken in one call)
+        and the same products, so bit for bit what n_frames calls of `step` return."""
+        z = self._rng.standard_normal((n_frames, len(self._x)))
+        out = np.empty((n_frames, 4))
+        c, phi, chol, x = self._c, self._phi, self._qd_chol, self._x
+        for k in range(n_frames):
+            out[k] = c @ x
+            x = phi @ x + chol @ z[k]
+        self._x = x
+        return out
+
 
 def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> np.ndarray:
     """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad)."""

@@ -113,6 +113,10 @@ class Limits(BaseModel):
                 return KnockItOff(f"{axis}_rate", rate, bound, t, "deg/s")
         return None
 
+    def checker(self) -> LimitCheck:
+        """This card's limits as plain numbers, for a check every frame (`LimitCheck`)."""
+        return LimitCheck(self)
+
     def margins(self, frame) -> list[tuple[str, float, str]]:
         """(limit, distance to its nearer bound, unit) of every limit at `frame` (card
         units; negative: exceeded), for a live display."""
@@ -125,3 +129,29 @@ class Limits(BaseModel):
         for axis, bound in (("p", self.p_deg_s), ("q", self.q_deg_s), ("r", self.r_deg_s)):
             out.append((f"{axis}_rate", bound - abs(getattr(frame, axis)) / DEG, "deg/s"))
         return out
+
+
+class LimitCheck:
+    """`Limits.check` for every frame of a flight: the bounds read once into plain floats.
+
+    `__call__(frame)` evaluates the same expressions on the frame as `Limits.check` (so a
+    value on a bound or NaN is judged the same) and, only when one is outside, asks
+    `Limits.check` which limit it is: the same `KnockItOff`, or None.
+    """
+
+    def __init__(self, limits: Limits) -> None:
+        self.limits = limits
+        self._bounds = (limits.bank_deg, limits.alpha_deg.min, limits.alpha_deg.max,
+                        limits.load_factor_g.min, limits.load_factor_g.max,
+                        limits.alt_ft.min, limits.alt_ft.max,
+                        limits.p_deg_s, limits.q_deg_s, limits.r_deg_s)
+
+    def __call__(self, frame) -> KnockItOff | None:
+        bank, a_lo, a_hi, n_lo, n_hi, h_lo, h_hi, p_max, q_max, r_max = self._bounds
+        if (abs(frame.phi) / DEG <= bank and a_lo <= frame.alpha / DEG <= a_hi
+                and n_lo <= -frame.az / G0 <= n_hi and h_lo <= frame.h / FT <= h_hi
+                and abs(frame.p) / DEG <= p_max and abs(frame.q) / DEG <= q_max
+                and abs(frame.r) / DEG <= r_max):
+            return None
+        return self.limits.check(frame)
+

@@ -17,8 +17,9 @@ What the plan holds (SI units, radians):
   frame 0 and at every change frame, each evaluated at t_k; ``latency_frames``: {k: (16,) int}
   the input-channel delay of that state in whole frames (for `ChannelDelay.push_frames`),
   checked here; ``fault_onsets_s``: the distinct fault start times (s), the metric windows.
-- ``limits``: the card's knock-it-off limits (`harness.cards.limits.Limits`, card units, checked
-  on the true state each frame); ``metric_settings``: the recovery and saturation thresholds.
+- ``limits``: the card's knock-it-off limits (`harness.cards.limits.Limits`, card units) and
+  ``limit_check``, the same check with the bounds read once (`LimitCheck`), which the flight
+  calls on the true state each frame; ``metric_settings``: the recovery and saturation thresholds.
 - ``seed`` and `random_stream(name)`: the card's seeded streams
   (`harness.aircraft.disturbances.random_stream`).
 - ``sensor_bias``: (17,) and ``sensor_noise``: (N + 1, 17) float64, NASA's T2 sensor bias and
@@ -47,7 +48,7 @@ from harness.cards import faults as fault_schedule
 from harness.cards.card import Card
 from harness.cards.faults import FaultState
 from harness.cards.inputs import rate_command
-from harness.cards.limits import Limits
+from harness.cards.limits import LimitCheck, Limits
 from harness.cards.metric_names import MetricSettings
 
 
@@ -63,6 +64,7 @@ class FlightPlan:
     latency_frames: dict[int, np.ndarray]  # (16,) int per state
     fault_onsets_s: tuple[float, ...]
     limits: Limits
+    limit_check: LimitCheck  # limits.check as plain numbers, for every frame
     metric_settings: MetricSettings
     seed: int
     sensor_bias: np.ndarray  # (17,)
@@ -133,10 +135,7 @@ def gust_sequence(card: Card, n_frames: int, dt: float, airspeed_m_s: float, h_m
     sigma = tb.sigma_ft_s * FT if tb.sigma_ft_s is not None else None
     turb = disturbances.DrydenTurbulence(disturbances.random_stream(card.seed, "turbulence"),
                                          dt, airspeed_m_s, h_m, span_m, tb.w20, sigma)
-    out = np.empty((n_frames, 4))
-    for k in range(n_frames):
-        out[k] = turb.step()
-    return out
+    return turb.sequence(n_frames)
 
 
 def jsbsim_turbulence(card: Card) -> dict[str, float]:
@@ -160,7 +159,8 @@ def compile_card(card: Card, dt: float, airspeed_m_s: float, h_m: float,
         dt=dt, n_frames=n, pilot=pilot_commands(card, n, dt), fault_states=states,
         change_frames=changes, latency_frames=latency,
         fault_onsets_s=fault_schedule.onset_times(card.faults),
-        limits=card.limits, metric_settings=metric_settings(card), seed=card.seed,
+        limits=card.limits, limit_check=card.limits.checker(),
+        metric_settings=metric_settings(card), seed=card.seed,
         sensor_bias=bias, sensor_noise=noise,
         gusts=gust_sequence(card, n, dt, airspeed_m_s, h_m, span_m),
         jsbsim_turbulence=jsbsim_turbulence(card))

@@ -189,6 +189,7 @@ class CardAircraft:
                                  if card.latencies.uplink else 0)
         self.uplink.reset(tp.surfaces_rad)
         self._gusts = self.plan.gusts
+        self._limit_check = self.plan.limit_check
         self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
         self._faults: FaultState | None = None
         self._change_frames = frozenset(self.plan.change_frames)
@@ -269,7 +270,7 @@ class CardAircraft:
     def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
         """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k (a
         non-finite value trips a limit and ends the run as diverged)."""
-        hit = self.plan.limits.check(self.true_frames[k])
+        hit = self._limit_check(self.true_frames[k])
         if hit is None:
             return None
         if not math.isfinite(hit.value):
