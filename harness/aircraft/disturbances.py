@@ -157,12 +157,22 @@ def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> n
     return c_bn.T @ np.asarray(vec_body, dtype=float)
 
 
+GUST_PROPERTIES = ("atmosphere/gust-north-fps", "atmosphere/gust-east-fps",
+                   "atmosphere/gust-down-fps")
+
+
+def gust_ned_fps(gust_body_m_s: np.ndarray, phi: float, theta: float,
+                 psi: float) -> list[float]:
+    """[north, east, down] (ft/s) for body-axis linear gusts [u_g, v_g, w_g] (m/s): the
+    values of `GUST_PROPERTIES`."""
+    return (body_to_ned(gust_body_m_s[:3], phi, theta, psi) / FT).tolist()
+
+
 def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,
                     psi: float) -> dict[str, float]:
     """JSBSim gust inputs (ft/s, NED) for body-axis linear gusts [u_g, v_g, w_g] (m/s)."""
-    n, e, d = body_to_ned(gust_body_m_s[:3], phi, theta, psi) / FT
-    return {"atmosphere/gust-north-fps": float(n), "atmosphere/gust-east-fps": float(e),
-            "atmosphere/gust-down-fps": float(d)}
+    return dict(zip(GUST_PROPERTIES, gust_ned_fps(gust_body_m_s, phi, theta, psi),
+                    strict=True))
 
 
 def jsbsim_turbulence_properties(rng: np.random.Generator, w20_kt: float,

@@ -183,6 +183,14 @@ class T2Sim:
             self._pristine[name] = float(self._fdm[name])
         self._fdm[name] = float(value)
 
+    def setter(self, name: str):
+        """A writer of property `name` for every frame: ``setter(name)(v)`` does what
+        ``sim[name] = v`` does (its loaded value is kept for `reset`) without looking the
+        property up by name each time."""
+        if name not in self._pristine:
+            self._pristine[name] = float(self._fdm[name])
+        return self._node(name).set_double_value
+
     def add_output(self, directive: Path) -> bool:
         """Add a JSBSim output directive (an ``<output>`` file, read now) and switch output
         on for this instance (e.g. FlightGear's packet: `harness.flight.outside_view`)."""

@@ -50,6 +50,8 @@ from harness.core.inputfiles import FORMAT_CONFIG
 DEG = np.pi / 180.0
 N_SEG = len(SEGMENTS)
 DAMAGE_CASE_NAMES: dict[int, str] = dict(enumerate(DAMAGE_CASES, start=1))
+_ELEVATOR = np.array([SEGMENT_INDEX[seg] for seg in SURFACE_GROUPS["elevator"]])
+_AILERON_L, _AILERON_R = SEGMENT_INDEX["aileron_l"], SEGMENT_INDEX["aileron_r"]
 
 
 class _Fault(BaseModel):
@@ -253,13 +255,12 @@ class FaultState:
         out = np.zeros(N_SEG)
         if self.cm_alpha_method == "feedback" and self.cm_alpha_fraction != 0.0:
             d_cm = self.cm_alpha_fraction * cm_alpha_nominal * (alpha_rad - alpha_ref_rad)
-            for seg in SURFACE_GROUPS["elevator"]:
-                out[SEGMENT_INDEX[seg]] += d_cm / derivs.cm_delta_e
+            out[_ELEVATOR] += d_cm / derivs.cm_delta_e  # each segment: 0.0 + the increment
         if self.cl_p_method == "feedback" and self.cl_p_increment != 0.0:
             p_hat = p_rad_s * derivs.span_m / (2.0 * max(airspeed_m_s, 1.0))
             d_ail = self.cl_p_increment * p_hat / derivs.cl_delta_a
-            out[SEGMENT_INDEX["aileron_l"]] += d_ail
-            out[SEGMENT_INDEX["aileron_r"]] -= d_ail
+            out[_AILERON_L] += d_ail
+            out[_AILERON_R] -= d_ail
         return out
 
     def record(self) -> dict[str, float | int | bool]:

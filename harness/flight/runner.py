@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.aircraft.disturbances import gust_properties
+from harness.aircraft.disturbances import GUST_PROPERTIES, gust_ned_fps
 from harness.aircraft.sensor_path import FrameDelay, SensorPath
 from harness.aircraft.sim import (
     SEGMENTS,
@@ -189,6 +189,8 @@ class CardAircraft:
                                  if card.latencies.uplink else 0)
         self.uplink.reset(tp.surfaces_rad)
         self._gusts = self.plan.gusts
+        self._gust_setters = ([self.sim.setter(p) for p in GUST_PROPERTIES]
+                              if self._gusts is not None else [])
         self._limit_check = self.plan.limit_check
         self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
         self._faults: FaultState | None = None
@@ -245,8 +247,10 @@ class CardAircraft:
         else:  # the same sum (a -0.0 command is applied as +0.0 either way)
             u = u + self._no_feedback
         if self._gusts is not None:
-            for name, value in gust_properties(self._gusts[k], f.phi, f.theta, f.psi).items():
-                self.sim[name] = value
+            for set_gust, value in zip(self._gust_setters,
+                                       gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi),
+                                       strict=True):
+                set_gust(value)
         self.applied.append(u)
         self.fault_rows.append(self._record)  # shared by the frames of one fault state
         self.frame = self.sim.step(u, throttle)
