@@ -15,6 +15,9 @@ flown with one controller so every task is one 4 s flight. First, in this proces
 - the reference: the card flown in-process (`harness.flight.runner.fly_once`: the aircraft
   set-up with its compiled plan, and the closed loop through the codec), frames per second.
 
+Both fly as a campaign worker does, with the native thread pools at one thread
+(`harness.core.threads.one_core`; `--threads` leaves them as they start).
+
     flight ratio = reference frames/s / bare closed loop frames/s     (goal >= 0.8)
 
 Then per worker count, a fresh campaign folder and a fresh LocalCluster:
@@ -53,6 +56,7 @@ from pathlib import Path
 from harness.campaigns.campaign import close_client, make_client, run_campaign
 from harness.cards.loading import load_card
 from harness.core.paths import REPO_ROOT
+from harness.core.threads import one_core
 from harness.flight.runner import controller_design, fly_once, prepare_condition
 
 CARD = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
@@ -214,7 +218,12 @@ def main() -> None:
                     help="length of the bare closed loop flight (s; harness bench: 60)")
     ap.add_argument("--airstar-baseline", default=None, metavar="REV",
                     help="also time harness run test_cards/airstar on REV and on this tree")
+    ap.add_argument("--threads", action="store_true",
+                    help="leave the native thread pools as they start (one thread per core) "
+                         "for the in-process flights; the campaign limits them anyway")
     args = ap.parse_args()
+    if not args.threads:  # fly the references as a campaign worker flies: one core
+        one_core()
     card = load_card(CARD)
     card = card.model_copy(update={"controllers": [c for c in card.controllers
                                                    if c.name == args.controller]})

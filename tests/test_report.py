@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 import pytest
 from synthetic import synthetic_history
 
+from harness.cards.faults import onset_times
 from harness.cards.loading import load_card
 from harness.cli import main
 from harness.core.paths import REPO_ROOT
@@ -25,8 +26,8 @@ def case4_result(adaptive_err=(1.0, 1.0, 0.2), with_histories=True):
         pc.model_copy(update={"xfail": None}) for pc in card.pass_criteria]})
     hb = synthetic_history(duration_s=21.0, error_deg_s=(4.0, 1.0, 0.2))
     ha = synthetic_history(duration_s=21.0, error_deg_s=adaptive_err)
-    runs = {"baseline": run_metrics(hb, card.fault_onsets_s),
-            "adaptive": run_metrics(ha, card.fault_onsets_s)}
+    runs = {"baseline": run_metrics(hb, onset_times(card.faults)),
+            "adaptive": run_metrics(ha, onset_times(card.faults))}
     hist = {"baseline": hb, "adaptive": ha} if with_histories else None
     return report.card_result(card, runs, hist)
 
@@ -190,7 +191,7 @@ def test_report_rebuilds_plots_from_recorded_runs(tmp_path, capsys):
         hist, verdict, detail = fly_toy(card, tau_s=tau)
         run = record.run_dir(tmp_path, card.id, name)
         record.write_run(run, card, name, hist, verdict, detail)
-        runs[name], hists[name] = run_metrics(hist, card.fault_onsets_s, verdict), hist
+        runs[name], hists[name] = run_metrics(hist, onset_times(card.faults), verdict), hist
         records[name] = record.record_sha256(run)
     report.write_reports([report.card_result(card, runs, records=records)], tmp_path)
     assert main(["report", str(tmp_path)]) == 0
