@@ -103,9 +103,11 @@ def test_the_ring_buffer_by_frame_gives_what_the_delays_in_seconds_give():
         cd.reset(np.array([0.1, 0.2, 0.3]))
     steps = [np.array([0.0, 0.0, 0.0]), np.array([0.02, 0.02, 0.02]),
              np.array([0.1, 0.0, 0.03]), np.array([1.0, 0.5, 0.0])]  # uniform and mixed
+    frames = None
     for k in range(1000):
         delay_s = steps[k // 250]
-        frames = delay_frames(delay_s, 0.005) if k % 250 == 0 else frames  # once a state
+        if k % 250 == 0:  # once a state, as the plan computes them
+            frames = delay_frames(delay_s, 0.005)
         u = rng.standard_normal(3)
         a, b = by_s.push(u, delay_s), by_frame.push_frames(u, frames)
         assert a.tobytes() == b.tobytes()
