@@ -336,9 +336,11 @@ def fly(
     else:
         pilot_frames = np.asarray(pilot, dtype=float)
         if pilot_frames.ndim != 2 or pilot_frames.shape[1] != 3 or (
-                len(pilot_frames) < max(n_frames, 1)):
+                len(pilot_frames) < n_frames):
             raise ValueError(f"pilot: an ({n_frames}, 3) array of rate commands, got shape "
                              f"{pilot_frames.shape}")
+        if not len(pilot_frames):  # no frame to fly: the channel starts at zero
+            pilot_frames = np.zeros((1, 3))
     throttle_fn = throttle if callable(throttle) else (lambda t, c=float(throttle): c)
     control = ControlLink(law, design_path, dt, options, initial_surfaces, hosted, params)
 
