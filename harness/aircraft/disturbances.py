@@ -1,7 +1,8 @@
 """Random disturbances of a run, each from its own stream seeded by the card.
 
-- `random_stream(seed, name)`: an independent, reproducible numpy Generator per named stream
-  (``"sensor_noise"``, ``"turbulence"``, ...), so adding a stream never changes another one.
+- `random_stream(seed, name)` (`harness.core.streams`, here for the models' callers): an
+  independent, reproducible numpy Generator per named stream (``"sensor_noise"``,
+  ``"turbulence"``, ...), so adding a stream never changes another one.
 - `SensorErrors`: T2 sensor white noise (1 sigma) and constant bias from NASA's flight-data
   estimates (`harness.aircraft.t2_data`, generated from t2_params.toml [sensors.*]).
 - `DrydenTurbulence`: MIL-F-8785C Dryden gusts (u, v, w linear, p rotational) in body axes,
@@ -14,22 +15,15 @@
 
 from __future__ import annotations
 
-import zlib
-
 import numpy as np
 from scipy.linalg import block_diag, expm, solve_discrete_lyapunov
 
 from harness.aircraft import t2_data
 from harness.aircraft.sim import SENSOR_FIELDS  # order of SensorFrame.as_array()
+from harness.core.streams import random_stream  # noqa: F401  (the streams these models draw)
 
 FT = 0.3048
 KT = 1852.0 / 3600.0
-
-
-def random_stream(seed: int, name: str) -> np.random.Generator:
-    """Generator for stream `name` of a card seeded with `seed` (PCG64, stable across runs)."""
-    return np.random.Generator(np.random.PCG64(
-        np.random.SeedSequence(entropy=seed, spawn_key=(zlib.crc32(name.encode()),))))
 
 
 class SensorErrors:

@@ -33,7 +33,6 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
-from harness.aircraft.disturbances import random_stream
 from harness.aircraft.trim import TrimPoint
 from harness.cards.faults import ClP, CmAlpha, Latency, SurfaceFailure, _check_channels
 from harness.cards.inputs import MAX_TIME_S
@@ -58,6 +57,7 @@ from harness.core.inputfiles import (
     parse_yaml,
     read_capped,
 )
+from harness.core.streams import random_stream
 
 
 class _Model(BaseModel):
