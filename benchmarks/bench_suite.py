@@ -80,16 +80,19 @@ def suite_wall(cards: str, repeat: int, folder: Path) -> tuple[list[float], int]
 
 
 def phases(cards: str, folder: Path) -> tuple[float, dict[str, float]]:
+    import contextlib
+
     from harness.cli import main
 
     profiler = cProfile.Profile()
     t0 = time.perf_counter()
-    profiler.enable()
-    try:
-        main(["run", cards, "--jobs", "1", "--results", str(folder / "profiled"),
-              "--no-progress", "--no-telemetry"])
-    finally:
-        profiler.disable()
+    with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet):
+        profiler.enable()
+        try:
+            main(["run", cards, "--jobs", "1", "--results", str(folder / "profiled"),
+                  "--no-progress", "--no-telemetry"])
+        finally:
+            profiler.disable()
     total = time.perf_counter() - t0
     stats = pstats.Stats(profiler).stats
     cumulative: dict[tuple[str, str], float] = {}

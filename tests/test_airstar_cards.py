@@ -21,7 +21,7 @@ import sys
 
 import pytest
 
-from harness.cards.card import card_files, load_card
+from harness.cards.loading import card_files, load_card
 from harness.core.paths import REPO_ROOT
 from harness.results.golden import check_against_golden
 from harness.results.result_set import load_results_json, results_from_json

@@ -33,7 +33,7 @@ def test_an_unknown_channel_set_is_one_line_and_exit_2(tmp_path, capsys):
 
 
 def test_the_seed_channel_set_a_card_selects(tmp_path):
-    from harness.cards.card import load_cards
+    from harness.cards.loading import load_cards
 
     for card in load_cards([CARDS]):
         assert {c.channels for c in card.controllers} == {"seed-gtm-6"}
@@ -43,7 +43,7 @@ def test_the_seed_channel_set_a_card_selects(tmp_path):
 
 
 def test_each_reading_sets_the_adaptive_gain_set_and_the_inherent_latencies():
-    from harness.cards.card import load_cards
+    from harness.cards.loading import load_cards
     from harness.results.damage_readings import MAIN, READINGS, markdown, reading_card
 
     card = load_cards([CARDS / "wingtip.yaml"])[0]
@@ -136,7 +136,7 @@ def _fly(card, reading="deg+latencies", gains=None, faults=None):
 
 @pytest.fixture(scope="module")
 def cards():
-    from harness.cards.card import load_cards
+    from harness.cards.loading import load_cards
 
     return {c.id: c for c in load_cards([CARDS])}
 
@@ -159,7 +159,7 @@ def test_the_seed_gamma_departs_the_undamaged_t2_and_k1e_k2e_alone_do_not(cards)
     tiny = _fly(vt, gains={"gamma_kappa2": [1e-9] * 6}, faults=[])
     assert tiny["dfmrac"]["verdict"] == tiny["adaptive"]["verdict"] == "completed"
     # our channel set departs too, later; halving the lumped channels' Gamma gives its times
-    from harness.cards.card import load_cards
+    from harness.cards.loading import load_cards
 
     ours = load_cards([REPO_ROOT / "test_cards" / "gtm_damage" / "vtail.yaml"])[0]
     ours_runs = _fly(ours, faults=[])

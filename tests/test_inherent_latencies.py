@@ -12,7 +12,7 @@ import pytest
 
 from harness.aircraft.sensor_path import FrameDelay, SensorPath
 from harness.aircraft.sim import FRAME_DT, SEGMENTS, SENSOR_FIELDS, model_params
-from harness.cards.card import parse_card
+from harness.cards.loading import parse_card
 from harness.cards.problems import CardError
 from harness.flight import record
 from harness.results.suite import fly_card

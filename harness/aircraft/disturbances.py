@@ -1,7 +1,8 @@
 """Random disturbances of a run, each from its own stream seeded by the card.
 
-- `random_stream(seed, name)`: an independent, reproducible numpy Generator per named stream
-  (``"sensor_noise"``, ``"turbulence"``, ...), so adding a stream never changes another one.
+- `random_stream(seed, name)` (`harness.core.streams`, here for the models' callers): an
+  independent, reproducible numpy Generator per named stream (``"sensor_noise"``,
+  ``"turbulence"``, ...), so adding a stream never changes another one.
 - `SensorErrors`: T2 sensor white noise (1 sigma) and constant bias from NASA's flight-data
   estimates (`harness.aircraft.t2_data`, generated from t2_params.toml [sensors.*]).
 - `DrydenTurbulence`: MIL-F-8785C Dryden gusts (u, v, w linear, p rotational) in body axes,
@@ -14,27 +15,15 @@
 
 from __future__ import annotations
 
-import zlib
-
 import numpy as np
 from scipy.linalg import block_diag, expm, solve_discrete_lyapunov
 
 from harness.aircraft import t2_data
 from harness.aircraft.sim import SENSOR_FIELDS  # order of SensorFrame.as_array()
+from harness.core.streams import random_stream  # noqa: F401  (the streams these models draw)
 
 FT = 0.3048
 KT = 1852.0 / 3600.0
-# MIL-F-8785C wind speed at 20 ft (kt) for the named low-altitude intensities, and the
-# probability-of-exceedance curve index JSBSim's milspec model takes for each (3 = 1e-2,
-# 4 = 1e-3, 6 = 1e-5).
-W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
-JSBSIM_SEVERITY = {"light": 3, "moderate": 4, "severe": 6}
-
-
-def random_stream(seed: int, name: str) -> np.random.Generator:
-    """Generator for stream `name` of a card seeded with `seed` (PCG64, stable across runs)."""
-    return np.random.Generator(np.random.PCG64(
-        np.random.SeedSequence(entropy=seed, spawn_key=(zlib.crc32(name.encode()),))))
 
 
 class SensorErrors:
@@ -57,6 +46,11 @@ class SensorErrors:
         """Measured values (17,) for the true values (17,), SI units."""
         z = self._rng.standard_normal(len(SENSOR_FIELDS))
         return np.asarray(true_values, dtype=float) + self.bias + self.std * z
+
+    def noise(self, n_frames: int) -> np.ndarray:
+        """(n_frames, 17) the scaled noise of the next n_frames frames at once: row j is
+        what the j-th `apply` from here would add besides the bias (the same draws)."""
+        return self.std * self._rng.standard_normal((n_frames, len(SENSOR_FIELDS)))
 
 
 def dryden_scales(h_m: float, w20_kt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -131,6 +125,18 @@ class DrydenTurbulence:
         self._x = self._phi @ self._x + self._qd_chol @ self._rng.standard_normal(len(self._x))
         return y
 
+    def sequence(self, n_frames: int) -> np.ndarray:
+        """(n_frames, 4) the next n_frames `step`s at once: the same draws (taken in one call)
+        and the same products, so bit for bit what n_frames calls of `step` return."""
+        z = self._rng.standard_normal((n_frames, len(self._x)))
+        out = np.empty((n_frames, 4))
+        c, phi, chol, x = self._c, self._phi, self._qd_chol, self._x
+        for k in range(n_frames):
+            out[k] = c @ x
+            x = phi @ x + chol @ z[k]
+        self._x = x
+        return out
+
 
 def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> np.ndarray:
     """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad)."""
@@ -145,12 +151,22 @@ def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> n
     return c_bn.T @ np.asarray(vec_body, dtype=float)
 
 
+GUST_PROPERTIES = ("atmosphere/gust-north-fps", "atmosphere/gust-east-fps",
+                   "atmosphere/gust-down-fps")
+
+
+def gust_ned_fps(gust_body_m_s: np.ndarray, phi: float, theta: float,
+                 psi: float) -> list[float]:
+    """[north, east, down] (ft/s) for body-axis linear gusts [u_g, v_g, w_g] (m/s): the
+    values of `GUST_PROPERTIES`."""
+    return (body_to_ned(gust_body_m_s[:3], phi, theta, psi) / FT).tolist()
+
+
 def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,
                     psi: float) -> dict[str, float]:
     """JSBSim gust inputs (ft/s, NED) for body-axis linear gusts [u_g, v_g, w_g] (m/s)."""
-    n, e, d = body_to_ned(gust_body_m_s[:3], phi, theta, psi) / FT
-    return {"atmosphere/gust-north-fps": float(n), "atmosphere/gust-east-fps": float(e),
-            "atmosphere/gust-down-fps": float(d)}
+    return dict(zip(GUST_PROPERTIES, gust_ned_fps(gust_body_m_s, phi, theta, psi),
+                    strict=True))
 
 
 def jsbsim_turbulence_properties(rng: np.random.Generator, w20_kt: float,

@@ -19,11 +19,11 @@ from typing import NamedTuple
 import numpy as np
 
 from harness.core.errors import HarnessError
+from harness.core.frame import FRAME_DT  # s, AirSTAR telemetry and control frame
 from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
 
 FT = 0.3048  # m per ft
 _TWO_PI = 2.0 * math.pi
-FRAME_DT = 1.0 / 200.0  # s, AirSTAR telemetry and control frame
 
 SEGMENTS: tuple[str, ...] = (
     "elevator_lo", "elevator_li", "elevator_ri", "elevator_ro",
@@ -182,6 +182,14 @@ class T2Sim:
         if name not in self._pristine:
             self._pristine[name] = float(self._fdm[name])
         self._fdm[name] = float(value)
+
+    def setter(self, name: str):
+        """A writer of property `name` for every frame: ``setter(name)(v)`` does what
+        ``sim[name] = v`` does (its loaded value is kept for `reset`) without looking the
+        property up by name each time."""
+        if name not in self._pristine:
+            self._pristine[name] = float(self._fdm[name])
+        return self._node(name).set_double_value
 
     def add_output(self, directive: Path) -> bool:
         """Add a JSBSim output directive (an ``<output>`` file, read now) and switch output

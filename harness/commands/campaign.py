@@ -163,7 +163,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     from harness.campaigns.campaign import close_client
     from harness.campaigns.delay_margin import controller_margin
-    from harness.cards.card import load_card
+    from harness.cards.loading import load_card
     from harness.flight.runner import prepare_condition
 
     if not args.delay_margin:
@@ -211,8 +211,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _campaign(args: argparse.Namespace) -> int:
     from harness.campaigns.campaign import campaign_lock
-    from harness.cards.card import load_card
     from harness.cards.dispersions import check_applicable, load_campaign_file
+    from harness.cards.loading import load_card
 
     if args.monte_carlo < 1:
         raise HarnessError(f"--monte-carlo must be >= 1, got {args.monte_carlo}")

@@ -88,7 +88,7 @@ def _study(args: argparse.Namespace) -> int:
     from harness.campaigns.study.grid import check_names, grid, parse_vary
     from harness.campaigns.study.reports import assemble, write_reports
     from harness.campaigns.study.tasks import STUDY_IDENTITY, plan, run_tasks
-    from harness.cards.card import load_card, load_cards
+    from harness.cards.loading import load_card, load_cards
     from harness.flight.runner import prepare_condition
 
     varies = [parse_vary(v) for v in args.vary]

@@ -93,7 +93,7 @@ def fly_reading(cards: Sequence, reading: str) -> dict:
 
 def readings(paths: Sequence[str | Path] = (CARDS,)) -> dict:
     """Every reading's findings on the cards under `paths` (the golden's content)."""
-    from harness.cards.card import load_cards
+    from harness.cards.loading import load_cards
 
     cards = load_cards(paths)
     return jsonio.json_safe({"format": FORMAT, "main": MAIN, "readings": {

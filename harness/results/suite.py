@@ -18,10 +18,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.cards.card import Card, load_cards
+from harness.cards.card import Card
+from harness.cards.loading import load_cards
 from harness.core import interrupt
+from harness.core.threads import one_core
 from harness.flight import record
 from harness.flight.ground import ExternalGround
+from harness.flight.plan import FlightPlan
 from harness.flight.runner import (
     BATCH,
     LiveOptions,
@@ -38,13 +41,14 @@ from harness.results.plots import card_plot_png
 from harness.results.result_set import CardResult, card_result
 
 
-def card_metrics(card: Card, history: pd.DataFrame, verdict: str, dt: float) -> dict:
-    """The run's metrics (`harness.results.metrics`) with the card's fault onsets and metric
-    thresholds; a run of fewer than 2 frames has nothing to measure: its verdict says what
-    happened. The `harness.flight.runner.Measure` of every judged flight."""
+def card_metrics(plan: FlightPlan, history: pd.DataFrame, verdict: str) -> dict:
+    """The run's metrics (`harness.results.metrics`) with the fault onsets and metric
+    thresholds of the flight's plan (`harness.flight.plan`, compiled from the card); a run of
+    fewer than 2 frames has nothing to measure: its verdict says what happened. The
+    `harness.flight.runner.Measure` of every judged flight."""
     if len(history) >= 2:
-        return run_metrics(history, card.fault_onsets_s, verdict, card.metric_settings)
-    return {"verdict": verdict, "flown_s": float(len(history) * dt)}
+        return run_metrics(history, plan.fault_onsets_s, verdict, plan.metric_settings)
+    return {"verdict": verdict, "flown_s": float(len(history) * plan.dt)}
 
 
 def fly_card(card: Card, results_dir: Path, transport: str = "udp",
@@ -77,6 +81,7 @@ def _fly_card_file(path: str, results_dir: str, transport: str,
                    telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
                    laws: dict[str, str], ground: ExternalGround | None,
                    key_file: Path | None, live: LiveOptions) -> CardResult:
+    one_core()  # a worker process flies on one core (harness.core.threads)
     with interrupt.worker_task():
         (card,) = load_cards([path])
         result = fly_card(card.with_laws(laws).with_key(key_file), Path(results_dir),
@@ -132,6 +137,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     from harness.core.progress import bar
 
     laws = laws or {}
+    one_core()  # each flight on one core; forked workers and ground processes inherit it
     cards = [c.with_laws(laws).with_key(key_file)  # all checked before anything flies
              for c in load_cards(paths)]
     results_dir = Path(results_dir)

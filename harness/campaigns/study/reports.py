@@ -54,8 +54,8 @@ def assemble(points: Sequence[Mapping[str, float]], flights: Sequence[Mapping[st
             if len(runs) == len(keys):
                 criteria[card_id] = [{"expr": r.text, "why": pc.why, "passed": r.passed,
                                       "detail": r.detail}
-                                     for r, pc in zip(card.evaluate_criteria(runs),
-                                                      card.pass_criteria, strict=True)]
+                                     for pc in card.pass_criteria
+                                     for r in (pc.criterion.evaluate(runs),)]
         out.append({"values": dict(point), "delay_margin_s": delay, "cards": per_card,
                     "criteria": criteria})
     return out
