@@ -57,7 +57,8 @@ from harness.campaigns.campaign import close_client, make_client, run_campaign
 from harness.cards.loading import load_card
 from harness.core.paths import REPO_ROOT
 from harness.core.threads import one_core
-from harness.flight.runner import controller_design, fly_once, prepare_condition
+from harness.flight.condition import controller_design, prepare_condition
+from harness.flight.runner import fly_once
 
 CARD = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 WIRE_C = "harness/link/_wire.c"

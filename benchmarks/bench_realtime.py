@@ -28,9 +28,10 @@ from pathlib import Path
 
 from harness.cards.loading import parse_card
 from harness.flight import pacing
+from harness.flight.condition import controller_design, prepare_condition
 from harness.flight.pacing import Pacer
 from harness.flight.pilot import StickScaling
-from harness.flight.runner import LiveOptions, controller_design, fly_once, prepare_condition
+from harness.flight.runner import LiveOptions, fly_once
 from harness.link.gcs import parse_gcs_url
 
 FLOOD_HZ = 5000

@@ -39,7 +39,7 @@ def baseline_card():
 
 @pytest.fixture(scope="module")
 def cond(baseline_card):
-    from harness.flight.runner import prepare_condition
+    from harness.flight.condition import prepare_condition
 
     return prepare_condition(baseline_card)
 

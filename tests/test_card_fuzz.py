@@ -106,7 +106,8 @@ _CONDITIONS: dict = {}
 def fly_to_verdicts(card: Card) -> dict[str, str] | None:
     """Fly an accepted card in-process with every controller: {controller: verdict}; None if
     its condition cannot be trimmed (`harness validate --trim` refuses it)."""
-    from harness.flight.runner import fly_controller, prepare_condition
+    from harness.flight.condition import prepare_condition
+    from harness.flight.runner import fly_controller
     from harness.results.result_set import card_result
     from harness.results.suite import card_metrics
 

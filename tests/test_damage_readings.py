@@ -204,12 +204,13 @@ def test_a_law_designed_for_the_damage_holds_the_vertical_tail_off_t2(cards, mon
     2.1 deg the channels can balance."""
     import harness.flight.runner as runner
     from harness.aircraft.sim import T2Sim
+    from harness.flight.condition import prepare_condition
     from harness.flight.seed_channels import vtail_oracle_design
     from harness.results.damage_readings import reading_card
     from harness.results.suite import card_metrics
 
     card = reading_card(cards["gtm-damage-vtail-seed6"], "deg+latencies")
-    cond = runner.prepare_condition(card)
+    cond = prepare_condition(card)
     oracle = vtail_oracle_design(cond.trim, T2Sim()).to_dict()
     monkeypatch.setattr(runner, "controller_design", lambda c, s: oracle)
     metrics, history = runner.fly_unrecorded(card, cond, card.controllers[0],

@@ -87,7 +87,7 @@ def test_baseline_margin_on_the_t2_is_the_linear_one_with_the_vehicle_loop():
     from controllers.analysis import baseline_loop_gain
     from controllers.design import Design
     from controllers.margins import common_delay_margin
-    from harness.flight.runner import prepare_condition
+    from harness.flight.condition import prepare_condition
 
     card = load_card(SHORT)
     card = card.model_copy(update={"controllers": card.controllers[:1], "faults": [],

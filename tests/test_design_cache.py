@@ -14,7 +14,7 @@ from harness.cards.card import ControllerSpec
 from harness.cards.loading import parse_card
 from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
 from harness.flight import design_cache
-from harness.flight.runner import _prepare_condition, controller_design, prepare_condition
+from harness.flight.condition import _prepare_condition, controller_design, prepare_condition
 
 CARD = """
 id: cache-test

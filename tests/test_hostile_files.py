@@ -381,13 +381,14 @@ def test_the_design_is_hashed_as_given_to_the_ground(tmp_path):
 
     from harness.cards.loading import load_card
     from harness.flight import runner
+    from harness.flight.condition import controller_design, prepare_condition
     from harness.results.suite import card_metrics
 
     card = load_card(MINIMAL)
     card = card.model_copy(update={"duration_s": 2.0})
-    cond = runner.prepare_condition(card)
+    cond = prepare_condition(card)
     spec = card.controllers[0]
-    given = (jsonio.dumps(runner.controller_design(cond, spec)) + "\n").encode()
+    given = (jsonio.dumps(controller_design(cond, spec)) + "\n").encode()
     swapped = threading.Event()
 
     def swap() -> None:  # once frames flow (the ground has read its design): swap it

@@ -215,13 +215,13 @@ def test_a_ground_process_nobody_talks_to_exits_by_itself(tmp_path, result_set):
 
 NAN_IN_JSBSIM = """\
 import math, sys
-from harness.flight import runner
-step = runner.CardAircraft.step
+from harness.flight import card_aircraft
+step = card_aircraft.CardAircraft.step
 def blow_up(self, surfaces, throttle):  # a numerical blow-up inside JSBSim at t = 1 s
     if self.k == 200:
         self.sim["fault/dCm_alpha"] = math.nan
     return step(self, surfaces, throttle)
-runner.CardAircraft.step = blow_up
+card_aircraft.CardAircraft.step = blow_up
 from harness.cli import main
 sys.exit(main(sys.argv[1:]))
 """

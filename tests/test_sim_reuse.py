@@ -13,7 +13,9 @@ from harness.aircraft.sim import T2Sim, reused_sim
 from harness.cards.loading import parse_card
 from harness.core.errors import HarnessError
 from harness.flight import record
-from harness.flight.runner import CardAircraft, fly_unrecorded, prepare_condition
+from harness.flight.card_aircraft import CardAircraft
+from harness.flight.condition import prepare_condition
+from harness.flight.runner import fly_unrecorded
 from harness.results.suite import card_metrics
 
 CLEAN = """

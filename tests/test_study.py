@@ -43,7 +43,7 @@ def study(tmp_path_factory) -> tuple[dict, Path]:
 
 def _card_with_gains(tmp: Path, scale: float) -> Path:
     """The short card as a file whose adaptive controller carries the point's gains."""
-    from harness.flight.runner import prepare_condition
+    from harness.flight.condition import prepare_condition
 
     card = load_card(SHORT)
     pc = point_card(card, prepare_condition(card), {"adaptive.learning_rate_scale": scale})
@@ -91,7 +91,7 @@ def test_study_json_is_harness_run_and_sweep_of_the_same_gains(study, tmp_path):
 
 
 def test_scale_one_flies_the_gain_set_as_it_is_and_a_rerun_flies_nothing(study):
-    from harness.flight.runner import controller_design, prepare_condition
+    from harness.flight.condition import controller_design, prepare_condition
 
     card = load_card(SHORT)
     cond = prepare_condition(card)

@@ -324,7 +324,7 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
                  retries: int = 2, histories: bool = False) -> CampaignOutcome:
     """Fly the missing tasks of runs 0..n_runs-1 on `client`; store each result as it lands.
 
-    `cond` is `harness.flight.runner.prepare_condition(card)`; `on_result(row)` is called after
+    `cond` is `harness.flight.condition.prepare_condition(card)`; `on_result(row)` is called after
     each result is stored (the tests use it to kill a worker mid-campaign). `histories`
     also records every run under `folder`/histories (a folder the workers must share).
     """

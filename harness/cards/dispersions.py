@@ -261,7 +261,8 @@ class OffTrimStart(TrimPoint):
 
 
 def dispersed_condition(cond, values: dict[str, float]):
-    """`cond` (runner.FlightCondition) with the initial-state offsets of `values`."""
+    """`cond` (`harness.flight.condition.FlightCondition`) with the initial-state offsets of
+    `values`."""
     offsets = {f: values.get(f"initial_{f}", 0.0) for f in INITIAL_FIELDS}
     if not any(offsets.values()):
         return cond

@@ -164,7 +164,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from harness.campaigns.campaign import close_client
     from harness.campaigns.delay_margin import controller_margin
     from harness.cards.loading import load_card
-    from harness.flight.runner import prepare_condition
+    from harness.flight.condition import prepare_condition
 
     if not args.delay_margin:
         raise HarnessError("say what to sweep: --delay-margin")
@@ -241,7 +241,7 @@ def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> 
         run_campaign,
         write_results,
     )
-    from harness.flight.runner import prepare_condition
+    from harness.flight.condition import prepare_condition
 
     store = CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))
     store.done()  # another campaign or a corrupt run file is refused before anything starts

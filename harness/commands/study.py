@@ -89,7 +89,7 @@ def _study(args: argparse.Namespace) -> int:
     from harness.campaigns.study.reports import assemble, write_reports
     from harness.campaigns.study.tasks import STUDY_IDENTITY, plan, run_tasks
     from harness.cards.loading import load_card, load_cards
-    from harness.flight.runner import prepare_condition
+    from harness.flight.condition import prepare_condition
 
     varies = [parse_vary(v) for v in args.vary]
     key_file = signing_key_file(args)

@@ -4,8 +4,9 @@ happen, as the ground station's STATUSTEXT ("pitch doublet in 3 s", "C_l_p +0.2 
 Events are the programmed test inputs (their start) and the faults (injection and removal).
 Each is announced `LEADS_S` before it (5 s and 3 s), or at the run's start with the time
 left when it comes sooner, and once more at its frame ("pitch doublet now"; a fault's own
-"fault cm_alpha on" line, `harness.flight.runner.CardAircraft.card_events`, is its "now"). All in
-sim time, at the frame `first_frame_at` gives: the same calls on every run of the card.
+"fault cm_alpha on" line, `harness.flight.card_aircraft.CardAircraft.card_events`, is its
+"now"). All in sim time, at the frame `first_frame_at` gives: the same calls on every run of
+the card.
 """
 
 from __future__ import annotations

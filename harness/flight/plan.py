@@ -1,11 +1,12 @@
 """A card compiled into what a flight needs: the card is data, the plan is what the flight reads.
 
 `compile_plan(card, cond, dt)` turns a loaded `harness.cards.card.Card` and its flight
-condition (`harness.flight.runner.FlightCondition`: the trim airspeed and altitude and the
-reference span) into a `FlightPlan`: plain data and arrays, sampled at the frame rate, that the
-runner (`harness.flight.runner.CardAircraft`, `fly_once`) and the closed loop index by frame
-instead of evaluating the card's input and fault objects every frame. Frame k is at sim time
-t_k = k * dt (the float product, as the loop computes it); N = round(duration_s / dt) frames.
+condition (`harness.flight.condition.FlightCondition`: the trim airspeed and altitude and the
+reference span) into a `FlightPlan`: plain data and arrays, sampled at the frame rate, that
+the aircraft side (`harness.flight.card_aircraft.CardAircraft`), the runner
+(`harness.flight.runner.fly_once`) and the closed loop index by frame instead of evaluating
+the card's input and fault objects every frame. Frame k is at sim time t_k = k * dt (the
+float product, as the loop computes it); N = round(duration_s / dt) frames.
 
 What the plan holds (SI units, radians):
 
@@ -167,8 +168,9 @@ def compile_card(card: Card, dt: float, airspeed_m_s: float, h_m: float,
 
 
 def compile_plan(card: Card, cond, dt: float) -> FlightPlan:
-    """The plan of `card` at its flight condition `cond` (`runner.FlightCondition`: gusts at
-    the trim airspeed and altitude, with the reference span of its feedback derivatives)."""
+    """The plan of `card` at its flight condition `cond`
+    (`harness.flight.condition.FlightCondition`: gusts at the trim airspeed and altitude, with
+    the reference span of its feedback derivatives)."""
     tp = cond.trim
     return compile_card(card, dt, tp.airspeed_ft_s * FT, tp.alt_ft * FT, cond.feedback.span_m)
 

@@ -66,7 +66,8 @@ def reading_card(card, reading: str):
 
 def fly_reading(cards: Sequence, reading: str) -> dict:
     """{card id: {"runs": {controller: {verdict, detail, rms_error_p}}, "findings": [...]}}."""
-    from harness.flight.runner import fly_unrecorded, prepare_condition
+    from harness.flight.condition import prepare_condition
+    from harness.flight.runner import fly_unrecorded
     from harness.results.result_set import card_result
     from harness.results.suite import card_metrics
 

@@ -18,8 +18,9 @@ from harness.cards.card import ControllerSpec
 from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.flight import record
+from harness.flight.condition import prepare_condition
 from harness.flight.pilot import STICK_COLUMNS, StickScaling
-from harness.flight.runner import BATCH, LiveOptions, fly_controller, prepare_condition
+from harness.flight.runner import BATCH, LiveOptions, fly_controller
 from harness.results.suite import card_metrics
 
 

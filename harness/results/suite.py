@@ -23,15 +23,10 @@ from harness.cards.loading import load_cards
 from harness.core import interrupt
 from harness.core.threads import one_core
 from harness.flight import record
+from harness.flight.condition import prepare_condition
 from harness.flight.ground import ExternalGround
 from harness.flight.plan import FlightPlan
-from harness.flight.runner import (
-    BATCH,
-    LiveOptions,
-    check_not_stopped,
-    fly_controller,
-    prepare_condition,
-)
+from harness.flight.runner import BATCH, LiveOptions, check_not_stopped, fly_controller
 from harness.link import codec
 from harness.link.gcs import GcsUrl
 from harness.link.telemetry import DEFAULT_TELEMETRY

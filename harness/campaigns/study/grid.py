@@ -130,9 +130,9 @@ def check_names(cards: Sequence, varies: Sequence[Vary], reference: str) -> None
 
 def learning_rates(cond, spec) -> dict[str, float | list[float]]:
     """The learning rates `spec` flies at `cond`: its gains' Gamma_kappa2, kappa_12, kappa_22,
-    else those of its gain set (`harness.flight.runner.controller_design`)."""
+    else those of its gain set (`harness.flight.condition.controller_design`)."""
     from controllers.design import Design
-    from harness.flight.runner import controller_design
+    from harness.flight.condition import controller_design
 
     design = Design.from_dict(controller_design(cond, spec))
     gains = spec.gains

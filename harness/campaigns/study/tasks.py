@@ -101,7 +101,8 @@ def plan(cards: Sequence, points: Sequence[Mapping[str, float]], conds: Mapping[
          margin_card=None, settings=None) -> tuple[dict, list, list]:
     """The tasks of a study and where each point finds its results.
 
-    `conds` maps card id to `harness.flight.runner.prepare_condition(card)` (the margin card's too).
+    `conds` maps card id to `harness.flight.condition.prepare_condition(card)` (the margin
+    card's too).
     Returns ({key: (task, cond)}, flights, margins): per point, {card id: (point card,
     {controller: key})} and {controller: key} of the margin card's bisections. Every point's
     gains are validated here (`point_card`), before anything flies."""

@@ -1,0 +1,163 @@
+"""The aircraft side of a card's flight: the worker's JSBSim T2 with what the test conductor
+injects there, read from the card's compiled plan (`harness.flight.plan`): faults, the
+input-channel latency, AirSTAR-style feedback, turbulence, sensor errors and AirSTAR's own
+loop latencies (`harness.aircraft.sensor_path`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from harness.aircraft.disturbances import GUST_PROPERTIES, gust_ned_fps
+from harness.aircraft.sensor_path import FrameDelay, SensorPath
+from harness.aircraft.sim import (
+    SEGMENTS,
+    SENSOR_FIELDS,
+    SensorFrame,
+    T2Sim,
+    model_params,
+    reused_sim,
+)
+from harness.cards.card import Card
+from harness.cards.faults import ChannelDelay, FaultState
+from harness.cards.limits import DIVERGED
+from harness.core.errors import HarnessError
+from harness.flight.announce import announcements
+from harness.flight.condition import FlightCondition
+from harness.flight.plan import FlightPlan, compile_plan, first_frame_at
+
+
+class CardAircraft:
+    """The aircraft side of a card: JSBSim plus what the test conductor injects there.
+
+    Flies the card's compiled `FlightPlan` (`harness.flight.plan`; compiled here unless
+    given), indexing it by frame k. Each frame: the fault state of the plan when k is a change
+    frame (set on the sim when the active faults change), AirSTAR's uplink delay and the test
+    conductor's per-channel input latency ring buffer on the commanded surfaces,
+    AirSTAR-style alpha and p feedback through the surfaces, the plan's Dryden gusts, one
+    JSBSim step, the plan's sensor noise and bias and AirSTAR's sensor path
+    (harness.aircraft.sensor_path) on what goes down the link. Keeps the true frames and
+    everything applied, for the record.
+    """
+
+    def __init__(self, card: Card, cond: FlightCondition, sim: T2Sim | None = None,
+                 plan: FlightPlan | None = None) -> None:
+        self.card = card
+        self.cond = cond
+        self.sim = sim if sim is not None else reused_sim()
+        tp = cond.trim
+        self.frame = self.sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+        self.dt = self.sim.dt
+        self.plan = plan if plan is not None else compile_plan(card, cond, self.dt)
+        if self.plan.dt != self.dt:
+            raise HarnessError(f"the flight plan is for dt = {self.plan.dt} s, the sim steps "
+                               f"{self.dt} s")
+        for name, value in self.plan.jsbsim_turbulence.items():
+            self.sim[name] = value
+        self.alpha_ref = math.radians(tp.alpha_deg)
+        self.delay = ChannelDelay(self.dt)
+        self.delay.reset(tp.surfaces_rad)
+        self._bias, self._noise = self.plan.sensor_bias, self.plan.sensor_noise
+        latencies = model_params()["loop_latencies"]
+        self.sensor_path = (SensorPath(SENSOR_FIELDS, latencies, self.dt)
+                            if card.latencies.sensor_path else None)
+        self.uplink = FrameDelay(round(latencies["uplink_delay_s"] / self.dt)
+                                 if card.latencies.uplink else 0)
+        self.uplink.reset(tp.surfaces_rad)
+        self._gusts = self.plan.gusts
+        self._gust_setters = ([self.sim.setter(p) for p in GUST_PROPERTIES]
+                              if self._gusts is not None else [])
+        self._limit_check = self.plan.limit_check
+        self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
+        self._faults: FaultState | None = None
+        self._change_frames = frozenset(self.plan.change_frames)
+        self._calls = announcements(card, lambda t: first_frame_at(t, self.dt))
+        self.k = 0
+        self.true_frames: list[SensorFrame] = [self.frame]
+        self.sensed: list[np.ndarray] = []
+        self.applied: list[np.ndarray] = []
+        self.positions: list[np.ndarray] = []
+        self.fault_rows: list[dict[str, float]] = []
+        self.events: list[str] = []
+        self._apply_faults(0)
+        self.y0 = self._sense(self.frame)
+
+    def _sense(self, frame: SensorFrame) -> np.ndarray:
+        """The j-th sensed frame: true + bias + the plan's noise row j, then the sensor path."""
+        j = len(self.sensed)
+        y = np.array(frame, dtype=float)
+        y += self._bias
+        y += self._noise[j]
+        if self.sensor_path is not None:
+            if not j:
+                self.sensor_path.reset(y)
+            y = self.sensor_path.apply(y)
+        self.sensed.append(y)
+        return y
+
+    def _apply_faults(self, k: int) -> None:
+        """Frame k's fault state from the plan, set on the sim when the active faults change."""
+        fs = self.plan.fault_states[k]
+        if self._faults is None or fs.active != self._faults.active:
+            fs.apply_to(self.sim, self.cond.cm_alpha, self.alpha_ref)
+            if self._faults is not None or fs.active:
+                names = [self.card.faults[i].kind for i in fs.active] or ["none"]
+                self.events.append(f"t={k * self.dt:.3f}s faults: {', '.join(names)}")
+        if fs is not self._faults:
+            self._faults = fs
+            self._latency = self.plan.latency_frames[k]
+            self._record = fs.record()
+            self._feedback = ((fs.cm_alpha_method == "feedback" and fs.cm_alpha_fraction != 0.0)
+                              or (fs.cl_p_method == "feedback" and fs.cl_p_increment != 0.0))
+
+    def step(self, surfaces: np.ndarray, throttle: float) -> np.ndarray:
+        """Frame k: the commanded surfaces (16,) rad as received over the link -> sensed y."""
+        k = self.k
+        if k in self._change_frames:
+            self._apply_faults(k)
+        f = self.frame
+        u = self.delay.push_frames(self.uplink.push(surfaces), self._latency)
+        if self._feedback:
+            u = u + self._faults.feedback_surfaces(f.alpha, f.p, f.V, self.alpha_ref,
+                                                   self.cond.cm_alpha, self.cond.feedback)
+        else:  # the same sum (a -0.0 command is applied as +0.0 either way)
+            u = u + self._no_feedback
+        if self._gusts is not None:
+            for set_gust, value in zip(self._gust_setters,
+                                       gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi),
+                                       strict=True):
+                set_gust(value)
+        self.applied.append(u)
+        self.fault_rows.append(self._record)  # shared by the frames of one fault state
+        self.frame = self.sim.step(u, throttle)
+        self.positions.append(self.sim.surface_positions())
+        self.true_frames.append(self.frame)
+        self.k = k + 1
+        return self._sense(self.frame)
+
+    def card_events(self, k: int, t: float) -> list[str]:
+        """closed_loop's event hook: the test conductor's calls of frame k (events ahead and
+        inputs starting, `harness.flight.announce`) and faults starting or ending (STATUSTEXT)."""
+        calls = self._calls.get(k, [])
+        if k not in self._change_frames:
+            return calls
+        active = self.plan.fault_states[k].active
+        return calls + [f"fault {f.kind} {'on' if i in active else 'off'}"
+                for i, f in enumerate(self.card.faults)
+                if k in {first_frame_at(f.start_s, self.dt),
+                         first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]
+
+    def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
+        """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k (a
+        non-finite value trips a limit and ends the run as diverged)."""
+        hit = self._limit_check(self.true_frames[k])
+        if hit is None:
+            return None
+        if not math.isfinite(hit.value):
+            return f"{DIVERGED}: true state {hit.limit} is {hit.value} at t={hit.t:.3f} s"
+        return f"{hit.verdict}: {hit}"
+
+
+_first_frame_at = first_frame_at  # the name `announce` callers and tests know
