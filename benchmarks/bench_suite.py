@@ -39,8 +39,8 @@ ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 # phase -> the functions (file suffix, name) whose cumulative time it is
 PHASES: dict[str, tuple[tuple[str, str], ...]] = {
-    "design (trim, linearize, controllers)": (("flight/runner.py", "prepare_condition"),
-                                              ("flight/runner.py", "controller_design")),
+    "design (trim, linearize, controllers)": (("flight/condition.py", "prepare_condition"),
+                                              ("flight/condition.py", "controller_design")),
     "ground start (to its banner)": (("flight/ground.py", "_read_banner"),),
     "frame loop (JSBSim, law, link)": (("flight/closed_loop.py", "fly"),),
     "ground exit (link closed to reaped)": (("flight/closed_loop.py", "close"),),
