@@ -129,10 +129,10 @@ def test_a_pymavlink_ground_station_watches_harness_run_fly(watched):
 def test_the_conductors_calls_of_an_airstar_card():
     from harness.cards.loading import load_card
     from harness.flight.announce import announcements
-    from harness.flight.runner import _first_frame_at
+    from harness.flight.plan import first_frame_at
 
     card = load_card(CARD.parents[1] / "airstar" / "case4.yaml")
-    assert announcements(card, lambda t: _first_frame_at(t, 0.005)) == {
+    assert announcements(card, lambda t: first_frame_at(t, 0.005)) == {
         0: ["C_m_alpha -50 % in 2 s", "C_l_p +0.2 in 2 s", "pitch doublet in 5 s"],
         400: ["pitch doublet in 3 s"], 1000: ["pitch doublet now"],
         1800: ["roll pulse in 5 s"], 2200: ["roll pulse in 3 s"], 2800: ["roll pulse now"]}

@@ -159,5 +159,3 @@ class CardAircraft:
             return f"{DIVERGED}: true state {hit.limit} is {hit.value} at t={hit.t:.3f} s"
         return f"{hit.verdict}: {hit}"
 
-
-_first_frame_at = first_frame_at  # the name `announce` callers and tests know
