@@ -232,3 +232,29 @@ def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     golden.write_text(json.dumps({"format": RESULTS_FORMAT, "cards": []}))
     assert main(["check", str(results), "--golden", str(golden)]) == 2
     assert "golden file has format" in capsys.readouterr().err
+
+
+def test_compare_histories_tells_bit_identical_flights_from_changed_ones(tmp_path, capsys):
+    """`harness compare A B --histories`: two flights of the same card are bit-identical (no
+    row); a run with another law differs (its row), and a run only one set holds is named."""
+    card = REPO_ROOT / "test_cards" / "examples" / "minimal.yaml"
+    fly = ["run", str(card), "--transport", "in_process", "--no-telemetry", "--no-progress"]
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    assert main([*fly, "--results", str(a)]) == 0
+    assert main([*fly, "--results", str(b)]) == 0
+    assert main([*fly, "--results", str(c), "--law", "baseline=mrac", "--law", "extra=baseline"]) \
+        in (0, 1)
+    capsys.readouterr()
+    assert main(["compare", str(a), str(b), "--histories"]) == 0
+    out = capsys.readouterr().out
+    assert "no differences" in out and "histories: 1 runs in both, 0 differ (bit-identical)" in out
+    assert main(["compare", str(a), str(c), "--histories"]) == 0
+    out = capsys.readouterr().out
+    assert "histories: 1 runs in both, 2 differ" in out
+    rows = {line.split("|")[1].strip(): line.split("|")[2:4] for line in out.splitlines()
+            if line.startswith("| example-minimal/")}
+    a_base, c_base = (cell.strip() for cell in rows["example-minimal/baseline"])
+    assert a_base != c_base  # mrac in place of the baseline: another flight
+    assert [cell.strip() for cell in rows["example-minimal/extra"]] == ["missing", a_base]
+    assert main(["compare", str(a / "results.json"), str(tmp_path / "x.json"),
+                 "--histories"]) == 2

@@ -13,11 +13,13 @@ import sys
 from pathlib import Path
 
 from harness.core import jsonio
+from harness.core.errors import HarnessError
 from harness.core.files import write_text
 from harness.flight import record
 from harness.results.golden import check_against_golden, junit_xml, make_golden
 from harness.results.report_folder import REBUILT_REPORTS, write_reports
 from harness.results.result_set import (
+    compare_histories,
     load_result_set,
     load_results_json,
     results_from_json,
@@ -66,6 +68,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "changed verdicts included; 'no differences' when they agree.")
     p.add_argument("a", type=Path, help="result set A: results folder (results.json) or JSON file")
     p.add_argument("b", type=Path, help="result set B: results folder (results.json) or JSON file")
+    p.add_argument("--histories", action="store_true",
+                   help="also compare every run's time history (two results folders): its "
+                        "digest of the values, so bit-identical flights show no row")
     p.set_defaults(func=_compare)
 
 
@@ -137,9 +142,16 @@ def _golden_update(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    header, rows = compare_results(load_result_set(args.a)[0], load_result_set(args.b)[0])
-    if not rows:
-        print("no differences")
-        return 0
-    print(markdown_table(header, rows))
+    (data_a, folder_a), (data_b, folder_b) = load_result_set(args.a), load_result_set(args.b)
+    if args.histories and (folder_a is None or folder_b is None):
+        raise HarnessError("--histories compares two results folders (their runs' records), "
+                           "not JSON files")
+    header, rows = compare_results(data_a, data_b)
+    print(markdown_table(header, rows) if rows else "no differences")
+    if args.histories:
+        both, differ = compare_histories(folder_a, folder_b)
+        print(f"histories: {both} runs in both, {len(differ)} differ"
+              + (" (bit-identical)" if not differ else ""))
+        if differ:
+            print(markdown_table(["run", "A history_sha256", "B history_sha256"], differ))
     return 0

@@ -224,6 +224,25 @@ def load_result_set(path: str | Path) -> tuple[dict, Path | None]:
     return data, folder
 
 
+def compare_histories(folder_a: str | Path, folder_b: str | Path) -> tuple[int, list[list]]:
+    """(runs in both, rows) for two results folders whose runs were verified
+    (`load_result_set`): a row [run, A, B] per run whose time history differs - by its
+    digest of the values (`record.history_sha256`, the first 12 hex digits shown) - or that
+    only one set holds ("missing")."""
+    def digests(folder: str | Path) -> dict[str, str]:
+        out = {}
+        for run in record.recorded_runs(folder):
+            manifest = read_json_file(Path(folder) / run / record.MANIFEST_FILE,
+                                      "run manifest", non_finite=True)
+            out[run] = str(manifest.get("history_sha256"))
+        return out
+
+    a, b = digests(folder_a), digests(folder_b)
+    rows = [[run, a.get(run, "missing")[:12], b.get(run, "missing")[:12]]
+            for run in sorted(set(a) | set(b)) if a.get(run) != b.get(run)]
+    return len(set(a) & set(b)), rows
+
+
 def result_set_sha256(data: Mapping) -> str:
     """SHA-256 of a result-set JSON's content (everything but its own `sha256`) as
     canonical JSON (sorted keys, no spaces): results.json keeps it, so a rewritten
