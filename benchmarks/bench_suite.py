@@ -2,7 +2,7 @@
 
     PYTHONPATH=$PWD python benchmarks/bench_suite.py [--repeat 3] [--cards test_cards/airstar]
 
-Three measurements, in one run of this script:
+Four measurements, in one run of this script:
 
 1. The bare loop: `harness bench --json` (the same law, DF-MRAC + ALR, over UDP lockstep and
    in-process, no card), best of --repeat. It gives the frames/s that only flying costs.
@@ -10,12 +10,14 @@ Three measurements, in one run of this script:
    from outside as a whole process, --repeat times. Printed: the median wall time, the frames
    it flew, and what the bare UDP loop would take for those frames on the same cores
    (frames / link frames/s / cores). The ratio of the two is the suite's efficiency.
-3. Where the rest goes: the suite once more with --jobs 1 under cProfile (main process; a
+3. A ground's start: a `harness ground` subprocess as the runner starts one for every run,
+   from its start to its banner, best and median of 5.
+4. Where the rest goes: the suite once more with --jobs 1 under cProfile (main process; a
    ground's start is its wait for the banner). Each phase's cumulative time and its share
    of the whole: start-up and imports, the design, ground start, the frame loop, the
    ground's exit, the in-process replay check, recording, metrics and reports. cProfile
    slows Python code more than JSBSim and the sockets, so the shares are a guide, the
-   wall times of 2. are the measure.
+   wall times of 2. and 3. are the measure.
 
 The machine may be shared: the load average is printed with every figure.
 """
@@ -65,6 +67,19 @@ def bare_loop(repeat: int) -> dict:
     return json.loads(out.stdout)
 
 
+def ground_start(design: Path, repeat: int = 5) -> tuple[float, float]:
+    """(best, median) seconds from starting a runner's `harness ground` to its banner."""
+    from harness.flight.ground import GroundProcess
+
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ground = GroundProcess("dfmrac_alr", design, idle_timeout_s=1.0)
+        times.append(time.perf_counter() - t0)
+        ground.terminate()
+    return min(times), statistics.median(times)
+
+
 def suite_wall(cards: str, repeat: int, folder: Path) -> tuple[list[float], int]:
     walls = []
     for i in range(repeat):
@@ -73,9 +88,11 @@ def suite_wall(cards: str, repeat: int, folder: Path) -> tuple[list[float], int]
                         str(folder / f"run{i}"), "--no-progress", "--no-telemetry"],
                        capture_output=True, text=True, env=ENV, check=False)
         walls.append(time.perf_counter() - t0)
+    from harness.core.frame import FRAME_DT
+
     frames = 0
-    for history in (folder / "run0").glob("*/*/metrics.json"):
-        frames += round(json.loads(history.read_text())["flown_s"] / 0.005)
+    for metrics in (folder / "run0").glob("*/*/metrics.json"):
+        frames += round(json.loads(metrics.read_text())["flown_s"] / FRAME_DT)
     return walls, frames
 
 
@@ -123,12 +140,17 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench-suite-") as tmp:
         walls, frames = suite_wall(args.cards, args.repeat, Path(tmp))
         median = statistics.median(walls)
-        ideal = frames / link_fps / min(cores, 12)
+        ideal = frames / link_fps / cores
         print(f"harness run {Path(args.cards).name}: {frames:,} frames; wall median "
               f"{median:.1f} s (min {min(walls):.1f}, max {max(walls):.1f}, {args.repeat} runs) "
               f" [{load()}]")
-        print(f"  the bare UDP loop flies those frames in {ideal:.1f} s on {cores} cores: "
-              f"suite efficiency {ideal / median:.2f} (1.0 = the suite only flies)")
+        print(f"  the bare UDP loop flies those frames in {ideal:.1f} s on {cores} cores at "
+              f"{bare['law']}'s rate (the baseline's is faster): suite efficiency "
+              f"{ideal / median:.2f} (1.0 = the suite only flies)")
+        design = next((Path(tmp) / "run0").glob("*/adaptive/design.json"))
+        best, median_s = ground_start(design)
+        print(f"harness ground start to its banner: best {best:.2f} s, median {median_s:.2f} s "
+              f"(5 starts)  [{load()}]")
         total, shares = phases(args.cards, Path(tmp))
     print(f"where the time goes (--jobs 1 under cProfile, {total:.1f} s; shares of it):")
     for phase, seconds in sorted(shares.items(), key=lambda kv: -kv[1]):

@@ -148,3 +148,17 @@ def test_each_verb_is_listed_with_the_module_that_registers_it():
     full = build_parser()
     sub = next(a for a in full._actions if isinstance(a, argparse._SubParsersAction))
     assert set(sub.choices) == set(VERB_MODULE)
+
+
+def test_harness_ground_imports_only_its_own_command():
+    """The runner starts a `harness ground` for every run: `harness VERB` builds the command
+    line of VERB's module only, so the ground imports none of the other commands (JSBSim,
+    pandas, Dask) before its banner."""
+    code = ("import sys\nfrom harness.cli import main\n"
+            "try:\n    main(['ground', '--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted(m for m in sys.modules if m.startswith('harness.commands.')))\n"
+            "print('jsbsim' in sys.modules, 'pandas' in sys.modules, 'dask' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=ENV, timeout=120, check=True).stdout.splitlines()
+    assert out[-2] == "['harness.commands.link']"
+    assert out[-1] == "False False False"
