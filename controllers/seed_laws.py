@@ -193,8 +193,10 @@ def dfmrac_t1_k(design: Design, **params: float) -> RuleLaw:
 
 def cmrac(design: Design, **params: float) -> RuleLaw:
     """DF-MRAC, eq 111 with Table 1's CMRAC row (Ref. 50): S = beta_f beta_f^T, C = -beta_f Y^T.
-    The T2's B_bar (9 x 6) has rank 4 (ganged surface pairs), so Y uses its minimum-norm
-    pseudo-inverse (`DFMRACUpdate` with min_norm)."""
+    The T2's B_bar (9 x 6) is numerically of full rank but close to rank 4 (singular values
+    down to 7e-8 since the elevators roll as in NASA's model): B^+ = (B^T B)^-1 B^T then
+    inverts them (README, "The seed's laws on the T2"); should B_bar lose rank (ganged pairs),
+    Y uses the minimum-norm pseudo-inverse (`DFMRACUpdate` with min_norm)."""
     return _dfmrac_table1("cmrac", "cmrac", design, params)
 
 

@@ -97,7 +97,7 @@ environment: {seed: 4804, turbulence: {intensity: light, model: jsbsim}}
 # CMRAC departs in bank at 0.83 s since #21: the elevator pairs' roll coupling and the rudders'
 # 0.67 / 0.33 roll split make B_bar numerically full rank (singular values 1.13 ... 6e-5, 7e-8),
 # so its B^+ = (B^T B)^-1 B^T has norm 1.4e7 (720 with the rank-4 B_bar before); with the two
-# smallest cut (rank 4) it completes this card (measured; the law is unchanged).
+# smallest cut (rank 4) it completes this card (the counter-experiment test below).
 DEPARTS = {"kf_ac": "knock-it-off:p_rate", "cmrac": "knock-it-off:bank"}
 
 
@@ -113,6 +113,29 @@ def test_every_law_of_the_family_flies_case4_briefly(tmp_path):
         assert len(hist) == 400 or name in DEPARTS
         assert hist["w_norm"].iloc[-1] > 0.0 and np.isfinite(hist["w_norm"]).all()
         assert run["rms_error"]["p"] > 0.0
+
+
+def test_cmrac_flies_the_brief_card_with_b_bars_two_smallest_singular_values_cut(
+        tmp_path, monkeypatch):
+    """The counter-experiment to README's reason for CMRAC's departure: the same law with
+    B^+ taken with B_bar's two smallest singular values (6e-5, 7e-8 against 1.13) cut, i.e.
+    rank 4, flies the card to the end, so its B^+ inverting them is what departs it."""
+    from controllers.dfmrac_modifications import DFMRACUpdate
+
+    bind = DFMRACUpdate.bind
+    singular = {}
+
+    def rank_4_bind(self, P, B, A_m, A=None, B_r=None):
+        bind(self, P, B, A_m, A, B_r)
+        if self.modification == "cmrac":
+            singular["s"] = np.linalg.svd(B, compute_uv=False)
+            self._B_pinv = np.linalg.pinv(B, rcond=1e-3)  # the two smallest cut
+
+    monkeypatch.setattr(DFMRACUpdate, "bind", rank_4_bind)
+    card = parse_card(CARD.replace("CONTROLLERS", "  - {name: cmrac, law: cmrac}"), "c.yaml")
+    assert fly_card(card, tmp_path, "in_process").runs["cmrac"]["verdict"] == "completed"
+    s = singular["s"]
+    assert s[3] / s[0] > 1e-3 > s[4] / s[0]  # the cut leaves rank 4
 
 
 def test_kf_ac_flies_the_brief_card_without_airstar_latencies(tmp_path):
