@@ -120,6 +120,10 @@ def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
     CPU is what the campaign's processes used (client, scheduler and workers), so the CPU
     efficiency does not depend on how much of the machine other users took."""
     t0 = time.perf_counter()
+    import distributed  # noqa: F401  (imported by make_client; timed apart here)
+    import_s = time.perf_counter() - t0
+    import distributed.dashboard.scheduler  # noqa: F401  (the dashboard's bokeh)
+    dashboard_import_s = time.perf_counter() - t0 - import_s
     client = make_client(workers)
     client.wait_for_workers(workers)
     start_s = time.perf_counter() - t0
@@ -143,6 +147,9 @@ def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
         close_s = time.perf_counter() - t2
     frames = int(round(out.rows["flown_s"].sum() / 0.005)) + len(out.rows)
     return {"workers": workers, "flown": out.flown, "errors": len(out.errors),
+            "import_s": import_s, "dashboard_import_s": dashboard_import_s,
+            "per_run_s": fly_s * workers / max(len(out.rows), 1),
+            "efficiency_after_start": frames / bare_fps / fly_s,
             "failed": int((out.rows["verdict"] != "completed").sum()), "frames": frames,
             "start_s": start_s, "fly_s": fly_s, "wall_s": wall_s, "close_s": close_s,
             "cpu_s": cpu, "fps": frames / wall_s,
@@ -257,6 +264,13 @@ def main() -> None:
                   f"{leg['cpu_efficiency']:.2f} ({leg['cpu_efficiency_vs_card']:.2f} of the "
                   f"card's); 1-min load after {leg['load']:.2f}; {leg['failed']} not "
                   f"completed, {leg['errors']} errors")
+            print(f"  cluster start: importing distributed {leg['import_s']:.2f} s, its "
+                  f"dashboard's bokeh {leg['dashboard_import_s']:.2f} s (0 once imported), "
+                  f"the cluster {leg['start_s'] - leg['import_s'] - leg['dashboard_import_s']:.2f}"
+                  f" s; per run {1e3 * leg['per_run_s']:.0f} ms of worker time against "
+                  f"{1e3 * 800 / ref['card_fps']:.0f} ms for the card's in-process flight; "
+                  f"efficiency from the cluster's start on (start excluded) "
+                  f"{leg['efficiency_after_start']:.2f}")
     if 1 in legs and 2 in legs:
         print(f"speed-up 2 vs 1 worker: {legs[1]['fly_s'] / legs[2]['fly_s']:.2f}x "
               f"(campaign time; with the cluster start "

@@ -78,6 +78,26 @@ def test_body_to_ned_and_gust_properties():
     assert props["atmosphere/gust-north-fps"] == pytest.approx(1.0)
 
 
+def test_body_to_ned_takes_its_cosines_as_numpy_does() -> None:
+    """The rotation's direction cosines come from `math` in Python floats (cheaper per frame
+    than numpy's scalars): bit for bit what the same expressions on numpy's scalars give,
+    so the gusts, and every history flown with them, are unchanged."""
+    def numpy_scalars(v, phi, theta, psi):
+        cf, sf, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
+        cp, sp = np.cos(psi), np.sin(psi)
+        c_bn = np.array([[ct * cp, ct * sp, -st],
+                         [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],
+                         [cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct]])
+        return c_bn.T @ v
+
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        v = rng.normal(size=3) * 10.0
+        phi, theta, psi = (float(a) for a in rng.uniform(-7.0, 7.0, 3))
+        assert body_to_ned(v, phi, theta, psi).tobytes() == numpy_scalars(
+            v, np.float64(phi), np.float64(theta), np.float64(psi)).tobytes()
+
+
 def test_jsbsim_turbulence_seeded_in_the_t2(trim_800ft_alpha3):
     from harness.aircraft.sim import T2Sim
 

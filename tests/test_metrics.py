@@ -61,6 +61,41 @@ def test_surface_rate_and_saturation():
     assert m["rate_saturated_s"]["elevator"] == m["rate_saturated_s"]["elevator_li"]
 
 
+def _recovery_time_frame_by_frame(t, err, band, hold_s):
+    """The definition, one candidate frame at a time (the implementation before it was
+    vectorised): the first frame back inside the band after the first exit that stays
+    inside up to the first frame at or after t_i + hold_s."""
+    outside = np.abs(err) > band
+    if not outside.any():
+        return 0.0
+    for i in range(int(np.argmax(outside)) + 1, len(t)):
+        if outside[i]:
+            continue
+        j = np.searchsorted(t, t[i] + hold_s - 1e-9)
+        if j >= len(t):
+            return None
+        if not outside[i:j + 1].any():
+            return float(t[i] - t[0])
+    return None
+
+
+def test_recovery_time_is_its_frame_by_frame_definition():
+    rng = np.random.default_rng(11)
+    found = 0
+    for _ in range(3000):
+        n = int(rng.integers(1, 80))
+        t = (np.arange(n) * 0.005 + 1.0 if rng.random() < 0.5
+             else np.cumsum(rng.uniform(0.001, 0.02, n)))
+        err = rng.normal(size=n) * rng.uniform(0.1, 3.0)
+        if rng.random() < 0.4:  # settles: the case recovery times are for
+            err[int(rng.integers(0, n)):] *= 0.01
+        band, hold = rng.uniform(0.2, 2.0), float(rng.choice([0.0, 0.005, 0.05, 0.1, 1.0]))
+        expected = _recovery_time_frame_by_frame(t, err, band, hold)
+        assert recovery_time(t, err, band, hold) == expected
+        found += expected not in (None, 0.0)
+    assert found > 500  # most draws exercise a real recovery
+
+
 def test_recovery_time_known_answers():
     t = np.arange(0.0, 10.0, 0.01)
     err = np.where((t > 0.5) & (t < 2.0), 5.0, 0.0)

@@ -46,9 +46,11 @@ def _divergence_scenario() -> Scenario:
 
 def test_json_safe_turns_non_finite_into_null():
     data = {"a": float("inf"), "b": np.float64("nan"), "c": (1, np.int64(2)),
-            "d": np.array([1.5, -np.inf]), 3: np.bool_(True)}
+            "d": np.array([1.5, -np.inf]), 3: np.bool_(True),
+            "e": (0.25, 2.0), "f": [[0.5, float("nan")], [1.0, 2.0]]}  # float rows: fast path
     assert json.loads(jsonio.dumps(data)) == {"a": None, "b": None, "c": [1, 2],
-                                              "d": [1.5, None], "3": True}
+                                              "d": [1.5, None], "3": True, "e": [0.25, 2.0],
+                                              "f": [[0.5, None], [1.0, 2.0]]}
 
 
 def test_diverged_law_json_has_null_metric_and_divergence_time(monkeypatch, capsys):

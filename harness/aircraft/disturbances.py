@@ -15,8 +15,11 @@
 
 from __future__ import annotations
 
+import math
+from functools import lru_cache
+
 import numpy as np
-from scipy.linalg import block_diag, expm, solve_discrete_lyapunov
+from scipy.linalg import expm, solve_discrete_lyapunov
 
 from harness.aircraft import t2_data
 from harness.aircraft.sim import SENSOR_FIELDS  # order of SensorFrame.as_array()
@@ -70,6 +73,38 @@ def dryden_scales(h_m: float, w20_kt: float) -> tuple[np.ndarray, np.ndarray]:
     return (np.array([l_uv, l_uv, h_ft]) * FT, np.array([sigma_uv, sigma_uv, sigma_w]))
 
 
+def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
+    """The block-diagonal matrix of 2-D `blocks` (scipy's `block_diag`, without its
+    per-call argument handling: the filters are built once per flight)."""
+    out = np.zeros((sum(m.shape[0] for m in blocks), sum(m.shape[1] for m in blocks)))
+    r = c = 0
+    for m in blocks:
+        out[r:r + m.shape[0], c:c + m.shape[1]] = m
+        r, c = r + m.shape[0], c + m.shape[1]
+    return out
+
+
+@lru_cache(maxsize=64)
+def _discretized(dt: float, n: int, a_bytes: bytes,
+                 b_bytes: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact discretization (Van Loan) of x' = A x + B w, w white of spectral density pi,
+    for A (n, n) and B given by their float64 bytes: the transition matrix Phi, the
+    Cholesky factors of the frame's noise covariance Qd and of the stationary covariance P0
+    (Phi P0 Phi' + Qd = P0). Computed once per (dt, A, B) in a process; read-only."""
+    a = np.frombuffer(a_bytes).reshape(n, n)
+    b = np.frombuffer(b_bytes).reshape(n, -1)
+    q = np.pi * (b @ b.T)
+    m = expm(np.block([[-a, q], [np.zeros((n, n)), a.T]]) * dt)
+    phi = m[n:, n:].T
+    qd = phi @ m[:n, n:]
+    qd_chol = np.linalg.cholesky(0.5 * (qd + qd.T) + 1e-18 * np.eye(n))
+    p0 = solve_discrete_lyapunov(phi, qd)
+    p0_chol = np.linalg.cholesky(0.5 * (p0 + p0.T) + 1e-18 * np.eye(n))
+    for x in (m, qd_chol, p0_chol):
+        x.flags.writeable = False
+    return phi, qd_chol, p0_chol
+
+
 class DrydenTurbulence:
     """Body-axis Dryden gusts [u_g, v_g, w_g] (m/s) and p_g (rad/s), one sample per `step`.
 
@@ -93,17 +128,11 @@ class DrydenTurbulence:
                   self._second_order(lw / v, sigmas[2] * np.sqrt(lw / (np.pi * v)))]
         k_p = sigmas[2] * np.sqrt(0.8 / v) * (np.pi / (4 * span_m)) ** (1 / 6) / lw ** (1 / 3)
         blocks.append(self._first_order(4 * span_m / (np.pi * v), k_p))
-        a = block_diag(*[b[0] for b in blocks])
-        b = block_diag(*[b[1] for b in blocks])
-        self._c = block_diag(*[b[2] for b in blocks])
+        a, b, self._c = (_block_diagonal([blk[i] for blk in blocks]) for i in range(3))
         n = a.shape[0]
-        q = np.pi * (b @ b.T)
-        m = expm(np.block([[-a, q], [np.zeros((n, n)), a.T]]) * dt)
-        self._phi = m[n:, n:].T
-        qd = self._phi @ m[:n, n:]
-        self._qd_chol = np.linalg.cholesky(0.5 * (qd + qd.T) + 1e-18 * np.eye(n))
-        p0 = solve_discrete_lyapunov(self._phi, qd)
-        self._p0_chol = np.linalg.cholesky(0.5 * (p0 + p0.T) + 1e-18 * np.eye(n))
+        # The intensities enter only C: the discretized dynamics depend on the airspeed,
+        # the scale lengths, the span and dt, the same for every run at one condition.
+        self._phi, self._qd_chol, self._p0_chol = _discretized(dt, n, a.tobytes(), b.tobytes())
         self._rng = rng
         self._x = self._p0_chol @ rng.standard_normal(n)
 
@@ -127,22 +156,32 @@ class DrydenTurbulence:
 
     def sequence(self, n_frames: int) -> np.ndarray:
         """(n_frames, 4) the next n_frames `step`s at once: the same draws (taken in one call)
-        and the same products, so bit for bit what n_frames calls of `step` return."""
+        and the same products, so bit for bit what n_frames calls of `step` return.
+
+        The state-independent products (the noise through the Cholesky factor, the output
+        matrix on every state) are taken as stacked matrix-vector products, which numpy
+        evaluates with the same BLAS matrix-vector kernel per row as `step`'s ``@``; only
+        the recursion itself loops in Python."""
         z = self._rng.standard_normal((n_frames, len(self._x)))
-        out = np.empty((n_frames, 4))
-        c, phi, chol, x = self._c, self._phi, self._qd_chol, self._x
+        noise = np.matmul(self._qd_chol, z[:, :, None])[:, :, 0]
+        states = np.empty_like(z)
+        phi, x = self._phi, self._x
         for k in range(n_frames):
-            out[k] = c @ x
-            x = phi @ x + chol @ z[k]
+            states[k] = x
+            x = phi @ x + noise[k]
         self._x = x
-        return out
+        return np.matmul(self._c, states[:, :, None])[:, :, 0]
 
 
 def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> np.ndarray:
-    """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad)."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
+    """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad).
+
+    The direction cosines are taken in Python floats (`math.cos` and `math.sin` equal
+    numpy's bit for bit here, and each product rounds as numpy's scalars do; checked in
+    tests/test_disturbances.py), the rotation by numpy's matrix-vector product."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
     c_bn = np.array([  # body <- NED
         [ct * cp, ct * sp, -st],
         [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],
@@ -159,7 +198,7 @@ def gust_ned_fps(gust_body_m_s: np.ndarray, phi: float, theta: float,
                  psi: float) -> list[float]:
     """[north, east, down] (ft/s) for body-axis linear gusts [u_g, v_g, w_g] (m/s): the
     values of `GUST_PROPERTIES`."""
-    return (body_to_ned(gust_body_m_s[:3], phi, theta, psi) / FT).tolist()
+    return [v / FT for v in body_to_ned(gust_body_m_s[:3], phi, theta, psi).tolist()]
 
 
 def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,

@@ -167,11 +167,12 @@ class T2Sim:
         self._sensor_getters = [self._node(n).get_double_value for n in _SENSOR_PROPS]
         self._psi: float | None = None  # last heading reported, for unwrapping
         self._cmd_setters = [self._node(f"fcs/{s}-cmd-rad").set_double_value for s in SEGMENTS]
-        self._pos_nodes = [self._node(f"fcs/{s}-pos-rad") for s in SEGMENTS]
+        self._pos_getters = [self._node(f"fcs/{s}-pos-rad").get_double_value for s in SEGMENTS]
         self._thr_setters = [self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
                              for i in (0, 1)]
         self._mass = self._node("inertia/mass-slugs").get_double_value
         self._pristine: dict[str, float] = {}  # property -> its value as loaded, once written
+        self._model_switches: list[str] | None = None  # simulation/models/* (for `reset`)
 
     # ------------------------------------------------------------------ properties
 
@@ -215,10 +216,13 @@ class T2Sim:
         for name, value in self._pristine.items():
             self._fdm[name] = value
         self._pristine.clear()
-        switches = {n.rpartition(" ")[0]: 0.0 for n in
-                    self._fdm.query_property_catalog("simulation/models/").splitlines() if n}
+        if self._model_switches is None:  # the same catalog for the instance's life
+            self._model_switches = [
+                n.rpartition(" ")[0] for n in
+                self._fdm.query_property_catalog("simulation/models/").splitlines() if n]
+        switches = {name: self._fdm[name] for name in self._model_switches}
         for name in switches:
-            switches[name], self._fdm[name] = self._fdm[name], 0.0
+            self._fdm[name] = 0.0
         self._fdm.reset_to_initial_conditions(0)
         for name, on in switches.items():
             self._fdm[name] = on
@@ -238,7 +242,7 @@ class T2Sim:
 
     def surface_positions(self) -> np.ndarray:
         """Actual surface positions (after delay, actuator, stuck faults) [rad], shape (16,)."""
-        return np.array([n.get_double_value() for n in self._pos_nodes])
+        return np.array([get() for get in self._pos_getters])
 
     def inertia_tensor(self) -> np.ndarray:
         """Current inertia tensor about the cg, body axes [slug ft^2], shape (3, 3)."""

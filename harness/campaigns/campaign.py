@@ -233,12 +233,17 @@ def make_client(workers: int = 2, scheduler: str | None = None,
         raise HarnessError(f"--workers must be >= 1, got {workers}")
     import dask
 
-    scratch = {} if local_directory is None else {"temporary-directory": str(local_directory)}
+    # The workers' statistical profiler (a thread sampling every worker's stack each 10 ms,
+    # for the dashboard's Profile page) is off: it holds the GIL the flying thread needs and
+    # cost the 1-worker campaign of benchmarks/bench_campaign.py 10-12 % of its time.
+    config = {"distributed.worker.profile.enabled": False}
+    if local_directory is not None:
+        config["temporary-directory"] = str(local_directory)
     # One worker, one core (`harness.core.threads`): the in-process worker's native pools
     # here, a worker process's through its environment (set before it imports numpy).
     one_core()
     process_env = {"env": dict(ONE_CORE_ENV)} if workers > 1 else {}
-    with dask.config.set(scratch):
+    with dask.config.set(config):
         # the dashboard (bokeh) on loopback only, on a free port (`dashboard_link`)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
                                dashboard_address="127.0.0.1:0", silence_logs=40,

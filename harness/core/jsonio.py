@@ -24,6 +24,8 @@ def json_safe(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
+        if _finite_floats(value):  # a row of a matrix, a time series: one pass in C
+            return list(value)
         return [json_safe(v) for v in value]
     if isinstance(value, np.ndarray):
         return json_safe(value.tolist())
@@ -35,6 +37,11 @@ def json_safe(value: Any) -> Any:
         value = float(value)
         return value if math.isfinite(value) else None
     return value
+
+
+def _finite_floats(values: list | tuple) -> bool:
+    """Whether every item is a finite Python float (such a list needs no conversion)."""
+    return bool(values) and set(map(type, values)) == {float} and all(map(math.isfinite, values))
 
 
 def dumps(value: Any, **kwargs: Any) -> str:

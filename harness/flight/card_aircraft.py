@@ -66,9 +66,12 @@ class CardAircraft:
         self.uplink = FrameDelay(round(latencies["uplink_delay_s"] / self.dt)
                                  if card.latencies.uplink else 0)
         self.uplink.reset(tp.surfaces_rad)
-        self._gusts = self.plan.gusts
-        self._gust_setters = ([self.sim.setter(p) for p in GUST_PROPERTIES]
-                              if self._gusts is not None else [])
+        # the plan's linear gusts [u_g, v_g, w_g] (m/s, body) by frame, contiguous rows
+        self._gusts = (None if self.plan.gusts is None
+                       else np.ascontiguousarray(self.plan.gusts[:, :3]))
+        if self._gusts is not None:
+            self._set_gust_north, self._set_gust_east, self._set_gust_down = (
+                self.sim.setter(p) for p in GUST_PROPERTIES)
         self._limit_check = self.plan.limit_check
         self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
         self._faults: FaultState | None = None
@@ -125,10 +128,10 @@ class CardAircraft:
         else:  # the same sum (a -0.0 command is applied as +0.0 either way)
             u = u + self._no_feedback
         if self._gusts is not None:
-            for set_gust, value in zip(self._gust_setters,
-                                       gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi),
-                                       strict=True):
-                set_gust(value)
+            north, east, down = gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi)
+            self._set_gust_north(north)
+            self._set_gust_east(east)
+            self._set_gust_down(down)
         self.applied.append(u)
         self.fault_rows.append(self._record)  # shared by the frames of one fault state
         self.frame = self.sim.step(u, throttle)

@@ -130,7 +130,7 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
     (none for a run that flew no frame); the law's reference-model and adaptive columns from
     its replayed `signals` (None: none)."""
     n, width = len(flight.t), len(SENSOR_FIELDS)
-    true = np.array([f.as_array() for f in aircraft.true_frames[:n]]).reshape(n, width)
+    true = np.array(aircraft.true_frames[:n], dtype=float).reshape(n, width)  # tuples
     sensed = np.array(aircraft.sensed[:n]).reshape(n, width)
     cols: dict[str, np.ndarray] = {"t": flight.t}
     for i, name in enumerate(SENSOR_FIELDS[1:], start=1):

@@ -77,20 +77,27 @@ def _axis_errors(df: pd.DataFrame, mask: np.ndarray) -> dict[str, dict[str, floa
 
 
 def recovery_time(t: np.ndarray, err: np.ndarray, band: float, hold_s: float) -> float | None:
-    """Recovery time (s) from t[0]: see the module docstring. err and band in one unit."""
+    """Recovery time (s) from t[0]: see the module docstring. err and band in one unit.
+
+    The first frame i after the first exit from the band that starts a hold inside it up to
+    frame j, the first at or after t[i] + hold_s (None if the window ends before a hold can
+    be confirmed), evaluated for every candidate i at once."""
     outside = np.abs(err) > band
     if not outside.any():
         return 0.0
-    first_exit = int(np.argmax(outside))
-    inside = ~outside
-    for i in range(first_exit + 1, len(t)):
-        if not inside[i]:
-            continue
-        j = np.searchsorted(t, t[i] + hold_s - 1e-9)
-        if j >= len(t):
-            return None  # not enough window left to confirm a hold
-        if inside[i:j + 1].all():
-            return float(t[i] - t[0])
+    n = len(t)
+    after = np.arange(int(np.argmax(outside)) + 1, n)
+    starts = after[~outside[after]]            # candidate frames i, inside the band
+    if not starts.size:
+        return None
+    ends = np.searchsorted(t, t[starts] + hold_s - 1e-9)
+    outside_before = np.concatenate(([0], np.cumsum(outside)))
+    complete = ends < n
+    held = complete & (outside_before[np.minimum(ends, n - 1) + 1] == outside_before[starts])
+    first_held = int(np.argmax(held)) if held.any() else len(starts)
+    first_short = int(np.argmax(~complete)) if not complete.all() else len(starts)
+    if first_held < first_short:
+        return float(t[starts[first_held]] - t[0])
     return None
 
 
