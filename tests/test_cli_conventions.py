@@ -79,6 +79,9 @@ def test_campaign_prints_a_dashboard_that_answers() -> None:
             body = page.read().decode()
         assert page.status == 200 and "Dask" in body and "bokeh" in body.lower()
         assert "needs bokeh" not in body
+        # the workers' statistical profiler is off (it held the flying thread's GIL)
+        assert not any(client.run(lambda dask_worker: "profile" in
+                                  dask_worker.periodic_callbacks).values())
     finally:
         close_client(client)
 
