@@ -27,11 +27,16 @@ Then per worker count, a fresh campaign folder and a fresh LocalCluster:
 
 with the wall time from the cluster start to the last result stored (the cluster's shutdown
 is printed apart); the same ratio against the reference is printed too (1.0 would be a
-campaign that only flies the card, n.00 on n workers). The CPU efficiency is that ratio in
-CPU seconds (the reference's, and the campaign processes' from the first submission),
-which other users of a shared machine do not move; "cores busy" is the campaign's CPU time
-over its time. The speed-up is the ratio of the 1- and 2-worker campaign times (cluster
-start excluded). The machine may be shared: the load average is printed.
+campaign that only flies the card, n.00 on n workers). A second line splits the cluster
+start (importing distributed, importing its dashboard's bokeh, starting the cluster) and
+gives the worker time per run against the card's in-process flight, and the efficiency with
+the start left out (the 1-worker leg also loads the worker thread's own JSBSim in its first
+run). The CPU efficiency is that ratio in CPU seconds (the reference's, and the campaign
+processes' from the first submission), which other users of a shared machine do not move;
+"cores busy" is the campaign's CPU time over its time. The speed-up is the ratio of the 1-
+and 2-worker campaign times (cluster start excluded). The machine may be shared: the load
+average is printed. For a figure that the machine's speed does not move, count the
+instructions of the two flights: `benchmarks/flight_instructions.py`.
 
 `--airstar-baseline REV` also times `harness run test_cards/airstar` (the six AirSTAR cards
 over UDP, one process per core) on the commit REV (exported with `git archive` to a scratch

@@ -100,7 +100,7 @@ def _discretized(dt: float, n: int, a_bytes: bytes,
     qd_chol = np.linalg.cholesky(0.5 * (qd + qd.T) + 1e-18 * np.eye(n))
     p0 = solve_discrete_lyapunov(phi, qd)
     p0_chol = np.linalg.cholesky(0.5 * (p0 + p0.T) + 1e-18 * np.eye(n))
-    for x in (m, qd_chol, p0_chol):
+    for x in (m, phi, qd_chol, p0_chol):
         x.flags.writeable = False
     return phi, qd_chol, p0_chol
 

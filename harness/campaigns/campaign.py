@@ -234,8 +234,9 @@ def make_client(workers: int = 2, scheduler: str | None = None,
     import dask
 
     # The workers' statistical profiler (a thread sampling every worker's stack each 10 ms,
-    # for the dashboard's Profile page) is off: it holds the GIL the flying thread needs and
-    # cost the 1-worker campaign of benchmarks/bench_campaign.py 10-12 % of its time.
+    # for the dashboard's Profile page) is off: it holds the GIL the flying thread needs.
+    # Measured on the 2-core VM (2026-12-20): 20 runs of short-doublet on 1 worker took
+    # 3.42 and 3.35 s without it, 3.86 and 3.80 s with it (alternating, one process).
     config = {"distributed.worker.profile.enabled": False}
     if local_directory is not None:
         config["temporary-directory"] = str(local_directory)

@@ -1,0 +1,55 @@
+"""The card flight and the bare closed loop of `bench_campaign.py`, for an instruction count.
+
+Timing on a shared VM moves by +-15 % from one minute to the next; the number of instructions
+a flight executes does not. Run each case under valgrind's callgrind and difference two runs,
+so that the start-up (imports, the model load, the trim) cancels:
+
+    valgrind --tool=callgrind --callgrind-out-file=/dev/null \\
+        python benchmarks/flight_instructions.py card 0     # start-up + 1 warm-up flight
+    ... card 2                                             # the same + 2 flights
+    ... bare 1 800  /  ... bare 1 2400                     # 2 x (800 | 2400) bare frames
+
+(each prints "Collected : N" on stderr). card: N(2) - N(0) = two in-process flights of the
+800-frame `short-doublet` card (set-up included, as `bench_campaign.py` times it); bare:
+N(2400) - N(800) = 3,200 frames of the bare closed loop with the card's law (one warm-up and
+one counted flight each, set-up cancelled). Instructions per frame are the ratio's proxy
+that noise does not move; callgrind runs Python about 50x slower (2-4 min a case here).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_campaign import CARD, _bare_flight, _card_flight  # noqa: E402
+
+from harness.cards.loading import load_card  # noqa: E402
+from harness.core.threads import one_core  # noqa: E402
+from harness.flight.condition import controller_design, prepare_condition  # noqa: E402
+
+
+def main() -> None:
+    which, n = sys.argv[1], int(sys.argv[2])
+    frames = int(sys.argv[3]) if len(sys.argv) > 3 else 800
+    if which not in ("card", "bare"):
+        raise SystemExit("usage: flight_instructions.py card|bare N [FRAMES]")
+    one_core()
+    card = load_card(CARD)
+    cond = prepare_condition(card)
+    spec = card.controllers[0]
+    design = controller_design(cond, spec)
+    if which == "bare":
+        def flight():
+            return _bare_flight(cond, spec.law, design, frames)
+    else:
+        def flight():
+            return _card_flight(card, cond, spec, design)
+    flight()  # the first flight warms the caches up (and loads the worker's JSBSim)
+    for _ in range(n):
+        flight()
+
+
+if __name__ == "__main__":
+    main()
