@@ -1,5 +1,7 @@
 """Seeded random streams, T2 sensor errors, Dryden turbulence statistics."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -96,6 +98,10 @@ def test_body_to_ned_takes_its_cosines_as_numpy_does() -> None:
         phi, theta, psi = (float(a) for a in rng.uniform(-7.0, 7.0, 3))
         assert body_to_ned(v, phi, theta, psi).tobytes() == numpy_scalars(
             v, np.float64(phi), np.float64(theta), np.float64(psi)).tobytes()
+    with np.errstate(invalid="ignore"):  # an infinite angle is NaN there too, not an error
+        for bad in (math.inf, -math.inf, math.nan):
+            assert np.array_equal(body_to_ned(v, 0.1, bad, 0.2),
+                                  numpy_scalars(v, 0.1, np.float64(bad), 0.2), equal_nan=True)
 
 
 def test_jsbsim_turbulence_seeded_in_the_t2(trim_800ft_alpha3):

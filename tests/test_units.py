@@ -80,3 +80,15 @@ def test_heading_is_unwrapped_through_north_and_the_quaternion_stays_continuous(
     assert np.max(np.abs(np.diff(psi))) < 0.01
     quats = np.array([codec._euler_to_quaternion(f.phi, f.theta, f.psi) for f in frames])
     assert np.min(np.sum(quats[1:] * quats[:-1], axis=1)) > 0.999  # no sign flip
+
+
+def test_a_nan_heading_stays_nan_for_the_runs_checks(trim_800ft_alpha3):
+    """A NaN psi (a state blown up in JSBSim) is reported as NaN, for the run's non-finite
+    checks to end it as diverged, not an exception from the unwrapping."""
+    tp = trim_800ft_alpha3
+    sim = T2Sim()
+    sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+    sim.step(tp.surfaces_rad, tp.throttle)  # a finite heading to unwrap from
+    sim["fault/dCm_alpha"] = math.nan  # JSBSim's state blows up from here
+    frames = [sim.step(tp.surfaces_rad, tp.throttle) for _ in range(3)]
+    assert math.isnan(frames[-1].psi)

@@ -179,9 +179,13 @@ def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> n
     The direction cosines are taken in Python floats (`math.cos` and `math.sin` equal
     numpy's bit for bit here, and each product rounds as numpy's scalars do; checked in
     tests/test_disturbances.py), the rotation by numpy's matrix-vector product."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
+    try:
+        cf, sf = math.cos(phi), math.sin(phi)
+        ct, st = math.cos(theta), math.sin(theta)
+        cp, sp = math.cos(psi), math.sin(psi)
+    except ValueError:  # an infinite angle: NaN, as numpy gives it
+        cf, sf, ct, st, cp, sp = (float(f(a)) for a in (phi, theta, psi)
+                                  for f in (np.cos, np.sin))
     c_bn = np.array([  # body <- NED
         [ct * cp, ct * sp, -st],
         [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],

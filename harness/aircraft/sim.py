@@ -343,7 +343,9 @@ class T2Sim:
         (t, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, fx, fy, fz, h) = [
             get() for get in self._sensor_getters]
         m = self._mass()  # slug; lbf/slug = ft/s^2
-        if self._psi is not None:  # JSBSim wraps psi to [0, 2 pi): keep it continuous
+        # JSBSim wraps psi to [0, 2 pi): keep it continuous (a NaN psi stays NaN, for the
+        # run's non-finite checks to end it, instead of failing in round())
+        if self._psi is not None and math.isfinite(self._psi - psi):
             psi += _TWO_PI * round((self._psi - psi) / _TWO_PI)
         self._psi = psi
         return SensorFrame(t, p, q, r, alpha, beta, vt * FT, u * FT, v * FT, w * FT, phi, theta,
