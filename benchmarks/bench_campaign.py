@@ -3,7 +3,7 @@ wall time goes into flying, and the 1 -> 2 worker speed-up, in one run; optional
 run test_cards/airstar` before and after a change.
 
     PYTHONPATH=$PWD python benchmarks/bench_campaign.py [--runs 20] [--workers 1,2]
-        [--controller baseline] [--bare-seconds 60] [--airstar-baseline REV]
+        [--controller baseline] [--bare-seconds 60] [--without-model] [--airstar-baseline REV]
 
 The card is test_cards/examples/short_doublet.yaml (4 s = 800 frames, its own dispersions),
 flown with one controller so every task is one 4 s flight. First, in this process, best of
@@ -37,6 +37,10 @@ processes' from the first submission), which other users of a shared machine do 
 and 2-worker campaign times (cluster start excluded). The machine may be shared: the load
 average is printed. For a figure that the machine's speed does not move, count the
 instructions of the two flights: `benchmarks/flight_instructions.py`.
+
+`--without-model` also prints the flight ratio of the card calm, and calm with no sensor
+noise or bias, no faults and no loop latencies (`without_model`): what is left there is what
+a card flight costs besides its model (set-up, recording, limit checks, ring buffers).
 
 `--airstar-baseline REV` also times `harness run test_cards/airstar` (the six AirSTAR cards
 over UDP, one process per core) on the commit REV (exported with `git archive` to a scratch
@@ -115,6 +119,21 @@ def reference_fps(card, cond, repeat: int, bare_seconds: float) -> dict:
     return {"card_fps": best["card"][0], "card_cpu_fps": best["card"][1],
             "bare_fps": best["bare"][0], "bare_cpu_fps": best["bare"][1],
             "bare_frames": bare_frames, "law": spec.law}
+
+
+def without_model(card) -> dict[str, object]:
+    """The card with its model features switched off in two steps, for `--without-model`:
+    calm (no turbulence), then also no sensor noise or bias, no faults and none of AirSTAR's
+    loop latencies (sensor path, uplink). What is left is the card flight's own plumbing."""
+    env = card.environment
+    calm = env.model_copy(update={"turbulence": env.turbulence.model_copy(
+        update={"intensity": "none", "sigma_ft_s": None})})
+    quiet = calm.model_copy(update={"sensors": env.sensors.model_copy(
+        update={"noise_scale": 0.0, "bias_scale": 0.0})})
+    no_latencies = card.latencies.model_copy(update={"sensor_path": False, "uplink": False})
+    return {"calm": card.model_copy(update={"environment": calm}),
+            "calm, no noise, bias, faults or loop latencies": card.model_copy(
+                update={"environment": quiet, "faults": [], "latencies": no_latencies})}
 
 
 def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
@@ -231,6 +250,9 @@ def main() -> None:
                     help="length of the bare closed loop flight (s; harness bench: 60)")
     ap.add_argument("--airstar-baseline", default=None, metavar="REV",
                     help="also time harness run test_cards/airstar on REV and on this tree")
+    ap.add_argument("--without-model", action="store_true",
+                    help="also the flight ratio of the card with its model features off "
+                         "(`without_model`): how much of the gap is the card's plumbing")
     ap.add_argument("--threads", action="store_true",
                     help="leave the native thread pools as they start (one thread per core) "
                          "for the in-process flights; the campaign limits them anyway")
@@ -253,6 +275,12 @@ def main() -> None:
           f"per CPU second), best of {args.repeat}")
     print(f"flight ratio card / bare loop: {ref['card_fps'] / bare:.2f} "
           f"(CPU: {ref['card_cpu_fps'] / bare_cpu:.2f}); goal >= 0.8")
+    if args.without_model:
+        for name, variant in without_model(card).items():
+            r = reference_fps(variant, prepare_condition(variant), args.repeat,
+                              args.bare_seconds)
+            print(f"  the card {name}: {r['card_fps']:.0f} / {r['bare_fps']:.0f} frames/s = "
+                  f"{r['card_fps'] / r['bare_fps']:.2f}")
     legs: dict[int, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for n in (int(w) for w in args.workers.split(",") if w):

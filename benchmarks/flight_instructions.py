@@ -10,7 +10,8 @@ so that the start-up (imports, the model load, the trim) cancels:
     ... bare 1 800  /  ... bare 1 2400                     # 2 x (800 | 2400) bare frames
 
 (each prints "Collected : N" on stderr). card: N(2) - N(0) = two in-process flights of the
-800-frame `short-doublet` card (set-up included, as `bench_campaign.py` times it); bare:
+800-frame `short-doublet` card (set-up included, as `bench_campaign.py` times it); plumbing:
+the same with its model features off (`bench_campaign.without_model`); bare:
 N(2400) - N(800) = 3,200 frames of the bare closed loop with the card's law (one warm-up and
 one counted flight each, set-up cancelled). Instructions per frame are the ratio's proxy
 that noise does not move; callgrind runs Python about 50x slower (2-4 min a case here).
@@ -23,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_campaign import CARD, _bare_flight, _card_flight  # noqa: E402
+from bench_campaign import CARD, _bare_flight, _card_flight, without_model  # noqa: E402
 
 from harness.cards.loading import load_card  # noqa: E402
 from harness.core.threads import one_core  # noqa: E402
@@ -33,10 +34,12 @@ from harness.flight.condition import controller_design, prepare_condition  # noq
 def main() -> None:
     which, n = sys.argv[1], int(sys.argv[2])
     frames = int(sys.argv[3]) if len(sys.argv) > 3 else 800
-    if which not in ("card", "bare"):
-        raise SystemExit("usage: flight_instructions.py card|bare N [FRAMES]")
+    if which not in ("card", "plumbing", "bare"):
+        raise SystemExit("usage: flight_instructions.py card|plumbing|bare N [FRAMES]")
     one_core()
     card = load_card(CARD)
+    if which == "plumbing":  # the card with every model feature off (bench_campaign)
+        card = list(without_model(card).values())[-1]
     cond = prepare_condition(card)
     spec = card.controllers[0]
     design = controller_design(cond, spec)
