@@ -128,7 +128,8 @@ def check_gains(name: str, dt_s: float, **params) -> None:
     without a design, by building the law's weight and gain updates on them (eqs 77, 78, 111,
     127, 142-143, 153 for DF-MRAC; eqs 7, 10, 33 for MRAC; each delay a whole number >= 1 of
     frames of dt_s). ControllerInputError naming the first condition violated."""
-    from controllers.design import AIRSTAR_CHANNELS, DFMRACParams, MRACParams
+    from controllers.channel_sets import AIRSTAR_CHANNELS
+    from controllers.design import DFMRACParams, MRACParams
     from controllers.dfmrac import DerivativeFreeGain, DerivativeFreeWeights
     from controllers.mrac import GradientWeights
 

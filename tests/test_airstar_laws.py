@@ -8,7 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from controllers.design import AIRSTAR_CHANNELS, PLANT_STATES, Design
+from controllers.channel_sets import AIRSTAR_CHANNELS
+from controllers.design import PLANT_STATES, Design
 from controllers.errors import AllocationError, ControllerInputError, DesignMismatchError
 from controllers.law import LAW_NAMES, ControlLaw, make_law
 from harness.core.errors import HarnessError

@@ -29,7 +29,8 @@ from pydantic import (
     model_validator,
 )
 
-from controllers.design import AIRSTAR, CHANNEL_SET_NAMES, FLIGHT, GAIN_SET_NAMES
+from controllers.channel_sets import AIRSTAR, CHANNEL_SET_NAMES
+from controllers.design import FLIGHT, GAIN_SET_NAMES
 from controllers.errors import ControllerInputError
 from controllers.law import check_gains
 from harness.cards import faults as fault_schedule
@@ -100,7 +101,7 @@ class ControllerSpec(_Model):
                                    description="overrides of the design step (free form)")
     gain_set: Literal[GAIN_SET_NAMES] = Field(
         default=FLIGHT, description="DF-MRAC's named gain set (flight, seed-gtm, seed-gtm-rad)")
-    # the design's independent channels (controllers.design.CHANNEL_SETS): the AirSTAR
+    # the design's independent channels (controllers.channel_sets.CHANNEL_SETS): the AirSTAR
     # six (elevator, aileron, rudder left/right or upper/lower) or the seed's Section 4.7 set
     channels: Literal[CHANNEL_SET_NAMES] = Field(
         default=AIRSTAR, description="the design's channel set (airstar, seed-gtm-6)")

@@ -62,7 +62,8 @@ def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
 
 
 def _controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
-    from controllers.design import AIRSTAR, SEED_GTM, SEED_GTM_RAD, Design
+    from controllers.channel_sets import AIRSTAR
+    from controllers.design import SEED_GTM, SEED_GTM_RAD, Design
 
     if spec.channels == AIRSTAR:
         design = Design.from_dict(cond.design)

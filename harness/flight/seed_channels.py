@@ -1,4 +1,4 @@
-"""The design with a named channel set (controllers.design.CHANNEL_SETS) at a T2 trim point,
+"""The design with a named channel set (controllers.channel_sets.CHANNEL_SETS) at a T2 trim point,
 and the control-power measurements the GTM damage cards' account rests on (README).
 
 `seed-gtm-6` is the seed's Section 4.7 set (elevator, aileron, rudder, left spoilers, right
@@ -15,7 +15,8 @@ from dataclasses import replace
 import numpy as np
 import scipy.optimize
 
-from controllers.design import AIRSTAR, CHANNEL_SETS, ONE_SIDED_SEGMENTS, PLANT_STATES, Design
+from controllers.channel_sets import AIRSTAR, CHANNEL_SETS, ONE_SIDED_SEGMENTS
+from controllers.design import PLANT_STATES, Design
 from harness.core.errors import HarnessError
 
 ONE_SIDED_STEP_RAD = math.radians(0.25)  # harness.aircraft.linearize's surface step, taken upward
