@@ -60,3 +60,25 @@ def test_a_deliberate_upward_import_breaks_the_check(tmp_path, module, line, nam
     result = _lint(root)
     assert result.returncode == 1, result.stdout[-3000:] + result.stderr[-2000:]
     assert "BROKEN" in result.stdout and named in result.stdout, result.stdout[-3000:]
+
+
+def test_no_module_of_the_packages_is_over_500_lines():
+    """#20: modules split by concern; generated data (none in these packages) excepted."""
+    long = {str(p.relative_to(REPO_ROOT)): n
+            for package in ("harness", "controllers")
+            for p in (REPO_ROOT / package).rglob("*.py")
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 500}
+    assert not long, long
+
+
+def test_the_channel_sets_stay_importable_from_controllers_design():
+    """Users' laws imported the channel-set names from controllers.design before
+    controllers.channel_sets held them: the same objects are there."""
+    import controllers.channel_sets as sets
+    import controllers.design as design
+
+    for name in ("AIRSTAR", "AIRSTAR_CHANNELS", "AIRSTAR_GANGING", "AIRSTAR_GAMMA_KAPPA2",
+                 "SEED_GTM_6", "SEED_GTM_6_CHANNELS", "SEED_GTM_6_GANGING",
+                 "SEED_GTM_6_GAMMA_KAPPA2", "ONE_SIDED_SEGMENTS", "CHANNEL_SETS",
+                 "CHANNEL_SET_NAMES"):
+        assert getattr(design, name) is getattr(sets, name), name
