@@ -302,7 +302,7 @@ def main() -> None:
                   f"the cluster {leg['start_s'] - leg['import_s'] - leg['dashboard_import_s']:.2f}"
                   f" s; per run {1e3 * leg['per_run_s']:.0f} ms of worker time against "
                   f"{1e3 * 800 / ref['card_fps']:.0f} ms for the card's in-process flight; "
-                  f"efficiency from the cluster's start on (start excluded) "
+                  f"efficiency with the cluster start excluded "
                   f"{leg['efficiency_after_start']:.2f}")
     if 1 in legs and 2 in legs:
         print(f"speed-up 2 vs 1 worker: {legs[1]['fly_s'] / legs[2]['fly_s']:.2f}x "
