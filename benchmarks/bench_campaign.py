@@ -3,7 +3,8 @@ wall time goes into flying, and the 1 -> 2 worker speed-up, in one run; optional
 run test_cards/airstar` before and after a change.
 
     PYTHONPATH=$PWD python benchmarks/bench_campaign.py [--runs 20] [--workers 1,2]
-        [--controller baseline] [--bare-seconds 60] [--without-model] [--airstar-baseline REV]
+        [--controller baseline] [--bare-seconds 60] [--without-model] [--worker-profiler]
+        [--airstar-baseline REV]
 
 The card is test_cards/examples/short_doublet.yaml (4 s = 800 frames, its own dispersions),
 flown with one controller so every task is one 4 s flight. First, in this process, best of
@@ -38,6 +39,9 @@ and 2-worker campaign times (cluster start excluded). The machine may be shared:
 average is printed. For a figure that the machine's speed does not move, count the
 instructions of the two flights: `benchmarks/flight_instructions.py`.
 
+`--worker-profiler` flies the 1-worker campaign once more with Dask's worker profiler on
+(`make_client(worker_profiler=True)`) and prints both campaign times.
+
 `--without-model` also prints the flight ratio of the card calm, and calm with no sensor
 noise or bias, no faults and no loop latencies (`without_model`): what is left there is what
 a card flight costs besides its model (set-up, recording, limit checks, ring buffers).
@@ -62,6 +66,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from harness.aircraft.sim import T2Sim
 from harness.campaigns.campaign import close_client, make_client, run_campaign
 from harness.cards.loading import load_card
 from harness.core.paths import REPO_ROOT
@@ -138,7 +143,7 @@ def without_model(card) -> dict[str, object]:
 
 def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
                  ref_fps: float, ref_cpu_fps: float, bare_fps: float,
-                 bare_cpu_fps: float) -> dict:
+                 bare_cpu_fps: float, worker_profiler: bool = False) -> dict:
     """One campaign on a new cluster of `workers`: times, CPU and efficiencies.
 
     CPU is what the campaign's processes used (client, scheduler and workers), so the CPU
@@ -148,7 +153,7 @@ def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
     import_s = time.perf_counter() - t0
     import distributed.dashboard.scheduler  # noqa: F401  (the dashboard's bokeh)
     dashboard_import_s = time.perf_counter() - t0 - import_s
-    client = make_client(workers)
+    client = make_client(workers, worker_profiler=worker_profiler)
     client.wait_for_workers(workers)
     start_s = time.perf_counter() - t0
     try:
@@ -160,8 +165,11 @@ def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
 
         cpu0 = cpu_now()
         t1 = time.perf_counter()
-        out = run_campaign(card, cond, card.dispersions, seed, runs, folder, client,
-                           progress=False)
+        from distributed import get_task_stream  # imported (and timed) above
+
+        with get_task_stream(client) as stream:  # each run's compute time, as Dask saw it
+            out = run_campaign(card, cond, card.dispersions, seed, runs, folder, client,
+                               progress=False)
         fly_s = time.perf_counter() - t1
         wall_s = time.perf_counter() - t0
         cpu = cpu_now() - cpu0
@@ -170,9 +178,12 @@ def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
         close_client(client)
         close_s = time.perf_counter() - t2
     frames = int(round(out.rows["flown_s"].sum() / 0.005)) + len(out.rows)
+    task_s = sorted(ss["stop"] - ss["start"] for task in stream.data
+                    for ss in task["startstops"] if ss["action"] == "compute")
     return {"workers": workers, "flown": out.flown, "errors": len(out.errors),
             "import_s": import_s, "dashboard_import_s": dashboard_import_s,
             "per_run_s": fly_s * workers / max(len(out.rows), 1),
+            "task_fastest_s": task_s[0], "task_median_s": task_s[len(task_s) // 2],
             "efficiency_after_start": frames / bare_fps / fly_s,
             "failed": int((out.rows["verdict"] != "completed").sum()), "frames": frames,
             "start_s": start_s, "fly_s": fly_s, "wall_s": wall_s, "close_s": close_s,
@@ -253,6 +264,8 @@ def main() -> None:
     ap.add_argument("--without-model", action="store_true",
                     help="also the flight ratio of the card with its model features off "
                          "(`without_model`): how much of the gap is the card's plumbing")
+    ap.add_argument("--worker-profiler", action="store_true",
+                    help="also fly the 1-worker campaign with Dask's worker profiler on")
     ap.add_argument("--threads", action="store_true",
                     help="leave the native thread pools as they start (one thread per core) "
                          "for the in-process flights; the campaign limits them anyway")
@@ -300,10 +313,23 @@ def main() -> None:
             print(f"  cluster start: importing distributed {leg['import_s']:.2f} s, its "
                   f"dashboard's bokeh {leg['dashboard_import_s']:.2f} s (0 once imported), "
                   f"the cluster {leg['start_s'] - leg['import_s'] - leg['dashboard_import_s']:.2f}"
-                  f" s; per run {1e3 * leg['per_run_s']:.0f} ms of worker time against "
+                  f" s; per run {1e3 * leg['per_run_s']:.0f} ms of worker time (a run's "
+                  f"compute: fastest {1e3 * leg['task_fastest_s']:.0f} ms, median "
+                  f"{1e3 * leg['task_median_s']:.0f} ms) against "
                   f"{1e3 * 800 / ref['card_fps']:.0f} ms for the card's in-process flight; "
                   f"efficiency with the cluster start excluded "
                   f"{leg['efficiency_after_start']:.2f}")
+    if args.worker_profiler and 1 in legs:
+        with tempfile.TemporaryDirectory() as tmp:
+            on = campaign_leg(card, cond, args.seed, args.runs, 1, Path(tmp) / "p",
+                              ref["card_fps"], ref["card_cpu_fps"], bare, bare_cpu,
+                              worker_profiler=True)
+        print(f"1 worker with Dask's worker profiler on: campaign {on['fly_s']:.2f} s against "
+              f"{legs[1]['fly_s']:.2f} s with it off (the command's default)")
+    t0 = time.perf_counter()
+    T2Sim()
+    print(f"a JSBSim load (T2Sim(), as a new worker thread's first run does): "
+          f"{time.perf_counter() - t0:.2f} s")
     if 1 in legs and 2 in legs:
         print(f"speed-up 2 vs 1 worker: {legs[1]['fly_s'] / legs[2]['fly_s']:.2f}x "
               f"(campaign time; with the cluster start "

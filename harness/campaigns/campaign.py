@@ -209,10 +209,15 @@ def identity(card, dispersions: Dispersions, seed: int, transport: str) -> dict:
 
 
 def make_client(workers: int = 2, scheduler: str | None = None,
-                local_directory: str | Path | None = None):
+                local_directory: str | Path | None = None, worker_profiler: bool = False):
     """A Dask client: of the cluster at `scheduler`, else of an embedded LocalCluster of
     `workers` processes with one thread each (JSBSim is not thread-safe) keeping its scratch
     files in `local_directory` (default: the system's temporary folder).
+
+    The embedded workers run without Dask's statistical profiler (a thread sampling every
+    worker's stack each 10 ms for the dashboard's Profile page, holding the GIL the flying
+    thread needs) unless `worker_profiler`; `benchmarks/bench_campaign.py --worker-profiler`
+    measures what it costs.
 
     Its Dask dashboard listens on 127.0.0.1 only (`dashboard_link`).
 
@@ -233,11 +238,7 @@ def make_client(workers: int = 2, scheduler: str | None = None,
         raise HarnessError(f"--workers must be >= 1, got {workers}")
     import dask
 
-    # The workers' statistical profiler (a thread sampling every worker's stack each 10 ms,
-    # for the dashboard's Profile page) is off: it holds the GIL the flying thread needs.
-    # Measured on the 2-core VM (2026-12-20): 20 runs of short-doublet on 1 worker took
-    # 3.42 and 3.35 s without it, 3.86 and 3.80 s with it (alternating, one process).
-    config = {"distributed.worker.profile.enabled": False}
+    config = {"distributed.worker.profile.enabled": worker_profiler}
     if local_directory is not None:
         config["temporary-directory"] = str(local_directory)
     # One worker, one core (`harness.core.threads`): the in-process worker's native pools
