@@ -1,13 +1,13 @@
-"""Build of the packages, their data and the optional C fast path `harness.link._wire`
-(metadata: pyproject.toml).
+"""Build of the packages, their data and the optional C fast paths `harness.link._wire` and
+`harness.aircraft._sensing` (metadata: pyproject.toml).
 
 The T2 model's source is the repository's top-level ``aircraft/`` (generated, committed); the
 wheel carries it as ``harness/aircraft_data/`` (found with importlib.resources,
 `harness.core.paths`), so a non-editable install flies the same files.
 
-The extension is optional: if it cannot be compiled the package installs without it and
-`harness.link.codec` runs its Python code (`codec.NATIVE` is False; the test suite fails on
-that unless HARNESS_ALLOW_PURE_PYTHON=1, so a silently failed build is noticed).
+The extensions are optional: if one cannot be compiled the package installs without it and
+the Python code it copies runs (`harness.core.native`; the test suite fails on that unless
+HARNESS_ALLOW_PURE_PYTHON=1, so a silently failed build is noticed).
 """
 
 from setuptools import Extension, find_namespace_packages, find_packages, setup
@@ -18,14 +18,17 @@ AIRCRAFT_DATA = "harness.aircraft_data"
 DATA_PACKAGES = [AIRCRAFT_DATA, *(f"{AIRCRAFT_DATA}.{name}"
                                   for name in find_namespace_packages(where="aircraft"))]
 
+# the optional C fast paths (harness.core.native), each a tested copy of Python code
+NATIVE_MODULES = ("harness.link._wire", "harness.aircraft._sensing")
+
 setup(
     packages=[*find_packages(include=["harness*", "controllers*"]), *DATA_PACKAGES],
     package_dir={AIRCRAFT_DATA: "aircraft"},
     package_data={name: ["*"] for name in DATA_PACKAGES},
     ext_modules=[
         Extension(
-            "harness.link._wire",
-            sources=["harness/link/_wire.c"],
+            name,
+            sources=[name.replace(".", "/") + ".c"],
             optional=True,
             # the same IEEE operations as the Python code: no contraction into FMA, no
             # fast-math, and sin/cos stay separate libm calls (not merged into sincos)
@@ -34,5 +37,6 @@ setup(
                 "-fno-builtin-sin", "-fno-builtin-cos", "-Wall",
             ],
         )
+        for name in NATIVE_MODULES
     ],
 )

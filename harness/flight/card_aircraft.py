@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from harness.aircraft.disturbances import GUST_PROPERTIES, gust_ned_fps
-from harness.aircraft.sensor_path import FrameDelay, SensorPath
+from harness.aircraft.sensor_path import FrameDelay, SensorPath, sensing
 from harness.aircraft.sim import (
     SEGMENTS,
     SENSOR_FIELDS,
@@ -63,6 +63,10 @@ class CardAircraft:
         latencies = model_params()["loop_latencies"]
         self.sensor_path = (SensorPath(SENSOR_FIELDS, latencies, self.dt)
                             if card.latencies.sensor_path else None)
+        # what the C fast path of `_sense` fills and steps (row j: the j-th sensed frame)
+        self._sensed_rows = np.empty(self._noise.shape)
+        self._path_state = ((None, None) if self.sensor_path is None else
+                            (self.sensor_path.workspace, self.sensor_path.counters))
         self.uplink = FrameDelay(round(latencies["uplink_delay_s"] / self.dt)
                                  if card.latencies.uplink else 0)
         self.uplink.reset(tp.surfaces_rad)
@@ -88,8 +92,15 @@ class CardAircraft:
         self.y0 = self._sense(self.frame)
 
     def _sense(self, frame: SensorFrame) -> np.ndarray:
-        """The j-th sensed frame: true + bias + the plan's noise row j, then the sensor path."""
+        """The j-th sensed frame: true + bias + the plan's noise row j, then the sensor path
+        (after the first frame, which starts the path, by the C fast path when it is built and
+        does not decline: `harness.aircraft._sensing`, the same operations)."""
         j = len(self.sensed)
+        if j and sensing is not None and sensing.sense(
+                frame, j, self._bias, self._noise, self._sensed_rows, *self._path_state):
+            y = self._sensed_rows[j]
+            self.sensed.append(y)
+            return y
         y = np.array(frame, dtype=float)
         y += self._bias
         y += self._noise[j]

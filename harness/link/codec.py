@@ -57,7 +57,6 @@ extension is not in use.
 from __future__ import annotations
 
 import math
-import os
 import struct
 from collections.abc import Callable, Sequence
 from math import asin, atan2, cos, sin, sqrt
@@ -65,6 +64,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from harness.core import native
 from harness.link import mavlink2 as wire
 
 #: Measurement vector order (same as `harness.aircraft.sim.SENSOR_FIELDS`).
@@ -396,12 +396,9 @@ class FrameAssembler:
 
 def _load_native():
     """The C fast path `harness.link._wire`, initialised from this module's definitions."""
-    if os.environ.get("HARNESS_PURE_PYTHON") == "1":
-        return None, "disabled by HARNESS_PURE_PYTHON=1"
-    try:
-        from harness.link import _wire
-    except ImportError as exc:
-        return None, f"harness.link._wire is not built ({exc})"
+    _wire, why = native.load("harness.link._wire")
+    if _wire is None:
+        return None, why
     try:
         _wire.init(
             (*DOWNLINK, wire.HIL_ACTUATOR_CONTROLS), DownlinkFrame, UplinkFrame, np.empty,

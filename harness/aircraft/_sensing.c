@@ -1,0 +1,219 @@
+/* harness.aircraft._sensing: optional C fast path of the sensing of a card's flight.
+ *
+ * The Python code stays the definition: harness/flight/card_aircraft.py (CardAircraft._sense:
+ * the true frame plus the plan's bias and noise row) and harness/aircraft/sensor_path.py
+ * (SensorPath.apply: INS hold and FIFO, anti-aliasing filter, bus FIFO). `sense` is a tested
+ * copy of that per-frame work (tests/test_sensing_native.py): the same IEEE double operations
+ * in the same order, on the same state (SensorPath.workspace and .counters, stepped in place).
+ *
+ * It declines (returns False, nothing changed) whenever the Python code could raise or give a
+ * result this code does not reproduce: a frame that is not a tuple of n floats, a non-finite
+ * value in it (which NaN payload survives an operation between two NaNs depends on operand
+ * order in the machine code), a row j outside the arrays, arrays of another type, shape or
+ * layout than the ones described below. The caller then runs the Python code.
+ *
+ * Build: -O2 -ffp-contract=off -fno-fast-math (no contraction of a * b + c into one FMA).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define MAX_FIELDS 64
+
+/* the counters' slots (harness/aircraft/sensor_path.py, _K ... _M) */
+enum { C_K, C_INS_K, C_BUS_K, C_INS_HOLD, C_INS_FRAMES, C_BUS_FRAMES, C_TIME, C_N, C_M,
+       C_ATT };
+
+/* A C-contiguous buffer of 8-byte items of format `fmt` ('d': double, 'q': int64, which
+ * numpy exports as 'l' where long is 64 bits), writable if asked; 0 on success, -1 (no
+ * exception) if obj is not one. */
+static int
+get_buffer(PyObject *obj, Py_buffer *view, char fmt, int writable)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0) {
+        PyErr_Clear();
+        return -1;
+    }
+    const char *f = view->format ? view->format : "B";
+    if (*f == '<' || *f == '=' || *f == '@')
+        f++;
+    int same = f[0] == fmt || (fmt == 'q' && f[0] == 'l' && sizeof(long) == 8);
+    if (view->itemsize != 8 || !same || f[1] != '\0') {
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+/* INS hold and FIFO, filter, bus FIFO on y (n,): SensorPath.apply, written to out (n,).
+ * ws and c are SensorPath.workspace and .counters, checked by the caller. */
+static void
+apply_path(const double *y, double *ws, int64_t *c, double *out)
+{
+    const int64_t n = c[C_N], m = c[C_M];
+    const int64_t ins_frames = c[C_INS_FRAMES], bus_frames = c[C_BUS_FRAMES];
+    const int64_t rows_i = ins_frames > 0 ? ins_frames : 1;
+    const int64_t rows_b = bus_frames > 0 ? bus_frames : 1;
+    const int64_t *att = c + C_ATT;
+    double *state = ws, *held = ws + n, *ins_fifo = held + m;
+    double *bus_fifo = ins_fifo + rows_i * m, *a = bus_fifo + rows_b * n, *b = a + n;
+    double from_ins[MAX_FIELDS];
+    int64_t i, k = c[C_K];
+
+    if (k % c[C_INS_HOLD] == 0)                     /* the INS samples at 50 Hz */
+        for (i = 0; i < m; i++)
+            held[i] = y[att[i]];
+    c[C_K] = k + 1;
+    for (i = 0; i < n; i++) {                       /* s *= a; s += b * y */
+        double by = b[i] * y[i];
+        state[i] = state[i] * a[i];
+        state[i] = state[i] + by;
+    }
+    if (ins_frames == 0) {
+        memcpy(from_ins, held, (size_t)m * sizeof(double));
+    } else {
+        double *slot = ins_fifo + c[C_INS_K] * m;
+        memcpy(from_ins, slot, (size_t)m * sizeof(double));
+        memcpy(slot, held, (size_t)m * sizeof(double));
+        c[C_INS_K] = (c[C_INS_K] + 1) % ins_frames;
+    }
+    for (i = 0; i < m; i++)
+        state[att[i]] = from_ins[i];
+    if (bus_frames == 0) {
+        memcpy(out, state, (size_t)n * sizeof(double));
+    } else {
+        double *slot = bus_fifo + c[C_BUS_K] * n;
+        memcpy(out, slot, (size_t)n * sizeof(double));
+        memcpy(slot, state, (size_t)n * sizeof(double));
+        c[C_BUS_K] = (c[C_BUS_K] + 1) % bus_frames;
+    }
+    if (c[C_TIME] >= 0)
+        out[c[C_TIME]] = y[c[C_TIME]];              /* the frame's time stamp stays */
+}
+
+/* The counters and workspace describe a path on n fields (the layout above). */
+static int
+path_is_valid(const Py_buffer *ws, const Py_buffer *cv, Py_ssize_t n)
+{
+    const int64_t *c = (const int64_t *)cv->buf;
+    Py_ssize_t len = cv->len / 8, i;
+    if (len < C_ATT || c[C_N] != n || c[C_M] < 0 || c[C_M] > n || len != C_ATT + c[C_M])
+        return 0;
+    if (c[C_INS_HOLD] <= 0 || c[C_INS_FRAMES] < 0 || c[C_BUS_FRAMES] < 0
+        || c[C_K] < 0 || c[C_INS_K] < 0 || c[C_BUS_K] < 0 || c[C_TIME] < -1 || c[C_TIME] >= n)
+        return 0;
+    int64_t rows_i = c[C_INS_FRAMES] > 0 ? c[C_INS_FRAMES] : 1;
+    int64_t rows_b = c[C_BUS_FRAMES] > 0 ? c[C_BUS_FRAMES] : 1;
+    if (c[C_INS_K] >= rows_i || c[C_BUS_K] >= rows_b || rows_i > (1 << 20) || rows_b > (1 << 20))
+        return 0;
+    if (ws->len / 8 != n + c[C_M] + rows_i * c[C_M] + rows_b * n + 2 * n)
+        return 0;
+    for (i = 0; i < c[C_M]; i++)
+        if (c[C_ATT + i] < 0 || c[C_ATT + i] >= n)
+            return 0;
+    return 1;
+}
+
+PyDoc_STRVAR(sense_doc,
+"sense(frame, j, bias, noise, out, workspace, counters) -> bool\n\n"
+"Row j of `out` (rows, n) = the true `frame` (a tuple of n floats) + `bias` (n,) + row j of\n"
+"`noise` (rows, n), then through the sensor path whose state is `workspace`/`counters`\n"
+"(SensorPath's; both None: no sensor path), stepped in place. False: declined, nothing\n"
+"changed (run the Python code).");
+
+static PyObject *
+sense(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "sense() takes 7 arguments");
+        return NULL;
+    }
+    PyObject *frame = args[0];
+    if (!PyTuple_Check(frame))
+        Py_RETURN_FALSE;
+    Py_ssize_t n = PyTuple_GET_SIZE(frame), i;
+    if (n == 0 || n > MAX_FIELDS)
+        Py_RETURN_FALSE;
+    double y[MAX_FIELDS], out_row[MAX_FIELDS];
+    for (i = 0; i < n; i++) {
+        PyObject *v = PyTuple_GET_ITEM(frame, i);
+        if (!PyFloat_CheckExact(v))
+            Py_RETURN_FALSE;
+        y[i] = PyFloat_AS_DOUBLE(v);
+        if (!isfinite(y[i]))
+            Py_RETURN_FALSE;
+    }
+    Py_ssize_t j = PyLong_AsSsize_t(args[1]);
+    if (j < 0) {
+        PyErr_Clear();
+        Py_RETURN_FALSE;
+    }
+    int with_path = args[5] != Py_None;
+    if (!with_path && args[6] != Py_None)
+        Py_RETURN_FALSE;
+    Py_buffer bias, noise, out, ws, cv;
+    int ok = 0, got = 0;
+    if (get_buffer(args[2], &bias, 'd', 0) < 0)
+        goto done;
+    got = 1;
+    if (get_buffer(args[3], &noise, 'd', 0) < 0)
+        goto done;
+    got = 2;
+    if (get_buffer(args[4], &out, 'd', 1) < 0)
+        goto done;
+    got = 3;
+    if (with_path) {
+        if (get_buffer(args[5], &ws, 'd', 1) < 0)
+            goto done;
+        got = 4;
+        if (get_buffer(args[6], &cv, 'q', 1) < 0)
+            goto done;
+        got = 5;
+        if (!path_is_valid(&ws, &cv, n))
+            goto done;
+    }
+    if (bias.len != n * 8 || noise.len < (j + 1) * n * 8 || out.len < (j + 1) * n * 8
+        || noise.ndim != 2 || noise.shape[1] != n || out.ndim != 2 || out.shape[1] != n)
+        goto done;
+    const double *b = (const double *)bias.buf, *z = (const double *)noise.buf + j * n;
+    for (i = 0; i < n; i++) {                       /* y = frame; y += bias; y += noise[j] */
+        y[i] = y[i] + b[i];
+        y[i] = y[i] + z[i];
+    }
+    double *row = (double *)out.buf + j * n;
+    if (with_path) {
+        apply_path(y, (double *)ws.buf, (int64_t *)cv.buf, out_row);
+        memcpy(row, out_row, (size_t)n * sizeof(double));
+    } else {
+        memcpy(row, y, (size_t)n * sizeof(double));
+    }
+    ok = 1;
+done:
+    if (got >= 5) PyBuffer_Release(&cv);
+    if (got >= 4) PyBuffer_Release(&ws);
+    if (got >= 3) PyBuffer_Release(&out);
+    if (got >= 2) PyBuffer_Release(&noise);
+    if (got >= 1) PyBuffer_Release(&bias);
+    return PyBool_FromLong(ok);
+}
+
+static PyMethodDef methods[] = {
+    {"sense", (PyCFunction)(void (*)(void))sense, METH_FASTCALL, sense_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module_def = {
+    PyModuleDef_HEAD_INIT, "_sensing",
+    "C fast path of a card flight's sensing (CardAircraft._sense, SensorPath.apply); the\n"
+    "Python code is the definition, this module a tested copy of its per-frame work.",
+    -1, methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC
+PyInit__sensing(void)
+{
+    return PyModule_Create(&module_def);
+}
