@@ -9,9 +9,11 @@ from harness.aircraft import t2_data
 from harness.aircraft.disturbances import (
     SENSOR_FIELDS,
     DrydenTurbulence,
+    GustRotation,
     SensorErrors,
     body_to_ned,
     dryden_scales,
+    gust_ned_fps,
     gust_properties,
     jsbsim_turbulence_properties,
     random_stream,
@@ -102,6 +104,22 @@ def test_body_to_ned_takes_its_cosines_as_numpy_does() -> None:
         for bad in (math.inf, -math.inf, math.nan):
             assert np.array_equal(body_to_ned(v, 0.1, bad, 0.2),
                                   numpy_scalars(v, 0.1, np.float64(bad), 0.2), equal_nan=True)
+
+
+def test_gust_rotation_of_a_flight_is_gust_ned_fps_bit_for_bit() -> None:
+    """The card flight's rotation (one kept buffer for the cosines) gives exactly what
+    `gust_ned_fps` gives, for every frame of a flight, non-finite angles included."""
+    rng = np.random.default_rng(11)
+    gusts = np.ascontiguousarray(rng.normal(size=(3000, 4))[:, :3] * 5.0)
+    rotate = GustRotation()
+    angles = rng.uniform(-7.0, 7.0, (3000, 3))
+    angles[::500] = [math.inf, math.nan, -math.inf]
+    with np.errstate(invalid="ignore"):
+        for g, (phi, theta, psi) in zip(gusts, angles.tolist(), strict=True):
+            got = np.array(rotate(g, phi, theta, psi))
+            want = np.array(gust_ned_fps(g, phi, theta, psi))
+            assert got.tobytes() == want.tobytes() or (
+                np.isnan(got).all() and np.isnan(want).all())
 
 
 def test_jsbsim_turbulence_seeded_in_the_t2(trim_800ft_alpha3):

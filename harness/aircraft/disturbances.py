@@ -162,12 +162,11 @@ class DrydenTurbulence:
         return np.matmul(self._c, states[:, :, None])[:, :, 0]
 
 
-def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> np.ndarray:
-    """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad).
+def _direction_cosines(phi: float, theta: float, psi: float) -> tuple[float, ...]:
+    """The nine elements of C_bn (body <- NED) for the 3-2-1 Euler angles (rad), row by row.
 
-    The direction cosines are taken in Python floats (`math.cos` and `math.sin` equal
-    numpy's bit for bit here, and each product rounds as numpy's scalars do; checked in
-    tests/test_disturbances.py), the rotation by numpy's matrix-vector product."""
+    Taken in Python floats: `math.cos` and `math.sin` equal numpy's bit for bit here, and
+    each product rounds as numpy's scalars do (checked in tests/test_disturbances.py)."""
     try:
         cf, sf = math.cos(phi), math.sin(phi)
         ct, st = math.cos(theta), math.sin(theta)
@@ -175,11 +174,15 @@ def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> n
     except ValueError:  # an infinite angle: NaN, as numpy gives it
         cf, sf, ct, st, cp, sp = (float(f(a)) for a in (phi, theta, psi)
                                   for f in (np.cos, np.sin))
-    c_bn = np.array([  # body <- NED
-        [ct * cp, ct * sp, -st],
-        [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],
-        [cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct],
-    ])
+    return (ct * cp, ct * sp, -st,
+            sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,
+            cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct)
+
+
+def body_to_ned(vec_body: np.ndarray, phi: float, theta: float, psi: float) -> np.ndarray:
+    """Rotate a body-axis vector (3,) to north-east-down with the 3-2-1 Euler angles (rad):
+    C_bn' v, by numpy's matrix-vector product."""
+    c_bn = np.array(_direction_cosines(phi, theta, psi)).reshape(3, 3)
     return c_bn.T @ np.asarray(vec_body, dtype=float)
 
 
@@ -192,6 +195,21 @@ def gust_ned_fps(gust_body_m_s: np.ndarray, phi: float, theta: float,
     """[north, east, down] (ft/s) for body-axis linear gusts [u_g, v_g, w_g] (m/s): the
     values of `GUST_PROPERTIES`."""
     return [v / FT for v in body_to_ned(gust_body_m_s[:3], phi, theta, psi).tolist()]
+
+
+class GustRotation:
+    """`gust_ned_fps` for every frame of a flight, the same products: the direction cosines
+    go into one buffer kept for the flight (C_bn' a view of it, laid out as `body_to_ned`'s)
+    instead of a new matrix each frame. Call with a contiguous float64 gust (3,)."""
+
+    def __init__(self) -> None:
+        self._cosines = np.empty(9)
+        self._c_nb = self._cosines.reshape(3, 3).T
+
+    def __call__(self, gust_body_m_s: np.ndarray, phi: float, theta: float,
+                 psi: float) -> list[float]:
+        self._cosines[:] = _direction_cosines(phi, theta, psi)
+        return [v / FT for v in (self._c_nb @ gust_body_m_s).tolist()]
 
 
 def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,

@@ -242,7 +242,12 @@ class T2Sim:
 
     def surface_positions(self) -> np.ndarray:
         """Actual surface positions (after delay, actuator, stuck faults) [rad], shape (16,)."""
-        return np.array([get() for get in self._pos_getters])
+        return np.array(self.surface_position_list())
+
+    def surface_position_list(self) -> list[float]:
+        """`surface_positions` as a list, for a record kept frame by frame (made an array
+        once, at the end)."""
+        return [get() for get in self._pos_getters]
 
     def inertia_tensor(self) -> np.ndarray:
         """Current inertia tensor about the cg, body axes [slug ft^2], shape (3, 3)."""

@@ -49,6 +49,7 @@ from harness.core.inputfiles import FORMAT_CONFIG
 
 DEG = np.pi / 180.0
 N_SEG = len(SEGMENTS)
+MAX_LATENCY_S = 1.0  # the longest input latency a card may give (s)
 DAMAGE_CASE_NAMES: dict[int, str] = dict(enumerate(DAMAGE_CASES, start=1))
 _ELEVATOR = np.array([SEGMENT_INDEX[seg] for seg in SURFACE_GROUPS["elevator"]])
 _AILERON_L, _AILERON_R = SEGMENT_INDEX["aileron_l"], SEGMENT_INDEX["aileron_r"]
@@ -84,7 +85,8 @@ class Latency(_Fault):
     """Transport delay on input (surface-command) channels."""
 
     kind: Literal["latency"]
-    delay_s: float = Field(ge=0.0, le=1.0, description="delay (s), rounded to whole frames")
+    delay_s: float = Field(ge=0.0, le=MAX_LATENCY_S,
+                           description="delay (s), rounded to whole frames")
     channels: Channels = Field(
         default="all", description="'all', group names (elevator, aileron, ...) or segments")
 
@@ -319,7 +321,8 @@ def change_times(faults: list) -> tuple[float, ...]:
     return tuple(sorted({f.start_s for f in faults} | ends))
 
 
-def delay_frames(delay_s: np.ndarray, dt: float, max_delay_s: float = 1.0) -> np.ndarray:
+def delay_frames(delay_s: np.ndarray, dt: float,
+                 max_delay_s: float = MAX_LATENCY_S) -> np.ndarray:
     """Per-channel delays `delay_s` (s) in whole frames of `dt` (int array); ValueError
     outside 0..max_delay_s."""
     frames = np.rint(np.asarray(delay_s, dtype=float) / dt).astype(int)
@@ -338,7 +341,8 @@ class ChannelDelay:
     command. One delay on every channel reads one row of the buffer.
     """
 
-    def __init__(self, dt: float, n_channels: int = N_SEG, max_delay_s: float = 1.0) -> None:
+    def __init__(self, dt: float, n_channels: int = N_SEG,
+                 max_delay_s: float = MAX_LATENCY_S) -> None:
         if dt <= 0:
             raise ValueError(f"dt must be > 0, got {dt}")
         self.dt = dt
@@ -361,9 +365,11 @@ class ChannelDelay:
         """Store `command` (n_channels,) for this frame; return the delayed commands."""
         return self.push_frames(command, delay_frames(delay_s, self.dt, self.max_delay_s))
 
-    def push_frames(self, command: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    def push_frames(self, command: np.ndarray, frames: np.ndarray,
+                    plus: np.ndarray | None = None) -> np.ndarray:
         """Store `command` (n_channels,); return per channel the command of frames[i] frames
-        ago (frames: (n_channels,) int in 0..max_frames, from `delay_frames`), a new array."""
+        ago (frames: (n_channels,) int in 0..max_frames, from `delay_frames`), a new array,
+        with `plus` (n_channels,) added if given."""
         if frames is not self._last:
             if np.any(frames < 0) or np.any(frames > self.max_frames):
                 raise ValueError(f"delay outside 0..{self.max_frames * self.dt:g} s")
@@ -375,5 +381,7 @@ class ChannelDelay:
         row = k % n
         self._buf[row] = command
         if self._uniform is not None:
-            return self._buf[(k - self._uniform) % n].copy()
-        return self._buf[(k - frames) % n, self._columns]
+            out = self._buf[(k - self._uniform) % n]
+            return out.copy() if plus is None else out + plus
+        out = self._buf[(k - frames) % n, self._columns]
+        return out if plus is None else out + plus

@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from harness.aircraft.disturbances import GUST_PROPERTIES, gust_ned_fps
-from harness.aircraft.sensor_path import FrameDelay, SensorPath, sensing
+from harness.aircraft.disturbances import GUST_PROPERTIES, GustRotation
+from harness.aircraft.sensor_path import SensorPath, sensing
 from harness.aircraft.sim import (
     SEGMENTS,
     SENSOR_FIELDS,
@@ -21,7 +21,7 @@ from harness.aircraft.sim import (
     reused_sim,
 )
 from harness.cards.card import Card
-from harness.cards.faults import ChannelDelay, FaultState
+from harness.cards.faults import MAX_LATENCY_S, ChannelDelay, FaultState
 from harness.cards.limits import DIVERGED
 from harness.core.errors import HarnessError
 from harness.flight.announce import announcements
@@ -57,8 +57,6 @@ class CardAircraft:
         for name, value in self.plan.jsbsim_turbulence.items():
             self.sim[name] = value
         self.alpha_ref = math.radians(tp.alpha_deg)
-        self.delay = ChannelDelay(self.dt)
-        self.delay.reset(tp.surfaces_rad)
         self._bias, self._noise = self.plan.sensor_bias, self.plan.sensor_noise
         latencies = model_params()["loop_latencies"]
         self.sensor_path = (SensorPath(SENSOR_FIELDS, latencies, self.dt)
@@ -67,13 +65,18 @@ class CardAircraft:
         self._sensed_rows = np.empty(self._noise.shape)
         self._path_state = ((None, None) if self.sensor_path is None else
                             (self.sensor_path.workspace, self.sensor_path.counters))
-        self.uplink = FrameDelay(round(latencies["uplink_delay_s"] / self.dt)
-                                 if card.latencies.uplink else 0)
-        self.uplink.reset(tp.surfaces_rad)
+        # AirSTAR's uplink delay (whole frames) and the card's input latency, one FIFO: the
+        # command of frame k applied at k + uplink + latency (the trim before that)
+        self.uplink_frames = (round(latencies["uplink_delay_s"] / self.dt)
+                              if card.latencies.uplink else 0)
+        self.delay = ChannelDelay(self.dt, max_delay_s=MAX_LATENCY_S + self.uplink_frames
+                                  * self.dt)
+        self.delay.reset(tp.surfaces_rad)
         # the plan's linear gusts [u_g, v_g, w_g] (m/s, body) by frame, contiguous rows
         self._gusts = (None if self.plan.gusts is None
                        else np.ascontiguousarray(self.plan.gusts[:, :3]))
         if self._gusts is not None:
+            self._gust_ned_fps = GustRotation()
             self._set_gust_north, self._set_gust_east, self._set_gust_down = (
                 self.sim.setter(p) for p in GUST_PROPERTIES)
         self._limit_check = self.plan.limit_check
@@ -85,7 +88,7 @@ class CardAircraft:
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
         self.applied: list[np.ndarray] = []
-        self.positions: list[np.ndarray] = []
+        self.positions: list[list[float]] = []  # surface positions (rad) after each frame
         self.fault_rows: list[dict[str, float]] = []
         self.events: list[str] = []
         self._apply_faults(0)
@@ -121,7 +124,7 @@ class CardAircraft:
                 self.events.append(f"t={k * self.dt:.3f}s faults: {', '.join(names)}")
         if fs is not self._faults:
             self._faults = fs
-            self._latency = self.plan.latency_frames[k]
+            self._latency = self.plan.latency_frames[k] + self.uplink_frames
             self._record = fs.record()
             self._feedback = ((fs.cm_alpha_method == "feedback" and fs.cm_alpha_fraction != 0.0)
                               or (fs.cl_p_method == "feedback" and fs.cl_p_increment != 0.0))
@@ -132,21 +135,20 @@ class CardAircraft:
         if k in self._change_frames:
             self._apply_faults(k)
         f = self.frame
-        u = self.delay.push_frames(self.uplink.push(surfaces), self._latency)
-        if self._feedback:
-            u = u + self._faults.feedback_surfaces(f.alpha, f.p, f.V, self.alpha_ref,
-                                                   self.cond.cm_alpha, self.cond.feedback)
-        else:  # the same sum (a -0.0 command is applied as +0.0 either way)
-            u = u + self._no_feedback
+        # the delayed command plus the feedback faults' increments (none: + 0.0, the same sum,
+        # so that a -0.0 command is applied as +0.0 either way)
+        u = self.delay.push_frames(surfaces, self._latency, self._faults.feedback_surfaces(
+            f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha, self.cond.feedback)
+            if self._feedback else self._no_feedback)
         if self._gusts is not None:
-            north, east, down = gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi)
+            north, east, down = self._gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi)
             self._set_gust_north(north)
             self._set_gust_east(east)
             self._set_gust_down(down)
         self.applied.append(u)
         self.fault_rows.append(self._record)  # shared by the frames of one fault state
         self.frame = self.sim.step(u, throttle)
-        self.positions.append(self.sim.surface_positions())
+        self.positions.append(self.sim.surface_position_list())
         self.true_frames.append(self.frame)
         self.k = k + 1
         return self._sense(self.frame)
