@@ -68,6 +68,32 @@ def test_feedback_method_moves_surfaces_not_aero():
     assert np.count_nonzero(du) == 6
 
 
+def test_feedback_increments_are_zero_plus_the_increment_into_any_buffer():
+    """Bit for bit 0.0 + d (elevators, left aileron) and 0.0 - d (right aileron) on zeros,
+    -0.0 increments included, whether a new array or a reused per-frame buffer."""
+    d = FeedbackDerivatives(cm_delta_e=-2.0, cl_delta_a=0.1, span_m=2.0)
+    rng = np.random.default_rng(3)
+    buffer = np.full(len(SEGMENT_INDEX), np.nan)
+    for cm, cl in ((-0.5, 0.2), (-0.5, 0.0), (0.0, 0.2)):
+        st = fault_state(schedule(
+            {"kind": "cm_alpha", "start_s": 0, "fraction": cm, "method": "feedback"},
+            {"kind": "cl_p", "start_s": 0, "increment": cl, "method": "feedback"}), 1.0)
+        for alpha, p in [(0.05, 0.0), (0.05, -0.0), *rng.normal(0.0, 0.3, (50, 2)).tolist()]:
+            want = np.zeros(len(SEGMENT_INDEX))
+            if cm:
+                e = cm * -1.0 * (alpha - 0.05) / d.cm_delta_e
+                for seg in ("elevator_lo", "elevator_li", "elevator_ri", "elevator_ro"):
+                    want[SEGMENT_INDEX[seg]] = 0.0 + e
+            if cl:
+                a = cl * (p * d.span_m / (2.0 * 50.0)) / d.cl_delta_a
+                want[SEGMENT_INDEX["aileron_l"]] = 0.0 + a
+                want[SEGMENT_INDEX["aileron_r"]] = 0.0 - a
+            args = (alpha, p, 50.0, 0.05, -1.0, d)
+            assert st.feedback_surfaces(*args).tobytes() == want.tobytes()
+            assert st.feedback_surfaces(*args, out=buffer) is buffer
+            assert buffer.tobytes() == want.tobytes()
+
+
 def test_surface_failures_and_damage():
     f = schedule({"kind": "surface", "start_s": 1, "channels": "aileron_r", "mode": "stuck",
                   "stuck_deg": 2.0},

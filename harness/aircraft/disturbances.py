@@ -150,14 +150,23 @@ class DrydenTurbulence:
         The state-independent products (the noise through the Cholesky factor, the output
         matrix on every state) are taken as stacked matrix-vector products, which numpy
         evaluates with the same BLAS matrix-vector kernel per row as `step`'s ``@``; only
-        the recursion itself loops in Python."""
+        the recursion itself loops in Python.
+
+        (*) Phi is a transposed view (column-major strides, `_discretized`), for which ``@``
+        calls ``cblas_dgemv(RowMajor, Trans, ...)`` (numpy/_core/src/umath/matmul.c.src,
+        ``gemv``), the column-major non-transposed kernel; ``ndarray.dot`` of its
+        column-major copy calls ``cblas_dgemv(ColMajor, NoTrans, ...)``
+        (numpy/_core/src/common/cblasfuncs.c): the same kernel, the same sums (a C-ordered
+        copy would not be: ``dot`` then takes the transposed kernel). tests/test_disturbances.py
+        checks ``sequence`` against ``step`` bit for bit."""
         z = self._rng.standard_normal((n_frames, len(self._x)))
         noise = np.matmul(self._qd_chol, z[:, :, None])[:, :, 0]
         states = np.empty_like(z)
-        phi, x = self._phi, self._x
+        x = self._x
+        transition = np.asfortranarray(self._phi).dot  # = `phi @ x`, half the overhead (*)
         for k in range(n_frames):
             states[k] = x
-            x = phi @ x + noise[k]
+            x = transition(x) + noise[k]
         self._x = x
         return np.matmul(self._c, states[:, :, None])[:, :, 0]
 
@@ -209,7 +218,9 @@ class GustRotation:
     def __call__(self, gust_body_m_s: np.ndarray, phi: float, theta: float,
                  psi: float) -> list[float]:
         self._cosines[:] = _direction_cosines(phi, theta, psi)
-        return [v / FT for v in (self._c_nb @ gust_body_m_s).tolist()]
+        # `.dot` on this Fortran-ordered view makes the BLAS call `@` makes (column-major,
+        # not transposed: numpy's cblasfuncs.c and matmul.c.src), with less overhead
+        return [v / FT for v in self._c_nb.dot(gust_body_m_s).tolist()]
 
 
 def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,

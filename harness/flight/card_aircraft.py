@@ -7,6 +7,7 @@ loop latencies (`harness.aircraft.sensor_path`).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -81,9 +82,10 @@ class CardAircraft:
                 self.sim.setter(p) for p in GUST_PROPERTIES)
         self._limit_check = self.plan.limit_check
         self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
+        self._increments = np.zeros(len(SEGMENTS))  # the feedback faults' (each frame anew)
         self._faults: FaultState | None = None
         self._change_frames = frozenset(self.plan.change_frames)
-        self._calls = announcements(card, lambda t: first_frame_at(t, self.dt))
+        self._events = self._events_by_frame()
         self.k = 0
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
@@ -138,8 +140,8 @@ class CardAircraft:
         # the delayed command plus the feedback faults' increments (none: + 0.0, the same sum,
         # so that a -0.0 command is applied as +0.0 either way)
         u = self.delay.push_frames(surfaces, self._latency, self._faults.feedback_surfaces(
-            f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha, self.cond.feedback)
-            if self._feedback else self._no_feedback)
+            f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha, self.cond.feedback,
+            self._increments) if self._feedback else self._no_feedback)
         if self._gusts is not None:
             north, east, down = self._gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi)
             self._set_gust_north(north)
@@ -153,17 +155,25 @@ class CardAircraft:
         self.k = k + 1
         return self._sense(self.frame)
 
-    def card_events(self, k: int, t: float) -> list[str]:
+    def card_events(self, k: int, t: float) -> Sequence[str]:
         """closed_loop's event hook: the test conductor's calls of frame k (events ahead and
         inputs starting, `harness.flight.announce`) and faults starting or ending (STATUSTEXT)."""
-        calls = self._calls.get(k, [])
-        if k not in self._change_frames:
-            return calls
-        active = self.plan.fault_states[k].active
-        return calls + [f"fault {f.kind} {'on' if i in active else 'off'}"
-                for i, f in enumerate(self.card.faults)
-                if k in {first_frame_at(f.start_s, self.dt),
-                         first_frame_at(f.end_s if f.end_s is not None else math.inf, self.dt)}]
+        return self._events.get(k, ())
+
+    def _events_by_frame(self) -> dict[int, list[str]]:
+        """`card_events` of every frame that has any, from the plan."""
+        calls = announcements(self.card, lambda t: first_frame_at(t, self.dt))
+        out = {k: list(texts) for k, texts in calls.items()}
+        for k in self.plan.change_frames:
+            active = self.plan.fault_states[k].active
+            faults = [f"fault {f.kind} {'on' if i in active else 'off'}"
+                      for i, f in enumerate(self.card.faults)
+                      if k in {first_frame_at(f.start_s, self.dt),
+                               first_frame_at(f.end_s if f.end_s is not None else math.inf,
+                                              self.dt)}]
+            if faults:
+                out[k] = out.get(k, []) + faults
+        return out
 
     def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
         """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k (a
