@@ -19,9 +19,16 @@ that noise does not move; callgrind runs Python about 50x slower (2-4 min a case
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
+from harness.core.threads import ONE_CORE_ENV
+
+# one thread per native pool from the start, as a campaign worker process has it: otherwise
+# OpenBLAS starts its thread pool at numpy's import and callgrind counts what its idle
+# server threads execute too
+os.environ.update(ONE_CORE_ENV)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_campaign import CARD, _bare_flight, _card_flight, without_model  # noqa: E402

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping
 from typing import IO, Any
 
@@ -53,6 +56,36 @@ def file_text(value: Any) -> str:
     """The text of a JSON file the harness writes (`dumps` and one newline): a design file's
     text, whose bytes the ground's declared design digest is taken of."""
     return dumps(value) + "\n"
+
+
+_texts: OrderedDict[bytes, str] = OrderedDict()  # pickle of a document -> its file text
+_MAX_TEXTS = 16
+_texts_lock = threading.Lock()  # campaign workers are threads of one process
+
+
+def cached_file_text(value: Any) -> str:
+    """`file_text(value)` for a document written (or digested) again and again, a design
+    once per run: remembered per content, so it is encoded once per process.
+
+    The key is the document's pickle: equal pickles of plain data (dicts in their order,
+    lists, floats with their sign and NaN payload, numpy arrays with their dtype) are the
+    same content, hence the same text; a document that cannot be pickled is encoded anew.
+    The pickle costs about a tenth of the encoding (floats as 8 bytes, not as decimal)."""
+    try:
+        key = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:  # noqa: BLE001 (any object pickle refuses: no key, no cache)
+        return file_text(value)
+    with _texts_lock:
+        text = _texts.get(key)
+        if text is not None:
+            _texts.move_to_end(key)
+            return text
+    text = file_text(value)
+    with _texts_lock:
+        _texts[key] = text
+        while len(_texts) > _MAX_TEXTS:
+            _texts.popitem(last=False)
+    return text
 
 
 def dump(value: Any, fp: IO[str], **kwargs: Any) -> None:

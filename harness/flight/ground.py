@@ -103,7 +103,7 @@ def hosted_law(name: str, design_data: dict, params: dict | None = None,
 
     check_law_name(name)  # before the design: a bad name is the error a user sees first
     if design_raw is None:
-        design_raw = jsonio.file_text(design_data).encode()
+        design_raw = jsonio.cached_file_text(design_data).encode()
     try:
         design = Design.from_dict(design_data)
     except ValueError as exc:  # controllers' input errors are ValueError subclasses

@@ -224,7 +224,7 @@ def fly_unrecorded(card: Card, cond: FlightCondition, spec: ControllerSpec,
     if transport == "udp":  # the ground subprocess reads the design from a file
         with tempfile.TemporaryDirectory(prefix="harness-run-", dir=scratch_dir) as tmp:
             design_path = Path(tmp) / "design.json"
-            design_path.write_text(jsonio.file_text(design_data))
+            design_path.write_text(jsonio.cached_file_text(design_data))
             aircraft, flight = fly_once(card, cond, spec, design_data, transport,
                                         design_path, sim=sim)
     else:
@@ -277,7 +277,7 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
     """Fly one controller, writing its run into `folder`; (metrics, verdict detail)."""
 
     design_data = controller_design(cond, spec)
-    design_text = jsonio.file_text(design_data)
+    design_text = jsonio.cached_file_text(design_data)
     design_path = write_text(folder / DESIGN_FILE, design_text)
     given = {DESIGN_FILE: hashlib.sha256(design_text.encode()).hexdigest()}  # as flown
     aircraft, flight = fly_once(card, cond, spec, design_data, transport, design_path,
