@@ -1,5 +1,5 @@
 """Build of the packages, their data and the optional C fast paths `harness.link._wire` and
-`harness.aircraft._sensing` (metadata: pyproject.toml).
+`harness.aircraft._frame` (metadata: pyproject.toml).
 
 The T2 model's source is the repository's top-level ``aircraft/`` (generated, committed); the
 wheel carries it as ``harness/aircraft_data/`` (found with importlib.resources,
@@ -19,7 +19,7 @@ DATA_PACKAGES = [AIRCRAFT_DATA, *(f"{AIRCRAFT_DATA}.{name}"
                                   for name in find_namespace_packages(where="aircraft"))]
 
 # the optional C fast paths (harness.core.native), each a tested copy of Python code
-NATIVE_MODULES = ("harness.link._wire", "harness.aircraft._sensing")
+NATIVE_MODULES = ("harness.link._wire", "harness.aircraft._frame")
 
 setup(
     packages=[*find_packages(include=["harness*", "controllers*"]), *DATA_PACKAGES],

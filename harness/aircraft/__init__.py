@@ -4,7 +4,8 @@
 `jsbsim_xml`, `t2_aero_xml`, `t2_systems_xml`), `sim` (the JSBSim wrapper at 200 Hz), `trim`,
 `linearize`, `surfaces` (the 16 surface segments and their groups), `t2_data` (NASA's T2
 numbers in SI), `sensor_path` (AirSTAR's inherent loop latencies), `disturbances` (seeded
-turbulence and sensor errors).
+turbulence and sensor errors), `fast_paths` (the C copies of per-frame arithmetic,
+`_frame.c`).
 
 May import: `harness.core`.
 """

@@ -14,9 +14,6 @@ ground computer (values and block paths in `aircraft/gtm_t2/t2_params.json`,
 The order is NASA's: sensor (with its noise and bias) -> anti-aliasing -> bus delay. Every
 element starts at steady state on the first frame it sees. Delays are whole frames of the sim
 (5 ms); the filter is discretized exactly for an input held over the frame.
-
-`sensing`: the C fast path `harness.aircraft._sensing` of a card flight's sensing (its
-`sense`), or None (`SENSING_ERROR` says why; `harness.core.native`).
 """
 
 from __future__ import annotations
@@ -24,10 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from harness.core import native
-
-sensing, SENSING_ERROR = native.load("harness.aircraft._sensing")
 
 ATTITUDE_FIELDS = ("phi", "theta", "psi")
 UNFILTERED_FIELDS = ("t",) + ATTITUDE_FIELDS       # the time stamp and the INS outputs
@@ -74,7 +67,7 @@ class SensorPath:
     ``loop_latencies`` of the model parameters; dt: frame [s]. `apply(y)` (shape (n,)) returns
     what reaches the link this frame (a new array).
 
-    The state lives in two arrays, so that the C fast path `harness.aircraft._sensing` (which
+    The state lives in two arrays, so that the C fast path `harness.aircraft._frame` (which
     `harness.flight.card_aircraft` calls) steps the same state in place: `workspace` (float64)
     = [filter state (n) | INS sample held (m) | INS FIFO (max(F_i, 1) x m) | bus FIFO
     (max(F_b, 1) x n) | filter pole a (n) | input weight 1 - a (n)] and `counters` (int64) =

@@ -1,10 +1,10 @@
-"""The optional C fast paths (`harness.link._wire`, `harness.aircraft._sensing`): loading one.
+"""The optional C fast paths (`harness.link._wire`, `harness.aircraft._frame`): loading one.
 
 Each is a tested copy of per-frame Python code that stays its definition; if the build could
 not compile it the package installs without it and the Python code runs. HARNESS_PURE_PYTHON=1
 turns every fast path off (to compare, or to rule one out); the test suite fails on a missing
 fast path unless HARNESS_ALLOW_PURE_PYTHON=1 (tests/test_link_codec.py,
-tests/test_sensing_native.py), so a silently failed build is noticed.
+tests/test_frame_native.py), so a silently failed build is noticed.
 """
 
 from __future__ import annotations

@@ -11,8 +11,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from harness.aircraft import fast_paths
 from harness.aircraft.disturbances import GUST_PROPERTIES, GustRotation
-from harness.aircraft.sensor_path import SensorPath, sensing
+from harness.aircraft.sensor_path import SensorPath
 from harness.aircraft.sim import (
     SEGMENTS,
     SENSOR_FIELDS,
@@ -99,10 +100,11 @@ class CardAircraft:
     def _sense(self, frame: SensorFrame) -> np.ndarray:
         """The j-th sensed frame: true + bias + the plan's noise row j, then the sensor path
         (after the first frame, which starts the path, by the C fast path when it is built and
-        does not decline: `harness.aircraft._sensing`, the same operations)."""
+        does not decline: `harness.aircraft._frame`, the same operations)."""
         j = len(self.sensed)
-        if j and sensing is not None and sensing.sense(
-                frame, j, self._bias, self._noise, self._sensed_rows, *self._path_state):
+        fast = fast_paths.frame
+        if j and fast is not None and fast.sense(frame, j, self._bias, self._noise,
+                                                 self._sensed_rows, *self._path_state):
             y = self._sensed_rows[j]
             self.sensed.append(y)
             return y

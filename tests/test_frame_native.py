@@ -1,37 +1,39 @@
-"""The C fast path of a card flight's sensing (`harness.aircraft._sensing`) is a bit-identical
-copy of its Python definition (`CardAircraft._sense`, `SensorPath.apply`), and declines where
-it could not be."""
+"""The C fast paths of a card flight's aircraft side (`harness.aircraft._frame`) are
+bit-identical copies of their Python definitions (`CardAircraft._sense` with
+`SensorPath.apply`; the gust rotation's direction cosines), and decline where they could not
+be."""
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
 import pytest
 
-from harness.aircraft import sensor_path
+from harness.aircraft import fast_paths
+from harness.aircraft.disturbances import _direction_cosines
 from harness.aircraft.sensor_path import SensorPath
 from harness.aircraft.sim import FRAME_DT, SENSOR_FIELDS, SensorFrame, model_params
 from harness.cards.loading import load_card
 from harness.core.paths import REPO_ROOT
-from harness.flight import card_aircraft
 from harness.flight.condition import controller_design, prepare_condition
 from harness.flight.runner import fly_once, history_table
 
 CARDS = REPO_ROOT / "test_cards"
 LAT = model_params()["loop_latencies"]
 N = len(SENSOR_FIELDS)
-native = sensor_path.sensing
+native = fast_paths.frame
 needs_native = pytest.mark.skipif(native is None,
-                                  reason=f"C fast path not in use: {sensor_path.SENSING_ERROR}")
+                                  reason=f"C fast path not in use: {fast_paths.FRAME_ERROR}")
 
 
 def test_native_extension_is_built():
     """CI builds the extension (`pip install -e .`); a silently failed build fails here."""
     if os.environ.get("HARNESS_ALLOW_PURE_PYTHON") == "1" or (
             os.environ.get("HARNESS_PURE_PYTHON") == "1"):
-        pytest.skip("HARNESS_ALLOW_PURE_PYTHON=1: the Python-only sensing is accepted")
-    assert native is not None, f"C fast path missing: {sensor_path.SENSING_ERROR}"
+        pytest.skip("HARNESS_ALLOW_PURE_PYTHON=1: the Python-only aircraft side is accepted")
+    assert native is not None, f"C fast path missing: {fast_paths.FRAME_ERROR}"
 
 
 def _python_sense(frame, j, bias, noise, path):
@@ -110,10 +112,33 @@ def test_sense_declines_what_it_does_not_reproduce_and_changes_nothing() -> None
     assert native.sense(good, 1, bias, noise, rows, *state) is True
 
 
+@needs_native
+def test_direction_cosines_are_the_python_products_bit_for_bit() -> None:
+    rng = np.random.default_rng(13)
+    out = np.empty(9)
+    angles = np.concatenate([rng.uniform(-7.0, 7.0, (20000, 3)),
+                             rng.uniform(-1e6, 1e6, (200, 3)),
+                             [[0.0, -0.0, math.pi], [1e-300, -5e-324, 2.0 ** 60]]])
+    for phi, theta, psi in angles.tolist():
+        assert native.direction_cosines(out, phi, theta, psi) is True
+        assert out.tobytes() == np.array(_direction_cosines(phi, theta, psi)).tobytes()
+
+
+@needs_native
+def test_direction_cosines_decline_non_finite_angles_and_other_arguments() -> None:
+    out = np.full(9, 7.0)
+    for args in [(out, math.inf, 0.0, 0.0), (out, 0.0, math.nan, 0.0), (out, 0.0, 0.0, 1),
+                 (out, np.float64(0.1), 0.0, 0.0), (np.empty(8), 0.1, 0.2, 0.3),
+                 (np.empty(9, dtype=np.float32), 0.1, 0.2, 0.3),
+                 (np.empty(18)[::2], 0.1, 0.2, 0.3)]:
+        assert native.direction_cosines(*args) is False
+    assert np.all(out == 7.0)
+
+
 def _history(monkeypatch, use_native: bool):
     card = load_card(CARDS / "airstar" / "case1.yaml")
     if not use_native:
-        monkeypatch.setattr(card_aircraft, "sensing", None)
+        monkeypatch.setattr(fast_paths, "frame", None)
     cond = prepare_condition(card)
     spec = card.controllers[0]
     aircraft, flight = fly_once(card, cond, spec, controller_design(cond, spec), "in_process")

@@ -1,18 +1,24 @@
-/* harness.aircraft._sensing: optional C fast path of the sensing of a card's flight.
+/* harness.aircraft._frame: optional C fast paths of the aircraft side of a card's flight,
+ * the per-frame arithmetic on small vectors that numpy calls cost more than they compute.
  *
- * The Python code stays the definition: harness/flight/card_aircraft.py (CardAircraft._sense:
- * the true frame plus the plan's bias and noise row) and harness/aircraft/sensor_path.py
- * (SensorPath.apply: INS hold and FIFO, anti-aliasing filter, bus FIFO). `sense` is a tested
- * copy of that per-frame work (tests/test_sensing_native.py): the same IEEE double operations
- * in the same order, on the same state (SensorPath.workspace and .counters, stepped in place).
+ * The Python code stays the definition; each function here is a tested copy of it
+ * (tests/test_frame_native.py): the same IEEE double operations in the same order, the same
+ * libm calls as CPython's math module (sin, cos), on the same state:
  *
- * It declines (returns False, nothing changed) whenever the Python code could raise or give a
- * result this code does not reproduce: a frame that is not a tuple of n floats, a non-finite
- * value in it (which NaN payload survives an operation between two NaNs depends on operand
- * order in the machine code), a row j outside the arrays, arrays of another type, shape or
- * layout than the ones described below. The caller then runs the Python code.
+ * - sense: CardAircraft._sense (harness/flight/card_aircraft.py: the true frame plus the plan's
+ *   bias and noise row) and SensorPath.apply (harness/aircraft/sensor_path.py: INS hold and
+ *   FIFO, anti-aliasing filter, bus FIFO), stepping SensorPath.workspace and .counters in place;
+ * - direction_cosines: disturbances._direction_cosines (the gust rotation's C_bn), written into
+ *   GustRotation's buffer.
  *
- * Build: -O2 -ffp-contract=off -fno-fast-math (no contraction of a * b + c into one FMA).
+ * A function declines (returns False, nothing changed) whenever the Python code could raise or
+ * give a result this code does not reproduce: an argument of another type, shape or layout
+ * than described, a row outside the arrays, a non-finite value (math.cos raises on an
+ * infinite angle; which NaN payload survives an operation between two NaNs depends on operand
+ * order in the machine code). The caller then runs the Python code.
+ *
+ * Build: -O2 -ffp-contract=off -fno-fast-math (no contraction of a * b + c into one FMA), and
+ * no builtin sin/cos (GCC would otherwise merge sin(x) and cos(x) into one sincos call).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -200,20 +206,67 @@ done:
     return PyBool_FromLong(ok);
 }
 
+PyDoc_STRVAR(direction_cosines_doc,
+"direction_cosines(out, phi, theta, psi) -> bool\n\n"
+"The nine elements of C_bn (body <- NED) for the 3-2-1 Euler angles (rad, floats), row by\n"
+"row, into `out` (9,) float64; False: declined (a non-finite angle, another type).");
+
+static PyObject *
+direction_cosines(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "direction_cosines() takes 4 arguments");
+        return NULL;
+    }
+    double angle[3];
+    for (int i = 0; i < 3; i++) {
+        if (!PyFloat_CheckExact(args[1 + i]))
+            Py_RETURN_FALSE;
+        angle[i] = PyFloat_AS_DOUBLE(args[1 + i]);
+        if (!isfinite(angle[i]))
+            Py_RETURN_FALSE;
+    }
+    Py_buffer view;
+    if (get_buffer(args[0], &view, 'd', 1) < 0)
+        Py_RETURN_FALSE;
+    if (view.len != 9 * 8) {
+        PyBuffer_Release(&view);
+        Py_RETURN_FALSE;
+    }
+    /* cf, sf = cos(phi), sin(phi); ct, st = ...theta; cp, sp = ...psi (math.cos, math.sin) */
+    const double cf = cos(angle[0]), sf = sin(angle[0]);
+    const double ct = cos(angle[1]), st = sin(angle[1]);
+    const double cp = cos(angle[2]), sp = sin(angle[2]);
+    double *c = (double *)view.buf;
+    c[0] = ct * cp;
+    c[1] = ct * sp;
+    c[2] = -st;
+    c[3] = sf * st * cp - cf * sp;
+    c[4] = sf * st * sp + cf * cp;
+    c[5] = sf * ct;
+    c[6] = cf * st * cp + sf * sp;
+    c[7] = cf * st * sp - sf * cp;
+    c[8] = cf * ct;
+    PyBuffer_Release(&view);
+    Py_RETURN_TRUE;
+}
+
 static PyMethodDef methods[] = {
     {"sense", (PyCFunction)(void (*)(void))sense, METH_FASTCALL, sense_doc},
+    {"direction_cosines", (PyCFunction)(void (*)(void))direction_cosines, METH_FASTCALL,
+     direction_cosines_doc},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module_def = {
-    PyModuleDef_HEAD_INIT, "_sensing",
-    "C fast path of a card flight's sensing (CardAircraft._sense, SensorPath.apply); the\n"
+    PyModuleDef_HEAD_INIT, "_frame",
+    "C fast paths of the aircraft side of a card flight (sense, direction_cosines); the\n"
     "Python code is the definition, this module a tested copy of its per-frame work.",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 
 PyMODINIT_FUNC
-PyInit__sensing(void)
+PyInit__frame(void)
 {
     return PyModule_Create(&module_def);
 }
