@@ -14,12 +14,17 @@ flown with one controller so every task is one 4 s flight. First, in this proces
   in-process through the codec, rate doublets, no card) with the card's law and design,
   --bare-seconds long (60 s, `harness bench`'s default), frames per second;
 - the reference: the card flown in-process (`harness.flight.runner.fly_once`: the aircraft
-  set-up with its compiled plan, and the closed loop through the codec), frames per second.
+  set-up with its compiled plan, and the closed loop through the codec), frames per second,
+  each sample as many flights back to back as make the bare loop's frames (15 at 60 s), so
+  that both samples are exposed alike to the VM's bursts of speed.
 
 Both fly as a campaign worker does, with the native thread pools at one thread
 (`harness.core.threads.one_core`; `--threads` leaves them as they start).
 
     flight ratio = reference frames/s / bare closed loop frames/s     (goal >= 0.8)
+
+(best of each; also printed: the median and range of the ratio sample by sample, each card
+sample against the bare sample just before it, which the VM's drifts in speed move less).
 
 Then per worker count, a fresh campaign folder and a fresh LocalCluster:
 
@@ -60,6 +65,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -107,23 +113,42 @@ def _bare_flight(cond, law: str, design, frames: int):
     return frames, wall, cpu
 
 
+def _card_flights(card, cond, spec, design, n: int):
+    """`n` in-process flights of the card back to back: (frames, wall s, CPU s) of all."""
+    totals = [0, 0.0, 0.0]
+    for _ in range(n):
+        for i, v in enumerate(_card_flight(card, cond, spec, design)):
+            totals[i] += v
+    return tuple(totals)
+
+
 def reference_fps(card, cond, repeat: int, bare_seconds: float) -> dict:
     """Frames per second (wall and CPU of this process) of the card flown in-process and of
-    the bare closed loop with its law, each the best of `repeat` (interleaved; one warm-up
-    flight of each first)."""
+    the bare closed loop with its law, each the best of `repeat` samples (interleaved; one
+    warm-up sample of each first). A card sample is as many flights back to back as fly
+    the bare sample's frames: on a VM whose speed comes in bursts, the best of short samples
+    is faster than the best of long ones, so samples of unequal length would favour the
+    shorter one."""
     spec = card.controllers[0]
     design = controller_design(cond, spec)
     bare_frames = int(round(bare_seconds / 0.005))
+    flights = max(1, round(bare_frames / int(round(card.duration_s / 0.005))))
     best = {"card": (0.0, 0.0), "bare": (0.0, 0.0)}
+    pairs = []  # card / bare frames per CPU second of the samples taken one after the other
     for i in range(repeat + 1):  # the first flights warm the caches up
+        rates = {}
         for key, run in (("bare", lambda: _bare_flight(cond, spec.law, design, bare_frames)),
-                         ("card", lambda: _card_flight(card, cond, spec, design))):
+                         ("card", lambda: _card_flights(card, cond, spec, design, flights))):
             frames, wall, cpu = run()
+            rates[key] = frames / cpu
             if i:
                 best[key] = (max(best[key][0], frames / wall), max(best[key][1], frames / cpu))
+        if i:
+            pairs.append(rates["card"] / rates["bare"])
     return {"card_fps": best["card"][0], "card_cpu_fps": best["card"][1],
             "bare_fps": best["bare"][0], "bare_cpu_fps": best["bare"][1],
-            "bare_frames": bare_frames, "law": spec.law}
+            "paired": sorted(pairs), "bare_frames": bare_frames, "card_flights": flights,
+            "law": spec.law}
 
 
 def without_model(card) -> dict[str, object]:
@@ -285,9 +310,12 @@ def main() -> None:
           f"{bare:.0f} frames/s ({bare_cpu:.0f} frames per CPU second), best of {args.repeat}")
     print(f"in-process card flight (fly_once): {ref['card_fps']:.0f} frames/s "
           f"({800 / ref['card_fps']:.3f} s per 800-frame run; {ref['card_cpu_fps']:.0f} frames "
-          f"per CPU second), best of {args.repeat}")
+          f"per CPU second), best of {args.repeat} samples of {ref['card_flights']} flights")
+    paired = ref["paired"]
     print(f"flight ratio card / bare loop: {ref['card_fps'] / bare:.2f} "
-          f"(CPU: {ref['card_cpu_fps'] / bare_cpu:.2f}); goal >= 0.8")
+          f"(CPU: {ref['card_cpu_fps'] / bare_cpu:.2f}); goal >= 0.8; sample by sample (CPU, "
+          f"each card sample against the bare one before it): median "
+          f"{statistics.median(paired):.2f}, {paired[0]:.2f}-{paired[-1]:.2f}")
     if args.without_model:
         for name, variant in without_model(card).items():
             r = reference_fps(variant, prepare_condition(variant), args.repeat,
