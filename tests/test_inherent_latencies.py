@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.aircraft.sensor_path import FrameDelay, SensorPath
+from harness.aircraft.sensor_path import SensorPath
 from harness.aircraft.sim import FRAME_DT, SEGMENTS, SENSOR_FIELDS, model_params
 from harness.cards.loading import parse_card
 from harness.cards.problems import CardError
@@ -28,14 +28,15 @@ def test_parameter_file_names_nasas_values_and_their_source() -> None:
         assert block in LAT["source"]
 
 
-def test_frame_delay_is_a_fifo_of_whole_frames() -> None:
-    d = FrameDelay(3)
-    d.reset(np.zeros(2))
-    out = [d.push(np.full(2, k + 1.0))[0] for k in range(6)]
-    assert out == [0.0, 0.0, 0.0, 1.0, 2.0, 3.0]
-    none = FrameDelay(0)
-    none.reset(np.zeros(1))
-    assert none.push(np.ones(1))[0] == 1.0
+def test_a_zero_delay_fifo_passes_the_value_through() -> None:
+    path = SensorPath(SENSOR_FIELDS, {**LAT, "ins_extra_delay_s": 0.0, "sensor_bus_delay_s": 0.0,
+                                      "ins_rate_hz": 1.0 / FRAME_DT}, FRAME_DT)
+    path.reset(np.zeros(len(SENSOR_FIELDS)))
+    y = np.arange(len(SENSOR_FIELDS), dtype=float)
+    out = path.apply(y)
+    for f in ("phi", "theta", "psi", "t"):                     # unfiltered, undelayed
+        assert out[SENSOR_FIELDS.index(f)] == y[SENSOR_FIELDS.index(f)]
+    assert out is not y                                        # a new array
 
 
 def _path() -> tuple[SensorPath, int, int, int]:

@@ -181,8 +181,8 @@ sense(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
         if (!path_is_valid(&ws, &cv, n))
             goto done;
     }
-    if (bias.len != n * 8 || noise.len < (j + 1) * n * 8 || out.len < (j + 1) * n * 8
-        || noise.ndim != 2 || noise.shape[1] != n || out.ndim != 2 || out.shape[1] != n)
+    if (bias.len != n * 8 || noise.ndim != 2 || noise.shape[1] != n || j >= noise.shape[0]
+        || out.ndim != 2 || out.shape[1] != n || j >= out.shape[0])
         goto done;
     const double *b = (const double *)bias.buf, *z = (const double *)noise.buf + j * n;
     for (i = 0; i < n; i++) {                       /* y = frame; y += bias; y += noise[j] */

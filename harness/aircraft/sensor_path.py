@@ -33,30 +33,7 @@ def _frames(delay_s: float, dt: float, what: str) -> int:
     return int(k)
 
 
-class FrameDelay:
-    """A FIFO of `frames` whole frames on a vector (0 frames: pass-through)."""
-
-    def __init__(self, frames: int) -> None:
-        self.frames = int(frames)
-        self._buf: np.ndarray | None = None
-        self._k = 0
-
-    def reset(self, value: np.ndarray) -> None:
-        """Steady state at `value` (the output is `value` for the first `frames` frames)."""
-        self._buf = np.repeat(np.asarray(value, dtype=float)[None], max(self.frames, 1), 0)
-        self._k = 0
-
-    def push(self, value: np.ndarray) -> np.ndarray:
-        """Put this frame's value in, get the one of `frames` frames ago (a new array)."""
-        if self.frames == 0:
-            return np.array(value, dtype=float)
-        out = self._buf[self._k].copy()
-        self._buf[self._k] = value
-        self._k = (self._k + 1) % self.frames
-        return out
-
-
-# SensorPath._ints: the counters and the layout that the C fast path reads (int64)
+# the slots of SensorPath.counters: its counters and the layout the C fast path reads (int64)
 _K, _INS_K, _BUS_K, _INS_HOLD, _INS_FRAMES, _BUS_FRAMES, _TIME, _N, _M = range(9)
 
 

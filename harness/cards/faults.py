@@ -261,8 +261,10 @@ class FaultState:
         """Surface increments (rad, (16,)) of the feedback-method faults for sensed alpha, p:
         0.0 + the increment on each elevator segment and the left aileron, 0.0 - it on the
         right one, 0.0 elsewhere; written into `out` (a per-frame buffer) if given."""
-        out = np.zeros(N_SEG) if out is None else out
-        out.fill(0.0)
+        if out is None:
+            out = np.zeros(N_SEG)
+        else:
+            out.fill(0.0)
         if self.cm_alpha_method == "feedback" and self.cm_alpha_fraction != 0.0:
             d_cm = self.cm_alpha_fraction * cm_alpha_nominal * (alpha_rad - alpha_ref_rad)
             out[_ELEVATOR_SEGMENTS] = 0.0 + d_cm / derivs.cm_delta_e

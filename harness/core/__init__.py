@@ -5,7 +5,8 @@
 `signing_key` (MAVLink signing key files), `files` (atomic writes), `interrupt`
 (SIGINT/SIGTERM as a flag), `progress` (tqdm bars), `columns` (the recorded columns and their
 Parquet writer), `frame` (the 200 Hz frame period), `streams` (a card's seeded random
-streams), `threads` (one thread per native pool: one worker, one core).
+streams), `threads` (one thread per native pool: one worker, one core), `native` (loading
+the optional C fast paths).
 
 May import: the standard library and third-party packages only (no other `harness` package,
 no `controllers`).
