@@ -15,6 +15,8 @@ the same with its model features off (`bench_campaign.without_model`); bare:
 N(2400) - N(800) = 3,200 frames of the bare closed loop with the card's law (one warm-up and
 one counted flight each, set-up cancelled). Instructions per frame are the ratio's proxy
 that noise does not move; callgrind runs Python about 50x slower (2-4 min a case here).
+The same runs under ``valgrind --tool=cachegrind --cache-sim=yes`` difference the simulated
+cache misses alike.
 """
 
 from __future__ import annotations
