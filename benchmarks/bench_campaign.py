@@ -16,7 +16,7 @@ flown with one controller so every task is one 4 s flight. First, in this proces
 - the reference: the card flown in-process (`harness.flight.runner.fly_once`: the aircraft
   set-up with its compiled plan, and the closed loop through the codec), frames per second,
   each sample as many flights back to back as make the bare loop's frames (15 at 60 s), so
-  that both samples are exposed alike to the VM's bursts of speed.
+  that both samples are exposed alike to the VM's changes of speed.
 
 Both fly as a campaign worker does, with the native thread pools at one thread
 (`harness.core.threads.one_core`; `--threads` leaves them as they start).
@@ -126,9 +126,9 @@ def reference_fps(card, cond, repeat: int, bare_seconds: float) -> dict:
     """Frames per second (wall and CPU of this process) of the card flown in-process and of
     the bare closed loop with its law, each the best of `repeat` samples (interleaved; one
     warm-up sample of each first). A card sample is as many flights back to back as fly
-    the bare sample's frames: on a VM whose speed comes in bursts, the best of short samples
-    is faster than the best of long ones, so samples of unequal length would favour the
-    shorter one."""
+    the bare sample's frames: when the machine's speed varies within a sample's length, the
+    best of short samples is faster than the best of long ones (one-flight card samples
+    printed 0.98 in a run where these print 0.60-0.89, README)."""
     spec = card.controllers[0]
     design = controller_design(cond, spec)
     bare_frames = int(round(bare_seconds / 0.005))

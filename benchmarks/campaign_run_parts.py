@@ -3,12 +3,13 @@ same flight in this process's main thread against a Dask worker thread with the 
 
     PYTHONPATH=$PWD python benchmarks/campaign_run_parts.py [--rounds 6]
 
-The card is `bench_campaign.py`'s (short-doublet, the baseline law). Parts (best of 5, one
-dispersed run as `harness.campaigns.campaign.fly_run` makes it): the dispersed card and
-condition, the design-cache lookup, the flight (`fly_once`), the history table and the
-metrics. Then `--rounds` rounds of 3 flights in the main thread and 3 as tasks of a 1-worker
-embedded cluster (`make_client(1)`, as `harness campaign --workers 1`), interleaved: the
-median and minimum wall time, and the median CPU time of the flying thread.
+The card is `bench_campaign.py`'s (short-doublet, the baseline law). Parts (best and median
+of 7, one dispersed run as `harness.campaigns.campaign.fly_run` makes it): the dispersed card
+and condition, the design-cache lookup, the flight (`fly_once`), the history table, the
+metrics, and the whole campaign task that does them (`fly_run`). Then `--rounds` rounds of 3
+flights in the main thread and 3 as tasks of a 1-worker embedded cluster (`make_client(1)`,
+as `harness campaign --workers 1`), interleaved: the median and minimum wall time, and the
+median CPU time of the flying thread.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_campaign import CARD  # noqa: E402
 
-from harness.campaigns.campaign import close_client, make_client, plan  # noqa: E402
+from harness.campaigns.campaign import close_client, fly_run, make_client, plan  # noqa: E402
 from harness.cards.dispersions import dispersed_card, dispersed_condition  # noqa: E402
 from harness.cards.loading import load_card  # noqa: E402
 from harness.core.threads import one_core  # noqa: E402
@@ -50,10 +51,12 @@ def parts(card, cond) -> None:
         "flight (fly_once)": lambda: fly_once(run_card, run_cond, spec, design, "in_process"),
         "history table": lambda: history_table(aircraft, flight, None),
         "metrics": lambda: card_metrics(aircraft.plan, history, _verdict(flight.verdict)[0]),
+        "the whole task (fly_run)": lambda: fly_run(card, cond, disp, task),
     }
     for name, step in steps.items():
-        best = min(timeit.repeat(step, number=1, repeat=5))
-        print(f"{name:30s} {best * 1e3:8.2f} ms (best of 5)")
+        times = timeit.repeat(step, number=1, repeat=7)
+        print(f"{name:30s} {min(times) * 1e3:8.2f} ms best, {statistics.median(times) * 1e3:8.2f} "
+              f"ms median of 7")
 
 
 def flight_times(card, cond, spec, design) -> tuple[float, float]:

@@ -122,19 +122,6 @@ def test_gust_rotation_of_a_flight_is_gust_ned_fps_bit_for_bit() -> None:
                 np.isnan(got).all() and np.isnan(want).all())
 
 
-def test_block_diagonal_is_scipys_block_diag() -> None:
-    from scipy.linalg import block_diag
-
-    from harness.aircraft.disturbances import _block_diagonal
-
-    rng = np.random.default_rng(4)
-    for shapes in ([(1, 1), (2, 2), (2, 2), (1, 1)], [(2, 1), (1, 3)], [(3, 3)]):
-        blocks = [rng.normal(size=s) for s in shapes]
-        want = block_diag(*blocks)
-        got = _block_diagonal(blocks)
-        assert got.shape == want.shape and got.tobytes() == want.tobytes()
-
-
 def test_jsbsim_turbulence_seeded_in_the_t2(trim_800ft_alpha3):
     from harness.aircraft.sim import T2Sim
 

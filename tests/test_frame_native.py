@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -34,6 +36,15 @@ def test_native_extension_is_built():
             os.environ.get("HARNESS_PURE_PYTHON") == "1"):
         pytest.skip("HARNESS_ALLOW_PURE_PYTHON=1: the Python-only aircraft side is accepted")
     assert native is not None, f"C fast path missing: {fast_paths.FRAME_ERROR}"
+
+
+def test_harness_pure_python_turns_both_fast_paths_off() -> None:
+    """README: `HARNESS_PURE_PYTHON=1` turns both C fast paths off for a run."""
+    probe = ("from harness.aircraft import fast_paths; from harness.link import codec; "
+             "print(fast_paths.frame is None, codec.NATIVE, fast_paths.FRAME_ERROR)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         env={**os.environ, "HARNESS_PURE_PYTHON": "1"}, check=True).stdout
+    assert out.split()[:2] == ["True", "False"] and "HARNESS_PURE_PYTHON=1" in out
 
 
 def _python_sense(frame, j, bias, noise, path):

@@ -19,7 +19,7 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import expm, solve_discrete_lyapunov
+from scipy.linalg import block_diag, expm, solve_discrete_lyapunov
 
 from harness.aircraft import fast_paths, t2_data
 from harness.aircraft.sim import SENSOR_FIELDS  # order of SensorFrame.as_array()
@@ -73,17 +73,6 @@ def dryden_scales(h_m: float, w20_kt: float) -> tuple[np.ndarray, np.ndarray]:
     return (np.array([l_uv, l_uv, h_ft]) * FT, np.array([sigma_uv, sigma_uv, sigma_w]))
 
 
-def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
-    """The block-diagonal matrix of 2-D `blocks` (what scipy's ``block_diag`` builds, without
-    its per-call array-API dispatch: a quarter of a turbulence model's set-up)."""
-    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
-    r = c = 0
-    for blk in blocks:
-        out[r:r + blk.shape[0], c:c + blk.shape[1]] = blk
-        r, c = r + blk.shape[0], c + blk.shape[1]
-    return out
-
-
 @lru_cache(maxsize=64)
 def _discretized(dt: float, n: int, a_bytes: bytes,
                  b_bytes: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -128,7 +117,7 @@ class DrydenTurbulence:
                   self._second_order(lw / v, sigmas[2] * np.sqrt(lw / (np.pi * v)))]
         k_p = sigmas[2] * np.sqrt(0.8 / v) * (np.pi / (4 * span_m)) ** (1 / 6) / lw ** (1 / 3)
         blocks.append(self._first_order(4 * span_m / (np.pi * v), k_p))
-        a, b, self._c = (_block_diagonal([blk[i] for blk in blocks]) for i in range(3))
+        a, b, self._c = (block_diag(*[blk[i] for blk in blocks]) for i in range(3))
         n = a.shape[0]
         # The intensities enter only C: the discretized dynamics depend on the airspeed,
         # the scale lengths, the span and dt, the same for every run at one condition.

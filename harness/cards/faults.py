@@ -52,10 +52,6 @@ N_SEG = len(SEGMENTS)
 MAX_LATENCY_S = 1.0  # the longest input latency a card may give (s)
 DAMAGE_CASE_NAMES: dict[int, str] = dict(enumerate(DAMAGE_CASES, start=1))
 _ELEVATOR = np.array([SEGMENT_INDEX[seg] for seg in SURFACE_GROUPS["elevator"]])
-# the same segments as a slice (one write per frame), where they are contiguous
-_ELEVATOR_SEGMENTS = (slice(int(_ELEVATOR[0]), int(_ELEVATOR[-1]) + 1)
-                      if np.array_equal(_ELEVATOR, np.arange(_ELEVATOR[0], _ELEVATOR[-1] + 1))
-                      else _ELEVATOR)
 _AILERON_L, _AILERON_R = SEGMENT_INDEX["aileron_l"], SEGMENT_INDEX["aileron_r"]
 
 
@@ -267,7 +263,7 @@ class FaultState:
             out.fill(0.0)
         if self.cm_alpha_method == "feedback" and self.cm_alpha_fraction != 0.0:
             d_cm = self.cm_alpha_fraction * cm_alpha_nominal * (alpha_rad - alpha_ref_rad)
-            out[_ELEVATOR_SEGMENTS] = 0.0 + d_cm / derivs.cm_delta_e
+            out[_ELEVATOR] = 0.0 + d_cm / derivs.cm_delta_e
         if self.cl_p_method == "feedback" and self.cl_p_increment != 0.0:
             p_hat = p_rad_s * derivs.span_m / (2.0 * max(airspeed_m_s, 1.0))
             d_ail = self.cl_p_increment * p_hat / derivs.cl_delta_a
