@@ -4,6 +4,7 @@ run test_cards/airstar` before and after a change.
 
     PYTHONPATH=$PWD python benchmarks/bench_campaign.py [--runs 20] [--workers 1,2]
         [--controller baseline] [--bare-seconds 60] [--without-model] [--worker-profiler]
+        [--serial]
         [--airstar-baseline REV]
 
 The card is test_cards/examples/short_doublet.yaml (4 s = 800 frames, its own dispersions),
@@ -41,8 +42,17 @@ run). The CPU efficiency is that ratio in CPU seconds (the reference's, and the 
 processes' from the first submission), which other users of a shared machine do not move;
 "cores busy" is the campaign's CPU time over its time. The speed-up is the ratio of the 1-
 and 2-worker campaign times (cluster start excluded). The machine may be shared: the load
-average is printed. For a figure that the machine's speed does not move, count the
-instructions of the two flights: `benchmarks/flight_instructions.py`.
+average is printed, and first how steady its speed is (`machine_steadiness`: the fastest
+and the median time of one fixed chunk of Python work over 2 s; on this VM they differ by
+up to 1.85x, so a best-of reference sample runs at the machine's fast moments while a
+campaign of many seconds runs at its typical speed). For a figure that the machine's speed
+does not move, count the instructions of the two flights and of the campaign:
+`benchmarks/flight_instructions.py`.
+
+`--serial` first flies the campaign's runs one after the other in this process, without Dask
+(`serial_leg`: `fly_run` and the campaign's store): its efficiency is what no scheduler can
+exceed with this card flight. Each campaign leg then also prints its bound: the serial runs'
+time plus that leg's cluster start, and nothing else.
 
 `--worker-profiler` flies the 1-worker campaign once more with Dask's worker profiler on
 (`make_client(worker_profiler=True)`) and prints both campaign times.
@@ -151,6 +161,25 @@ def reference_fps(card, cond, repeat: int, bare_seconds: float) -> dict:
             "law": spec.law}
 
 
+def machine_steadiness(seconds: float = 2.0) -> tuple[float, float]:
+    """(fastest, median) time in ms of one fixed chunk of pure-Python work repeated for
+    `seconds`: on a steady machine the two are close; where they are not, a best-of sample
+    measures the machine's fast moments and a campaign its typical speed."""
+    def chunk() -> int:
+        total = 0
+        for i in range(20_000):
+            total += i * i
+        return total
+
+    times = []
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        t0 = time.perf_counter()
+        chunk()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * min(times), 1e3 * statistics.median(times)
+
+
 def without_model(card) -> dict[str, object]:
     """The card with its model features switched off in two steps, for `--without-model`:
     calm (no turbulence), then also no sensor noise or bias, no faults and none of AirSTAR's
@@ -218,6 +247,24 @@ def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
             "efficiency_vs_card": frames / ref_fps / wall_s,
             "cpu_efficiency_vs_card": frames / ref_cpu_fps / cpu,
             "load": os.getloadavg()[0]}
+
+
+def serial_leg(card, cond, seed: int, runs: int, folder: Path, bare_fps: float) -> dict:
+    """The campaign's runs flown one after the other in this thread, without Dask: `fly_run`
+    and the campaign's store, as the worker and the client use them (this thread's JSBSim is
+    loaded already). No scheduler makes a 1-worker campaign of this card cheaper, so its
+    efficiency bounds every campaign leg's, before any cluster start."""
+    from harness.campaigns.campaign import CampaignStore, fly_run, identity, plan
+
+    t0 = time.perf_counter()
+    store = CampaignStore(folder, identity(card, card.dispersions, seed, "in_process"))
+    tasks = plan(card, card.dispersions, seed, runs)
+    for task in tasks:
+        store.write(fly_run(card, cond, card.dispersions, task))
+    rows = store.rows([t.key for t in tasks])
+    wall_s = time.perf_counter() - t0
+    frames = int(round(rows["flown_s"].sum() / 0.005)) + len(rows)
+    return {"wall_s": wall_s, "frames": frames, "efficiency": frames / bare_fps / wall_s}
 
 
 def _export(rev: str, dest: Path) -> Path:
@@ -291,6 +338,9 @@ def main() -> None:
                          "(`without_model`): how much of the gap is the card's plumbing")
     ap.add_argument("--worker-profiler", action="store_true",
                     help="also fly the 1-worker campaign with Dask's worker profiler on")
+    ap.add_argument("--serial", action="store_true",
+                    help="also fly the campaign's runs one after the other in this process, "
+                         "without Dask (`serial_leg`): the efficiency no scheduler exceeds")
     ap.add_argument("--threads", action="store_true",
                     help="leave the native thread pools as they start (one thread per core) "
                          "for the in-process flights; the campaign limits them anyway")
@@ -304,6 +354,9 @@ def main() -> None:
     print(f"card {card.id} ({card.duration_s:g} s), controller {args.controller}, "
           f"{args.runs} runs, seed {args.seed}, {os.cpu_count()} cores, "
           f"1-min load before {os.getloadavg()[0]:.2f}")
+    fastest, median = machine_steadiness()
+    print(f"this machine: a fixed chunk of Python work takes {fastest:.2f} ms at fastest, "
+          f"{median:.2f} ms median over 2 s ({median / fastest:.2f}x)")
     ref = reference_fps(card, cond, args.repeat, args.bare_seconds)
     bare, bare_cpu = ref["bare_fps"], ref["bare_cpu_fps"]
     print(f"bare closed loop (harness bench, law {ref['law']}, {ref['bare_frames']} frames): "
@@ -324,6 +377,13 @@ def main() -> None:
                   f"{r['card_fps'] / r['bare_fps']:.2f}")
     legs: dict[int, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
+        serial = None
+        if args.serial:
+            leg = serial = serial_leg(card, cond, args.seed, args.runs, Path(tmp) / "serial", bare)
+            print(f"no Dask, the runs one after the other in this process: {leg['frames']} "
+                  f"frames in {leg['wall_s']:.2f} s ({1e3 * leg['wall_s'] / args.runs:.0f} ms "
+                  f"a run); efficiency {leg['efficiency']:.2f}, the bound of every campaign "
+                  f"leg before its cluster start")
         for n in (int(w) for w in args.workers.split(",") if w):
             leg = legs[n] = campaign_leg(card, cond, args.seed, args.runs, n,
                                          Path(tmp) / f"w{n}", ref["card_fps"],
@@ -347,6 +407,10 @@ def main() -> None:
                   f"{1e3 * 800 / ref['card_fps']:.0f} ms for the card's in-process flight; "
                   f"efficiency with the cluster start excluded "
                   f"{leg['efficiency_after_start']:.2f}")
+            if serial is not None:
+                bound = leg["frames"] / bare / (leg["start_s"] + serial["wall_s"] / n)
+                print(f"  its bound (this cluster start + the serial runs' time / {n}, no other "
+                      f"cost): efficiency {bound:.2f}")
     if args.worker_profiler and 1 in legs:
         with tempfile.TemporaryDirectory() as tmp:
             on = campaign_leg(card, cond, args.seed, args.runs, 1, Path(tmp) / "p",

@@ -8,13 +8,26 @@ so that the start-up (imports, the model load, the trim) cancels:
         python benchmarks/flight_instructions.py card 0     # start-up + 1 warm-up flight
     ... card 2                                             # the same + 2 flights
     ... bare 1 800  /  ... bare 1 2400                     # 2 x (800 | 2400) bare frames
+    ... campaign 0  /  ... campaign 20                     # start-up / + a 20-run campaign
+    ... serial 1  /  ... serial 20                         # the runs without Dask
 
 (each prints "Collected : N" on stderr). card: N(2) - N(0) = two in-process flights of the
 800-frame `short-doublet` card (set-up included, as `bench_campaign.py` times it); plumbing:
 the same with its model features off (`bench_campaign.without_model`); bare:
 N(2400) - N(800) = 3,200 frames of the bare closed loop with the card's law (one warm-up and
-one counted flight each, set-up cancelled). Instructions per frame are the ratio's proxy
-that noise does not move; callgrind runs Python about 50x slower (2-4 min a case here).
+one counted flight each, set-up cancelled); campaign: N(runs) - N(0) = a campaign of
+`runs` runs of the card with its first controller on one worker, as `bench_campaign.py`'s
+1-worker leg flies it (importing distributed and its dashboard, the embedded cluster, the
+runs, the shutdown; every thread of the process is counted); serial: the same runs without
+Dask (`bench_campaign.serial_leg`), so that campaign - serial is what Dask adds; and
+
+    campaign efficiency in instructions = frames flown x bare instructions a frame
+                                          / the campaign's instructions
+
+(Dask's periodic callbacks, e.g. its workers' heartbeats and memory monitor, run on a
+clock: under callgrind's slowdown they fire about 50x as often per run, which counts
+against the campaign.) Instructions per frame are the ratio's proxy that noise does not
+move; callgrind runs Python about 50x slower (2-4 min a flight case here).
 The same runs under ``valgrind --tool=cachegrind --cache-sim=yes`` difference the simulated
 cache misses alike.
 """
@@ -33,20 +46,57 @@ from harness.core.threads import ONE_CORE_ENV
 os.environ.update(ONE_CORE_ENV)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_campaign import CARD, _bare_flight, _card_flight, without_model  # noqa: E402
+from bench_campaign import (  # noqa: E402
+    CARD,
+    _bare_flight,
+    _card_flight,
+    serial_leg,
+    without_model,
+)
 
 from harness.cards.loading import load_card  # noqa: E402
 from harness.core.threads import one_core  # noqa: E402
 from harness.flight.condition import controller_design, prepare_condition  # noqa: E402
 
 
+def campaign(card, cond, runs: int) -> None:
+    """`runs` runs of `card` on a new 1-worker embedded cluster, into a scratch folder; prints
+    the frames flown (as `bench_campaign.campaign_leg` counts them)."""
+    import tempfile
+
+    from harness.campaigns.campaign import close_client, make_client, run_campaign
+
+    with tempfile.TemporaryDirectory() as tmp:
+        client = make_client(1)
+        try:
+            out = run_campaign(card, cond, card.dispersions, 2026, runs, Path(tmp), client,
+                               progress=False)
+        finally:
+            close_client(client)
+    frames = int(round(out.rows["flown_s"].sum() / 0.005)) + len(out.rows)
+    print(f"{out.flown} runs flown, {frames} frames, {len(out.errors)} errors")
+
+
 def main() -> None:
     which, n = sys.argv[1], int(sys.argv[2])
     frames = int(sys.argv[3]) if len(sys.argv) > 3 else 800
-    if which not in ("card", "plumbing", "bare"):
-        raise SystemExit("usage: flight_instructions.py card|plumbing|bare N [FRAMES]")
+    if which not in ("card", "plumbing", "bare", "campaign", "serial"):
+        raise SystemExit("usage: flight_instructions.py card|plumbing|bare|campaign|serial N "
+                         "[FRAMES]")
     one_core()
     card = load_card(CARD)
+    if which in ("campaign", "serial"):
+        card = card.model_copy(update={"controllers": card.controllers[:1]})
+        cond = prepare_condition(card)
+        if n and which == "campaign":
+            campaign(card, cond, n)
+        elif n:
+            import tempfile
+
+            with tempfile.TemporaryDirectory() as tmp:
+                frames = serial_leg(card, cond, 2026, n, Path(tmp), 1.0)["frames"]
+            print(f"{n} runs flown without Dask, {frames} frames")
+        return
     if which == "plumbing":  # the card with every model feature off (bench_campaign)
         card = list(without_model(card).values())[-1]
     cond = prepare_condition(card)

@@ -3,6 +3,7 @@ same numbers as computing it, never a stale or shared value."""
 
 from __future__ import annotations
 
+import copy
 import math
 import shutil
 
@@ -97,3 +98,23 @@ def test_keys_are_canonical_and_refuse_what_they_cannot_spell() -> None:
     assert design_cache.content_key("k", {"x": 1.0}) != design_cache.content_key("j", {"x": 1.0})
     with pytest.raises(TypeError, match="cannot key"):
         design_cache.content_key("k", {"x": object()})
+
+
+def test_a_remembered_key_is_the_key_computed_afresh() -> None:
+    """content_key remembers a key by the inputs' pickle: what it remembers is what the
+    canonical form gives, and inputs changed in place (the sign of a zero, the last bit, a
+    new entry) are a new key, never the remembered one."""
+    design_cache.clear()
+    inputs = {"design": {"A": [[1.0, -0.0], [2.5, 3.0]]}, "gain_set": "airstar"}
+    first = design_cache.content_key("k", inputs)
+    assert design_cache.content_key("k", inputs) == first  # remembered
+    design_cache.clear()
+    assert design_cache.content_key("k", copy.deepcopy(inputs)) == first  # computed afresh
+    seen = {first}
+    for change in (lambda d: d["design"]["A"][0].__setitem__(1, 0.0),
+                   lambda d: d["design"]["A"][1].__setitem__(0, math.nextafter(2.5, 3.0)),
+                   lambda d: d.__setitem__("channels", "seed")):
+        change(inputs)
+        key = design_cache.content_key("k", inputs)
+        assert key not in seen
+        seen.add(key)

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -193,3 +195,19 @@ def test_the_link_stops_busy_polling_when_lockstep_pairs_outnumber_the_cores(mon
     t = UdpTransport()
     assert t.spin_s == 0.0
     t.close()
+
+
+def test_history_rows_are_the_numbers_np_array_gives() -> None:
+    """`_float_rows` (the true frames' tuples and the surface positions' lists into the
+    history) gives, bit for bit, what `np.array(rows[:n], dtype=float)` gives: ints, -0.0,
+    NaN, infinities and the last bit included; only the first n rows; a short row refused."""
+    from harness.flight.runner import _float_rows
+
+    rows = [(0.1, -0.0, 3, np.nextafter(1.0, 2.0)), (math.nan, math.inf, -math.inf, 5e-324),
+            [1e308, -1.5, 0, 2.0], (7.0, 8.0, 9.0, 10.0)]
+    got = _float_rows(rows, 3, 4)
+    assert got.dtype == np.float64 and got.shape == (3, 4)
+    assert got.tobytes() == np.array(rows[:3], dtype=float).tobytes()
+    assert _float_rows([], 0, 4).shape == (0, 4)
+    with pytest.raises(ValueError, match="rows of 3 numbers where 4"):
+        _float_rows([(1.0, 2.0, 3.0)], 1, 4)

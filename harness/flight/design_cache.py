@@ -9,6 +9,12 @@ of a campaign worker) reuses the design instead of recomputing it, and a changed
 weight or gain is a different key, never a stale hit. The cache is per process (code changes
 need a new process anyway) and bounded (`MAX_ENTRIES`, least recently used first out);
 `clear()` empties it. Values are returned as deep copies, so no caller can alter another's.
+
+A key is computed once per spelling of its inputs: the canonical form walks every number of
+a design (1.4 ms for the AirSTAR design, asked for by every campaign run), so `content_key`
+remembers it by the inputs' pickle. Equal pickles are equal contents (the converse need not
+hold: other spellings of the same content only compute the key again), so the memo never
+changes a key.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import pickle
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
@@ -33,6 +40,7 @@ T = TypeVar("T")
 MAX_ENTRIES = 64
 
 _entries: OrderedDict[str, Any] = OrderedDict()
+_keys: OrderedDict[tuple[str, str, bytes], str] = OrderedDict()  # content_key's memo
 _lock = threading.Lock()
 stats = {"hits": 0, "misses": 0}
 
@@ -78,9 +86,27 @@ def canonical(value: Any) -> Any:
 
 
 def content_key(kind: str, inputs: Mapping[str, Any]) -> str:
-    """The cache key of `kind` (e.g. 'flight-condition') built from `inputs` and the model."""
-    doc = {"kind": kind, "model": model_digest(), "inputs": canonical(inputs)}
-    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+    """The cache key of `kind` (e.g. 'flight-condition') built from `inputs` and the model
+    (remembered by the inputs' pickle: see the module docstring)."""
+    model = model_digest()
+    try:
+        memo: tuple[str, str, bytes] | None = (kind, model, pickle.dumps(inputs, protocol=5))
+    except Exception:  # not picklable: canonical() decides whether it can be keyed
+        memo = None
+    if memo is not None:
+        with _lock:
+            key = _keys.get(memo)
+            if key is not None:
+                _keys.move_to_end(memo)
+                return key
+    doc = {"kind": kind, "model": model, "inputs": canonical(inputs)}
+    key = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+    if memo is not None:
+        with _lock:
+            _keys[memo] = key
+            while len(_keys) > MAX_ENTRIES:
+                _keys.popitem(last=False)
+    return key
 
 
 def cached(kind: str, inputs: Mapping[str, Any], build: Callable[[], T]) -> T:
@@ -90,18 +116,28 @@ def cached(kind: str, inputs: Mapping[str, Any], build: Callable[[], T]) -> T:
         if key in _entries:
             _entries.move_to_end(key)
             stats["hits"] += 1
-            return copy.deepcopy(_entries[key])
+            return _copy(_entries[key])
     value = build()  # outside the lock: a design takes a while; a race only builds twice
     with _lock:
         stats["misses"] += 1
-        _entries[key] = copy.deepcopy(value)
+        _entries[key] = _copy(value)
         while len(_entries) > MAX_ENTRIES:
             _entries.popitem(last=False)
     return value
+
+
+def _copy(value: T) -> T:
+    """A deep copy of `value`, by pickle where it pickles (a campaign's values do: they travel
+    to the Dask workers so; 6x faster than `copy.deepcopy` on a design)."""
+    try:
+        return pickle.loads(pickle.dumps(value, protocol=5))
+    except Exception:
+        return copy.deepcopy(value)
 
 
 def clear() -> None:
     """Forget every cached design."""
     with _lock:
         _entries.clear()
+        _keys.clear()
         stats.update(hits=0, misses=0)

@@ -26,6 +26,7 @@ metrics.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import sys
 import tempfile
 from collections.abc import Callable
@@ -124,13 +125,23 @@ def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.n
     return commands, signals
 
 
+def _float_rows(rows: list, n: int, width: int) -> np.ndarray:
+    """The first `n` of `rows` (sequences of `width` numbers: the true frames' tuples, the
+    surface positions' lists) as an (n, width) float64 array: the numbers `np.array(...,
+    dtype=float)` gives, read as one stream instead of element by element (2x faster)."""
+    if n and len(rows[0]) != width:
+        raise ValueError(f"rows of {len(rows[0])} numbers where {width} were expected")
+    flat = itertools.chain.from_iterable(itertools.islice(rows, n))
+    return np.fromiter(flat, dtype=float, count=n * width).reshape(n, width)
+
+
 def history_table(aircraft: CardAircraft, flight: FlightResult,
                   signals: list[dict] | None) -> pd.DataFrame:
     """The run's time history (columns of harness.results.metrics, plus the rest), one row a frame
     (none for a run that flew no frame); the law's reference-model and adaptive columns from
     its replayed `signals` (None: none)."""
     n, width = len(flight.t), len(SENSOR_FIELDS)
-    true = np.array(aircraft.true_frames[:n], dtype=float).reshape(n, width)  # tuples
+    true = _float_rows(aircraft.true_frames, n, width)
     sensed = np.array(aircraft.sensed[:n]).reshape(n, width)
     cols: dict[str, np.ndarray] = {"t": flight.t}
     for i, name in enumerate(SENSOR_FIELDS[1:], start=1):
@@ -142,7 +153,7 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
             e = np.array([s[f"e_{axis}"] for s in signals[:n]], dtype=float)
             cols[f"{axis}_ref"] = np.float32(sensed[:, i + 1]).astype(float) - e
     applied = np.array(aircraft.applied[:n]).reshape(n, len(SEGMENTS))
-    pos = np.array(aircraft.positions[:n]).reshape(n, len(SEGMENTS))
+    pos = _float_rows(aircraft.positions, n, len(SEGMENTS))
     for j, seg in enumerate(SEGMENTS):
         cols[f"{seg}_cmd"] = flight.surfaces[:, j]
         cols[f"{seg}_applied"] = applied[:, j]

@@ -61,14 +61,33 @@ def _peak(x: np.ndarray) -> float | None:
     return float(np.max(np.abs(x))) if x.size else None
 
 
-def _axis_errors(df: pd.DataFrame, mask: np.ndarray) -> dict[str, dict[str, float | None]]:
+class _Columns:
+    """A time history's columns as numpy arrays, each read from the table once (a run's
+    metrics read ~40 columns ~90 times, and every read of a DataFrame column builds a
+    Series)."""
+
+    def __init__(self, history: pd.DataFrame) -> None:
+        self._history = history
+        self._read: dict[str, np.ndarray] = {}
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._history
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        col = self._read.get(name)
+        if col is None:
+            col = self._read[name] = self._history[name].to_numpy()
+        return col
+
+
+def _axis_errors(df: _Columns, mask: np.ndarray) -> dict[str, dict[str, float | None]]:
     out: dict[str, dict[str, float | None]] = {g: {} for g in ERROR_GROUPS}
     for axis in AXES:
-        err = (df[axis].to_numpy() - df[f"{axis}_cmd"].to_numpy())[mask] * RAD2DEG
+        err = (df[axis] - df[f"{axis}_cmd"])[mask] * RAD2DEG
         out["rms_error"][axis] = _rms(err)
         out["peak_error"][axis] = _peak(err)
         if f"{axis}_ref" in df:
-            ref_err = (df[axis].to_numpy() - df[f"{axis}_ref"].to_numpy())[mask] * RAD2DEG
+            ref_err = (df[axis] - df[f"{axis}_ref"])[mask] * RAD2DEG
             out["rms_ref_error"][axis] = _rms(ref_err)
             out["peak_ref_error"][axis] = _peak(ref_err)
         else:
@@ -101,7 +120,7 @@ def recovery_time(t: np.ndarray, err: np.ndarray, band: float, hold_s: float) ->
     return None
 
 
-def _surface_metrics(df: pd.DataFrame, dt: float, limits: Mapping[str, tuple[float, float]],
+def _surface_metrics(df: _Columns, dt: float, limits: Mapping[str, tuple[float, float]],
                      tol_rad: float, rate_limit_rad_s: float) -> dict[str, dict[str, float]]:
     rate_rms: dict[str, float] = {}
     saturated: dict[str, np.ndarray] = {}
@@ -112,8 +131,8 @@ def _surface_metrics(df: pd.DataFrame, dt: float, limits: Mapping[str, tuple[flo
         cmd_col = f"{seg}_cmd"
         if cmd_col not in df:
             continue
-        cmd = df[cmd_col].to_numpy()
-        pos = df[f"{seg}_pos"].to_numpy() if f"{seg}_pos" in df else cmd
+        cmd = df[cmd_col]
+        pos = df[f"{seg}_pos"] if f"{seg}_pos" in df else cmd
         rates[seg] = np.diff(pos) / dt * RAD2DEG
         rate_rms[seg] = _rms(rates[seg]) or 0.0
         rate_sat[seg] = np.abs(rates[seg]) >= rate_limit
@@ -141,15 +160,16 @@ def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
     if len(history) < 2:
         raise ValueError("time history needs at least two frames")
     t = history["t"].to_numpy(dtype=float)
+    cols = _Columns(history)
     dt = float(np.median(np.diff(t)))
     if not dt > 0:
         raise ValueError("time history column t must increase")
     limits = surface_limits_rad or t2_data.SURFACE_LIMITS_RAD
     out: dict = {"verdict": verdict, "flown_s": float(t[-1] - t[0])}
-    out.update(_axis_errors(history, np.ones(len(t), dtype=bool)))
+    out.update(_axis_errors(cols, np.ones(len(t), dtype=bool)))
     tail = t >= t[-1] - settings.settle_window_s + 1e-9
-    out["final_rms_error"] = {a: _axis_errors(history, tail)["rms_error"][a] for a in AXES}
-    out.update(_surface_metrics(history, dt, limits, settings.saturation_tolerance_deg / RAD2DEG,
+    out["final_rms_error"] = {a: _axis_errors(cols, tail)["rms_error"][a] for a in AXES}
+    out.update(_surface_metrics(cols, dt, limits, settings.saturation_tolerance_deg / RAD2DEG,
                                 t2_data.SURFACE_RATE_LIMIT_RAD_S))
 
     onsets = sorted(set(float(x) for x in fault_onsets_s))
@@ -162,7 +182,7 @@ def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
     for k, name in enumerate(names):
         mask = (t >= bounds[k]) & (t < bounds[k + 1])
         if mask.any():
-            out["windows"][name] = _axis_errors(history, mask)
+            out["windows"][name] = _axis_errors(cols, mask)
         else:
             out["windows"][name] = {g: dict.fromkeys(AXES) for g in ERROR_GROUPS}
         if k == 0:
@@ -172,9 +192,9 @@ def run_metrics(history: pd.DataFrame, fault_onsets_s: Sequence[float] = (),
             if not mask.any():
                 rec[axis] = None
                 continue
-            target = f"{axis}_ref" if f"{axis}_ref" in history else f"{axis}_cmd"
-            err = (history[axis].to_numpy() - history[target].to_numpy())[mask] * RAD2DEG
-            cmd_peak = float(np.max(np.abs(history[f"{axis}_cmd"].to_numpy()[mask]))) * RAD2DEG
+            target = f"{axis}_ref" if f"{axis}_ref" in cols else f"{axis}_cmd"
+            err = (cols[axis] - cols[target])[mask] * RAD2DEG
+            cmd_peak = float(np.max(np.abs(cols[f"{axis}_cmd"][mask]))) * RAD2DEG
             band = max(settings.recovery_band_deg_s, settings.recovery_band_fraction * cmd_peak)
             rec[axis] = recovery_time(t[mask], err, band, settings.recovery_hold_s)
         out["recovery_time_s"][name] = rec
