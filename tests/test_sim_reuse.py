@@ -95,3 +95,39 @@ def test_a_reset_that_cannot_write_its_ic_file_is_one_harness_error(tmp_path,
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "missing"))
     with pytest.raises(HarnessError, match="cannot reset the JSBSim model"):
         sim.reset()
+
+
+def test_the_trims_instance_flies_the_first_run_as_a_new_one_would(tmp_path) -> None:
+    """A condition's trim hands its JSBSim to the next thread's first `reused_sim` (one load
+    saved): that instance, which trimmed, linearized and measured the feedback derivatives,
+    flies the card bit for bit as a new instance does. Only the repo's model at 200 Hz with no
+    output directive is taken."""
+    import threading
+
+    from harness.aircraft import sim as sim_module
+    from harness.flight import design_cache
+
+    card = parse_card(_with_damage(CLEAN), "reuse.yaml")
+    want = _fly(_with_damage(CLEAN), T2Sim())
+    design_cache.clear()
+    sim_module._handed.clear()
+    prepare_condition(card)  # computed (and cached: the run below does not trim again)
+    (handed,) = sim_module._handed
+    got: dict[str, object] = {}
+
+    def first_run() -> None:  # a new thread: its first reused_sim takes the trim's instance
+        got["sim"] = reused_sim()
+        got["history"] = _fly(_with_damage(CLEAN), got["sim"])
+
+    worker = threading.Thread(target=first_run)
+    worker.start()
+    worker.join()
+    assert got["sim"] is handed and not sim_module._handed
+    pd.testing.assert_frame_equal(got["history"], want, check_exact=True)
+    directive = tmp_path / "output.xml"
+    directive.write_text(f'<output name="{tmp_path / "out.csv"}" type="CSV" rate="10">'
+                         '<property>velocities/vc-kts</property></output>')
+    other = T2Sim()
+    assert other.add_output(directive)
+    sim_module.hand_over(other)
+    assert not sim_module._handed

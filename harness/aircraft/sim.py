@@ -161,6 +161,8 @@ class T2Sim:
             raise HarnessError(f"JSBSim could not load the aircraft model {xml}")
         self.dt = dt
         self.model = model
+        self.aircraft_dir = aircraft_dir
+        self.has_output = False  # an output directive added (`add_output`), kept by reset
         pm = self._fdm.get_property_manager()
         self._node = lambda name: pm.get_node(name, False)
         # bound methods, looked up once: a frame calls them 36 times
@@ -197,6 +199,7 @@ class T2Sim:
         on for this instance (e.g. FlightGear's packet: `harness.flight.outside_view`)."""
         ok = bool(self._fdm.set_output_directive(str(directive)))
         self._fdm.enable_output()
+        self.has_output = True
         return ok
 
     def reset(self) -> None:
@@ -378,6 +381,8 @@ class T2Sim:
 
 
 _worker = threading.local()
+_handed: list[T2Sim] = []  # an instance no thread uses (`hand_over`), for `reused_sim`
+_handed_lock = threading.Lock()
 
 # A JSBSim initialisation file (format 2) giving the IC object the state a new FDM starts
 # from: at the ECEF point (semimajor axis of JSBSim's WGS84 ellipsoid, 0, 0), i.e. latitude,
@@ -394,13 +399,33 @@ _IC_AS_LOADED = """<?xml version="1.0"?>
 def reused_sim() -> T2Sim:
     """This thread's T2 (the repo's model at 200 Hz), `reset` to the model as loaded: one
     JSBSim load per worker instead of one per run. The instance is shared: a caller keeps it
-    only until it asks for the next one."""
+    only until it asks for the next one. A thread's first call takes the instance handed
+    over (`hand_over`) if there is one."""
     sim = getattr(_worker, "sim", None)
     if sim is None:
-        sim = _worker.sim = T2Sim()
+        with _handed_lock:
+            sim = _handed.pop() if _handed else None
+        if sim is None:
+            sim = T2Sim()
+        else:
+            sim.reset()
+        _worker.sim = sim
     else:
         sim.reset()
     return sim
+
+
+def hand_over(sim: T2Sim) -> None:
+    """Give `sim`, which its caller does not use again, to the next thread whose
+    `reused_sim` has none yet (the condition's trim hands its instance to the first run: a
+    JSBSim load is 1.3 G instructions, 0.1-0.2 s). At most one is kept, and only what
+    `reused_sim` would load: the repo's model at 200 Hz, with no output directive."""
+    if (sim.aircraft_dir, sim.model, sim.dt, sim.has_output) != (AIRCRAFT_ROOT, T2_MODEL_NAME,
+                                                                FRAME_DT, False):
+        return
+    with _handed_lock:
+        if not _handed:
+            _handed.append(sim)
 
 
 def euler_kinematics(s: AircraftState) -> np.ndarray:

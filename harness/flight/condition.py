@@ -9,9 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from harness.aircraft.sim import (
-    T2Sim,
-)
+from harness.aircraft.sim import T2Sim, hand_over
 from harness.aircraft.trim import TrimPoint, trim
 from harness.cards.card import Card, ControllerSpec
 from harness.cards.faults import FeedbackDerivatives
@@ -43,8 +41,10 @@ def _prepare_condition(card: Card) -> FlightCondition:
     sim = T2Sim()  # fresh: the trim's JSBSim evaluations see no earlier run
     tp = trim(**card.condition.trim_kwargs(), sim=sim)
     design = design_from_trim(tp, sim)
-    return FlightCondition(tp, design.to_dict(), cm_alpha(tp, sim),
+    cond = FlightCondition(tp, design.to_dict(), cm_alpha(tp, sim),
                            FeedbackDerivatives.from_trim(tp, sim))
+    hand_over(sim)  # the first run of a thread flies it (reset), instead of loading its own
+    return cond
 
 
 def controller_design(cond: FlightCondition, spec: ControllerSpec) -> dict:
