@@ -38,16 +38,17 @@ campaign that only flies the card, n.00 on n workers). A second line splits the 
 start (importing distributed, importing its dashboard's bokeh, starting the cluster) and
 gives the worker time per run against the card's in-process flight, and the efficiency with
 the start left out (the 1-worker leg also loads the worker thread's own JSBSim in its first
-run). The CPU efficiency is that ratio in CPU seconds (the reference's, and the campaign
-processes' from the first submission), which other users of a shared machine do not move;
-"cores busy" is the campaign's CPU time over its time. The speed-up is the ratio of the 1-
-and 2-worker campaign times (cluster start excluded). The machine may be shared: the load
-average is printed, and first how steady its speed is (`machine_steadiness`: the fastest
-and the median time of one fixed chunk of Python work over 2 s; on this VM they differ by
-up to 1.85x, so a best-of reference sample runs at the machine's fast moments while a
-campaign of many seconds runs at its typical speed). For a figure that the machine's speed
-does not move, count the instructions of the two flights and of the campaign:
-`benchmarks/flight_instructions.py`.
+run: the trim's instance, which `harness campaign` hands to its worker, went to this
+process's own flights). The CPU efficiency is that ratio in CPU seconds (the reference's,
+and the campaign processes' from the first submission), which other users of a shared
+machine do not move; "cores busy" is the campaign's CPU time over its time. The speed-up is
+the ratio of the 1- and 2-worker campaign times (cluster start excluded). The machine may be
+shared: the load average is printed, and first how steady its speed is
+(`machine_steadiness`: the fastest and the median time of one fixed chunk of Python work
+over 2 s; on this VM they differ by up to 1.85x, so a best-of reference sample runs at the
+machine's fast moments while a campaign of many seconds runs at its typical speed). For a
+figure that the machine's speed does not move, count the instructions of the two flights and
+of the campaign: `benchmarks/flight_instructions.py`.
 
 `--serial` first flies the campaign's runs one after the other in this process, without Dask
 (`serial_leg`: `fly_run` and the campaign's store): its efficiency is what no scheduler can
@@ -420,8 +421,8 @@ def main() -> None:
               f"{legs[1]['fly_s']:.2f} s with it off (the command's default)")
     t0 = time.perf_counter()
     T2Sim()
-    print(f"a JSBSim load (T2Sim(), as a new worker thread's first run does): "
-          f"{time.perf_counter() - t0:.2f} s")
+    print(f"a JSBSim load (T2Sim(), as the 1-worker leg's first run does here; `harness "
+          f"campaign` hands its trim's instance over instead): {time.perf_counter() - t0:.2f} s")
     if 1 in legs and 2 in legs:
         print(f"speed-up 2 vs 1 worker: {legs[1]['fly_s'] / legs[2]['fly_s']:.2f}x "
               f"(campaign time; with the cluster start "
