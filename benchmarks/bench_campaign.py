@@ -37,13 +37,12 @@ is printed apart); the same ratio against the reference is printed too (1.0 woul
 campaign that only flies the card, n.00 on n workers). A second line splits the cluster
 start (importing distributed, importing its dashboard's bokeh, starting the cluster) and
 gives the worker time per run against the card's in-process flight, and the efficiency with
-the start left out (the 1-worker leg also loads the worker thread's own JSBSim in its first
-run: the trim's instance, which `harness campaign` hands to its worker, went to this
-process's own flights). The CPU efficiency is that ratio in CPU seconds (the reference's,
-and the campaign processes' from the first submission), which other users of a shared
-machine do not move; "cores busy" is the campaign's CPU time over its time. The speed-up is
-the ratio of the 1- and 2-worker campaign times (cluster start excluded). The machine may be
-shared: the load average is printed, and first how steady its speed is
+the start left out (the 1-worker leg's thread flies the JSBSim instance that the condition's
+trim hands it, as in `harness campaign`). The CPU efficiency is that ratio in CPU seconds
+(the reference's, and the campaign processes' from the first submission), which other users
+of a shared machine do not move; "cores busy" is the campaign's CPU time over its time. The
+speed-up is the ratio of the 1- and 2-worker campaign times (cluster start excluded). The
+machine may be shared: the load average is printed, and first how steady its speed is
 (`machine_steadiness`: the fastest and the median time of one fixed chunk of Python work
 over 2 s; on this VM they differ by up to 1.85x, so a best-of reference sample runs at the
 machine's fast moments while a campaign of many seconds runs at its typical speed). For a
@@ -88,6 +87,7 @@ from harness.campaigns.campaign import close_client, make_client, run_campaign
 from harness.cards.loading import load_card
 from harness.core.paths import REPO_ROOT
 from harness.core.threads import one_core
+from harness.flight import design_cache
 from harness.flight.condition import controller_design, prepare_condition
 from harness.flight.runner import fly_once
 
@@ -196,13 +196,18 @@ def without_model(card) -> dict[str, object]:
                 update={"environment": quiet, "faults": [], "latencies": no_latencies})}
 
 
-def campaign_leg(card, cond, seed: int, runs: int, workers: int, folder: Path,
+def campaign_leg(card, seed: int, runs: int, workers: int, folder: Path,
                  ref_fps: float, ref_cpu_fps: float, bare_fps: float,
                  bare_cpu_fps: float, worker_profiler: bool = False) -> dict:
     """One campaign on a new cluster of `workers`: times, CPU and efficiencies.
 
+    As `harness campaign` does, the card's condition is prepared (trimmed, with the design
+    cache emptied first) just before the cluster starts, so its JSBSim instance goes to the
+    1-worker leg's thread (`harness.aircraft.sim.hand_over`); the clock starts after that.
     CPU is what the campaign's processes used (client, scheduler and workers), so the CPU
     efficiency does not depend on how much of the machine other users took."""
+    design_cache.clear()
+    cond = prepare_condition(card)
     t0 = time.perf_counter()
     import distributed  # noqa: F401  (imported by make_client; timed apart here)
     import_s = time.perf_counter() - t0
@@ -386,7 +391,7 @@ def main() -> None:
                   f"a run); efficiency {leg['efficiency']:.2f}, the bound of every campaign "
                   f"leg before its cluster start")
         for n in (int(w) for w in args.workers.split(",") if w):
-            leg = legs[n] = campaign_leg(card, cond, args.seed, args.runs, n,
+            leg = legs[n] = campaign_leg(card, args.seed, args.runs, n,
                                          Path(tmp) / f"w{n}", ref["card_fps"],
                                          ref["card_cpu_fps"], bare, bare_cpu)
             print(f"{n} worker(s): {leg['flown']} runs, {leg['frames']} frames; wall "
@@ -414,15 +419,15 @@ def main() -> None:
                       f"cost): efficiency {bound:.2f}")
     if args.worker_profiler and 1 in legs:
         with tempfile.TemporaryDirectory() as tmp:
-            on = campaign_leg(card, cond, args.seed, args.runs, 1, Path(tmp) / "p",
+            on = campaign_leg(card, args.seed, args.runs, 1, Path(tmp) / "p",
                               ref["card_fps"], ref["card_cpu_fps"], bare, bare_cpu,
                               worker_profiler=True)
         print(f"1 worker with Dask's worker profiler on: campaign {on['fly_s']:.2f} s against "
               f"{legs[1]['fly_s']:.2f} s with it off (the command's default)")
     t0 = time.perf_counter()
     T2Sim()
-    print(f"a JSBSim load (T2Sim(), as the 1-worker leg's first run does here; `harness "
-          f"campaign` hands its trim's instance over instead): {time.perf_counter() - t0:.2f} s")
+    print(f"a JSBSim load (T2Sim(), which a worker thread's first run saves when the trim "
+          f"hands it its instance): {time.perf_counter() - t0:.2f} s")
     if 1 in legs and 2 in legs:
         print(f"speed-up 2 vs 1 worker: {legs[1]['fly_s'] / legs[2]['fly_s']:.2f}x "
               f"(campaign time; with the cluster start "
