@@ -4,7 +4,7 @@ run test_cards/airstar` before and after a change.
 
     PYTHONPATH=$PWD python benchmarks/bench_campaign.py [--runs 20] [--workers 1,2]
         [--controller baseline] [--bare-seconds 60] [--without-model] [--worker-profiler]
-        [--serial]
+        [--serial] [--paired N]
         [--airstar-baseline REV]
 
 The card is test_cards/examples/short_doublet.yaml (4 s = 800 frames, its own dispersions),
@@ -54,6 +54,11 @@ of the campaign: `benchmarks/flight_instructions.py`.
 exceed with this card flight. Each campaign leg then also prints its bound: the serial runs'
 time plus that leg's cluster start, and nothing else.
 
+`--paired N` flies N campaign runs without Dask, each right after a bare-loop flight of its
+frames (`paired_runs`), and prints the ratio pair by pair: the efficiency against a reference
+measured at the runs' own moment of the machine's speed, beside the fastest bare flight over
+the median run (what a best-of reference gives).
+
 `--worker-profiler` flies the 1-worker campaign once more with Dask's worker profiler on
 (`make_client(worker_profiler=True)`) and prints both campaign times.
 
@@ -93,6 +98,12 @@ from harness.flight.runner import fly_once
 
 CARD = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 WIRE_C = "harness/link/_wire.c"
+
+
+def frames_flown(rows) -> int:
+    """Frames a campaign's result rows flew (each run: its flown seconds at 200 Hz plus the
+    first frame)."""
+    return int(round(rows["flown_s"].sum() / 0.005)) + len(rows)
 
 
 def _card_flight(card, cond, spec, design):
@@ -237,7 +248,7 @@ def campaign_leg(card, seed: int, runs: int, workers: int, folder: Path,
         t2 = time.perf_counter()
         close_client(client)
         close_s = time.perf_counter() - t2
-    frames = int(round(out.rows["flown_s"].sum() / 0.005)) + len(out.rows)
+    frames = frames_flown(out.rows)
     task_s = sorted(ss["stop"] - ss["start"] for task in stream.data
                     for ss in task["startstops"] if ss["action"] == "compute")
     return {"workers": workers, "flown": out.flown, "errors": len(out.errors),
@@ -255,6 +266,31 @@ def campaign_leg(card, seed: int, runs: int, workers: int, folder: Path,
             "load": os.getloadavg()[0]}
 
 
+def paired_runs(card, cond, seed: int, runs: int) -> dict:
+    """`runs` campaign tasks (`fly_run`, without Dask), each just after one bare-loop flight
+    of the same frames: per pair, the bare flight's time over the run's. Both of a pair meet
+    the same moment of the machine's speed, so their ratio is what a campaign's efficiency
+    would be against a reference measured at the campaign's own speed; `best_vs_median`
+    (the fastest bare flight over the median run) is what a best-of reference gives."""
+    from harness.campaigns.campaign import fly_run, plan
+
+    spec = card.controllers[0]
+    design = controller_design(cond, spec)
+    tasks = plan(card, card.dispersions, seed, runs + 1)
+    frames = int(round(card.duration_s / 0.005))
+    fly_run(card, cond, card.dispersions, tasks[0])  # warm-up
+    bare, flown = [], []
+    for task in tasks[1:]:
+        bare.append(_bare_flight(cond, spec.law, design, frames)[1])
+        t0 = time.perf_counter()
+        fly_run(card, cond, card.dispersions, task)
+        flown.append(time.perf_counter() - t0)
+    pairs = sorted(b / f for b, f in zip(bare, flown, strict=True))
+    return {"median": statistics.median(pairs), "low": pairs[0], "high": pairs[-1],
+            "total": sum(bare) / sum(flown),
+            "best_vs_median": min(bare) / statistics.median(flown)}
+
+
 def serial_leg(card, cond, seed: int, runs: int, folder: Path, bare_fps: float) -> dict:
     """The campaign's runs flown one after the other in this thread, without Dask: `fly_run`
     and the campaign's store, as the worker and the client use them (this thread's JSBSim is
@@ -269,7 +305,7 @@ def serial_leg(card, cond, seed: int, runs: int, folder: Path, bare_fps: float) 
         store.write(fly_run(card, cond, card.dispersions, task))
     rows = store.rows([t.key for t in tasks])
     wall_s = time.perf_counter() - t0
-    frames = int(round(rows["flown_s"].sum() / 0.005)) + len(rows)
+    frames = frames_flown(rows)
     return {"wall_s": wall_s, "frames": frames, "efficiency": frames / bare_fps / wall_s}
 
 
@@ -347,6 +383,9 @@ def main() -> None:
     ap.add_argument("--serial", action="store_true",
                     help="also fly the campaign's runs one after the other in this process, "
                          "without Dask (`serial_leg`): the efficiency no scheduler exceeds")
+    ap.add_argument("--paired", type=int, default=0, metavar="N",
+                    help="also fly N campaign runs without Dask, each right after a bare-loop "
+                         "flight of its frames (`paired_runs`)")
     ap.add_argument("--threads", action="store_true",
                     help="leave the native thread pools as they start (one thread per core) "
                          "for the in-process flights; the campaign limits them anyway")
@@ -390,6 +429,12 @@ def main() -> None:
                   f"frames in {leg['wall_s']:.2f} s ({1e3 * leg['wall_s'] / args.runs:.0f} ms "
                   f"a run); efficiency {leg['efficiency']:.2f}, the bound of every campaign "
                   f"leg before its cluster start")
+        if args.paired:
+            p = paired_runs(card, cond, args.seed, args.paired)
+            print(f"{args.paired} runs without Dask, each after a bare flight of its frames: "
+                  f"bare / run median {p['median']:.2f} ({p['low']:.2f}-{p['high']:.2f}), "
+                  f"totals {p['total']:.2f}; the fastest bare flight over the median run "
+                  f"{p['best_vs_median']:.2f}")
         for n in (int(w) for w in args.workers.split(",") if w):
             leg = legs[n] = campaign_leg(card, args.seed, args.runs, n,
                                          Path(tmp) / f"w{n}", ref["card_fps"],

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 from harness.core.threads import ONE_CORE_ENV
@@ -50,6 +51,7 @@ from bench_campaign import (  # noqa: E402
     CARD,
     _bare_flight,
     _card_flight,
+    frames_flown,
     serial_leg,
     without_model,
 )
@@ -62,8 +64,6 @@ from harness.flight.condition import controller_design, prepare_condition  # noq
 def campaign(card, cond, runs: int) -> None:
     """`runs` runs of `card` on a new 1-worker embedded cluster, into a scratch folder; prints
     the frames flown (as `bench_campaign.campaign_leg` counts them)."""
-    import tempfile
-
     from harness.campaigns.campaign import close_client, make_client, run_campaign
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -73,7 +73,7 @@ def campaign(card, cond, runs: int) -> None:
                                progress=False)
         finally:
             close_client(client)
-    frames = int(round(out.rows["flown_s"].sum() / 0.005)) + len(out.rows)
+    frames = frames_flown(out.rows)
     print(f"{out.flown} runs flown, {frames} frames, {len(out.errors)} errors")
 
 
@@ -91,8 +91,6 @@ def main() -> None:
         if n and which == "campaign":
             campaign(card, cond, n)
         elif n:
-            import tempfile
-
             with tempfile.TemporaryDirectory() as tmp:
                 frames = serial_leg(card, cond, 2026, n, Path(tmp), 1.0)["frames"]
             print(f"{n} runs flown without Dask, {frames} frames")

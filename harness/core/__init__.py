@@ -6,7 +6,7 @@
 (SIGINT/SIGTERM as a flag), `progress` (tqdm bars), `columns` (the recorded columns and their
 Parquet writer), `frame` (the 200 Hz frame period), `streams` (a card's seeded random
 streams), `threads` (one thread per native pool: one worker, one core), `native` (loading
-the optional C fast paths).
+the optional C fast paths), `by_content` (values remembered by their data's pickle).
 
 May import: the standard library and third-party packages only (no other `harness` package,
 no `controllers`).

@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import json
 import math
-import pickle
-import threading
-from collections import OrderedDict
 from collections.abc import Mapping
 from typing import IO, Any
 
 import numpy as np
+
+from harness.core.by_content import ContentMemo
 
 
 def json_safe(value: Any) -> Any:
@@ -58,34 +57,15 @@ def file_text(value: Any) -> str:
     return dumps(value) + "\n"
 
 
-_texts: OrderedDict[bytes, str] = OrderedDict()  # pickle of a document -> its file text
-_MAX_TEXTS = 16
-_texts_lock = threading.Lock()  # campaign workers are threads of one process
+_texts = ContentMemo(16)  # a document's file text, by its pickle
 
 
 def cached_file_text(value: Any) -> str:
     """`file_text(value)` for a document written (or digested) again and again, a design
-    once per run: remembered per content, so it is encoded once per process.
-
-    The key is the document's pickle: equal pickles of plain data (dicts in their order,
-    lists, floats with their sign and NaN payload, numpy arrays with their dtype) are the
-    same content, hence the same text; a document that cannot be pickled is encoded anew.
-    The pickle costs about a tenth of the encoding (floats as 8 bytes, not as decimal)."""
-    try:
-        key = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
-    except Exception:  # noqa: BLE001 (any object pickle refuses: no key, no cache)
-        return file_text(value)
-    with _texts_lock:
-        text = _texts.get(key)
-        if text is not None:
-            _texts.move_to_end(key)
-            return text
-    text = file_text(value)
-    with _texts_lock:
-        _texts[key] = text
-        while len(_texts) > _MAX_TEXTS:
-            _texts.popitem(last=False)
-    return text
+    once per run: remembered per content (`harness.core.by_content`), so it is encoded once
+    per process (the pickle costs about a tenth of the encoding: floats as 8 bytes, not as
+    decimal)."""
+    return _texts.get("file_text", value, lambda: file_text(value))
 
 
 def dump(value: Any, fp: IO[str], **kwargs: Any) -> None:

@@ -12,9 +12,8 @@ need a new process anyway) and bounded (`MAX_ENTRIES`, least recently used first
 
 A key is computed once per spelling of its inputs: the canonical form walks every number of
 a design (1.4 ms for the AirSTAR design, asked for by every campaign run), so `content_key`
-remembers it by the inputs' pickle. Equal pickles are equal contents (the converse need not
-hold: other spellings of the same content only compute the key again), so the memo never
-changes a key.
+remembers it by the inputs' pickle (`harness.core.by_content`: equal pickles are equal
+contents), so the memo never changes a key.
 """
 
 from __future__ import annotations
@@ -34,13 +33,14 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from harness.core.by_content import ContentMemo
 from harness.core.paths import AIRCRAFT_ROOT, T2_MODEL_NAME
 
 T = TypeVar("T")
 MAX_ENTRIES = 64
 
 _entries: OrderedDict[str, Any] = OrderedDict()
-_keys: OrderedDict[tuple[str, str, bytes], str] = OrderedDict()  # content_key's memo
+_keys = ContentMemo(MAX_ENTRIES)  # content_key's, by the inputs' pickle
 _lock = threading.Lock()
 stats = {"hits": 0, "misses": 0}
 
@@ -89,24 +89,12 @@ def content_key(kind: str, inputs: Mapping[str, Any]) -> str:
     """The cache key of `kind` (e.g. 'flight-condition') built from `inputs` and the model
     (remembered by the inputs' pickle: see the module docstring)."""
     model = model_digest()
-    try:
-        memo: tuple[str, str, bytes] | None = (kind, model, pickle.dumps(inputs, protocol=5))
-    except Exception:  # not picklable: canonical() decides whether it can be keyed
-        memo = None
-    if memo is not None:
-        with _lock:
-            key = _keys.get(memo)
-            if key is not None:
-                _keys.move_to_end(memo)
-                return key
-    doc = {"kind": kind, "model": model, "inputs": canonical(inputs)}
-    key = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
-    if memo is not None:
-        with _lock:
-            _keys[memo] = key
-            while len(_keys) > MAX_ENTRIES:
-                _keys.popitem(last=False)
-    return key
+
+    def key() -> str:
+        doc = {"kind": kind, "model": model, "inputs": canonical(inputs)}
+        return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+    return _keys.get((kind, model), inputs, key)
 
 
 def cached(kind: str, inputs: Mapping[str, Any], build: Callable[[], T]) -> T:
