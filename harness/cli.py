@@ -103,7 +103,11 @@ def exit_process(code: int) -> NoReturn:
     static destructors of the native libraries loaded: with a native thread still alive,
     one of them now and then aborted a finished `harness replay` at interpreter exit
     ("terminate called without an active exception", SIGABRT, about 1 in 50-100 exits;
-    tests/test_clean_exit.py)."""
+    tests/test_clean_exit.py). Under a profiler or tracer (`python -m cProfile -m harness`,
+    coverage, a debugger) it exits through `sys.exit`, so they can write what they
+    recorded."""
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        sys.exit(code)
     threading._shutdown()  # what Py_Finalize does first: join the non-daemon threads
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):

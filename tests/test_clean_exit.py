@@ -7,6 +7,7 @@ read and written without Arrow's pool. 10 replays in the default run, 100 of eac
 
 from __future__ import annotations
 
+import pstats
 import subprocess
 import sys
 from pathlib import Path
@@ -60,3 +61,14 @@ def test_tiny_runs_exit_0_every_time(tmp_path):
         proc = _run(card, tmp_path / f"r{i % 2}")
         codes.append((proc.returncode, proc.stderr.strip()[-200:]))
     assert codes == [(0, "")] * 100, [c for c in codes if c != (0, "")]
+
+
+def test_a_profiler_gets_its_output(tmp_path):
+    """`python -m cProfile -o FILE -m harness ...` writes FILE: under a profiler the exit goes
+    through sys.exit (os._exit would end the process before cProfile writes)."""
+    out = tmp_path / "validate.prof"
+    proc = subprocess.run([sys.executable, "-m", "cProfile", "-o", out, "-m", "harness",
+                           "validate", MINIMAL], env=ENV, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert any("validate" in func[2] for func in pstats.Stats(str(out)).stats)
