@@ -19,6 +19,8 @@ units; u_ad is computed in degrees and converted to radians at the output.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from controllers import kernels
@@ -32,6 +34,13 @@ from controllers.mrac import GradientWeights
 def airstar_basis(n_states: int = 9) -> SeparableBasis:
     """beta(x) = [1, (1 - e^-x_i)/(1 + e^-x_i), i = u v w p q r] (Section 4.7)."""
     return SeparableBasis(n_states, tuple(range(6)), kind="sigmoid", bias=True)
+
+
+def frobenius(a: np.ndarray) -> float:
+    """||a||_F: `float(np.linalg.norm(a))` bit for bit (its sqrt(x . x) over the raveled
+    array), without its per-call checks (signals are read every frame)."""
+    x = a.ravel(order="K")
+    return math.sqrt(float(x.dot(x)))
 
 
 class _AdaptiveLaw(BaselineLaw):
@@ -52,6 +61,7 @@ class _AdaptiveLaw(BaselineLaw):
         # z -> e_bar^T P B_bar, e_bar = D_x e
         self._e_pb_map = self.servo.error_map @ (self._dx[:, None] * self._pb)
         self.u_ad = np.zeros(len(design.channels))
+        self._u_ad_names = tuple(f"u_ad_{name}" for name in design.channels)
 
     def _adaptive_maps(self) -> list[tuple[str, np.ndarray]]:
         """z -> [r, x_bar] (x_bar = D_x x) and e_bar^T P B_bar."""
@@ -87,9 +97,8 @@ class _AdaptiveLaw(BaselineLaw):
     def signals(self) -> dict[str, float]:
         """Reference-model error, |W| (Frobenius) and u_ad per channel (rad)."""
         out = super().signals()
-        out["w_norm"] = float(np.linalg.norm(self.weights.weights))
-        for name, v in zip(self.design.channels, self._u_ad_rad(), strict=True):
-            out[f"u_ad_{name}"] = float(v)
+        out["w_norm"] = frobenius(self.weights.weights)
+        out.update(zip(self._u_ad_names, self._u_ad_rad().tolist(), strict=True))
         return out
 
 
@@ -188,8 +197,8 @@ class DFMRACLaw(_AdaptiveLaw):
     def signals(self) -> dict[str, float]:
         """Reference-model error, |W|, |K_1e|, |K_2e| (Frobenius) and u_ad per channel (rad)."""
         out = super().signals()
-        out["k1e_norm"] = float(np.linalg.norm(self.k1e))
-        out["k2e_norm"] = float(np.linalg.norm(self.k2e))
+        out["k1e_norm"] = frobenius(self.k1e)
+        out["k2e_norm"] = frobenius(self.k2e)
         return out
 
     def python_update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:

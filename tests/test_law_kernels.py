@@ -217,3 +217,23 @@ def test_a_copied_law_runs_python_and_leaves_the_original_alone(design, how) -> 
     for y, c in zip(ys, cmds, strict=True):
         twin.update(0.0, y, c)
         _close(law.update(0.0, y, c), ref.python_update(0.0, y, c), "original")
+
+
+def test_frobenius_is_numpys_norm_bit_for_bit():
+    """The signals' |W|, |K_1e|, |K_2e| (controllers.adaptive.frobenius) are
+    float(np.linalg.norm(a)) bit for bit: C-ordered, transposed and strided arrays, magnitudes
+    1e-150..1e150, inf and NaN."""
+    import math
+
+    from controllers.adaptive import frobenius
+
+    rng = np.random.default_rng(7)
+    for shape in ((7,), (8, 3), (12, 3), (30, 5)):
+        for _ in range(500):
+            a = rng.normal(size=shape) * 10.0 ** rng.uniform(-150, 150)
+            for view in (a, a.T, a[::2]):
+                assert frobenius(view) == float(np.linalg.norm(view))
+        assert frobenius(np.full(shape, np.inf)) == math.inf
+        a = rng.normal(size=shape)
+        a.flat[0] = np.nan
+        assert math.isnan(frobenius(a))

@@ -90,4 +90,4 @@ def test_the_constructed_card_oscillates_and_is_flagged_though_it_passes(flown):
     assert "<p class='flag'><b>oscillation</b>: baseline p 5.72 deg/s (tail/run 1.06)" in html
     md = (results / "oscillation-roll-limit-cycle" / "card.md").read_text()
     assert "**Oscillation**: baseline p" in md
-    assert (results / "oscillation-roll-limit-cycle" / "plot.svg").is_file()
+    assert (results / "oscillation-roll-limit-cycle" / "plot.png").is_file()

@@ -122,21 +122,30 @@ def test_the_runs_are_overlaid_with_command_reference_and_windows():
 
 def test_html_png_svg_and_written_files(tmp_path):
     r = case4_result()
-    png, svg = overlay_images(r.histories, "case 4")
+    png, svg = overlay_images(r.histories, "case 4", svg=True)
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and b"<svg" in svg[:400]
-    assert overlay_images(r.histories, "case 4") == (png, svg)  # no time stamps
+    assert overlay_images(r.histories, "case 4", svg=True) == (png, svg)  # no time stamps
+    assert overlay_images(r.histories, "case 4") == (png, None)  # the SVG on request only
     paths = write_reports([r], tmp_path)
     html = (tmp_path / "report.html").read_text()
     assert "data:image/png;base64," in html and "airstar-case-4" in html
     assert "<a href='#airstar-case-4'>airstar-case-4</a>" in html  # summary -> section
     assert "<details><summary>all metrics" in html and "adaptive/baseline rms_error" in html
     png, svg = card_plots(r)  # the figure titled with the card's id and title
+    assert svg is None and "plot.svg" not in html
     assert (tmp_path / "airstar-case-4" / "plot.png").read_bytes() == png
-    assert (tmp_path / "airstar-case-4" / "plot.svg").read_bytes() == svg
+    assert not (tmp_path / "airstar-case-4" / "plot.svg").exists()
+    assert {p.name for p in paths} >= {"summary.md", "summary.csv", "results.json",
+                                       "card.md", "plot.png"}
+    paths = write_reports([r], tmp_path, svg=True)  # the same PNG, and its SVG
+    png_svg = card_plots(r, svg=True)
+    assert png_svg[0] == png and png_svg[1] is not None
+    assert (tmp_path / "airstar-case-4" / "plot.svg").read_bytes() == png_svg[1]
+    assert "href='airstar-case-4/plot.svg'" in (tmp_path / "report.html").read_text()
+    write_reports([case4_result()], tmp_path)  # a report without SVG leaves no stale one
+    assert not (tmp_path / "airstar-case-4" / "plot.svg").exists()
     csv_lines = (tmp_path / "airstar-case-4" / "card.csv").read_text().splitlines()
     assert csv_lines[0] == "metric,unit,baseline,adaptive,adaptive/baseline"
-    assert {p.name for p in paths} >= {"summary.md", "summary.csv", "results.json",
-                                       "card.md", "plot.png", "plot.svg"}
 
 
 def test_golden_check_tolerances_and_junit(tmp_path, capsys):

@@ -78,7 +78,7 @@ _WORKER_GROUND: GroundSlot | None = None  # a worker process's kept ground (`_st
 def _fly_card_file(path: str, results_dir: str, transport: str,
                    telemetry: tuple[GcsUrl, ...] | None, first_system_id: int,
                    laws: dict[str, str], ground: ExternalGround | None,
-                   key_file: Path | None, live: LiveOptions) -> CardResult:
+                   key_file: Path | None, live: LiveOptions, svg: bool) -> CardResult:
     one_core()  # a worker process flies on one core (harness.core.threads)
     with interrupt.worker_task():
         (card,) = load_cards([path], key_file is not None)
@@ -86,13 +86,14 @@ def _fly_card_file(path: str, results_dir: str, transport: str,
                           transport, telemetry, first_system_id, ground, live, _WORKER_GROUND)
     # the plot is drawn here, in parallel with the other workers' cards, and the histories
     # (megabytes per run) stay on disk instead of being pickled back to the parent
-    return _plotted(result)
+    return _plotted(result, svg)
 
 
-def _plotted(result: CardResult) -> CardResult:
-    """`result` with its plots drawn and its histories dropped: a suite holds one card's
-    histories at a time (they are on disk), whatever its size or path (pool or serial)."""
-    result.plot_png, result.plot_svg = card_plots(result) or (None, None)
+def _plotted(result: CardResult, svg: bool) -> CardResult:
+    """`result` with its plots drawn (the SVG too with `svg`) and its histories dropped: a
+    suite holds one card's histories at a time (they are on disk), whatever its size or path
+    (pool or serial)."""
+    card_plots(result, svg)
     result.histories = {}
     return result
 
@@ -126,7 +127,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
               progress: bool = False, laws: dict[str, str] | None = None,
               ground: ExternalGround | None = None,
               key_file: Path | None = None,
-              live: LiveOptions = BATCH, keep_grounds: bool = True) -> list[CardResult]:
+              live: LiveOptions = BATCH, keep_grounds: bool = True,
+              svg: bool = False) -> list[CardResult]:
     """Fly every card under `paths` (files or folders), in parallel processes; card order.
 
     `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
@@ -167,7 +169,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
                     try:
                         results.append(_plotted(fly_card(
                             c, results_dir, transport, telemetry, i, ground, live,
-                            slot if keep_grounds else None)))
+                            slot if keep_grounds else None), svg))
                     except interrupt.Interrupted as exc:
                         raise interrupt.Interrupted(str(exc), finished=results) from None
                     done.update()
@@ -177,7 +179,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
                 max_workers=jobs, initializer=_start_worker,
                 initargs=(stop, worker_environ(jobs, transport), keep_grounds)) as pool:
             futures = [pool.submit(_fly_card_file, str(c.path), str(results_dir), transport,
-                                   telemetry, i, laws, ground, key_file, live)
+                                   telemetry, i, laws, ground, key_file, live, svg)
                        for c, i in zip(cards, first_ids, strict=True)]
             pending = set(futures)
             try:

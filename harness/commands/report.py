@@ -37,6 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path,
                    help=f"report folder (default RESULTS/{REBUILT_REPORTS})")
     p.add_argument("--json", action="store_true", help="print the results JSON instead")
+    p.add_argument("--svg", action="store_true",
+                   help="write each card's plot as SVG too (<card>/plot.svg; it takes as long "
+                        "again as the PNG)")
     p.set_defaults(func=_report)
 
     p = subparsers.add_parser(
@@ -105,7 +108,7 @@ def _report(args: argparse.Namespace) -> int:
     if out.resolve() != (base / REBUILT_REPORTS).resolve():  # its own folder in the set
         check_apart(out, [args.results], "--out", "the result set")
     with FolderLock(out, record.LOCK_FILE, "report folder", "--out"):
-        write_reports(results, out)
+        write_reports(results, out, svg=args.svg)
     sys.stdout.write(summary_markdown(results))
     print(f"reports in {out}")
     return 0

@@ -94,6 +94,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true",
                    help="print one JSON object {cards: [{id, runs: {controller: {verdict, "
                         "metrics}}}]} (rates in deg/s) instead of the table")
+    p.add_argument("--svg", action="store_true",
+                   help="write each card's plot as SVG too (<card>/plot.svg; it takes as long "
+                        "again as the PNG)")
     p.add_argument("--junit", type=Path, metavar="FILE",
                    help="also write JUnit XML: a case per run (card-id/controller: failed "
                         "unless it completed; time the wall seconds it flew, its flown sim "
@@ -252,10 +255,10 @@ def _run(args: argparse.Namespace) -> int:
             results = run_cards(args.cards, taken.path, args.transport, args.jobs, telemetry,
                                 progress=not (args.no_progress or live.display),
                                 laws=overrides, ground=ground, key_file=key_file, live=live,
-                                keep_grounds=not args.ground_per_run)
+                                keep_grounds=not args.ground_per_run, svg=args.svg)
         except Interrupted as exc:  # keep what was flown; the reports for the cards in full
             if exc.finished:
-                write_reports(exc.finished, taken.path)
+                write_reports(exc.finished, taken.path, svg=args.svg)
             built = taken.path
             where = taken.keep_partial()
             kept = ("" if where == args.results else
@@ -265,7 +268,7 @@ def _run(args: argparse.Namespace) -> int:
                               + (f", its reports (results.json) hold the "
                                  f"{len(exc.finished)} card(s) flown in full"
                                  if exc.finished else "") + kept) from None
-        write_reports(results, taken.path)
+        write_reports(results, taken.path, svg=args.svg)
         taken.publish()
     if args.junit is not None:
         write_text(args.junit, junit_xml(run_cases(results), suite="harness-run"))

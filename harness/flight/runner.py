@@ -113,7 +113,8 @@ def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.n
     signals = []
     for k in range(len(sensed)):
         data = codec.encode_downlink(packer, k * frame_usec, sensed[k], pilot[k])
-        (frame,) = assembler.add_datagram(parser.parse(data))
+        (frame,) = (codec.read_exact_downlink(parser, assembler, data)
+                    or assembler.add_datagram(parser.parse(data)))  # the ground's own read
         channels = law.update(frame.time_usec * 1e-6, frame.measurement[order],
                               frame.pilot_rates)
         commands[k] = design.segment_commands(channels)

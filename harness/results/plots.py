@@ -133,21 +133,28 @@ def overlay_figure(histories: Mapping[str, pd.DataFrame], title: str = ""):
         fig.suptitle(title, fontsize=11, y=0.995, x=0.01, ha="left")
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.97),
                ncol=min(len(labels), 6), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, 0.95 - 0.03 * (len(labels) > 6)))
+    # fixed margins, not tight_layout: the panels' extents are the same for every card (tick
+    # labels of at most 5 characters) and tight_layout's text measuring was a third of the cost
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.07, hspace=0.3, wspace=0.16,
+                        top=0.895 - 0.03 * (len(labels) > 6))
     return fig
 
 
-def overlay_images(histories: Mapping[str, pd.DataFrame], title: str = "") -> tuple[bytes,
-                                                                                      bytes]:
-    """`overlay_figure` as (PNG, SVG) bytes, without time stamps (same runs, same bytes)."""
+def overlay_images(histories: Mapping[str, pd.DataFrame], title: str = "",
+                   svg: bool = False) -> tuple[bytes, bytes | None]:
+    """`overlay_figure` as (PNG, SVG) bytes, without time stamps (same runs, same bytes); the
+    SVG only when asked (`svg`; else None): it costs as much again as the PNG."""
     import matplotlib.pyplot as plt
 
     fig = overlay_figure(histories, title)
-    out = []
+    out: list[bytes | None] = []
     # the SVG's element ids from a fixed salt, not a random one
     with plt.rc_context({"svg.hashsalt": "airstar-harness"}):
         for kind, meta in (("png", {"Software": None}),
                            ("svg", {"Date": None, "Creator": None})):
+            if kind == "svg" and not svg:
+                out.append(None)
+                continue
             buf = io.BytesIO()
             fig.savefig(buf, format=kind, dpi=90, metadata=meta)
             out.append(buf.getvalue())
@@ -155,13 +162,18 @@ def overlay_images(histories: Mapping[str, pd.DataFrame], title: str = "") -> tu
     return out[0], out[1]
 
 
-def card_plots(result: CardResult) -> tuple[bytes, bytes] | None:
-    """The card's overlay plot as (PNG, SVG): rendered already (`CardResult.plot_png`,
-    ``plot_svg``), else from its histories; None when it has none."""
-    if result.plot_png is not None and result.plot_svg is not None:
+def card_plots(result: CardResult, svg: bool = False) -> tuple[bytes, bytes | None] | None:
+    """The card's overlay plot as (PNG, SVG or None), kept on the result (`CardResult.plot_png`,
+    ``plot_svg``): rendered already, else from its histories, with the SVG when `svg`; None
+    when it has no histories and none was rendered."""
+    if result.plot_png is not None and (result.plot_svg is not None or not svg):
         return result.plot_png, result.plot_svg
     plotted = {n: result.histories[n] for n in result.controllers if n in result.histories}
-    return overlay_images(plotted, f"{result.card_id}: {result.title}") if plotted else None
+    if not plotted:
+        return None
+    result.plot_png, result.plot_svg = overlay_images(
+        plotted, f"{result.card_id}: {result.title}", svg)
+    return result.plot_png, result.plot_svg
 
 
 CSS = ("body{font-family:sans-serif;margin:1em auto;max-width:1400px;padding:0 1em;"
@@ -206,10 +218,11 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
         plots = card_plots(r)
         if plots is not None:
             png = base64.b64encode(plots[0]).decode()
+            files = [f"<a href='{cid}/{PLOT_SVG}'>SVG</a>"] if plots[1] is not None else []
+            files.append(f"<a href='{cid}/{PLOT_PNG}'>PNG</a>")
             parts.append(f"<img alt='{cid}: rates, attitude and surfaces of every run' "
                          f"src='data:image/png;base64,{png}'><p>Plot files: "
-                         f"<a href='{cid}/{PLOT_SVG}'>SVG</a>, "
-                         f"<a href='{cid}/{PLOT_PNG}'>PNG</a></p>")
+                         f"{', '.join(files)}</p>")
         table = card_table(r)
         parts.append(f"<details><summary>all metrics ({len(table[1])} rows)</summary>"
                      f"<div class='wrap'>{html_table(*table)}</div></details>")

@@ -27,8 +27,9 @@ REBUILT_REPORTS = "_report"  # `harness report`'s folder in a result set: not a 
 
 
 def write_reports(results: Sequence[CardResult], out_dir: str | Path,
-                  title: str = "Flight test results") -> list[Path]:
-    """Write summary.md/.csv, report.html, <card-id>/card.md/.csv and last results.json
+                  title: str = "Flight test results", svg: bool = False) -> list[Path]:
+    """Write summary.md/.csv, report.html, <card-id>/card.md/.csv/plot.png (plot.svg too
+    with `svg`) and last results.json
     (each file atomically: a results.json on disk means a complete set of reports); return
     the paths. results.json holds its own digest (`result_set_sha256`) and names the runs
     recorded in `out_dir` that `results` does not hold (`runs_not_reported`: those of a
@@ -39,6 +40,8 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise HarnessError(f"cannot create report folder {out}: {exc.strerror}") from None
+    for r in results:  # each plot rendered once, for the page and the card's folder
+        card_plots(r, svg)
     md = [f"# {title}", "", summary_markdown(results)] + [card_markdown(r) for r in results]
     written = [write_text(out / "summary.md", "\n".join(md)),
                write_text(out / "report.html", html_report(results, title))]
@@ -51,10 +54,13 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
         except OSError as exc:
             raise HarnessError(f"cannot create report folder {folder}: {exc.strerror}") from None
         written.append(write_text(folder / CARD_TABLE_MD, card_markdown(r)))
-        plots = card_plots(r)
+        plots = card_plots(r, svg)
         if plots is not None:  # the report's figure as files of their own
-            written += [write_bytes(folder / PLOT_PNG, plots[0]),
-                        write_bytes(folder / PLOT_SVG, plots[1])]
+            written.append(write_bytes(folder / PLOT_PNG, plots[0]))
+            if plots[1] is not None:
+                written.append(write_bytes(folder / PLOT_SVG, plots[1]))
+            else:  # an SVG of an earlier report would not match this PNG
+                (folder / PLOT_SVG).unlink(missing_ok=True)
         write_csv(folder / CARD_TABLE_CSV, *card_table(r))
         written.append(folder / CARD_TABLE_CSV)
     data = results_to_json(results)
