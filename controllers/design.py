@@ -29,7 +29,6 @@ from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from functools import cached_property
 
 import numpy as np
-import scipy.linalg
 
 # The channel sets; the names not used here stay importable from this module (noqa).
 from controllers.channel_sets import (
@@ -402,12 +401,16 @@ def augment_with_integrators(a_plant: np.ndarray, b_plant: np.ndarray,
 
 def lqr(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     """K = R^-1 B^T X with X the stabilizing solution of the continuous algebraic Riccati eq."""
+    import scipy.linalg  # here: the aircraft side reads designs without solving one
+
     x = scipy.linalg.solve_continuous_are(a, b, q, r)
     return np.linalg.solve(r, b.T @ x)
 
 
 def lyapunov_p(a_m: np.ndarray, q_m: np.ndarray) -> np.ndarray:
     """P > 0 with 0 = A_m^T P + P A_m + Q_m (eq 8)."""
+    import scipy.linalg
+
     p = scipy.linalg.solve_continuous_lyapunov(a_m.T, -q_m)
     return 0.5 * (p + p.T)
 

@@ -19,7 +19,12 @@ EXPECTED = {"jsbsim": ["jsbsim"], "law": ["law"], "card": ["card"], "suite": ["s
             "campaign": ["campaign"], "realtime": ["realtime"]}
 
 
-@pytest.mark.parametrize("name", LEGS)
+# the legs that fly whole commands (a suite twice, a Dask cluster) in the opt-in run (-m slow)
+WHOLE_COMMANDS = ("suite", "campaign")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
+                                  if n in WHOLE_COMMANDS else n for n in LEGS])
 def test_each_leg_reports_value_baseline_and_ratio(name):
     legs = run_legs((name,), 1, 0.2, campaign_runs=2, cards=(MINIMAL,))
     assert [leg.name for leg in legs] == EXPECTED[name]

@@ -11,6 +11,7 @@ import time
 
 import pytest
 
+from harness.cli import main
 from harness.commands import MAX_CAMPAIGN_RUNS, MAX_PROCESSES
 from harness.core.paths import REPO_ROOT
 from harness.flight import record
@@ -34,28 +35,46 @@ def harness(*argv: object, timeout: float = 120) -> subprocess.CompletedProcess:
     ["reproduce", "--jobs", str(MAX_PROCESSES + 1)],
     ["bench", "--repeat", "1000000"],
 ])
-def test_a_count_past_its_cap_is_one_line_exit_2(argv, tmp_path):
+def test_a_count_past_its_cap_is_one_line_exit_2(argv, tmp_path, capsys, monkeypatch):
+    """In this process (a parse error's exit from the command itself: the --rate test)."""
+    monkeypatch.chdir(tmp_path)
     option, value = argv[-2], argv[-1]
-    helped = harness(argv[0], "--help")  # the cap is stated where the option is
-    assert helped.returncode == 0 and option in helped.stdout
+    with pytest.raises(SystemExit) as helped:  # the cap is stated where the option is
+        main([argv[0], "--help"])
+    out = capsys.readouterr().out
+    assert helped.value.code == 0 and option in out
     cap = str(MAX_CAMPAIGN_RUNS if option == "--monte-carlo" else
               1000 if option == "--repeat" else MAX_PROCESSES)
-    assert cap in helped.stdout.replace(",", ""), helped.stdout
-    proc = harness(*argv)
-    lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert cap in out.replace(",", ""), out
+    with pytest.raises(SystemExit) as stop:
+        main([str(a) for a in argv])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert stop.value.code == 2 and len(lines) == 1, lines
     assert "expected a whole number in [1, " in lines[0], lines
     assert value in lines[0] and not list(tmp_path.iterdir())
 
 
-@pytest.mark.parametrize("rate", ["1e-300", "0", "-1", "1e400", "nan", "inf", "-inf", "101",
-                                  "5e-5"])
-def test_any_rate_out_of_bounds_is_one_line_exit_2(rate, tmp_path):
-    proc = harness("run", MINIMAL, "--realtime", f"--rate={rate}", "--results",
-                   tmp_path / "r", "--no-telemetry", "--transport", "in_process")
+RATE_ARGS = ("--realtime", "--results", "r", "--no-telemetry", "--transport", "in_process")
+
+
+def test_a_rate_out_of_bounds_is_one_line_exit_2_from_the_command(tmp_path):
+    proc = harness("run", MINIMAL, "--rate=nan", *RATE_ARGS, timeout=60)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr
     assert "argument --rate: expected a number in [0.0001, 100]" in lines[0], lines
+
+
+@pytest.mark.parametrize("rate", ["1e-300", "0", "-1", "1e400", "inf", "-inf", "101", "5e-5"])
+def test_any_rate_out_of_bounds_is_one_line_exit_2(rate, tmp_path, capsys, monkeypatch):
+    """The same parse in this process (the command's own exit above), for every kind of bad
+    number."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as stop:
+        main(["run", str(MINIMAL), f"--rate={rate}", *RATE_ARGS])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert stop.value.code == 2 and len(lines) == 1, lines
+    assert "argument --rate: expected a number in [0.0001, 100]" in lines[0], lines
+    assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])

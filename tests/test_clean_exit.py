@@ -2,7 +2,7 @@
 processes of their own, exit 0 every time with nothing on stderr. A replay used to print
 "bit-identical" and then abort at exit now and then (exit 134, "terminate called without an
 active exception": an Arrow thread-pool thread alive at interpreter exit); Parquet is now
-read and written without Arrow's pool. 10 replays in the default run, 100 of each with
+read and written without Arrow's pool. 3 replays in the default run, 100 of each with
 -m slow."""
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def _run(card: Path, results: Path) -> subprocess.CompletedProcess:
                     "--jobs", "1", "--no-telemetry", "--no-progress")
 
 
-@pytest.mark.parametrize("times", [10, pytest.param(100, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("times", [3, pytest.param(100, marks=pytest.mark.slow)])
 def test_replays_exit_0_every_time(tmp_path, times):
     card = _tiny_card(tmp_path)
     assert _run(card, tmp_path / "r").returncode == 0

@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize
 
 from controllers.identification.errors import IdentificationInputError
 
@@ -199,6 +198,8 @@ def _lp_descent(ks: np.ndarray, phases: np.ndarray, n: int) -> np.ndarray:
         grad = np.real(np.exp(1j * phi) * np.conj(np.fft.rfft(r ** (p - 1))[ks])) / (c * s)
         return float(np.log(c) + np.log(s) / p), grad
 
+    from scipy.optimize import minimize  # here: loading a card needs no optimizer
+
     for p in LP_NORMS:
         phases = minimize(cost, phases, args=(p,), jac=True, method="BFGS",
                           options={"maxiter": LP_ITERATIONS}).x
@@ -209,6 +210,8 @@ def _zero_start(ks: np.ndarray, phases: np.ndarray, n: int) -> np.ndarray:
     """Phases shifted to the zero crossing of u(t) with the smallest slope (Morelli 2003: move
     the time origin to a zero crossing), found on the samples and refined on the continuous
     signal u(x) = sum sin(k x + phi), x = 2 pi t / T."""
+    from scipy.optimize import brentq
+
     kf = ks.astype(float)
 
     def u(x: float) -> float:

@@ -19,7 +19,6 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import block_diag, expm, solve_discrete_lyapunov
 
 from harness.aircraft import fast_paths, t2_data
 from harness.aircraft.sim import SENSOR_FIELDS  # order of SensorFrame.as_array()
@@ -80,6 +79,8 @@ def _discretized(dt: float, n: int, a_bytes: bytes,
     for A (n, n) and B given by their float64 bytes: the transition matrix Phi, the
     Cholesky factors of the frame's noise covariance Qd and of the stationary covariance P0
     (Phi P0 Phi' + Qd = P0). Computed once per (dt, A, B) in a process; read-only."""
+    from scipy.linalg import expm, solve_discrete_lyapunov  # once per (dt, A, B) in a process
+
     a = np.frombuffer(a_bytes).reshape(n, n)
     b = np.frombuffer(b_bytes).reshape(n, -1)
     q = np.pi * (b @ b.T)
@@ -117,6 +118,8 @@ class DrydenTurbulence:
                   self._second_order(lw / v, sigmas[2] * np.sqrt(lw / (np.pi * v)))]
         k_p = sigmas[2] * np.sqrt(0.8 / v) * (np.pi / (4 * span_m)) ** (1 / 6) / lw ** (1 / 3)
         blocks.append(self._first_order(4 * span_m / (np.pi * v), k_p))
+        from scipy.linalg import block_diag
+
         a, b, self._c = (block_diag(*[blk[i] for blk in blocks]) for i in range(3))
         n = a.shape[0]
         # The intensities enter only C: the discretized dynamics depend on the airspeed,

@@ -14,7 +14,6 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from harness.aircraft.sim import DAMAGE_CASES, FT, SEGMENTS, AircraftState, T2Sim, model_params
 from harness.core.errors import HarnessError
@@ -145,6 +144,8 @@ def trim(alt_ft: float, alpha_deg: float | None = None, airspeed_ft_s: float | N
     def residual(x: np.ndarray) -> np.ndarray:
         st, surf, thr = unpack(x)
         return sim.derivatives(st, surf, thr)[:6] * scale
+
+    from scipy.optimize import least_squares  # here: importing the trim costs no optimizer
 
     sol = least_squares(residual, x0, bounds=(lo, hi), x_scale=[10.0, 0.1, 0.05, 0.05, 0.05, 0.05],
                         xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=400)
