@@ -75,10 +75,13 @@ def adaptive_feedback_response(design: Design, law: str, w: np.ndarray,
 
 
 def adaptive_loop_gain(design: Design, law: str, w: np.ndarray,
-                       params: DFMRACParams | MRACParams | None = None) -> np.ndarray:
+                       params: DFMRACParams | MRACParams | None = None,
+                       plant: np.ndarray | None = None) -> np.ndarray:
     """L(jw) = loop(jw) (G K1 + K(jw)) (jw I - A)^-1 B of baseline + frozen adaptive element
-    at the plant input, with the vehicle's loop dynamics (`Design.loop`), (len(w), M, M)."""
-    plant = plant_response(design.a, design.b, w)                    # (N, n, M)
+    at the plant input, with the vehicle's loop dynamics (`Design.loop`), (len(w), M, M).
+    `plant` (len(w), n, M): another airframe's response at w in place of (jw I - A)^-1 B (a
+    faulted one); the law, K(jw) included, stays the design's."""
+    plant = plant_response(design.a, design.b, w) if plant is None else plant  # (N, n, M)
     gain = (design.allocation @ design.k1)[None] + adaptive_feedback_response(design, law, w,
                                                                              params)
     return design.loop.response(w)[:, None, None] * (gain @ plant)
@@ -94,9 +97,11 @@ def adaptive_loop_margins(design: Design, law: str, w: np.ndarray | None = None,
             "disk": disk_margin_of(lambda ws: adaptive_loop_gain(design, law, ws, params))}
 
 
-def baseline_loop_gain(design: Design, w: np.ndarray = DEFAULT_FREQUENCIES) -> np.ndarray:
-    """L(jw) (N, M, M) of the baseline at the plant input, with the vehicle's loop dynamics."""
-    plant = plant_response(design.a, design.b, w)
+def baseline_loop_gain(design: Design, w: np.ndarray = DEFAULT_FREQUENCIES,
+                       plant: np.ndarray | None = None) -> np.ndarray:
+    """L(jw) (N, M, M) of the baseline at the plant input, with the vehicle's loop dynamics;
+    `plant` (N, n, M) as in `adaptive_loop_gain`."""
+    plant = plant_response(design.a, design.b, w) if plant is None else plant
     return design.loop.response(w)[:, None, None] * ((design.allocation @ design.k1)[None]
                                                      @ plant)
 

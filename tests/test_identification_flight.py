@@ -185,3 +185,82 @@ def test_identify_refuses_a_run_without_the_columns(identify_run, tmp_path: Path
     (copy / record.MANIFEST_FILE).write_text(json.dumps(manifest))
     line = one_error_line(capsys, main(["identify", str(copy), "--no-plots"]))
     assert "no plant-input excitation" in line
+
+
+# case 4's aero changes and a common input latency, from the start: the linear column of a
+# faulted card (harness.flight.faulted_loop)
+FAULT_LATENCY_S = 0.03
+FAULTED_CARD = IDENTIFY_CARD.replace("id: oms-identify", "id: oms-identify-faulted").replace(
+    """pass_criteria:
+  - expr: "baseline.identified.delay_margin_s >= 0.12"
+    why: "gate on the measured margin"
+""", f"""faults:
+  - {{kind: cm_alpha, start_s: 0.0, fraction: -0.5, method: aero}}
+  - {{kind: cl_p, start_s: 0.0, increment: 0.2, method: aero}}
+  - {{kind: latency, start_s: 0.0, delay_s: {FAULT_LATENCY_S}, channels: all}}
+""")
+
+
+@pytest.fixture(scope="module")
+def faulted_run(tmp_path_factory) -> Path:
+    """The identify card with case 4's aero changes and a latency, flown in-process."""
+    from harness.cards.loading import load_card
+
+    base = tmp_path_factory.mktemp("identify-faulted")
+    card = base / "oms-identify-faulted.yaml"
+    card.write_text(FAULTED_CARD)
+    result = fly_card(load_card(card), base / "results", "in_process", telemetry=None)
+    assert result.runs["baseline"]["verdict"] == "completed"
+    return record.run_dir(base / "results", "oms-identify-faulted", "baseline")
+
+
+def test_faulted_linear_loop_moves_the_way_the_faults_do(faulted_run) -> None:
+    from controllers.design import Design
+    from harness.aircraft.sim import T2Sim
+    from harness.cards.loading import load_card
+    from harness.flight.faulted_loop import faulted_plant
+    from harness.flight.faults import FaultState, fault_state
+    from harness.flight.identification import DESIGN_FILE, linear_prediction
+    from harness.flight.identification_truth import trim_of
+
+    manifest, _ = record.read_run(faulted_run)
+    design = Design.from_json((faulted_run / DESIGN_FILE).read_text())
+    sim = T2Sim()
+    tp = trim_of(manifest["trim"], sim)
+    faults = load_card(manifest["card_file"]).faults
+    # no fault in force: the re-linearization is the design's own model
+    none = faulted_plant(design, tp, sim, FaultState(t=0.0))
+    assert np.allclose(none.a, design.a, rtol=1e-6, atol=1e-9)
+    assert np.allclose(none.b, design.b, rtol=1e-6, atol=1e-9) and not none.delay_s.any()
+    aero = [f for f in faults if f.kind != "latency"]
+    case4 = faulted_plant(design, tp, sim, fault_state(aero, 5.0))
+    q, w, p = 4, 2, 3                                   # PLANT_STATES u v w p q r
+    # C_m_alpha -50 %: M_w (the pitch stiffness) halves; C_l_p +0.2: less roll damping
+    assert case4.a[q, w] / design.a[q, w] == pytest.approx(0.5, abs=0.02)
+    assert design.a[p, p] < 0.0 and case4.a[p, p] > design.a[p, p] + 0.1 * abs(design.a[p, p])
+    assert np.allclose(case4.b, design.b, rtol=1e-6, atol=1e-9)  # the surfaces are untouched
+    both = faulted_plant(design, tp, sim, fault_state(faults, 5.0))
+    assert np.all(both.delay_s == FAULT_LATENCY_S)
+    channels = ("roll", "pitch", "yaw")
+    w_grid = np.array([1.0])
+    margin = {name: linear_prediction(design, "baseline", channels, w_grid, plant
+                                      ).common_delay_margin_s
+              for name, plant in (("undamaged", None), ("case4", case4), ("both", both))}
+    assert margin["case4"] < 0.7 * margin["undamaged"]
+    # a delay common to every channel takes its own length off the common delay margin
+    assert margin["both"] == pytest.approx(margin["case4"] - FAULT_LATENCY_S, abs=1e-3)
+
+
+def test_identify_reports_the_faulted_linear_loop(faulted_run, identify_run, capsys) -> None:
+    assert main(["identify", str(faulted_run), "--json", "--no-plots"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert "re-linearized with the card's faults" in data["linear_loop"]
+    assert "C_m_alpha -50 % (aero)" in data["linear_loop"]
+    assert "input latency 0.030 s on every segment" in data["linear_loop"]
+    assert main(["identify", str(identify_run), "--json", "--no-plots"]) == 0
+    undamaged = json.loads(capsys.readouterr().out)
+    assert undamaged["linear_loop"].startswith("the design's (undamaged")
+    faulted, clean = (d["common_delay_margin_s"] for d in (data, undamaged))
+    assert faulted["linear"] < clean["linear"] - FAULT_LATENCY_S
+    # the faulted prediction is the loop that was flown: the identified margin agrees with it
+    assert faulted["identified"] == pytest.approx(faulted["linear"], rel=0.3)

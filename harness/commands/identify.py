@@ -28,7 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "every window but the first, the margins of the loop broken at the plant "
                     "input (each loop with the others closed, the common delay margin of all "
                     "channels, the balanced disk margin) with 1-sigma uncertainties beside the "
-                    "design's linear prediction, and equation-error estimates of C_m_alpha, "
+                    "design's linear prediction (with the card's faults in force at "
+                    "mid-record: the T2 re-linearized with its aero-method changes, its input "
+                    "latency as a pure delay), and equation-error estimates of C_m_alpha, "
                     "C_m_q, C_m_delta_e, C_l_p, C_l_delta_a beside the model's own derivatives "
                     "at the trim (with the card's aero-method changes). Writes "
                     f"{BODE_FILE} and {NYQUIST_FILE} into the run folder. Exit 2 for a folder "
@@ -36,6 +38,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("run", type=Path, help="a run folder (RESULTS/<card>/<controller>)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead")
     p.add_argument("--no-plots", action="store_true", help="do not write the plots")
+    p.add_argument("--at-mean-airspeed", action="store_true",
+                   help="linear model: the T2 trimmed and linearized at the analysed windows' "
+                        "mean airspeed (the T2 has no autothrottle and the OMS slows it) "
+                        "instead of the run's trim; the law stays the design's")
     p.set_defaults(func=_identify)
 
 
@@ -81,6 +87,7 @@ def report(result) -> dict:
                         "linear_gain_margin_db": None if lin is None else lin.disk_gain_margin_db,
                         "linear_phase_margin_deg": None if lin is None
                         else lin.disk_phase_margin_deg},
+        "linear_loop": result.linear_loop,
         "derivatives": [{"name": d.name, "estimate": d.estimate,
                          "standard_error": d.standard_error, "truth": d.truth}
                         for d in result.derivatives],
@@ -94,6 +101,7 @@ def _print(data: dict) -> None:
           f"({data['analysed_flight_s']:g} flight s); RPF "
           f"{', '.join(f'{r:.2f}' for r in data['relative_peak_factors'])}")
     print("margins at the plant input (identified +- 1 sigma | linear model):")
+    print(f"  linear model: {data['linear_loop']}")
     print(f"  {'loop':14s} {'GM dB':>16s} {'PM deg':>16s} {'delay s':>18s}   linear GM/PM/delay")
     for lp in data["loops"]:
         i, lin = lp["identified"], lp["linear"]
@@ -122,30 +130,42 @@ def _print(data: dict) -> None:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from harness.aircraft.sim import T2Sim
+    import numpy as np
+
+    from harness.aircraft.sim import FT, T2Sim
+    from harness.aircraft.trim import trim
     from harness.cards.loading import load_card
     from harness.core.errors import HarnessError
     from harness.core.files import atomic_path
     from harness.flight import record
+    from harness.flight.faulted_loop import card_plant
     from harness.flight.identification import RunExcitation, identify_run
     from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
 
     folder = args.run
     if not folder.is_dir():
         raise HarnessError(f"{folder} is not a run folder")
-    manifest, _ = record.read_run(folder)
+    manifest, history = record.read_run(folder)
     ex = RunExcitation.from_manifest(folder, manifest)
-    trim = manifest.get("trim")
-    if not isinstance(trim, dict):
+    trim_deg = manifest.get("trim")
+    if not isinstance(trim_deg, dict):
         raise HarnessError(f"run {folder}: the manifest has no trim")
     sim = T2Sim()
-    tp = trim_of(trim, sim)
+    tp = trim_of(trim_deg, sim)
     geometry = trim_geometry(tp, sim)
-    card_file = manifest.get("card_file")
-    card = load_card(card_file) if card_file and Path(card_file).is_file() else None
+    card = _card_of(folder, manifest, load_card, record.CARD_TEXT_FILE)
     n0, n1 = ex.analysed
-    truth = true_derivatives(tp, sim, card, 0.5 * (n0 + n1) * ex.dt_s)
-    result = identify_run(folder, truth, geometry)
+    t_mid = 0.5 * (n0 + n1) * ex.dt_s
+    truth = true_derivatives(tp, sim, card, t_mid)
+    faults = card.faults if card is not None else []
+    lin_tp, v_mean = tp, None
+    if args.at_mean_airspeed:
+        if "V" not in history.columns or len(history) < n1:
+            raise HarnessError(f"run {folder} has no airspeed column V over its windows")
+        v_mean = float(np.mean(history["V"].to_numpy(dtype=float)[n0:n1]))  # m/s
+        lin_tp = trim(float(trim_deg["alt_ft"]), airspeed_ft_s=v_mean / FT, sim=sim)
+    result = identify_run(folder, truth, geometry, plant_for=lambda design: card_plant(
+        design, lin_tp, sim, faults, t_mid, v_mean))
     data = report(result)
     if not args.no_plots:
         _plots(result, folder, atomic_path)
@@ -156,6 +176,20 @@ def _identify(args: argparse.Namespace) -> int:
         if not args.no_plots:
             print(f"plots: {folder / BODE_FILE}, {folder / NYQUIST_FILE}", file=sys.stderr)
     return 0
+
+
+def _card_of(folder: Path, manifest: dict, load_card, kept_name: str):
+    """The card the run flew (its faults set the truth and the linear loop): the copy the run
+    kept, else the manifest's card file; None if neither can be read."""
+    from harness.core.errors import HarnessError
+
+    for path in (folder / kept_name, manifest.get("card_file")):
+        if path and Path(path).is_file():
+            try:
+                return load_card(path)
+            except HarnessError:
+                continue
+    return None
 
 
 def _plots(result, folder: Path, atomic_path) -> None:

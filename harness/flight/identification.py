@@ -11,7 +11,9 @@ true states and surface positions, `harness.core.columns`); the numerics are
 - prediction: the design's linear loop at the plant input (`controllers.analysis`, the frozen
   adaptive element for DF-MRAC), seen through the same channels: S_n = P (I + L)^-1 D with D
   the channels' directions in the design's channel space and P its pseudo-inverse (for the
-  baseline, whose output lies in the span of the ganging, exact: push-through identity);
+  baseline, whose output lies in the span of the ganging, exact: push-through identity); with
+  the run's faults in force, the same law around the faulted airframe
+  (`harness.flight.faulted_loop`: re-linearized, the input latency as e^{-s tau});
 - derivatives: `estimate_rows` with the measured angular accelerations (``pdot qdot rdot``,
   what JSBSim computed in the frame from that frame's state and surface positions; the
   j w X form would see its Adams-Bashforth integrator's lag, measured: C_m_q 21 % low) on the
@@ -26,7 +28,8 @@ true states and surface positions, `harness.core.columns`); the numerics are
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +55,7 @@ from harness.aircraft.surfaces import SEGMENTS
 from harness.cards.metric_names import IDENTIFIED
 from harness.core.errors import HarnessError
 from harness.flight import record
+from harness.flight.faulted_loop import FaultedPlant, UnmodelledFault
 
 LINEAR_LAWS = ("baseline", "dfmrac", "dfmrac_alr", "mrac")  # laws with a linear loop
 MARGIN_DRAWS = 200
@@ -64,6 +68,7 @@ COEFFICIENTS = {"alpha": "C_m_alpha", "q_hat": "C_m_q", "delta_e": "C_m_delta_e"
                 "beta": "C_l_beta", "p_hat": "C_l_p", "r_hat": "C_l_r", "delta_a": "C_l_delta_a",
                 "delta_r": "C_l_delta_r"}
 REPORTED = ("C_m_alpha", "C_m_q", "C_m_delta_e", "C_l_p", "C_l_delta_a")
+UNDAMAGED_LOOP = "the design's (undamaged T2, design.json)"
 
 
 @dataclass(frozen=True)
@@ -136,6 +141,7 @@ class RunIdentification:
     linear: LinearPrediction | None
     derivatives: tuple[Derivative, ...]
     flight_s: float                         # flight seconds the analysed windows took
+    linear_loop: str = UNDAMAGED_LOOP       # which linear loop `linear` is (or why none)
 
 
 def _column(history: pd.DataFrame, name: str, folder: Path, n1: int) -> np.ndarray:
@@ -167,18 +173,28 @@ def design_channel_set(design: Design) -> str:
     raise HarnessError(f"the run's design has channels {design.channels} of no known set")
 
 
-def linear_prediction(design: Design, law: str, channels: tuple[str, ...], w: np.ndarray
+def linear_prediction(design: Design, law: str, channels: tuple[str, ...], w: np.ndarray,
+                      plant: FaultedPlant | None = None, gains: dict | None = None
                       ) -> LinearPrediction | None:
     """The linear model's plant-input loop through the excitation channels at `w` (rad/s),
-    and its margins on a fine grid; None for a law with no linearization."""
+    and its margins on a fine grid; None for a law with no linearization. `plant`: the
+    faulted airframe the design's law flies (`harness.flight.faulted_loop`; None: the
+    design's own); `gains`: the card controller's overrides of the law's parameters (as the
+    shipped factories apply them, `controllers.law`)."""
     if law not in LINEAR_LAWS:
         return None
+    params = None
+    if gains and law != "baseline":
+        base = design.mrac if law == "mrac" else design.dfmrac
+        params = replace(base, **{k: tuple(v) if isinstance(v, list) else v
+                                  for k, v in gains.items()})
     d = channel_space_directions(design, channels)
     p = np.linalg.pinv(d)
 
     def through_channels(ws: np.ndarray) -> np.ndarray:
-        full = baseline_loop_gain(design, ws) if law == "baseline" else adaptive_loop_gain(
-            design, law, ws)
+        pr = None if plant is None else plant.response(ws)
+        full = (baseline_loop_gain(design, ws, pr) if law == "baseline" else
+                adaptive_loop_gain(design, law, ws, params, pr))
         eye = np.eye(full.shape[1])[None]
         s_n = p[None] @ np.linalg.inv(eye + full) @ d[None]          # P S D
         return np.linalg.inv(s_n) - np.eye(len(channels))[None]      # L_n = S_n^-1 - I
@@ -242,12 +258,15 @@ def estimate_derivatives(history: pd.DataFrame, ex: RunExcitation, trim: dict,
 
 
 def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
-                 geometry: dict | None = None, draws: int = MARGIN_DRAWS
+                 geometry: dict | None = None, draws: int = MARGIN_DRAWS,
+                 plant_for: Callable[[Design], FaultedPlant | None] | None = None
                  ) -> RunIdentification:
     """Identify a recorded run (a `harness run` run folder). `geometry` (qbar, S, c, b,
     inertias at the trim: `harness.flight.identification_truth.trim_geometry`) enables the
-    derivatives, `truth` ({coefficient: value}) their truth column. One-line HarnessError for
-    a run that cannot be identified."""
+    derivatives, `truth` ({coefficient: value}) their truth column. `plant_for(design)`: the
+    faulted airframe of the run's fault state for the linear prediction (None: the run had
+    no faults; `harness.flight.faulted_loop.UnmodelledFault`: no linear prediction). One-line
+    HarnessError for a run that cannot be identified."""
     folder = Path(folder)
     manifest, history = record.read_run(folder)
     ex = RunExcitation.from_manifest(folder, manifest)
@@ -267,10 +286,17 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
     except IdentificationInputError as exc:
         raise HarnessError(f"run {folder}: {exc}") from None
     design_file = folder / DESIGN_FILE
-    linear = None
+    linear, linear_loop = None, f"none: the run folder has no {DESIGN_FILE}"
     if design_file.is_file():
         design = Design.from_json(design_file.read_text())
-        linear = linear_prediction(design, law, ex.channels, est.frequencies_rad_s)
+        try:
+            plant = None if plant_for is None else plant_for(design)
+        except UnmodelledFault as exc:
+            linear_loop = f"none: the card's faults at mid-record: {exc}"
+        else:
+            linear_loop = UNDAMAGED_LOOP if plant is None else plant.label()
+            linear = linear_prediction(design, law, ex.channels, est.frequencies_rad_s,
+                                       plant, (manifest.get("controller") or {}).get("gains"))
     derivs = []
     for row in rows.values():
         for name, value, se in zip(row.names, row.estimates, row.standard_errors, strict=True):
@@ -280,7 +306,7 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
                                          None if truth is None else truth.get(coef)))
     derivs.sort(key=lambda d: REPORTED.index(d.name))
     return RunIdentification(folder, law, ex, est, margins, linear, tuple(derivs),
-                             (n1 - n0) * ex.dt_s)
+                             (n1 - n0) * ex.dt_s, linear_loop)
 
 
 def identified_metrics(history: pd.DataFrame, plan_excitation, seed: int,
