@@ -29,12 +29,8 @@ from controllers.margins import plant_response
 from harness.aircraft.linearize import cm_alpha, linearize
 from harness.aircraft.sim import SEGMENTS, T2Sim
 from harness.aircraft.trim import TrimPoint
-from harness.core.errors import HarnessError
 from harness.flight.faults import FaultState, fault_state
-
-
-class UnmodelledFault(HarnessError):
-    """The fault state holds a fault the linear loop does not model (message: which)."""
+from harness.flight.identification import UnmodelledFault
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import pandas as pd
@@ -55,7 +56,6 @@ from harness.aircraft.surfaces import SEGMENTS
 from harness.cards.metric_names import IDENTIFIED
 from harness.core.errors import HarnessError
 from harness.flight import record
-from harness.flight.faulted_loop import FaultedPlant, UnmodelledFault
 
 LINEAR_LAWS = ("baseline", "dfmrac", "dfmrac_alr", "mrac")  # laws with a linear loop
 MARGIN_DRAWS = 200
@@ -69,6 +69,21 @@ COEFFICIENTS = {"alpha": "C_m_alpha", "q_hat": "C_m_q", "delta_e": "C_m_delta_e"
                 "delta_r": "C_l_delta_r"}
 REPORTED = ("C_m_alpha", "C_m_q", "C_m_delta_e", "C_l_p", "C_l_delta_a")
 UNDAMAGED_LOOP = "the design's (undamaged T2, design.json)"
+
+
+class UnmodelledFault(HarnessError):
+    """A run's fault state holds a fault no linear loop models (message: which)."""
+
+
+class LinearPlant(Protocol):
+    """An airframe for the linear prediction in place of the design's own
+    (`harness.flight.faulted_loop.FaultedPlant`)."""
+
+    def response(self, w: np.ndarray) -> np.ndarray:
+        """(len(w), 9, M) its response at jw in the design's coordinates."""
+
+    def label(self) -> str:
+        """Which loop it is, in words."""
 
 
 @dataclass(frozen=True)
@@ -174,7 +189,7 @@ def design_channel_set(design: Design) -> str:
 
 
 def linear_prediction(design: Design, law: str, channels: tuple[str, ...], w: np.ndarray,
-                      plant: FaultedPlant | None = None, gains: dict | None = None
+                      plant: LinearPlant | None = None, gains: dict | None = None
                       ) -> LinearPrediction | None:
     """The linear model's plant-input loop through the excitation channels at `w` (rad/s),
     and its margins on a fine grid; None for a law with no linearization. `plant`: the
@@ -259,13 +274,13 @@ def estimate_derivatives(history: pd.DataFrame, ex: RunExcitation, trim: dict,
 
 def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
                  geometry: dict | None = None, draws: int = MARGIN_DRAWS,
-                 plant_for: Callable[[Design], FaultedPlant | None] | None = None
+                 plant_for: Callable[[Design], LinearPlant | None] | None = None
                  ) -> RunIdentification:
     """Identify a recorded run (a `harness run` run folder). `geometry` (qbar, S, c, b,
     inertias at the trim: `harness.flight.identification_truth.trim_geometry`) enables the
     derivatives, `truth` ({coefficient: value}) their truth column. `plant_for(design)`: the
     faulted airframe of the run's fault state for the linear prediction (None: the run had
-    no faults; `harness.flight.faulted_loop.UnmodelledFault`: no linear prediction). One-line
+    no faults; `UnmodelledFault`: no linear prediction). One-line
     HarnessError for a run that cannot be identified."""
     folder = Path(folder)
     manifest, history = record.read_run(folder)
