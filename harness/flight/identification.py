@@ -279,9 +279,9 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
     """Identify a recorded run (a `harness run` run folder). `geometry` (qbar, S, c, b,
     inertias at the trim: `harness.flight.identification_truth.trim_geometry`) enables the
     derivatives, `truth` ({coefficient: value}) their truth column. `plant_for(design)`: the
-    faulted airframe of the run's fault state for the linear prediction (None: the run had
-    no faults; `UnmodelledFault`: no linear prediction). One-line
-    HarnessError for a run that cannot be identified."""
+    airframe for the linear prediction when it is not the design's own (the run's faults in
+    force, or another airspeed; None: the design's; `UnmodelledFault`: no prediction).
+    One-line HarnessError for a run that cannot be identified."""
     folder = Path(folder)
     manifest, history = record.read_run(folder)
     ex = RunExcitation.from_manifest(folder, manifest)
@@ -312,6 +312,8 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
             linear_loop = UNDAMAGED_LOOP if plant is None else plant.label()
             linear = linear_prediction(design, law, ex.channels, est.frequencies_rad_s,
                                        plant, (manifest.get("controller") or {}).get("gains"))
+            if linear is None:
+                linear_loop = f"none: the law {law!r} has no linearization"
     derivs = []
     for row in rows.values():
         for name, value, se in zip(row.names, row.estimates, row.standard_errors, strict=True):
