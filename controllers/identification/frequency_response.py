@@ -118,6 +118,17 @@ def _interp_column(w_own: np.ndarray, values: np.ndarray, w: np.ndarray) -> np.n
     return out
 
 
+def analysis_bins(harmonics: Sequence[Sequence[int]], window_frames: int, windows: int
+                  ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """(own harmonics per channel, their sorted union, the noise bins (K, NOISE_BINS)) of a
+    record of `windows` whole windows; the excited bins of the record are union * windows."""
+    own = [np.asarray(sorted(int(k) for k in ks)) for ks in harmonics]
+    union = np.unique(np.concatenate(own))
+    if union.size != sum(o.size for o in own) or union[0] < 2 or 2 * union[-1] >= window_frames:
+        raise IdentificationInputError("harmonic sets must be disjoint, with 2 <= k < N/2")
+    return own, union, noise_bins(union * windows, windows * window_frames)
+
+
 def estimate_response(injected: np.ndarray, outputs: np.ndarray, dt_s: float,
                       window_frames: int, harmonics: Sequence[Sequence[int]],
                       input_names: Sequence[str] | None = None,
@@ -135,19 +146,25 @@ def estimate_response(injected: np.ndarray, outputs: np.ndarray, dt_s: float,
                                        f"injected channels")
     windows = whole_windows(r.shape[0], window_frames)
     length = windows * window_frames
-    window_s = window_frames * dt_s
-    own = [np.asarray(sorted(int(k) for k in ks)) for ks in harmonics]
-    union = np.unique(np.concatenate(own))
-    if union.size != sum(o.size for o in own) or union[0] < 2 or 2 * union[-1] >= window_frames:
-        raise IdentificationInputError("harmonic sets must be disjoint, with 2 <= k < N/2")
+    own, union, nb = analysis_bins(harmonics, window_frames, windows)   # nb: (K, NOISE_BINS)
     bins = union * windows
-    nb = noise_bins(bins, length)                                  # (K, NOISE_BINS)
     zf = fourier_at(z, dt_s, bins, length)                         # (K, outputs)
     rf = fourier_at(r, dt_s, bins, length)                         # (K, inputs)
     zn = fourier_at(z, dt_s, nb.ravel(), length).reshape(*nb.shape, z.shape[1])
+    w = 2.0 * np.pi * union / (window_frames * dt_s)
+    return response_from_transforms(rf, zf, zn, w, own, union, input_names, output_names)
+
+
+def response_from_transforms(rf: np.ndarray, zf: np.ndarray, zn: np.ndarray, w: np.ndarray,
+                             own: Sequence[np.ndarray], union: np.ndarray,
+                             input_names: Sequence[str] | None = None,
+                             output_names: Sequence[str] | None = None) -> ResponseEstimate:
+    """The responses (module docstring) from the Fourier transforms at the excited lines
+    `union` (K,) of the injected signals rf (K, inputs) and the outputs zf (K, outputs), and of
+    the outputs at each line's noise bins zn (K, NOISE_BINS, outputs); w (K,) rad/s; `own`:
+    each channel's harmonics (`analysis_bins`)."""
     noise_power = np.mean(np.abs(zn) ** 2, axis=1)                 # (K, outputs)
-    w = 2.0 * np.pi * union / window_s
-    n_in, n_out = r.shape[1], z.shape[1]
+    n_in, n_out = rf.shape[1], zf.shape[1]
     response = np.empty((union.size, n_out, n_in), dtype=complex)
     std = np.empty((union.size, n_out, n_in))
     coherence = np.empty((union.size, n_out, n_in))

@@ -171,7 +171,7 @@ def live_options(args: argparse.Namespace) -> LiveOptions:
     view = parse_flightgear_url(args.flightgear) if args.flightgear is not None else None
     display = args.realtime and not args.no_progress and sys.stderr.isatty()
     return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick,
-                       flightgear=view, display=display)
+                       flightgear=view, display=display, estimate=args.realtime)
 
 
 def print_pacing(results: list, results_dir: Path, out=None) -> None:

@@ -49,6 +49,7 @@ from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
 
 if TYPE_CHECKING:
+    from harness.flight.in_flight_margins import InFlightEstimate, InFlightMargins
     from harness.ground.kept import GroundSlot
 
 COMPLETED = "completed"
@@ -108,6 +109,7 @@ class FlightResult:
     declared: dict | None = None  # what the ground declared it hosts (LawDeclaration)
     stick: np.ndarray | None = None  # (K, len(pilot.STICK_COLUMNS)) of a piloted run
     pacing: dict | None = None  # `harness.flight.pacing.Pacer.stats` of a real-time run
+    in_flight_margins: list[dict] | None = None  # the estimates sent (`in_flight_margins`)
 
     @property
     def completed(self) -> bool:
@@ -305,6 +307,16 @@ def _receiver(schedule: LinkSchedule | None, initial: np.ndarray,
     return queue, schedule.age_rows(initial.size)
 
 
+def _publish(estimates: Sequence[InFlightEstimate], telemetry: GroundStationTelemetry | None,
+             display: LiveDisplay | None) -> None:
+    """In-flight margin estimates to the ground stations and the live display."""
+    for est in estimates:
+        if telemetry is not None:
+            telemetry.named_values(est.values(), est.end_s)
+        if display is not None:
+            display.estimate = est.line()
+
+
 def _interrupted(t: float, signum: int) -> str:
     return f"interrupted at t={t:.3f} s by {interrupt.signal_name(signum)}"
 
@@ -329,6 +341,7 @@ def fly(
     pacer: Pacer | None = None,
     stick: Stick | None = None,
     display: LiveDisplay | None = None,
+    estimator: InFlightMargins | None = None,
 ) -> FlightResult:
     """Fly `n_frames` frames from measurement `y0` (sensor frame at t=0) with `law`.
 
@@ -349,7 +362,9 @@ def fly(
     `pacer` releases each frame at its wall-clock deadline (`harness.flight.pacing`; None: as fast
     as the CPU allows); `stick` adds a pilot's stick (`harness.flight.pilot`, live or recorded) to
     the pilot command of each frame, and its record to the result; `display` is shown
-    each frame (`harness.flight.live_display`; it only reads).
+    each frame (`harness.flight.live_display`; it only reads); `estimator` is given each flown
+    frame (`harness.flight.in_flight_margins`; it only reads) and its estimates are sent to the
+    ground stations as NAMED_VALUE_FLOAT and shown on the display.
     """
     options = link or LinkOptions()
     y = np.array(y0, dtype=float)  # a SensorFrame or any sequence in MEASUREMENT_FIELDS order
@@ -447,6 +462,8 @@ def fly(
             y = np.asarray(plant.step(u_applied, thr), dtype=float)
             if telemetry is not None:
                 telemetry.frame(y, thr)
+            if estimator is not None:
+                _publish(estimator.frame(k), telemetry, display)
             if display is not None:
                 display.frame(y, pc)
         else:
@@ -462,6 +479,8 @@ def fly(
         verdict = f"aborted at t={k * dt:.3f} s: {exc}"
     finally:
         try:
+            if estimator is not None:  # a completed run's last estimates, before its end
+                _publish(estimator.finish(wait=verdict == COMPLETED), telemetry, display)
             if telemetry is not None:  # before the link closes: the .tlog gets the end too
                 if verdict != COMPLETED:
                     telemetry.state = MAV_STATE_CRITICAL
@@ -480,7 +499,9 @@ def fly(
         dt, ts[:k], ys[:k], ps[:k], us[:k], verdict, link_stats, event_log,
         declared=control.declared.to_dict() if control.declared is not None else None,
         stick=stick.record()[:k] if stick is not None else None,
-        pacing=pacer.stats() if pacer is not None else None)
+        pacing=pacer.stats() if pacer is not None else None,
+        in_flight_margins=None if estimator is None else [
+            e.manifest() for e in estimator.estimates])
     if out_dir is not None:
         result.save(out_dir)
     return result

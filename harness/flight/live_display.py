@@ -1,8 +1,9 @@
 """The test conductor's terminal: a few lines redrawn in place on stderr (plain ANSI, as the
 progress bar's terminal) while a real-time run flies: the card's timeline and its next call,
 each rate against its command, the distance to each knock-it-off limit, and the link's and
-the stick's health. Only on a terminal, only with `--realtime`; it reads the run, never
-writes to it, so what is recorded does not depend on it.
+the stick's health, and on a card with an OMS the latest in-flight margin estimate
+(`harness.flight.in_flight_margins`). Only on a terminal, only with `--realtime`; it reads the
+run, never writes to it, so what is recorded does not depend on it.
 """
 
 from __future__ import annotations
@@ -30,9 +31,11 @@ class _Frame:
 
 
 def render(label: str, card, y: np.ndarray, command: np.ndarray, link: dict,
-           stick_live: bool | None, width: int = 100) -> list[str]:
+           stick_live: bool | None, width: int = 100, estimate: str | None = None
+           ) -> list[str]:
     """The display's lines for measurement y (17,) and pilot command (3,) rad/s; `link`:
-    the link's counters (`ControlLink.stats`); stick_live: None on an unpiloted run."""
+    the link's counters (`ControlLink.stats`); stick_live: None on an unpiloted run;
+    estimate: the in-flight margins' line (None: no line)."""
     t = float(y[0])
     done = min(1.0, t / card.duration_s) if card.duration_s else 1.0
     ahead = [(t_e - t, name) for t_e, name, _ in card_events(card) if t_e > t]
@@ -49,6 +52,8 @@ def render(label: str, card, y: np.ndarray, command: np.ndarray, link: dict,
     lines.append(f"link  frames {aircraft.get('frames', 0)}  retransmissions "
                  f"{aircraft.get('retransmissions', 0)}  ignored {aircraft.get('ignored', 0)}"
                  f"{stick}")
+    if estimate is not None:
+        lines.append(estimate)
     return [line[:width] for line in lines]
 
 
@@ -62,6 +67,7 @@ class LiveDisplay:
         self.stream = stream
         self.link_stats = link_stats
         self.stick = stick
+        self.estimate: str | None = None  # the in-flight margins' latest line
         self._drawn = 0
         self._last = -math.inf
 
@@ -71,7 +77,8 @@ class LiveDisplay:
             return
         self._last = now
         live = None if self.stick is None else self.stick.live
-        lines = render(self.label, self.card, y, command, self.link_stats(), live)
+        lines = render(self.label, self.card, y, command, self.link_stats(), live,
+                       estimate=self.estimate)
         up = f"\x1b[{self._drawn}F" if self._drawn else ""
         self.stream.write(up + "".join(f"\x1b[2K{line}\n" for line in lines))
         self.stream.flush()

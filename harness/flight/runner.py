@@ -48,6 +48,7 @@ from harness.flight import record
 from harness.flight.card_aircraft import CardAircraft
 from harness.flight.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
 from harness.flight.condition import FlightCondition, controller_design
+from harness.flight.in_flight_margins import InFlightMargins
 from harness.flight.live_display import LiveDisplay
 from harness.flight.metrics import card_metrics
 from harness.flight.outside_view import stream_from
@@ -79,7 +80,8 @@ class LiveOptions:
     None: no pilot). recorded_stick: a recorded stick (`pilot.STICK_COLUMNS` rows) flown
     again instead (`harness replay`). flightgear: (host, port) JSBSim's FlightGear native-FDM
     output is sent to (`harness.flight.outside_view`; None: off). display: the live terminal
-    display on stderr.
+    display on stderr. estimate: on a card with an OMS excitation, its margins estimated
+    while it flies, sent to the ground stations and shown (`--realtime`).
     """
 
     rate: float | None = None
@@ -87,6 +89,7 @@ class LiveOptions:
     recorded_stick: np.ndarray | None = None
     flightgear: tuple[str, int] | None = None
     display: bool = False  # the live terminal display on stderr (`harness.flight.live_display`)
+    estimate: bool = False  # the OMS's margins while it flies (`harness.flight.in_flight_margins`)
 
 
 BATCH = LiveOptions()
@@ -234,14 +237,18 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
         if not telemetry:
             raise HarnessError("a piloted run needs a ground station (--telemetry) for its stick")
         stick = LiveStick(endpoint(telemetry[0]), system_id, dt, live.stick)
+    estimator = (InFlightMargins(aircraft, card.seed)
+                 if live.estimate and aircraft.plan.excitation is not None else None)
+    display = LiveDisplay(f"{card.id}/{spec.name}", card, sys.stderr) if live.display else None
+    if display is not None and estimator is not None:
+        display.estimate = estimator.waiting()
     flight = fly(aircraft, aircraft.y0, int(round(card.duration_s / dt)), dt, spec.law,
                  design_path, pilot=aircraft.plan.pilot, throttle=cond.trim.throttle,
                  initial_surfaces=cond.trim.surfaces_rad, link=options,
                  link_faults=aircraft.plan.link_faults,
                  on_frame=aircraft.knock_it_off, events=aircraft.card_events, hosted=hosted,
                  params=params, pacer=Pacer(dt, live.rate) if live.rate else None,
-                 stick=stick, display=LiveDisplay(f"{card.id}/{spec.name}", card, sys.stderr)
-                 if live.display else None)
+                 stick=stick, display=display, estimator=estimator)
     return aircraft, flight
 
 
@@ -340,6 +347,8 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         extra["excitation"] = aircraft.plan.excitation.manifest()
     if flight.pacing is not None:  # wall-clock statistics: outside the manifest's promise
         extra["pacing"] = flight.pacing
+    if flight.in_flight_margins is not None:  # what the ground stations were sent
+        extra["in_flight_margins"] = flight.in_flight_margins
     if flight.stick is not None:
         scaling = live.stick or StickScaling()
         extra["pilot"] = {"system_id": system_id, "deadband": scaling.deadband,

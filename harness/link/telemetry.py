@@ -4,7 +4,8 @@ Sent to every ground station of `harness run --telemetry URL` (repeatable; pymav
 forms, `harness.link.gcs`; default udpout:127.0.0.1:14550, `--no-telemetry` for none) as
 system `system_id` / component 1, paced by SIM time (whatever the speed-up of the run):
 HEARTBEAT, SYS_STATUS, HOME_POSITION and EXTENDED_SYS_STATE at 1 Hz; ATTITUDE, VFR_HUD,
-GLOBAL_POSITION_INT and GPS_RAW_INT at `rate_hz` (>= 10 Hz); STATUSTEXT for card events.
+GLOBAL_POSITION_INT and GPS_RAW_INT at `rate_hz` (>= 10 Hz); STATUSTEXT for card events;
+NAMED_VALUE_FLOAT for the in-flight margin estimates (`harness.flight.in_flight_margins`).
 The same packets go into the run's link.tlog (sim-time stamps), so MAVLink log tools see a
 flying vehicle. Packets are framed with `mavlink2.Packer` (byte-identical to pymavlink).
 
@@ -69,6 +70,8 @@ _HOME_POSITION = wire.spec_of("HOME_POSITION")
 _EXTENDED_SYS_STATE = wire.spec_of("EXTENDED_SYS_STATE")
 _SYS_STATUS = wire.spec_of("SYS_STATUS")
 _STATUSTEXT = wire.STATUSTEXT
+_NAMED_VALUE_FLOAT = wire.spec_of("NAMED_VALUE_FLOAT")
+NAME_CHARS = 10  # NAMED_VALUE_FLOAT.name
 _EARTH_RADIUS_M = 6_378_137.0
 _UNKNOWN_U16 = 65535
 _I = {name: i for i, name in enumerate(codec.MEASUREMENT_FIELDS)}
@@ -183,6 +186,16 @@ class GroundStationTelemetry:
         """A card event as STATUSTEXT (truncated to MAVLink's 50 characters)."""
         raw = text.encode("ascii", "replace")[:50]
         self._send(self._packer.pack(_STATUSTEXT, MAV_SEVERITY[severity], raw, 0, 0))
+
+    def named_values(self, values: dict[str, float], time_s: float) -> None:
+        """One NAMED_VALUE_FLOAT per (name <= 10 characters, value) (float32 on the wire),
+        ``time_boot_ms`` = `time_s` (sim time the values are of)."""
+        t_ms = int(round(time_s * 1e3)) & 0xFFFFFFFF
+        for name, value in values.items():
+            raw = name.encode("ascii")
+            if len(raw) > NAME_CHARS:
+                raise ValueError(f"NAMED_VALUE_FLOAT name {name!r} is over {NAME_CHARS} chars")
+            self._send(self._packer.pack(_NAMED_VALUE_FLOAT, t_ms, float(value), raw))
 
     def close(self) -> None:
         """Stop publishing (the endpoints stay open for the process's next run)."""

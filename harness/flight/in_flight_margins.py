@@ -1,0 +1,222 @@
+"""The OMS's margins while the aircraft flies (`harness run --realtime` of a card with an
+``excitation: {kind: oms}``): what a test conductor watches to knock it off when the margin
+falls, as AirSTAR's and the UMN UAV Lab's real-time margin tools showed it.
+
+Per frame, `controllers.identification.online.OnlineResponse` adds the frame's injected OMS
+and plant input (the ``oms_<ch>`` and ``u_plant_<ch>`` of the time history, the same
+numbers) to its recursive Fourier sums: a few tens of microseconds. At each OMS period's end
+(past the first, dropped as offline) the window's response is formed there, and its margins
+(`plant_input_margins`, `MARGIN_DRAWS` Monte-Carlo draws, seeded with the card's seed as
+`harness identify`) are computed in one worker process, so that the pacing never waits for
+them (they take seconds; a thread would hold the GIL the flight loop needs every frame). Each
+estimate is handed to the flight loop at the first frame after it is ready, which sends it to
+the ground stations (`NAMED_VALUES`, MAVLink NAMED_VALUE_FLOAT, ``time_boot_ms`` = the sim
+time of the period end it is of) and shows it on the live display. At the run's end the
+estimates still being computed are waited for (a completed run) or dropped.
+
+An observer: it reads what the aircraft applied and writes nothing the flight reads, so the
+time history is the same with and without it (tested). Which frame an estimate is sent at
+depends on the worker's wall time, so the sending is not part of the record; the estimates
+themselves are (the manifest's ``in_flight_margins``, beside the pacing).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import subprocess
+import sys
+import threading
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+from controllers.identification.errors import IdentificationInputError
+from controllers.identification.frequency_response import ResponseEstimate
+from controllers.identification.loop_margins import IdentifiedMargins, plant_input_margins
+from controllers.identification.online import OnlineResponse, Window
+from harness.flight.identification import MARGIN_DRAWS
+
+# NAMED_VALUE_FLOAT names (MAVLink: <= 10 characters) -> what each carries (SI, deg, dB)
+NAMED_VALUES = {
+    "dm_s": "common delay margin of all channels, s (NaN: no crossing in the band)",
+    "dm_sig_s": "its Monte-Carlo 1-sigma, s",
+    "disk_a": "balanced disk margin alpha of all channels",
+    "disk_sig_a": "its Monte-Carlo 1-sigma",
+    "disk_gm_db": "the disk margin's gain margin, dB (NaN: infinite)",
+    "disk_pm_dg": "the disk margin's phase margin, deg",
+    "est_per": "OMS periods the estimate analyses",
+}
+
+
+@dataclass(frozen=True)
+class InFlightEstimate:
+    """One window's margins: periods first..last of the OMS, ending at sim time `end_s`."""
+
+    window: Window
+    end_s: float
+    margins: IdentifiedMargins
+
+    def values(self) -> dict[str, float]:
+        """`NAMED_VALUES` -> value (NaN for a margin that is not there)."""
+        m = self.margins
+
+        def num(v: float | None) -> float:
+            return math.nan if v is None else float(v)
+
+        return {"dm_s": num(m.common_delay_margin_s), "dm_sig_s": num(m.common_delay_margin_std_s),
+                "disk_a": m.disk_alpha, "disk_sig_a": m.disk_alpha_std,
+                "disk_gm_db": num(m.disk_gain_margin_db), "disk_pm_dg": m.disk_phase_margin_deg,
+                "est_per": float(self.window.periods)}
+
+    def line(self) -> str:
+        """The live display's line."""
+        m = self.margins
+        dm = ("none in band" if m.common_delay_margin_s is None else
+              f"{m.common_delay_margin_s:.3f} +- {_or_nan(m.common_delay_margin_std_s):.3f} s")
+        return (f"OMS margins periods {self.window.first}-{self.window.last} (t {self.end_s:.1f}"
+                f" s)  delay {dm}  disk alpha {m.disk_alpha:.3f} +- {m.disk_alpha_std:.3f}")
+
+    def manifest(self) -> dict:
+        return {"periods": [self.window.first, self.window.last], "end_s": self.end_s,
+                **{k: (None if math.isnan(v) else v) for k, v in self.values().items()}}
+
+
+def _or_nan(v: float | None) -> float:
+    return math.nan if v is None else v
+
+
+def _margins(response: ResponseEstimate, draws: int, seed: int) -> IdentifiedMargins | str:
+    """The worker's job: the margins of one window (a string: why there are none)."""
+    try:
+        return plant_input_margins(response, draws=draws, seed=seed)
+    except IdentificationInputError as exc:
+        return str(exc)
+
+
+def serve(jobs: BinaryIO, results: BinaryIO) -> None:
+    """The worker: (index, response, draws, seed) pickles in, (index, margins) pickles out,
+    until its input ends."""
+    warnings.simplefilter("ignore")  # numpy's on an empty Monte-Carlo spread: not the user's
+    while True:
+        try:
+            index, response, draws, seed = pickle.load(jobs)
+        except EOFError:
+            return
+        pickle.dump((index, _margins(response, draws, seed)), results)
+        results.flush()
+
+
+class MarginWorker:
+    """`python -m harness.flight.in_flight_margins`, fed by `submit`; a thread reads its
+    answers into `done` (it waits on a pipe, so it leaves the GIL to the flight loop)."""
+
+    def __init__(self) -> None:
+        root = str(Path(__file__).resolve().parents[2])  # the code this process runs
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+            p for p in (root, os.environ.get("PYTHONPATH")) if p)}
+        self.proc = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, env=env)
+        self.done: dict[int, IdentifiedMargins | str] = {}
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+        self._next = 0
+
+    def _read(self) -> None:
+        while True:
+            try:
+                index, got = pickle.load(self.proc.stdout)
+            except (EOFError, OSError, pickle.UnpicklingError):
+                return
+            self.done[index] = got
+
+    def submit(self, response: ResponseEstimate, draws: int, seed: int) -> int:
+        index, self._next = self._next, self._next + 1
+        pickle.dump((index, response, draws, seed), self.proc.stdin)
+        self.proc.stdin.flush()
+        return index
+
+    def close(self, wait: bool) -> None:
+        """End the worker: after its last answer (`wait`), or now."""
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+        if wait:
+            self._reader.join()
+            self.proc.wait()
+        else:
+            self.proc.kill()
+            self.proc.wait()
+
+
+class InFlightMargins:
+    """`frame(k)` after frame k is flown -> the estimates that became ready; `finish(wait)` at
+    the end. `aircraft`: the run's `harness.flight.card_aircraft.CardAircraft` (with an
+    excitation); seed: the Monte-Carlo seed (the card's, as `harness identify`)."""
+
+    def __init__(self, aircraft, seed: int, draws: int = MARGIN_DRAWS) -> None:
+        ex = aircraft.plan.excitation
+        d = ex.design
+        self.aircraft = aircraft
+        self.signals, self.projection = ex.signals, ex.projection
+        self.trim = aircraft.cond.trim.surfaces_rad
+        self.start, self.end = ex.start_frame, ex.start_frame + d.windows * d.window_frames
+        self.dt_s = d.dt_s
+        # the windows `harness identify` reads: every period but the first, all of them
+        self.online = OnlineResponse(d.dt_s, d.window_frames, d.harmonics,
+                                     span=max(1, d.windows - 1), skip=1, names=ex.channels)
+        self.draws, self.seed = draws, seed
+        self.estimates: list[InFlightEstimate] = []
+        self._pending: list[tuple[Window, float, int]] = []
+        self._worker: MarginWorker | None = None  # started when the OMS starts
+
+    def waiting(self) -> str:
+        """The live display's line before the first estimate."""
+        ex = self.aircraft.plan.excitation.design
+        on = self.online
+        for p in range(on.skip + 1, ex.windows + 1):
+            if not isinstance(on.layouts[min(p - on.skip, on.span)], str):
+                t = (self.start + p * ex.window_frames) * self.dt_s
+                return f"OMS margins: first estimate after period {p} (t {t:.1f} s)"
+        return "OMS margins: none in flight (too few periods to estimate the noise)"
+
+    def frame(self, k: int) -> list[InFlightEstimate]:
+        """Frame k was flown: its samples into the sums; the estimates ready now."""
+        if self.start <= k < self.end:
+            if self._worker is None:
+                self._worker = MarginWorker()
+            u = (self.aircraft.injected[k] - self.trim) @ self.projection.T
+            window = self.online.add(self.signals[k], u)
+            if window is not None:
+                self._pending.append((window, (k + 1) * self.dt_s, self._worker.submit(
+                    self.online.response, self.draws, self.seed)))
+        return self._collect()
+
+    def finish(self, wait: bool) -> list[InFlightEstimate]:
+        """The run ended: the estimates still computed (waited for when `wait`), then the
+        worker stops."""
+        if self._worker is None:
+            return []
+        self._worker.close(wait)
+        out = self._collect() if wait else []
+        self._pending = []
+        return out
+
+    def _collect(self) -> list[InFlightEstimate]:
+        """The estimates answered, in period order."""
+        out = []
+        while self._pending and self._pending[0][2] in self._worker.done:
+            window, end_s, index = self._pending.pop(0)
+            got = self._worker.done.pop(index)
+            if isinstance(got, IdentifiedMargins):
+                out.append(InFlightEstimate(window, end_s, got))
+        self.estimates.extend(out)
+        return out
+
+
+if __name__ == "__main__":
+    results, sys.stdout = sys.stdout.buffer, sys.stderr  # only the answers on the pipe
+    serve(sys.stdin.buffer, results)
