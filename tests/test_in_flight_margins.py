@@ -36,8 +36,8 @@ CARD = IDENTIFY_CARD.replace("id: oms-identify", "id: oms-live").replace(
 
 def test_recursive_sums_equal_a_direct_dft() -> None:
     rng = np.random.default_rng(35)
-    n, dt, denominator = 300, 0.01, 6
-    cycles = np.array([1, 5, 12, 37, 100, 899])            # f = c / (D T), not only harmonics
+    n, dt, denominator = 2000, 0.005, 6                     # a 10 s period at 200 Hz
+    cycles = np.array([1, 5, 12, 37, 100, 899, 5999])      # f = c / (D T), not only harmonics
     x = rng.standard_normal((2 * n, 4))
     fourier = RecursiveFourier(cycles, denominator, n, dt, 4)
     closed = [s for s in (fourier.add(row) for row in x) if s is not None]
@@ -188,3 +188,31 @@ def test_the_estimate_leaves_the_history_unchanged(watched) -> None:
     assert live["history_sha256"] == batch["history_sha256"]
     assert "in_flight_margins" not in batch and "pacing" in live
     print(f"\nin-flight estimate at R=4: pacing {live['pacing']}")
+
+
+def test_the_estimator_reads_only_the_flown_frames_and_costs_little(watched) -> None:
+    """The estimator given a batch flight's frames afterwards sends what the real-time run
+    sent (it reads only what was flown); prints its per-frame cost against the flight's."""
+    from harness.cards.loading import parse_card
+    from harness.flight.condition import controller_design, prepare_condition
+    from harness.flight.in_flight_margins import InFlightMargins
+    from harness.flight.runner import fly_once
+
+    card = parse_card(CARD, "oms-live.yaml")
+    cond = prepare_condition(card)
+    spec = card.controllers[0]
+    design = controller_design(cond, spec)
+    t0 = time.perf_counter()
+    aircraft, flight = fly_once(card, cond, spec, design, "in_process")
+    flight_s = time.perf_counter() - t0
+    estimator = InFlightMargins(aircraft, card.seed)
+    t0 = time.perf_counter()
+    for k in range(len(flight.t)):
+        estimator.frame(k)
+    frames_s = time.perf_counter() - t0
+    estimator.finish(wait=True)
+    sent = json.loads((watched["live"] / record.MANIFEST_FILE).read_text())["in_flight_margins"]
+    assert [e.manifest() for e in estimator.estimates] == sent
+    n = len(flight.t)
+    print(f"\nper frame: flight {flight_s / n * 1e6:.0f} us, estimator {frames_s / n * 1e6:.1f} us"
+          f" (period ends included): ratio {(flight_s + frames_s) / flight_s:.3f}")

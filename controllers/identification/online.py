@@ -7,8 +7,10 @@ Domain", AIAA 99-4043): X_n(f) = X_{n-1}(f) + x_n e^{-j 2 pi f n dt}, a running 
 tracked frequencies only, O(frequencies) per frame; here one sum per OMS period p of N frames
 (period T = N dt), the phase counted from the period's first frame:
     S_p(f) = dt sum_{i < N} x_{(p-1) N + i} e^{-j 2 pi f i dt}.
-The exponent is e^{-j 2 pi (c i mod D N) / (D N)} with f = c / (D T), c an integer: exact at
-every frame, no drift of a rotation recursion.
+with f = c / (D T), c an integer. The phasor e^{-j 2 pi f i dt} follows Morelli's rotation,
+z_i = z_{i-1} e^{-j 2 pi f dt}, one complex product a frequency, and is set exactly,
+e^{-j 2 pi (c i mod D N) / (D N)}, every `ANCHOR` frames, so its rounding never grows past
+ANCHOR products (a few 1e-15).
 
 A window of the n periods p-n+1..p is a record of L = n N frames, and the finite Fourier
 transform of `frequency_response` (dt rfft at the record's bins b, f = b / (n T)) is the sum of
@@ -41,6 +43,9 @@ from controllers.identification.frequency_response import (
 )
 
 
+ANCHOR = 64  # frames between two exact phasors
+
+
 class RecursiveFourier:
     """Running Fourier sums of `channels` signals over one period of `period_frames` frames
     at the frequencies c / (D T) (cycles (F,) integers over the denominator D); `add` returns
@@ -53,14 +58,21 @@ class RecursiveFourier:
         self.period_frames = int(period_frames)
         self.dt_s = float(dt_s)
         self._sums = np.zeros((self.cycles.size, channels), dtype=complex)
+        self._step = self._exact(1)                                       # e^{-j 2 pi f dt}
+        self._phasor = self._step
         self._i = 0
+
+    def _exact(self, i: int) -> np.ndarray:
+        """e^{-j 2 pi f i dt} (F,), from the exact integer turns c i mod D N."""
+        return np.exp(-2j * np.pi * ((self.cycles * i) % self.modulus) / self.modulus)
 
     def add(self, x: np.ndarray) -> np.ndarray | None:
         """One frame's samples x (channels,)."""
-        turns = (self.cycles * self._i) % self.modulus                   # exact integers
-        phasor = np.exp(-2j * np.pi * turns / self.modulus)              # e^{-j 2 pi f i dt}
-        self._sums += phasor[:, None] * x[None, :]                        # Morelli, AIAA 99-4043
-        self._i += 1
+        i = self._i
+        self._phasor = (self._exact(i) if i % ANCHOR == 0
+                        else self._phasor * self._step)                   # z_i = z_{i-1} z_1
+        self._sums += self._phasor[:, None] * x[None, :]                  # Morelli, AIAA 99-4043
+        self._i = i + 1
         if self._i < self.period_frames:
             return None
         closed = self._sums * self.dt_s
