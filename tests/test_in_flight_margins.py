@@ -212,7 +212,48 @@ def test_the_estimator_reads_only_the_flown_frames_and_costs_little(watched) -> 
     frames_s = time.perf_counter() - t0
     estimator.finish(wait=True)
     sent = json.loads((watched["live"] / record.MANIFEST_FILE).read_text())["in_flight_margins"]
-    assert [e.manifest() for e in estimator.estimates] == sent
+    for e in sent:
+        assert e.pop("sent_s") >= e["end_s"]  # when the worker answered: wall-time dependent
+    assert [{k: v for k, v in e.manifest().items() if k != "sent_s"}
+            for e in estimator.estimates] == sent
     n = len(flight.t)
     print(f"\nper frame: flight {flight_s / n * 1e6:.0f} us, estimator {frames_s / n * 1e6:.1f} us"
           f" (period ends included): ratio {(flight_s + frames_s) / flight_s:.3f}")
+
+
+def test_a_margin_below_the_knock_off_threshold_stops_the_run(watched, tmp_path) -> None:
+    """Every estimate of the card is below 1 s: the run stops at the frame after period 3's
+    end, keeps what it flew (the batch run's first frames, bit for bit) and says why."""
+    card = tmp_path / "oms-live.yaml"
+    card.write_text(CARD)
+    proc = _harness(str(card), "--results", str(tmp_path / "r"), "--realtime", "--rate", "20",
+                    "--no-telemetry", "--knock-off-margin-s", "1.0")
+    out, err = proc.communicate(timeout=120)
+    folder = record.run_dir(tmp_path / "r", "oms-live", "baseline")
+    manifest, history = record.read_run(folder)
+    _, batch = record.read_run(watched["batch"])
+    assert manifest["verdict"] == "knock-it-off:margin", (out, err)
+    assert len(history) == 200 + 3 * 800  # the OMS from frame 200, periods of 800 frames
+    assert history.equals(batch.iloc[:len(history)])
+    assert manifest["verdict_detail"].endswith("s < 1 s (OMS periods 2-3, t=13.000 s)")
+    assert "did not complete: oms-live/baseline knock-it-off:margin" in err
+    assert manifest["in_flight_margins"][0]["sent_s"] == 13.0  # waited for at the period end
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--knock-off-margin-s", "0.1"], "--knock-off-margin-s needs --realtime"),
+    (["--realtime", "--knock-off-margin-s", "nan"], "expected a delay margin in seconds > 0"),
+    (["--realtime", "--knock-off-margin-s", "-1"], "expected a delay margin in seconds > 0"),
+])
+def test_bad_knock_off_thresholds_are_one_line_errors(tmp_path, capsys, args, says) -> None:
+    from harness.cli import main
+
+    card = tmp_path / "oms-live.yaml"
+    card.write_text(CARD)
+    try:
+        code = main(["run", str(card), "--results", str(tmp_path / "r"), *args])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and says in err, err
+    assert len(err.strip().splitlines()) == 1, err

@@ -132,6 +132,17 @@ def _deadband(text: str) -> float:
                                          f"{text[:40]!r}") from None
 
 
+def _knock_off(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a delay margin in seconds > 0, got "
+                                         f"{text[:40]!r}")
+    return value
+
+
 def add_live_options(p: argparse.ArgumentParser) -> None:
     """--realtime, --rate, --pilot, --stick-max-rates, --stick-deadband, --flightgear."""
     g = p.add_argument_group("real-time and piloted runs")
@@ -145,6 +156,11 @@ def add_live_options(p: argparse.ArgumentParser) -> None:
                    help="with --realtime: sim seconds per wall second, in "
                         f"[{pacing.MIN_RATE:g}, {pacing.MAX_RATE:g}] (default 1; 0.5 is "
                         "half speed); a signal stops a slowly paced run within 0.05 s")
+    g.add_argument("--knock-off-margin-s", type=_knock_off, default=None, metavar="S",
+                   help="with --realtime, on a card with an OMS excitation: stop the run "
+                        "(verdict knock-it-off:margin) when the in-flight common delay margin "
+                        "falls below S seconds; each estimate is then waited for at its "
+                        "period's end, so the run stops at the same frame every time")
     g.add_argument("--pilot", action="store_true",
                    help="fly the first --telemetry ground station's stick (MANUAL_CONTROL to "
                         "the run's system id: y roll, x pitch, r yaw rate) on top of the "
@@ -165,13 +181,16 @@ def live_options(args: argparse.Namespace) -> LiveOptions:
     """The LiveOptions of the parsed --realtime/--rate/--pilot/... options."""
     if args.rate is not None and not args.realtime:
         raise HarnessError("--rate needs --realtime")
+    if args.knock_off_margin_s is not None and not args.realtime:
+        raise HarnessError("--knock-off-margin-s needs --realtime")
     if args.pilot and args.no_telemetry:
         raise HarnessError("--pilot needs a ground station: it contradicts --no-telemetry")
     stick = (StickScaling(args.stick_max_rates, args.stick_deadband) if args.pilot else None)
     view = parse_flightgear_url(args.flightgear) if args.flightgear is not None else None
     display = args.realtime and not args.no_progress and sys.stderr.isatty()
     return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick,
-                       flightgear=view, display=display, estimate=args.realtime)
+                       flightgear=view, display=display, estimate=args.realtime,
+                       knock_off_margin_s=args.knock_off_margin_s)
 
 
 def print_pacing(results: list, results_dir: Path, out=None) -> None:

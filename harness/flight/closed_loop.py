@@ -364,7 +364,8 @@ def fly(
     the pilot command of each frame, and its record to the result; `display` is shown
     each frame (`harness.flight.live_display`; it only reads); `estimator` is given each flown
     frame (`harness.flight.in_flight_margins`; it only reads) and its estimates are sent to the
-    ground stations as NAMED_VALUE_FLOAT and shown on the display.
+    ground stations as NAMED_VALUE_FLOAT and shown on the display; its `knocked_off` verdict
+    ends the run.
     """
     options = link or LinkOptions()
     y = np.array(y0, dtype=float)  # a SensorFrame or any sequence in MEASUREMENT_FIELDS order
@@ -420,6 +421,9 @@ def fly(
                 if stop:
                     verdict = stop
                     break
+            if estimator is not None and estimator.knocked_off:  # at the frame after the period
+                verdict = estimator.knocked_off
+                break
             bad = nonfinite(y, codec.MEASUREMENT_FIELDS)
             if bad is not None:
                 verdict = f"{DIVERGED}: measurement not finite ({bad}) at t={t:.3f} s"

@@ -37,6 +37,7 @@ from controllers.identification.errors import IdentificationInputError
 from controllers.identification.frequency_response import ResponseEstimate
 from controllers.identification.loop_margins import IdentifiedMargins, plant_input_margins
 from controllers.identification.online import OnlineResponse, Window
+from harness.core import interrupt
 from harness.flight.identification import MARGIN_DRAWS
 
 # NAMED_VALUE_FLOAT names (MAVLink: <= 10 characters) -> what each carries (SI, deg, dB)
@@ -51,12 +52,18 @@ NAMED_VALUES = {
 }
 
 
+KNOCK_OFF = "knock-it-off:margin"  # the verdict of a run stopped by its in-flight margin
+
+
 @dataclass(frozen=True)
 class InFlightEstimate:
-    """One window's margins: periods first..last of the OMS, ending at sim time `end_s`."""
+    """One window's margins: periods first..last of the OMS, ending at sim time `end_s`,
+    handed to the flight loop at sim time `sent_s` (wall-time dependent: when the worker
+    answered)."""
 
     window: Window
     end_s: float
+    sent_s: float
     margins: IdentifiedMargins
 
     def values(self) -> dict[str, float]:
@@ -81,6 +88,7 @@ class InFlightEstimate:
 
     def manifest(self) -> dict:
         return {"periods": [self.window.first, self.window.last], "end_s": self.end_s,
+                "sent_s": self.sent_s,
                 **{k: (None if math.isnan(v) else v) for k, v in self.values().items()}}
 
 
@@ -120,6 +128,7 @@ class MarginWorker:
         self.proc = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, env=env)
         self.done: dict[int, IdentifiedMargins | str] = {}
+        self._answered = threading.Event()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
         self._next = 0
@@ -131,6 +140,14 @@ class MarginWorker:
             except (EOFError, OSError, pickle.UnpicklingError):
                 return
             self.done[index] = got
+            self._answered.set()
+
+    def wait(self, index: int) -> None:
+        """Until answer `index` is in (or the worker ended, or a stop was requested)."""
+        while index not in self.done and self.proc.poll() is None and (
+                interrupt.received() is None):
+            self._answered.wait(0.05)
+            self._answered.clear()
 
     def submit(self, response: ResponseEstimate, draws: int, seed: int) -> int:
         index, self._next = self._next, self._next + 1
@@ -155,9 +172,15 @@ class MarginWorker:
 class InFlightMargins:
     """`frame(k)` after frame k is flown -> the estimates that became ready; `finish(wait)` at
     the end. `aircraft`: the run's `harness.flight.card_aircraft.CardAircraft` (with an
-    excitation); seed: the Monte-Carlo seed (the card's, as `harness identify`)."""
+    excitation); seed: the Monte-Carlo seed (the card's, as `harness identify`).
 
-    def __init__(self, aircraft, seed: int, draws: int = MARGIN_DRAWS) -> None:
+    knock_off_s: a common delay margin (s) below which the run is knocked off. Then each
+    estimate is waited for at its period's end (the pacing stalls for the margin step), so
+    that the run stops at the same frame on every flight of the card: `knocked_off` is the
+    verdict from the frame after that period on."""
+
+    def __init__(self, aircraft, seed: int, draws: int = MARGIN_DRAWS,
+                 knock_off_s: float | None = None) -> None:
         ex = aircraft.plan.excitation
         d = ex.design
         self.aircraft = aircraft
@@ -172,6 +195,9 @@ class InFlightMargins:
         self.estimates: list[InFlightEstimate] = []
         self._pending: list[tuple[Window, float, int]] = []
         self._worker: MarginWorker | None = None  # started when the OMS starts
+        self._now_s = 0.0  # sim time at the end of the last frame flown
+        self.knock_off_s = knock_off_s
+        self.knocked_off: str | None = None
 
     def waiting(self) -> str:
         """The live display's line before the first estimate."""
@@ -191,9 +217,12 @@ class InFlightMargins:
             u = (self.aircraft.injected[k] - self.trim) @ self.projection.T
             window = self.online.add(self.signals[k], u)
             if window is not None:
-                self._pending.append((window, (k + 1) * self.dt_s, self._worker.submit(
-                    self.online.response, self.draws, self.seed)))
-        return self._collect()
+                index = self._worker.submit(self.online.response, self.draws, self.seed)
+                self._pending.append((window, (k + 1) * self.dt_s, index))
+                if self.knock_off_s is not None:
+                    self._worker.wait(index)
+        self._now_s = (k + 1) * self.dt_s
+        return self._collect(self._now_s)
 
     def finish(self, wait: bool) -> list[InFlightEstimate]:
         """The run ended: the estimates still computed (waited for when `wait`), then the
@@ -201,18 +230,29 @@ class InFlightMargins:
         if self._worker is None:
             return []
         self._worker.close(wait)
-        out = self._collect() if wait else []
+        out = self._collect(self._now_s) if wait else []
         self._pending = []
         return out
 
-    def _collect(self) -> list[InFlightEstimate]:
-        """The estimates answered, in period order."""
+    def _check(self, est: InFlightEstimate) -> None:
+        """The knock-off verdict when the estimate's common delay margin is below the
+        threshold (no crossing in the band: not below)."""
+        dm = est.margins.common_delay_margin_s
+        if self.knock_off_s is None or self.knocked_off or dm is None or dm >= self.knock_off_s:
+            return
+        self.knocked_off = (f"{KNOCK_OFF}: identified common delay margin {dm:.3f} s < "
+                            f"{self.knock_off_s:g} s (OMS periods {est.window.first}-"
+                            f"{est.window.last}, t={est.end_s:.3f} s)")
+
+    def _collect(self, now_s: float) -> list[InFlightEstimate]:
+        """The estimates answered by sim time `now_s`, in period order."""
         out = []
         while self._pending and self._pending[0][2] in self._worker.done:
             window, end_s, index = self._pending.pop(0)
             got = self._worker.done.pop(index)
             if isinstance(got, IdentifiedMargins):
-                out.append(InFlightEstimate(window, end_s, got))
+                out.append(InFlightEstimate(window, end_s, now_s, got))
+                self._check(out[-1])
         self.estimates.extend(out)
         return out
 

@@ -90,6 +90,7 @@ class LiveOptions:
     flightgear: tuple[str, int] | None = None
     display: bool = False  # the live terminal display on stderr (`harness.flight.live_display`)
     estimate: bool = False  # the OMS's margins while it flies (`harness.flight.in_flight_margins`)
+    knock_off_margin_s: float | None = None  # with `estimate`: knock off below this margin
 
 
 BATCH = LiveOptions()
@@ -237,7 +238,7 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
         if not telemetry:
             raise HarnessError("a piloted run needs a ground station (--telemetry) for its stick")
         stick = LiveStick(endpoint(telemetry[0]), system_id, dt, live.stick)
-    estimator = (InFlightMargins(aircraft, card.seed)
+    estimator = (InFlightMargins(aircraft, card.seed, knock_off_s=live.knock_off_margin_s)
                  if live.estimate and aircraft.plan.excitation is not None else None)
     display = LiveDisplay(f"{card.id}/{spec.name}", card, sys.stderr) if live.display else None
     if display is not None and estimator is not None:
