@@ -42,7 +42,6 @@ from controllers.identification.frequency_response import (
     response_from_transforms,
 )
 
-
 ANCHOR = 64  # frames between two exact phasors
 
 
