@@ -133,6 +133,7 @@ def _deadband(text: str) -> float:
 
 
 def _knock_off(text: str) -> float:
+    """--knock-off-margin-s: a delay margin in seconds, finite and > 0."""
     try:
         value = float(text)
     except ValueError:
@@ -151,7 +152,8 @@ def add_live_options(p: argparse.ArgumentParser) -> None:
                         "each run's pacing (lateness p50/p99/max, overruns) is printed and in "
                         "its manifest; on a terminal a live display (timeline, rates against "
                         "commands, distance to the limits, link health) replaces the bar and "
-                        "the cards fly one at a time")
+                        "the cards fly one at a time; a card with an OMS excitation sends its "
+                        "margins after each period (NAMED_VALUE_FLOAT) and shows them")
     g.add_argument("--rate", type=_rate, default=None, metavar="R",
                    help="with --realtime: sim seconds per wall second, in "
                         f"[{pacing.MIN_RATE:g}, {pacing.MAX_RATE:g}] (default 1; 0.5 is "

@@ -12,12 +12,15 @@ them (they take seconds; a thread would hold the GIL the flight loop needs every
 estimate is handed to the flight loop at the first frame after it is ready, which sends it to
 the ground stations (`NAMED_VALUES`, MAVLink NAMED_VALUE_FLOAT, ``time_boot_ms`` = the sim
 time of the period end it is of) and shows it on the live display. At the run's end the
-estimates still being computed are waited for (a completed run) or dropped.
+estimates still being computed are waited for (a completed run) or dropped. With a
+knock-off threshold (`harness run --knock-off-margin-s`) each estimate is waited for at its
+period's end instead, so that the run stops at the same frame on every flight.
 
 An observer: it reads what the aircraft applied and writes nothing the flight reads, so the
 time history is the same with and without it (tested). Which frame an estimate is sent at
-depends on the worker's wall time, so the sending is not part of the record; the estimates
-themselves are (the manifest's ``in_flight_margins``, beside the pacing).
+depends on the worker's wall time (without a threshold), so the sending is not part of the
+record's promise; the estimates are kept in the manifest's ``in_flight_margins``, beside the
+pacing.
 """
 
 from __future__ import annotations
@@ -69,20 +72,16 @@ class InFlightEstimate:
     def values(self) -> dict[str, float]:
         """`NAMED_VALUES` -> value (NaN for a margin that is not there)."""
         m = self.margins
-
-        def num(v: float | None) -> float:
-            return math.nan if v is None else float(v)
-
-        return {"dm_s": num(m.common_delay_margin_s), "dm_sig_s": num(m.common_delay_margin_std_s),
-                "disk_a": m.disk_alpha, "disk_sig_a": m.disk_alpha_std,
-                "disk_gm_db": num(m.disk_gain_margin_db), "disk_pm_dg": m.disk_phase_margin_deg,
-                "est_per": float(self.window.periods)}
+        return {"dm_s": _num(m.common_delay_margin_s),
+                "dm_sig_s": _num(m.common_delay_margin_std_s), "disk_a": m.disk_alpha,
+                "disk_sig_a": m.disk_alpha_std, "disk_gm_db": _num(m.disk_gain_margin_db),
+                "disk_pm_dg": m.disk_phase_margin_deg, "est_per": float(self.window.periods)}
 
     def line(self) -> str:
         """The live display's line."""
         m = self.margins
         dm = ("none in band" if m.common_delay_margin_s is None else
-              f"{m.common_delay_margin_s:.3f} +- {_or_nan(m.common_delay_margin_std_s):.3f} s")
+              f"{m.common_delay_margin_s:.3f} +- {_num(m.common_delay_margin_std_s):.3f} s")
         return (f"OMS margins periods {self.window.first}-{self.window.last} (t {self.end_s:.1f}"
                 f" s)  delay {dm}  disk alpha {m.disk_alpha:.3f} +- {m.disk_alpha_std:.3f}")
 
@@ -92,8 +91,9 @@ class InFlightEstimate:
                 **{k: (None if math.isnan(v) else v) for k, v in self.values().items()}}
 
 
-def _or_nan(v: float | None) -> float:
-    return math.nan if v is None else v
+def _num(v: float | None) -> float:
+    """A margin as a number (NaN: not there)."""
+    return math.nan if v is None else float(v)
 
 
 def _margins(response: ResponseEstimate, draws: int, seed: int) -> IdentifiedMargins | str:
@@ -150,9 +150,14 @@ class MarginWorker:
             self._answered.clear()
 
     def submit(self, response: ResponseEstimate, draws: int, seed: int) -> int:
+        """Job `index` (returned): the margins of `response`; a worker that ended never
+        answers it."""
         index, self._next = self._next, self._next + 1
-        pickle.dump((index, response, draws, seed), self.proc.stdin)
-        self.proc.stdin.flush()
+        try:
+            pickle.dump((index, response, draws, seed), self.proc.stdin)
+            self.proc.stdin.flush()
+        except OSError:  # the worker ended: the flight goes on without its estimates
+            pass
         return index
 
     def close(self, wait: bool) -> None:
