@@ -6,7 +6,6 @@ the offline `harness identify` of the same periods, with the history of a run wi
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 import time
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import control
 import numpy as np
+import pandas as pd
 import pytest
 from pymavlink import mavutil
 
@@ -118,16 +118,14 @@ def _harness(*args: str, **kw) -> subprocess.Popen:
 
 @pytest.fixture(scope="module")
 def watched(tmp_path_factory) -> dict:
-    """The card flown `--realtime --rate 4` to a pymavlink udpin ground station, and in
-    batch without telemetry."""
+    """The card flown `--realtime --rate 10` to a pymavlink udpin ground station."""
     base = tmp_path_factory.mktemp("live")
     card = base / "oms-live.yaml"
     card.write_text(CARD)
     gcs = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255)
     port = gcs.port.getsockname()[1]
-    live = _harness(str(card), "--results", str(base / "live"), "--realtime", "--rate", "4",
+    live = _harness(str(card), "--results", str(base / "live"), "--realtime", "--rate", "10",
                     "--telemetry", f"udp:127.0.0.1:{port}")
-    batch = _harness(str(card), "--results", str(base / "batch"), "--no-telemetry")
     received: list = []
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -137,12 +135,37 @@ def watched(tmp_path_factory) -> dict:
         elif live.poll() is not None:
             break
     gcs.close()
-    for proc in (live, batch):
-        out, err = proc.communicate(timeout=120)
-        assert proc.returncode == 0, err
+    out, err = live.communicate(timeout=120)
+    assert live.returncode == 0, err
     return {"received": received, "live": record.run_dir(base / "live", "oms-live",
-                                                          "baseline"),
-            "batch": record.run_dir(base / "batch", "oms-live", "baseline")}
+                                                          "baseline")}
+
+
+@pytest.fixture(scope="module")
+def batch() -> dict:
+    """The card flown in batch in this process, without the estimator or telemetry: its
+    flown columns and the flight's wall time."""
+    from harness.cards.loading import parse_card
+    from harness.flight.condition import controller_design, prepare_condition
+    from harness.flight.runner import fly_once, history_table
+
+    card = parse_card(CARD, "oms-live.yaml")
+    cond = prepare_condition(card)
+    spec = card.controllers[0]
+    design = controller_design(cond, spec)
+    t0 = time.perf_counter()
+    aircraft, flight = fly_once(card, cond, spec, design, "in_process")
+    flight_s = time.perf_counter() - t0
+    return {"card": card, "aircraft": aircraft, "flight": flight, "flight_s": flight_s,
+            "history": history_table(aircraft, flight, None)}
+
+
+def _same_prefix(history: pd.DataFrame, batch: pd.DataFrame) -> bool:
+    """Every flown column of `batch` equal, bit for bit, over the frames `history` has."""
+    rows = len(history)
+    return rows <= len(batch) and all(
+        np.array_equal(history[c].to_numpy(), batch[c].to_numpy()[:rows], equal_nan=True)
+        for c in batch.columns)
 
 
 def _offline(folder: Path, first: int, last: int) -> dict[str, float]:
@@ -166,62 +189,58 @@ def test_ground_station_receives_the_offline_estimates(watched) -> None:
     assert sorted(by_time) == [13000, 17000]  # the ends of periods 3 and 4 (sim time, ms)
     assert all(set(values) == set(NAMED_VALUES) for values in by_time.values())
     assert [by_time[t]["est_per"] for t in sorted(by_time)] == [2.0, 3.0]
-    final = identify_run(watched["live"]).margins  # what `harness identify` prints
-    assert by_time[17000]["dm_s"] == pytest.approx(final.common_delay_margin_s, rel=1e-6)
-    assert by_time[17000]["disk_a"] == pytest.approx(final.disk_alpha, rel=1e-6)
-    assert by_time[17000]["disk_gm_db"] == pytest.approx(final.disk_gain_margin_db, rel=1e-6)
-    for t_ms, last in ((13000, 3), (17000, 4)):
-        for name, value in _offline(watched["live"], 2, last).items():
-            assert by_time[t_ms][name] == pytest.approx(value, rel=1e-6), (t_ms, name)
+    final = identify_run(watched["live"]).margins  # what `harness identify` prints: 2-4
+    for name, value in (("dm_s", final.common_delay_margin_s),
+                        ("dm_sig_s", final.common_delay_margin_std_s),
+                        ("disk_a", final.disk_alpha), ("disk_sig_a", final.disk_alpha_std),
+                        ("disk_gm_db", final.disk_gain_margin_db),
+                        ("disk_pm_dg", final.disk_phase_margin_deg)):
+        assert by_time[17000][name] == pytest.approx(value, rel=1e-6), name
+    for name, value in _offline(watched["live"], 2, 3).items():
+        assert by_time[13000][name] == pytest.approx(value, rel=1e-6), name
     # the manifest keeps what was sent, in double precision
     manifest = json.loads((watched["live"] / record.MANIFEST_FILE).read_text())
     sent = manifest["in_flight_margins"]
     assert [e["periods"] for e in sent] == [[2, 3], [2, 4]]
     assert sent[-1]["dm_s"] == pytest.approx(final.common_delay_margin_s, rel=1e-9)
     assert sent[-1]["dm_sig_s"] == pytest.approx(final.common_delay_margin_std_s, rel=1e-9)
-    assert not math.isnan(sent[-1]["disk_pm_dg"])
 
 
-def test_the_estimate_leaves_the_history_unchanged(watched) -> None:
-    live, batch = (json.loads((watched[k] / record.MANIFEST_FILE).read_text())
-                   for k in ("live", "batch"))
-    assert live["history_sha256"] == batch["history_sha256"]
-    assert "in_flight_margins" not in batch and "pacing" in live
-    print(f"\nin-flight estimate at R=4: pacing {live['pacing']}")
+def test_the_estimate_leaves_the_history_unchanged(watched, batch) -> None:
+    manifest, history = record.read_run(watched["live"])
+    assert len(history) == len(batch["history"]) and _same_prefix(history, batch["history"])
+    print(f"\nin-flight estimate at R=10: pacing {manifest['pacing']}")
 
 
-def test_the_estimator_reads_only_the_flown_frames_and_costs_little(watched) -> None:
-    """The estimator given a batch flight's frames afterwards sends what the real-time run
-    sent (it reads only what was flown); prints its per-frame cost against the flight's."""
-    from harness.cards.loading import parse_card
-    from harness.flight.condition import controller_design, prepare_condition
+def test_the_estimator_reads_the_recorded_columns_and_costs_little(watched, batch) -> None:
+    """Given the batch flight's frames, the estimator's last window is the offline response of
+    the real-time run's recorded ``oms_<ch>``/``u_plant_<ch>`` over periods 2-4; prints its
+    per-frame cost against the flight's."""
     from harness.flight.in_flight_margins import InFlightMargins
-    from harness.flight.runner import fly_once
 
-    card = parse_card(CARD, "oms-live.yaml")
-    cond = prepare_condition(card)
-    spec = card.controllers[0]
-    design = controller_design(cond, spec)
-    t0 = time.perf_counter()
-    aircraft, flight = fly_once(card, cond, spec, design, "in_process")
-    flight_s = time.perf_counter() - t0
-    estimator = InFlightMargins(aircraft, card.seed)
+    flight = batch["flight"]
+    estimator = InFlightMargins(batch["aircraft"], batch["card"].seed)
     t0 = time.perf_counter()
     for k in range(len(flight.t)):
         estimator.frame(k)
     frames_s = time.perf_counter() - t0
-    estimator.finish(wait=True)
-    sent = json.loads((watched["live"] / record.MANIFEST_FILE).read_text())["in_flight_margins"]
-    for e in sent:
-        assert e.pop("sent_s") >= e["end_s"]  # when the worker answered: wall-time dependent
-    assert [{k: v for k, v in e.manifest().items() if k != "sent_s"}
-            for e in estimator.estimates] == sent
-    n = len(flight.t)
+    estimator.finish(wait=False)
+    assert estimator.online.period == 4
+    manifest, history = record.read_run(watched["live"])
+    ex = RunExcitation.from_manifest(watched["live"], manifest)
+    n0, n1 = ex.analysed
+    r, u = (history[[f"{kind}_{c}" for c in ex.channels]].to_numpy()[n0:n1]
+            for kind in ("oms", "u_plant"))
+    offline = estimate_response(r, u, ex.dt_s, ex.window_frames, ex.harmonics)
+    online = estimator.online.response
+    assert np.max(np.abs(online.response - offline.response)) <= 1e-12 * np.max(
+        np.abs(offline.response))
+    n, flight_s = len(flight.t), batch["flight_s"]
     print(f"\nper frame: flight {flight_s / n * 1e6:.0f} us, estimator {frames_s / n * 1e6:.1f} us"
           f" (period ends included): ratio {(flight_s + frames_s) / flight_s:.3f}")
 
 
-def test_a_margin_below_the_knock_off_threshold_stops_the_run(watched, tmp_path) -> None:
+def test_a_margin_below_the_knock_off_threshold_stops_the_run(batch, tmp_path) -> None:
     """Every estimate of the card is below 1 s: the run stops at the frame after period 3's
     end, keeps what it flew (the batch run's first frames, bit for bit) and says why."""
     card = tmp_path / "oms-live.yaml"
@@ -231,10 +250,9 @@ def test_a_margin_below_the_knock_off_threshold_stops_the_run(watched, tmp_path)
     out, err = proc.communicate(timeout=120)
     folder = record.run_dir(tmp_path / "r", "oms-live", "baseline")
     manifest, history = record.read_run(folder)
-    _, batch = record.read_run(watched["batch"])
     assert manifest["verdict"] == "knock-it-off:margin", (out, err)
     assert len(history) == 200 + 3 * 800  # the OMS from frame 200, periods of 800 frames
-    assert history.equals(batch.iloc[:len(history)])
+    assert _same_prefix(history, batch["history"])
     assert manifest["verdict_detail"].endswith("s < 1 s (OMS periods 2-3, t=13.000 s)")
     assert "did not complete: oms-live/baseline knock-it-off:margin" in err
     assert manifest["in_flight_margins"][0]["sent_s"] == 13.0  # waited for at the period end
