@@ -125,8 +125,7 @@ class OnlineResponse:
                                          2 * self.channels)
         self._closed: deque[np.ndarray] = deque(maxlen=span)
         self.period = 0                         # periods closed so far
-        self.response: ResponseEstimate | None = None
-        self.skipped: str | None = None         # why the last window had no estimate
+        self.response: ResponseEstimate | None = None  # the last window's
 
     def add(self, r: np.ndarray, u: np.ndarray) -> Window | None:
         """Frame samples r, u (M,) each; the new window at a period's end."""
@@ -139,11 +138,10 @@ class OnlineResponse:
         self._closed.append(closed)
         window = Window(max(self.skip + 1, self.period - self.span + 1), self.period)
         layout = self.layouts[window.periods]
-        if isinstance(layout, str):
-            self.response, self.skipped = None, layout
+        if isinstance(layout, str):  # no noise lines for this length: no estimate
+            self.response = None
             return None
         self.response = self._response(window.periods, *layout)
-        self.skipped = None
         return window
 
     def transform(self, n: int, bins: np.ndarray) -> np.ndarray:
