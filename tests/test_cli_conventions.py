@@ -99,6 +99,20 @@ def test_a_cluster_without_its_dashboard_does_not_import_bokeh() -> None:
     assert out == ["False", "True", "ok"]  # its HTTP server still on loopback only
 
 
+def test_flying_a_card_imports_no_analysis_or_plotting_library() -> None:
+    """A batch `harness run` (its command module, the suite, the runner) and the ground
+    import neither python-control (with SciPy's signal and stats, about 1 s) nor SciPy's
+    optimizer nor pyplot: they load where they are used (the identification, the trim, the
+    plot), so a bad option is rejected and a ground starts without them."""
+    code = ("import sys; import harness.commands.run, harness.commands.link, "
+            "harness.ground.process, harness.flight.runner; "
+            "print(sorted(m for m in ('control', 'scipy.signal', 'scipy.stats', "
+            "'scipy.optimize', 'matplotlib.pyplot') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=REPO_ROOT).stdout.strip()
+    assert out == "[]"
+
+
 def _attitude_tlog(path: Path) -> Path:
     """A tlog as a run writes it (harness.link.tlog), of ATTITUDE at 10 Hz for 2 s."""
     from pymavlink.dialects.v20 import common

@@ -30,11 +30,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from controllers.identification.errors import IdentificationInputError
+
+if TYPE_CHECKING:  # python-control is imported where it is used
+    import control
 
 NOISE_BINS = 4   # non-excited bins averaged for the noise at each excited bin
 
@@ -55,6 +58,8 @@ class ResponseEstimate:
 
     def frd(self) -> control.FrequencyResponseData:
         """The response as python-control FrequencyResponseData (outputs x inputs)."""
+        import control  # here: with SciPy's signal and stats it takes about 1 s to import
+
         return control.frd(np.transpose(self.response, (1, 2, 0)), self.frequencies_rad_s,
                            inputs=list(self.input_names), outputs=list(self.output_names))
 

@@ -24,8 +24,8 @@ error: JCGM 101:2008, "Propagation of distributions using a Monte Carlo method")
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from controllers.identification.errors import IdentificationInputError
@@ -37,6 +37,9 @@ from controllers.margins import (
     disk_gain_phase,
     margins_from_response,
 )
+
+if TYPE_CHECKING:  # python-control is imported where it is used
+    import control
 
 DRAWS = 200   # Monte-Carlo draws of the identified sensitivity for the margins' uncertainty
 
@@ -70,12 +73,16 @@ class IdentifiedMargins:
 
     def return_ratio_frd(self) -> control.FrequencyResponseData:
         """L(jw) at the plant input as python-control FrequencyResponseData."""
+        import control  # here: with SciPy's signal and stats it takes about 1 s to import
+
         names = list(self.loop_names)
         return control.frd(np.transpose(self.return_ratio, (1, 2, 0)), self.frequencies_rad_s,
                            inputs=names, outputs=names)
 
     def loop_frd(self, i: int) -> control.FrequencyResponseData:
         """l_i(jw) of loop i with the others closed (SISO FrequencyResponseData)."""
+        import control  # here: with SciPy's signal and stats it takes about 1 s to import
+
         return control.frd(single_loops(self.return_ratio)[:, i], self.frequencies_rad_s,
                            inputs=[self.loop_names[i]], outputs=[self.loop_names[i]])
 

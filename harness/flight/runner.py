@@ -48,7 +48,6 @@ from harness.flight import record
 from harness.flight.card_aircraft import CardAircraft
 from harness.flight.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
 from harness.flight.condition import FlightCondition, controller_design
-from harness.flight.in_flight_margins import InFlightMargins
 from harness.flight.live_display import LiveDisplay
 from harness.flight.metrics import card_metrics
 from harness.flight.outside_view import stream_from
@@ -239,8 +238,11 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
         if not telemetry:
             raise HarnessError("a piloted run needs a ground station (--telemetry) for its stick")
         stick = LiveStick(endpoint(telemetry[0]), system_id, dt, live.stick)
-    estimator = (InFlightMargins(aircraft, card.seed, knock_off_s=live.knock_off_margin_s)
-                 if live.estimate and aircraft.plan.excitation is not None else None)
+    estimator = None
+    if live.estimate and aircraft.plan.excitation is not None:
+        from harness.flight.in_flight_margins import InFlightMargins  # python-control: 1 s
+
+        estimator = InFlightMargins(aircraft, card.seed, knock_off_s=live.knock_off_margin_s)
     display = LiveDisplay(f"{card.id}/{spec.name}", card, sys.stderr) if live.display else None
     if display is not None and estimator is not None:
         display.estimate = estimator.waiting()
