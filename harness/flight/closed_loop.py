@@ -49,7 +49,7 @@ from harness.link.tlog import TlogWriter
 from harness.link.transport import UdpTransport
 
 if TYPE_CHECKING:
-    from harness.flight.in_flight_margins import InFlightEstimate, InFlightMargins
+    from harness.flight.in_flight_margins import InFlightMargins
     from harness.ground.kept import GroundSlot
 
 COMPLETED = "completed"
@@ -307,16 +307,6 @@ def _receiver(schedule: LinkSchedule | None, initial: np.ndarray,
     return queue, schedule.age_rows(initial.size)
 
 
-def _publish(estimates: Sequence[InFlightEstimate], telemetry: GroundStationTelemetry | None,
-             display: LiveDisplay | None) -> None:
-    """In-flight margin estimates to the ground stations and the live display."""
-    for est in estimates:
-        if telemetry is not None:
-            telemetry.named_values(est.values(), est.end_s)
-        if display is not None:
-            display.estimate = est.line()
-
-
 def _interrupted(t: float, signum: int) -> str:
     return f"interrupted at t={t:.3f} s by {interrupt.signal_name(signum)}"
 
@@ -362,10 +352,9 @@ def fly(
     `pacer` releases each frame at its wall-clock deadline (`harness.flight.pacing`; None: as fast
     as the CPU allows); `stick` adds a pilot's stick (`harness.flight.pilot`, live or recorded) to
     the pilot command of each frame, and its record to the result; `display` is shown
-    each frame (`harness.flight.live_display`; it only reads); `estimator` is given each flown
-    frame (`harness.flight.in_flight_margins`; it only reads) and its estimates are sent to the
-    ground stations as NAMED_VALUE_FLOAT and shown on the display; its `knocked_off` verdict
-    ends the run.
+    each frame (`harness.flight.live_display`; it only reads); `estimator` reads each flown
+    frame (`harness.flight.in_flight_margins`) and publishes its estimates to the ground
+    stations and the display; its `knocked_off` verdict ends the run.
     """
     options = link or LinkOptions()
     y = np.array(y0, dtype=float)  # a SensorFrame or any sequence in MEASUREMENT_FIELDS order
@@ -467,7 +456,7 @@ def fly(
             if telemetry is not None:
                 telemetry.frame(y, thr)
             if estimator is not None:
-                _publish(estimator.frame(k), telemetry, display)
+                estimator.publish(estimator.frame(k), telemetry, display)
             if display is not None:
                 display.frame(y, pc)
         else:
@@ -484,7 +473,7 @@ def fly(
     finally:
         try:
             if estimator is not None:  # a completed run's last estimates, before its end
-                _publish(estimator.finish(wait=verdict == COMPLETED), telemetry, display)
+                estimator.publish(estimator.finish(wait=verdict == COMPLETED), telemetry, display)
             if telemetry is not None:  # before the link closes: the .tlog gets the end too
                 if verdict != COMPLETED:
                     telemetry.state = MAV_STATE_CRITICAL

@@ -34,7 +34,7 @@ import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
 
 from controllers.identification.errors import IdentificationInputError
 from controllers.identification.frequency_response import ResponseEstimate
@@ -42,6 +42,10 @@ from controllers.identification.loop_margins import IdentifiedMargins, plant_inp
 from controllers.identification.online import OnlineResponse, Window
 from harness.core import interrupt
 from harness.flight.identification import MARGIN_DRAWS
+
+if TYPE_CHECKING:
+    from harness.flight.live_display import LiveDisplay
+    from harness.link.telemetry import GroundStationTelemetry
 
 # NAMED_VALUE_FLOAT names (MAVLink: <= 10 characters) -> what each carries (SI, deg, dB)
 NAMED_VALUES = {
@@ -238,6 +242,16 @@ class InFlightMargins:
         out = self._collect(self._now_s) if wait else []
         self._pending = []
         return out
+
+    @staticmethod
+    def publish(estimates: list[InFlightEstimate], telemetry: GroundStationTelemetry | None,
+                display: LiveDisplay | None) -> None:
+        """`estimates` to the ground stations (NAMED_VALUE_FLOAT) and the live display."""
+        for est in estimates:
+            if telemetry is not None:
+                telemetry.named_values(est.values(), est.end_s)
+            if display is not None:
+                display.estimate = est.line()
 
     def _check(self, est: InFlightEstimate) -> None:
         """The knock-off verdict when the estimate's common delay margin is below the
