@@ -4,6 +4,8 @@ Reads the run (`harness.flight.identification`), prints the margins table (ident
 1-sigma uncertainties, beside the linear model's) and the derivatives table (estimate,
 standard error, the simulation's truth), writes Bode and Nyquist plots of the identified loops
 beside the linear prediction into the run folder (`harness.results.identification_plots`).
+With --sliding: the margins over sliding windows of whole OMS periods instead, as a table (or
+JSON) against sim time, a plot of them and their data (for `harness report`) in the run folder.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from harness.core import jsonio
 
 BODE_FILE = "identified_bode.png"
 NYQUIST_FILE = "identified_nyquist.png"
+SLIDING_FILE = "identified_margins_sliding.png"
+SLIDING_DATA = "identified_margins_sliding.json"  # what the plot shows, for `harness report`
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,7 +39,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "that is not such a run.")
     p.add_argument("run", type=Path, help="a run folder (RESULTS/<card>/<controller>)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead")
-    p.add_argument("--no-plots", action="store_true", help="do not write the plots")
+    p.add_argument("--no-plots", action="store_true",
+                   help="do not write the plots (nor, with --sliding, their data file)")
+    p.add_argument("--draws", type=int, metavar="N",
+                   help="Monte-Carlo draws of the identified response for the margins' 1 sigma "
+                        "(default 200, harness.flight.identification.MARGIN_DRAWS; >= 2)")
+    p.add_argument("--sliding", action="store_true",
+                   help="the margins over sliding windows of whole OMS periods through the "
+                        "run (e.g. through a fault onset), instead of one block: per window "
+                        "the common delay margin, the disk margin alpha and each loop's delay "
+                        "margin with 1 sigma, stamped at the window's centre and end (sim s); "
+                        f"writes {SLIDING_FILE} and {SLIDING_DATA} into the run folder")
+    p.add_argument("--window-periods", type=int, metavar="N",
+                   help="with --sliding: whole OMS periods per window (default 2, "
+                        "controllers.identification.sliding_window.DEFAULT_PERIODS: the fewest "
+                        "with unexcited lines between the excited ones for the noise)")
+    p.add_argument("--step-s", type=float, metavar="S",
+                   help="with --sliding: seconds between window starts, a whole number of "
+                        "frames (default one OMS period: half the default window)")
     p.set_defaults(func=_identify)
 
 
@@ -127,12 +148,21 @@ def _identify(args: argparse.Namespace) -> int:
     from harness.core.errors import HarnessError
     from harness.core.files import atomic_path
     from harness.flight import record
-    from harness.flight.identification import RunExcitation, identify_run
+    from harness.flight.identification import MARGIN_DRAWS, RunExcitation, identify_run
     from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
 
     folder = args.run
     if not folder.is_dir():
         raise HarnessError(f"{folder} is not a run folder")
+    if args.draws is None:
+        args.draws = MARGIN_DRAWS
+    elif args.draws < 2:
+        raise HarnessError(f"--draws must be at least 2, not {args.draws}")
+    if args.sliding:
+        return _sliding(args)
+    if args.window_periods is not None or args.step_s is not None:
+        raise HarnessError("--window-periods and --step-s set the sliding windows: add "
+                           "--sliding")
     manifest, _ = record.read_run(folder)
     ex = RunExcitation.from_manifest(folder, manifest)
     trim = manifest.get("trim")
@@ -145,7 +175,7 @@ def _identify(args: argparse.Namespace) -> int:
     card = load_card(card_file) if card_file and Path(card_file).is_file() else None
     n0, n1 = ex.analysed
     truth = true_derivatives(tp, sim, card, 0.5 * (n0 + n1) * ex.dt_s)
-    result = identify_run(folder, truth, geometry)
+    result = identify_run(folder, truth, geometry, args.draws)
     data = report(result)
     if not args.no_plots:
         _plots(result, folder, atomic_path)
@@ -158,7 +188,9 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plots(result, folder: Path, atomic_path) -> None:
+def loop_pngs(result) -> dict[str, bytes]:
+    """{BODE_FILE: PNG, NYQUIST_FILE: PNG} of a run's identified loops (`identify_run`)
+    beside the linear prediction."""
     import numpy as np
 
     from controllers.identification.loop_margins import single_loops
@@ -175,8 +207,105 @@ def _plots(result, folder: Path, atomic_path) -> None:
         keep = (band[0] >= 0.5 * m.frequencies_rad_s[0]) & (band[0] <= 2 * m.frequencies_rad_s[-1])
         band = (band[0][keep], band[1][keep])
     title = f"{result.folder.parent.name}/{result.folder.name}: plant-input loops"
-    for name, png in ((BODE_FILE, bode_png(m.loop_names, m.frequencies_rad_s, loops, rel,
-                                           band[0], band[1], title)),
-                      (NYQUIST_FILE, nyquist_png(m.loop_names, loops, band[1], title))):
+    return {BODE_FILE: bode_png(m.loop_names, m.frequencies_rad_s, loops, rel, band[0], band[1],
+                                title),
+            NYQUIST_FILE: nyquist_png(m.loop_names, loops, band[1], title)}
+
+
+def _plots(result, folder: Path, atomic_path) -> None:
+    for name, png in loop_pngs(result).items():
         with atomic_path(folder / name) as tmp:
             tmp.write_bytes(png)
+
+
+def sliding_report(result) -> dict:
+    """The sliding-window margins of a run as JSON-ready data (SI)."""
+    ex, lin = result.excitation, result.linear
+    windows = []
+    for w in result.windows:
+        m = w.margins
+        windows.append({
+            "start_s": w.start_s, "centre_s": w.centre_s, "end_s": w.end_s,
+            "common_delay_margin_s": m.common_delay_margin_s,
+            "common_delay_margin_std_s": m.common_delay_margin_std_s,
+            "disk_alpha": m.disk_alpha, "disk_alpha_std": m.disk_alpha_std,
+            "loops": [{"loop": lm.loop, "delay_margin_s": lm.delay_margin_s,
+                       "delay_margin_std_s": sd.delay_margin_s}
+                      for lm, sd in zip(m.loops, m.loop_std, strict=True)]})
+    return {"run": str(result.folder), "card": result.folder.parent.name,
+            "controller": result.folder.name, "law": result.law,
+            "channels": list(ex.channels), "window_s": ex.window_frames * ex.dt_s,
+            "window_periods": result.periods, "step_s": result.step_s,
+            "fault_changes": [{"t_s": t, "faults": what} for t, what in result.fault_changes],
+            "linear": None if lin is None else {"common_delay_margin_s": lin.common_delay_margin_s,
+                                                "disk_alpha": lin.disk_alpha},
+            "windows": windows}
+
+
+def _print_sliding(data: dict) -> None:
+    span = data["window_periods"] * data["window_s"]
+    print(f"run {data['run']} ({data['law']}): margins over sliding windows of "
+          f"{data['window_periods']} OMS periods ({span:g} s), every {data['step_s']:g} s "
+          f"(identified +- 1 sigma; sim time s)")
+    for c in data["fault_changes"]:
+        print(f"  faults from t = {c['t_s']:g} s: {c['faults']}")
+    loops = data["channels"]
+    print(f"  {'window s':>13s} {'centre':>7s} {'delay margin s':>16s} {'disk alpha':>15s}   "
+          + "  ".join(f"{'delay ' + n:>15s}" for n in loops))
+    for w in data["windows"]:
+        per_loop = "  ".join(f"{_pm(lp['delay_margin_s'], lp['delay_margin_std_s'], '.3f'):>15s}"
+                             for lp in w["loops"])
+        print(f"  {w['start_s']:6.1f}-{w['end_s']:<6.1f} {w['centre_s']:7.1f} "
+              f"{_pm(w['common_delay_margin_s'], w['common_delay_margin_std_s'], '.3f'):>16s} "
+              f"{_pm(w['disk_alpha'], w['disk_alpha_std'], '.3f'):>15s}   {per_loop}")
+    lin = data["linear"]
+    if lin is not None:
+        print(f"  linear model (undamaged design): common delay margin "
+              f"{_num(lin['common_delay_margin_s'], '.3f')} s, disk alpha "
+              f"{_num(lin['disk_alpha'], '.3f')}")
+
+
+def sliding_plot(runs: dict[str, dict], title: str) -> bytes:
+    """One PNG of the sliding margins of `runs` ({label: `sliding_report` data}, all of one
+    card, so their fault changes are the first's)."""
+    import numpy as np
+
+    from harness.results.identification_plots import sliding_png
+
+    def values(data: dict, key: str) -> np.ndarray:
+        return np.array([np.nan if w[key] is None else w[key] for w in data["windows"]],
+                        dtype=float)
+
+    series = {label: {"t_s": values(d, "centre_s"), "delay_s": values(d, "common_delay_margin_s"),
+                      "delay_std_s": values(d, "common_delay_margin_std_s"),
+                      "alpha": values(d, "disk_alpha"), "alpha_std": values(d, "disk_alpha_std")}
+              for label, d in runs.items()}
+    linear = {label: {"delay_s": d["linear"]["common_delay_margin_s"],
+                      "alpha": d["linear"]["disk_alpha"]}
+              for label, d in runs.items() if d["linear"] is not None}
+    first = next(iter(runs.values()))
+    onsets = [(c["t_s"], c["faults"]) for c in first["fault_changes"]]
+    span = first["window_periods"] * first["window_s"]
+    return sliding_png(series, f"windows of {span:g} s every {first['step_s']:g} s", onsets,
+                       linear, title)
+
+
+def _sliding(args: argparse.Namespace) -> int:
+    from controllers.identification.sliding_window import DEFAULT_PERIODS
+    from harness.core.files import write_bytes, write_text
+    from harness.flight.identification import sliding_run
+
+    periods = DEFAULT_PERIODS if args.window_periods is None else args.window_periods
+    result = sliding_run(args.run, periods, args.step_s, args.draws)
+    data = sliding_report(result)
+    if not args.no_plots:
+        title = f"{data['card']}/{data['controller']}: plant-input margins over sliding windows"
+        write_bytes(args.run / SLIDING_FILE, sliding_plot({data["controller"]: data}, title))
+        write_text(args.run / SLIDING_DATA, jsonio.dumps(data, indent=1) + "\n")
+    if args.json:
+        print(jsonio.dumps(data, indent=1))
+    else:
+        _print_sliding(data)
+        if not args.no_plots:
+            print(f"plot: {args.run / SLIDING_FILE}", file=sys.stderr)
+    return 0

@@ -9,6 +9,7 @@ run missing, truncated or altered is refused with one line (exit 2) instead of b
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -102,8 +103,11 @@ def _report(args: argparse.Namespace) -> int:
     base = args.results if args.results.is_dir() else args.results.parent
     if folder is not None:  # verified: every run is there; its history feeds the plots
         for r in results:
+            manifests = {}
             for name in r.controllers:
-                r.histories[name] = record.read_run(record.run_dir(folder, r.card_id, name))[1]
+                manifests[name], r.histories[name] = record.read_run(
+                    record.run_dir(folder, r.card_id, name))
+            r.identified = _identified(folder, r.card_id, manifests)
     out = args.out or base / REBUILT_REPORTS
     if out.resolve() != (base / REBUILT_REPORTS).resolve():  # its own folder in the set
         check_apart(out, [args.results], "--out", "the result set")
@@ -112,6 +116,65 @@ def _report(args: argparse.Namespace) -> int:
     sys.stdout.write(summary_markdown(results))
     print(f"reports in {out}")
     return 0
+
+
+# the loop plots show the response's own 1 sigma (`frequency_response`), not the margins'
+# Monte-Carlo spread: the fewest draws `plant_input_margins` takes, for speed
+PLOT_DRAWS = 2
+
+
+def _identified(folder: Path, card_id: str, manifests: dict[str, dict]
+                ) -> dict[str, tuple[str, bytes]]:
+    """The identification figures of a card's runs flown with a plant-input excitation, for the
+    report folder: each run's Bode and Nyquist plots (`harness identify` wrote them into the
+    run folder, or they are computed here from its record: the same record gives the same
+    plots), and one plot of the sliding-window margins of every run `harness identify
+    --sliding` has read (its data file in the run folder), all runs of the card together."""
+    from harness.commands.identify import (
+        BODE_FILE,
+        NYQUIST_FILE,
+        SLIDING_DATA,
+        SLIDING_FILE,
+        loop_pngs,
+        sliding_plot,
+    )
+    from harness.flight.identification import identify_run
+
+    out: dict[str, tuple[str, bytes]] = {}
+    sliding: dict[str, dict] = {}
+    for name, manifest in manifests.items():
+        if "excitation" not in manifest:
+            continue
+        run = record.run_dir(folder, card_id, name)
+        written = {f: run / f for f in (BODE_FILE, NYQUIST_FILE)}
+        if all(p.is_file() for p in written.values()):
+            pngs = {f: p.read_bytes() for f, p in written.items()}
+        else:
+            try:
+                pngs = loop_pngs(identify_run(run, draws=PLOT_DRAWS))
+            except HarnessError as exc:  # e.g. a run that ended before its last window
+                print(f"harness report: {card_id}/{name} not identified: {exc}", file=sys.stderr)
+                continue
+        for f, png in pngs.items():
+            kind = "Bode" if f == BODE_FILE else "Nyquist"
+            out[f"{name}_{f}"] = (f"{name}: {kind} plot of the identified plant-input loops "
+                                  f"beside the linear model's", png)
+        if (run / SLIDING_DATA).is_file():
+            try:
+                sliding[name] = json.loads((run / SLIDING_DATA).read_text())
+            except ValueError:
+                raise HarnessError(f"{run / SLIDING_DATA} is not JSON: run harness identify "
+                                   f"{run} --sliding again") from None
+    if sliding:
+        title = f"{card_id}: plant-input margins over sliding windows"
+        try:
+            png = sliding_plot(sliding, title)
+        except (KeyError, TypeError, IndexError):
+            raise HarnessError(f"a {SLIDING_DATA} of {card_id} is malformed: run harness "
+                               f"identify RUN --sliding again") from None
+        out[SLIDING_FILE] = (f"common delay margin and disk margin over sliding windows: "
+                             f"{', '.join(sliding)}", png)
+    return out
 
 
 def _check(args: argparse.Namespace) -> int:

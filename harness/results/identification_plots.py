@@ -3,13 +3,14 @@
 Arrays in, PNG bytes out: l_i(jw) of each loop broken at the plant input with the others closed
 (`controllers.identification.loop_margins.single_loops`), identified at the excited frequencies
 (markers, with 1-sigma bars from the response's uncertainty) and predicted by the design's linear
-loop (line). Nothing here flies or reads a run (`harness identify` hands the arrays in).
+loop (line); and the margins over sliding windows of the OMS against time (`sliding_png`).
+Nothing here flies or reads a run (`harness identify` and `harness report` hand the arrays in).
 """
 
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -84,6 +85,44 @@ def nyquist_png(names: Sequence[str], identified: np.ndarray, model: np.ndarray 
         ax.set_title(f"loop {name}")
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def sliding_png(series: Mapping[str, Mapping[str, np.ndarray]], window_text: str,
+                onsets: Sequence[tuple[float, str]], linear: Mapping[str, Mapping[str, float]],
+                title: str) -> bytes:
+    """Margins over sliding windows against time: the common delay margin (s, top) and the
+    balanced disk margin alpha (bottom) of each run in `series` ({label: {'t_s', 'delay_s',
+    'delay_std_s', 'alpha', 'alpha_std'}}, arrays over the windows, NaN where a window has no
+    value), each with its 1-sigma band; `onsets` (sim time s, what switched) as vertical
+    lines, `linear` ({label: {'delay_s', 'alpha'}}) the linear model's as horizontal lines;
+    `window_text` says what a point stands for."""
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8.5, 6.2), sharex=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (label, s) in enumerate(series.items()):
+        c = colors[i % len(colors)]
+        for ax, key, std_key in ((top, "delay_s", "delay_std_s"), (bottom, "alpha", "alpha_std")):
+            y = np.asarray(s[key], dtype=float)
+            sd = np.asarray(s[std_key], dtype=float)
+            ax.plot(s["t_s"], y, "o-", color=c, ms=4, label=f"{label} (identified, 1 sigma)")
+            ax.fill_between(s["t_s"], y - sd, y + sd, color=c, alpha=0.18, lw=0)
+            lin = (linear.get(label) or {}).get(key)
+            if lin is not None and np.isfinite(lin):
+                ax.axhline(lin, color=c, ls="--", lw=1.0, label=f"{label} (linear model)")
+    for ax in (top, bottom):
+        for t, what in onsets:
+            ax.axvline(t, color="0.25", ls=":", lw=1.2,
+                       label=f"faults: {what} (t = {t:g} s)" if ax is top else None)
+        ax.grid(True, alpha=0.3)
+    top.set_ylabel("common delay margin (s)")
+    bottom.set_ylabel("disk margin alpha")
+    bottom.set_xlabel(f"sim time (s) at the window's centre; {window_text}")
+    top.legend(fontsize=7, loc="best")
+    top.set_ylim(bottom=0.0)
+    bottom.set_ylim(bottom=0.0)
     fig.suptitle(title)
     fig.tight_layout()
     return _png(fig)

@@ -188,7 +188,8 @@ PLOT_PNG, PLOT_SVG = "plot.png", "plot.svg"  # in each card's folder (report_fol
 
 def html_report(results: Sequence[CardResult], title: str = "Flight test results") -> str:
     """Self-contained HTML: the summary (each card linked to its section), then per card its
-    oscillation flag, criteria, key ratios, overlay plot and, collapsed, all its metrics."""
+    oscillation flag, criteria, key ratios, overlay plot, identification figures and,
+    collapsed, all its metrics."""
     header, rows = marked_summary(results)
     linked = [[f"<a href='#{html.escape(r.card_id)}'>{html.escape(r.card_id)}</a>", *row[1:]]
               for r, row in zip(results, rows, strict=True)]
@@ -223,6 +224,15 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
             parts.append(f"<img alt='{cid}: rates, attitude and surfaces of every run' "
                          f"src='data:image/png;base64,{png}'><p>Plot files: "
                          f"{', '.join(files)}</p>")
+        if r.identified:
+            parts.append(f"<h3>Identified from the plant-input OMS</h3>"
+                         f"<p>harness identify RUN (and --sliding); files in {cid}/.</p>")
+        for name, (caption, png) in r.identified.items():
+            data = base64.b64encode(png).decode()
+            parts.append(f"<figure><img alt='{html.escape(caption)}' "
+                         f"src='data:image/png;base64,{data}'><figcaption>"
+                         f"{html.escape(caption)} (<a href='{cid}/{html.escape(name)}'>"
+                         f"{html.escape(name)}</a>)</figcaption></figure>")
         table = card_table(r)
         parts.append(f"<details><summary>all metrics ({len(table[1])} rows)</summary>"
                      f"<div class='wrap'>{html_table(*table)}</div></details>")

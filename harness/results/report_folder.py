@@ -1,6 +1,6 @@
 """The report folder of a result set: `write_reports` writes summary.md/.csv, report.html,
-per card its card.md/.csv and plot.png/.svg, and last results.json (with its digest and the
-runs it does not report), each file atomically.
+per card its card.md/.csv, plot.png/.svg and identification figures, and last results.json
+(with its digest and the runs it does not report), each file atomically.
 """
 
 from __future__ import annotations
@@ -61,6 +61,7 @@ def write_reports(results: Sequence[CardResult], out_dir: str | Path,
                 written.append(write_bytes(folder / PLOT_SVG, plots[1]))
             else:  # an SVG of an earlier report would not match this PNG
                 (folder / PLOT_SVG).unlink(missing_ok=True)
+        written += [write_bytes(folder / name, png) for name, (_, png) in r.identified.items()]
         write_csv(folder / CARD_TABLE_CSV, *card_table(r))
         written.append(folder / CARD_TABLE_CSV)
     data = results_to_json(results)

@@ -46,7 +46,9 @@ class CardResult:
     (`harness.flight.record.record_sha256`), for results.json; plot_png, plot_svg: the overlay
     plot (`harness.results.plots.card_plots`) when it was rendered where the card was flown,
     not serialized; wall_s: {controller: wall seconds its flight took} where it was flown
-    (for JUnit), not serialized (a result set is the same however fast it was flown).
+    (for JUnit), not serialized (a result set is the same however fast it was flown);
+    identified: the identification figures of its runs with a plant-input excitation
+    (`harness report` computes or reads them), {file name: (caption, PNG)}, not serialized.
     """
 
     card_id: str
@@ -61,6 +63,7 @@ class CardResult:
     plot_png: bytes | None = None
     wall_s: dict[str, float] = field(default_factory=dict)
     plot_svg: bytes | None = None
+    identified: dict[str, tuple[str, bytes]] = field(default_factory=dict)
 
     @property
     def controllers(self) -> tuple[str, ...]:
