@@ -168,6 +168,8 @@ def test_identify_sliding_json_table_and_plot(flown, capsys) -> None:
     assert [w["centre_s"] for w in data["windows"]] == pytest.approx([9.0, 13.0, 17.0])
     assert [w["end_s"] for w in data["windows"]] == pytest.approx([13.0, 17.0, 21.0])
     assert data["fault_changes"] == [{"t_s": 13.0, "faults": "cm_alpha"}]
+    # the change at 13 s is inside the middle window only (it starts the last one)
+    assert [w["fault_change_inside"] for w in data["windows"]] == [False, True, False]
     assert data["linear"]["common_delay_margin_s"] > 0
     for w in data["windows"]:
         assert [lp["loop"] for lp in w["loops"]] == ["roll", "pitch", "yaw"]

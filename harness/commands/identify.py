@@ -226,6 +226,8 @@ def sliding_report(result) -> dict:
         m = w.margins
         windows.append({
             "start_s": w.start_s, "centre_s": w.centre_s, "end_s": w.end_s,
+            # the loop changed inside the window: not one periodic steady state
+            "fault_change_inside": any(w.start_s < c < w.end_s for c, _ in result.fault_changes),
             "common_delay_margin_s": m.common_delay_margin_s,
             "common_delay_margin_std_s": m.common_delay_margin_std_s,
             "disk_alpha": m.disk_alpha, "disk_alpha_std": m.disk_alpha_std,
@@ -255,9 +257,12 @@ def _print_sliding(data: dict) -> None:
     for w in data["windows"]:
         per_loop = "  ".join(f"{_pm(lp['delay_margin_s'], lp['delay_margin_std_s'], '.3f'):>15s}"
                              for lp in w["loops"])
+        mark = "*" if w["fault_change_inside"] else " "
         print(f"  {w['start_s']:6.1f}-{w['end_s']:<6.1f} {w['centre_s']:7.1f} "
               f"{_pm(w['common_delay_margin_s'], w['common_delay_margin_std_s'], '.3f'):>16s} "
-              f"{_pm(w['disk_alpha'], w['disk_alpha_std'], '.3f'):>15s}   {per_loop}")
+              f"{_pm(w['disk_alpha'], w['disk_alpha_std'], '.3f'):>15s} {mark} {per_loop}")
+    if any(w["fault_change_inside"] for w in data["windows"]):
+        print("  * the faults changed inside the window: the loop was not one steady state")
     lin = data["linear"]
     if lin is not None:
         print(f"  linear model (undamaged design): common delay margin "
@@ -276,12 +281,17 @@ def sliding_plot(runs: dict[str, dict], title: str) -> bytes:
         return np.array([np.nan if w[key] is None else w[key] for w in data["windows"]],
                         dtype=float)
 
-    series = {label: {"t_s": values(d, "centre_s"), "delay_s": values(d, "common_delay_margin_s"),
-                      "delay_std_s": values(d, "common_delay_margin_std_s"),
-                      "alpha": values(d, "disk_alpha"), "alpha_std": values(d, "disk_alpha_std")}
-              for label, d in runs.items()}
-    linear = {label: {"delay_s": d["linear"]["common_delay_margin_s"],
-                      "alpha": d["linear"]["disk_alpha"]}
+    def named(label: str, data: dict) -> str:
+        return label if data["law"] in (label, "") else f"{label} ({data['law']})"
+
+    series = {named(label, d): {
+        "t_s": values(d, "centre_s"), "delay_s": values(d, "common_delay_margin_s"),
+        "delay_std_s": values(d, "common_delay_margin_std_s"), "alpha": values(d, "disk_alpha"),
+        "alpha_std": values(d, "disk_alpha_std"),
+        "changed": np.array([w["fault_change_inside"] for w in d["windows"]], dtype=bool)}
+        for label, d in runs.items()}
+    linear = {named(label, d): {"delay_s": d["linear"]["common_delay_margin_s"],
+                                "alpha": d["linear"]["disk_alpha"]}
               for label, d in runs.items() if d["linear"] is not None}
     first = next(iter(runs.values()))
     onsets = [(c["t_s"], c["faults"]) for c in first["fault_changes"]]

@@ -95,8 +95,9 @@ def sliding_png(series: Mapping[str, Mapping[str, np.ndarray]], window_text: str
                 title: str) -> bytes:
     """Margins over sliding windows against time: the common delay margin (s, top) and the
     balanced disk margin alpha (bottom) of each run in `series` ({label: {'t_s', 'delay_s',
-    'delay_std_s', 'alpha', 'alpha_std'}}, arrays over the windows, NaN where a window has no
-    value), each with its 1-sigma band; `onsets` (sim time s, what switched) as vertical
+    'delay_std_s', 'alpha', 'alpha_std', 'changed'}}, arrays over the windows, NaN where a
+    window has no value; 'changed' True where the faults changed inside the window, drawn as
+    open markers), each with its 1-sigma band; `onsets` (sim time s, what switched) as vertical
     lines, `linear` ({label: {'delay_s', 'alpha'}}) the linear model's as horizontal lines;
     `window_text` says what a point stands for."""
     plt = _pyplot()
@@ -108,6 +109,8 @@ def sliding_png(series: Mapping[str, Mapping[str, np.ndarray]], window_text: str
             y = np.asarray(s[key], dtype=float)
             sd = np.asarray(s[std_key], dtype=float)
             ax.plot(s["t_s"], y, "o-", color=c, ms=4, label=f"{label} (identified, 1 sigma)")
+            changed = np.asarray(s["changed"], dtype=bool)
+            ax.plot(np.asarray(s["t_s"])[changed], y[changed], "o", ms=6, mfc="white", color=c)
             ax.fill_between(s["t_s"], y - sd, y + sd, color=c, alpha=0.18, lw=0)
             lin = (linear.get(label) or {}).get(key)
             if lin is not None and np.isfinite(lin):
@@ -119,7 +122,8 @@ def sliding_png(series: Mapping[str, Mapping[str, np.ndarray]], window_text: str
         ax.grid(True, alpha=0.3)
     top.set_ylabel("common delay margin (s)")
     bottom.set_ylabel("disk margin alpha")
-    bottom.set_xlabel(f"sim time (s) at the window's centre; {window_text}")
+    bottom.set_xlabel(f"sim time (s) at the window's centre; {window_text}; open: the faults "
+                      f"changed inside the window")
     top.legend(fontsize=7, loc="best")
     top.set_ylim(bottom=0.0)
     bottom.set_ylim(bottom=0.0)

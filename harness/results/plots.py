@@ -225,8 +225,10 @@ def html_report(results: Sequence[CardResult], title: str = "Flight test results
                          f"src='data:image/png;base64,{png}'><p>Plot files: "
                          f"{', '.join(files)}</p>")
         if r.identified:
-            parts.append(f"<h3>Identified from the plant-input OMS</h3>"
-                         f"<p>harness identify RUN (and --sliding); files in {cid}/.</p>")
+            parts.append("<h3>Identified from the plant-input OMS</h3><p>Each run's loops as "
+                         "<code>harness identify RUN</code> draws them and, for the runs "
+                         "<code>harness identify RUN --sliding</code> has read, their margins "
+                         "over sliding windows (docs/guide/flight-test-identification.md).</p>")
         for name, (caption, png) in r.identified.items():
             data = base64.b64encode(png).decode()
             parts.append(f"<figure><img alt='{html.escape(caption)}' "
