@@ -222,12 +222,12 @@ def sliding_report(result) -> dict:
     """The sliding-window margins of a run as JSON-ready data (SI)."""
     ex, lin = result.excitation, result.linear
     windows = []
-    for w in result.windows:
+    for w, changed in zip(result.windows, result.changed_inside, strict=True):
         m = w.margins
         windows.append({
             "start_s": w.start_s, "centre_s": w.centre_s, "end_s": w.end_s,
             # the loop changed inside the window: not one periodic steady state
-            "fault_change_inside": any(w.start_s < c < w.end_s for c, _ in result.fault_changes),
+            "fault_change_inside": changed,
             "common_delay_margin_s": m.common_delay_margin_s,
             "common_delay_margin_std_s": m.common_delay_margin_std_s,
             "disk_alpha": m.disk_alpha, "disk_alpha_std": m.disk_alpha_std,

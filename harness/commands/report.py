@@ -119,7 +119,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 # the loop plots show the response's own 1 sigma (`frequency_response`), not the margins'
-# Monte-Carlo spread: the fewest draws `plant_input_margins` takes, for speed
+# Monte-Carlo spread, which they do not use: two draws, the fewest that give a spread, for speed
 PLOT_DRAWS = 2
 
 
@@ -146,6 +146,12 @@ def _identified(folder: Path, card_id: str, manifests: dict[str, dict]
         if "excitation" not in manifest:
             continue
         run = record.run_dir(folder, card_id, name)
+        if (run / SLIDING_DATA).is_file():
+            try:
+                sliding[name] = json.loads((run / SLIDING_DATA).read_text())
+            except ValueError:
+                raise HarnessError(f"{run / SLIDING_DATA} is not JSON: run harness identify "
+                                   f"{run} --sliding again") from None
         written = {f: run / f for f in (BODE_FILE, NYQUIST_FILE)}
         if all(p.is_file() for p in written.values()):
             pngs = {f: p.read_bytes() for f, p in written.items()}
@@ -159,12 +165,6 @@ def _identified(folder: Path, card_id: str, manifests: dict[str, dict]
             kind = "Bode" if f == BODE_FILE else "Nyquist"
             out[f"{name}_{f}"] = (f"{name}: {kind} plot of the identified plant-input loops "
                                   f"beside the linear model's", png)
-        if (run / SLIDING_DATA).is_file():
-            try:
-                sliding[name] = json.loads((run / SLIDING_DATA).read_text())
-            except ValueError:
-                raise HarnessError(f"{run / SLIDING_DATA} is not JSON: run harness identify "
-                                   f"{run} --sliding again") from None
     if sliding:
         title = f"{card_id}: plant-input margins over sliding windows"
         try:

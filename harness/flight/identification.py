@@ -21,7 +21,10 @@ true states and surface positions, `harness.core.columns`); the numerics are
   regressed on alpha, q c / 2V, the symmetric elevator; beta, p b / 2V, r b / 2V, antisymmetric
   aileron, rudder (surface positions, rad), so the estimates are C_m_alpha, C_m_q, ... directly;
 - truth: central differences of JSBSim's aero moment coefficients at the trim, with the card's
-  aero-method C_m_alpha fraction and C_l_p increment (`harness.cards.faults`) applied.
+  aero-method C_m_alpha fraction and C_l_p increment (`harness.cards.faults`) applied;
+- sliding (`sliding_run`): the margins of every window of whole OMS periods over the same
+  record (`controllers.identification.sliding_window`), with the fault changes as flown (the
+  manifest's events).
 """
 
 from __future__ import annotations
@@ -332,6 +335,7 @@ class SlidingIdentification:
     windows: tuple[WindowMargins, ...]            # stamped in sim time (s)
     linear: LinearPrediction | None
     fault_changes: tuple[tuple[float, str], ...]  # (sim time s, the faults active from then)
+    changed_inside: tuple[bool, ...]              # per window: a fault change after its start
 
 
 def step_frames_of(step_s: float, dt_s: float) -> int:
@@ -381,5 +385,9 @@ def sliding_run(folder: str | Path, periods: int = DEFAULT_PERIODS, step_s: floa
     if (folder / DESIGN_FILE).is_file():
         design = Design.from_json((folder / DESIGN_FILE).read_text())
         linear = linear_prediction(design, law, ex.channels, windows[0].margins.frequencies_rad_s)
+    changes = fault_changes(manifest)
+    frames = [round(c / ex.dt_s) for c, _ in changes]  # the events' frames (ms-rounded times)
+    inside = tuple(any(n0 + w.start_frame < k < n0 + w.start_frame + w.frames for k in frames)
+                   for w in windows)
     return SlidingIdentification(folder, law, ex, periods, step * ex.dt_s, windows, linear,
-                                 fault_changes(manifest))
+                                 changes, inside)
