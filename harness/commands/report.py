@@ -135,10 +135,10 @@ def _identified(folder: Path, card_id: str, manifests: dict[str, dict]
         NYQUIST_FILE,
         SLIDING_DATA,
         SLIDING_FILE,
+        identify_folder,
         loop_pngs,
         sliding_plot,
     )
-    from harness.flight.identification import identify_run
 
     out: dict[str, tuple[str, bytes]] = {}
     sliding: dict[str, dict] = {}
@@ -157,7 +157,7 @@ def _identified(folder: Path, card_id: str, manifests: dict[str, dict]
             pngs = {f: p.read_bytes() for f, p in written.items()}
         else:
             try:
-                pngs = loop_pngs(identify_run(run, draws=PLOT_DRAWS))
+                pngs = loop_pngs(identify_folder(run, PLOT_DRAWS))
             except HarnessError as exc:  # e.g. a run that ended before its last window
                 print(f"harness report: {card_id}/{name} not identified: {exc}", file=sys.stderr)
                 continue
