@@ -258,6 +258,36 @@ def test_a_margin_below_the_knock_off_threshold_stops_the_run(batch, tmp_path) -
     assert manifest["in_flight_margins"][0]["sent_s"] == 13.0  # waited for at the period end
 
 
+@pytest.mark.parametrize("threshold", [None, 0.01])
+def test_an_estimator_that_dies_is_said_and_with_a_threshold_knocks_the_run_off(
+        batch, threshold, capsys) -> None:
+    """The margin worker killed once the OMS has started: at its first window, a warning line
+    without a threshold; with one the run is knocked off, since its margin is no longer
+    watched."""
+    import signal
+
+    from harness.flight.in_flight_margins import KNOCK_OFF, InFlightMargins
+
+    estimator = InFlightMargins(batch["aircraft"], batch["card"].seed, knock_off_s=threshold)
+    killed = False
+    for k in range(len(batch["flight"].t)):
+        estimator.frame(k)
+        if estimator._worker is not None and not killed:  # started with the OMS
+            estimator._worker.proc.send_signal(signal.SIGKILL)
+            estimator._worker.proc.wait()
+            killed = True
+        if estimator.knocked_off:
+            break
+    estimator.finish(wait=False)
+    assert killed and estimator.lost and "exit -9" in estimator.lost
+    err = capsys.readouterr().err
+    if threshold is None:
+        assert estimator.knocked_off is None and err.count("harness: warning:") == 1, err
+    else:
+        assert estimator.knocked_off.startswith(f"{KNOCK_OFF}: the in-flight margin estimator "
+                                                f"ended (exit -9)"), estimator.knocked_off
+
+
 @pytest.mark.parametrize("args, says", [
     (["--knock-off-margin-s", "0.1"], "--knock-off-margin-s needs --realtime"),
     (["--realtime", "--knock-off-margin-s", "nan"], "expected a delay margin in seconds > 0"),

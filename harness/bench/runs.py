@@ -8,7 +8,8 @@
   runs (two controllers a draw), each sample in a fresh process (`campaign_sample`) so that
   every sample pays the import of Dask as the command does (its dashboard's bokeh only with
   --dashboard: printed apart, added to the start), against the
-  bare in-process loop of the card's laws measured in that same process:
+  bare in-process loop of the card's laws measured in that same process just before and
+  just after the campaign (the mean of the two rates):
 
       efficiency = frames flown / bare loop frames/s / wall time from the cluster's start
                    (the import of distributed included) to the last result stored
@@ -102,11 +103,17 @@ def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
     draws = max(1, runs // len(card.controllers))
     cond = prepare_condition(card)
     bench = Bench.make(card.duration_s)
-    bare, raw = {}, bench.raw_fps(4 * bench.frames)
+    raw = bench.raw_fps(4 * bench.frames)
+    loops = {}
     for spec in card.controllers:  # the bare loop of each law on the card's design
         design = controller_design(cond, spec)
-        loop = Bench(cond.trim, bench.design_path, spec.law, 4 * bench.frames, bench.sim)
-        bare[spec.name] = loop.loop_fps(_in_process(), hosted_law(spec.law, design, {}))
+        loops[spec.name] = (Bench(cond.trim, bench.design_path, spec.law, 4 * bench.frames,
+                                  bench.sim), hosted_law(spec.law, design, {}))
+
+    def bare_fps() -> dict[str, float]:
+        return {name: loop.loop_fps(_in_process(), law) for name, (loop, law) in loops.items()}
+
+    before = bare_fps()
     from harness.campaigns.campaign import close_client, make_client, run_campaign
 
     design_cache.clear()  # as `harness campaign` does: the condition just before the cluster
@@ -135,6 +142,10 @@ def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
     if out.errors or not landed:
         raise HarnessError(f"bench campaign: {len(out.errors)} runs failed: "
                            f"{next(iter(out.errors.values()), 'none flown')}")
+    # the bare loop again after the campaign: a VM's speed drifts by up to 1.6x within a
+    # minute, so the baseline is the mean rate of the two, and their ratio is printed
+    after = bare_fps()
+    bare = {name: 0.5 * (before[name] + after[name]) for name in before}
     bare_s = [frames / bare[ctrl] for _, frames, ctrl in landed]
     first = landed[0][0]
     return {"runs": len(landed), "frames": int(round(sum(f for _, f, _ in landed))),
@@ -147,7 +158,8 @@ def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
                         "to_first_result": first - t0},
             "dashboard_import_s": dashboard_s,
             "shutdown_s": t_closed - t_end,
-            "bare_fps": bare, "raw_fps": raw}
+            "bare_fps": bare, "bare_drift": min(after[n] / before[n] for n in before),
+            "raw_fps": raw}
 
 
 def _in_process():
@@ -176,6 +188,9 @@ def campaign_leg(n: int, runs: int = 200, card_path: Path = SHORT_DOUBLET) -> Le
              for k in samples[0]["start_s"]}
     leg.extra["per run after the first (median [min, max])"] = (
         f"{np.median(per_run):.3f} [{min(per_run):.3f}, {max(per_run):.3f}]")
+    drift = [s["bare_drift"] for s in samples]
+    leg.extra["the bare loop after the campaign / before (min over laws; the baseline is "
+              "their mean)"] = f"{np.median(drift):.3f} [{min(drift):.3f}, {max(drift):.3f}]"
     leg.extra["start (median s)"] = ", ".join(f"{k} {v:.2f}" for k, v in start.items())
     with_dashboard = [s["bare_s"] / (s["bare_s"] / s["efficiency"] + s["dashboard_import_s"])
                       for s in samples]

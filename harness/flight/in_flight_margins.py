@@ -207,6 +207,7 @@ class InFlightMargins:
         self._now_s = 0.0  # sim time at the end of the last frame flown
         self.knock_off_s = knock_off_s
         self.knocked_off: str | None = None
+        self.lost: str | None = None  # why the worker's estimates stopped (it ended)
 
     def waiting(self) -> str:
         """The live display's line before the first estimate."""
@@ -231,7 +232,23 @@ class InFlightMargins:
                 if self.knock_off_s is not None:
                     self._worker.wait(index)
         self._now_s = (k + 1) * self.dt_s
-        return self._collect(self._now_s)
+        out = self._collect(self._now_s)
+        if self._pending and not self.lost and self._worker.proc.poll() is not None:
+            self._worker_lost()
+        return out
+
+    def _worker_lost(self) -> None:
+        """The worker ended with estimates unanswered: said on stderr; with a threshold, the
+        run is knocked off (its margin can no longer be watched)."""
+        window = self._pending[0][0]
+        self.lost = (f"the in-flight margin estimator ended (exit {self._worker.proc.poll()}) "
+                     f"before its estimate of OMS periods {window.first}-{window.last}")
+        if self.knock_off_s is not None:
+            self.knocked_off = (f"{KNOCK_OFF}: {self.lost}; the margin is no longer watched "
+                                f"against {self.knock_off_s:g} s")
+        else:
+            print(f"harness: warning: {self.lost}; the run flies on without estimates",
+                  file=sys.stderr)
 
     def finish(self, wait: bool) -> list[InFlightEstimate]:
         """The run ended: the estimates still computed (waited for when `wait`), then the
