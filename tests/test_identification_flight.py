@@ -155,6 +155,39 @@ def identify_run(tmp_path_factory) -> Path:
     return record.run_dir(base / "results", "oms-identify", "baseline")
 
 
+def test_the_recorded_accelerations_go_with_the_next_rows_state(identify_run) -> None:
+    """The premise of the equation error's pairing: JSBSim's frame propagates first, then
+    computes the accelerations at the new state, so the rates of row k + 1 are those of row k
+    advanced by pdot of row k - 1 (rectangular Euler, to rounding); the air-relative rates are
+    recorded beside them with their units, and here (the harness's Dryden gusts are
+    translational) equal the rates of the next row."""
+    from harness.core.columns import history_column
+
+    _, h = record.read_run(identify_run)
+    p, pdot, dt = h["p"].to_numpy(), h["pdot"].to_numpy(), 1.0 / 200
+    step = p[2:] - p[1:-1]
+    assert np.max(np.abs(step - dt * pdot[:-2])) <= 1e-8 * np.max(np.abs(step))
+    assert np.max(np.abs(step - dt * pdot[1:-1])) > 1e-3 * np.max(np.abs(step))  # not row k
+    for axis in "pqr":
+        assert history_column(f"{axis}_aero")[0] == "rad/s"
+        assert np.array_equal(h[f"{axis}_aero"].to_numpy()[:-1], h[axis].to_numpy()[1:])
+
+
+def test_identify_on_the_air_relative_rates_says_so(identify_run, capsys) -> None:
+    assert main(["identify", str(identify_run), "--json", "--no-plots",
+                 "--air-relative-rates"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["derivatives_rates"].startswith("the aero model's air-relative body rates")
+    assert main(["identify", str(identify_run), "--json", "--no-plots"]) == 0
+    measured = json.loads(capsys.readouterr().out)
+    assert measured["derivatives_rates"].startswith("the measured body rates")
+    # no rotational gusts on this card: the two readings are the same numbers
+    assert [d["estimate"] for d in data["derivatives"]] == [
+        d["estimate"] for d in measured["derivatives"]]
+    code = main(["identify", str(identify_run), "--sliding", "--air-relative-rates"])
+    assert "--air-relative-rates sets the derivatives" in one_error_line(capsys, code)
+
+
 def test_identify_prints_margins_and_derivatives_and_writes_plots(identify_run, capsys) -> None:
     assert main(["identify", str(identify_run), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)

@@ -47,6 +47,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="linear model: the T2 trimmed and linearized at the analysed windows' "
                         "mean airspeed (the T2 has no autothrottle and the OMS slows it) "
                         "instead of the run's trim; the law stays the design's")
+    p.add_argument("--air-relative-rates", action="store_true",
+                   help="derivatives regressed on the body rates the aero model used "
+                        "(p_aero, q_aero, r_aero: the rates less JSBSim's rotational "
+                        "turbulence, which only a simulation knows) instead of the measured "
+                        "ones; the difference is the turbulence's share of the estimates' error")
     p.add_argument("--draws", type=int, metavar="N",
                    help="Monte-Carlo draws of the identified response for the margins' 1 sigma "
                         "(default 200, harness.flight.identification.MARGIN_DRAWS; >= 2)")
@@ -113,6 +118,7 @@ def report(result) -> dict:
                          "standard_error": d.standard_error, "truth": d.truth}
                         for d in result.derivatives],
         "derivatives_unit": "1/rad (C_m_q, C_l_p: per rad of q c/2V, p b/2V)",
+        "derivatives_rates": result.rates,
     }
 
 
@@ -141,7 +147,8 @@ def _print(data: dict) -> None:
           f"+-{_num(d['identified_phase_margin_deg'], '.1f')} deg) | linear alpha "
           f"{_num(d['linear_alpha'], '.3f')}")
     if data["derivatives"]:
-        print(f"derivatives ({data['derivatives_unit']}):")
+        print(f"derivatives ({data['derivatives_unit']}), regressed on "
+              f"{data['derivatives_rates']}:")
         print(f"  {'':12s} {'estimate':>10s} {'std err':>9s} {'truth':>9s} {'error/se':>9s}")
         for row in data["derivatives"]:
             t = row["truth"]
@@ -150,10 +157,12 @@ def _print(data: dict) -> None:
                   f"{_num(t, '9.4f'):>9s} {_num(ratio, '9.2f'):>9s}")
 
 
-def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False):
+def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
+                    air_relative: bool = False):
     """`harness.flight.identification.identify_run` of a run folder as `harness identify` reads
     it: with the simulation's truth of the derivatives and the linear loop of the card's
-    faults at mid-record (at the analysed windows' mean airspeed with `at_mean_airspeed`)."""
+    faults at mid-record (at the analysed windows' mean airspeed with `at_mean_airspeed`;
+    the derivatives on the air-relative body rates with `air_relative`)."""
     import numpy as np
 
     from harness.aircraft.sim import FT, T2Sim
@@ -185,7 +194,7 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False):
         v_mean = float(np.mean(history["V"].to_numpy(dtype=float)[n0:n1]))  # m/s
         lin_tp = trim(float(trim_deg["alt_ft"]), airspeed_ft_s=v_mean / FT, sim=sim)
     return identify_run(folder, truth, geometry, draws, plant_for=lambda design: card_plant(
-        design, lin_tp, sim, faults, t_mid, v_mean))
+        design, lin_tp, sim, faults, t_mid, v_mean), air_relative=air_relative)
 
 
 def _identify(args: argparse.Namespace) -> int:
@@ -204,11 +213,14 @@ def _identify(args: argparse.Namespace) -> int:
         if args.at_mean_airspeed:
             raise HarnessError("--at-mean-airspeed sets the block reading's linear loop; the "
                                "sliding windows are drawn against the design's")
+        if args.air_relative_rates:
+            raise HarnessError("--air-relative-rates sets the derivatives; the sliding windows "
+                               "read margins only")
         return _sliding(args)
     if args.window_periods is not None or args.step_s is not None:
         raise HarnessError("--window-periods and --step-s set the sliding windows: add "
                            "--sliding")
-    result = identify_folder(folder, args.draws, args.at_mean_airspeed)
+    result = identify_folder(folder, args.draws, args.at_mean_airspeed, args.air_relative_rates)
     data = report(result)
     if not args.no_plots:
         _plots(result, folder, atomic_path)

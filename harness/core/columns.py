@@ -26,6 +26,7 @@ Run time history (`time_history.parquet` of `harness run`, one row a frame; SI, 
 ``u_law_<ch>``              rad       law's command on ch before the OMS (from trim)
 ``u_plant_<ch>``            rad       command on ch after the OMS (from trim)
 ``pdot qdot rdot``          rad/s^2   body angular acceleration of the frame (OMS runs)
+``p_aero q_aero r_aero``    rad/s     body rate relative to the air the aero used (OMS runs)
 ``w_norm k1e_norm k2e_norm``  1       Frobenius norms of the adaptive weights (seed units)
 ``fault_active``            bool      a card fault is active in this frame
 ``fault_latency_max_s``     s         largest injected input latency
@@ -92,6 +93,9 @@ _HISTORY: tuple[tuple[str, str, str], ...] = (
     (r"oms_.+", "rad", "plant-input OMS on the excitation channel (added after the law)"),
     (r"u_law_.+", "rad", "law's command on the excitation channel before the OMS, from trim"),
     (r"[pqr]dot", "rad/s^2", "body angular acceleration JSBSim computed in the frame"),
+    (r"[pqr]_aero", "rad/s",
+     "body rate relative to the air mass the aero model used in the frame (rate minus the "
+     "rotational turbulence; simulation truth, not measurable in flight)"),
     (r"u_plant_.+", "rad", "command on the excitation channel after the OMS, from trim"),
     (r"w_norm|k1e_norm|k2e_norm", "1", "Frobenius norm of adaptive weights (seed units)"),
     (r"fault_active", "bool", "a card fault is active"),

@@ -33,6 +33,10 @@ from harness.flight.plan import FlightPlan, compile_plan, first_frame_at
 from harness.link.latency import ChannelDelay
 
 ACCELERATIONS = tuple(f"accelerations/{a}dot-rad_sec2" for a in "pqr")
+# and the body rates relative to the air mass the aero model used (the rates less JSBSim's
+# rotational turbulence): the simulation's truth the equation error can be read against
+AERO_RATES = tuple(f"velocities/{a}-aero-rad_sec" for a in "pqr")
+RECORDED_WITH_OMS = ACCELERATIONS + AERO_RATES
 
 
 class CardAircraft:
@@ -96,10 +100,11 @@ class CardAircraft:
         ex = self.plan.excitation
         self._oms = None if ex is None else np.ascontiguousarray(ex.signals @ ex.directions.T)
         self.injected: list[np.ndarray] = []  # surface commands after the OMS (rad, (16,))
-        # with an OMS, the body angular accelerations JSBSim computed in each frame (from the
-        # state at its start and the surfaces' positions of the frame): the equation error's
-        # measured derivatives (harness.flight.identification)
-        self.accelerations: list[tuple[float, float, float]] = []
+        # with an OMS, per frame the body angular accelerations JSBSim computed (at the state
+        # it propagated to first, with the frame's surface positions) and the air-relative body
+        # rates its aero used (`RECORDED_WITH_OMS`): the equation error's measured derivatives
+        # and its truth of the rates (harness.flight.identification)
+        self.accelerations: list[tuple[float, ...]] = []
         self.k = 0
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
@@ -170,7 +175,7 @@ class CardAircraft:
         self.frame = self.sim.step(u, throttle)
         self.positions.append(self.sim.surface_position_list())
         if self._oms is not None:
-            self.accelerations.append(tuple(self.sim[name] for name in ACCELERATIONS))
+            self.accelerations.append(tuple(self.sim[name] for name in RECORDED_WITH_OMS))
         self.true_frames.append(self.frame)
         self.k = k + 1
         return self._sense(self.frame)

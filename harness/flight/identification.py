@@ -15,13 +15,16 @@ true states and surface positions, `harness.core.columns`); the numerics are
   the run's faults in force, the same law around the faulted airframe
   (`harness.flight.faulted_loop`: re-linearized, the input latency as e^{-s tau});
 - derivatives: `estimate_rows` with the measured angular accelerations (``pdot qdot rdot``,
-  what JSBSim computed in the frame from that frame's state and surface positions; the
+  what JSBSim computed in the frame at the state it propagated to first, the next row's,
+  with the frame's surface positions; the
   j w X form would see its Adams-Bashforth integrator's lag, measured: C_m_q 21 % low) on the
   moment rows in coefficient form (Klein and Morelli,
   *Aircraft System Identification*, 2006, eqs 3.35: I_yy q_dot = qbar S c C_m and
   I_xx p_dot - I_xz r_dot = qbar S b C_l, the gyroscopic products left out as second order),
   regressed on alpha, q c / 2V, the symmetric elevator; beta, p b / 2V, r b / 2V, antisymmetric
   aileron, rudder (surface positions, rad), so the estimates are C_m_alpha, C_m_q, ... directly;
+  the body rates measured (as a flight test has them) or, `air_relative`, those the aero model
+  used (``p_aero q_aero r_aero``: less the rotational turbulence, which only a simulation knows);
 - truth: central differences of JSBSim's aero moment coefficients at the trim, with the card's
   aero-method C_m_alpha fraction and C_l_p increment (`harness.cards.faults`) applied;
 - sliding (`sliding_run`): the margins of every window of whole OMS periods over the same
@@ -79,6 +82,10 @@ COEFFICIENTS = {"alpha": "C_m_alpha", "q_hat": "C_m_q", "delta_e": "C_m_delta_e"
                 "delta_r": "C_l_delta_r"}
 REPORTED = ("C_m_alpha", "C_m_q", "C_m_delta_e", "C_l_p", "C_l_delta_a")
 UNDAMAGED_LOOP = "the design's (undamaged T2, design.json)"
+# the body rates the derivatives are regressed on (`RunIdentification.rates`)
+MEASURED_RATES = "the measured body rates p, q, r (as a flight test has them)"
+AIR_RELATIVE_RATES = ("the aero model's air-relative body rates p_aero, q_aero, r_aero "
+                      "(less the rotational turbulence: simulation truth)")
 
 
 class UnmodelledFault(HarnessError):
@@ -167,6 +174,7 @@ class RunIdentification:
     derivatives: tuple[Derivative, ...]
     flight_s: float                         # flight seconds the analysed windows took
     linear_loop: str = UNDAMAGED_LOOP       # which linear loop `linear` is (or why none)
+    rates: str = MEASURED_RATES             # the body rates the derivatives were regressed on
 
 
 def _column(history: pd.DataFrame, name: str, folder: Path, n1: int) -> np.ndarray:
@@ -240,22 +248,35 @@ def _effectors(history: pd.DataFrame, trim_deg: dict, n: int) -> dict[str, np.nd
 
     axes = channel_directions(["roll", "pitch", "yaw"], "airstar")           # (16, 3)
     trim = np.radians([trim_deg[s] for s in SEGMENTS])
-    # row k: the positions JSBSim's aero used in frame k, with the state at its start (row k)
+    # row k: the positions JSBSim's aero used in frame k (with the state of row k + 1)
     pos = np.column_stack([history[f"{s}_pos"].to_numpy(dtype=float)[:n] for s in SEGMENTS])
     eff = (pos - trim) @ np.linalg.pinv(axes).T
     return {"delta_a": eff[:, 0], "delta_e": eff[:, 1], "delta_r": eff[:, 2]}
 
 
+STATE_COLUMNS = ("p", "q", "r", "alpha", "beta", "V")   # the equation error's state regressors
+ACCELERATION_COLUMNS = ("pdot", "qdot", "rdot")         # and its measured derivatives
+
+
 def estimate_derivatives(history: pd.DataFrame, ex: RunExcitation, trim: dict,
-                         geometry: dict, folder: Path = Path(".")) -> dict[str, RowEstimate]:
+                         geometry: dict, folder: Path = Path("."),
+                         air_relative: bool = False) -> dict[str, RowEstimate]:
     """Frequency-domain equation error of the pitch and roll moment rows in coefficient form
-    (module docstring) over the analysed windows."""
+    (module docstring) over the analysed windows; `air_relative`: with the body rates the
+    aero model used (``<axis>_aero``, recorded with the accelerations) instead of the
+    measured ones."""
     n0, n1 = ex.analysed
     c, b = geometry["cbar_ft"], geometry["b_ft"]
-    cols = ("p", "q", "r", "alpha", "beta", "V", "pdot", "qdot", "rdot",
-            *(f"{s}_pos" for s in SEGMENTS))
-    h = {k: _column(history, k, folder, n1)[n0:n1] for k in cols}
-    eff = {k: x[n0:n1] for k, x in _effectors(history, trim["surfaces"], n1).items()}
+    # JSBSim's frame k propagates the state first, then computes the moments and accelerations
+    # at the new state with the surface positions of the frame: pdot, qdot, rdot and the
+    # positions of row k - 1 go with the state of row k (measured on a calm OMS record:
+    # p[k+1] - p[k] = dt pdot[k-1] to 2e-9 of the largest step; paired with row k, calm-air
+    # C_m_alpha came out 3.5 % low). n0 > 0: the first window is never analysed.
+    h = {k: _column(history, k, folder, n1)[n0:n1] for k in STATE_COLUMNS}
+    h.update({k: _column(history, k, folder, n1)[n0 - 1:n1 - 1] for k in ACCELERATION_COLUMNS})
+    if air_relative:  # recorded with the accelerations: the rows of the state after them
+        h.update({k: _column(history, f"{k}_aero", folder, n1)[n0 - 1:n1 - 1] for k in "pqr"})
+    eff = {k: x[n0 - 1:n1 - 1] for k, x in _effectors(history, trim["surfaces"], n1).items()}
     # the frame's own dynamic pressure and airspeed: the T2 has no autothrottle, and the OMS's
     # drag slows it (measured: 50 -> 48 m/s over the 1 deg card, 50 -> 35 m/s at 3 deg), so
     # the trim's would scale the coefficients by (V / V_trim)^2 (density: the trim's, the
@@ -284,13 +305,14 @@ def estimate_derivatives(history: pd.DataFrame, ex: RunExcitation, trim: dict,
 
 def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
                  geometry: dict | None = None, draws: int = MARGIN_DRAWS,
-                 plant_for: Callable[[Design], LinearPlant | None] | None = None
-                 ) -> RunIdentification:
+                 plant_for: Callable[[Design], LinearPlant | None] | None = None,
+                 air_relative: bool = False) -> RunIdentification:
     """Identify a recorded run (a `harness run` run folder). `geometry` (qbar, S, c, b,
     inertias at the trim: `harness.flight.identification_truth.trim_geometry`) enables the
     derivatives, `truth` ({coefficient: value}) their truth column. `plant_for(design)`: the
     airframe for the linear prediction when it is not the design's own (the run's faults in
-    force, or another airspeed; None: the design's; `UnmodelledFault`: no prediction).
+    force, or another airspeed; None: the design's; `UnmodelledFault`: no prediction);
+    `air_relative`: the derivatives on the aero model's air-relative body rates.
     One-line HarnessError for a run that cannot be identified."""
     folder = Path(folder)
     manifest, history = record.read_run(folder)
@@ -306,7 +328,8 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
         est = estimate_response(r, u, ex.dt_s, ex.window_frames, ex.harmonics,
                                 input_names=ex.channels, output_names=ex.channels)
         margins = plant_input_margins(est, draws=draws, seed=int(manifest.get("seed", 0)))
-        rows = (estimate_derivatives(history, ex, manifest["trim"], geometry, folder)
+        rows = (estimate_derivatives(history, ex, manifest["trim"], geometry, folder,
+                                     air_relative)
                 if geometry is not None else {})
     except IdentificationInputError as exc:
         raise HarnessError(f"run {folder}: {exc}") from None
@@ -333,7 +356,8 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
                                          None if truth is None else truth.get(coef)))
     derivs.sort(key=lambda d: REPORTED.index(d.name))
     return RunIdentification(folder, law, ex, est, margins, linear, tuple(derivs),
-                             (n1 - n0) * ex.dt_s, linear_loop)
+                             (n1 - n0) * ex.dt_s, linear_loop,
+                             AIR_RELATIVE_RATES if air_relative else MEASURED_RATES)
 
 
 def identified_metrics(history: pd.DataFrame, plan_excitation, seed: int,

@@ -177,9 +177,10 @@ def history_table(aircraft: CardAircraft, flight: FlightResult,
             cols[f"oms_{ch}"] = ex.signals[:n, j]
             cols[f"u_law_{ch}"] = law[:, j]
             cols[f"u_plant_{ch}"] = plant[:, j]
-        acc = _float_rows(aircraft.accelerations, n, 3)
+        acc = _float_rows(aircraft.accelerations, n, 6)
         for j, axis in enumerate("pqr"):
             cols[f"{axis}dot"] = acc[:, j]
+            cols[f"{axis}_aero"] = acc[:, 3 + j]
     signals = signals or []
     extra = sorted(k for k in (signals[0] if signals else {}) if not k.startswith("e_"))
     for key in extra:
