@@ -234,6 +234,14 @@ def common_delay_margin(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES) 
     """Smallest delay, common to all inputs, that puts an eigenvalue locus of L(jw) e^{-jw tau}
     through -1 (characteristic loci; s). The k-th largest |lambda_k(jw)| is continuous in w, so
     its crossings of 1 are found per rank. None: no eigenvalue reaches magnitude 1."""
+    crossing = common_delay_crossing(loops, w)
+    return None if crossing is None else crossing[0]
+
+
+def common_delay_crossing(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES
+                          ) -> tuple[float, float] | None:
+    """(tau s, w_c rad/s) of `common_delay_margin`: the delay and the frequency of the crossing
+    of |lambda| = 1 that sets it; None when no eigenvalue reaches magnitude 1."""
     lam = np.linalg.eigvals(loops)                              # (N, M)
     order = np.argsort(-np.abs(lam), axis=1)
     lam = np.take_along_axis(lam, order, axis=1)
@@ -245,5 +253,6 @@ def common_delay_margin(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES) 
             wc = float(np.exp(np.log(w[j]) + s_ * (np.log(w[j + 1]) - np.log(w[j]))))
             lc = lam[j, k] + s_ * (lam[j + 1, k] - lam[j, k])
             tau = (np.pi + float(np.angle(lc))) / wc
-            best = tau if best is None else min(best, tau)
+            if best is None or tau < best[0]:
+                best = (tau, wc)
     return best

@@ -138,6 +138,9 @@ def test_identified_metrics_are_known_only_with_an_excitation() -> None:
         "window_s: 4.0, windows: 3, start_s: 1.0, band_hz: [0.5, 4.0]"), "")
     with pytest.raises(CardError, match="unknown metric 'identified.delay_margin_s'"):
         parse_card(without, "b.yaml")
+    floor = with_crit.replace("identified.delay_margin_s", "identified.delay_margin_floor_s")
+    expr = parse_card(floor, "f.yaml").pass_criteria[0].expr
+    assert expr.endswith("identified.delay_margin_floor_s >= 0.12")
     with pytest.raises(CardError, match="unknown metric 'identified.gain'"):
         parse_card(with_crit.replace("identified.delay_margin_s", "identified.gain"), "c.yaml")
 
@@ -195,6 +198,9 @@ def test_identify_prints_margins_and_derivatives_and_writes_plots(identify_run, 
     # identified and linear: the same loop, one from flight data and one from the model
     assert cdm["identified"] == pytest.approx(cdm["linear"], rel=0.15)
     assert 0.0 < cdm["identified_std"] < cdm["identified"]  # a heavy-tailed spread (guide)
+    # the floor: no larger than the estimate, at a crossing inside the excited band
+    assert 0.0 < cdm["identified_floor"] <= cdm["identified"]
+    assert 1.0 <= cdm["floor_crossing_hz"] <= 4.0 and cdm["floor_sigmas"] == 2.0
     assert [d["name"] for d in data["derivatives"]] == [
         "C_m_alpha", "C_m_q", "C_m_delta_e", "C_l_p", "C_l_delta_a"]
     cma = data["derivatives"][0]
@@ -204,6 +210,10 @@ def test_identify_prints_margins_and_derivatives_and_writes_plots(identify_run, 
         assert (identify_run / name).read_bytes()[:4] == b"\x89PNG"
     metrics = json.loads((identify_run / "metrics.json").read_text())
     assert metrics["identified"]["delay_margin_s"] == pytest.approx(cdm["identified"])
+    assert metrics["identified"]["delay_margin_floor_s"] == pytest.approx(cdm["identified_floor"])
+    assert main(["identify", str(identify_run), "--no-plots"]) == 0
+    assert f"at least {cdm['identified_floor']:.3f} s (|lambda| within 2 sigma of 1 at" in (
+        capsys.readouterr().out)
 
 
 def test_identify_refuses_a_run_without_the_columns(identify_run, tmp_path: Path,

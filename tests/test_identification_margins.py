@@ -14,7 +14,7 @@ import pytest
 
 from controllers.identification import IdentificationInputError
 from controllers.identification.frequency_response import estimate_response
-from controllers.identification.loop_margins import plant_input_margins
+from controllers.identification.loop_margins import delay_margin_floor, plant_input_margins
 from tests.identification_systems import (
     DT,
     analysed,
@@ -56,8 +56,11 @@ def test_siso_loop_margins():
     assert abs(m.disk_alpha / alpha - 1) < 0.03
     assert abs(m.disk_phase_margin_deg / disk_pm - 1) < 0.03
     assert abs(m.disk_gain_margin_db - disk_gm) < 0.3
-    # noise-free: the uncertainty vanishes
+    # noise-free: the uncertainty vanishes, and the floor is the estimate at its crossover
     assert m.loop_std[0].phase_margin_deg < 1e-6 and m.disk_alpha_std < 1e-8
+    assert m.common_delay_margin_floor_s == m.common_delay_margin_s
+    wgc = control.stability_margins(loop)[4]
+    assert abs(m.floor_crossing_hz / (wgc / (2 * np.pi)) - 1) < 0.03
 
 
 def test_mimo_loop_margins():
@@ -109,6 +112,32 @@ def test_margin_uncertainty_matches_the_scatter_over_noise_draws():
     z = np.array(z)
     assert np.max(np.abs(z)) < 4.0, z
     assert 0.4 < np.sqrt(np.mean(z ** 2)) < 1.8, z
+
+
+def test_floor_of_the_delay_margin_takes_the_smallest_crossing_the_draws_allow():
+    """A loop whose |l| stays near 1 from 3 to 5 rad/s (phase -150 deg throughout): the
+    estimate crosses once, between 2 and 3 rad/s, but within 2 sigma (0.05 in |l|) a crossing
+    could be at any of 3, 4 or 5 rad/s; the floor is the delay of the highest, 30 deg at 5
+    rad/s, with its frequency."""
+    w = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    mag = np.array([3.0, 1.2, 0.95, 1.02, 0.97, 0.5])
+    loops = (mag * np.exp(-1j * np.radians(150.0)))[:, None, None]
+    drawn = loops[None] * (1.0 + 0.05 * np.array([1.0, -1.0] * 50))[:, None, None, None]
+    estimate = 0.187                                   # s, the one crossing's (any value above)
+    floor, hz = delay_margin_floor(loops, w, drawn, estimate, 0.4)
+    assert floor == pytest.approx(np.radians(30.0) / 5.0, rel=1e-12)
+    assert hz == pytest.approx(5.0 / (2 * np.pi), rel=1e-12)
+    # with no spread only the estimate's own crossing is left; with no crossing, no floor
+    assert delay_margin_floor(loops, w, drawn[:1], estimate, 0.4) == (estimate, 0.4)
+    assert delay_margin_floor(loops * 0.1, w, drawn[:0], None) == (None, None)
+
+
+def test_floor_is_at_or_below_the_noise_free_margin_over_noise_draws():
+    clean = identify("mimo", draws=10)
+    for seed in range(6):
+        m = identify("mimo", output_disturbance_response("mimo", seed, 0.05))
+        assert m.common_delay_margin_floor_s <= m.common_delay_margin_s
+        assert m.common_delay_margin_floor_s <= clean.common_delay_margin_s * 1.03, seed
 
 
 def test_non_square_or_singular_response_rejected():

@@ -19,6 +19,13 @@ entry perturbed by a circular complex Gaussian of its standard deviation sigma_S
 `frequency_response` (sigma_S = |S| sqrt(1 - gamma^2) / gamma, the coherence form, Bendat and
 Piersol 2010 Ch. 9), entries independent (a Monte-Carlo propagation of the response's random
 error: JCGM 101:2008, "Propagation of distributions using a Monte Carlo method").
+
+The draws are centred on the estimate, so they keep its crossing of |lambda| = 1; where an
+eigenvalue's magnitude stays near 1 over a band of lines, the crossing can lie anywhere in it
+and the standard deviation does not say so. The floor of the common delay margin is the
+smallest (pi + arg lambda_k) / w over the estimate's margin and every line where some
+|lambda_k| is within `CROSSING_SIGMAS` standard deviations (over the draws) of 1: the smallest
+delay that a crossing the data allow would give, with that crossing's frequency.
 """
 
 from __future__ import annotations
@@ -33,7 +40,7 @@ from controllers.identification.frequency_response import ResponseEstimate
 from controllers.margins import (
     LoopMargin,
     balanced_sensitivity,
-    common_delay_margin,
+    common_delay_crossing,
     disk_gain_phase,
     margins_from_response,
 )
@@ -42,6 +49,7 @@ if TYPE_CHECKING:  # python-control is imported where it is used
     import control
 
 DRAWS = 200   # Monte-Carlo draws of the identified sensitivity for the margins' uncertainty
+CROSSING_SIGMAS = 2.0   # |lambda| this many sigmas from 1 or nearer: a crossing may be there
 
 
 @dataclass(frozen=True)
@@ -70,6 +78,8 @@ class IdentifiedMargins:
     frequencies_rad_s: np.ndarray            # (K,)
     return_ratio: np.ndarray                 # (K, M, M) L at the plant input
     loop_names: tuple[str, ...]
+    common_delay_margin_floor_s: float | None = None   # the smallest delay the data allow (s)
+    floor_crossing_hz: float | None = None             # where the crossing that gives it is
 
     def return_ratio_frd(self) -> control.FrequencyResponseData:
         """L(jw) at the plant input as python-control FrequencyResponseData."""
@@ -118,13 +128,42 @@ def disk_alpha(loops: np.ndarray) -> tuple[float, int]:
     return best, where
 
 
+def _sorted_eigenvalues(loops: np.ndarray) -> np.ndarray:
+    """Eigenvalues of L per line, largest magnitude first: (..., K, M)."""
+    lam = np.linalg.eigvals(loops)
+    return np.take_along_axis(lam, np.argsort(-np.abs(lam), axis=-1), axis=-1)
+
+
+def delay_margin_floor(loops: np.ndarray, w: np.ndarray, drawn: np.ndarray,
+                       estimate: float | None, estimate_hz: float | None = None
+                       ) -> tuple[float | None, float | None]:
+    """(floor s, the frequency Hz of the crossing that gives it) of the common delay margin
+    (module docstring): L (K, M, M) at w (K,) rad/s, its Monte-Carlo draws `drawn`
+    (D, K, M, M), the estimate's margin (s) and crossing frequency (Hz)."""
+    lam = _sorted_eigenvalues(loops)                                  # (K, M)
+    sd = (np.std(np.abs(_sorted_eigenvalues(drawn)), axis=0) if len(drawn)
+          else np.zeros(lam.shape))                                    # (K, M)
+    near = np.abs(np.abs(lam) - 1.0) <= CROSSING_SIGMAS * sd
+    taus = (np.pi + np.angle(lam)) / w[:, None]
+    candidates = [(float(t), float(w[k] / (2 * np.pi)))
+                  for k, t in zip(np.nonzero(near)[0], taus[near], strict=True)]
+    if estimate is not None:
+        candidates.append((estimate, estimate_hz))
+    return min(candidates, key=lambda c: c[0]) if candidates else (None, None)
+
+
 def _all_margins(w: np.ndarray, sensitivity: np.ndarray, names: tuple[str, ...]
-                 ) -> tuple[list[LoopMargin], float | None, float, int, np.ndarray]:
+                 ) -> tuple[list[LoopMargin], float | None, float, int, np.ndarray,
+                            float | None]:
+    """(per-loop margins, common delay margin s, disk alpha, its line, L, the common delay
+    margin's crossing rad/s)."""
     loops = return_ratio(sensitivity)
     singles = single_loops(loops)
     per_loop = [margins_from_response(n, w, singles[:, i]) for i, n in enumerate(names)]
     alpha, k = disk_alpha(loops)
-    return per_loop, common_delay_margin(loops, w), alpha, k, loops
+    crossing = common_delay_crossing(loops, w)
+    tau, wc = (None, None) if crossing is None else crossing
+    return per_loop, tau, alpha, k, loops, wc
 
 
 def _std(values: list[float | None]) -> float | None:
@@ -144,7 +183,7 @@ def plant_input_margins(estimate: ResponseEstimate, draws: int = DRAWS, seed: in
         raise IdentificationInputError("the identified plant-input response is singular at an "
                                        "excited frequency")
     w, names = estimate.frequencies_rad_s, estimate.input_names
-    per_loop, cdm, alpha, k, loops = _all_margins(w, s, names)
+    per_loop, cdm, alpha, k, loops, wc = _all_margins(w, s, names)
     rng = np.random.default_rng(seed)
     samples = []
     for _ in range(draws):
@@ -156,6 +195,8 @@ def plant_input_margins(estimate: ResponseEstimate, draws: int = DRAWS, seed: in
                   _std([d[0][i].delay_margin_s for d in samples]))
         for i in range(len(names)))
     gm, pm = disk_gain_phase(alpha)
+    floor, floor_hz = delay_margin_floor(loops, w, np.array([d[4] for d in samples]), cdm,
+                                         None if wc is None else wc / (2 * np.pi))
     return IdentifiedMargins(tuple(per_loop), loop_std, cdm, _std([d[1] for d in samples]),
                              alpha, float(np.std([d[2] for d in samples])), gm, pm, float(w[k]),
-                             w, loops, tuple(names))
+                             w, loops, tuple(names), floor, floor_hz)

@@ -21,8 +21,9 @@ OSCILLATION_GROUPS: tuple[str, ...] = ("tail_rms_ratio", "tail_quiet_ratio", "ta
 SCALARS: tuple[str, ...] = ("flown_s", "verdict")
 # what a plant-input OMS measures (harness.flight.identification; a card with an excitation):
 # identified.<name>, SI, dB and deg where named
-IDENTIFIED: tuple[str, ...] = ("delay_margin_s", "delay_margin_std_s", "disk_alpha",
-                               "disk_alpha_std", "disk_gain_margin_db", "disk_phase_margin_deg")
+IDENTIFIED: tuple[str, ...] = ("delay_margin_s", "delay_margin_std_s", "delay_margin_floor_s",
+                               "disk_alpha", "disk_alpha_std", "disk_gain_margin_db",
+                               "disk_phase_margin_deg")
 STRING_METRICS: tuple[str, ...] = ("verdict",)  # every other metric is a number (or None)
 
 

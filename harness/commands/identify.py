@@ -81,6 +81,8 @@ def _pm(x: float | None, s: float | None, fmt: str) -> str:
 
 def report(result) -> dict:
     """The identification of a run as JSON-ready data (SI; dB and deg where named)."""
+    from controllers.identification.loop_margins import CROSSING_SIGMAS
+
     m, lin = result.margins, result.linear
     loops = []
     for i, (lm, sd) in enumerate(zip(m.loops, m.loop_std, strict=True)):
@@ -105,6 +107,9 @@ def report(result) -> dict:
         "loops": loops,
         "common_delay_margin_s": {"identified": m.common_delay_margin_s,
                                   "identified_std": m.common_delay_margin_std_s,
+                                  "identified_floor": m.common_delay_margin_floor_s,
+                                  "floor_crossing_hz": m.floor_crossing_hz,
+                                  "floor_sigmas": CROSSING_SIGMAS,
                                   "linear": None if lin is None else lin.common_delay_margin_s},
         "disk_margin": {"identified_alpha": m.disk_alpha, "identified_alpha_std": m.disk_alpha_std,
                         "identified_gain_margin_db": m.disk_gain_margin_db,
@@ -139,8 +144,11 @@ def _print(data: dict) -> None:
               f" {_pm(i['phase_margin_deg'], i['phase_margin_std_deg'], '.1f'):>16s}"
               f" {_pm(i['delay_margin_s'], i['delay_margin_std_s'], '.3f'):>18s}   {lin_text}")
     c, d = data["common_delay_margin_s"], data["disk_margin"]
+    floor = ("" if c["identified_floor"] is None else
+             f", at least {c['identified_floor']:.3f} s (|lambda| within "
+             f"{c['floor_sigmas']:g} sigma of 1 at {_num(c['floor_crossing_hz'], '.2f')} Hz)")
     print(f"  common delay margin, all channels: {_pm(c['identified'], c['identified_std'], '.3f')}"
-          f" s | linear {_num(c['linear'], '.3f')} s")
+          f" s{floor} | linear {_num(c['linear'], '.3f')} s")
     alpha = _pm(d['identified_alpha'], d['identified_alpha_std'], '.3f')
     print(f"  disk margin, all channels: alpha {alpha}"
           f" (+-{_num(d['identified_gain_margin_db'], '.2f')} dB, "

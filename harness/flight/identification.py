@@ -382,7 +382,8 @@ def identified_metrics(history: pd.DataFrame, plan_excitation, seed: int,
     except IdentificationInputError:
         return empty
     return {"delay_margin_s": m.common_delay_margin_s,
-            "delay_margin_std_s": m.common_delay_margin_std_s, "disk_alpha": m.disk_alpha,
+            "delay_margin_std_s": m.common_delay_margin_std_s,
+            "delay_margin_floor_s": m.common_delay_margin_floor_s, "disk_alpha": m.disk_alpha,
             "disk_alpha_std": m.disk_alpha_std, "disk_gain_margin_db": m.disk_gain_margin_db,
             "disk_phase_margin_deg": m.disk_phase_margin_deg}
 
