@@ -192,6 +192,7 @@ def test_ground_station_receives_the_offline_estimates(watched) -> None:
     final = identify_run(watched["live"]).margins  # what `harness identify` prints: 2-4
     for name, value in (("dm_s", final.common_delay_margin_s),
                         ("dm_sig_s", final.common_delay_margin_std_s),
+                        ("dm_floor_s", final.common_delay_margin_floor_s),
                         ("disk_a", final.disk_alpha), ("disk_sig_a", final.disk_alpha_std),
                         ("disk_gm_db", final.disk_gain_margin_db),
                         ("disk_pm_dg", final.disk_phase_margin_deg)):

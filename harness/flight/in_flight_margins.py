@@ -51,6 +51,7 @@ if TYPE_CHECKING:
 NAMED_VALUES = {
     "dm_s": "common delay margin of all channels, s (NaN: no crossing in the band)",
     "dm_sig_s": "its Monte-Carlo 1-sigma, s",
+    "dm_floor_s": "its floor: the smallest delay of a crossing within 2 sigma, s",
     "disk_a": "balanced disk margin alpha of all channels",
     "disk_sig_a": "its Monte-Carlo 1-sigma",
     "disk_gm_db": "the disk margin's gain margin, dB (NaN: infinite)",
@@ -77,7 +78,8 @@ class InFlightEstimate:
         """`NAMED_VALUES` -> value (NaN for a margin that is not there)."""
         m = self.margins
         return {"dm_s": _num(m.common_delay_margin_s),
-                "dm_sig_s": _num(m.common_delay_margin_std_s), "disk_a": m.disk_alpha,
+                "dm_sig_s": _num(m.common_delay_margin_std_s),
+                "dm_floor_s": _num(m.common_delay_margin_floor_s), "disk_a": m.disk_alpha,
                 "disk_sig_a": m.disk_alpha_std, "disk_gm_db": _num(m.disk_gain_margin_db),
                 "disk_pm_dg": m.disk_phase_margin_deg, "est_per": float(self.window.periods)}
 
@@ -85,7 +87,8 @@ class InFlightEstimate:
         """The live display's line."""
         m = self.margins
         dm = ("none in band" if m.common_delay_margin_s is None else
-              f"{m.common_delay_margin_s:.3f} +- {_num(m.common_delay_margin_std_s):.3f} s")
+              f"{m.common_delay_margin_s:.3f} +- {_num(m.common_delay_margin_std_s):.3f} s"
+              f" (at least {_num(m.common_delay_margin_floor_s):.3f})")
         return (f"OMS margins periods {self.window.first}-{self.window.last} (t {self.end_s:.1f}"
                 f" s)  delay {dm}  disk alpha {m.disk_alpha:.3f} +- {m.disk_alpha_std:.3f}")
 
