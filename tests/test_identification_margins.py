@@ -115,15 +115,14 @@ def test_margin_uncertainty_matches_the_scatter_over_noise_draws():
 
 
 def test_floor_of_the_delay_margin_takes_the_smallest_crossing_the_draws_allow():
-    """A loop whose |l| stays near 1 from 3 to 5 rad/s (phase -150 deg throughout): the
-    estimate crosses once, between 2 and 3 rad/s, but within 2 sigma (0.05 in |l|) a crossing
-    could be at any of 3, 4 or 5 rad/s; the floor is the delay of the highest, 30 deg at 5
-    rad/s, with its frequency."""
+    """A loop whose |l| stays within 2 sigma (0.05 in |l|) of 1 at 3, 4 and 5 rad/s (phase
+    -150 deg throughout): a crossing may be at any of them, so the floor is the delay at the
+    highest, 30 deg at 5 rad/s, with its frequency, below the larger estimate passed in."""
     w = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     mag = np.array([3.0, 1.2, 0.95, 1.02, 0.97, 0.5])
     loops = (mag * np.exp(-1j * np.radians(150.0)))[:, None, None]
     drawn = loops[None] * (1.0 + 0.05 * np.array([1.0, -1.0] * 50))[:, None, None, None]
-    estimate = 0.187                                   # s, the one crossing's (any value above)
+    estimate = 0.187                                   # s (any value above the floor)
     floor, hz = delay_margin_floor(loops, w, drawn, estimate, 0.4)
     assert floor == pytest.approx(np.radians(30.0) / 5.0, rel=1e-12)
     assert hz == pytest.approx(5.0 / (2 * np.pi), rel=1e-12)
