@@ -145,17 +145,22 @@ def test_identified_metrics_are_known_only_with_an_excitation() -> None:
         parse_card(with_crit.replace("identified.delay_margin_s", "identified.gain"), "c.yaml")
 
 
+def _flown_baseline(tmp_path_factory, card_id: str, text: str) -> Path:
+    """The baseline run folder of the card `text` (id `card_id`) flown in-process."""
+    from harness.cards.loading import load_card
+
+    base = tmp_path_factory.mktemp(card_id)
+    card = base / f"{card_id}.yaml"
+    card.write_text(text)
+    result = fly_card(load_card(card), base / "results", "in_process", telemetry=None)
+    assert result.runs["baseline"]["verdict"] == "completed"
+    return record.run_dir(base / "results", card_id, "baseline")
+
+
 @pytest.fixture(scope="module")
 def identify_run(tmp_path_factory) -> Path:
     """The identify card flown in-process (its metrics hold the identified margins)."""
-    base = tmp_path_factory.mktemp("identify")
-    card = base / "oms-identify.yaml"
-    card.write_text(IDENTIFY_CARD)
-    from harness.cards.loading import load_card
-
-    result = fly_card(load_card(card), base / "results", "in_process", telemetry=None)
-    assert result.runs["baseline"]["verdict"] == "completed"
-    return record.run_dir(base / "results", "oms-identify", "baseline")
+    return _flown_baseline(tmp_path_factory, "oms-identify", IDENTIFY_CARD)
 
 
 def test_the_recorded_accelerations_go_with_the_next_rows_state(identify_run) -> None:
@@ -247,14 +252,7 @@ FAULTED_CARD = IDENTIFY_CARD.replace("id: oms-identify", "id: oms-identify-fault
 @pytest.fixture(scope="module")
 def faulted_run(tmp_path_factory) -> Path:
     """The identify card with case 4's aero changes and a latency, flown in-process."""
-    from harness.cards.loading import load_card
-
-    base = tmp_path_factory.mktemp("identify-faulted")
-    card = base / "oms-identify-faulted.yaml"
-    card.write_text(FAULTED_CARD)
-    result = fly_card(load_card(card), base / "results", "in_process", telemetry=None)
-    assert result.runs["baseline"]["verdict"] == "completed"
-    return record.run_dir(base / "results", "oms-identify-faulted", "baseline")
+    return _flown_baseline(tmp_path_factory, "oms-identify-faulted", FAULTED_CARD)
 
 
 def test_faulted_linear_loop_moves_the_way_the_faults_do(faulted_run) -> None:
