@@ -287,22 +287,3 @@ def test_an_estimator_that_dies_is_said_and_with_a_threshold_knocks_the_run_off(
     else:
         assert estimator.knocked_off.startswith(f"{KNOCK_OFF}: the in-flight margin estimator "
                                                 f"ended (exit -9)"), estimator.knocked_off
-
-
-@pytest.mark.parametrize("args, says", [
-    (["--knock-off-margin-s", "0.1"], "--knock-off-margin-s needs --realtime"),
-    (["--realtime", "--knock-off-margin-s", "nan"], "expected a delay margin in seconds > 0"),
-    (["--realtime", "--knock-off-margin-s", "-1"], "expected a delay margin in seconds > 0"),
-])
-def test_bad_knock_off_thresholds_are_one_line_errors(tmp_path, capsys, args, says) -> None:
-    from harness.cli import main
-
-    card = tmp_path / "oms-live.yaml"
-    card.write_text(CARD)
-    try:
-        code = main(["run", str(card), "--results", str(tmp_path / "r"), *args])
-    except SystemExit as exc:  # argparse's own errors
-        code = exc.code
-    err = capsys.readouterr().err
-    assert code == 2 and says in err, err
-    assert len(err.strip().splitlines()) == 1, err

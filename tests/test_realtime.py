@@ -107,6 +107,9 @@ def test_harness_run_realtime_records_its_pacing_and_flies_the_batch_history(tmp
     (["--pilot", "--no-telemetry"], "--pilot needs a ground station"),
     (["--pilot", "--stick-max-rates", "40,20"], "expected P,Q,R"),
     (["--pilot", "--stick-deadband", "1.5"], "expected a fraction"),
+    (["--knock-off-margin-s", "0.1"], "--knock-off-margin-s needs --realtime"),
+    (["--realtime", "--knock-off-margin-s", "nan"], "expected a delay margin in seconds > 0"),
+    (["--realtime", "--knock-off-margin-s", "-1"], "expected a delay margin in seconds > 0"),
 ])
 def test_bad_live_options_are_one_line_errors(tmp_path, capsys, args, says):
     from harness.cli import main

@@ -175,7 +175,6 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
 
     from harness.aircraft.sim import FT, T2Sim
     from harness.aircraft.trim import trim
-    from harness.cards.loading import load_card
     from harness.core.errors import HarnessError
     from harness.flight import record
     from harness.flight.faulted_loop import card_plant
@@ -190,7 +189,7 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
     sim = T2Sim()
     tp = trim_of(trim_deg, sim)
     geometry = trim_geometry(tp, sim)
-    card = _card_of(folder, manifest, load_card, record.CARD_TEXT_FILE)
+    card = _card_of(folder, manifest)
     n0, n1 = ex.analysed
     t_mid = 0.5 * (n0 + n1) * ex.dt_s
     truth = true_derivatives(tp, sim, card, t_mid)
@@ -232,21 +231,29 @@ def _identify(args: argparse.Namespace) -> int:
     data = report(result)
     if not args.no_plots:
         _plots(result, folder, atomic_path)
+    return _show(args, data, _print, f"plots: {folder / BODE_FILE}, {folder / NYQUIST_FILE}")
+
+
+def _show(args: argparse.Namespace, data: dict, table, written: str) -> int:
+    """`data` as JSON (--json) or as `table` prints it, with `written` (the files the command
+    wrote) on stderr unless --no-plots; exit 0."""
     if args.json:
         print(jsonio.dumps(data, indent=1))
     else:
-        _print(data)
+        table(data)
         if not args.no_plots:
-            print(f"plots: {folder / BODE_FILE}, {folder / NYQUIST_FILE}", file=sys.stderr)
+            print(written, file=sys.stderr)
     return 0
 
 
-def _card_of(folder: Path, manifest: dict, load_card, kept_name: str):
+def _card_of(folder: Path, manifest: dict):
     """The card the run flew (its faults set the truth and the linear loop): the copy the run
     kept, else the manifest's card file; None if neither can be read."""
+    from harness.cards.loading import load_card
     from harness.core.errors import HarnessError
+    from harness.flight import record
 
-    for path in (folder / kept_name, manifest.get("card_file")):
+    for path in (folder / record.CARD_TEXT_FILE, manifest.get("card_file")):
         if path and Path(path).is_file():
             try:
                 return load_card(path)
@@ -379,10 +386,4 @@ def _sliding(args: argparse.Namespace) -> int:
         title = f"{data['card']}/{data['controller']}: plant-input margins over sliding windows"
         write_bytes(args.run / SLIDING_FILE, sliding_plot({data["controller"]: data}, title))
         write_text(args.run / SLIDING_DATA, jsonio.dumps(data, indent=1) + "\n")
-    if args.json:
-        print(jsonio.dumps(data, indent=1))
-    else:
-        _print_sliding(data)
-        if not args.no_plots:
-            print(f"plot: {args.run / SLIDING_FILE}", file=sys.stderr)
-    return 0
+    return _show(args, data, _print_sliding, f"plot: {args.run / SLIDING_FILE}")
