@@ -259,6 +259,36 @@ def test_a_margin_below_the_knock_off_threshold_stops_the_run(batch, tmp_path) -
     assert manifest["in_flight_margins"][0]["sent_s"] == 13.0  # waited for at the period end
 
 
+@pytest.mark.parametrize("floor", [False, True])
+def test_the_threshold_is_compared_with_the_estimate_or_its_floor(batch, floor) -> None:
+    """Between the first window's floor and its estimate (periods 2-3) and below the second's
+    (2-4, where the two agree): only the floor knocks the run off, at the first window."""
+    from harness.flight.in_flight_margins import KNOCK_OFF, InFlightMargins
+
+    def watch(threshold: float | None, floor: bool = False) -> InFlightMargins:
+        estimator = InFlightMargins(batch["aircraft"], batch["card"].seed,
+                                    knock_off_s=threshold, knock_off_floor=floor)
+        for k in range(len(batch["flight"].t)):
+            estimator.frame(k)
+            if estimator.knocked_off:
+                break
+        estimator.finish(wait=True)
+        return estimator
+
+    first, second = (e.margins for e in watch(None).estimates)
+    low, high = first.common_delay_margin_floor_s, first.common_delay_margin_s
+    threshold = 0.5 * (low + high)
+    assert low < threshold < min(high, second.common_delay_margin_floor_s)
+    estimator = watch(threshold, floor)
+    if floor:
+        assert estimator.knocked_off == (
+            f"{KNOCK_OFF}: identified common delay margin floor {low:.3f} s < {threshold:g} s "
+            f"(OMS periods 2-3, t=13.000 s)")
+        assert len(estimator.estimates) == 1
+    else:
+        assert estimator.knocked_off is None and len(estimator.estimates) == 2
+
+
 @pytest.mark.parametrize("threshold", [None, 0.01])
 def test_an_estimator_that_dies_is_said_and_with_a_threshold_knocks_the_run_off(
         batch, threshold, capsys) -> None:

@@ -110,6 +110,9 @@ def test_harness_run_realtime_records_its_pacing_and_flies_the_batch_history(tmp
     (["--knock-off-margin-s", "0.1"], "--knock-off-margin-s needs --realtime"),
     (["--realtime", "--knock-off-margin-s", "nan"], "expected a delay margin in seconds > 0"),
     (["--realtime", "--knock-off-margin-s", "-1"], "expected a delay margin in seconds > 0"),
+    (["--realtime", "--knock-off-on", "floor"], "--knock-off-on needs --knock-off-margin-s"),
+    (["--realtime", "--knock-off-margin-s", "0.1", "--knock-off-on", "mean"],
+     "argument --knock-off-on: invalid choice: 'mean'"),
 ])
 def test_bad_live_options_are_one_line_errors(tmp_path, capsys, args, says):
     from harness.cli import main

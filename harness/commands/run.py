@@ -135,6 +135,9 @@ def _deadband(text: str) -> float:
                                          f"{text[:40]!r}") from None
 
 
+KNOCK_OFF_ON = ("estimate", "floor")  # what --knock-off-margin-s is compared with
+
+
 def _knock_off(text: str) -> float:
     """--knock-off-margin-s: a delay margin in seconds, finite and > 0."""
     try:
@@ -166,6 +169,10 @@ def add_live_options(p: argparse.ArgumentParser) -> None:
                         "(verdict knock-it-off:margin) when the in-flight common delay margin "
                         "falls below S seconds; each estimate is then waited for at its "
                         "period's end, so the run stops at the same frame every time")
+    g.add_argument("--knock-off-on", choices=KNOCK_OFF_ON, default=None,
+                   help="with --knock-off-margin-s: compare S with the margin's estimate "
+                        "(default) or its floor, the smallest delay of a crossing within 2 "
+                        "sigma (the conservative figure: the 'at least' of harness identify)")
     g.add_argument("--pilot", action="store_true",
                    help="fly the first --telemetry ground station's stick (MANUAL_CONTROL to "
                         "the run's system id: y roll, x pitch, r yaw rate) on top of the "
@@ -188,6 +195,8 @@ def live_options(args: argparse.Namespace) -> LiveOptions:
         raise HarnessError("--rate needs --realtime")
     if args.knock_off_margin_s is not None and not args.realtime:
         raise HarnessError("--knock-off-margin-s needs --realtime")
+    if args.knock_off_on is not None and args.knock_off_margin_s is None:
+        raise HarnessError("--knock-off-on needs --knock-off-margin-s")
     if args.pilot and args.no_telemetry:
         raise HarnessError("--pilot needs a ground station: it contradicts --no-telemetry")
     stick = (StickScaling(args.stick_max_rates, args.stick_deadband) if args.pilot else None)
@@ -195,7 +204,8 @@ def live_options(args: argparse.Namespace) -> LiveOptions:
     display = args.realtime and not args.no_progress and sys.stderr.isatty()
     return LiveOptions(rate=(args.rate or 1.0) if args.realtime else None, stick=stick,
                        flightgear=view, display=display, estimate=args.realtime,
-                       knock_off_margin_s=args.knock_off_margin_s)
+                       knock_off_margin_s=args.knock_off_margin_s,
+                       knock_off_floor=args.knock_off_on == "floor")
 
 
 def print_pacing(results: list, results_dir: Path, out=None) -> None:

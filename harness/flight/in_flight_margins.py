@@ -186,13 +186,15 @@ class InFlightMargins:
     the end. `aircraft`: the run's `harness.flight.card_aircraft.CardAircraft` (with an
     excitation); seed: the Monte-Carlo seed (the card's, as `harness identify`).
 
-    knock_off_s: a common delay margin (s) below which the run is knocked off. Then each
-    estimate is waited for at its period's end (the pacing stalls for the margin step), so
-    that the run stops at the same frame on every flight of the card: `knocked_off` is the
-    verdict from the frame after that period on."""
+    knock_off_s: a common delay margin (s) below which the run is knocked off: the estimate's,
+    or with `knock_off_floor` its floor (`loop_margins.delay_margin_floor`: the smallest delay
+    of a crossing within 2 sigma, the conservative figure). Then each estimate is
+    waited for at its period's end (the pacing stalls for the margin step), so that the run
+    stops at the same frame on every flight of the card: `knocked_off` is the verdict from
+    the frame after that period on."""
 
     def __init__(self, aircraft, seed: int, draws: int = MARGIN_DRAWS,
-                 knock_off_s: float | None = None) -> None:
+                 knock_off_s: float | None = None, knock_off_floor: bool = False) -> None:
         ex = aircraft.plan.excitation
         d = ex.design
         self.aircraft = aircraft
@@ -208,7 +210,7 @@ class InFlightMargins:
         self._pending: list[tuple[Window, float, int]] = []
         self._worker: MarginWorker | None = None  # started when the OMS starts
         self._now_s = 0.0  # sim time at the end of the last frame flown
-        self.knock_off_s = knock_off_s
+        self.knock_off_s, self.knock_off_floor = knock_off_s, knock_off_floor
         self.knocked_off: str | None = None
         self.lost: str | None = None  # why the worker's estimates stopped (it ended)
 
@@ -274,12 +276,14 @@ class InFlightMargins:
                 display.estimate = est.line()
 
     def _check(self, est: InFlightEstimate) -> None:
-        """The knock-off verdict when the estimate's common delay margin is below the
-        threshold (no crossing in the band: not below)."""
-        dm = est.margins.common_delay_margin_s
+        """The knock-off verdict when the estimate's common delay margin (or its floor) is
+        below the threshold (no crossing in the band: not below)."""
+        m, floor = est.margins, self.knock_off_floor
+        dm = m.common_delay_margin_floor_s if floor else m.common_delay_margin_s
         if self.knock_off_s is None or self.knocked_off or dm is None or dm >= self.knock_off_s:
             return
-        self.knocked_off = (f"{KNOCK_OFF}: identified common delay margin {dm:.3f} s < "
+        what = "floor" if floor else "estimate"
+        self.knocked_off = (f"{KNOCK_OFF}: identified common delay margin {what} {dm:.3f} s < "
                             f"{self.knock_off_s:g} s (OMS periods {est.window.first}-"
                             f"{est.window.last}, t={est.end_s:.3f} s)")
 

@@ -90,6 +90,7 @@ class LiveOptions:
     display: bool = False  # the live terminal display on stderr (`harness.flight.live_display`)
     estimate: bool = False  # the OMS's margins while it flies (`harness.flight.in_flight_margins`)
     knock_off_margin_s: float | None = None  # with `estimate`: knock off below this margin
+    knock_off_floor: bool = False  # ... compared with the margin's floor, not its estimate
 
 
 BATCH = LiveOptions()
@@ -243,7 +244,8 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
     if live.estimate and aircraft.plan.excitation is not None:
         from harness.flight.in_flight_margins import InFlightMargins  # python-control: 1 s
 
-        estimator = InFlightMargins(aircraft, card.seed, knock_off_s=live.knock_off_margin_s)
+        estimator = InFlightMargins(aircraft, card.seed, knock_off_s=live.knock_off_margin_s,
+                                    knock_off_floor=live.knock_off_floor)
     display = LiveDisplay(f"{card.id}/{spec.name}", card, sys.stderr) if live.display else None
     if display is not None and estimator is not None:
         display.estimate = estimator.waiting()
