@@ -97,19 +97,17 @@ def design_report(alt_ft: float = AIRSTAR_ALT_FT, alpha_deg: float | None = AIRS
 
 
 def faulted_plants(tp, sim) -> dict[str, np.ndarray]:
-    """Plant A (6, 6) [u v w p q r] of the T2 at `tp` with each AirSTAR fault set."""
-    from harness.aircraft.linearize import cm_alpha, linearize
+    """Plant A (6, 6) [u v w p q r] of the T2 at `tp` with each AIRSTAR fault set (as a card's
+    aero-method faults: `harness.flight.faulted_loop.linearized_under`)."""
+    from harness.flight.faulted_loop import linearized_under
+    from harness.flight.faults import FaultState
 
-    cma = cm_alpha(tp, sim)
     out = {}
-    try:
-        for label, (fraction, dclp) in AIRSTAR_FAULTS.items():
-            sim.set_aero_increments(fraction * cma, math.radians(tp.alpha_deg), dclp)
-            lm = linearize(tp, sim)
-            idx = [lm.states.index(s) for s in PLANT_STATES]
-            out[label] = np.asarray(lm.A)[np.ix_(idx, idx)]
-    finally:
-        sim.set_aero_increments(0.0, 0.0, 0.0)
+    for label, (fraction, dclp) in AIRSTAR_FAULTS.items():
+        state = FaultState(t=0.0, cm_alpha_fraction=fraction, cl_p_increment=dclp)
+        lm = linearized_under(tp, sim, state)
+        idx = [lm.states.index(s) for s in PLANT_STATES]
+        out[label] = np.asarray(lm.A)[np.ix_(idx, idx)]
     return out
 
 

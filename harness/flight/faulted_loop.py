@@ -5,9 +5,9 @@ With a card's faults in force the law is unchanged (its gains, allocation, adapt
 and `Design.loop` are the design's) but the aircraft it closes the loop around is not:
 
 - aero-method C_m_alpha fraction and C_l_p increment (`harness.cards.faults`): the T2 is
-  linearized again about the run's trim with the fault state set on JSBSim
-  (`FaultState.apply_to`, as `harness.flight.design.faulted_plants` does for `harness
-  design`); both changes vanish at the trim (alpha = alpha_ref, p = 0), so the trim holds;
+  linearized again about the run's trim with the fault state set on JSBSim as the flight sets
+  it (`linearized_under`, also `harness design`'s faulted plants); both changes vanish at the
+  trim (alpha = alpha_ref, p = 0), so the trim holds;
 - input latency (the card's ``latency`` faults, added after the plant-input break, before the
   actuators): the exact pure delay e^{-j w tau_c} on each design channel c, which must have
   one delay on all its segments.
@@ -26,7 +26,7 @@ import numpy as np
 
 from controllers.design import PLANT_STATES, Design, augment_with_integrators
 from controllers.margins import plant_response
-from harness.aircraft.linearize import cm_alpha, linearize
+from harness.aircraft.linearize import LinearModel, cm_alpha, linearize
 from harness.aircraft.sim import SEGMENTS, T2Sim
 from harness.aircraft.trim import TrimPoint
 from harness.flight.faults import FaultState, fault_state
@@ -110,6 +110,19 @@ def channel_delays(design: Design, latency_s: np.ndarray) -> np.ndarray:
     return out
 
 
+def linearized_under(tp: TrimPoint, sim: T2Sim, state: FaultState) -> LinearModel:
+    """The T2 linearized at `tp` with `state` set on JSBSim about the trim's alpha and the
+    nominal C_m_alpha there, as a card's flight sets it (`CardAircraft`); leaves `sim` with no
+    faults set."""
+    alpha_ref = math.radians(tp.alpha_deg)
+    nominal = cm_alpha(tp, sim)
+    try:
+        state.apply_to(sim, nominal, alpha_ref)
+        return linearize(tp, sim)
+    finally:
+        FaultState(t=0.0).apply_to(sim, nominal, alpha_ref)
+
+
 def faulted_plant(design: Design, tp: TrimPoint, sim: T2Sim, state: FaultState,
                   airspeed_m_s: float | None = None) -> FaultedPlant:
     """The T2 at `tp` with `state`'s aero-method changes set, linearized, in the coordinates
@@ -120,14 +133,7 @@ def faulted_plant(design: Design, tp: TrimPoint, sim: T2Sim, state: FaultState,
     if missing:
         raise UnmodelledFault(f"no linear model of {', '.join(missing)}")
     delays = channel_delays(design, state.latency_s)
-    alpha0 = math.atan2(tp.state.w, tp.state.u)
-    nominal = cm_alpha(tp, sim)
-    try:
-        state.apply_to(sim, nominal, alpha0)
-        lm = linearize(tp, sim)
-    finally:
-        FaultState(t=0.0).apply_to(sim, nominal, alpha0)
-    a_p, b_seg = lm.subsystem(PLANT_STATES, design.segments)
+    a_p, b_seg = linearized_under(tp, sim, state).subsystem(PLANT_STATES, design.segments)
     a, b, _ = augment_with_integrators(a_p, b_seg @ design.mixing)
     return FaultedPlant(a, b, delays, describe(state), airspeed_m_s)
 
