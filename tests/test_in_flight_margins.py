@@ -97,6 +97,20 @@ def test_each_window_equals_the_offline_estimate(span: int) -> None:
             assert getattr(m_on, field) == pytest.approx(getattr(m_off, field), rel=1e-9)
 
 
+def test_the_ground_station_guide_lists_every_named_value() -> None:
+    """docs/guide/ground-stations.md's table of the estimate's NAMED_VALUE_FLOAT: each name
+    with its description, as sent, and their number in words."""
+    import re
+
+    from harness.core.paths import REPO_ROOT
+
+    text = (REPO_ROOT / "docs" / "guide" / "ground-stations.md").read_text()
+    rows = dict(re.findall(r"^\| `(\w+)` \| (.+?) \|$", text, flags=re.M))
+    assert {k: rows.get(k) for k in NAMED_VALUES} == NAMED_VALUES
+    words = ("zero one two three four five six seven eight nine ten eleven twelve").split()
+    assert f"NAMED_VALUE_FLOAT, {words[len(NAMED_VALUES)]} messages" in " ".join(text.split())
+
+
 def test_the_display_shows_the_estimate_line() -> None:
     from harness.cards.loading import parse_card
     from harness.link import codec
