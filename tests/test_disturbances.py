@@ -66,6 +66,22 @@ def test_dryden_sequence_and_sensor_noise_are_the_frames_draws_at_once():
     assert rows.tobytes() == (np.zeros(17) + at_once.bias + at_once.noise(50)).tobytes()
 
 
+def test_dryden_block_diagonals_are_scipys() -> None:
+    """The filters' block-diagonal A, B and C are built with numpy: the values (and bytes)
+    `scipy.linalg.block_diag` gives, so the cached discretization and the gusts are its."""
+    from scipy.linalg import block_diag
+
+    from harness.aircraft.disturbances import _block_diag
+
+    rng = np.random.default_rng(2)
+    for shapes in ([(1, 1), (2, 2), (2, 2), (1, 1)], [(1, 1), (2, 1), (2, 1), (1, 1)],
+                   [(1, 1), (1, 2), (1, 2), (1, 1)], [(3, 2)]):
+        blocks = [rng.normal(size=s) * 1e3 for s in shapes]
+        blocks[0][0, 0] = -0.0
+        assert _block_diag(blocks).tobytes() == block_diag(*blocks).tobytes()
+        assert _block_diag(blocks).shape == block_diag(*blocks).shape
+
+
 def test_dryden_low_altitude_scales():
     lengths, sigmas = dryden_scales(1000 * 0.3048, 30.0)  # isotropic at 1000 ft
     assert np.allclose(lengths, 1000 * 0.3048)

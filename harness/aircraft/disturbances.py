@@ -95,6 +95,18 @@ def _discretized(dt: float, n: int, a_bytes: bytes,
     return phi, qd_chol, p0_chol
 
 
+def _block_diag(blocks: list[np.ndarray]) -> np.ndarray:
+    """The block-diagonal matrix of 2-D float64 `blocks`: the values
+    `scipy.linalg.block_diag` gives (copied, zeros elsewhere), without its per-call cost."""
+    out = np.zeros((sum(blk.shape[0] for blk in blocks), sum(blk.shape[1] for blk in blocks)))
+    row = col = 0
+    for blk in blocks:
+        rows, cols = blk.shape
+        out[row:row + rows, col:col + cols] = blk
+        row, col = row + rows, col + cols
+    return out
+
+
 class DrydenTurbulence:
     """Body-axis Dryden gusts [u_g, v_g, w_g] (m/s) and p_g (rad/s), one sample per `step`.
 
@@ -118,9 +130,7 @@ class DrydenTurbulence:
                   self._second_order(lw / v, sigmas[2] * np.sqrt(lw / (np.pi * v)))]
         k_p = sigmas[2] * np.sqrt(0.8 / v) * (np.pi / (4 * span_m)) ** (1 / 6) / lw ** (1 / 3)
         blocks.append(self._first_order(4 * span_m / (np.pi * v), k_p))
-        from scipy.linalg import block_diag
-
-        a, b, self._c = (block_diag(*[blk[i] for blk in blocks]) for i in range(3))
+        a, b, self._c = (_block_diag([blk[i] for blk in blocks]) for i in range(3))
         n = a.shape[0]
         # The intensities enter only C: the discretized dynamics depend on the airspeed,
         # the scale lengths, the span and dt, the same for every run at one condition.
@@ -153,25 +163,30 @@ class DrydenTurbulence:
         The state-independent products (the noise through the Cholesky factor, the output
         matrix on every state) are taken as stacked matrix-vector products, which numpy
         evaluates with the same BLAS matrix-vector kernel per row as `step`'s ``@``; only
-        the recursion itself loops in Python.
+        the recursion itself loops in Python, writing each state into its row of one array.
 
         (*) Phi is a transposed view (column-major strides, `_discretized`), for which ``@``
         calls ``cblas_dgemv(RowMajor, Trans, ...)`` (numpy/_core/src/umath/matmul.c.src,
         ``gemv``), the column-major non-transposed kernel; ``ndarray.dot`` of its
         column-major copy calls ``cblas_dgemv(ColMajor, NoTrans, ...)``
         (numpy/_core/src/common/cblasfuncs.c): the same kernel, the same sums (a C-ordered
-        copy would not be: ``dot`` then takes the transposed kernel). tests/test_disturbances.py
-        checks ``sequence`` against ``step`` bit for bit."""
-        z = self._rng.standard_normal((n_frames, len(self._x)))
+        copy would not be: ``dot`` then takes the transposed kernel). Given an output row,
+        ``dot`` zeroes it and makes that same call into it (``cblas_matrixproduct``: a new
+        result or ``out`` alike), and ``np.add`` into the row is `step`'s ``+``.
+        tests/test_disturbances.py checks ``sequence`` against ``step`` bit for bit."""
+        n = len(self._x)
+        z = self._rng.standard_normal((n_frames, n))
         noise = np.matmul(self._qd_chol, z[:, :, None])[:, :, 0]
-        states = np.empty_like(z)
-        x = self._x
+        states = np.empty((n_frames + 1, n))
+        states[0] = self._x
+        rows = list(states)  # row k: the state of frame k (views)
         transition = np.asfortranarray(self._phi).dot  # = `phi @ x`, half the overhead (*)
-        for k in range(n_frames):
-            states[k] = x
-            x = transition(x) + noise[k]
-        self._x = x
-        return np.matmul(self._c, states[:, :, None])[:, :, 0]
+        add = np.add
+        for x, x_next, noise_k in zip(rows[:-1], rows[1:], noise, strict=True):
+            transition(x, x_next)
+            add(x_next, noise_k, x_next)
+        self._x = states[n_frames].copy()
+        return np.matmul(self._c, states[:n_frames, :, None])[:, :, 0]
 
 
 def _direction_cosines(phi: float, theta: float, psi: float) -> tuple[float, ...]:
