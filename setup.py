@@ -30,7 +30,8 @@ setup(
     packages=[*find_packages(include=["harness*", "controllers*"]), *DATA_PACKAGES, CARD_DATA],
     package_dir={AIRCRAFT_DATA: "aircraft", CARD_DATA: "test_cards"},
     package_data={**{name: ["*"] for name in DATA_PACKAGES},
-                  CARD_DATA: ["card.schema.json", "examples/*"]},
+                  CARD_DATA: ["card.schema.json", "examples/*"],
+                  "harness.aircraft": ["as_loaded_ic.xml"]},  # T2Sim.reset's initial conditions
     ext_modules=[
         Extension(
             name,

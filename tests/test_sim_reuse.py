@@ -87,11 +87,18 @@ def test_cards_fly_the_worker_instance() -> None:
     assert aircraft.sim is reused_sim() and aircraft.sim is CardAircraft(card, cond).sim
 
 
-def test_a_reset_that_cannot_write_its_ic_file_is_one_harness_error(tmp_path,
-                                                                      monkeypatch) -> None:
+def test_a_reset_needs_no_temporary_folder_and_names_a_missing_ic_file(tmp_path,
+                                                                        monkeypatch) -> None:
+    """`reset` reads its initial conditions from the package, writing nothing (a missing or
+    full temporary folder does not matter); without that file it is one HarnessError, not
+    JSBSim's abort of the process."""
+    from harness.aircraft import sim as sim_module
+
     sim = T2Sim()
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "missing"))
-    with pytest.raises(HarnessError, match="cannot reset the JSBSim model"):
+    sim.reset()
+    monkeypatch.setattr(sim_module, "AS_LOADED_IC", tmp_path / "gone.xml")
+    with pytest.raises(HarnessError, match=r"initial conditions file .*gone\.xml is missing"):
         sim.reset()
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import threading
 import warnings
 from dataclasses import astuple, dataclass, fields
@@ -250,14 +249,10 @@ class T2Sim:
         self._fdm.reset_to_initial_conditions(0)
         for name, on in switches.items():
             self._fdm[name] = on
-        try:
-            with tempfile.NamedTemporaryFile("w", suffix=".xml") as f:
-                f.write(_IC_AS_LOADED)
-                f.flush()
-                self._fdm.get_ic().load(f.name, False)
-        except OSError as exc:  # e.g. a full temporary folder
-            raise HarnessError(f"cannot reset the JSBSim model: writing its initial "
-                               f"conditions failed: {exc.strerror or exc}") from None
+        if not AS_LOADED_IC.is_file():  # JSBSim would abort the process on a missing file
+            raise HarnessError(f"cannot reset the JSBSim model: its initial conditions file "
+                               f"{AS_LOADED_IC} is missing (a broken install?)")
+        self._fdm.get_ic().load(str(AS_LOADED_IC), False)
         self._fdm["ic/lat-gc-rad"] = 0.0  # the latitude mode of a new IC: geocentric
 
     @property
@@ -403,21 +398,15 @@ class T2Sim:
                                euler_kinematics(state)])
 
 
+# A JSBSim initialisation file (format 2) giving the IC object the state a new FDM starts
+# from (`T2Sim.reset`): at the ECEF point (semimajor axis of JSBSim's WGS84 ellipsoid, 0, 0),
+# i.e. latitude, longitude and altitude 0, level attitude, at rest. Package data: read in
+# place, never written.
+AS_LOADED_IC = Path(__file__).with_name("as_loaded_ic.xml")
+
 _worker = threading.local()
 _handed: list[T2Sim] = []  # an instance no thread uses (`hand_over`), for `reused_sim`
 _handed_lock = threading.Lock()
-
-# A JSBSim initialisation file (format 2) giving the IC object the state a new FDM starts
-# from: at the ECEF point (semimajor axis of JSBSim's WGS84 ellipsoid, 0, 0), i.e. latitude,
-# longitude and altitude 0, level attitude, at rest.
-_IC_AS_LOADED = """<?xml version="1.0"?>
-<initialize name="as-loaded" version="2.0">
-  <position frame="ECEF"><x unit="FT">20925646.32546</x><y unit="FT">0</y><z unit="FT">0</z>
-  </position>
-  <orientation unit="RAD" frame="LOCAL"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orientation>
-</initialize>
-"""
-
 
 def reused_sim() -> T2Sim:
     """This thread's T2 (the repo's model at 200 Hz), `reset` to the model as loaded: one
