@@ -9,7 +9,8 @@ controller, as `harness bench`'s raw leg):
   in-process strict, over UDP strict and over UDP with the one-frame pipeline;
 - ``card``: test_cards/examples/short_doublet.yaml flown in-process with its adaptive
   controller (`harness.flight.runner.fly_once`: the card's inputs, faults, sensing and
-  history rows on top of the bare loop), also printed against the bare loop.
+  history rows on top of the bare loop), also printed against the bare loop; a sample is
+  the medians of `CARD_REPEATS` interleaved flights of each (a card is 0.1 s of CPU).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from harness.core.paths import REPO_ROOT
 from harness.flight.closed_loop import LinkOptions, fly
 
 SHORT_DOUBLET = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
+CARD_REPEATS = 5  # flights of raw JSBSim, the bare loop and the card in one card-leg sample
 
 
 @dataclass
@@ -180,14 +182,24 @@ def card_leg(bench: Bench, n: int, card_path: Path = SHORT_DOUBLET) -> Leg:
     leg = Leg("card", "frames/s", "raw JSBSim", "of raw JSBSim", goal=">= 0.5")
     of_bare = []
     fly_once(card, cond, spec, design, "in_process")  # warm-up: the card's caches
-    for _ in range(n):
-        raw = bench.raw_fps(card_frames)
-        loop = bare.loop_fps(LinkOptions(telemetry=None), hosted)
+
+    def card_fps() -> float:
         t0 = time.perf_counter()
         _, flight = fly_once(card, cond, spec, design, "in_process")
         fps = len(flight.t) / (time.perf_counter() - t0)
         if not flight.completed:
             raise HarnessError(f"bench card {card.id} did not complete: {flight.verdict}")
+        return fps
+
+    for _ in range(n):
+        # a short card: each sample the medians of CARD_REPEATS flights of the three,
+        # interleaved, so that a swing of the machine's speed within the sample moves all three
+        raws, loops, cards = [], [], []
+        for _ in range(CARD_REPEATS):
+            raws.append(bench.raw_fps(card_frames))
+            loops.append(bare.loop_fps(LinkOptions(telemetry=None), hosted))
+            cards.append(card_fps())
+        raw, loop, fps = (float(np.median(v)) for v in (raws, loops, cards))
         leg.add(fps, raw, fps / raw)
         of_bare.append(fps / loop)
     leg.extra["of the bare in-process loop (median [min, max]; goal >= 0.8)"] = (
