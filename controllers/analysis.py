@@ -8,11 +8,10 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.linalg
 
 from controllers.adaptive import airstar_basis
 from controllers.delay import delay_frames
-from controllers.design import Design, DFMRACParams, MRACParams
+from controllers.design import Design, DFMRACParams, MRACParams, reference_model_zoh
 from controllers.margins import (
     DEFAULT_FREQUENCIES,
     common_delay_margin,
@@ -125,9 +124,7 @@ def design_excursion(design: Design, doublets=AIRSTAR_DOUBLETS) -> Excursion:
     peak |D_x x_m| of the reference model's response to each doublet (all at once), and the
     doublets' peak commands (rad/s)."""
     n = design.a_m.shape[0]
-    blk = np.zeros((n + 3, n + 3))
-    blk[:n, :n], blk[:n, n:] = design.a_m, design.b_m
-    phi = scipy.linalg.expm(blk * design.dt_s)
+    phi_m, gam_m = reference_model_zoh(design.a_m, design.b_m, design.dt_s)
     peak, r_peak = np.zeros(n), np.zeros(3)
     for axis, amp_deg_s, half_s in doublets:
         amp = np.radians(amp_deg_s)
@@ -137,7 +134,7 @@ def design_excursion(design: Design, doublets=AIRSTAR_DOUBLETS) -> Excursion:
             t = k * design.dt_s
             r = np.zeros(3)
             r[axis] = amp if t < half_s else (-amp if t < 2.0 * half_s else 0.0)
-            x = phi[:n, :n] @ x + phi[:n, n:] @ r
+            x = phi_m @ x + gam_m @ r
             peak = np.maximum(peak, np.abs(design.adaptive_state_scale * x))
     return Excursion(peak, r_peak)
 

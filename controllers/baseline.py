@@ -4,10 +4,9 @@ bookkeeping every AirSTAR law shares: trim removal, rate-error integrators, refe
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from controllers import kernels
-from controllers.design import PLANT_STATES, Design
+from controllers.design import PLANT_STATES, Design, reference_model_zoh
 from controllers.errors import DesignMismatchError
 
 
@@ -34,10 +33,7 @@ class RateServo:
         self._idx = np.array([design.sensor_fields.index(f) for f in PLANT_STATES])
         self._trim = design.trim_plant.copy()
         n, r = design.b_m.shape
-        blk = np.zeros((n + r, n + r))
-        blk[:n, :n], blk[:n, n:] = design.a_m, design.b_m
-        phi = scipy.linalg.expm(blk * self.dt)
-        self._phi, self._gam = phi[:n, :n].copy(), phi[:n, n:].copy()
+        self._phi, self._gam = reference_model_zoh(design.a_m, design.b_m, self.dt)
         self.z = np.zeros(r + 2 * n)
         self.cmd = self.z[:r]                 # r = [p_cmd q_cmd r_cmd] (rad/s)
         self.x = self.z[r:r + n]              # [x_plant, x_I]

@@ -9,7 +9,6 @@ modification matrix S(t). The AirSTAR law that wires them together is `controlle
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from controllers.delay import DelayLine, delay_frames
 from controllers.errors import GainConditionError
@@ -167,6 +166,8 @@ class DerivativeFreeGain:
         if all(x.ndim == 0 for x in xis) and len({float(x) for x in xis}) == 1:
             xi: float | np.ndarray = float(xis[0])
         else:
+            import scipy.linalg  # here: only a law whose blocks' memory gains differ
+
             xi = scipy.linalg.block_diag(*[x * np.eye(rows) if x.ndim == 0 else x
                                            for x, (rows, *_) in zip(xis, blocks, strict=True)])
         kappa = np.concatenate([np.full(rows, float(k)) for rows, _, k, _ in blocks])

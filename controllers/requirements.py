@@ -28,9 +28,8 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import scipy.linalg
 
-from controllers.design import Design
+from controllers.design import Design, reference_model_zoh
 
 FROUDE_TIME_SCALE = math.sqrt(0.055)   # T2 time / full-scale time
 ROLL_MODE_MAX_S = 1.4 * FROUDE_TIME_SCALE
@@ -102,12 +101,10 @@ def step_time(a_m: np.ndarray, b_m: np.ndarray, axis: int, level: float = 0.632,
     """Time (s) the reference model's rate `axis` (0 p, 1 q, 2 r) takes to reach `level` of
     a unit step command on that axis (inf if it does not within the horizon)."""
     n = a_m.shape[0]
-    blk = np.zeros((n + 3, n + 3))
-    blk[:n, :n], blk[:n, n:] = a_m, b_m
-    phi = scipy.linalg.expm(blk * dt)
+    phi, gam = reference_model_zoh(a_m, b_m, dt)
     x, u = np.zeros(n), np.eye(3)[axis]
     for k in range(int(horizon_s / dt)):
-        x = phi[:n, :n] @ x + phi[:n, n:] @ u
+        x = phi @ x + gam @ u
         if x[3 + axis] >= level:
             return (k + 1) * dt
     return math.inf
