@@ -151,6 +151,46 @@ def test_c_ground_launched_per_run_flies_like_the_python_ground(c_ground, python
         assert manifest["ground"] == launch
 
 
+@pytest.mark.parametrize("after, launched", [
+    ("--keep-serving", 1),          # serves the next session too
+    ("", 2),                        # exits after its session
+    ("; sleep 30", 2),              # exits, its wrapper stays: the next session goes unanswered
+])
+def test_a_job_slot_keeps_a_launched_ground_while_it_keeps_serving(c_ground, python_ground_run,
+                                                                   tmp_path, after, launched):
+    """Two cards on one design through one job slot: a launched program that keeps running
+    after its session (the C ground with --keep-serving) is launched once and serves both
+    runs, each in its own session; one that exits after its session is launched per run, as
+    is one whose process stays but no longer answers (the kept one is stopped, the run's
+    session started on a new launch), and any with --ground-per-run. Every run flies like the
+    Python ground."""
+    python_results, _ = python_ground_run
+    launches = tmp_path / "launches"
+    paths = []
+    for i in range(2):
+        paths.append(tmp_path / f"c_ground_{i}.yaml")
+        paths[-1].write_text(CARD.replace("id: c-ground", f"id: c-ground-{i}"))
+    program = f'{c_ground} --design "$0" --listen udp:127.0.0.1:0'
+    if after.startswith("--"):
+        program = f"exec {program} {after}"
+    else:
+        program += after
+    launch = f"launch:sh -c 'echo launched >> {launches}; {program}' {{design}}"
+    per_run = [(("--ground-per-run",), 2)] if launched == 1 else []
+    for extra, expected in [((), launched), *per_run]:
+        launches.write_text("")
+        out = subprocess.run([sys.executable, "-m", "harness.cli", "run", *map(str, paths),
+                              "--jobs", "1", "--results", str(tmp_path / "r"), "--ground",
+                              launch, "--no-telemetry", *extra],
+                             capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr
+        assert launches.read_text().count("launched") == expected, extra
+        for i in range(2):
+            manifest = _same_commands_as_python(tmp_path / "r", python_results,
+                                                f"c-ground-{i}")
+            assert manifest["ground"] == launch
+
+
 def test_a_launched_ground_that_fails_to_start_aborts_its_run_with_its_message(tmp_path):
     card = tmp_path / "c_ground.yaml"
     card.write_text(CARD)

@@ -134,9 +134,10 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     `laws` (RUN -> law name) replaces or adds controllers of every card (`Card.with_laws`);
     `key_file` signs every card's link with that key (`Card.with_key`; None: as each says);
     `ground` flies every run against a user's ground program: one already running (one card
-    at a time, since it serves one session at a time) or one launched per run. Otherwise
-    over UDP each job slot keeps one `harness ground` for all its runs (`keep_grounds`;
-    False: one started per run, as a launched program is).
+    at a time, since it serves one session at a time) or one launched by each job slot and
+    kept for its next run with the same command line while it keeps running
+    (`GroundSlot.launched`). Otherwise over UDP each job slot keeps one `harness ground` for
+    all its runs. Without `keep_grounds` either is started per run.
 
     Every run is published to the ground stations `telemetry` (None: off) with its own
     system id: 1, 2, ... in card order, then controller order (255 runs, then it repeats).
@@ -161,7 +162,8 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     jobs = 1 if serial else max(1, min(jobs or os.cpu_count() or 1, len(cards)))
     first_ids = [int(i) for i in np.cumsum([0] + [len(c.controllers) for c in cards[:-1]]) + 1]
     with bar(len(cards), "flying cards", progress, unit="card") as done:
-        keep_grounds = keep_grounds and ground is None and transport == "udp"
+        keep_grounds = keep_grounds and transport == "udp" and (ground is None
+                                                                 or bool(ground.argv))
         if jobs == 1:
             results = []
             with GroundSlot("of this suite") as slot:

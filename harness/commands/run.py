@@ -82,12 +82,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="fly every run against your ground program (any implementation of "
                         "docs/link-protocol.md, e.g. the C ground in ground_c/) instead of "
                         "`harness ground`: one already listening at HOST:PORT, or CMD launched "
-                        "per run with {design} {law} {params} filled in")
+                        "with {design} {law} {params} filled in; a launched program that keeps "
+                        "running after its session serves the job slot's next run with the "
+                        "same command line (the design file by content), else it is launched "
+                        "per run")
     p.add_argument("--ground-per-run", action="store_true",
-                   help="start a `harness ground` process for every run instead of one per "
-                        "job slot serving its runs one after another (each in a session of "
-                        "its own, on its own law, design and declaration): a plug-in law's "
-                        "module-level state then lives for one run only; about 1 s more a run")
+                   help="start a `harness ground` process (or the --ground launch: program) "
+                        "for every run instead of one per job slot serving its runs one after "
+                        "another (each in a session of its own, on its own law, design and "
+                        "declaration): a plug-in law's module-level state then lives for one "
+                        "run only; about 1 s more a run")
     add_key_option(p)
     add_live_options(p)
     progress.add_option(p)

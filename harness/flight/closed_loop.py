@@ -180,6 +180,7 @@ class ControlLink:
         except ValueError as exc:
             raise HarnessError(str(exc)) from None
         self._ground_proc = None
+        self._kept_launch = False  # `_ground_proc` is the job slot's launched program
         self.tlog: TlogWriter | None = None
         self._client: LockstepClient | None = None
         self.ground_exit: str = ""  # how a ground subprocess ended, if it failed
@@ -196,16 +197,47 @@ class ControlLink:
         self.close(lost=isinstance(exc, LinkLost))
 
     def open(self) -> None:
+        o = self.options
+        expected = self._expected()
+        self.tlog = TlogWriter(o.tlog) if o.tlog else None
+        reused = self._start_session()
+        try:
+            self._client.connect()
+        except HarnessError:
+            if not reused:
+                raise
+            # the job slot's launched program ended, or went silent, after its last session
+            # (one that serves a single session): launched again for this run
+            close = getattr(self._client.transport, "close", None)
+            if close is not None:
+                close()
+            self._start_session(fresh=True)
+            self._client.connect()
+        self.declared = self._client.protocol.declared
+        mismatch = ("declared no law (docs/link-protocol.md, session start)"
+                    if self.declared is None else self.declared.mismatch(expected))
+        if mismatch is not None:
+            raise HarnessError(f"the ground {mismatch}; not flown")
+
+    def _start_session(self, fresh: bool = False) -> bool:
+        """The transport to the law and the lockstep client on it (not yet connected);
+        whether its ground is a launched program the job slot kept from an earlier run
+        (`fresh`: launch the slot's program again)."""
         from harness.ground.process import GroundProcess, host_law
 
         o = self.options
-        expected = self._expected()
+        reused = False
         if o.transport == "in_process":
             hosted = self._hosted or host_law(self.law, self.design_path, self.params)
             transport = LocalGround(GroundProtocol(hosted.step, hosted.reset, key=self._key,
                                                    declaration=hosted.declaration))
         else:
-            if o.kept_ground is not None:
+            if o.kept_ground is not None and o.launch:
+                self._ground_proc, reused = o.kept_ground.launched(
+                    list(o.launch), self.design_path, fresh)
+                self._kept_launch = True
+                address = self._ground_proc.address
+            elif o.kept_ground is not None:
                 address = o.kept_ground.load(self.law, self.design_path, self.params,
                                              o.key_file)
             elif o.attach is None:
@@ -220,7 +252,6 @@ class ControlLink:
             transport = FaultyTransport(transport, o.downlink_faults, o.uplink_faults)
         if any(d is not None and d.any() for d in self.duplicates):
             transport = self._duplicating = DuplicatingTransport(transport)
-        self.tlog = TlogWriter(o.tlog) if o.tlog else None
         self._client = LockstepClient(
             transport, AircraftProtocol(self.frame_usec, key=self._key),
             timeout_s=o.timeout_s, retransmit_s=o.retransmit_s,
@@ -228,12 +259,7 @@ class ControlLink:
             ground_gone=self._ground_proc.gone if self._ground_proc is not None
             else o.kept_ground.gone if o.kept_ground is not None else None,
         )
-        self._client.connect()
-        self.declared = self._client.protocol.declared
-        mismatch = ("declared no law (docs/link-protocol.md, session start)"
-                    if self.declared is None else self.declared.mismatch(expected))
-        if mismatch is not None:
-            raise HarnessError(f"the ground {mismatch}; not flown")
+        return reused
 
     def _expected(self) -> LawDeclaration:
         """What the ground must declare: this run's law, design file and parameters."""
@@ -260,14 +286,18 @@ class ControlLink:
         """End the session (not announced if the link is already lost) and clean up."""
         if self._client is not None and not lost:
             self._client.close()
-        if self._ground_proc is not None:
+        if self._ground_proc is not None and self._kept_launch:  # the job slot's: kept
+            if lost:
+                self.ground_exit = self._ground_proc.gone() or ""
+            self._ground_proc = None
+        elif self._ground_proc is not None:
             self._ground_proc.wait(2.0)  # it exits by itself when the link closes
             code = self._ground_proc.terminate()
             if code not in (0, None, -15):
                 self.ground_exit = (f"ground process exited {code}: "
                                     f"{self._ground_proc.last_message}")
             self._ground_proc = None
-        if lost and self.options.kept_ground is not None:
+        elif lost and self.options.kept_ground is not None:
             self.ground_exit = self.options.kept_ground.gone() or ""
         if self.tlog is not None:
             self.tlog.close()

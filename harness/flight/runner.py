@@ -230,8 +230,8 @@ def fly_once(card: Card, cond: FlightCondition, spec: ControllerSpec, design_dat
                           attach=ground.address if ground else None,
                           launch=tuple(ground.command(design_path, spec.law, params))
                           if ground and ground.argv else (),
-                          kept_ground=kept_ground if ground is None and transport == "udp"
-                          else None)
+                          kept_ground=kept_ground if transport == "udp" and (
+                              ground is None or bool(ground.argv)) else None)
     hosted = hosted_law(spec.law, design_data, params) if design_path is None else None
     stick = None
     if live.recorded_stick is not None:

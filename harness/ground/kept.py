@@ -1,7 +1,8 @@
 """Kept grounds: one `harness ground --runs-from-stdin` per job slot of a suite, serving its
 runs one after another (each run's law, design, parameters and key sent as one JSON line on
 its stdin; a fresh session and declaration check per run), started again after a run it
-died in."""
+died in; and the slot's launched ground programs (``--ground launch:CMD``), each kept for the
+next run with the same command line while it keeps running."""
 
 from __future__ import annotations
 
@@ -12,6 +13,9 @@ from pathlib import Path
 
 from harness.core.errors import HarnessError
 from harness.ground.process import LOADED, GroundProcess
+from harness.link.declaration import design_file_digest
+
+MAX_LAUNCHED = 4  # launched ground programs a job slot keeps running (the oldest stopped)
 
 
 class KeptGround(GroundProcess):
@@ -54,11 +58,15 @@ class KeptGround(GroundProcess):
 
 class GroundSlot:
     """A job slot's kept ground (`KeptGround`): started for the slot's first run, started
-    again for the run after one it died in, stopped by `close()`."""
+    again for the run after one it died in, stopped by `close()`; and its launched ground
+    programs (`launched`)."""
 
     def __init__(self, name: str = "") -> None:
         self.name = name
         self.ground: KeptGround | None = None
+        # launched programs by their command line, the design file by its content (the same
+        # program, law, parameters and design: what its declaration will say), oldest first
+        self._launched: dict[tuple[str, ...], GroundProcess] = {}
 
     def load(self, law: str, design_path: str | Path, params: dict | None,
              key_file: str | Path | None) -> tuple[str, int]:
@@ -73,10 +81,34 @@ class GroundSlot:
         """`GroundProcess.gone` of the slot's ground (None: running, or none started)."""
         return None if self.ground is None else self.ground.gone()
 
+    def launched(self, argv: list[str], design_path: str | Path, fresh: bool = False
+                 ) -> tuple[GroundProcess, bool]:
+        """(the program of the run's filled command line `argv`, whether it served an earlier
+        run): the one the slot launched with the same command line (the run's design file
+        `design_path` compared by content) if it is still running and not `fresh`, else a
+        new launch. A program that ends after one session is launched for every run, as
+        without a slot; one that keeps serving is launched once per command line."""
+        digest = design_file_digest(design_path)
+        key = tuple(arg.replace(str(design_path), f"<design sha256 {digest}>") for arg in argv)
+        proc = self._launched.pop(key, None)
+        if proc is not None and (fresh or proc.gone() is not None):
+            proc.terminate()
+            proc = None
+        reused = proc is not None
+        if proc is None:
+            proc = GroundProcess("", design_path, command=list(argv))
+        self._launched[key] = proc
+        while len(self._launched) > MAX_LAUNCHED:
+            self._launched.pop(next(iter(self._launched))).terminate()
+        return proc, reused
+
     def close(self) -> None:
+        """Stop the kept ground and every launched program."""
         if self.ground is not None:
             self.ground.terminate()
             self.ground = None
+        while self._launched:
+            self._launched.popitem()[1].terminate()
 
     def __enter__(self) -> GroundSlot:
         return self

@@ -236,9 +236,10 @@ MAX_GROUND_COMMAND = 4096  # characters of a --ground launch: command line
 class ExternalGround:
     """A ground program the harness did not write (docs/link-protocol.md): one already
     listening at `address` (``attach:udp:HOST:PORT``, every run of a suite, one at a time), or
-    a command line launched once per run (``launch:CMD``, `argv` with the placeholders
-    {design} {law} {params} filled per run; it prints ``... listening on udp:HOST:PORT`` as
-    its first stdout line, as `harness ground` does)."""
+    a command line launched for a run (``launch:CMD``, `argv` with the placeholders
+    {design} {law} {params} filled per run, kept for the job slot's next run with the same
+    command line while it keeps running: `harness.ground.kept.GroundSlot.launched`; it prints
+    ``... listening on udp:HOST:PORT`` as its first stdout line, as `harness ground` does)."""
 
     address: tuple[str, int] | None = None
     argv: tuple[str, ...] = ()
