@@ -156,8 +156,9 @@ class ControlLink:
     surface commands (16,) for frame k. With ``options.pipeline`` it returns the commands
     computed for frame k - 1 (the trim for frame 0): an explicit one-frame transport delay
     that lets the ground work while the aircraft steps. A silent ground raises `LinkLost`;
-    `close()` ends the session and stops the ground process it started. `stats()` gives the
-    link counters. Before frame 0 the ground's declaration (`declared`) must be this run's
+    `close()` ends the session and stops the ground process it started for the run (a job
+    slot's kept ones, `options.kept_ground`, stay with the slot). `stats()` gives the link
+    counters. Before frame 0 the ground's declaration (`declared`) must be this run's
     law on this design and parameters, else the run is not flown (HarnessError).
     """
 
