@@ -11,7 +11,7 @@ import numpy as np
 
 from controllers.adaptive import airstar_basis
 from controllers.delay import delay_frames
-from controllers.design import Design, DFMRACParams, MRACParams, reference_model_zoh
+from controllers.design import Design, DFMRACParams, MRACParams
 from controllers.margins import (
     DEFAULT_FREQUENCIES,
     common_delay_margin,
@@ -19,6 +19,7 @@ from controllers.margins import (
     margins_from_loop_gain,
     plant_response,
 )
+from controllers.reference_model import reference_model_zoh
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from controllers import kernels
-from controllers.design import PLANT_STATES, Design, reference_model_zoh
+from controllers.design import PLANT_STATES, Design
 from controllers.errors import DesignMismatchError
+from controllers.reference_model import reference_model_zoh
 
 
 class RateServo:

@@ -29,7 +29,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from controllers.design import Design, reference_model_zoh
+from controllers.design import Design
+from controllers.reference_model import reference_model_zoh
 
 FROUDE_TIME_SCALE = math.sqrt(0.055)   # T2 time / full-scale time
 ROLL_MODE_MAX_S = 1.4 * FROUDE_TIME_SCALE

@@ -466,7 +466,8 @@ def test_a_launched_ground_behind_a_wrapper_is_stopped_with_its_process_group(c_
     stopped, so the ground is not orphaned. The stand-in plant and design of
     tests/link_support.py (the C ground declares `baseline`, so the run is not flown: what
     is tested is the stop)."""
-    from harness.flight.closed_loop import LinkOptions, fly
+    from harness.flight.closed_loop import fly
+    from harness.flight.control_link import LinkOptions
     from tests.link_support import DT, LAW, StandInPlant, write_design
 
     design = write_design(tmp_path)

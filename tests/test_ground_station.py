@@ -14,7 +14,7 @@ import pytest
 from pymavlink import mavutil
 
 from harness.cli import build_parser
-from harness.flight.closed_loop import LinkOptions
+from harness.flight.control_link import LinkOptions
 from harness.link.gcs import parse_gcs_url
 from harness.link.telemetry import CUSTOM_MODE_ACRO, DEFAULT_TELEMETRY
 from tests.test_progress import terminal_pair

@@ -11,7 +11,7 @@ from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
 from harness.flight import record
-from harness.flight.closed_loop import ControlLink, LinkOptions
+from harness.flight.control_link import ControlLink, LinkOptions
 from harness.ground.kept import GroundSlot
 
 SHORT = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"

@@ -8,7 +8,8 @@ import pytest
 from pydantic import TypeAdapter
 
 from harness.cards.faults import Fault
-from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.closed_loop import fly
+from harness.flight.control_link import LinkOptions
 from harness.flight.link_faults import compile_link_faults
 from harness.flight.plan import first_frame_at
 from harness.ground.process import HostedLaw

@@ -29,7 +29,8 @@ from pymavlink.dialects.v20.ardupilotmega import (  # the standard's numbers, no
     MAV_SEVERITY_CRITICAL,
 )
 
-from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.closed_loop import fly
+from harness.flight.control_link import LinkOptions
 from harness.ground.process import GroundProcess
 from harness.link import codec
 from harness.link import mavlink2 as wire

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.closed_loop import fly
+from harness.flight.control_link import LinkOptions
 from harness.link.gcs import parse_gcs_url
 from harness.link.telemetry import GroundStationTelemetry
 from tests.link_support import DT, LAW, StandInPlant, doublet, write_design

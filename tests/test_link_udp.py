@@ -19,7 +19,8 @@ from harness.aircraft.sim import FRAME_DT as DT
 from harness.aircraft.sim import T2Sim
 from harness.aircraft.trim import trim
 from harness.core.paths import REPO_ROOT
-from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.closed_loop import fly
+from harness.flight.control_link import LinkOptions
 from harness.ground.process import GroundProcess
 from harness.link import codec
 from harness.link import mavlink2 as wire
@@ -243,7 +244,7 @@ def test_pipelined_udp_is_bit_identical_to_pipelined_in_process(_fly):
 
 
 def test_control_link_in_a_runner_loop_matches_fly(t2, design, reference):
-    from harness.flight.closed_loop import ControlLink
+    from harness.flight.control_link import ControlLink
 
     a = t2()
     y = a.y0.as_array()

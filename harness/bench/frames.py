@@ -30,7 +30,8 @@ from harness.bench.sample import Leg
 from harness.core import jsonio
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
-from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.closed_loop import fly
+from harness.flight.control_link import LinkOptions
 
 SHORT_DOUBLET = REPO_ROOT / "test_cards" / "examples" / "short_doublet.yaml"
 CARD_REPEATS = 5  # flights of raw JSBSim, the bare loop and the card in one card-leg sample

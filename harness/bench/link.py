@@ -25,7 +25,8 @@ from harness.aircraft.sim import FRAME_DT, T2Sim
 from harness.aircraft.trim import trim
 from harness.core import jsonio
 from harness.core.errors import HarnessError
-from harness.flight.closed_loop import LinkOptions, fly
+from harness.flight.closed_loop import fly
+from harness.flight.control_link import LinkOptions
 from harness.ground.process import GroundProcess, host_law
 
 BENCH_ALT_FT = 800.0

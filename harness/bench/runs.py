@@ -163,7 +163,7 @@ def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
 
 
 def _in_process():
-    from harness.flight.closed_loop import LinkOptions
+    from harness.flight.control_link import LinkOptions
 
     return LinkOptions(telemetry=None)
 

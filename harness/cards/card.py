@@ -146,7 +146,7 @@ class Inputs(_Model):
 
 
 class LinkSettings(_Model):
-    """How the control link runs the card (harness.flight.closed_loop.LinkOptions)."""
+    """How the control link runs the card (harness.flight.control_link.LinkOptions)."""
 
     pipeline: bool = Field(
         default=False,

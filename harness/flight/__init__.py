@@ -7,8 +7,10 @@ condition, computed once per content), `seed_channels` (the design with the seed
 4.7 channel set), `plan` (a card compiled into what a flight reads, frame by frame), `faults`
 (what a card's faults do in flight), `link_faults` (a card's link faults compiled into what
 each end of the link receives), `card_aircraft` (the aircraft side: JSBSim with faults,
-latencies, gusts and sensor errors), `closed_loop` (the frame loop), `runner` (one controller
-of a card flown, recorded and measured), `record` (Parquet histories and manifests),
+latencies, gusts and sensor errors), `control_link` (the law as the aircraft reaches it:
+which ground, the session start, one call a frame), `closed_loop` (the frame loop), `runner`
+(one controller of a card flown, recorded and measured), `record` (Parquet histories and
+manifests),
 `metrics` (what a recorded history measures), `stability` (divergence seen while flying),
 `pacing`, `pilot`, `announce`, `live_display`, `outside_view` (real-time and piloted runs).
 

@@ -46,8 +46,9 @@ from harness.core.errors import HarnessError
 from harness.core.files import StagedFolder, write_text
 from harness.flight import record
 from harness.flight.card_aircraft import CardAircraft
-from harness.flight.closed_loop import COMPLETED, FlightResult, LinkOptions, fly
+from harness.flight.closed_loop import COMPLETED, FlightResult, fly
 from harness.flight.condition import FlightCondition, controller_design
+from harness.flight.control_link import LinkOptions
 from harness.flight.live_display import LiveDisplay
 from harness.flight.metrics import card_metrics
 from harness.flight.outside_view import stream_from
