@@ -238,13 +238,17 @@ def common_delay_margin(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES) 
     return None if crossing is None else crossing[0]
 
 
+def sorted_eigenvalues(loops: np.ndarray) -> np.ndarray:
+    """Eigenvalues of L (..., N, M, M) per line, largest magnitude first: (..., N, M)."""
+    lam = np.linalg.eigvals(loops)
+    return np.take_along_axis(lam, np.argsort(-np.abs(lam), axis=-1), axis=-1)
+
+
 def common_delay_crossing(loops: np.ndarray, w: np.ndarray = DEFAULT_FREQUENCIES
                           ) -> tuple[float, float] | None:
     """(tau s, w_c rad/s) of `common_delay_margin`: the delay and the frequency of the crossing
     of |lambda| = 1 that sets it; None when no eigenvalue reaches magnitude 1."""
-    lam = np.linalg.eigvals(loops)                              # (N, M)
-    order = np.argsort(-np.abs(lam), axis=1)
-    lam = np.take_along_axis(lam, order, axis=1)
+    lam = sorted_eigenvalues(loops)                             # (N, M)
     mag = np.log(np.maximum(np.abs(lam), 1e-300))
     best = None
     for k in range(lam.shape[1]):

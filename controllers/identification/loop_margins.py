@@ -43,6 +43,7 @@ from controllers.margins import (
     common_delay_crossing,
     disk_gain_phase,
     margins_from_response,
+    sorted_eigenvalues,
 )
 
 if TYPE_CHECKING:  # python-control is imported where it is used
@@ -128,20 +129,14 @@ def disk_alpha(loops: np.ndarray) -> tuple[float, int]:
     return best, where
 
 
-def _sorted_eigenvalues(loops: np.ndarray) -> np.ndarray:
-    """Eigenvalues of L per line, largest magnitude first: (..., K, M)."""
-    lam = np.linalg.eigvals(loops)
-    return np.take_along_axis(lam, np.argsort(-np.abs(lam), axis=-1), axis=-1)
-
-
 def delay_margin_floor(loops: np.ndarray, w: np.ndarray, drawn: np.ndarray,
                        estimate: float | None, estimate_hz: float | None = None
                        ) -> tuple[float | None, float | None]:
     """(floor s, the frequency Hz of the crossing that gives it) of the common delay margin
     (module docstring): L (K, M, M) at w (K,) rad/s, its Monte-Carlo draws `drawn`
     (D, K, M, M), the estimate's margin (s) and crossing frequency (Hz)."""
-    lam = _sorted_eigenvalues(loops)                                  # (K, M)
-    sd = (np.std(np.abs(_sorted_eigenvalues(drawn)), axis=0) if len(drawn)
+    lam = sorted_eigenvalues(loops)                                  # (K, M)
+    sd = (np.std(np.abs(sorted_eigenvalues(drawn)), axis=0) if len(drawn)
           else np.zeros(lam.shape))                                    # (K, M)
     near = np.abs(np.abs(lam) - 1.0) <= CROSSING_SIGMAS * sd
     taus = (np.pi + np.angle(lam)) / w[:, None]

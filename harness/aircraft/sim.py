@@ -200,6 +200,14 @@ class T2Sim:
             self._pristine[name] = float(self._fdm[name])
         return self._node(name).set_double_value
 
+    def getter(self, name: str):
+        """A reader of property `name` for every frame: ``getter(name)()`` is ``sim[name]``
+        without looking the property up by name each time."""
+        node = self._node(name)
+        if node is None:
+            raise HarnessError(f"the JSBSim model has no property {name!r}")
+        return node.get_double_value
+
     def add_output(self, directive: Path) -> bool:
         """Add a JSBSim output directive (an ``<output>`` file, read now) and switch output
         on for this instance (e.g. FlightGear's packet: `harness.flight.outside_view`); from

@@ -105,6 +105,7 @@ class CardAircraft:
         # rates its aero used (`RECORDED_WITH_OMS`): the equation error's measured derivatives
         # and its truth of the rates (harness.flight.identification)
         self.accelerations: list[tuple[float, ...]] = []
+        self._recorded_with_oms = tuple(self.sim.getter(n) for n in RECORDED_WITH_OMS)
         self.k = 0
         self.true_frames: list[SensorFrame] = [self.frame]
         self.sensed: list[np.ndarray] = []
@@ -175,7 +176,7 @@ class CardAircraft:
         self.frame = self.sim.step(u, throttle)
         self.positions.append(self.sim.surface_position_list())
         if self._oms is not None:
-            self.accelerations.append(tuple(self.sim[name] for name in RECORDED_WITH_OMS))
+            self.accelerations.append(tuple(get() for get in self._recorded_with_oms))
         self.true_frames.append(self.frame)
         self.k = k + 1
         return self._sense(self.frame)
