@@ -10,6 +10,7 @@ so that the start-up (imports, the model load, the trim) cancels:
     ... bare 1 800  /  ... bare 1 2400                     # 2 x (800 | 2400) bare frames
     ... campaign 0  /  ... campaign 20                     # start-up / + a 20-run campaign
     ... serial 1  /  ... serial 20                         # the runs without Dask
+    ... suite 1                                            # the AirSTAR suite in one process
 
 (each prints "Collected : N" on stderr). card: N(2) - N(0) = two in-process flights of the
 800-frame `short-doublet` card (set-up included, as `bench_campaign.py` times it); plumbing:
@@ -19,7 +20,9 @@ one counted flight each, set-up cancelled); campaign: N(runs) - N(0) = a campaig
 `runs` runs of the card with its first controller on one worker, as `bench_campaign.py`'s
 1-worker leg flies it (importing distributed and its dashboard, the embedded cluster, the
 runs, the shutdown; every thread of the process is counted); serial: the same runs without
-Dask (`bench_campaign.serial_leg`), so that campaign - serial is what Dask adds; and
+Dask (`bench_campaign.serial_leg`), so that campaign - serial is what Dask adds; suite:
+`harness run test_cards/airstar` N times as one job slot flies it, in-process (start-up
+included: compare trees on the same N); and
 
     campaign efficiency in instructions = frames flown x bare instructions a frame
                                           / the campaign's instructions
@@ -77,13 +80,28 @@ def campaign(card, cond, runs: int) -> None:
     print(f"{out.flown} runs flown, {frames} frames, {len(out.errors)} errors")
 
 
+def suite(n: int) -> None:
+    """`harness run test_cards/airstar` `n` times in this process, one job, in-process
+    transport, no telemetry (what one worker does, records, replay checks and plots
+    included, without the sockets), into a scratch folder."""
+    from harness.campaigns.suite import run_cards
+
+    for _ in range(n):
+        with tempfile.TemporaryDirectory() as tmp:
+            run_cards([Path(__file__).resolve().parents[1] / "test_cards" / "airstar"], tmp,
+                      transport="in_process", jobs=1, telemetry=None)
+
+
 def main() -> None:
     which, n = sys.argv[1], int(sys.argv[2])
     frames = int(sys.argv[3]) if len(sys.argv) > 3 else 800
-    if which not in ("card", "plumbing", "bare", "campaign", "serial"):
-        raise SystemExit("usage: flight_instructions.py card|plumbing|bare|campaign|serial N "
-                         "[FRAMES]")
+    if which not in ("card", "plumbing", "bare", "campaign", "serial", "suite"):
+        raise SystemExit("usage: flight_instructions.py card|plumbing|bare|campaign|serial|"
+                         "suite N [FRAMES]")
     one_core()
+    if which == "suite":
+        suite(n)
+        return
     card = load_card(CARD)
     if which in ("campaign", "serial"):
         card = card.model_copy(update={"controllers": card.controllers[:1]})

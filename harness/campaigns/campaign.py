@@ -61,6 +61,7 @@ from harness.core import jsonio
 from harness.core.columns import unit_in_name, write_parquet
 from harness.core.errors import HarnessError
 from harness.core.files import FolderLock, atomic_path, os_error, write_text
+from harness.core.heap import freeze_loaded
 from harness.core.inputfiles import read_json_file
 from harness.core.progress import bar as progress_bar
 from harness.core.threads import ONE_CORE_ENV, one_core
@@ -139,6 +140,7 @@ def fly_run(card, cond, dispersions: Dispersions, task: RunTask,
         metrics = fly_controller(run_card, run_cond, spec,
                                  Path(histories) / f"{task.index:05d}", transport,
                                  telemetry=None)
+    freeze_loaded()  # this worker's imports are done after its first run
     flat = flatten(metrics)
     row: dict = {"run": task.index, "run_id": task.key, "seed": task.seed,
                  "controller": task.controller, "verdict": metrics["verdict"]}

@@ -25,6 +25,7 @@ import numpy as np
 from harness.cards.card import Card
 from harness.cards.loading import load_cards
 from harness.core import interrupt
+from harness.core.heap import freeze_loaded
 from harness.core.threads import one_core
 from harness.flight import record
 from harness.flight.condition import prepare_condition
@@ -98,6 +99,30 @@ def _plotted(result: CardResult, svg: bool) -> CardResult:
     return result
 
 
+def _preload() -> None:
+    """Import what a suite's runs import when they first need it (JSBSim, the trim and
+    linear model's SciPy, the seed's laws, the record's Parquet, the plots' matplotlib) and
+    freeze it (`harness.core.heap.freeze_loaded`): once, before the worker processes are
+    forked, instead of once in each, and out of every collection of theirs."""
+    import jsbsim  # noqa: F401
+    import matplotlib
+    import pyarrow.parquet  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    import scipy.optimize  # noqa: F401
+    from PIL import PngImagePlugin  # noqa: F401
+
+    matplotlib.use("Agg")  # as the plots do (`harness.results.plots`)
+    import matplotlib.pyplot  # noqa: F401
+
+    import controllers.baseline  # noqa: F401
+    import controllers.seed_laws  # noqa: F401
+    import harness.aircraft.linearize  # noqa: F401
+    import harness.flight.design  # noqa: F401
+    import harness.ground.laws  # noqa: F401
+
+    freeze_loaded()
+
+
 def worker_environ(jobs: int, transport: str) -> dict[str, str]:
     """Environment of the runner's `jobs` worker processes (and so of their grounds): the link
     does not busy-poll when the lockstep pairs (an aircraft and its ground: two busy
@@ -164,6 +189,7 @@ def run_cards(paths: Sequence[str | Path], results_dir: str | Path, transport: s
     with bar(len(cards), "flying cards", progress, unit="card") as done:
         keep_grounds = keep_grounds and transport == "udp" and (ground is None
                                                                  or bool(ground.argv))
+        _preload()
         if jobs == 1:
             results = []
             with GroundSlot("of this suite") as slot:

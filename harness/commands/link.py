@@ -86,6 +86,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_ground(args: argparse.Namespace) -> int:
+    from harness.core.heap import freeze_loaded
     from harness.core.interrupt import StopOnSignals
     from harness.core.signing_key import load_signing_key
     from harness.ground.process import host_law, parse_params, serve
@@ -104,6 +105,7 @@ def run_ground(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise HarnessError(str(exc)) from None
     law = host_law(args.law, args.design, parse_params(args.params))
+    freeze_loaded()  # what the ground loaded, out of its collections (harness.core.heap)
     with StopOnSignals() as stop:
         transport = UdpTransport((LOOPBACK, port))
         protocol = GroundProtocol(law.step, law.reset, key=key, declaration=law.declaration)

@@ -31,6 +31,7 @@ from harness.cards.limits import DIVERGED, nonfinite
 from harness.core import interrupt, jsonio
 from harness.core.columns import write_parquet
 from harness.core.errors import HarnessError
+from harness.core.heap import collector_paused
 from harness.flight.control_link import ControlLink, LinkOptions
 from harness.flight.link_faults import LinkFaultPlan, LinkSchedule
 from harness.flight.live_display import LiveDisplay
@@ -114,6 +115,7 @@ def _interrupted(t: float, signum: int) -> str:
     return f"interrupted at t={t:.3f} s by {interrupt.signal_name(signum)}"
 
 
+@collector_paused()  # the frames fly without the cyclic collector's pauses (harness.core.heap)
 def fly(
     plant: Plant,
     y0: np.ndarray,

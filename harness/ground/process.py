@@ -32,6 +32,7 @@ import numpy as np
 
 from harness.core import jsonio
 from harness.core.errors import HarnessError, printable
+from harness.core.heap import freeze_loaded
 from harness.core.inputfiles import (
     MAX_JSON_BYTES,
     check_law_name,
@@ -217,6 +218,7 @@ def serve_runs(transport: UdpTransport, stop: StopOnSignals, requests: int,
                     protocol = None
                     print(f"ground: cannot load: {printable(str(exc))}", flush=True)
                     continue
+                freeze_loaded()  # the laws' modules are loaded now (harness.core.heap)
                 runs += 1
                 print(f"ground: law {protocol.declaration.law} {LOADED}", flush=True)
         elif ready:

@@ -103,7 +103,7 @@ def overlay_figure(histories: Mapping[str, pd.DataFrame], title: str = ""):
             ax.plot(df["t"], df[axis] * RAD2DEG, "-", color=color, lw=1.8 if i == 0 else 1.0,
                     label=name)
         ax.set_ylabel(f"{axis} (deg/s)")
-        ax.set_title(label, fontsize=9, loc="left")
+        ax.set_title(label, fontsize=9, loc="left", y=1.0)
     right = ((("phi", "bank"), ("theta", "pitch")), (("elevator", ""),), (("aileron", ""),
                                                                           ("rudder", "")))
     titles = ("attitude: bank solid, pitch dashed", "elevator position",
@@ -120,7 +120,7 @@ def overlay_figure(histories: Mapping[str, pd.DataFrame], title: str = ""):
                     ax.plot(df["t"], y, "-" if k == 0 else "--", color=color,
                             lw=1.6 if i == 0 else 1.0)
         ax.set_ylabel(units[row])
-        ax.set_title(titles[row], fontsize=9, loc="left")
+        ax.set_title(titles[row], fontsize=9, loc="left", y=1.0)
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
     handles, labels = axes[0][0].get_legend_handles_labels()
