@@ -88,7 +88,8 @@ import time
 from pathlib import Path
 
 from harness.aircraft.sim import T2Sim
-from harness.campaigns.campaign import close_client, make_client, run_campaign
+from harness.campaigns.campaign import run_campaign
+from harness.campaigns.cluster import close_client, make_client
 from harness.cards.loading import load_card
 from harness.core.paths import REPO_ROOT
 from harness.core.threads import one_core

@@ -25,7 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_campaign import CARD  # noqa: E402
 
-from harness.campaigns.campaign import close_client, fly_run, make_client, plan  # noqa: E402
+from harness.campaigns.campaign import fly_run, plan
+from harness.campaigns.cluster import close_client, make_client  # noqa: E402
 from harness.cards.dispersions import dispersed_card  # noqa: E402
 from harness.cards.loading import load_card  # noqa: E402
 from harness.core.threads import one_core  # noqa: E402

@@ -67,7 +67,8 @@ from harness.flight.condition import controller_design, prepare_condition  # noq
 def campaign(card, cond, runs: int) -> None:
     """`runs` runs of `card` on a new 1-worker embedded cluster, into a scratch folder; prints
     the frames flown (as `bench_campaign.campaign_leg` counts them)."""
-    from harness.campaigns.campaign import close_client, make_client, run_campaign
+    from harness.campaigns.campaign import run_campaign
+    from harness.campaigns.cluster import close_client, make_client
 
     with tempfile.TemporaryDirectory() as tmp:
         client = make_client(1, dashboard=False)

@@ -15,14 +15,13 @@ import pytest
 
 from harness.campaigns.campaign import (
     CampaignStore,
-    close_client,
     fly_run,
-    make_client,
     plan,
     run_campaign,
     summary_table,
     write_results,
 )
+from harness.campaigns.cluster import close_client, make_client
 from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
@@ -71,13 +70,15 @@ def test_interrupted_campaign_rerun_flies_only_the_missing_runs(tmp_path):
         proc.wait()
     before = _stamps(out)
     assert 3 <= len(before) < 10
-    # killed mid-flight: its scratch (each run's files, Dask's spill space) is all inside --out
-    # (multiprocessing's own pymp-* folders are Python's, removed at a normal exit)
+    # killed mid-flight: its scratch is all inside --out (multiprocessing's own pymp-* folders
+    # are Python's, removed at a normal exit); `--workers 1` flies in its thread, in-process:
+    # no Dask spill space, no run files (the Dask route's below, with --dashboard)
     assert [p.name for p in tmp.iterdir() if not p.name.startswith("pymp-")] == []
-    assert any((out / ".scratch").iterdir())
+    assert (out / ".scratch").is_dir()
     res = subprocess.run([*cmd, "--dashboard"], env=env, capture_output=True, text=True,
                          timeout=300)
     assert res.returncode == 0, res.stderr
+    assert any((out / ".scratch").iterdir())  # Dask's spill space: inside --out
     assert f"flew {10 - len(before)} run(s), {len(before)} already complete" in res.stdout
     assert "Dask dashboard: http://127.0.0.1:" in res.stdout  # its page: test_cli_conventions
     after = _stamps(out)
@@ -232,3 +233,52 @@ def test_one_worker_is_a_thread_of_this_process_and_more_are_processes():
         finally:
             close_client(client)
         assert (pids == {os.getpid()}) is here and len(pids) == (1 if here else 2)
+
+
+def test_without_a_client_the_runs_fly_in_this_thread_as_on_dask(tmp_path, baseline_card,
+                                                                  cond):
+    """`harness campaign --workers 1`'s route: the same result files as a 1-worker cluster's."""
+    here = run_campaign(baseline_card, cond, baseline_card.dispersions, 4, 3, tmp_path / "a",
+                        None, progress=False)
+    client = make_client(1, dashboard=False)
+    try:
+        on_dask = run_campaign(baseline_card, cond, baseline_card.dispersions, 4, 3,
+                               tmp_path / "b", client, progress=False)
+    finally:
+        close_client(client)
+    assert (here.flown, here.errors) == (3, {}) and (on_dask.flown, on_dask.errors) == (3, {})
+    pd.testing.assert_frame_equal(here.rows, on_dask.rows)
+    files = sorted(p.name for p in (tmp_path / "a" / "runs").glob("*.json"))
+    assert files == sorted(p.name for p in (tmp_path / "b" / "runs").glob("*.json"))
+    for name in files:
+        assert (tmp_path / "a" / "runs" / name).read_bytes() == \
+            (tmp_path / "b" / "runs" / name).read_bytes()
+
+
+def test_a_stop_inside_a_run_in_this_thread_ends_the_campaign_and_stores_no_half_run(
+        tmp_path, baseline_card, cond):
+    from harness.core import interrupt
+
+    def stop_after_the_first(row: dict) -> None:
+        interrupt.request(signal.SIGINT)  # the next run's first frame sees it
+
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_campaign(baseline_card, cond, baseline_card.dispersions, 4, 3, tmp_path / "c",
+                         None, progress=False, on_result=stop_after_the_first)
+    finally:
+        interrupt._received.clear()
+    stored = [json.loads(p.read_text()) for p in (tmp_path / "c" / "runs").glob("*.json")]
+    assert [r["verdict"] for r in stored] == ["completed"]
+
+
+def test_one_worker_campaign_command_does_not_import_dask(tmp_path):
+    code = ("import sys; from harness.cli import main; "
+            f"rc = main(['campaign', {str(SHORT)!r}, '--monte-carlo', '1', '--seed', '1', "
+            f"'--workers', '1', '--out', {str(tmp_path / 'd')!r}, '--no-progress']); "
+            "print(rc, 'distributed' in sys.modules)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, env={**os.environ, "PYTHONPATH": str(REPO_ROOT)})
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "0 False"
+    assert len(list((tmp_path / "d" / "runs").glob("*.json"))) == 2

@@ -46,7 +46,7 @@ def test_a_campaign_folder_in_use_is_refused_with_the_pid(tmp_path, capsys):
 
 
 def test_a_scheduler_that_accepts_but_never_speaks_is_bounded(tmp_path, capsys):
-    from harness.campaigns.campaign import SCHEDULER_ANSWER_S
+    from harness.campaigns.cluster import SCHEDULER_ANSWER_S
 
     server = socket.create_server(("127.0.0.1", 0))
     accepted: list[socket.socket] = []
@@ -145,7 +145,7 @@ def test_a_scheduler_that_disappears_ends_the_campaign_in_one_line(tmp_path):
     ("tcp://nonexistent.invalid:8786", ""),
 ])
 def test_a_malformed_or_unknown_scheduler_address_is_one_line(address, reason):
-    from harness.campaigns.campaign import check_scheduler_answers
+    from harness.campaigns.cluster import check_scheduler_answers
     from harness.core.errors import HarnessError
 
     with pytest.raises(HarnessError) as err:
@@ -155,7 +155,7 @@ def test_a_malformed_or_unknown_scheduler_address_is_one_line(address, reason):
 
 
 def test_a_refused_scheduler_port_is_one_line():
-    from harness.campaigns.campaign import check_scheduler_answers
+    from harness.campaigns.cluster import check_scheduler_answers
     from harness.core.errors import HarnessError
 
     address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there

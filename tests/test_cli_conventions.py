@@ -69,7 +69,7 @@ def test_run_help_says_what_an_interrupted_run_writes() -> None:
 def test_campaign_prints_a_dashboard_that_answers() -> None:
     """The embedded cluster's dashboard: bokeh is installed with the package, the dashboard
     listens on loopback and its status page is Dask's (not 'Dask needs bokeh')."""
-    from harness.campaigns.campaign import close_client, dashboard_link, make_client
+    from harness.campaigns.cluster import close_client, dashboard_link, make_client
 
     client = make_client(1)
     try:
@@ -88,9 +88,9 @@ def test_campaign_prints_a_dashboard_that_answers() -> None:
 
 def test_a_cluster_without_its_dashboard_does_not_import_bokeh() -> None:
     """`harness campaign` without --dashboard: no dashboard, and bokeh stays unimported."""
-    code = ("import sys; from harness.campaigns.campaign import close_client, make_client; "
+    code = ("import sys; from harness.campaigns.cluster import close_client, make_client; "
             "c = make_client(1, dashboard=False); print('bokeh' in sys.modules); "
-            "import urllib.request as u; from harness.campaigns.campaign import dashboard_link;"
+            "import urllib.request as u; from harness.campaigns.cluster import dashboard_link;"
             " l = dashboard_link(c); print(l.startswith('http://127.0.0.1:')); "
             "print(u.urlopen(l.replace('/status', '/health'), timeout=60).read().decode()); "
             "close_client(c)")

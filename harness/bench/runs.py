@@ -5,14 +5,17 @@
   suite's frames at raw JSBSim's rate on this machine's cores (``ideal / wall``; 1 would be
   a suite that only steps JSBSim, on every core);
 - ``campaign``: `harness campaign short_doublet.yaml --monte-carlo RUNS/2 --workers 1`'s
-  runs (two controllers a draw), each sample in a fresh process (`campaign_sample`) so that
-  every sample pays the import of Dask as the command does (its dashboard's bokeh only with
-  --dashboard: printed apart, added to the start), against the
+  runs (two controllers a draw), each sample in a fresh process (`campaign_sample`), flown as
+  that command flies them (one after the other in its thread, no Dask) and, in alternate
+  samples, on a 1-worker embedded Dask cluster (its route with --dashboard or a --scheduler;
+  each of those samples pays the import of Dask as the command does, its dashboard's bokeh
+  printed apart), against the
   bare in-process loop of the card's laws measured in that same process just before and
   just after the campaign (the mean of the two rates):
 
-      efficiency = frames flown / bare loop frames/s / wall time from the cluster's start
-                   (the import of distributed included) to the last result stored
+      efficiency = frames flown / bare loop frames/s / wall time from the campaign's start
+                   (on Dask: the import of distributed and the cluster's start included) to
+                   the last result stored
       per run after the first = the same from the first result stored to the last;
 
 - ``realtime``: the pacing at R = 1 of a card flown in-process, its p99 lateness against the
@@ -87,11 +90,12 @@ def suite_leg(bench: Bench, n: int, cards: tuple[Path, ...] = (AIRSTAR,)) -> Leg
     return leg
 
 
-def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
-    """One campaign of `runs` runs (draws x the card's controllers) on a new 1-worker embedded
-    cluster, in this process, beside the bare in-process loop of each of the card's laws on
-    its design: the figures `campaign_leg` prints. Meant for a fresh process (the imports of
-    Dask are part of the cluster's start)."""
+def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET, dask: bool = False) -> dict:
+    """One campaign of `runs` runs (draws x the card's controllers) in this process, in its
+    thread as `harness campaign --workers 1` flies it, or with `dask` on a new 1-worker
+    embedded cluster, beside the bare in-process loop of each of the card's laws on its
+    design: the figures `campaign_leg` prints. Meant for a fresh process (the imports of Dask
+    are part of the cluster's start)."""
     from harness.cards.loading import load_card
     from harness.core.threads import one_core
     from harness.flight import design_cache
@@ -114,18 +118,21 @@ def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
         return {name: loop.loop_fps(_in_process(), law) for name, (loop, law) in loops.items()}
 
     before = bare_fps()
-    from harness.campaigns.campaign import close_client, make_client, run_campaign
+    from harness.campaigns.campaign import run_campaign
+    from harness.campaigns.cluster import close_client, make_client
 
     design_cache.clear()  # as `harness campaign` does: the condition just before the cluster
     cond = prepare_condition(card)
     landed: list[tuple[float, float, str]] = []  # (time, frames, controller) per result
+    client = None
     with tempfile.TemporaryDirectory(prefix="harness-bench-campaign-") as tmp:
         t0 = time.perf_counter()
-        import distributed  # noqa: F401  (make_client imports it: timed apart)
-
-        t_import = t_dashboard = time.perf_counter()
-        client = make_client(1, dashboard=False)  # as `harness campaign` without --dashboard
-        client.wait_for_workers(1)
+        if dask:
+            import distributed  # noqa: F401  (make_client imports it: timed apart)
+        t_import = time.perf_counter()
+        if dask:
+            client = make_client(1, dashboard=False)  # --workers 1 --scheduler's route
+            client.wait_for_workers(1)
         t_started = time.perf_counter()
         try:
             out = run_campaign(card, cond, card.dispersions, 2026, draws, Path(tmp), client,
@@ -134,10 +141,11 @@ def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
                                     row["controller"])))
         finally:
             t_end = time.perf_counter()
-            close_client(client)
+            if client is not None:
+                close_client(client)
         t_closed = time.perf_counter()
-    import distributed.dashboard.scheduler  # noqa: F401  (bokeh: what --dashboard adds)
-
+    if dask:
+        import distributed.dashboard.scheduler  # noqa: F401  (bokeh: what --dashboard adds)
     dashboard_s = time.perf_counter() - t_closed
     if out.errors or not landed:
         raise HarnessError(f"bench campaign: {len(out.errors)} runs failed: "
@@ -153,8 +161,9 @@ def campaign_sample(runs: int, card_path: Path = SHORT_DOUBLET) -> dict:
             "efficiency": float(sum(bare_s)) / (landed[-1][0] - t0),
             "per_run_after_first": (float(sum(bare_s[1:])) / (landed[-1][0] - first)
                                     if len(landed) > 1 else float("nan")),
+            "dask": dask,
             "start_s": {"import_distributed": t_import - t0,
-                        "cluster": t_started - t_dashboard,
+                        "cluster": t_started - t_import,
                         "to_first_result": first - t0},
             "dashboard_import_s": dashboard_s,
             "shutdown_s": t_closed - t_end,
@@ -168,39 +177,48 @@ def _in_process():
     return LinkOptions(telemetry=None)
 
 
+def _ratio_range(values: list[float]) -> str:
+    return f"{np.median(values):.3f} [{min(values):.3f}, {max(values):.3f}]"
+
+
 def campaign_leg(n: int, runs: int = 200, card_path: Path = SHORT_DOUBLET) -> Leg:
-    leg = Leg("campaign", "s wall (cluster start to last result)",
+    """`n` samples of each route of a 1-worker campaign (`campaign_sample`), alternating: the
+    leg's figures are the command's own route (in its thread); the Dask route's are extras."""
+    leg = Leg("campaign", "s wall (campaign start to last result)",
               "the bare in-process loop's time for the same frames", "efficiency",
               baseline_unit="s", goal=">= 0.7 with the start, >= 0.8 per run after the first")
-    samples = []
+    samples: dict[bool, list[dict]] = {False: [], True: []}
     for _ in range(n):
-        cmd = [sys.executable, "-m", "harness.bench.runs", "campaign", str(runs),
-               str(card_path)]
-        done = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO_ROOT)
-        if done.returncode != 0:
-            raise HarnessError(f"bench campaign sample exited {done.returncode}: "
-                               f"{(done.stderr.strip().splitlines() or [''])[-1]}")
-        s = json.loads(done.stdout.strip().splitlines()[-1])
-        samples.append(s)
+        for dask in (False, True):
+            cmd = [sys.executable, "-m", "harness.bench.runs", "campaign", str(runs),
+                   str(card_path), *(["--dask"] if dask else [])]
+            done = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO_ROOT)
+            if done.returncode != 0:
+                raise HarnessError(f"bench campaign sample exited {done.returncode}: "
+                                   f"{(done.stderr.strip().splitlines() or [''])[-1]}")
+            samples[dask].append(json.loads(done.stdout.strip().splitlines()[-1]))
+    for s in samples[False]:
         leg.add(s["wall_s"], s["bare_s"], s["efficiency"])
-    per_run = [s["per_run_after_first"] for s in samples]
-    start = {k: float(np.median([s["start_s"][k] for s in samples]))
-             for k in samples[0]["start_s"]}
-    leg.extra["per run after the first (median [min, max])"] = (
-        f"{np.median(per_run):.3f} [{min(per_run):.3f}, {max(per_run):.3f}]")
-    drift = [s["bare_drift"] for s in samples]
+    here, on_dask = samples[False], samples[True]
+    leg.extra["per run after the first (median [min, max])"] = _ratio_range(
+        [s["per_run_after_first"] for s in here])
+    drift = [s["bare_drift"] for s in here + on_dask]
     leg.extra["the bare loop after the campaign / before (min over laws; the baseline is "
-              "their mean)"] = f"{np.median(drift):.3f} [{min(drift):.3f}, {max(drift):.3f}]"
-    leg.extra["start (median s)"] = ", ".join(f"{k} {v:.2f}" for k, v in start.items())
+              "their mean)"] = _ratio_range(drift)
+    leg.extra["on a 1-worker Dask cluster (--dashboard or --scheduler's route), efficiency"] = (
+        f"{_ratio_range([s['efficiency'] for s in on_dask])}; per run after the first "
+        f"{_ratio_range([s['per_run_after_first'] for s in on_dask])}")
+    start = {k: float(np.median([s["start_s"][k] for s in on_dask]))
+             for k in on_dask[0]["start_s"]}
+    leg.extra["its start (median s)"] = ", ".join(f"{k} {v:.2f}" for k, v in start.items())
     with_dashboard = [s["bare_s"] / (s["bare_s"] / s["efficiency"] + s["dashboard_import_s"])
-                      for s in samples]
-    leg.extra["with --dashboard: bokeh's import added (median [min, max])"] = (
-        f"{np.median(with_dashboard):.3f} [{min(with_dashboard):.3f}, "
-        f"{max(with_dashboard):.3f}], import "
-        f"{np.median([s['dashboard_import_s'] for s in samples]):.2f} s")
-    leg.extra["campaign"] = (f"{card_path.name}, {samples[0]['runs']} runs "
-                             f"({samples[0]['frames']} frames), 1 worker; shutdown "
-                             f"{np.median([s['shutdown_s'] for s in samples]):.2f} s apart")
+                      for s in on_dask]
+    leg.extra["with --dashboard: bokeh's import added"] = (
+        f"{_ratio_range(with_dashboard)}, import "
+        f"{np.median([s['dashboard_import_s'] for s in on_dask]):.2f} s")
+    leg.extra["campaign"] = (f"{card_path.name}, {here[0]['runs']} runs "
+                             f"({here[0]['frames']} frames), 1 worker; Dask's shutdown "
+                             f"{np.median([s['shutdown_s'] for s in on_dask]):.2f} s apart")
     return leg
 
 
@@ -252,8 +270,11 @@ def realtime_leg(n: int, seconds: float) -> Leg:
     return leg
 
 
-if __name__ == "__main__":  # one campaign sample, in a fresh process: RUNS [CARD]
-    _, which, runs, *card = sys.argv
-    if which != "campaign":
-        raise SystemExit("usage: python -m harness.bench.runs campaign RUNS [CARD]")
-    print(json.dumps(campaign_sample(int(runs), Path(card[0]) if card else SHORT_DOUBLET)))
+if __name__ == "__main__":  # one campaign sample, in a fresh process: RUNS [CARD] [--dask]
+    _, which, runs, *rest = sys.argv
+    on_dask = "--dask" in rest
+    card = [a for a in rest if a != "--dask"]
+    if which != "campaign" or len(card) > 1:
+        raise SystemExit("usage: python -m harness.bench.runs campaign RUNS [CARD] [--dask]")
+    print(json.dumps(campaign_sample(int(runs), Path(card[0]) if card else SHORT_DOUBLET,
+                                     on_dask)))

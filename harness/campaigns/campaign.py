@@ -1,7 +1,8 @@
-"""Monte Carlo campaigns of a card on Dask: plan, fly, store resumably, summarise.
+"""Monte Carlo campaigns of a card, on Dask or in the caller's thread: plan, fly, store
+resumably, summarise.
 
 A campaign is (card, dispersions, seed); run i draws its values (`harness.cards.dispersions`) and
-flies every controller of the card on them, one Dask task per (run, controller), in-process
+flies every controller of the card on them, one task per (run, controller), in-process
 transport (the same codec as the link, no sockets; one JSBSim per worker process, reset to
 the model as loaded between runs, one thread per worker since JSBSim is not thread-safe). The
 trim and design are done once, on the client, and shipped to the workers; a controller's
@@ -33,7 +34,8 @@ A killed campaign leaves nothing outside DIR; a corrupt campaign.json or run fil
 one-line error naming it. A scheduler that disappears ends the call: the tasks it had not
 completed are neither stored nor failed (`CampaignOutcome.not_flown`), and a rerun flies
 them; a --scheduler that does not speak within SCHEDULER_ANSWER_S of being connected to is
-refused (`check_scheduler_answers`).
+refused (`harness.campaigns.cluster`). Without a client (`harness campaign --workers 1`) the
+runs fly one after the other in the command's thread, without Dask (`fly_in_thread`).
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from harness.campaigns.cluster import scheduler_lost
 from harness.cards.dispersions import (
     Dispersions,
     dispersed_card,
@@ -64,7 +67,7 @@ from harness.core.files import FolderLock, atomic_path, os_error, write_text
 from harness.core.heap import freeze_loaded
 from harness.core.inputfiles import read_json_file
 from harness.core.progress import bar as progress_bar
-from harness.core.threads import ONE_CORE_ENV, one_core
+from harness.flight.closed_loop import INTERRUPTED
 from harness.flight.condition import dispersed_condition
 from harness.flight.metrics import metric_unit
 
@@ -80,8 +83,6 @@ RUNS_DIR = "runs"
 SCRATCH_DIR = ".scratch"
 DATASET_FILE = "runs.parquet"
 HISTORIES_DIR = "histories"
-# How long a --scheduler may take to speak once connected to, and to connect (s).
-SCHEDULER_ANSWER_S = 10.0
 LOCK_FILE = ".campaign-lock"
 
 
@@ -217,99 +218,6 @@ def identity(card, dispersions: Dispersions, seed: int, transport: str) -> dict:
             "controllers": list(card.controller_names)}
 
 
-def make_client(workers: int = 2, scheduler: str | None = None,
-                local_directory: str | Path | None = None, worker_profiler: bool = False,
-                dashboard: bool = True):
-    """A Dask client: of the cluster at `scheduler`, else of an embedded LocalCluster of
-    `workers` processes with one thread each (JSBSim is not thread-safe) keeping its scratch
-    files in `local_directory` (default: the system's temporary folder).
-
-    The embedded workers run without Dask's statistical profiler (a thread sampling every
-    worker's stack each 10 ms for the dashboard's Profile page, holding the GIL the flying
-    thread needs) unless `worker_profiler`; `benchmarks/bench_campaign.py --worker-profiler`
-    measures what it costs.
-
-    Its Dask dashboard listens on 127.0.0.1 only (`dashboard_link`); without `dashboard` it
-    has none, and bokeh (about half a second to import, more than the cluster's start) is not
-    imported.
-
-    One worker runs as a thread of this process instead: a worker process only isolates,
-    and starting one (spawn, then importing numpy, scipy, pandas, pydantic and the harness
-    again, and loading JSBSim) costs seconds, as long as 10-20 runs of a short card. Only
-    that thread flies JSBSim while the campaign runs (`harness.aircraft.sim.reused_sim` is per
-    thread); a crash of JSBSim then ends the command, and re-running it resumes."""
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        check_scheduler_answers(scheduler)
-        try:
-            return Client(scheduler, timeout=f"{SCHEDULER_ANSWER_S}s")
-        except OSError as exc:
-            raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-    if workers < 1:
-        raise HarnessError(f"--workers must be >= 1, got {workers}")
-    import dask
-
-    config = {"distributed.worker.profile.enabled": worker_profiler}
-    if local_directory is not None:
-        config["temporary-directory"] = str(local_directory)
-    # One worker, one core (`harness.core.threads`): the in-process worker's native pools
-    # here, a worker process's through its environment (set before it imports numpy).
-    one_core()
-    process_env = {"env": dict(ONE_CORE_ENV)} if workers > 1 else {}
-    with dask.config.set(config):
-        # the scheduler's HTTP server, with the dashboard (bokeh) if asked for, on loopback
-        # only, on a free port (`dashboard_link`)
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=workers > 1,
-                               dashboard_address="127.0.0.1:0",
-                               scheduler_kwargs={"dashboard": dashboard},
-                               silence_logs=40, **process_env)
-    return Client(cluster)
-
-
-def dashboard_link(client) -> str:
-    """The URL of the Dask dashboard: the embedded cluster's (loopback: Dask's own link names
-    the host's address, where nothing listens), else the scheduler's."""
-    cluster = getattr(client, "cluster", None)
-    if cluster is None:
-        return client.dashboard_link
-    return f"http://127.0.0.1:{cluster.scheduler_info['services']['dashboard']}/status"
-
-
-def check_scheduler_answers(scheduler: str, limit_s: float = SCHEDULER_ANSWER_S) -> None:
-    """Refuse a tcp:// `scheduler` that does not speak within `limit_s` seconds of being
-    connected to: a Dask scheduler writes its handshake as soon as it accepts a connection,
-    while distributed's own connect waits for it without a bound (a peer that accepts TCP
-    and stays silent would hang the campaign until it closes). One-line HarnessError."""
-    import socket
-    from urllib.parse import urlsplit
-
-    try:
-        url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
-        if url.scheme != "tcp" or url.hostname is None:
-            return  # tls://, inproc://, ...: left to distributed
-        with socket.create_connection((url.hostname, url.port or 8786), limit_s) as sock:
-            sock.settimeout(limit_s)
-            if not sock.recv(1):
-                raise HarnessError(f"the Dask scheduler at {scheduler} closed the connection "
-                                   f"without answering (not a Dask scheduler?)")
-    except TimeoutError:
-        raise HarnessError(f"the Dask scheduler at {scheduler} accepted the connection but "
-                           f"sent nothing within {limit_s:g} s (not a Dask scheduler, or a "
-                           f"stalled one)") from None
-    except (OSError, ValueError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {reason}") from None
-
-
-def close_client(client) -> None:
-    """Close a client from `make_client` and the embedded cluster it owns."""
-    cluster = getattr(client, "cluster", None)
-    client.close()
-    if cluster is not None:
-        cluster.close()
-
-
 @dataclass(frozen=True)
 class CampaignOutcome:
     """What one call flew: counts, the errors of tasks that failed, and the result rows
@@ -330,13 +238,16 @@ class CampaignOutcome:
         return int(self.rows["run"].nunique()) if len(self.rows) else 0
 
 
-def _scheduler_lost(client, exc: BaseException) -> bool:
-    """Whether a task's exception says the scheduler went away, not that the run failed."""
-    from distributed.client import FutureCancelledError
-
-    if isinstance(exc, FutureCancelledError) and exc.reason == "scheduler-connection-lost":
-        return True
-    return getattr(client, "status", "running") not in ("running", "newly-created")
+def fly_in_thread(card, cond, dispersions: Dispersions, task: RunTask, transport: str,
+                  scratch_dir: str, histories: str | None) -> dict:
+    """`fly_run` in the campaign's own thread. A stop signal (`harness.core.interrupt`'s
+    KeyboardInterrupt) that lands inside the flight ends the run with an "interrupted" verdict,
+    as a flight does; here it ends the campaign instead: that run is not stored, and a re-run
+    flies it."""
+    row = fly_run(card, cond, dispersions, task, transport, scratch_dir, histories)
+    if str(row["verdict"]).startswith(INTERRUPTED):
+        raise KeyboardInterrupt
+    return row
 
 
 def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, folder: Path,
@@ -348,9 +259,9 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
     `cond` is `harness.flight.condition.prepare_condition(card)`; `on_result(row)` is called after
     each result is stored (the tests use it to kill a worker mid-campaign). `histories`
     also records every run under `folder`/histories (a folder the workers must share).
+    `client` None flies the runs one after the other in this thread, without Dask
+    (`fly_in_thread`).
     """
-    from distributed import as_completed
-
     store = CampaignStore(folder, identity(card, dispersions, seed, transport))
     tasks = plan(card, dispersions, seed, n_runs)
     done = store.done()
@@ -358,12 +269,32 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
     errors: dict[str, str] = {}
     stored = set(done)
     lost: str | None = None
-    if todo:
+    scratch = str(store.scratch.resolve())
+    hist_dir = str(Path(folder).resolve() / HISTORIES_DIR) if histories else None
+
+    def keep(row: dict) -> None:  # a run's result, stored as it lands
+        store.write(row)
+        stored.add(row["run_id"])
+        if on_result is not None:
+            on_result(row)
+
+    if todo and client is None:
+        with progress_bar(len(todo), card.id, progress) as bar:
+            for task in todo:
+                try:
+                    row = fly_in_thread(card, cond, dispersions, task, transport, scratch,
+                                        hist_dir)
+                except Exception as exc:  # a harness error in one run: report, go on
+                    errors[task.key] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                else:
+                    keep(row)
+                bar.update()
+    elif todo:
+        from distributed import as_completed
+
         tag = hashlib.sha256(json.dumps(identity(card, dispersions, seed, transport),
                                         sort_keys=True).encode()).hexdigest()[:10]
         card_f, cond_f, disp_f = client.scatter([card, cond, dispersions], broadcast=True)
-        scratch = str(store.scratch.resolve())
-        hist_dir = str(Path(folder).resolve() / HISTORIES_DIR) if histories else None
         futures = [client.submit(fly_run, card_f, cond_f, disp_f, t, transport, scratch,
                                  hist_dir,
                                  key=f"campaign-{tag}-{t.key}-{time.time_ns()}",
@@ -376,15 +307,12 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
                 try:
                     row = fut.result()
                 except Exception as exc:  # a harness error in one run: report, go on
-                    if _scheduler_lost(client, exc):  # the rest will not fly: not failures
+                    if scheduler_lost(client, exc):  # the rest will not fly: not failures
                         lost = getattr(client.scheduler, "address", None) or "the scheduler"
                         break
                     errors[task.key] = f"{type(exc).__name__}: {exc}".splitlines()[0]
                 else:
-                    store.write(row)
-                    stored.add(row["run_id"])
-                    if on_result is not None:
-                        on_result(row)
+                    keep(row)
                 bar.update()
         finally:
             bar.close()

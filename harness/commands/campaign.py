@@ -22,11 +22,15 @@ from harness.core.errors import HarnessError
 from harness.core.files import check_apart, write_text
 
 
-def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str) -> None:
+def _add_cluster_options(p: argparse.ArgumentParser, default_workers: str,
+                         one_in_thread: bool = False) -> None:
+    single = ("1 flies the runs one after the other in this process, without Dask (unless "
+              "--dashboard or --scheduler)" if one_in_thread else
+              "a single one runs in this process")
     p.add_argument("--workers", type=count_up_to(MAX_PROCESSES), default=None,
-                   help=f"workers of the embedded Dask LocalCluster, one thread each; a "
-                        f"single one runs in this process, more are processes; at most "
-                        f"{MAX_PROCESSES} (default: {default_workers})")
+                   help=f"workers of the embedded Dask LocalCluster, one thread each; "
+                        f"{single}, more are processes; at most {MAX_PROCESSES} (default: "
+                        f"{default_workers})")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="use the Dask cluster of this scheduler instead of an embedded one "
                         "(its workers need this harness installed)")
@@ -119,7 +123,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="also record every run (Parquet, tlog, manifest, with the in-process "
                         "replay check) under OUT/histories/ (default: result rows only; runs "
                         "are flown unrecorded)")
-    _add_cluster_options(p, "the cores")
+    _add_cluster_options(p, "the cores", one_in_thread=True)
     add_key_option(p)
     p.set_defaults(func=_campaign)
 
@@ -139,11 +143,17 @@ def _schema(args: argparse.Namespace) -> int:
     return 0
 
 
-def _client(args: argparse.Namespace, default_workers: int, local_directory: Path | None = None):
+def _client(args: argparse.Namespace, default_workers: int, local_directory: Path | None = None,
+            in_thread: bool = False):
     """The Dask client; the cluster's start-up (tens of seconds) shows as a progress step,
     then the dashboard's URL (with --dashboard or a --scheduler, unless the output is
-    --json)."""
-    from harness.campaigns.campaign import dashboard_link, make_client
+    --json). With `in_thread`, None for one worker without --dashboard or --scheduler: the
+    caller flies in its own thread, without a cluster."""
+    from harness.campaigns.cluster import dashboard_link, make_client
+
+    if in_thread and (args.workers or default_workers) == 1 and not (
+            args.dashboard or args.scheduler):
+        return None
 
     what = (f"connecting to {args.scheduler}" if args.scheduler else
             f"starting {args.workers or default_workers} Dask worker(s)")
@@ -176,7 +186,7 @@ def _quiet_distributed() -> Iterator[None]:
 def _sweep(args: argparse.Namespace) -> int:
     from distributed import as_completed
 
-    from harness.campaigns.campaign import close_client
+    from harness.campaigns.cluster import close_client
     from harness.campaigns.delay_margin import controller_margin
     from harness.cards.loading import load_card
     from harness.flight.condition import prepare_condition
@@ -254,11 +264,11 @@ def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> 
     from harness.campaigns.campaign import (
         CampaignStore,
         RunTask,
-        close_client,
         identity,
         run_campaign,
         write_results,
     )
+    from harness.campaigns.cluster import close_client
     from harness.flight.condition import prepare_condition
 
     store = CampaignStore(folder, identity(card, dispersions, args.seed, "in_process"))
@@ -275,7 +285,7 @@ def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> 
 
     with interrupt.RaiseOnSignals() as signals:
         try:
-            client = _client(args, os.cpu_count() or 1, store.scratch / "dask")
+            client = _client(args, os.cpu_count() or 1, store.scratch / "dask", in_thread=True)
             with _quiet_distributed():  # a lost scheduler is logged as tracebacks: one line
                 try:
                     outcome = run_campaign(card, cond, dispersions, args.seed,
@@ -286,7 +296,8 @@ def _fly_campaign(args: argparse.Namespace, card, dispersions, folder: Path) -> 
                     raise HarnessError(f"{exc}; {stored()}: once that is mended, re-run the "
                                        f"same command to fly the rest") from None
                 finally:
-                    close_client(client)
+                    if client is not None:
+                        close_client(client)
         except KeyboardInterrupt:
             raise interrupt.Interrupted(f"campaign interrupted by {signals.name()}: "
                                         f"{stored()}; re-run the same command to fly the "

@@ -116,7 +116,8 @@ def _study(args: argparse.Namespace) -> int:
 def _fly_study(args: argparse.Namespace, cards: list, varies: list, points: list, flights,
                margins, tasks: dict) -> int:
     """The planned study into args.out (held by this process: `campaign_lock`)."""
-    from harness.campaigns.campaign import CampaignStore, close_client
+    from harness.campaigns.campaign import CampaignStore
+    from harness.campaigns.cluster import close_client
     from harness.campaigns.study.reports import assemble, write_reports
     from harness.campaigns.study.tasks import STUDY_IDENTITY, run_tasks
 
