@@ -101,7 +101,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "campaign", help="Monte Carlo campaign of a card on Dask (resumable)",
         description="Fly N dispersed runs of a card, every controller on each, on an "
-                    "embedded Dask LocalCluster (or --scheduler). Dispersions come from "
+                    "embedded Dask LocalCluster (or --scheduler; with --workers 1, one after "
+                    "the other in this process, without Dask). Dispersions come from "
                     "--dispersions FILE or the card's dispersions block "
                     "(harness.cards.dispersions). "
                     "Results go to --out: one JSON per run as it lands (re-running skips "
