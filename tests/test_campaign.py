@@ -255,8 +255,9 @@ def test_without_a_client_the_runs_fly_in_this_thread_as_on_dask(tmp_path, basel
             (tmp_path / "b" / "runs" / name).read_bytes()
 
 
+@pytest.mark.parametrize("histories", [False, True], ids=["unrecorded", "histories"])
 def test_a_stop_inside_a_run_in_this_thread_ends_the_campaign_and_stores_no_half_run(
-        tmp_path, baseline_card, cond):
+        tmp_path, baseline_card, cond, histories):
     from harness.core import interrupt
 
     def stop_after_the_first(row: dict) -> None:
@@ -265,7 +266,8 @@ def test_a_stop_inside_a_run_in_this_thread_ends_the_campaign_and_stores_no_half
     try:
         with pytest.raises(KeyboardInterrupt):
             run_campaign(baseline_card, cond, baseline_card.dispersions, 4, 3, tmp_path / "c",
-                         None, progress=False, on_result=stop_after_the_first)
+                         None, progress=False, on_result=stop_after_the_first,
+                         histories=histories)
     finally:
         interrupt._received.clear()
     stored = [json.loads(p.read_text()) for p in (tmp_path / "c" / "runs").glob("*.json")]

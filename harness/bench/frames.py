@@ -26,7 +26,7 @@ import numpy as np
 from harness.aircraft.sim import FRAME_DT, T2Sim
 from harness.aircraft.trim import TrimPoint, trim
 from harness.bench.link import BENCH_ALPHA_DEG, BENCH_ALT_FT, rate_doublets, t2_design
-from harness.bench.sample import Leg
+from harness.bench.sample import Leg, ratio_text
 from harness.core import jsonio
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
@@ -204,6 +204,6 @@ def card_leg(bench: Bench, n: int, card_path: Path = SHORT_DOUBLET) -> Leg:
         leg.add(fps, raw, fps / raw)
         of_bare.append(fps / loop)
     leg.extra["of the bare in-process loop (median [min, max]; goal >= 0.8)"] = (
-        f"{np.median(of_bare):.3f} [{min(of_bare):.3f}, {max(of_bare):.3f}]")
+        ratio_text(of_bare))
     leg.extra["card"] = f"{card.id}, controller {spec.name} ({spec.law}), {card_frames} frames"
     return leg

@@ -35,7 +35,7 @@ import numpy as np
 
 from harness.aircraft.sim import FRAME_DT
 from harness.bench.frames import SHORT_DOUBLET, Bench
-from harness.bench.sample import Leg, machine
+from harness.bench.sample import Leg, machine, ratio_text
 from harness.core.errors import HarnessError
 from harness.core.paths import REPO_ROOT
 
@@ -177,10 +177,6 @@ def _in_process():
     return LinkOptions(telemetry=None)
 
 
-def _ratio_range(values: list[float]) -> str:
-    return f"{np.median(values):.3f} [{min(values):.3f}, {max(values):.3f}]"
-
-
 def campaign_leg(n: int, runs: int = 200, card_path: Path = SHORT_DOUBLET) -> Leg:
     """`n` samples of each route of a 1-worker campaign (`campaign_sample`), alternating: the
     leg's figures are the command's own route (in its thread); the Dask route's are extras."""
@@ -200,21 +196,21 @@ def campaign_leg(n: int, runs: int = 200, card_path: Path = SHORT_DOUBLET) -> Le
     for s in samples[False]:
         leg.add(s["wall_s"], s["bare_s"], s["efficiency"])
     here, on_dask = samples[False], samples[True]
-    leg.extra["per run after the first (median [min, max])"] = _ratio_range(
+    leg.extra["per run after the first (median [min, max])"] = ratio_text(
         [s["per_run_after_first"] for s in here])
     drift = [s["bare_drift"] for s in here + on_dask]
     leg.extra["the bare loop after the campaign / before (min over laws; the baseline is "
-              "their mean)"] = _ratio_range(drift)
+              "their mean)"] = ratio_text(drift)
     leg.extra["on a 1-worker Dask cluster (--dashboard or --scheduler's route), efficiency"] = (
-        f"{_ratio_range([s['efficiency'] for s in on_dask])}; per run after the first "
-        f"{_ratio_range([s['per_run_after_first'] for s in on_dask])}")
+        f"{ratio_text([s['efficiency'] for s in on_dask])}; per run after the first "
+        f"{ratio_text([s['per_run_after_first'] for s in on_dask])}")
     start = {k: float(np.median([s["start_s"][k] for s in on_dask]))
              for k in on_dask[0]["start_s"]}
     leg.extra["its start (median s)"] = ", ".join(f"{k} {v:.2f}" for k, v in start.items())
     with_dashboard = [s["bare_s"] / (s["bare_s"] / s["efficiency"] + s["dashboard_import_s"])
                       for s in on_dask]
     leg.extra["with --dashboard: bokeh's import added"] = (
-        f"{_ratio_range(with_dashboard)}, import "
+        f"{ratio_text(with_dashboard)}, import "
         f"{np.median([s['dashboard_import_s'] for s in on_dask]):.2f} s")
     leg.extra["campaign"] = (f"{card_path.name}, {here[0]['runs']} runs "
                              f"({here[0]['frames']} frames), 1 worker; Dask's shutdown "

@@ -15,6 +15,12 @@ def spread(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
+def ratio_text(values: list[float]) -> str:
+    """`values` (ratios) as printed: "median [min, max]", three decimals."""
+    s = spread(values)
+    return f"{s['median']:.3f} [{s['min']:.3f}, {s['max']:.3f}]"
+
+
 @dataclass
 class Leg:
     """One leg: `values` (in `unit`), the `baseline` named `baseline_name` (same unit or its
@@ -47,12 +53,12 @@ class Leg:
 
     def lines(self) -> list[str]:
         """The leg as printed: value, baseline and ratio, each median [min, max]."""
-        v, b, r = spread(self.values), spread(self.baseline), spread(self.ratios)
+        v, b = spread(self.values), spread(self.baseline)
         out = [f"{self.name} ({len(self.values)} samples)",
                f"  {_fmt(v)} {self.unit}",
                f"  baseline {self.baseline_name}: {_fmt(b)} {self.baseline_unit or self.unit}",
-               f"  ratio {self.ratio_name}: {r['median']:.3f} "
-               f"[{r['min']:.3f}, {r['max']:.3f}]" + (f"   goal {self.goal}" if self.goal else "")]
+               f"  ratio {self.ratio_name}: {ratio_text(self.ratios)}"
+               + (f"   goal {self.goal}" if self.goal else "")]
         for key, value in self.extra.items():
             out.append(f"  {key}: {value}")
         return out

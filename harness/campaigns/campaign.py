@@ -60,14 +60,13 @@ from harness.cards.dispersions import (
     run_seed,
     sample,
 )
-from harness.core import jsonio
+from harness.core import interrupt, jsonio
 from harness.core.columns import unit_in_name, write_parquet
 from harness.core.errors import HarnessError
 from harness.core.files import FolderLock, atomic_path, os_error, write_text
 from harness.core.heap import freeze_loaded
 from harness.core.inputfiles import read_json_file
 from harness.core.progress import bar as progress_bar
-from harness.flight.closed_loop import INTERRUPTED
 from harness.flight.condition import dispersed_condition
 from harness.flight.metrics import metric_unit
 
@@ -241,11 +240,17 @@ class CampaignOutcome:
 def fly_in_thread(card, cond, dispersions: Dispersions, task: RunTask, transport: str,
                   scratch_dir: str, histories: str | None) -> dict:
     """`fly_run` in the campaign's own thread. A stop signal (`harness.core.interrupt`'s
-    KeyboardInterrupt) that lands inside the flight ends the run with an "interrupted" verdict,
-    as a flight does; here it ends the campaign instead: that run is not stored, and a re-run
-    flies it."""
-    row = fly_run(card, cond, dispersions, task, transport, scratch_dir, histories)
-    if str(row["verdict"]).startswith(INTERRUPTED):
+    KeyboardInterrupt) that lands inside the flight ends the run with the verdict
+    "interrupted" (recorded, with `histories`, and raised as `interrupt.Interrupted`), as a
+    flight does; here it ends the campaign instead (KeyboardInterrupt): that run is not
+    stored, and a re-run flies it."""
+    from harness.flight.runner import INTERRUPTED
+
+    try:
+        row = fly_run(card, cond, dispersions, task, transport, scratch_dir, histories)
+    except interrupt.Interrupted:
+        raise KeyboardInterrupt from None
+    if row["verdict"] == INTERRUPTED:
         raise KeyboardInterrupt
     return row
 

@@ -46,7 +46,6 @@ if TYPE_CHECKING:
     from harness.flight.in_flight_margins import InFlightMargins
 
 COMPLETED = "completed"
-INTERRUPTED = "interrupted"  # the verdict's first word when a stop request ends a run
 SURFACE_NAMES = tuple(f"surface_{i}" for i in range(codec.N_SURFACES))  # FlightResult.table
 
 
@@ -113,7 +112,7 @@ def _receiver(schedule: LinkSchedule | None, initial: np.ndarray,
 
 
 def _interrupted(t: float, signum: int) -> str:
-    return f"{INTERRUPTED} at t={t:.3f} s by {interrupt.signal_name(signum)}"
+    return f"interrupted at t={t:.3f} s by {interrupt.signal_name(signum)}"
 
 
 @collector_paused()  # the frames fly without the cyclic collector's pauses (harness.core.heap)
