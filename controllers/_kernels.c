@@ -384,12 +384,12 @@ ring_advance(PyObject *line, long k, int frames)
     return rc;
 }
 
-/* a read-only float64 or float32 vector of `count` items (at least, unless `exact`);
- * 0 = declined */
+/* a read-only float64 or float32 vector of `count` items (at least, unless `exact`), of
+ * any stride (a row of a column selection, a column of a frame table); 0 = declined */
 static int
 input(PyObject *obj, Py_buffer *v, Py_ssize_t count, int exact, int *is_f32)
 {
-    if (PyObject_GetBuffer(obj, v, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+    if (PyObject_GetBuffer(obj, v, PyBUF_STRIDES | PyBUF_FORMAT) < 0) {
         PyErr_Clear();
         return 0;
     }
@@ -397,7 +397,7 @@ input(PyObject *obj, Py_buffer *v, Py_ssize_t count, int exact, int *is_f32)
     if (*f == '<' || *f == '=' || *f == '@')
         f++;
     *is_f32 = f[0] == 'f' && v->itemsize == 4;
-    Py_ssize_t len = v->len / v->itemsize;
+    Py_ssize_t len = v->ndim == 1 ? v->shape[0] : -1;
     if (!((f[0] == 'd' && v->itemsize == 8) || *is_f32) || f[1] != '\0' || v->ndim != 1 ||
         (exact ? len != count : len < count)) {
         PyBuffer_Release(v);
@@ -409,7 +409,8 @@ input(PyObject *obj, Py_buffer *v, Py_ssize_t count, int exact, int *is_f32)
 static inline double
 elem(const Py_buffer *v, int f32, Py_ssize_t i)
 {
-    return f32 ? (double)((const float *)v->buf)[i] : ((const double *)v->buf)[i];
+    const char *p = (const char *)v->buf + i * v->strides[0];
+    return f32 ? (double)*(const float *)p : *(const double *)p;
 }
 
 /* RateServo.measure, then LinearTerms.evaluate (values = z @ maps); -1 on error */

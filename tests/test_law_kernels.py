@@ -192,6 +192,24 @@ def test_kernel_declines_what_it_does_not_take(design) -> None:
         law.update(0.0, ys[2], cmds[2, :2])
 
 
+@needs_kernels
+def test_kernel_takes_strided_vectors(design) -> None:
+    """A row of a column selection (``table[:, order]`` is Fortran-ordered) and a
+    reversed or every-other view are vectors too: the C frame takes them, as it takes
+    contiguous ones, and agrees with the Python code (`harness bench law` feeds it such rows)."""
+    law, ref = _twins(design, "dfmrac_alr", {})
+    ys, cmds = _inputs(design, 50, seed=12)
+    wide = np.zeros((len(ys), 2 * ys.shape[1]))
+    wide[:, ::2] = ys
+    selected = wide[:, list(range(0, wide.shape[1], 2))]
+    reversed_cmds = np.ascontiguousarray(cmds[:, ::-1])[:, ::-1]
+    assert not selected[0].flags.c_contiguous and not reversed_cmds[0].flags.c_contiguous
+    for k in range(len(ys)):
+        y = selected[k] if k % 2 else wide[k, ::2]
+        assert law._kernel(y, reversed_cmds[k]), f"frame {k}: strided inputs declined"
+        _close(law._kernel_out, ref.python_update(0.0, ys[k], cmds[k]), f"frame {k}")
+
+
 def test_only_the_shipped_classes_and_their_scalar_gains_get_a_c_frame(design) -> None:
     """A subclass (a user's law) may change anything, so it runs its Python code; so does a
     configuration the C frame does not cover (a matrix Xi of eqs 154-155)."""
