@@ -54,7 +54,7 @@ def test_readme_is_a_short_front_page_that_starts_with_the_two_commands():
         "```bash",
         "python3 -m pip install -e '.[test]' -e examples/airstar_example_law"
         " && harness run test_cards/airstar",
-        "python3 -m pytest -q",
+        "python3 -m pytest -q -n 2",
         "```"]
 
 
