@@ -1,5 +1,6 @@
 """Where a link frame's time goes: per-frame CPU time of each part (process time, best of 7
-repeats, so other load on the machine inflates it least). The codec rows run the C fast path
+repeats, so other load on the machine inflates it least), and the bare in-process loop with
+JSBSim's step timed inside it (against the step alone: what the two cost each other). The codec rows run the C fast path
 when it is built (`benchmarks/bench_link_codec.py` compares it with the Python code).
 
 Run: PYTHONPATH=$PWD python benchmarks/bench_link_parts.py [--law dfmrac_alr]
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from harness.aircraft.sim import T2Sim
+from harness.aircraft.sim import FRAME_DT, T2Sim
 from harness.aircraft.trim import trim
 from harness.link import codec
 from harness.link import mavlink2 as wire
@@ -29,6 +30,54 @@ from harness.link.lockstep_io import LocalGround, LockstepClient
 def best_us(fn, number: int = 4000) -> float:
     runs = timeit.repeat(fn, number=number, repeat=7, timer=time.process_time)
     return min(runs) / number * 1e6
+
+
+class _TimedPlant:
+    """A plant that adds up the process time of its `step`: `inner` (a T2Sim), or with None
+    the first frame again (the loop without JSBSim)."""
+
+    def __init__(self, inner, frame) -> None:
+        self.inner, self.frame, self.spent = inner, frame, 0.0
+
+    def step(self, surfaces, throttle):
+        if self.inner is None:
+            return self.frame
+        t0 = time.process_time()
+        y = self.inner.step(surfaces, throttle)
+        self.spent += time.process_time() - t0
+        return y
+
+
+def loop_rows(tp, law: str, frames: int = 2000) -> list[tuple[str, float]]:
+    """The bare in-process loop (`harness.flight.closed_loop.fly`, no telemetry) per frame,
+    JSBSim's step inside it, and the loop with a plant that does not step: what the loop's
+    Python costs, and what JSBSim and it cost each other (caches) when they alternate."""
+    from harness.bench.link import rate_doublets, t2_design
+    from harness.flight.closed_loop import fly
+    from harness.flight.control_link import LinkOptions
+    from harness.ground.process import host_law
+
+    design_path = Path(tempfile.mkdtemp(prefix="bench-link-parts-")) / "design.json"
+    design_path.write_text(json.dumps(t2_design(tp)))
+    hosted = host_law(law, design_path)
+    best: dict[str, float] = {}
+    for _ in range(7):
+        for name, jsbsim in (("loop", True), ("null", False)):
+            sim = T2Sim()
+            y0 = sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+            plant = _TimedPlant(sim if jsbsim else None, y0)
+            t0 = time.process_time()
+            fly(plant, y0, frames, FRAME_DT, law, design_path, pilot=rate_doublets,
+                throttle=tp.throttle, initial_surfaces=tp.surfaces_rad,
+                link=LinkOptions(telemetry=None), hosted=hosted)
+            spent = (time.process_time() - t0) / frames * 1e6
+            best[name] = min(best.get(name, spent), spent)
+            if jsbsim:
+                step = plant.spent / frames * 1e6
+                best["step"] = min(best.get("step", step), step)
+    return [(f"bare in-process loop, {law}: a frame", best["loop"]),
+            ("  of which JSBSim's step (T2Sim.step inside the loop)", best["step"]),
+            ("  the same loop, a plant that does not step", best["null"])]
 
 
 def main() -> None:
@@ -88,6 +137,7 @@ def main() -> None:
             lambda: design.segment_commands(law.update(0.0, y, pilot)))))
     except ImportError as exc:
         rows.append((f"law {args.law} unavailable ({exc})", float("nan")))
+    rows += loop_rows(tp, args.law)
     width = max(len(r[0]) for r in rows)
     for label, us in rows:
         print(f"{label:{width}s} {us:8.2f} us")
