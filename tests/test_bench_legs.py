@@ -49,3 +49,22 @@ def test_bench_json_names_the_machine_and_the_legs():
     (leg,) = data["legs"]
     assert leg["leg"] == "jsbsim" and leg["samples"] == 2
     assert leg["value"]["min"] <= leg["value"]["median"] <= leg["value"]["max"]
+
+
+def test_the_law_leg_times_the_c_frame_when_it_is_built(monkeypatch):
+    """The leg says which path it timed, and with the C frame built no frame of it falls back
+    to the Python definition (rows of a column selection once did: the leg then timed
+    `python_update` while flights ran the C frame)."""
+    from controllers import kernels
+    from controllers.adaptive import DFMRACLaw
+
+    calls = []
+    definition = DFMRACLaw.python_update
+    monkeypatch.setattr(DFMRACLaw, "python_update",
+                        lambda self, *a: calls.append(1) or definition(self, *a))
+    (leg,) = run_legs(("law",), 1, 0.2)
+    if kernels.KERNELS is None:
+        assert leg.extra["law path"].startswith("the Python definition: ")
+        return
+    assert leg.extra["law path"] == "the C frame (controllers._kernels)"
+    assert not calls, f"{len(calls)} frames of the law leg ran the Python definition"

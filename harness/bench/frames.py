@@ -109,6 +109,7 @@ def jsbsim_leg(bench: Bench, n: int) -> Leg:
 
 def law_leg(bench: Bench, n: int) -> Leg:
     """The law's `update` alone on the sensor frames of one bare flight."""
+    from controllers import kernels
     from controllers.design import Design
     from harness.ground.laws import build_law
     from harness.ground.process import host_law
@@ -136,6 +137,8 @@ def law_leg(bench: Bench, n: int) -> Leg:
         raw = bench.raw_fps()
         leg.add(fps, raw, fps / raw)
     leg.extra["law frame (median)"] = f"{1e6 / np.median(leg.values):.1f} us, law {bench.law}"
+    leg.extra["law path"] = ("the C frame (controllers._kernels)" if kernels.KERNELS is not None
+                             else f"the Python definition: {kernels.KERNELS_ERROR}")
     return leg
 
 
