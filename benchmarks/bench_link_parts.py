@@ -1,7 +1,8 @@
 """Where a link frame's time goes: per-frame CPU time of each part (process time, best of 7
 repeats, so other load on the machine inflates it least), and the bare in-process loop with
-JSBSim's step timed inside it (against the step alone: what the two cost each other). The codec rows run the C fast path
-when it is built (`benchmarks/bench_link_codec.py` compares it with the Python code).
+JSBSim's step timed inside it (against the step alone: what the two cost each other). The
+codec rows run the C fast path when it is built (`benchmarks/bench_link_codec.py` compares it
+with the Python code).
 
 Run: PYTHONPATH=$PWD python benchmarks/bench_link_parts.py [--law dfmrac_alr]
 """
