@@ -27,6 +27,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("-n", type=int, default=15, help="samples (15)")
     args = ap.parse_args()
+    if args.n < 1:
+        ap.error(f"-n must be at least 1, got {args.n}")
     card = load_card(SHORT_DOUBLET)
     spec = next(c for c in card.controllers if c.law == "dfmrac_alr")
     cond = prepare_condition(card)
