@@ -67,6 +67,7 @@ from harness.core.files import FolderLock, atomic_path, os_error, write_text
 from harness.core.heap import freeze_loaded
 from harness.core.inputfiles import read_json_file
 from harness.core.progress import bar as progress_bar
+from harness.core.threads import one_core
 from harness.flight.condition import dispersed_condition
 from harness.flight.metrics import metric_unit
 
@@ -284,6 +285,7 @@ def run_campaign(card, cond, dispersions: Dispersions, seed: int, n_runs: int, f
             on_result(row)
 
     if todo and client is None:
+        one_core()  # as a worker's thread flies (`make_client`): one native thread per pool
         with progress_bar(len(todo), card.id, progress) as bar:
             for task in todo:
                 try:
