@@ -207,10 +207,23 @@ def test_identify_prints_margins_and_derivatives_and_writes_plots(identify_run, 
     assert 0.0 < cdm["identified_floor"] <= cdm["identified"]
     assert 1.0 <= cdm["floor_crossing_hz"] <= 4.0 and cdm["floor_sigmas"] == 2.0
     assert [d["name"] for d in data["derivatives"]] == [
-        "C_m_alpha", "C_m_q", "C_m_delta_e", "C_l_p", "C_l_delta_a"]
+        "C_m_alpha", "C_m_q", "C_m_delta_e", "C_l_beta", "C_l_p", "C_l_r", "C_l_delta_a",
+        "C_l_delta_r"]
+    assert all(d["truth"] is not None for d in data["derivatives"])
     cma = data["derivatives"][0]
     assert abs(cma["estimate"] - cma["truth"]) <= max(3 * cma["standard_error"],
                                                       0.1 * abs(cma["truth"]))
+    # the identified model: the design's law around the T2 with the estimated derivatives and
+    # the command-to-surface delay measured from the surface positions (the design's 15 ms)
+    assert cdm["model"] == pytest.approx(cdm["linear"], rel=0.1)
+    assert 0.0 < cdm["model_std"] < 0.1 * cdm["model"] and data["model_draws"] == 100
+    assert data["disk_margin"]["model_alpha"] == pytest.approx(
+        data["disk_margin"]["linear_alpha"], rel=0.1)
+    assert "the command-to-surface delays measured (roll 15.0 ms" in data["model_loop"]
+    assert data["model_latency_s"] == pytest.approx(dict.fromkeys(("roll", "pitch", "yaw"), 0.0),
+                                                    abs=5e-4)   # none beyond the design's
+    assert [lp["model"]["delay_margin_s"] for lp in data["loops"]] == pytest.approx(
+        [lp["linear"]["delay_margin_s"] for lp in data["loops"]], rel=0.15)
     for name in ("identified_bode.png", "identified_nyquist.png"):
         assert (identify_run / name).read_bytes()[:4] == b"\x89PNG"
     metrics = json.loads((identify_run / "metrics.json").read_text())
@@ -305,3 +318,9 @@ def test_identify_reports_the_faulted_linear_loop(faulted_run, identify_run, cap
     assert faulted["linear"] < clean["linear"] - FAULT_LATENCY_S
     # the faulted prediction is the loop that was flown: the identified margin agrees with it
     assert faulted["identified"] == pytest.approx(faulted["linear"], rel=0.3)
+    # so does the identified model's: it holds case 4's changes in its derivatives and the
+    # latency in its measured command-to-surface delays (the design's 15 ms + 30 ms)
+    assert faulted["model"] == pytest.approx(faulted["linear"], rel=0.15)
+    assert faulted["model"] < clean["model"] - FAULT_LATENCY_S
+    assert data["model_latency_s"] == pytest.approx(
+        dict.fromkeys(("roll", "pitch", "yaw"), FAULT_LATENCY_S), abs=1e-3)

@@ -1,7 +1,8 @@
 """`harness identify RUN_FOLDER`: margins and derivatives from a run's plant-input OMS.
 
 Reads the run (`harness.flight.identification`), prints the margins table (identified, with
-1-sigma uncertainties, beside the linear model's) and the derivatives table (estimate,
+1-sigma uncertainties, beside the linear model's and those of the model with the identified
+derivatives, `harness.flight.identified_model`) and the derivatives table (estimate,
 standard error, the simulation's truth), writes Bode and Nyquist plots of the identified loops
 beside the linear prediction into the run folder (`harness.results.identification_plots`).
 With --sliding: the margins over sliding windows of whole OMS periods instead, as a table (or
@@ -34,9 +35,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "channels, the balanced disk margin) with 1-sigma uncertainties beside the "
                     "design's linear prediction (with the card's faults in force at "
                     "mid-record: the T2 re-linearized with its aero-method changes, its input "
-                    "latency as a pure delay), and equation-error estimates of C_m_alpha, "
-                    "C_m_q, C_m_delta_e, C_l_p, C_l_delta_a beside the model's own derivatives "
-                    "at the trim (with the card's aero-method changes). Writes "
+                    "latency as a pure delay), and equation-error estimates of the pitch "
+                    "(C_m_alpha, C_m_q, C_m_delta_e) and roll (C_l_beta, C_l_p, C_l_r, "
+                    "C_l_delta_a, C_l_delta_r) moment derivatives beside the model's own "
+                    "at the trim (with the card's aero-method changes), and the margins of the "
+                    "design's law around the undamaged T2 model with its pitch and roll moment "
+                    "derivatives replaced by the estimates (the identified model). Writes "
                     f"{BODE_FILE} and {NYQUIST_FILE} into the run folder. Exit 2 for a folder "
                     "that is not such a run.")
     p.add_argument("run", type=Path, help="a run folder (RESULTS/<card>/<controller>)")
@@ -54,7 +58,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "ones; the difference is the turbulence's share of the estimates' error")
     p.add_argument("--draws", type=int, metavar="N",
                    help="Monte-Carlo draws of the identified response for the margins' 1 sigma "
-                        "(default 200, harness.flight.identification.MARGIN_DRAWS; >= 2)")
+                        "(default 200, harness.flight.identification.MARGIN_DRAWS; >= 2); the "
+                        "identified model's takes at most 100 of them, as draws of the "
+                        "estimates (harness.flight.identified_model.MODEL_DRAWS)")
     p.add_argument("--sliding", action="store_true",
                    help="the margins over sliding windows of whole OMS periods through the "
                         "run (e.g. through a fault onset), instead of one block: per window "
@@ -84,9 +90,11 @@ def report(result) -> dict:
     from controllers.identification.loop_margins import CROSSING_SIGMAS
 
     m, lin = result.margins, result.linear
+    mod = result.model.prediction if result.model is not None else None
     loops = []
     for i, (lm, sd) in enumerate(zip(m.loops, m.loop_std, strict=True)):
         pred = lin.loops[i] if lin is not None else None
+        model = mod.loops[i] if mod is not None else None
         loops.append({"loop": lm.loop,
                       "identified": {"gain_margin_db": lm.gain_margin_db,
                                      "gain_margin_std_db": sd.gain_margin_db,
@@ -94,10 +102,7 @@ def report(result) -> dict:
                                      "phase_margin_std_deg": sd.phase_margin_deg,
                                      "delay_margin_s": lm.delay_margin_s,
                                      "delay_margin_std_s": sd.delay_margin_s},
-                      "linear": None if pred is None else {
-                          "gain_margin_db": pred.gain_margin_db,
-                          "phase_margin_deg": pred.phase_margin_deg,
-                          "delay_margin_s": pred.delay_margin_s}})
+                      "linear": _loop_margins(pred), "model": _loop_margins(model)})
     ex = result.excitation
     return {
         "run": str(result.folder), "law": result.law, "channels": list(ex.channels),
@@ -110,21 +115,44 @@ def report(result) -> dict:
                                   "identified_floor": m.common_delay_margin_floor_s,
                                   "floor_crossing_hz": m.floor_crossing_hz,
                                   "floor_sigmas": CROSSING_SIGMAS,
-                                  "linear": None if lin is None else lin.common_delay_margin_s},
+                                  "linear": None if lin is None else lin.common_delay_margin_s,
+                                  "model": None if mod is None else mod.common_delay_margin_s,
+                                  "model_std": None if mod is None
+                                  else result.model.common_delay_margin_std_s},
         "disk_margin": {"identified_alpha": m.disk_alpha, "identified_alpha_std": m.disk_alpha_std,
                         "identified_gain_margin_db": m.disk_gain_margin_db,
                         "identified_phase_margin_deg": m.disk_phase_margin_deg,
                         "linear_alpha": None if lin is None else lin.disk_alpha,
                         "linear_gain_margin_db": None if lin is None else lin.disk_gain_margin_db,
                         "linear_phase_margin_deg": None if lin is None
-                        else lin.disk_phase_margin_deg},
+                        else lin.disk_phase_margin_deg,
+                        "model_alpha": None if mod is None else mod.disk_alpha,
+                        "model_gain_margin_db": None if mod is None else mod.disk_gain_margin_db,
+                        "model_phase_margin_deg": None if mod is None
+                        else mod.disk_phase_margin_deg},
         "linear_loop": result.linear_loop,
+        "model_loop": result.model_loop,
+        "model_draws": None if result.model is None else result.model.draws,
+        "model_latency_s": None if result.model is None else dict(
+            zip(ex.channels, result.model.latency_s.tolist(), strict=True)),
         "derivatives": [{"name": d.name, "estimate": d.estimate,
                          "standard_error": d.standard_error, "truth": d.truth}
                         for d in result.derivatives],
-        "derivatives_unit": "1/rad (C_m_q, C_l_p: per rad of q c/2V, p b/2V)",
+        "derivatives_unit": "1/rad (C_m_q, C_l_p, C_l_r: per rad of q c/2V, p b/2V, r b/2V)",
         "derivatives_rates": result.rates,
     }
+
+
+def _loop_margins(lm) -> dict | None:
+    """A `controllers.margins.LoopMargin` of the report (None: none)."""
+    return None if lm is None else {"gain_margin_db": lm.gain_margin_db,
+                                    "phase_margin_deg": lm.phase_margin_deg,
+                                    "delay_margin_s": lm.delay_margin_s}
+
+
+def _gm_pm_delay(m: dict | None) -> str:
+    return ("-" if m is None else f"{_num(m['gain_margin_db'], '.2f')} / "
+            f"{_num(m['phase_margin_deg'], '.1f')} / {_num(m['delay_margin_s'], '.3f')}")
 
 
 def _print(data: dict) -> None:
@@ -132,28 +160,30 @@ def _print(data: dict) -> None:
           f"{data['windows_analysed']} windows of {data['window_s']:g} s analysed "
           f"({data['analysed_flight_s']:g} flight s); RPF "
           f"{', '.join(f'{r:.2f}' for r in data['relative_peak_factors'])}")
-    print("margins at the plant input (identified +- 1 sigma | linear model):")
+    print("margins at the plant input (identified +- 1 sigma | linear model | identified "
+          "model):")
     print(f"  linear model: {data['linear_loop']}")
-    print(f"  {'loop':14s} {'GM dB':>16s} {'PM deg':>16s} {'delay s':>18s}   linear GM/PM/delay")
+    print(f"  identified model: {data['model_loop']}")
+    print(f"  {'loop':14s} {'GM dB':>16s} {'PM deg':>16s} {'delay s':>18s}   "
+          f"{'linear GM/PM/delay':22s} model GM/PM/delay")
     for lp in data["loops"]:
-        i, lin = lp["identified"], lp["linear"]
-        lin_text = ("-" if lin is None else f"{_num(lin['gain_margin_db'], '.2f')} / "
-                    f"{_num(lin['phase_margin_deg'], '.1f')} / "
-                    f"{_num(lin['delay_margin_s'], '.3f')}")
+        i = lp["identified"]
         print(f"  {lp['loop']:14s} {_pm(i['gain_margin_db'], i['gain_margin_std_db'], '.2f'):>16s}"
               f" {_pm(i['phase_margin_deg'], i['phase_margin_std_deg'], '.1f'):>16s}"
-              f" {_pm(i['delay_margin_s'], i['delay_margin_std_s'], '.3f'):>18s}   {lin_text}")
+              f" {_pm(i['delay_margin_s'], i['delay_margin_std_s'], '.3f'):>18s}   "
+              f"{_gm_pm_delay(lp['linear']):22s} {_gm_pm_delay(lp['model'])}")
     c, d = data["common_delay_margin_s"], data["disk_margin"]
     floor = ("" if c["identified_floor"] is None else
              f", at least {c['identified_floor']:.3f} s (|lambda| within "
              f"{c['floor_sigmas']:g} sigma of 1 at {_num(c['floor_crossing_hz'], '.2f')} Hz)")
     print(f"  common delay margin, all channels: {_pm(c['identified'], c['identified_std'], '.3f')}"
-          f" s{floor} | linear {_num(c['linear'], '.3f')} s")
+          f" s{floor} | linear {_num(c['linear'], '.3f')} s | model "
+          f"{_pm(c['model'], c['model_std'], '.3f') if c['model'] is not None else '-'} s")
     alpha = _pm(d['identified_alpha'], d['identified_alpha_std'], '.3f')
     print(f"  disk margin, all channels: alpha {alpha}"
           f" (+-{_num(d['identified_gain_margin_db'], '.2f')} dB, "
           f"+-{_num(d['identified_phase_margin_deg'], '.1f')} deg) | linear alpha "
-          f"{_num(d['linear_alpha'], '.3f')}")
+          f"{_num(d['linear_alpha'], '.3f')} | model alpha {_num(d['model_alpha'], '.3f')}")
     if data["derivatives"]:
         print(f"derivatives ({data['derivatives_unit']}), regressed on "
               f"{data['derivatives_rates']}:")
@@ -163,45 +193,6 @@ def _print(data: dict) -> None:
             ratio = None if t is None else (row["estimate"] - t) / row["standard_error"]
             print(f"  {row['name']:12s} {row['estimate']:10.4f} {row['standard_error']:9.4f} "
                   f"{_num(t, '9.4f'):>9s} {_num(ratio, '9.2f'):>9s}")
-
-
-def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
-                    air_relative: bool = False):
-    """`harness.flight.identification.identify_run` of a run folder as `harness identify` reads
-    it: with the simulation's truth of the derivatives and the linear loop of the card's
-    faults at mid-record (at the analysed windows' mean airspeed with `at_mean_airspeed`;
-    the derivatives on the air-relative body rates with `air_relative`)."""
-    import numpy as np
-
-    from harness.aircraft.sim import FT, T2Sim
-    from harness.aircraft.trim import trim
-    from harness.core.errors import HarnessError
-    from harness.flight import record
-    from harness.flight.faulted_loop import card_plant
-    from harness.flight.identification import RunExcitation, identify_run
-    from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
-
-    manifest, history = record.read_run(folder)
-    ex = RunExcitation.from_manifest(folder, manifest)
-    trim_deg = manifest.get("trim")
-    if not isinstance(trim_deg, dict):
-        raise HarnessError(f"run {folder}: the manifest has no trim")
-    sim = T2Sim()
-    tp = trim_of(trim_deg, sim)
-    geometry = trim_geometry(tp, sim)
-    card = _card_of(folder, manifest)
-    n0, n1 = ex.analysed
-    t_mid = 0.5 * (n0 + n1) * ex.dt_s
-    truth = true_derivatives(tp, sim, card, t_mid)
-    faults = card.faults if card is not None else []
-    lin_tp, v_mean = tp, None
-    if at_mean_airspeed:
-        if "V" not in history.columns or len(history) < n1:
-            raise HarnessError(f"run {folder} has no airspeed column V over its windows")
-        v_mean = float(np.mean(history["V"].to_numpy(dtype=float)[n0:n1]))  # m/s
-        lin_tp = trim(float(trim_deg["alt_ft"]), airspeed_ft_s=v_mean / FT, sim=sim)
-    return identify_run(folder, truth, geometry, draws, plant_for=lambda design: card_plant(
-        design, lin_tp, sim, faults, t_mid, v_mean), air_relative=air_relative)
 
 
 def _identify(args: argparse.Namespace) -> int:
@@ -227,6 +218,8 @@ def _identify(args: argparse.Namespace) -> int:
     if args.window_periods is not None or args.step_s is not None:
         raise HarnessError("--window-periods and --step-s set the sliding windows: add "
                            "--sliding")
+    from harness.flight.identified_run import identify_folder
+
     result = identify_folder(folder, args.draws, args.at_mean_airspeed, args.air_relative_rates)
     data = report(result)
     if not args.no_plots:
@@ -246,25 +239,9 @@ def _show(args: argparse.Namespace, data: dict, table, written: str) -> int:
     return 0
 
 
-def _card_of(folder: Path, manifest: dict):
-    """The card the run flew (its faults set the truth and the linear loop): the copy the run
-    kept, else the manifest's card file; None if neither can be read."""
-    from harness.cards.loading import load_card
-    from harness.core.errors import HarnessError
-    from harness.flight import record
-
-    for path in (folder / record.CARD_TEXT_FILE, manifest.get("card_file")):
-        if path and Path(path).is_file():
-            try:
-                return load_card(path)
-            except HarnessError:
-                continue
-    return None
-
-
 def loop_pngs(result) -> dict[str, bytes]:
     """{BODE_FILE: PNG, NYQUIST_FILE: PNG} of a run's identified loops (`identify_run`)
-    beside the linear prediction."""
+    beside the linear prediction and the identified model's."""
     import numpy as np
 
     from controllers.identification.loop_margins import single_loops
@@ -276,14 +253,17 @@ def loop_pngs(result) -> dict[str, bytes]:
     sd_diag = np.diagonal(est.std, axis1=1, axis2=2)
     rel = sd_diag / np.abs(s_diag)  # l = 1/S_ii - 1: relative error of 1/S_ii, first order
     rel = rel * np.abs(1.0 + loops) / np.maximum(np.abs(loops), 1e-12)
-    band = (None, None) if lin is None else (lin.fine_rad_s, lin.fine_single_loops)
-    if lin is not None:
-        keep = (band[0] >= 0.5 * m.frequencies_rad_s[0]) & (band[0] <= 2 * m.frequencies_rad_s[-1])
-        band = (band[0][keep], band[1][keep])
+    models = {}
+    for label, pred in (("linear model", lin), ("identified model", result.model and
+                                                  result.model.prediction)):
+        if pred is not None:
+            keep = ((pred.fine_rad_s >= 0.5 * m.frequencies_rad_s[0])
+                    & (pred.fine_rad_s <= 2 * m.frequencies_rad_s[-1]))
+            models[label] = (pred.fine_rad_s[keep], pred.fine_single_loops[keep])
     title = f"{result.folder.parent.name}/{result.folder.name}: plant-input loops"
-    return {BODE_FILE: bode_png(m.loop_names, m.frequencies_rad_s, loops, rel, band[0], band[1],
-                                title),
-            NYQUIST_FILE: nyquist_png(m.loop_names, loops, band[1], title)}
+    return {BODE_FILE: bode_png(m.loop_names, m.frequencies_rad_s, loops, rel, models, title),
+            NYQUIST_FILE: nyquist_png(m.loop_names, loops,
+                                      {k: v[1] for k, v in models.items()}, title)}
 
 
 def _plots(result, folder: Path, atomic_path) -> None:

@@ -135,10 +135,10 @@ def _identified(folder: Path, card_id: str, manifests: dict[str, dict]
         NYQUIST_FILE,
         SLIDING_DATA,
         SLIDING_FILE,
-        identify_folder,
         loop_pngs,
         sliding_plot,
     )
+    from harness.flight.identified_run import identify_folder
 
     out: dict[str, tuple[str, bytes]] = {}
     sliding: dict[str, dict] = {}

@@ -150,17 +150,27 @@ def design_from_trim(tp, sim=None, gamma_scale: float = 1.0, kappa_e: float | No
         raise HarnessError(f"design at {tp.alt_ft:g} ft: {exc}") from None
 
 
-def vehicle_loop() -> LoopDynamics:
-    """The T2's loop dynamics besides the airframe (aircraft/gtm_t2/t2_params.json): 5 Hz
-    actuators; delays: actuator command, AirSTAR's uplink and sensor bus, half a frame of
-    the controller's hold; the 16 Hz anti-aliasing filter."""
-    from harness.aircraft.sim import FRAME_DT, model_params
+def command_path() -> tuple[float, float]:
+    """(delay s, actuator bandwidth Hz) of the T2's path from a surface command at the plant
+    input to the surface's position (aircraft/gtm_t2/t2_params.json): AirSTAR's uplink and the
+    actuator's command delay, then the first-order actuator."""
+    from harness.aircraft.sim import model_params
 
     p = model_params()
-    lat = p["loop_latencies"]
-    delay = (p["actuators"]["command_delay_s"] + lat["uplink_delay_s"]
-             + lat["sensor_bus_delay_s"] + 0.5 * FRAME_DT)
-    return LoopDynamics(actuator_hz=float(p["actuators"]["bandwidth_hz"]), delay_s=delay,
+    return (p["actuators"]["command_delay_s"] + p["loop_latencies"]["uplink_delay_s"],
+            float(p["actuators"]["bandwidth_hz"]))
+
+
+def vehicle_loop() -> LoopDynamics:
+    """The T2's loop dynamics besides the airframe (aircraft/gtm_t2/t2_params.json): 5 Hz
+    actuators; delays: actuator command, AirSTAR's uplink (`command_path`) and sensor bus,
+    half a frame of the controller's hold; the 16 Hz anti-aliasing filter."""
+    from harness.aircraft.sim import FRAME_DT, model_params
+
+    lat = model_params()["loop_latencies"]
+    command_delay, actuator_hz = command_path()
+    delay = command_delay + lat["sensor_bus_delay_s"] + 0.5 * FRAME_DT
+    return LoopDynamics(actuator_hz=actuator_hz, delay_s=delay,
                         filter_hz=float(lat["anti_aliasing_hz"]))
 
 

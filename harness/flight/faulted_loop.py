@@ -132,10 +132,18 @@ def faulted_plant(design: Design, tp: TrimPoint, sim: T2Sim, state: FaultState,
     missing = _unmodelled(state)
     if missing:
         raise UnmodelledFault(f"no linear model of {', '.join(missing)}")
-    delays = channel_delays(design, state.latency_s)
-    a_p, b_seg = linearized_under(tp, sim, state).subsystem(PLANT_STATES, design.segments)
+    return design_plant(design, linearized_under(tp, sim, state),
+                        channel_delays(design, state.latency_s), describe(state), airspeed_m_s)
+
+
+def design_plant(design: Design, model: LinearModel, delay_s: np.ndarray, description: str,
+                 airspeed_m_s: float | None = None) -> FaultedPlant:
+    """A linearized T2 `model` (`harness.aircraft.linearize`) in the coordinates of `design`
+    (its plant states, its channels' mixing, its integrators), with `delay_s` (M,) of input
+    latency per design channel."""
+    a_p, b_seg = model.subsystem(PLANT_STATES, design.segments)
     a, b, _ = augment_with_integrators(a_p, b_seg @ design.mixing)
-    return FaultedPlant(a, b, delays, describe(state), airspeed_m_s)
+    return FaultedPlant(a, b, np.asarray(delay_s, dtype=float), description, airspeed_m_s)
 
 
 def card_plant(design: Design, tp: TrimPoint, sim: T2Sim, faults: list, t_s: float,

@@ -37,9 +37,9 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pandas as pd
@@ -70,6 +70,9 @@ from harness.cards.metric_names import IDENTIFIED
 from harness.core.errors import HarnessError
 from harness.flight import record
 
+if TYPE_CHECKING:
+    from harness.flight.identified_model import ModelMargins
+
 LINEAR_LAWS = ("baseline", "dfmrac", "dfmrac_alr", "mrac")  # laws with a linear loop
 MARGIN_DRAWS = 200
 FT = 0.3048  # m per ft
@@ -80,7 +83,7 @@ ROLL_ROW = ("beta", "p_hat", "r_hat", "delta_a", "delta_r")
 COEFFICIENTS = {"alpha": "C_m_alpha", "q_hat": "C_m_q", "delta_e": "C_m_delta_e",
                 "beta": "C_l_beta", "p_hat": "C_l_p", "r_hat": "C_l_r", "delta_a": "C_l_delta_a",
                 "delta_r": "C_l_delta_r"}
-REPORTED = ("C_m_alpha", "C_m_q", "C_m_delta_e", "C_l_p", "C_l_delta_a")
+REPORTED = tuple(COEFFICIENTS.values())   # every row's, in row order
 UNDAMAGED_LOOP = "the design's (undamaged T2, design.json)"
 # the body rates the derivatives are regressed on (`RunIdentification.rates`)
 MEASURED_RATES = "the measured body rates p, q, r (as a flight test has them)"
@@ -175,9 +178,14 @@ class RunIdentification:
     flight_s: float                         # flight seconds the analysed windows took
     linear_loop: str = UNDAMAGED_LOOP       # which linear loop `linear` is (or why none)
     rates: str = MEASURED_RATES             # the body rates the derivatives were regressed on
+    rows: dict[str, RowEstimate] = field(default_factory=dict)  # the equation error's rows
+    model: ModelMargins | None = None       # the law around the identified model
+    model_loop: str = "none: not computed"  # what `model` is (or why none)
 
 
-def _column(history: pd.DataFrame, name: str, folder: Path, n1: int) -> np.ndarray:
+def run_column(history: pd.DataFrame, name: str, folder: Path, n1: int) -> np.ndarray:
+    """The run's column `name` as floats; one-line HarnessError if it is missing or shorter
+    than the analysed windows' end `n1`."""
     if name not in history.columns:
         raise HarnessError(f"run {folder} has no column {name!r}; it was not flown with a "
                            f"plant-input excitation of this harness")
@@ -206,16 +214,14 @@ def design_channel_set(design: Design) -> str:
     raise HarnessError(f"the run's design has channels {design.channels} of no known set")
 
 
-def linear_prediction(design: Design, law: str, channels: tuple[str, ...], w: np.ndarray,
+def plant_input_loops(design: Design, law: str, channels: tuple[str, ...],
                       plant: LinearPlant | None = None, gains: dict | None = None
-                      ) -> LinearPrediction | None:
-    """The linear model's plant-input loop through the excitation channels at `w` (rad/s),
-    and its margins on a fine grid; None for a law with no linearization. `plant`: the
-    faulted airframe the design's law flies (`harness.flight.faulted_loop`; None: the
-    design's own); `gains`: the card controller's overrides of the law's parameters (as the
-    shipped factories apply them, `controllers.law`)."""
-    if law not in LINEAR_LAWS:
-        return None
+                      ) -> Callable[[np.ndarray], np.ndarray]:
+    """w (rad/s) -> (len(w), n, n): the design's linear plant-input loop of `law` seen through
+    the excitation channels, L_n = S_n^-1 - I with S_n the channel-space sensitivity. `plant`:
+    the airframe the law flies (None: the design's own); `gains`: the card controller's
+    overrides of the law's parameters (as the shipped factories apply them,
+    `controllers.law`)."""
     params = None
     if gains and law != "baseline":
         base = design.mrac if law == "mrac" else design.dfmrac
@@ -232,7 +238,22 @@ def linear_prediction(design: Design, law: str, channels: tuple[str, ...], w: np
         s_n = p[None] @ np.linalg.inv(eye + full) @ d[None]          # P S D
         return np.linalg.inv(s_n) - np.eye(len(channels))[None]      # L_n = S_n^-1 - I
 
-    fine = np.logspace(-2, 3, 2001)
+    return through_channels
+
+
+MARGIN_GRID_RAD_S = np.logspace(-2, 3, 2001)  # the linear margins' grid (rad/s)
+
+
+def linear_prediction(design: Design, law: str, channels: tuple[str, ...], w: np.ndarray,
+                      plant: LinearPlant | None = None, gains: dict | None = None
+                      ) -> LinearPrediction | None:
+    """The linear model's plant-input loop through the excitation channels at `w` (rad/s),
+    and its margins on a fine grid; None for a law with no linearization. `plant`, `gains`:
+    as in `plant_input_loops`."""
+    if law not in LINEAR_LAWS:
+        return None
+    through_channels = plant_input_loops(design, law, channels, plant, gains)
+    fine = MARGIN_GRID_RAD_S
     loops = through_channels(fine)
     disk = disk_margin_of(through_channels)
     return LinearPrediction(w, through_channels(w),
@@ -241,12 +262,18 @@ def linear_prediction(design: Design, law: str, channels: tuple[str, ...], w: np
                             disk.phase_margin_deg, fine, single_loops(loops))
 
 
+def effector_axes() -> np.ndarray:
+    """(16, 3) the ganged roll, pitch and yaw axes (rad of segment per rad): the equation
+    error's delta_a, delta_e, delta_r are the segment positions projected on them."""
+    from harness.cards.excitation import channel_directions
+
+    return channel_directions(["roll", "pitch", "yaw"], "airstar")
+
+
 def _effectors(history: pd.DataFrame, trim_deg: dict, n: int) -> dict[str, np.ndarray]:
     """Symmetric elevator, antisymmetric aileron and rudder positions (rad from trim): the
     projections of the segment positions on the ganging's axis directions."""
-    from harness.cards.excitation import channel_directions
-
-    axes = channel_directions(["roll", "pitch", "yaw"], "airstar")           # (16, 3)
+    axes = effector_axes()                                                  # (16, 3)
     trim = np.radians([trim_deg[s] for s in SEGMENTS])
     # row k: the positions JSBSim's aero used in frame k (with the state of row k + 1)
     pos = np.column_stack([history[f"{s}_pos"].to_numpy(dtype=float)[:n] for s in SEGMENTS])
@@ -272,10 +299,10 @@ def estimate_derivatives(history: pd.DataFrame, ex: RunExcitation, trim: dict,
     # positions of row k - 1 go with the state of row k (measured on a calm OMS record:
     # p[k+1] - p[k] = dt pdot[k-1] to 2e-9 of the largest step; paired with row k, calm-air
     # C_m_alpha came out 3.5 % low). n0 > 0: the first window is never analysed.
-    h = {k: _column(history, k, folder, n1)[n0:n1] for k in STATE_COLUMNS}
-    h.update({k: _column(history, k, folder, n1)[n0 - 1:n1 - 1] for k in ACCELERATION_COLUMNS})
+    h = {k: run_column(history, k, folder, n1)[n0:n1] for k in STATE_COLUMNS}
+    h.update({k: run_column(history, k, folder, n1)[n0 - 1:n1 - 1] for k in ACCELERATION_COLUMNS})
     if air_relative:  # recorded with the accelerations: the rows of the state after them
-        h.update({k: _column(history, f"{k}_aero", folder, n1)[n0 - 1:n1 - 1] for k in "pqr"})
+        h.update({k: run_column(history, f"{k}_aero", folder, n1)[n0 - 1:n1 - 1] for k in "pqr"})
     eff = {k: x[n0 - 1:n1 - 1] for k, x in _effectors(history, trim["surfaces"], n1).items()}
     # the frame's own dynamic pressure and airspeed: the T2 has no autothrottle, and the OMS's
     # drag slows it (measured: 50 -> 48 m/s over the 1 deg card, 50 -> 35 m/s at 3 deg), so
@@ -312,14 +339,15 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
     derivatives, `truth` ({coefficient: value}) their truth column. `plant_for(design)`: the
     airframe for the linear prediction when it is not the design's own (the run's faults in
     force, or another airspeed; None: the design's; `UnmodelledFault`: no prediction);
-    `air_relative`: the derivatives on the aero model's air-relative body rates.
+    `air_relative`: the derivatives on the aero model's air-relative body rates (`rows` of
+    the result; its `model`: `harness.flight.identified_run`).
     One-line HarnessError for a run that cannot be identified."""
     folder = Path(folder)
     manifest, history = record.read_run(folder)
     ex = RunExcitation.from_manifest(folder, manifest)
     n0, n1 = ex.analysed
-    r = np.column_stack([_column(history, f"oms_{c}", folder, n1)[n0:n1] for c in ex.channels])
-    u = np.column_stack([_column(history, f"u_plant_{c}", folder, n1)[n0:n1]
+    r = np.column_stack([run_column(history, f"oms_{c}", folder, n1)[n0:n1] for c in ex.channels])
+    u = np.column_stack([run_column(history, f"u_plant_{c}", folder, n1)[n0:n1]
                          for c in ex.channels])
     law = str((manifest.get("controller") or {}).get("law", ""))
     if geometry is not None and "trim" not in manifest:
@@ -357,7 +385,7 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
     derivs.sort(key=lambda d: REPORTED.index(d.name))
     return RunIdentification(folder, law, ex, est, margins, linear, tuple(derivs),
                              (n1 - n0) * ex.dt_s, linear_loop,
-                             AIR_RELATIVE_RATES if air_relative else MEASURED_RATES)
+                             AIR_RELATIVE_RATES if air_relative else MEASURED_RATES, rows)
 
 
 def identified_metrics(history: pd.DataFrame, plan_excitation, seed: int,
@@ -439,8 +467,8 @@ def sliding_run(folder: str | Path, periods: int = DEFAULT_PERIODS, step_s: floa
     ex = RunExcitation.from_manifest(folder, manifest)
     step = ex.window_frames if step_s is None else step_frames_of(step_s, ex.dt_s)
     n0, n1 = ex.analysed
-    r = np.column_stack([_column(history, f"oms_{c}", folder, n1)[n0:n1] for c in ex.channels])
-    u = np.column_stack([_column(history, f"u_plant_{c}", folder, n1)[n0:n1]
+    r = np.column_stack([run_column(history, f"oms_{c}", folder, n1)[n0:n1] for c in ex.channels])
+    u = np.column_stack([run_column(history, f"u_plant_{c}", folder, n1)[n0:n1]
                          for c in ex.channels])
     law = str((manifest.get("controller") or {}).get("law", ""))
     try:

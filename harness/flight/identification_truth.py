@@ -14,12 +14,14 @@ import math
 import numpy as np
 
 from harness.aircraft.linearize import cm_alpha
-from harness.aircraft.sim import FT, SEGMENTS, AircraftState, T2Sim
+from harness.aircraft.sim import FT, AircraftState, T2Sim
 from harness.aircraft.trim import TrimPoint, trim
 from harness.cards.card import Card
-from harness.flight.faults import fault_state
+from harness.flight.faults import FaultState, fault_state
+from harness.flight.identification import effector_axes
 
-DELTA = 0.005  # rad (alpha, beta, surfaces) and dimensionless rate (q c/2V, p b/2V)
+DELTA = 0.005  # rad (alpha, beta, surfaces) and dimensionless rate (q c/2V, p b/2V, r b/2V)
+
 
 
 def trim_of(manifest_trim: dict, sim: T2Sim) -> TrimPoint:
@@ -41,24 +43,27 @@ def trim_geometry(tp: TrimPoint, sim: T2Sim) -> dict[str, float]:
 
 def true_derivatives(tp: TrimPoint, sim: T2Sim, card: Card | None = None, t_s: float = 0.0,
                      cm_alpha_nominal: float | None = None) -> dict[str, float]:
-    """C_m_alpha, C_m_q, C_m_delta_e, C_l_p, C_l_delta_a (1/rad) of the model at the trim,
-    with `card`'s fault state at sim time `t_s` set on it (None: the undamaged model)."""
+    """The pitch and roll moment derivatives (1/rad) of the model at the trim, with `card`'s
+    fault state at sim time `t_s` set on it (None: the undamaged model; `sim` is left with no
+    faults set): one per regressor of
+    the equation error's rows (`harness.flight.identification.COEFFICIENTS`), C_m_alpha, C_m_q,
+    C_m_delta_e, C_l_beta, C_l_p, C_l_r, C_l_delta_a, C_l_delta_r; the rates per unit of
+    q c/2V, p b/2V, r b/2V, the surfaces per rad of the ganged axis (`effector_axes`)."""
     st = tp.state
     v = math.sqrt(st.u ** 2 + st.v ** 2 + st.w ** 2)       # m/s
     v_ft = v / FT                                            # ft/s, as c and b
     alpha0 = math.atan2(st.w, st.u)
-    if card is not None and card.faults:
+    faulted = card is not None and bool(card.faults)
+    if faulted:
         nominal = cm_alpha(tp, sim) if cm_alpha_nominal is None else cm_alpha_nominal
         fault_state(card.faults, t_s).apply_to(sim, nominal, alpha0)
     geometry = trim_geometry(tp, sim)
     c, b = geometry["cbar_ft"], geometry["b_ft"]
-    elev = np.array([1.0 if s.startswith("elevator") else 0.0 for s in SEGMENTS])
-    ail = np.array([1.0 if s == "aileron_l" else -1.0 if s == "aileron_r" else 0.0
-                    for s in SEGMENTS])
 
-    def coefficient(alpha: float = alpha0, q: float = 0.0, p: float = 0.0,
-                    surfaces: np.ndarray | None = None) -> tuple[float, float]:
-        s = AircraftState(v * math.cos(alpha), st.v, v * math.sin(alpha), p, q, 0.0,
+    def coefficient(alpha: float = alpha0, beta: float = 0.0, p: float = 0.0, q: float = 0.0,
+                    r: float = 0.0, surfaces: np.ndarray | None = None) -> tuple[float, float]:
+        s = AircraftState(v * math.cos(beta) * math.cos(alpha), v * math.sin(beta),
+                          v * math.cos(beta) * math.sin(alpha), p, q, r,
                           st.phi, st.theta, st.psi, st.h)
         sim.derivatives(s, tp.surfaces_rad if surfaces is None else surfaces, tp.throttle)
         qs = sim["aero/qbar-psf"] * sim["metrics/Sw-sqft"]
@@ -71,11 +76,16 @@ def true_derivatives(tp: TrimPoint, sim: T2Sim, card: Card | None = None, t_s: f
         minus = coefficient(**{k: h(-DELTA)})[i]
         return (plus - minus) / (2 * DELTA)
 
-    base = tp.surfaces_rad
+    base, axes = tp.surfaces_rad, effector_axes()
     out = {"C_m_alpha": central(0, alpha=lambda d: alpha0 + d),
            "C_m_q": central(0, q=lambda d: d * 2 * v_ft / c),
-           "C_m_delta_e": central(0, surfaces=lambda d: base + d * elev),
+           "C_m_delta_e": central(0, surfaces=lambda d: base + d * axes[:, 1]),
+           "C_l_beta": central(1, beta=lambda d: d),
            "C_l_p": central(1, p=lambda d: d * 2 * v_ft / b),
-           "C_l_delta_a": central(1, surfaces=lambda d: base + d * ail)}
+           "C_l_r": central(1, r=lambda d: d * 2 * v_ft / b),
+           "C_l_delta_a": central(1, surfaces=lambda d: base + d * axes[:, 0]),
+           "C_l_delta_r": central(1, surfaces=lambda d: base + d * axes[:, 2])}
+    if faulted:
+        FaultState(t=0.0).apply_to(sim, nominal, alpha0)
     sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
     return out

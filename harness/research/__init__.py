@@ -5,7 +5,8 @@ integrator; no JSBSim), `numerics` (the control-theory pieces only those example
 seed's plants, Riccati and LQG/LTR designs, output feedback, the DF-MRAC bounds),
 `airstar_readings` and `damage_readings` (the seed's AirSTAR and damage findings under each
 reading of its text), `seed_channels` (experiments with the seed's Section 4.7 channel set),
-`airstar_cards` (the AirSTAR cards' study over law settings).
+`airstar_cards` (the AirSTAR cards' study over law settings), `identification_seeds` (the
+undamaged OMS card over turbulence seeds: the scatter of one maneuver's margins).
 
 The product (cards, flight, link, results, campaigns) reads without this package; the laws a
 card can fly stay in `controllers`.

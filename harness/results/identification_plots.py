@@ -32,9 +32,9 @@ def _png(fig) -> bytes:
 
 
 def bode_png(names: Sequence[str], w: np.ndarray, identified: np.ndarray, rel_std: np.ndarray,
-             w_model: np.ndarray | None, model: np.ndarray | None, title: str) -> bytes:
+             models: Mapping[str, tuple[np.ndarray, np.ndarray]], title: str) -> bytes:
     """Bode plot: identified l_i (K, n) at w (rad/s) with relative 1-sigma `rel_std` (K, n),
-    the model's l_i (K', n) at w_model (or None)."""
+    and each model's l_i: {label: (w' (K',) rad/s, l (K', n))}."""
     plt = _pyplot()
     n = len(names)
     fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6), squeeze=False, sharex=True)
@@ -46,9 +46,9 @@ def bode_png(names: Sequence[str], w: np.ndarray, identified: np.ndarray, rel_st
         mag.errorbar(w, db, yerr=err_db, fmt="o", ms=4, label="identified (1 sigma)")
         ph.errorbar(w, np.degrees(np.angle(g)), yerr=np.degrees(np.minimum(rel_std[:, i], 3.1)),
                     fmt="o", ms=4)
-        if model is not None:
-            mag.semilogx(w_model, 20 * np.log10(np.abs(model[:, i])), "-", label="linear model")
-            ph.semilogx(w_model, np.degrees(np.angle(model[:, i])), "-")
+        for (label, (w_model, model)), style in zip(models.items(), ("-", "--"), strict=False):
+            mag.semilogx(w_model, 20 * np.log10(np.abs(model[:, i])), style, label=label)
+            ph.semilogx(w_model, np.degrees(np.angle(model[:, i])), style)
         mag.axhline(0.0, color="0.6", lw=0.8)
         ph.axhline(-180.0, color="0.6", lw=0.8)
         ph.axhline(180.0, color="0.6", lw=0.8)
@@ -65,9 +65,10 @@ def bode_png(names: Sequence[str], w: np.ndarray, identified: np.ndarray, rel_st
     return _png(fig)
 
 
-def nyquist_png(names: Sequence[str], identified: np.ndarray, model: np.ndarray | None,
-                title: str) -> bytes:
-    """Nyquist plot of each loop: identified points, the model's curve, the unit circle and -1."""
+def nyquist_png(names: Sequence[str], identified: np.ndarray,
+                models: Mapping[str, np.ndarray], title: str) -> bytes:
+    """Nyquist plot of each loop: identified points, each model's curve ({label: l (K', n)}),
+    the unit circle and -1."""
     plt = _pyplot()
     n = len(names)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.2), squeeze=False)
@@ -76,8 +77,8 @@ def nyquist_png(names: Sequence[str], identified: np.ndarray, model: np.ndarray 
         ax = axes[0, i]
         ax.plot(circle.real, circle.imag, color="0.7", lw=0.8)
         ax.plot([-1], [0], "r+", ms=12)
-        if model is not None:
-            ax.plot(model[:, i].real, model[:, i].imag, "-", label="linear model")
+        for (label, model), style in zip(models.items(), ("-", "--"), strict=False):
+            ax.plot(model[:, i].real, model[:, i].imag, style, label=label)
         ax.plot(identified[:, i].real, identified[:, i].imag, "o", ms=4, label="identified")
         ax.set_xlim(-3, 2)
         ax.set_ylim(-2.5, 2.5)

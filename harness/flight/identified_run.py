@@ -1,0 +1,132 @@
+"""A run folder read as `harness identify` reads it: `identification.identify_run` with the
+simulation's truth of the derivatives, the linear loop of the card's faults at mid-record,
+and the margins of the design's law around the identified model
+(`harness.flight.identified_model`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from controllers.design import Design
+from controllers.identification.errors import IdentificationInputError
+from controllers.identification.time_delay import path_delays
+from harness.aircraft.sim import FT, SEGMENTS, T2Sim
+from harness.aircraft.trim import trim
+from harness.cards.excitation import channel_directions
+from harness.cards.loading import load_card
+from harness.core.errors import HarnessError
+from harness.flight import record
+from harness.flight.design import command_path
+from harness.flight.faulted_loop import card_plant
+from harness.flight.identification import (
+    DESIGN_FILE,
+    RunExcitation,
+    RunIdentification,
+    design_channel_set,
+    identify_run,
+    run_column,
+)
+from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
+from harness.flight.identified_model import MODEL_DRAWS, ModelPrior, model_margins, model_prior
+
+
+def card_of(folder: Path, manifest: dict):
+    """The card the run flew (its faults set the truth and the linear loop): the copy the run
+    kept, else the manifest's card file; None if neither can be read."""
+    for path in (folder / record.CARD_TEXT_FILE, manifest.get("card_file")):
+        if path and Path(path).is_file():
+            try:
+                return load_card(path)
+            except HarnessError:
+                continue
+    return None
+
+
+def surface_delays(history: pd.DataFrame, ex: RunExcitation, trim_deg: dict, design: Design,
+                   actuator_hz: float, folder: Path = Path(".")) -> np.ndarray:
+    """(n,) s: the measured delay of each excitation channel from its command at the plant
+    input (``u_plant_<ch>``) to its surfaces' positions (``<segment>_pos`` from trim, projected
+    on the channel as the command is), over the analysed windows at the channel's own lines,
+    the first-order actuator at `actuator_hz` (Hz) taken out."""
+    n0, n1 = ex.analysed
+    column = partial(run_column, history, folder=folder, n1=n1)
+    projection = np.linalg.pinv(channel_directions(list(ex.channels),
+                                                   design_channel_set(design)))   # (n, 16)
+    trim = np.radians([trim_deg[s] for s in SEGMENTS])
+    pos = np.column_stack([column(f"{s}_pos")[n0:n1] for s in SEGMENTS])
+    u = np.column_stack([column(f"u_plant_{c}")[n0:n1] for c in ex.channels])
+    try:
+        return path_delays(u, (pos - trim) @ projection.T, ex.dt_s, ex.window_frames,
+                           ex.harmonics, actuator_hz)
+    except IdentificationInputError as exc:
+        raise HarnessError(f"run {folder}: {exc}") from None
+
+
+def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
+                    air_relative: bool = False) -> RunIdentification:
+    """`identify_run` of a run folder with the truth of its derivatives, the linear loop of the
+    card's faults at mid-record (at the analysed windows' mean airspeed with
+    `at_mean_airspeed`), the derivatives on the air-relative body rates with `air_relative`,
+    and the identified model's margins (at most `MODEL_DRAWS` of `draws`)."""
+    folder = Path(folder)
+    manifest, history = record.read_run(folder)
+    ex = RunExcitation.from_manifest(folder, manifest)
+    trim_deg = manifest.get("trim")
+    if not isinstance(trim_deg, dict):
+        raise HarnessError(f"run {folder}: the manifest has no trim")
+    sim = T2Sim()
+    tp = trim_of(trim_deg, sim)
+    geometry = trim_geometry(tp, sim)
+    card = card_of(folder, manifest)
+    n0, n1 = ex.analysed
+    t_mid = 0.5 * (n0 + n1) * ex.dt_s
+    truth = true_derivatives(tp, sim, card, t_mid)
+    prior = model_prior(tp, sim)
+    faults = card.faults if card is not None else []
+    lin_tp, v_mean = tp, None
+    if at_mean_airspeed:
+        if "V" not in history.columns or len(history) < n1:
+            raise HarnessError(f"run {folder} has no airspeed column V over its windows")
+        v_mean = float(np.mean(history["V"].to_numpy(dtype=float)[n0:n1]))  # m/s
+        lin_tp = trim(float(trim_deg["alt_ft"]), airspeed_ft_s=v_mean / FT, sim=sim)
+    result = identify_run(folder, truth, geometry, draws, plant_for=lambda design: card_plant(
+        design, lin_tp, sim, faults, t_mid, v_mean), air_relative=air_relative)
+    return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS))
+
+
+def with_model(result: RunIdentification, manifest: dict, history, prior: ModelPrior,
+               draws: int) -> RunIdentification:
+    """`result` with the margins of the design's law around the prior with the run's
+    estimated derivatives and its measured command-to-surface delays beyond the design's
+    (`model`), and what that loop is, in words (`model_loop`; or why there is none)."""
+    folder, ex = result.folder, result.excitation
+    design_file = folder / DESIGN_FILE
+    if not result.rows:
+        return replace(result, model_loop="none: no derivatives")
+    if not design_file.is_file():
+        return replace(result, model_loop=f"none: the run folder has no {DESIGN_FILE}")
+    design = Design.from_json(design_file.read_text())
+    nominal, actuator_hz = command_path()
+    delays = surface_delays(history, ex, manifest["trim"]["surfaces"], design, actuator_hz,
+                            folder)
+    gains = (manifest.get("controller") or {}).get("gains")
+    try:
+        model = model_margins(design, result.law, ex.channels,
+                              result.response.frequencies_rad_s, prior, result.rows,
+                              delays - nominal, gains, draws, int(manifest.get("seed", 0)))
+    except ValueError as exc:
+        return replace(result, model_loop=f"none: {exc}")
+    if model is None:
+        return replace(result, model_loop=f"none: the law {result.law!r} has no linearization")
+    measured = ", ".join(f"{c} {1e3 * d:.1f} ms" for c, d in zip(ex.channels, delays,
+                                                                 strict=True))
+    return replace(result, model=model, model_loop=(
+        f"the design's law on the undamaged T2 at the trim with the identified "
+        f"{', '.join(model.coefficients)}, and the command-to-surface delays measured "
+        f"({measured}; the design's {1e3 * nominal:.1f} ms); {model.kept}"))
