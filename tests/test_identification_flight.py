@@ -45,6 +45,8 @@ IDENTIFY_CARD = CARD.replace("id: oms-wiring", "id: oms-identify").replace(
     "").replace("environment:", """pass_criteria:
   - expr: "baseline.identified.delay_margin_s >= 0.12"
     why: "gate on the measured margin"
+  - expr: "baseline.identified.model_delay_margin_s >= 0.12"
+    why: "and on the identified model's"
 environment:""")
 
 
@@ -228,6 +230,11 @@ def test_identify_prints_margins_and_derivatives_and_writes_plots(identify_run, 
         assert (identify_run / name).read_bytes()[:4] == b"\x89PNG"
     metrics = json.loads((identify_run / "metrics.json").read_text())
     assert metrics["identified"]["delay_margin_s"] == pytest.approx(cdm["identified"])
+    # the runner's identified model is identify's (to the prior's last digits: JSBSim's
+    # central differences move with the sim's state history)
+    assert metrics["identified"]["model_delay_margin_s"] == pytest.approx(cdm["model"], rel=1e-9)
+    assert metrics["identified"]["model_disk_alpha"] == pytest.approx(
+        data["disk_margin"]["model_alpha"], rel=1e-9)
     assert metrics["identified"]["delay_margin_floor_s"] == pytest.approx(cdm["identified_floor"])
     assert main(["identify", str(identify_run), "--no-plots"]) == 0
     assert f"at least {cdm['identified_floor']:.3f} s (|lambda| within 2 sigma of 1 at" in (
@@ -255,6 +262,8 @@ FAULTED_CARD = IDENTIFY_CARD.replace("id: oms-identify", "id: oms-identify-fault
     """pass_criteria:
   - expr: "baseline.identified.delay_margin_s >= 0.12"
     why: "gate on the measured margin"
+  - expr: "baseline.identified.model_delay_margin_s >= 0.12"
+    why: "and on the identified model's"
 """, f"""faults:
   - {{kind: cm_alpha, start_s: 0.0, fraction: -0.5, method: aero}}
   - {{kind: cl_p, start_s: 0.0, increment: 0.2, method: aero}}

@@ -23,7 +23,9 @@ SCALARS: tuple[str, ...] = ("flown_s", "verdict")
 # identified.<name>, SI, dB and deg where named
 IDENTIFIED: tuple[str, ...] = ("delay_margin_s", "delay_margin_std_s", "delay_margin_floor_s",
                                "disk_alpha", "disk_alpha_std", "disk_gain_margin_db",
-                               "disk_phase_margin_deg")
+                               "disk_phase_margin_deg",
+                               # the identified model's (`harness.flight.identified_run`)
+                               "model_delay_margin_s", "model_disk_alpha")
 STRING_METRICS: tuple[str, ...] = ("verdict",)  # every other metric is a number (or None)
 
 

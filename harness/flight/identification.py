@@ -390,15 +390,16 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
 
 def identified_metrics(history: pd.DataFrame, plan_excitation, seed: int,
                        draws: int = MARGIN_DRAWS) -> dict[str, float | None]:
-    """The ``identified.*`` metrics (`harness.cards.metric_names.IDENTIFIED`) of a flown
-    history with the plan's excitation (`harness.flight.plan.PlantExcitation`); all None when
+    """The loop's ``identified.*`` metrics (`harness.cards.metric_names.IDENTIFIED` less the
+    identified model's, `harness.flight.identified_run.model_metrics`) of a flown history
+    with the plan's excitation (`harness.flight.plan.PlantExcitation`); all None when
     the run ended before the last window or the estimate cannot be made."""
     d = plan_excitation.design
     ex = RunExcitation(plan_excitation.channels, d.dt_s, plan_excitation.start_frame,
                        d.window_frames, d.windows, d.harmonics,
                        tuple(d.relative_peak_factors))
     n0, n1 = ex.analysed
-    empty = {k: None for k in IDENTIFIED}
+    empty = {k: None for k in IDENTIFIED if not k.startswith("model_")}  # the loop's only
     if len(history) < n1:
         return empty
     r = np.column_stack([history[f"oms_{c}"].to_numpy(dtype=float)[n0:n1] for c in ex.channels])

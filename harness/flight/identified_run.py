@@ -17,7 +17,7 @@ from controllers.design import Design
 from controllers.identification.errors import IdentificationInputError
 from controllers.identification.time_delay import path_delays
 from harness.aircraft.sim import FT, SEGMENTS, T2Sim
-from harness.aircraft.trim import trim
+from harness.aircraft.trim import TrimPoint, trim
 from harness.cards.excitation import channel_directions
 from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
@@ -29,11 +29,18 @@ from harness.flight.identification import (
     RunExcitation,
     RunIdentification,
     design_channel_set,
+    estimate_derivatives,
     identify_run,
     run_column,
 )
 from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
-from harness.flight.identified_model import MODEL_DRAWS, ModelPrior, model_margins, model_prior
+from harness.flight.identified_model import (
+    MODEL_DRAWS,
+    ModelMargins,
+    ModelPrior,
+    model_margins,
+    model_prior,
+)
 
 
 def card_of(folder: Path, manifest: dict):
@@ -100,33 +107,71 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
     return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS))
 
 
-def with_model(result: RunIdentification, manifest: dict, history, prior: ModelPrior,
-               draws: int) -> RunIdentification:
+def with_model(result: RunIdentification, manifest: dict, history: pd.DataFrame,
+               prior: ModelPrior, draws: int) -> RunIdentification:
     """`result` with the margins of the design's law around the prior with the run's
     estimated derivatives and its measured command-to-surface delays beyond the design's
     (`model`), and what that loop is, in words (`model_loop`; or why there is none)."""
-    folder, ex = result.folder, result.excitation
-    design_file = folder / DESIGN_FILE
+    design_file = result.folder / DESIGN_FILE
     if not result.rows:
         return replace(result, model_loop="none: no derivatives")
     if not design_file.is_file():
         return replace(result, model_loop=f"none: the run folder has no {DESIGN_FILE}")
-    design = Design.from_json(design_file.read_text())
+    model, text = run_model(history, result.excitation, manifest["trim"]["surfaces"],
+                            Design.from_json(design_file.read_text()), result.law,
+                            (manifest.get("controller") or {}).get("gains"), result.rows, prior,
+                            draws, int(manifest.get("seed", 0)), result.folder)
+    return replace(result, model=model, model_loop=text)
+
+
+def run_model(history: pd.DataFrame, ex: RunExcitation, trim_deg: dict, design: Design,
+              law: str, gains: dict | None, rows: dict, prior: ModelPrior, draws: int,
+              seed: int, folder: Path) -> tuple[ModelMargins | None, str]:
+    """`identified_model.model_margins` of a run (its history, excitation, trim surfaces in
+    deg, design, law and gains, equation-error `rows`) with the command-to-surface delays
+    measured from its surface positions beyond the design's, and what that loop is in words
+    (or why there is none)."""
     nominal, actuator_hz = command_path()
-    delays = surface_delays(history, ex, manifest["trim"]["surfaces"], design, actuator_hz,
-                            folder)
-    gains = (manifest.get("controller") or {}).get("gains")
+    delays = surface_delays(history, ex, trim_deg, design, actuator_hz, folder)
+    w = 2.0 * np.pi * np.asarray(sorted(k for ks in ex.harmonics for k in ks), dtype=float) / (
+        ex.window_frames * ex.dt_s)
     try:
-        model = model_margins(design, result.law, ex.channels,
-                              result.response.frequencies_rad_s, prior, result.rows,
-                              delays - nominal, gains, draws, int(manifest.get("seed", 0)))
+        model = model_margins(design, law, ex.channels, w, prior, rows, delays - nominal,
+                              gains, draws, seed)
     except ValueError as exc:
-        return replace(result, model_loop=f"none: {exc}")
+        return None, f"none: {exc}"
     if model is None:
-        return replace(result, model_loop=f"none: the law {result.law!r} has no linearization")
+        return None, f"none: the law {law!r} has no linearization"
     measured = ", ".join(f"{c} {1e3 * d:.1f} ms" for c, d in zip(ex.channels, delays,
                                                                  strict=True))
-    return replace(result, model=model, model_loop=(
-        f"the design's law on the undamaged T2 at the trim with the identified "
-        f"{', '.join(model.coefficients)}, and the command-to-surface delays measured "
-        f"({measured}; the design's {1e3 * nominal:.1f} ms); {model.kept}"))
+    return model, (f"the design's law on the undamaged T2 at the trim with the identified "
+                   f"{', '.join(model.coefficients)}, and the command-to-surface delays "
+                   f"measured ({measured}; the design's {1e3 * nominal:.1f} ms); {model.kept}")
+
+
+MODEL_METRICS = ("model_delay_margin_s", "model_disk_alpha")   # of `IDENTIFIED`
+
+
+def model_metrics(history: pd.DataFrame, excitation: dict, tp: TrimPoint, design: Design,
+                  law: str, gains: dict | None, seed: int) -> dict[str, float | None]:
+    """The identified model's ``identified.*`` metrics of a flown history (`MODEL_METRICS`:
+    its common delay margin, s, and disk margin alpha, no draws) with the plan's excitation
+    manifest (`harness.flight.plan.PlantExcitation.manifest`) at the card's trim `tp`; all
+    None when the run ended before the last window or the model cannot be made."""
+    empty = dict.fromkeys(MODEL_METRICS)
+    folder = Path(".")
+    ex = RunExcitation.from_manifest(folder, {"excitation": excitation})
+    if len(history) < ex.analysed[1]:
+        return empty
+    sim = T2Sim()
+    trim_deg = tp.to_dict()
+    try:
+        rows = estimate_derivatives(history, ex, trim_deg, trim_geometry(tp, sim), folder)
+        model, _ = run_model(history, ex, trim_deg["surfaces"], design, law, gains, rows,
+                             model_prior(tp, sim), 0, seed, folder)
+    except (IdentificationInputError, HarnessError):
+        return empty
+    if model is None:
+        return empty
+    return {"model_delay_margin_s": model.prediction.common_delay_margin_s,
+            "model_disk_alpha": model.prediction.disk_alpha}

@@ -376,6 +376,13 @@ def _fly_into(folder: Path, card: Card, cond: FlightCondition, spec: ControllerS
         verdict, detail = REPLAY_MISMATCH, _mismatch_text(extra["replay_mismatch"]) + flown
     history = history_table(aircraft, flight, signals)
     metrics = card_metrics(aircraft.plan, history, verdict)
+    if aircraft.plan.excitation is not None:  # and what the identified model gives
+        from controllers.design import Design
+        from harness.flight.identified_run import model_metrics
+
+        metrics["identified"].update(model_metrics(
+            history, extra["excitation"], cond.trim, Design.from_dict(design_data), spec.law,
+            spec.model_dump(mode="json").get("gains"), aircraft.plan.seed))
     write_text(folder / METRICS_FILE, jsonio.dumps(metrics, indent=1, default=str) + "\n")
     card_record, card_files = record.write_card_record(folder, card)
     if card_record is not None:
