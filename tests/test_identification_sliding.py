@@ -174,6 +174,11 @@ def test_identify_sliding_json_table_and_plot(flown, capsys) -> None:
     for w in data["windows"]:
         assert [lp["loop"] for lp in w["loops"]] == ["roll", "pitch", "yaw"]
         assert 0 < w["disk_alpha_std"] < w["disk_alpha"]
+    # each window's identified model: its own derivatives; C_m_alpha halved in the last
+    models = [(w["model_common_delay_margin_s"], w["model_disk_alpha"]) for w in data["windows"]]
+    assert all(0.1 < m < 0.25 and 0.5 < a < 1.0 for m, a in models)
+    assert models[0][0] > models[-1][0] and models[0][1] > models[-1][1]
+    assert "measured over each window" in data["model_loop"]
     assert (run / "identified_margins_sliding.png").read_bytes()[:4] == b"\x89PNG"
     assert json.loads((run / "identified_margins_sliding.json").read_text()) == data
     # the table: one row a window, stamped with its span and centre
@@ -196,6 +201,11 @@ def test_one_window_over_the_whole_record_is_the_block_estimate(flown, capsys) -
     assert one["common_delay_margin_s"] == block["common_delay_margin_s"]["identified"]
     assert one["common_delay_margin_std_s"] == block["common_delay_margin_s"]["identified_std"]
     assert one["disk_alpha"] == block["disk_margin"]["identified_alpha"]
+    # and so does the identified model (to the prior's last digits, JSBSim's state history)
+    assert one["model_common_delay_margin_s"] == pytest.approx(
+        block["common_delay_margin_s"]["model"], rel=1e-9)
+    assert one["model_disk_alpha"] == pytest.approx(block["disk_margin"]["model_alpha"],
+                                                    rel=1e-9)
 
 
 @pytest.mark.parametrize("args, message", [

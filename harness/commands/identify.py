@@ -276,8 +276,10 @@ def sliding_report(result) -> dict:
     """The sliding-window margins of a run as JSON-ready data (SI)."""
     ex, lin = result.excitation, result.linear
     windows = []
-    for w, changed in zip(result.windows, result.changed_inside, strict=True):
+    models = result.model_windows or (None,) * len(result.windows)
+    for w, changed, model in zip(result.windows, result.changed_inside, models, strict=True):
         m = w.margins
+        mp = None if model is None else model.prediction
         windows.append({
             "start_s": w.start_s, "centre_s": w.centre_s, "end_s": w.end_s,
             # the loop changed inside the window: not one periodic steady state
@@ -285,6 +287,8 @@ def sliding_report(result) -> dict:
             "common_delay_margin_s": m.common_delay_margin_s,
             "common_delay_margin_std_s": m.common_delay_margin_std_s,
             "disk_alpha": m.disk_alpha, "disk_alpha_std": m.disk_alpha_std,
+            "model_common_delay_margin_s": None if mp is None else mp.common_delay_margin_s,
+            "model_disk_alpha": None if mp is None else mp.disk_alpha,
             "loops": [{"loop": lm.loop, "delay_margin_s": lm.delay_margin_s,
                        "delay_margin_std_s": sd.delay_margin_s}
                       for lm, sd in zip(m.loops, m.loop_std, strict=True)]})
@@ -295,6 +299,7 @@ def sliding_report(result) -> dict:
             "fault_changes": [{"t_s": t, "faults": what} for t, what in result.fault_changes],
             "linear": None if lin is None else {"common_delay_margin_s": lin.common_delay_margin_s,
                                                 "disk_alpha": lin.disk_alpha},
+            "model_loop": result.model_loop,
             "windows": windows}
 
 
@@ -307,14 +312,16 @@ def _print_sliding(data: dict) -> None:
         print(f"  faults from t = {c['t_s']:g} s: {c['faults']}")
     loops = data["channels"]
     print(f"  {'window s':>13s} {'centre':>7s} {'delay margin s':>16s} {'disk alpha':>15s}   "
-          + "  ".join(f"{'delay ' + n:>15s}" for n in loops))
+          + "  ".join(f"{'delay ' + n:>15s}" for n in loops) + "   model delay / alpha")
     for w in data["windows"]:
         per_loop = "  ".join(f"{_pm(lp['delay_margin_s'], lp['delay_margin_std_s'], '.3f'):>15s}"
                              for lp in w["loops"])
         mark = "*" if w["fault_change_inside"] else " "
         print(f"  {w['start_s']:6.1f}-{w['end_s']:<6.1f} {w['centre_s']:7.1f} "
               f"{_pm(w['common_delay_margin_s'], w['common_delay_margin_std_s'], '.3f'):>16s} "
-              f"{_pm(w['disk_alpha'], w['disk_alpha_std'], '.3f'):>15s} {mark} {per_loop}")
+              f"{_pm(w['disk_alpha'], w['disk_alpha_std'], '.3f'):>15s} {mark} {per_loop}   "
+              f"{_num(w['model_common_delay_margin_s'], '.3f')} / "
+              f"{_num(w['model_disk_alpha'], '.3f')}")
     if any(w["fault_change_inside"] for w in data["windows"]):
         print("  * the faults changed inside the window: the loop was not one steady state")
     lin = data["linear"]
@@ -322,6 +329,7 @@ def _print_sliding(data: dict) -> None:
         print(f"  linear model (undamaged design): common delay margin "
               f"{_num(lin['common_delay_margin_s'], '.3f')} s, disk alpha "
               f"{_num(lin['disk_alpha'], '.3f')}")
+    print(f"  identified model: {data['model_loop']}")
 
 
 def sliding_plot(runs: dict[str, dict], title: str) -> bytes:
@@ -342,7 +350,9 @@ def sliding_plot(runs: dict[str, dict], title: str) -> bytes:
         "t_s": values(d, "centre_s"), "delay_s": values(d, "common_delay_margin_s"),
         "delay_std_s": values(d, "common_delay_margin_std_s"), "alpha": values(d, "disk_alpha"),
         "alpha_std": values(d, "disk_alpha_std"),
-        "changed": np.array([w["fault_change_inside"] for w in d["windows"]], dtype=bool)}
+        "changed": np.array([w["fault_change_inside"] for w in d["windows"]], dtype=bool),
+        "model_delay_s": values(d, "model_common_delay_margin_s"),
+        "model_alpha": values(d, "model_disk_alpha")}
         for label, d in runs.items()}
     linear = {named(label, d): {"delay_s": d["linear"]["common_delay_margin_s"],
                                 "alpha": d["linear"]["disk_alpha"]}
@@ -357,10 +367,10 @@ def sliding_plot(runs: dict[str, dict], title: str) -> bytes:
 def _sliding(args: argparse.Namespace) -> int:
     from controllers.identification.sliding_window import DEFAULT_PERIODS
     from harness.core.files import write_bytes, write_text
-    from harness.flight.identification import sliding_run
+    from harness.flight.identified_run import sliding_with_model
 
     periods = DEFAULT_PERIODS if args.window_periods is None else args.window_periods
-    result = sliding_run(args.run, periods, args.step_s, args.draws)
+    result = sliding_with_model(args.run, periods, args.step_s, args.draws)
     data = sliding_report(result)
     if not args.no_plots:
         title = f"{data['card']}/{data['controller']}: plant-input margins over sliding windows"

@@ -433,6 +433,9 @@ class SlidingIdentification:
     linear: LinearPrediction | None
     fault_changes: tuple[tuple[float, str], ...]  # (sim time s, the faults active from then)
     changed_inside: tuple[bool, ...]              # per window: a fault change after its start
+    # per window, the identified model's margins (`harness.flight.identified_run`)
+    model_windows: tuple[ModelMargins | None, ...] = ()
+    model_loop: str = "none: not computed"
 
 
 def step_frames_of(step_s: float, dt_s: float) -> int:

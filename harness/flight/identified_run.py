@@ -28,10 +28,12 @@ from harness.flight.identification import (
     DESIGN_FILE,
     RunExcitation,
     RunIdentification,
+    SlidingIdentification,
     design_channel_set,
     estimate_derivatives,
     identify_run,
     run_column,
+    sliding_run,
 )
 from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
 from harness.flight.identified_model import (
@@ -144,9 +146,15 @@ def run_model(history: pd.DataFrame, ex: RunExcitation, trim_deg: dict, design: 
         return None, f"none: the law {law!r} has no linearization"
     measured = ", ".join(f"{c} {1e3 * d:.1f} ms" for c, d in zip(ex.channels, delays,
                                                                  strict=True))
-    return model, (f"the design's law on the undamaged T2 at the trim with the identified "
-                   f"{', '.join(model.coefficients)}, and the command-to-surface delays "
-                   f"measured ({measured}; the design's {1e3 * nominal:.1f} ms); {model.kept}")
+    return model, model_text(model, f"({measured}; the design's {1e3 * nominal:.1f} ms)")
+
+
+def model_text(model: ModelMargins, delays: str) -> str:
+    """What the identified model's loop is, in words, with `delays` saying what was measured
+    of the command-to-surface delays."""
+    return (f"the design's law on the undamaged T2 at the trim with the identified "
+            f"{', '.join(model.coefficients)}, and the command-to-surface delays measured "
+            f"{delays}; {model.kept}")
 
 
 MODEL_METRICS = ("model_delay_margin_s", "model_disk_alpha")   # of `IDENTIFIED`
@@ -175,3 +183,45 @@ def model_metrics(history: pd.DataFrame, excitation: dict, tp: TrimPoint, design
         return empty
     return {"model_delay_margin_s": model.prediction.common_delay_margin_s,
             "model_disk_alpha": model.prediction.disk_alpha}
+
+
+def window_excitation(result: SlidingIdentification, i: int) -> RunExcitation:
+    """The run's excitation with sliding window `i` as its analysed frames (the frames before
+    it standing for the dropped first window)."""
+    w, ex = result.windows[i], result.excitation
+    return replace(ex, start_frame=ex.analysed[0] + w.start_frame - ex.window_frames,
+                   windows=w.frames // ex.window_frames + 1)
+
+
+def sliding_with_model(folder: Path, periods: int, step_s: float | None, draws: int
+                       ) -> SlidingIdentification:
+    """`identification.sliding_run` of a run folder with each window's identified model
+    (its derivatives and command-to-surface delays estimated over the window, the model's
+    central margins, no draws) and what that loop is (`model_loop`)."""
+    result = sliding_run(folder, periods, step_s, draws)
+    manifest, history = record.read_run(result.folder)
+    design_file = result.folder / DESIGN_FILE
+    if not design_file.is_file():
+        return replace(result, model_loop=f"none: the run folder has no {DESIGN_FILE}")
+    design = Design.from_json(design_file.read_text())
+    sim = T2Sim()
+    tp = trim_of(manifest["trim"], sim)
+    geometry = trim_geometry(tp, sim)
+    prior = model_prior(tp, sim)
+    gains = (manifest.get("controller") or {}).get("gains")
+    models, text = [], "none: no window"
+    for i in range(len(result.windows)):
+        ex = window_excitation(result, i)
+        try:
+            rows = estimate_derivatives(history, ex, manifest["trim"], geometry, result.folder)
+        except IdentificationInputError as exc:
+            raise HarnessError(f"run {result.folder}: {exc}") from None
+        model, text = run_model(history, ex, manifest["trim"]["surfaces"], design, result.law,
+                                gains, rows, prior, 0, int(manifest.get("seed", 0)),
+                                result.folder)
+        models.append(model)
+    made = [m for m in models if m is not None]
+    if made:
+        text = model_text(made[0], f"over each window (the design's "
+                                   f"{1e3 * command_path()[0]:.1f} ms)")
+    return replace(result, model_windows=tuple(models), model_loop=text)

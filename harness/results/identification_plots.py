@@ -96,9 +96,10 @@ def sliding_png(series: Mapping[str, Mapping[str, np.ndarray]], window_text: str
                 title: str) -> bytes:
     """Margins over sliding windows against time: the common delay margin (s, top) and the
     balanced disk margin alpha (bottom) of each run in `series` ({label: {'t_s', 'delay_s',
-    'delay_std_s', 'alpha', 'alpha_std', 'changed'}}, arrays over the windows, NaN where a
-    window has no value; 'changed' True where the faults changed inside the window, drawn as
-    open markers), each with its 1-sigma band; `onsets` (sim time s, what switched) as vertical
+    'delay_std_s', 'alpha', 'alpha_std', 'changed'}} and optionally 'model_delay_s',
+    'model_alpha', the identified model's, arrays over the windows, NaN where a window has no
+    value; 'changed' True where the faults changed inside the window, drawn as open markers),
+    each with its 1-sigma band; `onsets` (sim time s, what switched) as vertical
     lines, `linear` ({label: {'delay_s', 'alpha'}}) the linear model's as horizontal lines;
     `window_text` says what a point stands for."""
     plt = _pyplot()
@@ -113,6 +114,10 @@ def sliding_png(series: Mapping[str, Mapping[str, np.ndarray]], window_text: str
             changed = np.asarray(s["changed"], dtype=bool)
             ax.plot(np.asarray(s["t_s"])[changed], y[changed], "o", ms=6, mfc="white", color=c)
             ax.fill_between(s["t_s"], y - sd, y + sd, color=c, alpha=0.18, lw=0)
+            model = s.get(f"model_{key}")
+            if model is not None and np.isfinite(model).any():
+                ax.plot(s["t_s"], model, "x:", color=c, ms=6,
+                        label=f"{label} (identified model)")
             lin = (linear.get(label) or {}).get(key)
             if lin is not None and np.isfinite(lin):
                 ax.axhline(lin, color=c, ls="--", lw=1.0, label=f"{label} (linear model)")
