@@ -144,7 +144,7 @@ def report(result) -> dict:
 
 
 def _loop_margins(lm) -> dict | None:
-    """A `controllers.margins.LoopMargin` of the report (None: none)."""
+    """A `controllers.margins.LoopMargin` as report data (None: none)."""
     return None if lm is None else {"gain_margin_db": lm.gain_margin_db,
                                     "phase_margin_deg": lm.phase_margin_deg,
                                     "delay_margin_s": lm.delay_margin_s}

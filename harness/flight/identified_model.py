@@ -23,7 +23,7 @@ segments (rad):
 
 and the angular accelerations moved by J^-1 (Delta L, Delta M, 0) (Euler's equations at zero
 body rate; J the inertia tensor, slug ft^2). The command-to-surface path takes the delays
-measured from the surface positions (`identification.surface_delays`) beyond the design's
+measured from the surface positions (`identified_run.surface_delays`) beyond the design's
 (an injected input latency). The yaw row, the forces, the actuators' lag and gain and the
 sensor side of the loop stay the prior's: a change of the yaw moment or a sensor latency is
 in the measured loop but not in this model.
