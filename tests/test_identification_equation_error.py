@@ -100,3 +100,54 @@ def test_collinear_regressors_and_short_records_rejected():
     with pytest.raises(IdentificationInputError, match="shorter than one"):
         estimate_rows(states[:50], design.signals[:50], DT, design.window_frames,
                       np.concatenate(design.harmonics), ROWS, STATES, INPUTS)
+
+
+def test_instruments_equal_to_the_regressors_give_least_squares():
+    """W = X: the instrumental-variable normal equations are least squares' (plumbing of
+    `estimate_rows(..., instruments=)`), and a regressor without instrument is one line."""
+    from controllers.identification.frequency_response import fourier_at
+
+    design, clean = flight()
+    x, u = analysed(clean[:, :3], design), analysed(design.signals, design)
+    ks = np.sort(np.concatenate(design.harmonics))
+    bins = ks * (x.shape[0] // design.window_frames)
+    columns = dict(zip(STATES + INPUTS, fourier_at(np.hstack((x, u)), DT, bins, x.shape[0]).T,
+                       strict=True))
+    got = estimate_rows(x, u, DT, design.window_frames, ks, ROWS, STATES, INPUTS,
+                        derivatives=analysed(clean[:, 3:], design), instruments=columns)
+    ols = estimate()
+    for k in ROWS:
+        assert np.allclose(got[k].estimates, ols[k].estimates, rtol=1e-12, atol=0)
+    with pytest.raises(IdentificationInputError, match="no instrument for") as info:
+        estimate_rows(x, u, DT, design.window_frames, ks, ROWS, STATES, INPUTS,
+                      derivatives=analysed(clean[:, 3:], design),
+                      instruments={k: v for k, v in columns.items() if k != "de"})
+    assert "\n" not in str(info.value)
+
+
+def test_instrumental_variables_undo_the_errors_in_variables_bias():
+    """z = theta . X_air with the regressors measured as X_air + nu (a gust the measurement sees
+    and the aero model does not): least squares is biased toward zero by many standard
+    errors; instruments that share the excitation and not nu are not."""
+    from controllers.identification.equation_error import instrumental_row, least_squares_row
+
+    rng = np.random.default_rng(35)
+    k, theta = 4000, np.array([-0.36, 0.08])
+    def complex_noise(*shape):
+        return rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
+    excitation = complex_noise(k, 2)                            # the OMS's part at each line
+    x_air = excitation @ np.array([[1.0, 0.3], [0.2, 1.0]]) + 0.3 * complex_noise(k, 2)
+    z = x_air @ theta
+    w = np.arange(1, k + 1, dtype=float)
+    exact = instrumental_row(z, x_air, excitation, ("p_hat", "delta_a"), "l", w)
+    assert np.allclose(exact.estimates, theta, rtol=1e-12, atol=0)
+    x_measured = x_air + 0.8 * complex_noise(k, 2)              # errors in the regressors
+    ols = least_squares_row(z, x_measured, ("p_hat", "delta_a"), "l", w)
+    iv = instrumental_row(z, x_measured, excitation, ("p_hat", "delta_a"), "l", w)
+    assert np.all(np.abs(ols.estimates - theta) > 10 * ols.standard_errors)
+    assert np.all(np.abs(iv.estimates - theta) < 3 * iv.standard_errors)
+    with pytest.raises(IdentificationInputError, match="non-finite instruments"):
+        instrumental_row(z, x_measured, np.full((k, 2), np.nan), ("a", "b"), "l", w)
+    with pytest.raises(IdentificationInputError, match="do not determine"):
+        instrumental_row(z, x_measured, np.column_stack([excitation[:, 0]] * 2), ("a", "b"),
+                         "l", w)

@@ -198,4 +198,6 @@ def test_the_seed_study_reads_the_loop_and_the_model_of_each_run(tmp_path, capsy
     assert air["loop_s"] == seed["loop_s"] and air["model_s"] != seed["model_s"]
     # (the prior's central differences move in their last digits with JSBSim's state history)
     assert data["rows"]["both"] == pytest.approx([seed["model_s"]], rel=1e-9)
+    iv = data["measured_iv"]["runs"][0]
+    assert iv["loop_s"] == seed["loop_s"] and iv["model_s"] != seed["model_s"]
     assert not (tmp_path / "oms-calm" / "dfmrac").exists()   # the baseline alone

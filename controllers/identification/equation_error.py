@@ -26,6 +26,12 @@ zero-order hold (a command held over its frame) and H = sinc^2(w dt/2) for a fir
 Pintelon and Schoukens 2012 on the inter-sample behaviour of the excitation. `input_hold`
 applies that H to the input regressors; without it the estimates carry a bias of order
 (w dt)^2 (a few 0.1 % at w dt = 0.2), and with a zero-order hold a half-frame delay.
+
+Errors in the regressors (on an aircraft in turbulence, the measured body rates differ from
+the air-relative rates the aero model damps) that correlate with the equation's error bias
+least squares. `instrumental_row` replaces X^H by W^H, W instruments that correlate with the
+regressors but not with those errors (for example a model's response to the exogenous
+excitation alone).
 """
 
 from __future__ import annotations
@@ -102,10 +108,50 @@ def least_squares_row(regressand: np.ndarray, regressors: np.ndarray, names: Seq
                        np.asarray(frequencies_rad_s, dtype=float))
 
 
+def instrumental_row(regressand: np.ndarray, regressors: np.ndarray, instruments: np.ndarray,
+                     names: Sequence[str], regressand_name: str, frequencies_rad_s: np.ndarray
+                     ) -> RowEstimate:
+    """Instrumental-variable estimate of Z (K,) on X (K, p) with instruments W (K, p), complex
+    transforms at K frequencies: theta = [Re(W^H X)]^-1 Re(W^H Z) on the real stacking, with
+    covariance s^2 A^-1 Re(W^H W) A^-T, A = Re(W^H X) (Soderstrom and Stoica, "Instrumental
+    Variable Methods for System Identification", 1983). Consistent where the regressors carry
+    errors correlated with the equation's (OLS is not) as long as W correlates with the
+    regressors and not with those errors."""
+    z = np.asarray(regressand, dtype=complex).reshape(-1)
+    x = np.asarray(regressors, dtype=complex)
+    wi = np.asarray(instruments, dtype=complex)
+    if x.shape != wi.shape or x.ndim != 2 or x.shape[0] != z.size or x.shape[1] != len(names):
+        raise IdentificationInputError(f"row {regressand_name}: {len(names)} regressors and "
+                                       f"instruments do not fit the transforms' shapes "
+                                       f"{x.shape}, {wi.shape}")
+    if not np.all(np.isfinite(wi)):
+        raise IdentificationInputError(f"row {regressand_name}: non-finite instruments")
+    k, p = x.shape
+    if 2 * k <= p:
+        raise IdentificationInputError(f"row {regressand_name}: {k} frequencies cannot estimate "
+                                       f"{p} parameters")
+    xr = np.vstack((x.real, x.imag))
+    wr = np.vstack((wi.real, wi.imag))
+    zr = np.concatenate((z.real, z.imag))
+    a = wr.T @ xr
+    if np.linalg.cond(a) > 1e12:
+        raise IdentificationInputError(f"row {regressand_name}: the instruments do not "
+                                       f"determine {list(names)} at the excited frequencies")
+    theta = np.linalg.solve(a, wr.T @ zr)
+    residual = zr - xr @ theta
+    s2 = float(residual @ residual / (2 * k - p))
+    a_inv = np.linalg.inv(a)
+    cov = s2 * a_inv @ (wr.T @ wr) @ a_inv.T
+    fit = float(1.0 - (residual @ residual) / max(zr @ zr, 1e-300))
+    return RowEstimate(regressand_name, tuple(names), theta, np.sqrt(np.diag(cov)), cov, s2, fit,
+                       np.asarray(frequencies_rad_s, dtype=float))
+
+
 def estimate_rows(states: np.ndarray, inputs: np.ndarray, dt_s: float, window_frames: int,
                   harmonics: Sequence[int], rows: Mapping[str, Sequence[str]],
                   state_names: Sequence[str], input_names: Sequence[str],
-                  derivatives: np.ndarray | None = None, input_hold: str = "none"
+                  derivatives: np.ndarray | None = None, input_hold: str = "none",
+                  instruments: Mapping[str, np.ndarray] | None = None
                   ) -> dict[str, RowEstimate]:
     """Equation-error estimates of model rows from a record starting at a window's first frame.
 
@@ -115,7 +161,9 @@ def estimate_rows(states: np.ndarray, inputs: np.ndarray, dt_s: float, window_fr
     measured time derivatives of the states, else j w X + x(t_end) - x(0) is used (x(t_end)
     is the frame after the whole windows if the record holds it, else x(0): periodic), with
     the input regressors multiplied by the `input_hold` response ("none", "zoh", "foh"; used
-    only with the j w form: a measured derivative is a sample like the inputs)."""
+    only with the j w form: a measured derivative is a sample like the inputs).
+    `instruments` ({regressor name: (K,) complex} at the harmonics, in their order): the rows
+    by instrumental variables (`instrumental_row`) instead of least squares."""
     x = as_frames(states, "the states")
     u = as_frames(inputs, "the inputs")
     if x.shape[0] != u.shape[0] or x.shape[1] != len(state_names) or u.shape[1] != len(
@@ -155,6 +203,14 @@ def estimate_rows(states: np.ndarray, inputs: np.ndarray, dt_s: float, window_fr
             raise IdentificationInputError(f"row {target!r}: regressors {list(regressors)} must "
                                            f"be distinct states or inputs")
         z = dxf[:, list(state_names).index(target)]
-        out[target] = least_squares_row(z, np.column_stack([columns[r] for r in regressors]),
-                                        tuple(regressors), target, w)
+        x_row = np.column_stack([columns[r] for r in regressors])
+        if instruments is None:
+            out[target] = least_squares_row(z, x_row, tuple(regressors), target, w)
+            continue
+        missing = [r for r in regressors if r not in instruments]
+        if missing:
+            raise IdentificationInputError(f"row {target!r}: no instrument for {missing}")
+        out[target] = instrumental_row(z, x_row, np.column_stack(
+            [np.asarray(instruments[r], dtype=complex).reshape(-1) for r in regressors]),
+            tuple(regressors), target, w)
     return out

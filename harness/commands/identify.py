@@ -56,6 +56,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(p_aero, q_aero, r_aero: the rates less JSBSim's rotational "
                         "turbulence, which only a simulation knows) instead of the measured "
                         "ones; the difference is the turbulence's share of the estimates' error")
+    p.add_argument("--estimator", choices=("ols", "iv"), default="ols",
+                   help="the derivatives by least squares (ols, default) or by instrumental "
+                        "variables (iv: the instruments are the undamaged model's closed-loop "
+                        "response to the OMS alone, which the turbulence does not reach; "
+                        "less biased by the rotational turbulence, larger standard errors)")
     p.add_argument("--draws", type=int, metavar="N",
                    help="Monte-Carlo draws of the identified response for the margins' 1 sigma "
                         "(default 200, harness.flight.identification.MARGIN_DRAWS; >= 2); the "
@@ -140,6 +145,7 @@ def report(result) -> dict:
                         for d in result.derivatives],
         "derivatives_unit": "1/rad (C_m_q, C_l_p, C_l_r: per rad of q c/2V, p b/2V, r b/2V)",
         "derivatives_rates": result.rates,
+        "derivatives_estimator": result.estimator,
     }
 
 
@@ -186,7 +192,7 @@ def _print(data: dict) -> None:
           f"{_num(d['linear_alpha'], '.3f')} | model alpha {_num(d['model_alpha'], '.3f')}")
     if data["derivatives"]:
         print(f"derivatives ({data['derivatives_unit']}), regressed on "
-              f"{data['derivatives_rates']}:")
+              f"{data['derivatives_rates']}, by {data['derivatives_estimator']}:")
         print(f"  {'':12s} {'estimate':>10s} {'std err':>9s} {'truth':>9s} {'error/se':>9s}")
         for row in data["derivatives"]:
             t = row["truth"]
@@ -211,16 +217,18 @@ def _identify(args: argparse.Namespace) -> int:
         if args.at_mean_airspeed:
             raise HarnessError("--at-mean-airspeed sets the block reading's linear loop; the "
                                "sliding windows are drawn against the design's")
-        if args.air_relative_rates:
-            raise HarnessError("--air-relative-rates sets the derivatives; the sliding windows "
-                               "read margins only")
+        if args.air_relative_rates or args.estimator != "ols":
+            raise HarnessError("--air-relative-rates and --estimator set the block reading's "
+                               "derivatives; the sliding windows' identified models use "
+                               "least squares on the measured rates")
         return _sliding(args)
     if args.window_periods is not None or args.step_s is not None:
         raise HarnessError("--window-periods and --step-s set the sliding windows: add "
                            "--sliding")
     from harness.flight.identified_run import identify_folder
 
-    result = identify_folder(folder, args.draws, args.at_mean_airspeed, args.air_relative_rates)
+    result = identify_folder(folder, args.draws, args.at_mean_airspeed, args.air_relative_rates,
+                             args.estimator)
     data = report(result)
     if not args.no_plots:
         _plots(result, folder, atomic_path)

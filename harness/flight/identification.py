@@ -25,18 +25,18 @@ true states and surface positions, `harness.core.columns`); the numerics are
   aileron, rudder (surface positions, rad), so the estimates are C_m_alpha, C_m_q, ... directly;
   the body rates measured (as a flight test has them) or, `air_relative`, those the aero model
   used (``p_aero q_aero r_aero``: less the rotational turbulence, which only a simulation knows);
+  by least squares, or by instrumental variables with given instruments;
 - truth: central differences of JSBSim's aero moment coefficients at the trim, with the card's
-  aero-method C_m_alpha fraction and C_l_p increment (`harness.cards.faults`) applied;
-- sliding (`sliding_run`): the margins of every window of whole OMS periods over the same
-  record (`controllers.identification.sliding_window`), with the fault changes as flown (the
-  manifest's events).
+  aero-method C_m_alpha fraction and C_l_p increment (`harness.cards.faults`) applied
+  (`harness.flight.identification_truth`).
+
+The sliding windows are `harness.flight.sliding_identification`; the truth, the identified
+model and a run folder read as `harness identify` reads it, `harness.flight.identified_run`.
 """
 
 from __future__ import annotations
 
-import math
-import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
@@ -48,16 +48,15 @@ from controllers.analysis import adaptive_loop_gain, baseline_loop_gain
 from controllers.design import Design
 from controllers.identification.equation_error import RowEstimate, estimate_rows
 from controllers.identification.errors import IdentificationInputError
-from controllers.identification.frequency_response import ResponseEstimate, estimate_response
+from controllers.identification.frequency_response import (
+    ResponseEstimate,
+    estimate_response,
+    fourier_at,
+)
 from controllers.identification.loop_margins import (
     IdentifiedMargins,
     plant_input_margins,
     single_loops,
-)
-from controllers.identification.sliding_window import (
-    DEFAULT_PERIODS,
-    WindowMargins,
-    sliding_margins,
 )
 from controllers.margins import (
     LoopMargin,
@@ -87,6 +86,10 @@ REPORTED = tuple(COEFFICIENTS.values())   # every row's, in row order
 UNDAMAGED_LOOP = "the design's (undamaged T2, design.json)"
 # the body rates the derivatives are regressed on (`RunIdentification.rates`)
 MEASURED_RATES = "the measured body rates p, q, r (as a flight test has them)"
+# how the derivatives were estimated (`RunIdentification.estimator`)
+LEAST_SQUARES = "least squares"
+INSTRUMENTAL = ("instrumental variables (the instruments: the undamaged model's closed-loop "
+                "response to the OMS)")
 AIR_RELATIVE_RATES = ("the aero model's air-relative body rates p_aero, q_aero, r_aero "
                       "(less the rotational turbulence: simulation truth)")
 
@@ -178,6 +181,7 @@ class RunIdentification:
     flight_s: float                         # flight seconds the analysed windows took
     linear_loop: str = UNDAMAGED_LOOP       # which linear loop `linear` is (or why none)
     rates: str = MEASURED_RATES             # the body rates the derivatives were regressed on
+    estimator: str = LEAST_SQUARES          # how (`ESTIMATORS`)
     rows: dict[str, RowEstimate] = field(default_factory=dict)  # the equation error's rows
     model: ModelMargins | None = None       # the law around the identified model
     model_loop: str = "none: not computed"  # what `model` is (or why none)
@@ -285,13 +289,19 @@ STATE_COLUMNS = ("p", "q", "r", "alpha", "beta", "V")   # the equation error's s
 ACCELERATION_COLUMNS = ("pdot", "qdot", "rdot")         # and its measured derivatives
 
 
+Instruments = Callable[[np.ndarray, np.ndarray], Mapping[str, np.ndarray]]
+
+
 def estimate_derivatives(history: pd.DataFrame, ex: RunExcitation, trim: dict,
                          geometry: dict, folder: Path = Path("."),
-                         air_relative: bool = False) -> dict[str, RowEstimate]:
+                         air_relative: bool = False, instruments: Instruments | None = None
+                         ) -> dict[str, RowEstimate]:
     """Frequency-domain equation error of the pitch and roll moment rows in coefficient form
     (module docstring) over the analysed windows; `air_relative`: with the body rates the
     aero model used (``<axis>_aero``, recorded with the accelerations) instead of the
-    measured ones."""
+    measured ones; `instruments(w (K,) rad/s, R (K, n) the OMS's transforms there)`: the
+    instruments of every regressor ({name: (K,) complex}), for instrumental variables
+    (`harness.flight.identified_model.closed_loop_instruments`) instead of least squares."""
     n0, n1 = ex.analysed
     c, b = geometry["cbar_ft"], geometry["b_ft"]
     # JSBSim's frame k propagates the state first, then computes the moments and accelerations
@@ -325,22 +335,31 @@ def estimate_derivatives(history: pd.DataFrame, ex: RunExcitation, trim: dict,
     dx = np.column_stack([rates.get(k, zero) for k in names])
     u = np.column_stack([eff[k] for k in ("delta_e", "delta_a", "delta_r")])
     ks = sorted(k for kk in ex.harmonics for k in kk)
+    given = None
+    if instruments is not None:
+        windows = (n1 - n0) // ex.window_frames
+        oms = np.column_stack([run_column(history, f"oms_{c}", folder, n1)[n0:n1]
+                               for c in ex.channels])
+        w = 2.0 * np.pi * np.asarray(ks, dtype=float) / (ex.window_frames * ex.dt_s)
+        given = instruments(w, fourier_at(oms, ex.dt_s, np.asarray(ks) * windows, n1 - n0))
     return estimate_rows(x, u, ex.dt_s, ex.window_frames, ks,
                          {"m": PITCH_ROW, "l": ROLL_ROW}, names,
-                         ("delta_e", "delta_a", "delta_r"), derivatives=dx)
+                         ("delta_e", "delta_a", "delta_r"), derivatives=dx, instruments=given)
 
 
 def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
                  geometry: dict | None = None, draws: int = MARGIN_DRAWS,
                  plant_for: Callable[[Design], LinearPlant | None] | None = None,
-                 air_relative: bool = False) -> RunIdentification:
+                 air_relative: bool = False, instruments: Instruments | None = None
+                 ) -> RunIdentification:
     """Identify a recorded run (a `harness run` run folder). `geometry` (qbar, S, c, b,
     inertias at the trim: `harness.flight.identification_truth.trim_geometry`) enables the
     derivatives, `truth` ({coefficient: value}) their truth column. `plant_for(design)`: the
     airframe for the linear prediction when it is not the design's own (the run's faults in
     force, or another airspeed; None: the design's; `UnmodelledFault`: no prediction);
     `air_relative`: the derivatives on the aero model's air-relative body rates (`rows` of
-    the result; its `model`: `harness.flight.identified_run`).
+    the result; its `model`: `harness.flight.identified_run`); `instruments`: by instrumental
+    variables (`estimate_derivatives`).
     One-line HarnessError for a run that cannot be identified."""
     folder = Path(folder)
     manifest, history = record.read_run(folder)
@@ -357,7 +376,7 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
                                 input_names=ex.channels, output_names=ex.channels)
         margins = plant_input_margins(est, draws=draws, seed=int(manifest.get("seed", 0)))
         rows = (estimate_derivatives(history, ex, manifest["trim"], geometry, folder,
-                                     air_relative)
+                                     air_relative, instruments)
                 if geometry is not None else {})
     except IdentificationInputError as exc:
         raise HarnessError(f"run {folder}: {exc}") from None
@@ -385,7 +404,8 @@ def identify_run(folder: str | Path, truth: dict[str, float] | None = None,
     derivs.sort(key=lambda d: REPORTED.index(d.name))
     return RunIdentification(folder, law, ex, est, margins, linear, tuple(derivs),
                              (n1 - n0) * ex.dt_s, linear_loop,
-                             AIR_RELATIVE_RATES if air_relative else MEASURED_RATES, rows)
+                             AIR_RELATIVE_RATES if air_relative else MEASURED_RATES,
+                             LEAST_SQUARES if instruments is None else INSTRUMENTAL, rows)
 
 
 def identified_metrics(history: pd.DataFrame, plan_excitation, seed: int,
@@ -415,80 +435,3 @@ def identified_metrics(history: pd.DataFrame, plan_excitation, seed: int,
             "delay_margin_floor_s": m.common_delay_margin_floor_s, "disk_alpha": m.disk_alpha,
             "disk_alpha_std": m.disk_alpha_std, "disk_gain_margin_db": m.disk_gain_margin_db,
             "disk_phase_margin_deg": m.disk_phase_margin_deg}
-
-
-FAULT_EVENT = re.compile(r"t=(?P<t>[0-9.]+)s faults: (?P<names>.+)")  # card_aircraft's events
-
-
-@dataclass(frozen=True)
-class SlidingIdentification:
-    """`harness identify --sliding`: the margins of every sliding window of a run's OMS."""
-
-    folder: Path
-    law: str
-    excitation: RunExcitation
-    periods: int
-    step_s: float
-    windows: tuple[WindowMargins, ...]            # stamped in sim time (s)
-    linear: LinearPrediction | None
-    fault_changes: tuple[tuple[float, str], ...]  # (sim time s, the faults active from then)
-    changed_inside: tuple[bool, ...]              # per window: a fault change after its start
-    # per window, the identified model's margins (`harness.flight.identified_run`)
-    model_windows: tuple[ModelMargins | None, ...] = ()
-    model_loop: str = "none: not computed"
-
-
-def step_frames_of(step_s: float, dt_s: float) -> int:
-    """The sliding step in frames: a positive, finite whole number of frames of dt_s seconds."""
-    if not (isinstance(step_s, (int, float)) and math.isfinite(step_s) and step_s > 0.0):
-        raise HarnessError(f"--step-s must be a positive finite number of seconds, not "
-                           f"{step_s!r}")
-    frames = round(step_s / dt_s)
-    if frames < 1 or abs(frames * dt_s - step_s) > 1e-9 * max(1.0, step_s):
-        raise HarnessError(f"--step-s {step_s:g} s is not a whole number of the run's "
-                           f"{dt_s:g} s frames")
-    return frames
-
-
-def fault_changes(manifest: dict) -> tuple[tuple[float, str], ...]:
-    """When the run's active faults changed, as flown: (sim time s, 'cm_alpha, cl_p' or
-    'none'), from the manifest's events (`harness.flight.card_aircraft`)."""
-    out = []
-    for event in manifest.get("events") or ():
-        m = FAULT_EVENT.fullmatch(str(event))
-        if m:
-            out.append((float(m["t"]), m["names"]))
-    return tuple(out)
-
-
-def sliding_run(folder: str | Path, periods: int = DEFAULT_PERIODS, step_s: float | None = None,
-                draws: int = MARGIN_DRAWS) -> SlidingIdentification:
-    """The plant-input margins over sliding windows of `periods` whole OMS periods, stepped by
-    `step_s` (default one period), over the run's windows after the first (its start
-    transient dropped, as `identify_run`); one-line HarnessError for bad input."""
-    folder = Path(folder)
-    manifest, history = record.read_run(folder)
-    ex = RunExcitation.from_manifest(folder, manifest)
-    step = ex.window_frames if step_s is None else step_frames_of(step_s, ex.dt_s)
-    n0, n1 = ex.analysed
-    r = np.column_stack([run_column(history, f"oms_{c}", folder, n1)[n0:n1] for c in ex.channels])
-    u = np.column_stack([run_column(history, f"u_plant_{c}", folder, n1)[n0:n1]
-                         for c in ex.channels])
-    law = str((manifest.get("controller") or {}).get("law", ""))
-    try:
-        windows = sliding_margins(r, u, ex.dt_s, ex.window_frames, ex.harmonics, periods, step,
-                                  n0 * ex.dt_s, draws, int(manifest.get("seed", 0)),
-                                  ex.channels)
-    except IdentificationInputError as exc:
-        raise HarnessError(f"run {folder}: {exc}") from None
-    linear = None
-    if (folder / DESIGN_FILE).is_file():
-        design = Design.from_json((folder / DESIGN_FILE).read_text())
-        linear = linear_prediction(design, law, ex.channels, windows[0].margins.frequencies_rad_s,
-                                   gains=(manifest.get("controller") or {}).get("gains"))
-    changes = fault_changes(manifest)
-    frames = [round(c / ex.dt_s) for c, _ in changes]  # the events' frames (ms-rounded times)
-    inside = tuple(any(n0 + w.start_frame < k < n0 + w.start_frame + w.frames for k in frames)
-                   for w in windows)
-    return SlidingIdentification(folder, law, ex, periods, step * ex.dt_s, windows, linear,
-                                 changes, inside)

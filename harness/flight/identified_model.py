@@ -32,17 +32,20 @@ in the measured loop but not in this model.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from controllers.design import Design
+from controllers.analysis import baseline_loop_gain
+from controllers.design import PLANT_STATES, Design
 from controllers.identification.equation_error import RowEstimate
+from controllers.identification.time_delay import first_order_lag
 from controllers.margins import common_delay_margin
 from harness.aircraft.linearize import LinearModel, linearize
 from harness.aircraft.sim import FT, STATE_NAMES, T2Sim
 from harness.aircraft.trim import TrimPoint
+from harness.flight.design import command_path
 from harness.flight.faulted_loop import design_plant
 from harness.flight.identification import (
     COEFFICIENTS,
@@ -68,11 +71,13 @@ class ModelPrior:
 
     model: the linearization (A (10, 10), B (10, 17)); coefficients: its own moment derivatives
     (1/rad, `true_derivatives`); sensitivity: {coefficient: (3, 27)} the change of the p, q, r
-    rows of [A | B] per unit of the coefficient (rad/s^2 per state or input unit)."""
+    rows of [A | B] per unit of the coefficient (rad/s^2 per state or input unit);
+    regressors: `regressor_rows` at the trim."""
 
     model: LinearModel
     coefficients: dict[str, float]
     sensitivity: dict[str, np.ndarray]
+    regressors: dict[str, np.ndarray]   # `regressor_rows`: each regressor's (27,) linearization
 
 
 def regressor_rows(tp: TrimPoint, chord_ft: float, span_ft: float, n_inputs: int
@@ -117,7 +122,37 @@ def model_prior(tp: TrimPoint, sim: T2Sim) -> ModelPrior:
         moment = np.zeros(3)                                    # (L, M, N) lbf ft per unit
         moment[1 if pitch else 0] = qs * (geometry["cbar_ft"] if pitch else geometry["b_ft"])
         sensitivity[coefficient] = np.outer(inverse_inertia @ moment, rows[regressor])
-    return ModelPrior(model, coefficients, sensitivity)
+    return ModelPrior(model, coefficients, sensitivity, rows)
+
+
+def closed_loop_instruments(design: Design, prior: ModelPrior, channels: tuple[str, ...]
+                            ) -> Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]]:
+    """(w (K,) rad/s, R (K, n) the OMS's transforms on `channels`) -> {regressor: (K,)
+    complex}: the prior's prediction of each equation-error regressor under the OMS alone,
+    the instruments of `estimate_rows`. The plant input u = (I + L)^-1 D R through the
+    design's baseline loop L (instruments need only correlate with the regressors and not with
+    the turbulence, so the baseline's loop serves every law), the command path's delay and
+    actuator lag (`harness.flight.design.command_path`) to the surfaces, the prior airframe
+    to the states, then each regressor's linearization (`regressor_rows`)."""
+    plant = design_plant(design, prior.model, np.zeros(len(design.channels)), "the prior")
+    directions = channel_space_directions(design, channels)                    # (M, n)
+    delay_s, actuator_hz = command_path()
+    state_index = [STATE_NAMES.index(name) for name in PLANT_STATES]
+    segment_index = [prior.model.inputs.index(name) for name in design.segments]
+
+    def instruments(w: np.ndarray, oms: np.ndarray) -> dict[str, np.ndarray]:
+        response = plant.response(w)                                           # (K, 9, M)
+        loop = baseline_loop_gain(design, w, response)                         # (K, M, M)
+        eye = np.eye(loop.shape[1])[None]
+        u = np.linalg.solve(eye + loop, directions[None] @ oms[:, :, None])[:, :, 0]
+        u = u * (np.exp(-1j * w * delay_s) * first_order_lag(w, actuator_hz))[:, None]
+        x = (response @ u[:, :, None])[:, :, 0]
+        full = np.zeros((len(w), len(STATE_NAMES) + len(prior.model.inputs)), dtype=complex)
+        full[:, state_index] = x[:, :len(PLANT_STATES)]
+        full[:, [len(STATE_NAMES) + j for j in segment_index]] = u @ design.mixing.T
+        return {name: full @ row for name, row in prior.regressors.items()}
+
+    return instruments
 
 
 def identified_model(prior: ModelPrior, estimates: Mapping[str, float]) -> LinearModel:

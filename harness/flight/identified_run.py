@@ -28,21 +28,21 @@ from harness.flight.identification import (
     DESIGN_FILE,
     RunExcitation,
     RunIdentification,
-    SlidingIdentification,
     design_channel_set,
     estimate_derivatives,
     identify_run,
     run_column,
-    sliding_run,
 )
 from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
 from harness.flight.identified_model import (
     MODEL_DRAWS,
     ModelMargins,
     ModelPrior,
+    closed_loop_instruments,
     model_margins,
     model_prior,
 )
+from harness.flight.sliding_identification import SlidingIdentification, sliding_run
 
 
 def card_of(folder: Path, manifest: dict):
@@ -77,12 +77,19 @@ def surface_delays(history: pd.DataFrame, ex: RunExcitation, trim_deg: dict, des
         raise HarnessError(f"run {folder}: {exc}") from None
 
 
+ESTIMATORS = ("ols", "iv")   # the derivatives by least squares or instrumental variables
+
+
 def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
-                    air_relative: bool = False) -> RunIdentification:
+                    air_relative: bool = False, estimator: str = "ols") -> RunIdentification:
     """`identify_run` of a run folder with the truth of its derivatives, the linear loop of the
     card's faults at mid-record (at the analysed windows' mean airspeed with
     `at_mean_airspeed`), the derivatives on the air-relative body rates with `air_relative`,
-    and the identified model's margins (at most `MODEL_DRAWS` of `draws`)."""
+    by `estimator` ("iv": instrumental variables with the prior's closed-loop response to
+    the OMS as instruments, `identified_model.closed_loop_instruments`), and the identified
+    model's margins (at most `MODEL_DRAWS` of `draws`)."""
+    if estimator not in ESTIMATORS:
+        raise HarnessError(f"estimator {estimator!r}: one of {', '.join(ESTIMATORS)}")
     folder = Path(folder)
     manifest, history = record.read_run(folder)
     ex = RunExcitation.from_manifest(folder, manifest)
@@ -104,8 +111,16 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
             raise HarnessError(f"run {folder} has no airspeed column V over its windows")
         v_mean = float(np.mean(history["V"].to_numpy(dtype=float)[n0:n1]))  # m/s
         lin_tp = trim(float(trim_deg["alt_ft"]), airspeed_ft_s=v_mean / FT, sim=sim)
+    instruments = None
+    if estimator == "iv":
+        if not (folder / DESIGN_FILE).is_file():
+            raise HarnessError(f"run {folder}: instrumental variables need the run's "
+                               f"{DESIGN_FILE}")
+        instruments = closed_loop_instruments(
+            Design.from_json((folder / DESIGN_FILE).read_text()), prior, ex.channels)
     result = identify_run(folder, truth, geometry, draws, plant_for=lambda design: card_plant(
-        design, lin_tp, sim, faults, t_mid, v_mean), air_relative=air_relative)
+        design, lin_tp, sim, faults, t_mid, v_mean), air_relative=air_relative,
+        instruments=instruments)
     return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS))
 
 
@@ -195,7 +210,7 @@ def window_excitation(result: SlidingIdentification, i: int) -> RunExcitation:
 
 def sliding_with_model(folder: Path, periods: int, step_s: float | None, draws: int
                        ) -> SlidingIdentification:
-    """`identification.sliding_run` of a run folder with each window's identified model
+    """`sliding_identification.sliding_run` of a run folder with each window's identified model
     (its derivatives and command-to-surface delays estimated over the window, the model's
     central margins, no draws) and what that loop is (`model_loop`)."""
     result = sliding_run(folder, periods, step_s, draws)

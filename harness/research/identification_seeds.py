@@ -4,9 +4,10 @@ Flies `test_cards/identification/oms_undamaged.yaml` with the baseline alone, on
 turbulence seed (and once in calm air), and reads each run as `harness identify` does: the
 common delay margin read off the measured loop (with its 1 sigma) and that of the identified
 model (the design's law around the T2 with the estimated derivatives,
-`harness.flight.identified_model`), on the measured body rates or, with `air_relative`, on
-the aero model's air-relative ones. Against the flown bisection's margin it counts the seeds
-within 15 % (issue 35's target), and which row's estimates move the model's margin.
+`harness.flight.identified_model`): on the measured body rates by least squares and by
+instrumental variables, and on the aero model's air-relative rates by least squares.
+Against the flown bisection's margin it counts the seeds within 15 % (issue 35's target),
+and it prints which row's estimates move the model's margin.
 
     python -m harness.research.identification_seeds OUT [--seeds 3501 3511 ...] [--draws N]
         [--json]
@@ -67,14 +68,20 @@ def fly_seeds(out: Path, seeds: tuple[int, ...] = SEEDS) -> dict[int | None, Pat
     return folders
 
 
+# the readings: (name, air-relative rates, estimator)
+READINGS = (("measured", False, "ols"), ("measured_iv", False, "iv"),
+            ("air_relative", True, "ols"))
+
+
 def read_seeds(folders: dict[int | None, Path], air_relative: bool = False,
-               draws: int = MARGIN_DRAWS) -> list[SeedReading]:
-    """Each run read as `harness identify` reads it (`identify_folder`) with `draws` draws."""
+               draws: int = MARGIN_DRAWS, estimator: str = "ols") -> list[SeedReading]:
+    """Each run read as `harness identify` reads it (`identify_folder`) with `draws` draws,
+    the derivatives by `estimator`."""
     from harness.flight.identified_run import identify_folder
 
     out = []
     for seed, folder in folders.items():
-        r = identify_folder(folder, draws, air_relative=air_relative)
+        r = identify_folder(folder, draws, air_relative=air_relative, estimator=estimator)
         model = r.model
         out.append(SeedReading(seed, r.margins.common_delay_margin_s,
                                r.margins.common_delay_margin_std_s,
@@ -149,10 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         folders = fly_seeds(args.out, tuple(args.seeds))
         data = {}
-        for rates in ("measured", "air_relative"):
-            readings = read_seeds(folders, rates == "air_relative", args.draws)
-            data[rates] = {"runs": [r.__dict__ for r in readings],
-                           "summary": summary(readings)}
+        for name, air_relative, estimator in READINGS:
+            readings = read_seeds(folders, air_relative, args.draws, estimator)
+            data[name] = {"runs": [r.__dict__ for r in readings],
+                          "summary": summary(readings)}
         data["rows"] = row_split(folders)
     except HarnessError as exc:
         print(f"identification_seeds: {exc}", file=sys.stderr)
@@ -160,9 +167,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(jsonio.dumps(data, indent=1))
         return 0
-    for rates in ("measured", "air_relative"):
-        block = data[rates]
-        print(f"body rates: {rates} (against the flown {FLOWN_S} s)")
+    for name, air_relative, estimator in READINGS:
+        block = data[name]
+        print(f"body rates: {'air-relative' if air_relative else 'measured'}, derivatives by "
+              f"{estimator} (against the flown {FLOWN_S} s)")
         for r in block["runs"]:
             seed = "calm" if r["seed"] is None else str(r["seed"])
             print(f"  {seed:>6}  loop {_pm(r['loop_s'], r['loop_std_s'])}  model "
