@@ -195,19 +195,20 @@ def test_identify_on_the_air_relative_rates_says_so(identify_run, capsys) -> Non
     assert [d["estimate"] for d in data["derivatives"]] == [
         d["estimate"] for d in measured["derivatives"]]
     code = main(["identify", str(identify_run), "--sliding", "--air-relative-rates"])
-    assert "--air-relative-rates and --estimator set the block reading's derivatives" in (
+    assert "--air-relative-rates sets the block reading's derivatives" in (
         one_error_line(capsys, code))
 
 
 def test_identify_by_instrumental_variables_says_so(identify_run, capsys) -> None:
-    """--estimator iv: the same record's derivatives with the undamaged model's closed-loop
-    response to the OMS as instruments; each within 3 standard errors or 10 % of the truth
-    (the card's Dryden gusts are translational, so least squares is not biased here either)."""
-    assert main(["identify", str(identify_run), "--json", "--no-plots", "--estimator", "iv",
-                 "--draws", "4"]) == 0
+    """The default, instrumental variables: the same record's derivatives with the undamaged
+    model's closed-loop response to the OMS as instruments; each within 3 standard errors or
+    10 % of the truth (the card's Dryden gusts are translational, so least squares, --estimator
+    ols, is not biased here either)."""
+    assert main(["identify", str(identify_run), "--json", "--no-plots", "--draws", "4"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["derivatives_estimator"].startswith("instrumental variables")
-    assert main(["identify", str(identify_run), "--json", "--no-plots", "--draws", "4"]) == 0
+    assert main(["identify", str(identify_run), "--json", "--no-plots", "--estimator", "ols",
+                 "--draws", "4"]) == 0
     ols = json.loads(capsys.readouterr().out)
     assert ols["derivatives_estimator"] == "least squares"
     for d, o in zip(data["derivatives"], ols["derivatives"], strict=True):

@@ -186,18 +186,17 @@ def test_the_seed_study_reads_the_loop_and_the_model_of_each_run(tmp_path, capsy
 
     assert main([str(tmp_path), "--seeds", "3501", "--draws", "4", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    seed, calm = data["measured"]["runs"]
+    seed, calm = data["measured_iv"]["runs"]
     assert (seed["seed"], calm["seed"]) == (3501, None)
     run = tmp_path / "oms-seed-3501" / "baseline"
     assert harness_main(["identify", str(run), "--json", "--no-plots", "--draws", "4"]) == 0
     cdm = json.loads(capsys.readouterr().out)["common_delay_margin_s"]
     assert (seed["loop_s"], seed["model_s"]) == (cdm["identified"], cdm["model"])
-    assert data["measured"]["summary"]["model"]["seeds"] == 1
-    # the loop does not depend on the rates the derivatives were regressed on; the model does
-    air = data["air_relative"]["runs"][0]
-    assert air["loop_s"] == seed["loop_s"] and air["model_s"] != seed["model_s"]
+    assert data["measured_iv"]["summary"]["model"]["seeds"] == 1
+    # the loop depends on neither the rates nor the estimator; the model on both
+    ols, air = data["measured_ols"]["runs"][0], data["air_relative_ols"]["runs"][0]
+    assert air["loop_s"] == ols["loop_s"] == seed["loop_s"]
+    assert len({air["model_s"], ols["model_s"], seed["model_s"]}) == 3
     # (the prior's central differences move in their last digits with JSBSim's state history)
-    assert data["rows"]["both"] == pytest.approx([seed["model_s"]], rel=1e-9)
-    iv = data["measured_iv"]["runs"][0]
-    assert iv["loop_s"] == seed["loop_s"] and iv["model_s"] != seed["model_s"]
+    assert data["rows"]["both"] == pytest.approx([ols["model_s"]], rel=1e-9)
     assert not (tmp_path / "oms-calm" / "dfmrac").exists()   # the baseline alone

@@ -56,11 +56,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(p_aero, q_aero, r_aero: the rates less JSBSim's rotational "
                         "turbulence, which only a simulation knows) instead of the measured "
                         "ones; the difference is the turbulence's share of the estimates' error")
-    p.add_argument("--estimator", choices=("ols", "iv"), default="ols",
-                   help="the derivatives by least squares (ols, default) or by instrumental "
-                        "variables (iv: the instruments are the undamaged model's closed-loop "
-                        "response to the OMS alone, which the turbulence does not reach; "
-                        "less biased by the rotational turbulence, larger standard errors)")
+    p.add_argument("--estimator", choices=("iv", "ols"), default="iv",
+                   help="the derivatives by instrumental variables (iv, default: the "
+                        "instruments are the undamaged model's closed-loop response to the OMS "
+                        "alone, which the turbulence does not reach) or by least squares (ols: "
+                        "biased by the measured rates' rotational turbulence, smaller standard "
+                        "errors); with --sliding, each window's identified model's")
     p.add_argument("--draws", type=int, metavar="N",
                    help="Monte-Carlo draws of the identified response for the margins' 1 sigma "
                         "(default 200, harness.flight.identification.MARGIN_DRAWS; >= 2); the "
@@ -217,10 +218,9 @@ def _identify(args: argparse.Namespace) -> int:
         if args.at_mean_airspeed:
             raise HarnessError("--at-mean-airspeed sets the block reading's linear loop; the "
                                "sliding windows are drawn against the design's")
-        if args.air_relative_rates or args.estimator != "ols":
-            raise HarnessError("--air-relative-rates and --estimator set the block reading's "
-                               "derivatives; the sliding windows' identified models use "
-                               "least squares on the measured rates")
+        if args.air_relative_rates:
+            raise HarnessError("--air-relative-rates sets the block reading's derivatives; the "
+                               "sliding windows' identified models use the measured rates")
         return _sliding(args)
     if args.window_periods is not None or args.step_s is not None:
         raise HarnessError("--window-periods and --step-s set the sliding windows: add "
@@ -378,7 +378,7 @@ def _sliding(args: argparse.Namespace) -> int:
     from harness.flight.identified_run import sliding_with_model
 
     periods = DEFAULT_PERIODS if args.window_periods is None else args.window_periods
-    result = sliding_with_model(args.run, periods, args.step_s, args.draws)
+    result = sliding_with_model(args.run, periods, args.step_s, args.draws, args.estimator)
     data = sliding_report(result)
     if not args.no_plots:
         title = f"{data['card']}/{data['controller']}: plant-input margins over sliding windows"

@@ -81,7 +81,7 @@ ESTIMATORS = ("ols", "iv")   # the derivatives by least squares or instrumental 
 
 
 def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
-                    air_relative: bool = False, estimator: str = "ols") -> RunIdentification:
+                    air_relative: bool = False, estimator: str = "iv") -> RunIdentification:
     """`identify_run` of a run folder with the truth of its derivatives, the linear loop of the
     card's faults at mid-record (at the analysed windows' mean airspeed with
     `at_mean_airspeed`), the derivatives on the air-relative body rates with `air_relative`,
@@ -113,15 +113,19 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
         lin_tp = trim(float(trim_deg["alt_ft"]), airspeed_ft_s=v_mean / FT, sim=sim)
     instruments = None
     if estimator == "iv":
-        if not (folder / DESIGN_FILE).is_file():
-            raise HarnessError(f"run {folder}: instrumental variables need the run's "
-                               f"{DESIGN_FILE}")
-        instruments = closed_loop_instruments(
-            Design.from_json((folder / DESIGN_FILE).read_text()), prior, ex.channels)
+        instruments = closed_loop_instruments(_design_of(folder), prior, ex.channels)
     result = identify_run(folder, truth, geometry, draws, plant_for=lambda design: card_plant(
         design, lin_tp, sim, faults, t_mid, v_mean), air_relative=air_relative,
         instruments=instruments)
     return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS))
+
+
+def _design_of(folder: Path) -> Design:
+    """The run's design (`DESIGN_FILE`); one-line HarnessError without it."""
+    if not (folder / DESIGN_FILE).is_file():
+        raise HarnessError(f"run {folder}: the identified derivatives' instruments need the "
+                           f"run's {DESIGN_FILE}")
+    return Design.from_json((folder / DESIGN_FILE).read_text())
 
 
 def with_model(result: RunIdentification, manifest: dict, history: pd.DataFrame,
@@ -178,7 +182,8 @@ MODEL_METRICS = ("model_delay_margin_s", "model_disk_alpha")   # of `IDENTIFIED`
 def model_metrics(history: pd.DataFrame, excitation: dict, tp: TrimPoint, design: Design,
                   law: str, gains: dict | None, seed: int) -> dict[str, float | None]:
     """The identified model's ``identified.*`` metrics of a flown history (`MODEL_METRICS`:
-    its common delay margin, s, and disk margin alpha, no draws) with the plan's excitation
+    its common delay margin, s, and disk margin alpha, no draws; the derivatives by
+    instrumental variables, as `identify_folder`'s default) with the plan's excitation
     manifest (`harness.flight.plan.PlantExcitation.manifest`) at the card's trim `tp`; all
     None when the run ended before the last window or the model cannot be made."""
     empty = dict.fromkeys(MODEL_METRICS)
@@ -189,9 +194,12 @@ def model_metrics(history: pd.DataFrame, excitation: dict, tp: TrimPoint, design
     sim = T2Sim()
     trim_deg = tp.to_dict()
     try:
-        rows = estimate_derivatives(history, ex, trim_deg, trim_geometry(tp, sim), folder)
+        prior = model_prior(tp, sim)
+        rows = estimate_derivatives(history, ex, trim_deg, trim_geometry(tp, sim), folder,
+                                    instruments=closed_loop_instruments(design, prior,
+                                                                        ex.channels))
         model, _ = run_model(history, ex, trim_deg["surfaces"], design, law, gains, rows,
-                             model_prior(tp, sim), 0, seed, folder)
+                             prior, 0, seed, folder)
     except (IdentificationInputError, HarnessError):
         return empty
     if model is None:
@@ -208,11 +216,14 @@ def window_excitation(result: SlidingIdentification, i: int) -> RunExcitation:
                    windows=w.frames // ex.window_frames + 1)
 
 
-def sliding_with_model(folder: Path, periods: int, step_s: float | None, draws: int
-                       ) -> SlidingIdentification:
+def sliding_with_model(folder: Path, periods: int, step_s: float | None, draws: int,
+                       estimator: str = "iv") -> SlidingIdentification:
     """`sliding_identification.sliding_run` of a run folder with each window's identified model
-    (its derivatives and command-to-surface delays estimated over the window, the model's
-    central margins, no draws) and what that loop is (`model_loop`)."""
+    (its derivatives, by `estimator` as in `identify_folder`, and command-to-surface delays
+    estimated over the window, the model's central margins, no draws) and what that loop is
+    (`model_loop`)."""
+    if estimator not in ESTIMATORS:
+        raise HarnessError(f"estimator {estimator!r}: one of {', '.join(ESTIMATORS)}")
     result = sliding_run(folder, periods, step_s, draws)
     manifest, history = record.read_run(result.folder)
     design_file = result.folder / DESIGN_FILE
@@ -223,12 +234,15 @@ def sliding_with_model(folder: Path, periods: int, step_s: float | None, draws: 
     tp = trim_of(manifest["trim"], sim)
     geometry = trim_geometry(tp, sim)
     prior = model_prior(tp, sim)
+    instruments = (closed_loop_instruments(design, prior, result.excitation.channels)
+                   if estimator == "iv" else None)
     gains = (manifest.get("controller") or {}).get("gains")
     models, text = [], "none: no window"
     for i in range(len(result.windows)):
         ex = window_excitation(result, i)
         try:
-            rows = estimate_derivatives(history, ex, manifest["trim"], geometry, result.folder)
+            rows = estimate_derivatives(history, ex, manifest["trim"], geometry, result.folder,
+                                        instruments=instruments)
         except IdentificationInputError as exc:
             raise HarnessError(f"run {result.folder}: {exc}") from None
         model, text = run_model(history, ex, manifest["trim"]["surfaces"], design, result.law,

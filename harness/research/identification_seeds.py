@@ -69,12 +69,12 @@ def fly_seeds(out: Path, seeds: tuple[int, ...] = SEEDS) -> dict[int | None, Pat
 
 
 # the readings: (name, air-relative rates, estimator)
-READINGS = (("measured", False, "ols"), ("measured_iv", False, "iv"),
-            ("air_relative", True, "ols"))
+READINGS = (("measured_iv", False, "iv"), ("measured_ols", False, "ols"),
+            ("air_relative_ols", True, "ols"))
 
 
 def read_seeds(folders: dict[int | None, Path], air_relative: bool = False,
-               draws: int = MARGIN_DRAWS, estimator: str = "ols") -> list[SeedReading]:
+               draws: int = MARGIN_DRAWS, estimator: str = "iv") -> list[SeedReading]:
     """Each run read as `harness identify` reads it (`identify_folder`) with `draws` draws,
     the derivatives by `estimator`."""
     from harness.flight.identified_run import identify_folder
@@ -92,8 +92,8 @@ def read_seeds(folders: dict[int | None, Path], air_relative: bool = False,
 
 def row_split(folders: dict[int | None, Path]) -> dict[str, list[float | None]]:
     """{rows: the identified model's common delay margin (s) per turbulence seed} with the
-    estimates of the pitch row alone, the roll row alone and both (measured rates; the other
-    row the prior's own): which row's estimates move the margin."""
+    least-squares estimates of the pitch row alone, the roll row alone and both (measured
+    rates; the other row the prior's own): which row's estimates carry least squares' bias."""
     from controllers.design import Design
     from harness.aircraft.sim import T2Sim
     from harness.flight import record
@@ -180,8 +180,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {name:5s} median {s['median_s']:.3f} sd {sd} "
                   f"({s['min_s']:.3f}-{s['max_s']:.3f}); within 15 %: {s['within_15_percent']} "
                   f"of {s['seeds']}; within 2 sigma: {s['within_2_sigma']} of {s['seeds']}")
-    print("identified model, measured rates, with the estimates of one row (the other the "
-          "prior's):")
+    print("identified model, measured rates, least squares, with the estimates of one row (the "
+          "other the prior's):")
     for name, values in data["rows"].items():
         v = np.array([np.nan if x is None else x for x in values])
         print(f"  {name:5s} median {np.nanmedian(v):.3f} ({np.nanmin(v):.3f}-{np.nanmax(v):.3f}); "
