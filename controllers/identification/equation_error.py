@@ -84,28 +84,9 @@ class RowEstimate:
 def least_squares_row(regressand: np.ndarray, regressors: np.ndarray, names: Sequence[str],
                       regressand_name: str, frequencies_rad_s: np.ndarray) -> RowEstimate:
     """Equation-error estimate of Z (K,) on X (K, p), complex transforms at K frequencies."""
-    z = np.asarray(regressand, dtype=complex).reshape(-1)
-    x = np.asarray(regressors, dtype=complex)
-    if x.ndim != 2 or x.shape[0] != z.size or x.shape[1] != len(names):
-        raise IdentificationInputError(f"row {regressand_name}: {len(names)} regressors do not "
-                                       f"fit the transforms' shape {x.shape}")
-    k, p = x.shape
-    if 2 * k <= p:
-        raise IdentificationInputError(f"row {regressand_name}: {k} frequencies cannot estimate "
-                                       f"{p} parameters")
-    xr = np.vstack((x.real, x.imag))
-    zr = np.concatenate((z.real, z.imag))
-    info = xr.T @ xr
-    if np.linalg.cond(info) > 1e12:
-        raise IdentificationInputError(f"row {regressand_name}: regressors {list(names)} are "
-                                       f"collinear at the excited frequencies")
-    theta = np.linalg.solve(info, xr.T @ zr)
-    residual = zr - xr @ theta
-    s2 = float(residual @ residual / (2 * k - p))
-    cov = s2 * np.linalg.inv(info)
-    fit = float(1.0 - (residual @ residual) / max(zr @ zr, 1e-300))
-    return RowEstimate(regressand_name, tuple(names), theta, np.sqrt(np.diag(cov)), cov, s2, fit,
-                       np.asarray(frequencies_rad_s, dtype=float))
+    z, x = _row_arrays(regressand, regressors, names, regressand_name)
+    return _solve_row(z, x, None, names, regressand_name, frequencies_rad_s,
+                      f"regressors {list(names)} are collinear at the excited frequencies")
 
 
 def instrumental_row(regressand: np.ndarray, regressors: np.ndarray, instruments: np.ndarray,
@@ -115,33 +96,50 @@ def instrumental_row(regressand: np.ndarray, regressors: np.ndarray, instruments
     transforms at K frequencies: theta = [Re(W^H X)]^-1 Re(W^H Z) on the real stacking, with
     covariance s^2 A^-1 Re(W^H W) A^-T, A = Re(W^H X) (Soderstrom and Stoica, "Instrumental
     Variable Methods for System Identification", 1983). Consistent where the regressors carry
-    errors correlated with the equation's (OLS is not) as long as W correlates with the
-    regressors and not with those errors."""
-    z = np.asarray(regressand, dtype=complex).reshape(-1)
-    x = np.asarray(regressors, dtype=complex)
+    errors correlated with the equation's (least squares is not) as long as W correlates with
+    the regressors and not with those errors."""
+    z, x = _row_arrays(regressand, regressors, names, regressand_name)
     wi = np.asarray(instruments, dtype=complex)
-    if x.shape != wi.shape or x.ndim != 2 or x.shape[0] != z.size or x.shape[1] != len(names):
-        raise IdentificationInputError(f"row {regressand_name}: {len(names)} regressors and "
-                                       f"instruments do not fit the transforms' shapes "
-                                       f"{x.shape}, {wi.shape}")
+    if wi.shape != x.shape:
+        raise IdentificationInputError(f"row {regressand_name}: instruments of shape "
+                                       f"{wi.shape} for regressors of shape {x.shape}")
     if not np.all(np.isfinite(wi)):
         raise IdentificationInputError(f"row {regressand_name}: non-finite instruments")
+    return _solve_row(z, x, wi, names, regressand_name, frequencies_rad_s,
+                      f"the instruments do not determine {list(names)} at the excited "
+                      f"frequencies")
+
+
+def _row_arrays(regressand: np.ndarray, regressors: np.ndarray, names: Sequence[str],
+                regressand_name: str) -> tuple[np.ndarray, np.ndarray]:
+    z = np.asarray(regressand, dtype=complex).reshape(-1)
+    x = np.asarray(regressors, dtype=complex)
+    if x.ndim != 2 or x.shape[0] != z.size or x.shape[1] != len(names):
+        raise IdentificationInputError(f"row {regressand_name}: {len(names)} regressors do not "
+                                       f"fit the transforms' shape {x.shape}")
     k, p = x.shape
     if 2 * k <= p:
         raise IdentificationInputError(f"row {regressand_name}: {k} frequencies cannot estimate "
                                        f"{p} parameters")
+    return z, x
+
+
+def _solve_row(z: np.ndarray, x: np.ndarray, instruments: np.ndarray | None,
+               names: Sequence[str], regressand_name: str, frequencies_rad_s: np.ndarray,
+               singular: str) -> RowEstimate:
+    """The real-stacked estimate with W = X (least squares, `instruments` None) or W given."""
+    k, p = x.shape
     xr = np.vstack((x.real, x.imag))
-    wr = np.vstack((wi.real, wi.imag))
+    wr = xr if instruments is None else np.vstack((instruments.real, instruments.imag))
     zr = np.concatenate((z.real, z.imag))
     a = wr.T @ xr
     if np.linalg.cond(a) > 1e12:
-        raise IdentificationInputError(f"row {regressand_name}: the instruments do not "
-                                       f"determine {list(names)} at the excited frequencies")
+        raise IdentificationInputError(f"row {regressand_name}: {singular}")
     theta = np.linalg.solve(a, wr.T @ zr)
     residual = zr - xr @ theta
     s2 = float(residual @ residual / (2 * k - p))
     a_inv = np.linalg.inv(a)
-    cov = s2 * a_inv @ (wr.T @ wr) @ a_inv.T
+    cov = s2 * a_inv if instruments is None else s2 * a_inv @ (wr.T @ wr) @ a_inv.T
     fit = float(1.0 - (residual @ residual) / max(zr @ zr, 1e-300))
     return RowEstimate(regressand_name, tuple(names), theta, np.sqrt(np.diag(cov)), cov, s2, fit,
                        np.asarray(frequencies_rad_s, dtype=float))
