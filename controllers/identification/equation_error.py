@@ -45,6 +45,7 @@ from controllers.identification.errors import IdentificationInputError
 from controllers.identification.frequency_response import as_frames, fourier_at, whole_windows
 
 HOLDS = ("none", "zoh", "foh")
+ESTIMATORS = ("iv", "ols")  # instrumental variables (`instrumental_row`), least squares
 
 
 def hold_response(w: np.ndarray, dt_s: float, hold: str) -> np.ndarray:

@@ -26,6 +26,8 @@ SLIDING_DATA = "identified_margins_sliding.json"  # what the plot shows, for `ha
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Register `identify`."""
+    from controllers.identification.equation_error import ESTIMATORS
+
     p = subparsers.add_parser(
         "identify", help="margins and derivatives from a run's plant-input OMS",
         description="Identify a run flown with a card's plant-input excitation (excitation: "
@@ -56,7 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(p_aero, q_aero, r_aero: the rates less JSBSim's rotational "
                         "turbulence, which only a simulation knows) instead of the measured "
                         "ones; the difference is the turbulence's share of the estimates' error")
-    p.add_argument("--estimator", choices=("iv", "ols"), default="iv",
+    p.add_argument("--estimator", choices=ESTIMATORS, default=ESTIMATORS[0],
                    help="the derivatives by instrumental variables (iv, default: the "
                         "instruments are the undamaged model's closed-loop response to the OMS "
                         "alone, which the turbulence does not reach) or by least squares (ols: "

@@ -181,7 +181,7 @@ class RunIdentification:
     flight_s: float                         # flight seconds the analysed windows took
     linear_loop: str = UNDAMAGED_LOOP       # which linear loop `linear` is (or why none)
     rates: str = MEASURED_RATES             # the body rates the derivatives were regressed on
-    estimator: str = LEAST_SQUARES          # how (`ESTIMATORS`)
+    estimator: str = LEAST_SQUARES          # how, in words
     rows: dict[str, RowEstimate] = field(default_factory=dict)  # the equation error's rows
     model: ModelMargins | None = None       # the law around the identified model
     model_loop: str = "none: not computed"  # what `model` is (or why none)

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from controllers.design import Design
+from controllers.identification.equation_error import ESTIMATORS
 from controllers.identification.errors import IdentificationInputError
 from controllers.identification.time_delay import path_delays
 from harness.aircraft.sim import FT, SEGMENTS, T2Sim
@@ -77,7 +78,10 @@ def surface_delays(history: pd.DataFrame, ex: RunExcitation, trim_deg: dict, des
         raise HarnessError(f"run {folder}: {exc}") from None
 
 
-ESTIMATORS = ("ols", "iv")   # the derivatives by least squares or instrumental variables
+def _check_estimator(estimator: str) -> None:
+    """One-line HarnessError for an estimator not in `ESTIMATORS`."""
+    if estimator not in ESTIMATORS:
+        raise HarnessError(f"estimator {estimator!r}: one of {', '.join(ESTIMATORS)}")
 
 
 def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
@@ -88,8 +92,7 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
     by `estimator` ("iv": instrumental variables with the prior's closed-loop response to
     the OMS as instruments, `identified_model.closed_loop_instruments`), and the identified
     model's margins (at most `MODEL_DRAWS` of `draws`)."""
-    if estimator not in ESTIMATORS:
-        raise HarnessError(f"estimator {estimator!r}: one of {', '.join(ESTIMATORS)}")
+    _check_estimator(estimator)
     folder = Path(folder)
     manifest, history = record.read_run(folder)
     ex = RunExcitation.from_manifest(folder, manifest)
@@ -222,8 +225,7 @@ def sliding_with_model(folder: Path, periods: int, step_s: float | None, draws: 
     (its derivatives, by `estimator` as in `identify_folder`, and command-to-surface delays
     estimated over the window, the model's central margins, no draws) and what that loop is
     (`model_loop`)."""
-    if estimator not in ESTIMATORS:
-        raise HarnessError(f"estimator {estimator!r}: one of {', '.join(ESTIMATORS)}")
+    _check_estimator(estimator)
     result = sliding_run(folder, periods, step_s, draws)
     manifest, history = record.read_run(result.folder)
     design_file = result.folder / DESIGN_FILE
