@@ -39,7 +39,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 import pandas as pd
@@ -68,9 +68,6 @@ from harness.aircraft.surfaces import SEGMENTS
 from harness.cards.metric_names import IDENTIFIED
 from harness.core.errors import HarnessError
 from harness.flight import record
-
-if TYPE_CHECKING:
-    from harness.flight.identified_model import ModelMargins
 
 LINEAR_LAWS = ("baseline", "dfmrac", "dfmrac_alr", "mrac")  # laws with a linear loop
 MARGIN_DRAWS = 200
@@ -155,6 +152,21 @@ class LinearPrediction:
     disk_phase_margin_deg: float
     fine_rad_s: np.ndarray                 # (K',) the grid of the margins
     fine_single_loops: np.ndarray          # (K', n) l_i with the others closed
+
+
+@dataclass(frozen=True)
+class ModelMargins:
+    """The design's law around an identified model (`harness.flight.identified_model`): its
+    linear prediction through the excitation channels (loops, common delay margin, disk
+    margin) and the common delay margin's 1 sigma over `draws` draws of the estimates (None:
+    fewer than two cross)."""
+
+    prediction: LinearPrediction
+    common_delay_margin_std_s: float | None
+    draws: int
+    coefficients: tuple[str, ...]       # the prior's coefficients replaced by estimates
+    latency_s: np.ndarray               # (n,) per excitation channel, beyond the design's
+    kept: str                           # what the model keeps of the prior, in words
 
 
 @dataclass(frozen=True)

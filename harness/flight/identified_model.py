@@ -51,7 +51,7 @@ from harness.flight.identification import (
     COEFFICIENTS,
     LINEAR_LAWS,
     MARGIN_GRID_RAD_S,
-    LinearPrediction,
+    ModelMargins,
     channel_space_directions,
     effector_axes,
     linear_prediction,
@@ -171,20 +171,6 @@ def identified_model(prior: ModelPrior, estimates: Mapping[str, float]) -> Linea
     return replace(prior.model, A=ab[:, :n], B=ab[:, n:])
 
 
-@dataclass(frozen=True)
-class ModelMargins:
-    """The design's law around the identified model: its linear prediction through the
-    excitation channels (loops, common delay margin, disk margin) and the common delay
-    margin's 1 sigma over `draws` draws of the estimates (None: fewer than two cross)."""
-
-    prediction: LinearPrediction
-    common_delay_margin_std_s: float | None
-    draws: int
-    coefficients: tuple[str, ...]       # the prior's coefficients replaced by estimates
-    latency_s: np.ndarray               # (n,) per excitation channel, beyond the design's
-    kept: str = KEPT
-
-
 def _estimates(rows: Mapping[str, RowEstimate], values: Mapping[str, np.ndarray]
                ) -> dict[str, float]:
     return {COEFFICIENTS[name]: float(x) for key, row in rows.items()
@@ -233,4 +219,4 @@ def model_margins(design: Design, law: str, channels: tuple[str, ...], w: np.nda
         margins.append(common_delay_margin(loops, MARGIN_GRID_RAD_S))
     crossed = [m for m in margins if m is not None]
     std = float(np.std(crossed, ddof=1)) if len(crossed) >= 2 else None
-    return ModelMargins(prediction, std, draws, tuple(_estimates(rows, central)), latency)
+    return ModelMargins(prediction, std, draws, tuple(_estimates(rows, central)), latency, KEPT)

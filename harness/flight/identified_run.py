@@ -27,6 +27,7 @@ from harness.flight.design import command_path
 from harness.flight.faulted_loop import card_plant
 from harness.flight.identification import (
     DESIGN_FILE,
+    ModelMargins,
     RunExcitation,
     RunIdentification,
     design_channel_set,
@@ -37,7 +38,6 @@ from harness.flight.identification import (
 from harness.flight.identification_truth import trim_geometry, trim_of, true_derivatives
 from harness.flight.identified_model import (
     MODEL_DRAWS,
-    ModelMargins,
     ModelPrior,
     closed_loop_instruments,
     model_margins,

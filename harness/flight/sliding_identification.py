@@ -10,7 +10,6 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,13 +26,11 @@ from harness.flight.identification import (
     DESIGN_FILE,
     MARGIN_DRAWS,
     LinearPrediction,
+    ModelMargins,
     RunExcitation,
     linear_prediction,
     run_column,
 )
-
-if TYPE_CHECKING:
-    from harness.flight.identified_model import ModelMargins
 
 FAULT_EVENT = re.compile(r"t=(?P<t>[0-9.]+)s faults: (?P<names>.+)")  # card_aircraft's events
 
