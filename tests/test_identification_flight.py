@@ -199,6 +199,32 @@ def test_identify_on_the_air_relative_rates_says_so(identify_run, capsys) -> Non
         one_error_line(capsys, code))
 
 
+def test_the_model_metrics_of_a_law_without_linearization_are_none(identify_run,
+                                                                    monkeypatch) -> None:
+    """A plug-in law has no linear loop: its identified model's metrics are None (a criterion
+    on them fails as not available), decided before any JSBSim model is built."""
+    from controllers.design import Design
+    from harness.aircraft.sim import T2Sim
+    from harness.flight import identified_run
+    from harness.flight.identification_truth import trim_of
+
+    manifest, history = record.read_run(identify_run)
+    design = Design.from_json((identify_run / "design.json").read_text())
+    tp = trim_of(manifest["trim"], T2Sim())
+
+    def no_sim():
+        raise AssertionError("a JSBSim model was built for a law with no linear loop")
+
+    with monkeypatch.context() as patched:
+        patched.setattr(identified_run, "T2Sim", no_sim)
+        got = identified_run.model_metrics(history, manifest["excitation"], tp, design,
+                                           "airstar_example_law:make_law", None, 11)
+    assert got == {"model_delay_margin_s": None, "model_disk_alpha": None}
+    linear = identified_run.model_metrics(history, manifest["excitation"], tp, design,
+                                          "baseline", None, 11)
+    assert linear["model_delay_margin_s"] > 0
+
+
 def test_identify_by_instrumental_variables_says_so(identify_run, capsys) -> None:
     """The default, instrumental variables: the same record's derivatives with the undamaged
     model's closed-loop response to the OMS as instruments; each within 3 standard errors or

@@ -23,7 +23,6 @@ from harness.flight.identification import effector_axes
 DELTA = 0.005  # rad (alpha, beta, surfaces) and dimensionless rate (q c/2V, p b/2V, r b/2V)
 
 
-
 def trim_of(manifest_trim: dict, sim: T2Sim) -> TrimPoint:
     """The run's trim point, trimmed again at its altitude and angle of attack."""
     return trim(alt_ft=float(manifest_trim["alt_ft"]), alpha_deg=float(manifest_trim["alpha_deg"]),
@@ -45,10 +44,10 @@ def true_derivatives(tp: TrimPoint, sim: T2Sim, card: Card | None = None, t_s: f
                      cm_alpha_nominal: float | None = None) -> dict[str, float]:
     """The pitch and roll moment derivatives (1/rad) of the model at the trim, with `card`'s
     fault state at sim time `t_s` set on it (None: the undamaged model; `sim` is left with no
-    faults set): one per regressor of
-    the equation error's rows (`harness.flight.identification.COEFFICIENTS`), C_m_alpha, C_m_q,
-    C_m_delta_e, C_l_beta, C_l_p, C_l_r, C_l_delta_a, C_l_delta_r; the rates per unit of
-    q c/2V, p b/2V, r b/2V, the surfaces per rad of the ganged axis (`effector_axes`)."""
+    faults set): one per regressor of the equation error's rows
+    (`harness.flight.identification.COEFFICIENTS`), C_m_alpha, C_m_q, C_m_delta_e, C_l_beta,
+    C_l_p, C_l_r, C_l_delta_a, C_l_delta_r; the rates per unit of q c/2V, p b/2V, r b/2V, the
+    surfaces per rad of the ganged axis (`effector_axes`)."""
     st = tp.state
     v = math.sqrt(st.u ** 2 + st.v ** 2 + st.w ** 2)       # m/s
     v_ft = v / FT                                            # ft/s, as c and b

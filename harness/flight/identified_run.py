@@ -27,6 +27,7 @@ from harness.flight.design import command_path
 from harness.flight.faulted_loop import card_plant
 from harness.flight.identification import (
     DESIGN_FILE,
+    LINEAR_LAWS,
     ModelMargins,
     RunExcitation,
     RunIdentification,
@@ -192,7 +193,7 @@ def model_metrics(history: pd.DataFrame, excitation: dict, tp: TrimPoint, design
     empty = dict.fromkeys(MODEL_METRICS)
     folder = Path(".")
     ex = RunExcitation.from_manifest(folder, {"excitation": excitation})
-    if len(history) < ex.analysed[1]:
+    if law not in LINEAR_LAWS or len(history) < ex.analysed[1]:  # before JSBSim is built
         return empty
     sim = T2Sim()
     trim_deg = tp.to_dict()
