@@ -77,6 +77,10 @@ typedef struct {
     const double *dt_gamma;
     double *step, *u_ad, *e_dtg;
     double sigma, e_sigma, k_grad, to_rad;
+    /* the channels mixed to segments (`mix`, then `segments`): seg = mixing out + offset */
+    const double *mixing, *seg_offset;
+    double *seg;
+    int n_seg;
 } LawFrame;
 
 static PyObject *str_k, *str_started;
@@ -657,8 +661,74 @@ frame_call(LawFrame *self, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_TRUE;
 }
 
+PyDoc_STRVAR(mix_doc,
+"mix(spec) -> None\n\n"
+"Configure `segments` once: spec {\"mixing\": (S, M) float64, \"offset\": (S,),\n"
+"\"segments\": (S,) out}, all C-contiguous, M the law's channels.");
+
+static PyObject *
+mix(LawFrame *self, PyObject *spec)
+{
+    if (!PyDict_Check(spec)) {
+        PyErr_SetString(PyExc_TypeError, "mix(spec) takes a dict");
+        return NULL;
+    }
+    if (self->seg != NULL) {
+        PyErr_SetString(PyExc_ValueError, "mix: already configured");
+        return NULL;
+    }
+    int n_seg;
+    PyObject *seg = item(spec, "segments");
+    if (seg == NULL || (n_seg = (int)PyObject_Length(seg)) < 0)
+        return NULL;
+    const double *mixing = buf(self, spec, "mixing", 'd', (Py_ssize_t)n_seg * self->m);
+    const double *offset = mixing ? buf(self, spec, "offset", 'd', n_seg) : NULL;
+    double *out = offset ? buf(self, spec, "segments", 'd', n_seg) : NULL;
+    if (out == NULL)
+        return NULL;
+    self->mixing = mixing;
+    self->seg_offset = offset;
+    self->n_seg = n_seg;
+    self->seg = out;
+    Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(segments_doc,
+"segments(y, cmd) -> True | False | int\n\n"
+"`frame(y, cmd)`, then the segments = mixing channels + offset (products summed in index\n"
+"order) into the `mix` spec's buffer: True; False if `frame` declined the inputs (nothing\n"
+"changed); the index of the first non-finite channel if there is one (the law has run its\n"
+"frame; nothing is mixed).");
+
+static PyObject *
+segments(LawFrame *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (self->seg == NULL) {
+        PyErr_SetString(PyExc_ValueError, "segments: call mix(spec) first");
+        return NULL;
+    }
+    PyObject *ran = frame_call(self, args, nargs);
+    if (ran != Py_True)
+        return ran;  /* False, or NULL with the exception */
+    Py_DECREF(ran);
+    const int m = self->m;
+    for (int j = 0; j < m; j++)
+        if (!isfinite(self->out[j]))
+            return PyLong_FromLong(j);
+    for (int i = 0; i < self->n_seg; i++) {
+        const double *row = self->mixing + (Py_ssize_t)i * m;
+        double acc = 0.0;
+        for (int j = 0; j < m; j++)
+            acc += row[j] * self->out[j];
+        self->seg[i] = acc + self->seg_offset[i];
+    }
+    Py_RETURN_TRUE;
+}
+
 static PyMethodDef frame_methods[] = {
     {"frame", (PyCFunction)(void (*)(void))frame_call, METH_FASTCALL, frame_call_doc},
+    {"mix", (PyCFunction)mix, METH_O, mix_doc},
+    {"segments", (PyCFunction)(void (*)(void))segments, METH_FASTCALL, segments_doc},
     {NULL, NULL, 0, NULL},
 };
 

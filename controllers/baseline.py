@@ -149,6 +149,21 @@ class BaselineLaw:
             return self._kernel_out.copy()
         return self.python_update(t, y, cmd)
 
+    def segments_frame(self, mixing: np.ndarray, offset: np.ndarray,
+                       ) -> tuple[kernels.SegmentsFrame, np.ndarray] | None:
+        """`update` and the segments mixing (S, M) @ channels + offset (S,) rad in one C call
+        (`controllers.kernels.segments_frame`: the call and its segments buffer), or None where
+        this law runs its Python code. A call that returns False ran nothing: `update` then.
+        The channels of the last call are in `channels_out`."""
+        if self._kernel is None:
+            return None
+        return kernels.segments_frame(self._kernel, mixing, offset)
+
+    @property
+    def channels_out(self) -> np.ndarray:
+        """The channels (M,) rad of the C frame's last call (a view of its buffer)."""
+        return self._kernel_out
+
     def python_update(self, t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
         """`update` in numpy, the definition of its C frame."""
         self.servo.measure(y, cmd)

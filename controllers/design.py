@@ -231,11 +231,11 @@ class Design:
         """Total segment deflections (n_seg,) rad for total channel deflections (M,) rad:
         trim_surfaces + mixing (channel_cmd - trim_channels)."""
         out = self.mixing.dot(channel_cmd)
-        out += self._segment_offset
+        out += self.segment_offset
         return out
 
     @cached_property
-    def _segment_offset(self) -> np.ndarray:
+    def segment_offset(self) -> np.ndarray:
         """trim_surfaces - mixing trim_channels (n_seg,): one product per frame, not two."""
         return self.trim_surfaces - self.mixing @ self.trim_channels
 

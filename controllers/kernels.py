@@ -22,6 +22,9 @@ from types import ModuleType
 import numpy as np
 
 Frame = Callable[[np.ndarray, np.ndarray], bool]
+# segments(y, cmd) -> True (the segments are in the buffer), False (declined), int (the index
+# of the first non-finite channel): `LawFrame.segments`
+SegmentsFrame = Callable[[np.ndarray, np.ndarray], "bool | int"]
 
 
 def _load() -> tuple[ModuleType | None, str]:
@@ -51,3 +54,15 @@ def offset(view: np.ndarray, base: np.ndarray) -> int:
     if start % base.itemsize or not 0 <= start // base.itemsize <= base.size - view.size:
         raise ValueError("view does not lie in its base buffer")
     return start // base.itemsize
+
+
+def segments_frame(frame: Frame, mixing: np.ndarray, offset: np.ndarray,
+                   ) -> tuple[SegmentsFrame, np.ndarray]:
+    """The law's C frame `frame` (of `law_frame`) followed by the mixing of its channels
+    (M,) to segments = mixing (S, M) @ channels + offset (S,), in one call: that call and the
+    (S,) buffer it writes the segments to."""
+    lawframe = frame.__self__
+    out = np.empty(len(offset))
+    lawframe.mix({"mixing": np.ascontiguousarray(mixing, dtype=np.float64),
+                  "offset": np.ascontiguousarray(offset, dtype=np.float64), "segments": out})
+    return lawframe.segments, out

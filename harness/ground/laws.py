@@ -11,6 +11,7 @@ the run's verdict ``law-fault`` (exit 1, the record kept).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -68,10 +69,34 @@ class CheckedLaw:
         # the sum in Python floats: cheaper than a numpy reduction and never a warning; inf and
         # NaN propagate into it (it may also overflow: then the exact check decides)
         if not math.isfinite(sum(u.tolist())) and not np.isfinite(u).all():
-            bad = int(np.flatnonzero(~np.isfinite(u))[0])
-            raise LawFault(f"control law {self.name!r} returned {u[bad]} in channel "
-                           f"{self.channels[bad]} at t={t:.3f} s")
+            raise self._nonfinite(u, int(np.flatnonzero(~np.isfinite(u))[0]), t)
         return u
+
+    def _nonfinite(self, u: np.ndarray, bad: int, t: float) -> LawFault:
+        return LawFault(f"control law {self.name!r} returned {u[bad]} in channel "
+                        f"{self.channels[bad]} at t={t:.3f} s")
+
+    def segments_step(self, design: Design) -> Callable[[float, np.ndarray, np.ndarray],
+                                                        np.ndarray] | None:
+        """``step(t, y, cmd)``: `update` and `design.segment_commands` of its channels, with
+        the same checks, in one C call of the law's (`segments_frame` of the shipped laws);
+        None for a law that has none (then the two separately)."""
+        make = getattr(self.law, "segments_frame", None)
+        fast = make(design.mixing, design.segment_offset) if make is not None else None
+        if fast is None:
+            return None
+        frame, segments = fast
+        channels = self.law.channels_out
+
+        def step(t: float, y: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+            ran = frame(y, cmd)
+            if ran is True:
+                return segments.copy()
+            if ran is False:  # inputs its C frame does not take: the Python code
+                return design.segment_commands(self.update(t, y, cmd))
+            raise self._nonfinite(channels, ran, t)
+
+        return step
 
     def signals(self) -> dict[str, float]:
         """The law's `signals()` if it has them (else none)."""

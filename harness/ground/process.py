@@ -116,8 +116,12 @@ def hosted_law(name: str, design_data: dict, params: dict | None = None,
     order = [codec.MEASUREMENT_FIELDS.index(f) for f in design.sensor_fields]
     identity = order == list(range(codec.N_MEASUREMENTS))
 
+    segments = law.segments_step(design)  # the shipped laws': one C call a frame
+
     def step(frame: codec.DownlinkFrame) -> np.ndarray:
         y = frame.measurement if identity else frame.measurement[order]
+        if segments is not None:
+            return segments(frame.time_usec * 1e-6, y, frame.pilot_rates)
         channels = law.update(frame.time_usec * 1e-6, y, frame.pilot_rates)
         return design.segment_commands(channels)
 

@@ -150,12 +150,19 @@ class AircraftProtocol:
     def frame(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> bytes:
         return codec.encode_downlink(self.packer, time_usec, y, pilot)
 
+    def receive_usual(self, datagram: bytes, pending: Callable[[int], bool],
+                      ) -> list[codec.UplinkFrame] | None:
+        """What `receive` returns when `datagram` is the usual one (one unsigned
+        HIL_ACTUATOR_CONTROLS), counted as it counts it; else None, counting nothing."""
+        fast = codec.read_exact_uplink(self.parser, datagram)
+        return None if fast is None else self._answers(fast, pending)
+
     def receive(self, datagram: bytes, pending: Callable[[int], bool]) -> list[codec.UplinkFrame]:
         """Answers in `datagram` whose time satisfies `pending`; marks the session acked;
         raises `GroundFault` on the ground's law-fault report."""
-        fast = codec.read_exact_uplink(self.parser, datagram)  # the usual datagram: one answer
-        if fast is not None:
-            return self._answers(fast, pending)
+        usual = self.receive_usual(datagram, pending)
+        if usual is not None:
+            return usual
         out = []
         fault_chunks = []
         info_chunks = []
@@ -270,6 +277,9 @@ class GroundProtocol:
         if self.session is not None:  # the usual datagram: exactly one frame's five messages
             fast = codec.read_exact_downlink(self.parser, self.assembler, datagram)
             if fast is not None:
+                if len(fast) == 1:
+                    reply = self._answer(fast[0])
+                    return [] if reply is None else [reply]
                 return self._answers(fast)
         replies = []
         frame_messages = []

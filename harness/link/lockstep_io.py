@@ -49,6 +49,9 @@ class LockstepClient:
         self.on_datagram = on_datagram
         self.ground_gone = ground_gone
         self.instant = bool(getattr(transport, "instant", False))
+        # the in-process ground, its datagrams not recorded: `exchange` calls it directly
+        self._local = (transport if type(transport) is LocalGround and on_datagram is None
+                       else None)
         self._frames: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # sent, not yet answered
         self._answers: dict[int, np.ndarray] = {}
 
@@ -159,6 +162,22 @@ class LockstepClient:
 
     def exchange(self, time_usec: int, y: np.ndarray, pilot: np.ndarray) -> np.ndarray:
         """Strict lockstep: send frame k and return its surface commands (16,)."""
+        local = self._local
+        if local is not None and self.protocol.connected and not self._frames:
+            # the in-process ground answers at once: its usual answer is taken as `commands`
+            # would take it, without the queues; anything else is queued as received
+            protocol = self.protocol
+            replies = local.ground.handle(protocol.frame(time_usec, y, pilot))
+            if len(replies) == 1:
+                answers = protocol.receive_usual(replies[0], time_usec.__eq__)
+                if answers:
+                    protocol.stats.frames += 1
+                    return answers[0].surfaces
+                if answers is not None:  # an answer to another frame: ignored (counted)
+                    replies = []
+            self._frames[time_usec] = (y, pilot)
+            local.deliver(replies)
+            return self.commands(time_usec)
         self.send_frame(time_usec, y, pilot)
         return self.commands(time_usec)
 
@@ -179,6 +198,10 @@ class LocalGround:
 
     def send(self, datagram: bytes) -> None:
         self._inbox.extend(self.ground.handle(datagram))
+
+    def deliver(self, replies: list[bytes]) -> None:
+        """Queue the ground's `replies` to a datagram handed to it directly."""
+        self._inbox.extend(replies)
 
     def recv(self, timeout_s: float = 0.0) -> bytes | None:
         return self._inbox.popleft() if self._inbox else None
