@@ -150,3 +150,25 @@ def test_a_law_without_a_c_frame_has_no_segments_step(design) -> None:
     assert CheckedLaw("mine", MyLaw(design), design.channels).segments_step(design) is None
     if kernels.KERNELS is None:
         assert _checked(design, "baseline", {}).segments_step(design) is None
+
+
+@needs_kernels
+def test_a_hosted_shipped_law_flies_its_frames_in_the_one_call(design, monkeypatch) -> None:
+    """The ground's hosted step of a shipped law does not fall back to update +
+    segment_commands while the C frame is built (as a silent fallback would)."""
+    from controllers.design import Design
+    from harness.ground.process import hosted_law
+    from harness.link import codec
+
+    hosted = hosted_law("dfmrac_alr", design.to_dict())
+    ys, cmds = _inputs(design, 20, seed=30)
+
+    def refused(self, channel_cmd):
+        raise AssertionError("segment_commands called: the one C call was not used")
+
+    monkeypatch.setattr(Design, "segment_commands", refused)
+    y = np.zeros(codec.N_MEASUREMENTS)
+    order = [codec.MEASUREMENT_FIELDS.index(f) for f in design.sensor_fields]
+    for k, (row, c) in enumerate(zip(ys, cmds, strict=True)):
+        y[order] = row
+        assert hosted.step(codec.DownlinkFrame(k * 5000, y.copy(), c)).shape == (16,)
