@@ -136,6 +136,12 @@ def main() -> None:
         law = make_law(args.law, design)
         rows.append((f"law {args.law}: update + segment commands", best_us(
             lambda: design.segment_commands(law.update(0.0, y, pilot)))))
+        from harness.ground.process import hosted_law
+
+        hosted = hosted_law(args.law, design.to_dict())
+        downlink = codec.DownlinkFrame(5000, y, pilot)
+        rows.append((f"ground: the hosted {args.law}'s step (checks and mixing in its C call)",
+                     best_us(lambda: hosted.step(downlink))))
     except ImportError as exc:
         rows.append((f"law {args.law} unavailable ({exc})", float("nan")))
     rows += loop_rows(tp, args.law)

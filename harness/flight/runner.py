@@ -105,10 +105,11 @@ def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.n
     Returns the segment commands (K, 16) it computes and its signals per frame.
     """
     from controllers.design import Design
-    from harness.ground.laws import build_law
+    from harness.ground.laws import build_law, segment_step
 
     design = Design.from_dict(design_data)
     law = build_law(law_name, design, params)
+    step = segment_step(law, design)  # as the ground's hosted law
     packer = wire.Packer(codec.AIRCRAFT_SYSTEM_ID, codec.AIRCRAFT_COMPONENT_ID)
     parser = wire.Parser()
     assembler = codec.FrameAssembler()
@@ -120,9 +121,8 @@ def replay_law(law_name: str, design_data: dict, sensed: np.ndarray, pilot: np.n
         data = codec.encode_downlink(packer, k * frame_usec, sensed[k], pilot[k])
         (frame,) = (codec.read_exact_downlink(parser, assembler, data)
                     or assembler.add_datagram(parser.parse(data)))  # the ground's own read
-        channels = law.update(frame.time_usec * 1e-6, frame.measurement[order],
-                              frame.pilot_rates)
-        commands[k] = design.segment_commands(channels)
+        commands[k] = step(frame.time_usec * 1e-6, frame.measurement[order],
+                           frame.pilot_rates)
         signals.append(law.signals())
     return commands, signals
 

@@ -107,3 +107,14 @@ class CheckedLaw:
         except Exception as exc:
             raise LawFault(f"control law {self.name!r} raised in signals(): "
                            f"{type(exc).__name__}: {_one_line(exc)}") from None
+
+
+def segment_step(law: CheckedLaw, design: Design) -> Callable[[float, np.ndarray, np.ndarray],
+                                                              np.ndarray]:
+    """``step(t, y, cmd) -> segments (16,) rad``: the law's frame and `design`'s mixing, as the
+    ground flies it and a replay recomputes it (`CheckedLaw.segments_step` where the law has
+    that one C call, else `update` then `segment_commands`)."""
+    fast = law.segments_step(design)
+    if fast is not None:
+        return fast
+    return lambda t, y, cmd: design.segment_commands(law.update(t, y, cmd))

@@ -101,7 +101,7 @@ def hosted_law(name: str, design_data: dict, params: dict | None = None,
     `design_raw`: the file it was read from (None: the design file the harness writes for
     it, whose digest the ground declares)."""
     from controllers.design import Design
-    from harness.ground.laws import build_law
+    from harness.ground.laws import build_law, segment_step
 
     check_law_name(name)  # before the design: a bad name is the error a user sees first
     if design_raw is None:
@@ -116,14 +116,11 @@ def hosted_law(name: str, design_data: dict, params: dict | None = None,
     order = [codec.MEASUREMENT_FIELDS.index(f) for f in design.sensor_fields]
     identity = order == list(range(codec.N_MEASUREMENTS))
 
-    segments = law.segments_step(design)  # the shipped laws': one C call a frame
+    segments = segment_step(law, design)
 
     def step(frame: codec.DownlinkFrame) -> np.ndarray:
         y = frame.measurement if identity else frame.measurement[order]
-        if segments is not None:
-            return segments(frame.time_usec * 1e-6, y, frame.pilot_rates)
-        channels = law.update(frame.time_usec * 1e-6, y, frame.pilot_rates)
-        return design.segment_commands(channels)
+        return segments(frame.time_usec * 1e-6, y, frame.pilot_rates)
 
     return HostedLaw(name, step, law.reset, LawDeclaration.of(name, design_raw, params))
 
