@@ -22,8 +22,14 @@ def memory_gain(omega: float | np.ndarray, size: int, name: str = "Omega_1",
     (and Remark 4.3, where eq 76 with Omega = I is the Euler form eq 95 of eq 7).
     """
     om = np.asarray(omega, dtype=float)
-    if om.ndim == 0:
-        om = float(om) * np.eye(size)
+    if om.ndim == 0:  # c I: the eigenvalues of (c I)^T (c I) are c^2
+        c = float(om)
+        top = c * c
+        if not (top <= 1.0 + 1e-12 if allow_identity else top < 1.0):
+            raise GainConditionError(
+                f"{name} violates eq 77: 0 <= {name}^T {name} < I, but its largest eigenvalue "
+                f"is {top:.6g} (>= 1)")
+        return c
     if om.shape != (size, size):
         raise GainConditionError(f"{name} has shape {om.shape}, expected ({size}, {size})")
     top = float(np.max(np.linalg.eigvalsh(om.T @ om)))

@@ -240,3 +240,24 @@ def test_cmrac_on_the_roll_example_is_slowed_by_its_filter_lag():
                     lambda: roll._design(roll._linear_basis()))()
     res = run_case(sc.cases()[0], "cmrac", law, sc.duration, sc.dt)
     assert res.metrics["rms_error"] == pytest.approx(0.00521, rel=2e-3)
+
+
+@pytest.mark.parametrize("allow_identity", [False, True])
+def test_a_scalar_memory_gain_is_checked_as_its_matrix_c_i(allow_identity) -> None:
+    """The scalar shortcut of eqs 77/127 (the eigenvalues of (c I)^T (c I) are c^2) accepts
+    and refuses exactly what the eigenvalue check of c I does, at the limit too; a NaN, on
+    which the eigenvalue solver fails, is refused as a gain that violates eq 77."""
+    from controllers.dfmrac import memory_gain
+    from controllers.errors import GainConditionError
+
+    values = [0.0, -0.0, 0.5, -0.999, 1.0 - 1e-16, 1.0, -1.0, 1.0 + 1e-13, 1.2]
+    for c in [*values, *np.random.default_rng(3).uniform(-1.1, 1.1, 200)]:
+        outcome = []
+        for omega in (c, c * np.eye(6)):
+            try:
+                outcome.append(memory_gain(omega, 6, allow_identity=allow_identity))
+            except GainConditionError as exc:
+                outcome.append(str(exc).split(" but ")[0])
+        assert outcome[0] == outcome[1], c
+    with pytest.raises(GainConditionError, match="violates eq 77"):
+        memory_gain(np.nan, 6, allow_identity=allow_identity)
