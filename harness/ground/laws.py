@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from controllers.baseline import BaselineLaw
 from controllers.design import Design
 from controllers.law import ControlLaw
 from harness.cards.law_names import load_factory
@@ -79,10 +80,11 @@ class CheckedLaw:
     def segments_step(self, design: Design) -> Callable[[float, np.ndarray, np.ndarray],
                                                         np.ndarray] | None:
         """``step(t, y, cmd)``: `update` and `design.segment_commands` of its channels, with
-        the same checks, in one C call of the law's (`segments_frame` of the shipped laws);
-        None for a law that has none (then the two separately)."""
-        make = getattr(self.law, "segments_frame", None)
-        fast = make(design.mixing, design.segment_offset) if make is not None else None
+        the same checks, in one C call of the law's (`BaselineLaw.segments_frame`: the shipped
+        laws, not their subclasses); None for a law that has none (then the two apart)."""
+        if not isinstance(self.law, BaselineLaw):  # the shipped laws' (a user's: None)
+            return None
+        fast = self.law.segments_frame(design.mixing, design.segment_offset)
         if fast is None:
             return None
         frame, segments = fast
