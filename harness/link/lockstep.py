@@ -277,9 +277,6 @@ class GroundProtocol:
         if self.session is not None:  # the usual datagram: exactly one frame's five messages
             fast = codec.read_exact_downlink(self.parser, self.assembler, datagram)
             if fast is not None:
-                if len(fast) == 1:
-                    reply = self._answer(fast[0])
-                    return [] if reply is None else [reply]
                 return self._answers(fast)
         replies = []
         frame_messages = []
