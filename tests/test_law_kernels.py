@@ -94,6 +94,20 @@ def _close(a: np.ndarray, b: np.ndarray, what: str) -> None:
         np.testing.assert_allclose(a[fa], b[fb], rtol=RTOL, atol=RTOL * scale, err_msg=what)
 
 
+def _extreme_states(law, ref, seed: int) -> None:
+    """Set the same states in `law` and `ref`: weights, gains, their delay lines, integrators
+    and reference state to values from 1e-300 to 1e150 of both signs; both started."""
+    rng = np.random.default_rng(seed)
+    state, state_ref = _state(law), _state(ref)
+    for key in ("z", "weights", "w_history", "gains", "gain0.history", "gain1.history"):
+        if key in state:
+            v = rng.choice([-1.0, 1.0], state[key].shape) * 10.0 ** rng.uniform(
+                -300, 150, state[key].shape)
+            state[key][...] = v
+            state_ref[key][...] = v
+    law.servo._started = ref.servo._started = True
+
+
 def _twins(design: Design, name: str, params: dict):
     law, ref = make_law(name, design, **params), make_law(name, design, **params)
     assert law._kernel is not None, f"{name} {params}: no C frame"
@@ -147,15 +161,7 @@ def test_kernel_is_the_python_definition_at_extreme_law_states(design, name, par
     1e-300 to 1e150 of both signs, the same in both laws (up to where a product of two
     such values stays finite: beyond it, whether a sum overflows depends on its order)."""
     law, ref = _twins(design, name, params)
-    rng = np.random.default_rng(5)
-    state, state_ref = _state(law), _state(ref)
-    for key in ("z", "weights", "w_history", "gains", "gain0.history", "gain1.history"):
-        if key in state:
-            v = rng.choice([-1.0, 1.0], state[key].shape) * 10.0 ** rng.uniform(
-                -300, 150, state[key].shape)
-            state[key][...] = v
-            state_ref[key][...] = v
-    law.servo._started = ref.servo._started = True
+    _extreme_states(law, ref, seed=5)
     _compare(law, ref, *_inputs(design, 60, seed=6))
 
 

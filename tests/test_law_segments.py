@@ -7,7 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_law_kernels import CONFIGS, IDS, _close, _inputs, _state, needs_kernels
+from test_law_kernels import (
+    CONFIGS,
+    IDS,
+    _close,
+    _extreme_states,
+    _inputs,
+    _state,
+    needs_kernels,
+)
 
 from controllers import kernels
 from controllers.adaptive import DFMRACLaw
@@ -76,15 +84,7 @@ def test_segments_step_faults_as_update_does_on_non_finite_inputs(design, name, 
 def test_segments_step_at_extreme_law_states(design, name, params) -> None:
     """States from 1e-300 to 1e150 of both signs, as the C frame's own test sets them."""
     fused, apart = _checked(design, name, params), _checked(design, name, params)
-    rng = np.random.default_rng(23)
-    state, state_ref = _state(fused.law), _state(apart.law)
-    for key in ("z", "weights", "w_history", "gains", "gain0.history", "gain1.history"):
-        if key in state:
-            v = rng.choice([-1.0, 1.0], state[key].shape) * 10.0 ** rng.uniform(
-                -300, 150, state[key].shape)
-            state[key][...] = v
-            state_ref[key][...] = v
-    fused.law.servo._started = apart.law.servo._started = True
+    _extreme_states(fused.law, apart.law, seed=23)
     with np.errstate(invalid="ignore", over="ignore"):
         _fly_both(design, fused, apart, *_inputs(design, 60, seed=24))
 
