@@ -305,9 +305,17 @@ class Design:
                 raise DesignMismatchError(f"design field {f.name!r} is malformed: {exc}"
                                           ) from None
         try:
-            return cls(**kw)
+            design = cls(**kw)
         except (TypeError, ValueError) as exc:
             raise DesignMismatchError(f"design is malformed: {exc}") from None
+        n_seg, m = len(design.segments), len(design.channels)
+        for name, shape in (("mixing", (n_seg, m)), ("trim_surfaces", (n_seg,)),
+                            ("trim_channels", (m,))):
+            got = np.shape(getattr(design, name))
+            if got != shape:  # what the ground's frame multiplies: refused before it flies
+                raise DesignMismatchError(f"design field {name!r} has shape {got}, expected "
+                                          f"{shape} ({n_seg} segments, {m} channels)")
+        return design
 
     @staticmethod
     def _field_from_data(name: str, v):

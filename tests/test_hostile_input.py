@@ -179,12 +179,16 @@ def test_golden_with_a_bad_tolerance(tmp_path, capsys):
     (lambda d: {**d, "k1": [[float("nan")]]}, "baseline", "design field 'k1' is malformed"),
     (lambda d: {**d, "dfmrac": {**d["dfmrac"], "kappa_m": -1}}, "dfmrac_alr",
      "kappa_m = -1 must be >= 0 (eq 111)"),
+    (lambda d: {**d, "mixing": [row[:-1] for row in d["mixing"]]}, "dfmrac_alr",
+     "design field 'mixing' has shape"),
+    (lambda d: {**d, "trim_surfaces": d["trim_surfaces"][:-1]}, "baseline",
+     "design field 'trim_surfaces' has shape"),
     (lambda d: d, "os:getcwd", "control law 'os:getcwd' failed to build: TypeError"),
     (lambda d: d, "builtins:repr", "its factory returned str, not a ControlLaw"),
     (lambda d: d, "x" * 300, "bad control law name"),
     (lambda d: d, "os;rm", "bad control law name"),
-], ids=["binary", "deep", "dfmrac-null", "nan-array", "kappa-m", "os-getcwd", "not-a-law",
-        "long-name", "bad-name"])
+], ids=["binary", "deep", "dfmrac-null", "nan-array", "kappa-m", "mixing-shape",
+        "trim-shape", "os-getcwd", "not-a-law", "long-name", "bad-name"])
 def test_hostile_designs_and_laws_for_the_ground_process(tmp_path, capsys, design_file,
                                                          mutate, law, expected):
     data = mutate(json.loads(design_file.read_text()))
