@@ -1,8 +1,9 @@
 """Where a link frame's time goes: per-frame CPU time of each part (process time, best of 7
 repeats, so other load on the machine inflates it least), and the bare in-process loop with
-JSBSim's step timed inside it (against the step alone: what the two cost each other). The
-codec rows run the C fast path when it is built (`benchmarks/bench_link_codec.py` compares it
-with the Python code).
+JSBSim's step timed inside it (against the step alone: what the two cost each other); then,
+in wall time, a bare UDP round trip between two processes and the bare loop over UDP strict
+to a `harness ground` process with the step timed inside it. The codec rows run the C fast
+path when it is built (`benchmarks/bench_link_codec.py` compares it with the Python code).
 
 Run: PYTHONPATH=$PWD python benchmarks/bench_link_parts.py [--law dfmrac_alr]
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import os
 import tempfile
 import time
 import timeit
@@ -34,19 +36,48 @@ def best_us(fn, number: int = 4000) -> float:
 
 
 class _TimedPlant:
-    """A plant that adds up the process time of its `step`: `inner` (a T2Sim), or with None
-    the first frame again (the loop without JSBSim)."""
+    """A plant that adds up the time (`clock`: process time by default) of its `step`:
+    `inner` (a T2Sim), or with None the first frame again (the loop without JSBSim)."""
 
-    def __init__(self, inner, frame) -> None:
-        self.inner, self.frame, self.spent = inner, frame, 0.0
+    def __init__(self, inner, frame, clock=time.process_time) -> None:
+        self.inner, self.frame, self.spent, self.clock = inner, frame, 0.0, clock
 
     def step(self, surfaces, throttle):
         if self.inner is None:
             return self.frame
-        t0 = time.process_time()
+        t0 = self.clock()
         y = self.inner.step(surfaces, throttle)
-        self.spent += time.process_time() - t0
+        self.spent += self.clock() - t0
         return y
+
+
+def udp_round_trip_us(n: int = 20_000) -> float:
+    """Wall time of a UDP round trip between this process and a forked one through
+    `UdpTransport` (both ends spinning), a 270-byte datagram out and 60 bytes back: the
+    hand-over a strict lockstep frame pays twice, without any work on either side."""
+    from harness.link.transport import UdpTransport
+
+    server = UdpTransport()
+    pid = os.fork()
+    if pid == 0:  # the echo: until told to stop, or silent for 2 s
+        try:
+            while (datagram := server.recv(2.0)) not in (None, b"stop"):
+                server.send(datagram[:60])
+        finally:
+            os._exit(0)
+    client = UdpTransport(remote=server.local_address)
+    try:
+        message = bytes(270)
+        for i in range(200 + n):
+            if i == 200:
+                t0 = time.perf_counter()
+            client.send(message)
+            if client.recv(1.0) is None:
+                raise SystemExit("bench_link_parts: the UDP echo did not answer")
+        return (time.perf_counter() - t0) / n * 1e6
+    finally:
+        client.send(b"stop")
+        os.waitpid(pid, 0)
 
 
 def loop_rows(tp, law: str, frames: int = 2000) -> list[tuple[str, float]]:
@@ -79,6 +110,38 @@ def loop_rows(tp, law: str, frames: int = 2000) -> list[tuple[str, float]]:
     return [(f"bare in-process loop, {law}: a frame", best["loop"]),
             ("  of which JSBSim's step (T2Sim.step inside the loop)", best["step"]),
             ("  the same loop, a plant that does not step", best["null"])]
+
+
+def udp_rows(tp, law: str, frames: int = 2000) -> list[tuple[str, float]]:
+    """The bare loop over UDP strict to a `harness ground` process, in wall time (its frames
+    wait for the ground), and JSBSim's step inside it; best of 5."""
+    from harness.bench.link import rate_doublets, t2_design
+    from harness.flight.closed_loop import fly
+    from harness.flight.control_link import LinkOptions
+    from harness.ground.process import GroundProcess
+
+    design_path = Path(tempfile.mkdtemp(prefix="bench-link-parts-")) / "design.json"
+    design_path.write_text(json.dumps(t2_design(tp)))
+    ground = GroundProcess(law, design_path, extra_args=("--keep-serving",),
+                           idle_timeout_s=None)
+    frame = step = float("inf")
+    try:
+        for _ in range(5):
+            sim = T2Sim()
+            y0 = sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+            plant = _TimedPlant(sim, y0, time.perf_counter)
+            t0 = time.perf_counter()
+            fly(plant, y0, frames, FRAME_DT, law, design_path, pilot=rate_doublets,
+                throttle=tp.throttle, initial_surfaces=tp.surfaces_rad,
+                link=LinkOptions(transport="udp", attach=ground.address, telemetry=None))
+            frame = min(frame, (time.perf_counter() - t0) / frames * 1e6)
+            step = min(step, plant.spent / frames * 1e6)
+    finally:
+        ground.terminate()
+    return [("UDP round trip through UdpTransport, both ends spinning (wall)",
+             udp_round_trip_us()),
+            (f"bare UDP strict loop, {law}: a frame (wall)", frame),
+            ("  of which JSBSim's step (T2Sim.step inside the loop, wall)", step)]
 
 
 def main() -> None:
@@ -145,6 +208,7 @@ def main() -> None:
     except ImportError as exc:
         rows.append((f"law {args.law} unavailable ({exc})", float("nan")))
     rows += loop_rows(tp, args.law)
+    rows += udp_rows(tp, args.law)
     width = max(len(r[0]) for r in rows)
     for label, us in rows:
         print(f"{label:{width}s} {us:8.2f} us")
