@@ -38,13 +38,16 @@ def test_native_extension_is_built():
     assert native is not None, f"C fast path missing: {fast_paths.FRAME_ERROR}"
 
 
-def test_harness_pure_python_turns_both_fast_paths_off() -> None:
-    """docs/guide/install.md: `HARNESS_PURE_PYTHON=1` turns both C fast paths off for a run."""
+def test_harness_pure_python_turns_all_three_fast_paths_off() -> None:
+    """docs/guide/install.md: `HARNESS_PURE_PYTHON=1` turns the three C fast paths off for a
+    run (the aircraft side's, the codec's and the shipped laws')."""
     probe = ("from harness.aircraft import fast_paths; from harness.link import codec; "
-             "print(fast_paths.frame is None, codec.NATIVE, fast_paths.FRAME_ERROR)")
+             "from controllers import kernels; "
+             "print(fast_paths.frame is None, codec.NATIVE, kernels.KERNELS is None, "
+             "fast_paths.FRAME_ERROR)")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          env={**os.environ, "HARNESS_PURE_PYTHON": "1"}, check=True).stdout
-    assert out.split()[:2] == ["True", "False"] and "HARNESS_PURE_PYTHON=1" in out
+    assert out.split()[:3] == ["True", "False", "True"] and "HARNESS_PURE_PYTHON=1" in out
 
 
 def _python_sense(frame, j, bias, noise, path):
