@@ -10,6 +10,8 @@
  * values, the basis, the weights and gains with their delay lines, whose ring index `_k` and
  * the servo's `_started` flag are read and written as the Python attributes), so a law may
  * switch between the two paths at any frame and `reset()`, `signals()` are the Python ones.
+ * `segments` runs the same frame, then mixes its channels to the surface segments (the
+ * design's mixing and trim offset, given once with `mix`): the ground's whole step in one call.
  *
  * Arithmetic: the operations of the Python code, element by element, with two differences of
  * rounding only: a matrix product sums its terms in index order (numpy's BLAS kernels sum

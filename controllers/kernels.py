@@ -4,7 +4,10 @@
 `MRACLaw` on the law's own arrays (the law describes them in `_kernel_spec`); each class's
 `python_update` stays the definition and tests/test_law_kernels.py compares the two. Its
 products sum in index order, where numpy's BLAS sums in blocks (with FMA, in an order that
-depends on the CPU), so the two agree to rounding, not bit for bit (docs/guide/benchmarks-frame.md).
+depends on the CPU), so the two agree to rounding, not bit for bit
+(docs/results/benchmarks-frame.md). `LawFrame.segments` is the same frame followed by the
+mixing of its channels to surface segments, for the ground (`segments_frame`;
+tests/test_law_segments.py compares it with `update` and `Design.segment_commands`).
 
 Loaded here rather than through `harness.core.native` because `controllers` imports nothing
 from `harness`; the switch is the same: HARNESS_PURE_PYTHON=1 turns the fast path off. If the
