@@ -53,6 +53,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="linear model: the T2 trimmed and linearized at the analysed windows' "
                         "mean airspeed (the T2 has no autothrottle and the OMS slows it) "
                         "instead of the run's trim; the law stays the design's")
+    p.add_argument("--flown-loop", action="store_true",
+                   help="linear model: the loop as the harness flies it at 200 Hz (the "
+                        "airframe as JSBSim integrates it, attitude included; the frames of "
+                        "uplink, actuator, sensor bus and lockstep delay; the discrete actuator "
+                        "lag, filter and integrators: harness.flight.flown_loop) instead of the "
+                        "design's continuous loop; with --at-mean-airspeed, at that airspeed")
     p.add_argument("--air-relative-rates", action="store_true",
                    help="derivatives regressed on the body rates the aero model used "
                         "(p_aero, q_aero, r_aero: the rates less JSBSim's rotational "
@@ -220,6 +226,9 @@ def _identify(args: argparse.Namespace) -> int:
         if args.at_mean_airspeed:
             raise HarnessError("--at-mean-airspeed sets the block reading's linear loop; the "
                                "sliding windows are drawn against the design's")
+        if args.flown_loop:
+            raise HarnessError("--flown-loop sets the block reading's linear loop; the "
+                               "sliding windows are drawn against the design's")
         if args.air_relative_rates:
             raise HarnessError("--air-relative-rates sets the block reading's derivatives; the "
                                "sliding windows' identified models use the measured rates")
@@ -230,7 +239,7 @@ def _identify(args: argparse.Namespace) -> int:
     from harness.flight.identified_run import identify_folder
 
     result = identify_folder(folder, args.draws, args.at_mean_airspeed, args.air_relative_rates,
-                             args.estimator)
+                             args.estimator, args.flown_loop)
     data = report(result)
     if not args.no_plots:
         _plots(result, folder, atomic_path)

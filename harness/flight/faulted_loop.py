@@ -83,7 +83,8 @@ def describe(state: FaultState) -> str:
     return "; ".join(parts)
 
 
-def _unmodelled(state: FaultState) -> list[str]:
+def unmodelled_faults(state: FaultState) -> list[str]:
+    """What of `state` no linear model here has, in words (empty: all of it modelled)."""
     out = []
     if state.cm_alpha_fraction != 0.0 and state.cm_alpha_method != "aero":
         out.append(f"C_m_alpha by the {state.cm_alpha_method} method")
@@ -94,6 +95,22 @@ def _unmodelled(state: FaultState) -> list[str]:
     if state.damage_case:
         out.append(f"damage case {state.damage_case}")
     return out
+
+
+def check_modelled(state: FaultState) -> None:
+    """UnmodelledFault naming what of `state` has no linear model here."""
+    missing = unmodelled_faults(state)
+    if missing:
+        raise UnmodelledFault(f"no linear model of {', '.join(missing)}")
+
+
+def card_state(faults: list, t_s: float) -> FaultState:
+    """The fault state of a card's fault list at sim time `t_s` (s); UnmodelledFault for
+    link faults in force, which no linear model here has."""
+    state = fault_state(faults, t_s)
+    if any(faults[i].kind == "link" for i in state.active):
+        raise UnmodelledFault("no linear model of link faults")
+    return state
 
 
 def channel_delays(design: Design, latency_s: np.ndarray) -> np.ndarray:
@@ -129,9 +146,7 @@ def faulted_plant(design: Design, tp: TrimPoint, sim: T2Sim, state: FaultState,
     of `design` (its plant states, its channels' mixing, its integrators), and the state's
     input latency per channel. `airspeed_m_s`: the airspeed `tp` was trimmed at, when not
     the run's (for the label). Leaves `sim` with no faults set."""
-    missing = _unmodelled(state)
-    if missing:
-        raise UnmodelledFault(f"no linear model of {', '.join(missing)}")
+    check_modelled(state)
     return design_plant(design, linearized_under(tp, sim, state),
                         channel_delays(design, state.latency_s), describe(state), airspeed_m_s)
 
@@ -151,10 +166,7 @@ def card_plant(design: Design, tp: TrimPoint, sim: T2Sim, faults: list, t_s: flo
     """`faulted_plant` of a card's fault list at sim time `t_s` (s); None when no fault is
     in force then and `tp` is the run's trim (`airspeed_m_s` None): the design's own loop
     holds."""
-    state = fault_state(faults, t_s)
+    state = card_state(faults, t_s)
     if not state.active and airspeed_m_s is None:
         return None
-    link = sorted({faults[i].kind for i in state.active} & {"link"})
-    if link:
-        raise UnmodelledFault("no linear model of link faults")
     return faulted_plant(design, tp, sim, state, airspeed_m_s)

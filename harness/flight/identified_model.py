@@ -51,6 +51,7 @@ from harness.flight.identification import (
     COEFFICIENTS,
     LINEAR_LAWS,
     MARGIN_GRID_RAD_S,
+    LinearPlant,
     ModelMargins,
     channel_space_directions,
     effector_axes,
@@ -189,14 +190,18 @@ def design_channel_latency(design: Design, channels: tuple[str, ...],
 def model_margins(design: Design, law: str, channels: tuple[str, ...], w: np.ndarray,
                   prior: ModelPrior, rows: Mapping[str, RowEstimate],
                   latency_s: np.ndarray | None = None, gains: dict | None = None,
-                  draws: int = MODEL_DRAWS, seed: int = 0) -> ModelMargins | None:
+                  draws: int = MODEL_DRAWS, seed: int = 0,
+                  plant_of: Callable[[LinearModel, np.ndarray, str], LinearPlant] | None = None,
+                  ) -> ModelMargins | None:
     """Margins of `law` (its design, the card's `gains`) around the prior with the estimates
     of `rows` (`identification.estimate_derivatives`) in place of its own and `latency_s`
     (n,) per excitation channel beyond the design's loop dynamics (None: none), the loop seen
     through the excitation `channels` at `w` (rad/s) as `linear_prediction` does; None for a
     law with no linearization. The 1 sigma: `draws` draws of each row's estimates from its
-    covariance (rows independent), seeded by `seed`. ValueError for a non-finite estimate or
-    latency."""
+    covariance (rows independent), seeded by `seed`. `plant_of(model, delay_s, description)`:
+    the loop's airframe of a linearized model (default `design_plant`, the design's
+    continuous loop; `harness.flight.flown_loop.model_plant`: as flown). ValueError for a
+    non-finite estimate or latency."""
     if law not in LINEAR_LAWS:
         return None
     latency = np.zeros(len(channels)) if latency_s is None else np.asarray(latency_s, float)
@@ -205,9 +210,11 @@ def model_margins(design: Design, law: str, channels: tuple[str, ...], w: np.nda
                          f"channel {list(channels)}")
     delay = design_channel_latency(design, channels, latency)
 
+    build = plant_of or (lambda model, d, text: design_plant(design, model, d, text))
+
     def plant(values: Mapping[str, np.ndarray]):
-        return design_plant(design, identified_model(prior, _estimates(rows, values)), delay,
-                            "the identified derivatives")
+        return build(identified_model(prior, _estimates(rows, values)), delay,
+                     "the identified derivatives")
 
     central = {k: r.estimates for k, r in rows.items()}
     prediction = linear_prediction(design, law, channels, w, plant(central), gains)

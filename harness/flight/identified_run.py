@@ -25,6 +25,7 @@ from harness.core.errors import HarnessError
 from harness.flight import record
 from harness.flight.design import command_path
 from harness.flight.faulted_loop import card_plant
+from harness.flight.flown_loop import flown_card_plant, model_plant
 from harness.flight.identification import (
     DESIGN_FILE,
     LINEAR_LAWS,
@@ -86,10 +87,12 @@ def _check_estimator(estimator: str) -> None:
 
 
 def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
-                    air_relative: bool = False, estimator: str = "iv") -> RunIdentification:
+                    air_relative: bool = False, estimator: str = "iv",
+                    flown_loop: bool = False) -> RunIdentification:
     """`identify_run` of a run folder with the truth of its derivatives, the linear loop of the
     card's faults at mid-record (at the analysed windows' mean airspeed with
-    `at_mean_airspeed`), the derivatives on the air-relative body rates with `air_relative`,
+    `at_mean_airspeed`; as flown at 200 Hz, `harness.flight.flown_loop`, with `flown_loop`),
+    the derivatives on the air-relative body rates with `air_relative`,
     by `estimator` ("iv": instrumental variables with the prior's closed-loop response to
     the OMS as instruments, `identified_model.closed_loop_instruments`), and the identified
     model's margins (at most `MODEL_DRAWS` of `draws`)."""
@@ -118,10 +121,23 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
     instruments = None
     if estimator == "iv":
         instruments = closed_loop_instruments(_design_of(folder), prior, ex.channels)
-    result = identify_run(folder, truth, geometry, draws, plant_for=lambda design: card_plant(
-        design, lin_tp, sim, faults, t_mid, v_mean), air_relative=air_relative,
-        instruments=instruments)
-    return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS))
+    def plant_for(design: Design):
+        if flown_loop:
+            return flown_card_plant(design, lin_tp, sim, card, t_mid, v_mean)
+        return card_plant(design, lin_tp, sim, faults, t_mid, v_mean)
+
+    result = identify_run(folder, truth, geometry, draws, plant_for=plant_for,
+                          air_relative=air_relative, instruments=instruments)
+    plant_of = None
+    if flown_loop and (folder / DESIGN_FILE).is_file():  # the identified model's loop as
+        design = _design_of(folder)                       # flown too, at the prior's trim
+        latencies = card.latencies if card is not None else None
+
+        def plant_of(model, delay_s, text):
+            return model_plant(design, model, tp, delay_s, text,
+                               latencies is None or latencies.uplink,
+                               latencies is None or latencies.sensor_path)
+    return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS), plant_of)
 
 
 def _design_of(folder: Path) -> Design:
@@ -133,10 +149,11 @@ def _design_of(folder: Path) -> Design:
 
 
 def with_model(result: RunIdentification, manifest: dict, history: pd.DataFrame,
-               prior: ModelPrior, draws: int) -> RunIdentification:
+               prior: ModelPrior, draws: int, plant_of=None) -> RunIdentification:
     """`result` with the margins of the design's law around the prior with the run's
     estimated derivatives and its measured command-to-surface delays beyond the design's
-    (`model`), and what that loop is, in words (`model_loop`; or why there is none)."""
+    (`model`; `plant_of`: its loop's airframe, as `identified_model.model_margins` has it),
+    and what that loop is, in words (`model_loop`; or why there is none)."""
     design_file = result.folder / DESIGN_FILE
     if not result.rows:
         return replace(result, model_loop="none: no derivatives")
@@ -145,24 +162,26 @@ def with_model(result: RunIdentification, manifest: dict, history: pd.DataFrame,
     model, text = run_model(history, result.excitation, manifest["trim"]["surfaces"],
                             Design.from_json(design_file.read_text()), result.law,
                             (manifest.get("controller") or {}).get("gains"), result.rows, prior,
-                            draws, int(manifest.get("seed", 0)), result.folder)
+                            draws, int(manifest.get("seed", 0)), result.folder, plant_of)
+    if model is not None and plant_of is not None:
+        text += "; its loop as flown at 200 Hz (frames, JSBSim's integrators)"
     return replace(result, model=model, model_loop=text)
 
 
 def run_model(history: pd.DataFrame, ex: RunExcitation, trim_deg: dict, design: Design,
               law: str, gains: dict | None, rows: dict, prior: ModelPrior, draws: int,
-              seed: int, folder: Path) -> tuple[ModelMargins | None, str]:
+              seed: int, folder: Path, plant_of=None) -> tuple[ModelMargins | None, str]:
     """`identified_model.model_margins` of a run (its history, excitation, trim surfaces in
-    deg, design, law and gains, equation-error `rows`) with the command-to-surface delays
-    measured from its surface positions beyond the design's, and what that loop is in words
-    (or why there is none)."""
+    deg, design, law and gains, equation-error `rows`; `plant_of` as there) with the
+    command-to-surface delays measured from its surface positions beyond the design's, and
+    what that loop is in words (or why there is none)."""
     nominal, actuator_hz = command_path()
     delays = surface_delays(history, ex, trim_deg, design, actuator_hz, folder)
     w = 2.0 * np.pi * np.asarray(sorted(k for ks in ex.harmonics for k in ks), dtype=float) / (
         ex.window_frames * ex.dt_s)
     try:
         model = model_margins(design, law, ex.channels, w, prior, rows, delays - nominal,
-                              gains, draws, seed)
+                              gains, draws, seed, plant_of)
     except ValueError as exc:
         return None, f"none: {exc}"
     if model is None:
