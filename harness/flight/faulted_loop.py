@@ -48,18 +48,24 @@ class FaultedPlant:
 
     def label(self) -> str:
         """Which loop this is, in words (what `harness identify` prints)."""
-        out = "the design's law on the T2 re-linearized"
-        if self.description:
-            out += f" with the card's faults at mid-record: {self.description}"
-        if self.airspeed_m_s is not None:
-            out += f"; at {self.airspeed_m_s:.2f} m/s, the analysed windows' mean airspeed"
-        return out
+        return loop_label("the design's law on the T2 re-linearized", self.description,
+                          self.airspeed_m_s)
 
     def response(self, w: np.ndarray) -> np.ndarray:
         """(jw I - A)^-1 B e^{-jw tau} per channel, (len(w), 9, M), complex."""
         w = np.asarray(w, dtype=float)
         delay = np.exp(-1j * w[:, None] * self.delay_s[None, :])      # (N, M)
         return plant_response(self.a, self.b, w) * delay[:, None, :]
+
+
+def loop_label(loop: str, description: str, airspeed_m_s: float | None) -> str:
+    """`loop` in words with the faults in force (`describe`) and the airspeed linearized at
+    when not the run's trim (None)."""
+    if description:
+        loop += f" with the card's faults at mid-record: {description}"
+    if airspeed_m_s is not None:
+        loop += f"; at {airspeed_m_s:.2f} m/s, the analysed windows' mean airspeed"
+    return loop
 
 
 def describe(state: FaultState) -> str:

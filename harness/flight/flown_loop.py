@@ -41,6 +41,7 @@ from harness.flight.faulted_loop import (
     check_modelled,
     describe,
     linearized_under,
+    loop_label,
 )
 from harness.flight.faults import FaultState
 
@@ -100,12 +101,8 @@ class FlownPlant:
         return out * scalar[:, None, None] * latency[:, None, :]
 
     def label(self) -> str:
-        out = "the design's law on the T2 as flown at 200 Hz (frames, JSBSim's integrators)"
-        if self.description:
-            out += f" with the card's faults at mid-record: {self.description}"
-        if self.airspeed_m_s is not None:
-            out += f"; at {self.airspeed_m_s:.2f} m/s, the analysed windows' mean airspeed"
-        return out
+        return loop_label("the design's law on the T2 as flown at 200 Hz (frames, JSBSim's "
+                          "integrators)", self.description, self.airspeed_m_s)
 
 
 def model_plant(design: Design, model: LinearModel, tp: TrimPoint, delay_s: np.ndarray,
