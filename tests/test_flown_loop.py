@@ -107,3 +107,14 @@ def test_identify_prints_the_flown_loop_and_refuses_it_with_sliding(clean_run, c
     assert "as flown at 200 Hz" in out["model_loop"]
     code = main(["identify", str(clean_run), "--sliding", "--flown-loop"])
     assert "--flown-loop" in one_error_line(capsys, code)
+
+
+def test_the_research_comparison_prints_both_loops(clean_run, tmp_path, capsys) -> None:
+    from harness.research.flown_loop import main as research
+
+    assert research([str(clean_run), "--draws", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "continuous:" in out and "flown     :" in out
+    assert research([str(tmp_path), "--draws", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
