@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.design import Design
 from controllers.identification.loop_margins import single_loops
 from controllers.margins import plant_response
 from harness.aircraft.discrete_airframe import DiscreteAirframe
@@ -17,10 +18,11 @@ from harness.aircraft.linearize import linearize
 from harness.aircraft.sim import T2Sim
 from harness.aircraft.trim import trim
 from harness.campaigns.suite import fly_card
-from harness.cards.loading import parse_card
+from harness.cards.loading import load_card, parse_card
 from harness.cli import main
 from harness.flight import record
-from harness.flight.flown_loop import chain_frames, vehicle_chain
+from harness.flight.flown_loop import NO_CARD, FlownChain, flown_card_plant
+from harness.flight.identification import DESIGN_FILE
 from harness.flight.identified_run import identify_folder
 from tests.cli_support import one_error_line
 
@@ -63,13 +65,18 @@ def test_discrete_airframe_tends_to_the_continuous_model(trimmed) -> None:
 
 def test_the_chain_counts_the_harness_frames() -> None:
     # 5 ms uplink + 10 ms actuator command delay + 15 ms sensor bus, and the lockstep's frame
-    assert chain_frames() == 7
-    assert chain_frames(uplink=False) == 6
-    assert chain_frames(sensor_path=False) == 4
+    assert FlownChain().frames() == 7
+    assert FlownChain(uplink=False).frames() == 6
+    assert FlownChain(sensor_path=False).frames() == 4
+    assert FlownChain(pipeline=True).frames() == 8        # the link's one-frame pipeline
+    card = parse_card(CLEAN_CARD.replace("duration_s: 17", "duration_s: 17\nlink: {pipeline: "
+                                         "true}\nlatencies: {uplink: false}"), "c.yaml")
+    assert FlownChain.of_card(card) == FlownChain(uplink=False, pipeline=True)
+    assert FlownChain.of_card(None) == FlownChain()
     w = np.array([1e-7])
-    assert abs(vehicle_chain(w)[0] - 1.0) < 1e-6          # lag and filter: unit DC gain
+    assert abs(FlownChain().response(w)[0] - 1.0) < 1e-6  # lag and filter: unit DC gain
     f = 2.0                                               # Hz: 7 frames and the two lags
-    lag = np.angle(vehicle_chain(np.array([2 * np.pi * f]))[0])
+    lag = np.angle(FlownChain().response(np.array([2 * np.pi * f]))[0])
     assert np.degrees(lag) < -360 * f * 7 * 0.005
 
 
@@ -118,3 +125,22 @@ def test_the_research_comparison_prints_both_loops(clean_run, tmp_path, capsys) 
     assert research([str(tmp_path), "--draws", "2"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: "), err
+
+
+def test_the_chain_follows_the_card_and_a_run_without_its_card_says_so(tmp_path) -> None:
+    # the sensor path off (no filter, no bus) and the link pipelined: 2 + 1 + 1 + 1 frames;
+    # measured 0.10, 0.27, 0.06 % against the continuous loop's 20-22 %
+    path = tmp_path / "switched.yaml"
+    path.write_text(CLEAN_CARD.replace("id: oms-clean", "id: oms-switched").replace(
+        "duration_s: 17", "duration_s: 17\nlink: {pipeline: true}\n"
+        "latencies: {sensor_path: false}"))
+    fly_card(load_card(path), tmp_path / "out", "in_process", telemetry=None)
+    folder = record.run_dir(tmp_path / "out", "oms-switched", "baseline")
+    flown, label = _medians(folder, True)
+    assert np.all(flown < 0.01), flown
+    assert NO_CARD not in label
+    # a card that cannot be read (`identified_run.card_of` gives None): assumed, and said
+    design = Design.from_json((folder / DESIGN_FILE).read_text())
+    sim = T2Sim()
+    plant = flown_card_plant(design, trim(800.0, alpha_deg=3.0, sim=sim), sim, None, 8.5)
+    assert NO_CARD in plant.label() and plant.chain == FlownChain()

@@ -25,7 +25,7 @@ from harness.core.errors import HarnessError
 from harness.flight import record
 from harness.flight.design import command_path
 from harness.flight.faulted_loop import card_plant
-from harness.flight.flown_loop import flown_card_plant, model_plant
+from harness.flight.flown_loop import FlownChain, flown_card_plant, model_plant
 from harness.flight.identification import (
     DESIGN_FILE,
     LINEAR_LAWS,
@@ -131,12 +131,10 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
     plant_of = None
     if flown_loop and (folder / DESIGN_FILE).is_file():  # the identified model's loop as
         design = _design_of(folder)                       # flown too, at the prior's trim
-        latencies = card.latencies if card is not None else None
+        chain = FlownChain.of_card(card)
 
         def plant_of(model, delay_s, text):
-            return model_plant(design, model, tp, delay_s, text,
-                               latencies is None or latencies.uplink,
-                               latencies is None or latencies.sensor_path)
+            return model_plant(design, model, tp, delay_s, text, chain)
     return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS), plant_of)
 
 
