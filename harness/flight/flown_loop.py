@@ -45,9 +45,9 @@ from harness.flight.faulted_loop import (
 )
 from harness.flight.faults import FaultState
 
-# the label's faults when a run kept no card (its record has no card.yaml)
-NO_CARD = ("none known (the run kept no card): no faults, AirSTAR's latencies on and no link "
-           "pipeline assumed")
+# the label's faults for a run whose card cannot be read (`identified_run.card_of`: None)
+NO_CARD = ("none known (the run's card could not be read): no faults, AirSTAR's latencies on "
+           "and no link pipeline assumed")
 
 
 @dataclass(frozen=True)
@@ -153,8 +153,8 @@ def flown_plant(design: Design, tp: TrimPoint, sim: T2Sim, state: FaultState,
 def flown_card_plant(design: Design, tp: TrimPoint, sim: T2Sim, card, t_s: float,
                      airspeed_m_s: float | None = None) -> FlownPlant:
     """`flown_plant` of a card (`harness.cards.card.Card`: its faults at sim time `t_s` (s),
-    its chain; None, a run that kept no card: no faults and the default chain, said in the
-    label)."""
+    its chain; None, a run whose card cannot be read: no faults and the default chain, said
+    in the label)."""
     state = FaultState(t=t_s) if card is None else card_state(card.faults, t_s)
     plant = flown_plant(design, tp, sim, state, FlownChain.of_card(card), airspeed_m_s)
     return plant if card is not None else replace(plant, description=NO_CARD)
