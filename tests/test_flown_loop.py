@@ -59,8 +59,6 @@ def test_discrete_airframe_tends_to_the_continuous_model(trimmed) -> None:
               / np.abs(continuous).max() for dt in (1e-4, 1e-6)]
     assert errors[1] < 1e-6                      # the continuous limit
     assert errors[0] == pytest.approx(100 * errors[1], rel=0.05)   # first order in T
-    with pytest.raises(ValueError, match="unknown integrator"):
-        DiscreteAirframe(model, tp, b, 0.005, rate_integrator="rk4")
 
 
 def test_the_chain_counts_the_harness_frames() -> None:

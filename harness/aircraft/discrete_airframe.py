@@ -42,13 +42,10 @@ def skew(v: np.ndarray) -> np.ndarray:
 class DiscreteAirframe:
     """`response(w)`: (len(w), 6, M) the body velocities and rates [u v w p q r] per unit
     input of `b_inputs` (a (10, M) slice of the model's B, e.g. segments @ mixing), held over
-    frames of `dt_s`, at z = e^{jwT}. `rate_integrator`: "ab2" (JSBSim's) or "euler" for the
-    inertial velocity."""
+    frames of `dt_s`, at z = e^{jwT}."""
 
-    def __init__(self, model: LinearModel, tp: TrimPoint, b_inputs: np.ndarray, dt_s: float,
-                 rate_integrator: str = "ab2") -> None:
-        if rate_integrator not in ("ab2", "euler"):
-            raise ValueError(f"unknown integrator {rate_integrator!r}; use ab2 or euler")
+    def __init__(self, model: LinearModel, tp: TrimPoint, b_inputs: np.ndarray,
+                 dt_s: float) -> None:
         idx = [model.states.index(s) for s in BODY_STATES]
         euler = [model.states.index(s) for s in EULER_ANGLES]
         full = np.asarray(model.A, dtype=float)
@@ -63,7 +60,6 @@ class DiscreteAirframe:
         self._a_force, self._b_force = a_force, b[:3]
         self._a_moment, self._b_moment = a[3:], b[3:]
         self.dt_s = float(dt_s)
-        self.rate_integrator = rate_integrator
 
     def response(self, w: np.ndarray) -> np.ndarray:
         w = np.asarray(w, dtype=float)
@@ -78,7 +74,7 @@ class DiscreteAirframe:
         acc = self._a_force @ sel
         acc[:, 6:] += self._gravity
         rot = self._a_moment @ sel
-        c = (1.5 - 0.5 / z) if self.rate_integrator == "ab2" else np.ones_like(z)
+        c = 1.5 - 0.5 / z                                        # Adams-Bashforth 2
         zm1 = (z - 1.0)[:, None, None]
         lhs = zm1 * np.eye(9)[None].astype(complex)
         rhs = np.zeros((len(z), 9, m), dtype=complex)
