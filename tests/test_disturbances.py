@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from harness.aircraft import t2_data
+from harness.aircraft import fast_paths, t2_data
 from harness.aircraft.disturbances import (
     SENSOR_FIELDS,
     DrydenTurbulence,
@@ -122,17 +122,23 @@ def test_body_to_ned_takes_its_cosines_as_numpy_does() -> None:
                                   numpy_scalars(v, 0.1, np.float64(bad), 0.2), equal_nan=True)
 
 
-def test_gust_rotation_of_a_flight_is_gust_ned_fps_bit_for_bit() -> None:
-    """The card flight's rotation (one kept buffer for the cosines) gives exactly what
-    `gust_ned_fps` gives, for every frame of a flight, non-finite angles included."""
+@pytest.mark.parametrize("native", [True, False], ids=["C", "python"])
+def test_gust_rotation_of_a_flight_is_gust_ned_fps_bit_for_bit(native, monkeypatch) -> None:
+    """The card flight's rotation (one kept buffer for the cosines) writes exactly what
+    `gust_ned_fps` gives, for every frame of a flight, non-finite angles included, with the C
+    fast path and without it."""
     rng = np.random.default_rng(11)
     gusts = np.ascontiguousarray(rng.normal(size=(3000, 4))[:, :3] * 5.0)
-    rotate = GustRotation()
+    if not native:
+        monkeypatch.setattr(fast_paths, "frame", None)
+    written = [0.0, 0.0, 0.0]
+    rotate = GustRotation(tuple(lambda v, i=i: written.__setitem__(i, v) for i in range(3)))
     angles = rng.uniform(-7.0, 7.0, (3000, 3))
     angles[::500] = [math.inf, math.nan, -math.inf]
     with np.errstate(invalid="ignore"):
         for g, (phi, theta, psi) in zip(gusts, angles.tolist(), strict=True):
-            got = np.array(rotate(g, phi, theta, psi))
+            rotate(g, phi, theta, psi)
+            got = np.array(written)
             want = np.array(gust_ned_fps(g, phi, theta, psi))
             assert got.tobytes() == want.tobytes() or (
                 np.isnan(got).all() and np.isnan(want).all())

@@ -251,10 +251,261 @@ direction_cosines(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t n
     Py_RETURN_TRUE;
 }
 
+/* ---- JSBSim's property calls of a frame, made from C (T2Sim._set_inputs, .frame,
+ * .surface_position_list): the same callables in the same order with the same arguments,
+ * without the interpreter's loop around each call. */
+
+PyDoc_STRVAR(set_each_doc,
+"set_each(setters, values[, divisor]) -> bool\n\n"
+"setters[i](values[i]) (or values[i] / divisor, a float) for each i, in order: `setters` a\n"
+"tuple of callables, `values` (n,) float64 C-contiguous with n = len(setters), each passed\n"
+"as a float (as values.tolist() gives them). False: declined, nothing called; an exception\n"
+"of a setter propagates.");
+
+static PyObject *
+set_each(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2 && nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "set_each() takes 2 or 3 arguments");
+        return NULL;
+    }
+    PyObject *setters = args[0];
+    if (!PyTuple_CheckExact(setters) || (nargs == 3 && !PyFloat_CheckExact(args[2])))
+        Py_RETURN_FALSE;
+    const int scaled = nargs == 3;
+    const double divisor = scaled ? PyFloat_AS_DOUBLE(args[2]) : 1.0;
+    if (scaled && divisor == 0.0)  /* Python's division by zero raises */
+        Py_RETURN_FALSE;
+    Py_buffer view;
+    if (get_buffer(args[1], &view, 'd', 0) < 0)
+        Py_RETURN_FALSE;
+    Py_ssize_t n = PyTuple_GET_SIZE(setters), i;
+    if (view.ndim != 1 || view.len != n * 8) {
+        PyBuffer_Release(&view);
+        Py_RETURN_FALSE;
+    }
+    const double *v = (const double *)view.buf;
+    for (i = 0; i < n; i++) {
+        PyObject *x = PyFloat_FromDouble(scaled ? v[i] / divisor : v[i]);
+        if (x == NULL)
+            break;
+        PyObject *r = PyObject_Vectorcall(PyTuple_GET_ITEM(setters, i), &x, 1, NULL);
+        Py_DECREF(x);
+        if (r == NULL)
+            break;
+        Py_DECREF(r);
+    }
+    PyBuffer_Release(&view);
+    if (i < n)
+        return NULL;
+    Py_RETURN_TRUE;
+}
+
+PyDoc_STRVAR(call_each_doc,
+"call_each(getters) -> list\n\n"
+"[get() for get in getters]: `getters` a tuple of callables.");
+
+static PyObject *
+call_each(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 1 || !PyTuple_CheckExact(args[0])) {
+        PyErr_SetString(PyExc_TypeError, "call_each() takes a tuple of callables");
+        return NULL;
+    }
+    PyObject *getters = args[0];
+    Py_ssize_t n = PyTuple_GET_SIZE(getters), i;
+    PyObject *out = PyList_New(n);
+    if (out == NULL)
+        return NULL;
+    for (i = 0; i < n; i++) {
+        PyObject *r = PyObject_Vectorcall(PyTuple_GET_ITEM(getters, i), NULL, 0, NULL);
+        if (r == NULL) {
+            Py_DECREF(out);
+            return NULL;
+        }
+        PyList_SET_ITEM(out, i, r);
+    }
+    return out;
+}
+
+/* the sensor properties' order (harness/aircraft/sim.py, _SENSOR_PROPS) */
+enum { S_T, S_P, S_Q, S_R, S_ALPHA, S_BETA, S_VT, S_U, S_V, S_W, S_PHI, S_THETA, S_PSI,
+       S_FX, S_FY, S_FZ, S_H, N_SENSOR };
+
+PyDoc_STRVAR(sensor_frame_doc,
+"sensor_frame(getters, mass, psi_prev, frame_type, ft, two_pi) -> frame | None\n\n"
+"T2Sim.frame: the 17 sensor properties (`getters`, a tuple in _SENSOR_PROPS order) and the\n"
+"mass (slug), psi unwrapped from psi_prev (a float or None), as a `frame_type` (a tuple\n"
+"subclass: SensorFrame) in SI (ft: m per ft; two_pi: 2 pi). None: declined (a property\n"
+"read as no float, a zero mass), run the Python code; an exception of a getter propagates.");
+
+static PyObject *
+sensor_frame(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "sensor_frame() takes 6 arguments");
+        return NULL;
+    }
+    PyObject *getters = args[0], *psi_prev = args[2], *frame_type = args[3];
+    if (!PyTuple_CheckExact(getters) || PyTuple_GET_SIZE(getters) != N_SENSOR
+        || !PyType_Check(frame_type)
+        || !PyType_IsSubtype((PyTypeObject *)frame_type, &PyTuple_Type)
+        || !PyFloat_CheckExact(args[4]) || !PyFloat_CheckExact(args[5])
+        || (psi_prev != Py_None && !PyFloat_CheckExact(psi_prev)))
+        Py_RETURN_NONE;
+    const double ft = PyFloat_AS_DOUBLE(args[4]), two_pi = PyFloat_AS_DOUBLE(args[5]);
+    PyObject *item[N_SENSOR + 1];
+    double x[N_SENSOR + 1];
+    int i, got = 0, declined = 0;
+    PyObject *result = NULL;
+    for (i = 0; i <= N_SENSOR; i++) {  /* the 17 properties, then the mass */
+        PyObject *get = i < N_SENSOR ? PyTuple_GET_ITEM(getters, i) : args[1];
+        item[i] = PyObject_Vectorcall(get, NULL, 0, NULL);
+        if (item[i] == NULL)
+            goto done;
+        got = i + 1;
+        if (!PyFloat_CheckExact(item[i]))
+            declined = 1;
+        else
+            x[i] = PyFloat_AS_DOUBLE(item[i]);
+    }
+    if (declined || x[N_SENSOR] == 0.0) {  /* Python's division by a zero mass raises */
+        result = Py_None;
+        Py_INCREF(result);
+        goto done;
+    }
+    const double m = x[N_SENSOR];
+    double psi = x[S_PSI];
+    if (psi_prev != Py_None) {
+        double prev = PyFloat_AS_DOUBLE(psi_prev);
+        if (isfinite(prev - psi)) {
+            /* round() is half to even, as rint in the default rounding mode; its int 0 has
+             * no sign, so a -0.0 turns to +0.0 before it multiplies */
+            double turns = rint((prev - psi) / two_pi);
+            if (turns == 0.0)
+                turns = 0.0;
+            psi += two_pi * turns;
+        }
+    }
+    double si[N_SENSOR];
+    si[S_VT] = x[S_VT] * ft;
+    si[S_U] = x[S_U] * ft;
+    si[S_V] = x[S_V] * ft;
+    si[S_W] = x[S_W] * ft;
+    si[S_PSI] = psi;
+    si[S_FX] = x[S_FX] / m * ft;
+    si[S_FY] = x[S_FY] / m * ft;
+    si[S_FZ] = x[S_FZ] / m * ft;
+    si[S_H] = x[S_H] * ft;
+    PyObject *values = PyTuple_New(N_SENSOR);
+    if (values == NULL)
+        goto done;
+    for (i = 0; i < N_SENSOR; i++) {
+        PyObject *v;
+        switch (i) {
+        case S_T: case S_P: case S_Q: case S_R: case S_ALPHA: case S_BETA: case S_PHI:
+        case S_THETA:
+            v = item[i];  /* as read */
+            Py_INCREF(v);
+            break;
+        default:
+            v = PyFloat_FromDouble(si[i]);
+            if (v == NULL) {
+                Py_DECREF(values);
+                goto done;
+            }
+        }
+        PyTuple_SET_ITEM(values, i, v);
+    }
+    /* tuple.__new__(frame_type, values), as a NamedTuple's _make */
+    PyObject *pack = PyTuple_Pack(1, values);
+    Py_DECREF(values);
+    if (pack == NULL)
+        goto done;
+    result = PyTuple_Type.tp_new((PyTypeObject *)frame_type, pack, NULL);
+    Py_DECREF(pack);
+done:
+    for (i = 0; i < got; i++)
+        Py_DECREF(item[i]);
+    return result;
+}
+
+PyDoc_STRVAR(all_finite_doc,
+"all_finite(values) -> bool\n\n"
+"True when `values` is a 1-D float64 C-contiguous buffer whose every value is finite;\n"
+"False otherwise (a non-finite value, or another argument: run the Python check).");
+
+static PyObject *
+all_finite(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 1) {
+        PyErr_SetString(PyExc_TypeError, "all_finite() takes 1 argument");
+        return NULL;
+    }
+    Py_buffer view;
+    if (get_buffer(args[0], &view, 'd', 0) < 0)
+        Py_RETURN_FALSE;
+    int ok = view.ndim == 1;
+    const double *v = (const double *)view.buf;
+    for (Py_ssize_t i = 0; ok && i < view.len / 8; i++)
+        ok = isfinite(v[i]);
+    PyBuffer_Release(&view);
+    return PyBool_FromLong(ok);
+}
+
+PyDoc_STRVAR(within_limits_doc,
+"within_limits(frame, bounds) -> bool\n\n"
+"LimitCheck's expressions on a SensorFrame (a tuple of 17 floats in its field order):\n"
+"True when every value is within its limit, as `LimitCheck.__call__` returning None without\n"
+"asking Limits.check. `bounds`: LimitCheck.native_bounds, 13 floats (bank, alpha min and\n"
+"max, load factor min and max, altitude min and max, p q r maxima; then deg, g0, ft). False:\n"
+"a limit is exceeded, a value is NaN, or declined (run the Python check).");
+
+static PyObject *
+within_limits(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "within_limits() takes 2 arguments");
+        return NULL;
+    }
+    PyObject *frame = args[0], *bounds = args[1];
+    if (!PyTuple_Check(frame) || PyTuple_GET_SIZE(frame) != N_SENSOR
+        || !PyTuple_CheckExact(bounds) || PyTuple_GET_SIZE(bounds) != 13)
+        Py_RETURN_FALSE;
+    double f[N_SENSOR], b[13];
+    Py_ssize_t i;
+    for (i = 0; i < N_SENSOR; i++) {
+        PyObject *v = PyTuple_GET_ITEM(frame, i);
+        if (!PyFloat_CheckExact(v))
+            Py_RETURN_FALSE;
+        f[i] = PyFloat_AS_DOUBLE(v);
+    }
+    for (i = 0; i < 13; i++) {
+        PyObject *v = PyTuple_GET_ITEM(bounds, i);
+        if (!PyFloat_CheckExact(v))
+            Py_RETURN_FALSE;
+        b[i] = PyFloat_AS_DOUBLE(v);
+    }
+    const double deg = b[10], g0 = b[11], ft = b[12];
+    const double alpha = f[S_ALPHA] / deg, n = -f[S_FZ] / g0, h = f[S_H] / ft;
+    int ok = fabs(f[S_PHI]) / deg <= b[0] && b[1] <= alpha && alpha <= b[2]
+             && b[3] <= n && n <= b[4] && b[5] <= h && h <= b[6]
+             && fabs(f[S_P]) / deg <= b[7] && fabs(f[S_Q]) / deg <= b[8]
+             && fabs(f[S_R]) / deg <= b[9];
+    return PyBool_FromLong(ok);
+}
+
 static PyMethodDef methods[] = {
     {"sense", (PyCFunction)(void (*)(void))sense, METH_FASTCALL, sense_doc},
     {"direction_cosines", (PyCFunction)(void (*)(void))direction_cosines, METH_FASTCALL,
      direction_cosines_doc},
+    {"set_each", (PyCFunction)(void (*)(void))set_each, METH_FASTCALL, set_each_doc},
+    {"call_each", (PyCFunction)(void (*)(void))call_each, METH_FASTCALL, call_each_doc},
+    {"sensor_frame", (PyCFunction)(void (*)(void))sensor_frame, METH_FASTCALL,
+     sensor_frame_doc},
+    {"all_finite", (PyCFunction)(void (*)(void))all_finite, METH_FASTCALL, all_finite_doc},
+    {"within_limits", (PyCFunction)(void (*)(void))within_limits, METH_FASTCALL,
+     within_limits_doc},
     {NULL, NULL, 0, NULL},
 };
 

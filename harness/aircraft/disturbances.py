@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
@@ -225,24 +226,29 @@ def gust_ned_fps(gust_body_m_s: np.ndarray, phi: float, theta: float,
 
 
 class GustRotation:
-    """`gust_ned_fps` for every frame of a flight, the same products: the direction cosines
-    go into one buffer kept for the flight (C_bn' a view of it, laid out as `body_to_ned`'s)
-    instead of a new matrix each frame, computed there by the C fast path
-    (`harness.aircraft._frame.direction_cosines`) unless it declines. Call with a contiguous
-    float64 gust (3,)."""
+    """`gust_ned_fps` for every frame of a flight, the same products, written to the gust
+    properties' `setters` (north, east, down): the direction cosines go into one buffer kept
+    for the flight (C_bn' a view of it, laid out as `body_to_ned`'s) instead of a new matrix
+    each frame, computed there, and the values divided and written, by the C fast path
+    (`harness.aircraft._frame`: direction_cosines, set_each) unless it declines. Call with a
+    contiguous float64 gust (3,)."""
 
-    def __init__(self) -> None:
+    def __init__(self, setters: tuple[Callable[[float], object], ...]) -> None:
         self._cosines = np.empty(9)
         self._c_nb = self._cosines.reshape(3, 3).T
+        self._setters = tuple(setters)
 
     def __call__(self, gust_body_m_s: np.ndarray, phi: float, theta: float,
-                 psi: float) -> list[float]:
+                 psi: float) -> None:
         fast = fast_paths.frame
         if fast is None or not fast.direction_cosines(self._cosines, phi, theta, psi):
             self._cosines[:] = _direction_cosines(phi, theta, psi)
         # `.dot` on this Fortran-ordered view makes the BLAS call `@` makes (column-major,
         # not transposed: numpy's cblasfuncs.c and matmul.c.src), with less overhead
-        return [v / FT for v in self._c_nb.dot(gust_body_m_s).tolist()]
+        ned_m_s = self._c_nb.dot(gust_body_m_s)
+        if fast is None or not fast.set_each(self._setters, ned_m_s, FT):
+            for write, v in zip(self._setters, ned_m_s.tolist(), strict=True):
+                write(v / FT)
 
 
 def gust_properties(gust_body_m_s: np.ndarray, phi: float, theta: float,

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from harness.aircraft import fast_paths
 from harness.aircraft.model_params import model_params
 from harness.aircraft.surfaces import DAMAGE_CASES, SEGMENTS
 from harness.aircraft.t2_data import SURFACE_LIMITS_RAD
@@ -171,11 +172,14 @@ class T2Sim:
         self.has_output = False  # an output directive added (`add_output`), kept by reset
         pm = self._fdm.get_property_manager()
         self._node = lambda name: pm.get_node(name, False)
-        # bound methods, looked up once: a frame calls them 36 times
-        self._sensor_getters = [self._node(n).get_double_value for n in _SENSOR_PROPS]
+        # bound methods, looked up once (tuples: the C fast path calls them,
+        # `harness.aircraft._frame`): a frame calls them 36 times
+        self._sensor_getters = tuple(self._node(n).get_double_value for n in _SENSOR_PROPS)
         self._psi: float | None = None  # last heading reported, for unwrapping
-        self._cmd_setters = [self._node(f"fcs/{s}-cmd-rad").set_double_value for s in SEGMENTS]
-        self._pos_getters = [self._node(f"fcs/{s}-pos-rad").get_double_value for s in SEGMENTS]
+        self._cmd_setters = tuple(self._node(f"fcs/{s}-cmd-rad").set_double_value
+                                  for s in SEGMENTS)
+        self._pos_getters = tuple(self._node(f"fcs/{s}-pos-rad").get_double_value
+                                  for s in SEGMENTS)
         self._thr_setters = [self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
                              for i in (0, 1)]
         self._mass = self._node("inertia/mass-slugs").get_double_value
@@ -274,6 +278,9 @@ class T2Sim:
     def surface_position_list(self) -> list[float]:
         """`surface_positions` as a list, for a record kept frame by frame (made an array
         once, at the end)."""
+        fast = fast_paths.frame
+        if fast is not None:
+            return fast.call_each(self._pos_getters)
         return [get() for get in self._pos_getters]
 
     def inertia_tensor(self) -> np.ndarray:
@@ -317,12 +324,14 @@ class T2Sim:
     # ------------------------------------------------------------------ initialise and step
 
     def _set_inputs(self, surfaces: np.ndarray, throttle: float | np.ndarray) -> None:
-        values = surfaces.tolist() if isinstance(surfaces, np.ndarray) else list(surfaces)
-        if len(values) != len(SEGMENTS):
-            raise ValueError(f"surface command must have {len(SEGMENTS)} values, "
-                             f"got {len(values)}")
-        for setter, v in zip(self._cmd_setters, values, strict=True):
-            setter(v)
+        fast = fast_paths.frame  # the same calls from C, for a float64 (16,) command
+        if fast is None or not fast.set_each(self._cmd_setters, surfaces):
+            values = surfaces.tolist() if isinstance(surfaces, np.ndarray) else list(surfaces)
+            if len(values) != len(SEGMENTS):
+                raise ValueError(f"surface command must have {len(SEGMENTS)} values, "
+                                 f"got {len(values)}")
+            for setter, v in zip(self._cmd_setters, values, strict=True):
+                setter(v)
         left, right = ((throttle, throttle) if isinstance(throttle, (int, float))
                        else (float(throttle[0]), float(throttle[1])))
         self._thr_setters[0](left)
@@ -374,6 +383,13 @@ class T2Sim:
     def frame(self) -> SensorFrame:
         """The sensor frame of the current state (SI); psi unwrapped from the initial heading
         (continuous through north, so the link's quaternion does not flip sign either)."""
+        fast = fast_paths.frame  # the same reads and arithmetic from C, unless it declines
+        if fast is not None:
+            frame = fast.sensor_frame(self._sensor_getters, self._mass, self._psi, SensorFrame,
+                                      FT, _TWO_PI)
+            if frame is not None:
+                self._psi = frame.psi
+                return frame
         (t, p, q, r, alpha, beta, vt, u, v, w, phi, theta, psi, fx, fy, fz, h) = [
             get() for get in self._sensor_getters]
         m = self._mass()  # slug; lbf/slug = ft/s^2

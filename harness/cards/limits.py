@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
+from harness.aircraft import fast_paths
 from harness.cards.inputs import MAX_RATE_DEG_S
 from harness.core.inputfiles import FORMAT_CONFIG, Bounded
 
@@ -33,6 +34,9 @@ DIVERGED = "diverged"
 def nonfinite(values: np.ndarray, names: Sequence[str]) -> str | None:
     """None when every value of the 1-D float array is finite, else ``"name=value, ..."`` of
     (up to three of) the non-finite ones."""
+    fast = fast_paths.frame  # a float64 vector checked in C (a tested copy of this answer)
+    if fast is not None and fast.all_finite(values):
+        return None
     s = values.dot(values)  # one cheap reduction per frame; NaN/inf propagate
     if s - s == 0.0:
         return None
@@ -145,6 +149,9 @@ class LimitCheck:
                         limits.load_factor_g.min, limits.load_factor_g.max,
                         limits.alt_ft.min, limits.alt_ft.max,
                         limits.p_deg_s, limits.q_deg_s, limits.r_deg_s)
+        # the same bounds and the constants the expressions use, for the C copy of
+        # `__call__` (harness.aircraft._frame.within_limits)
+        self.native_bounds = self._bounds + (DEG, G0, FT)
 
     def __call__(self, frame) -> KnockItOff | None:
         bank, a_lo, a_hi, n_lo, n_hi, h_lo, h_hi, p_max, q_max, r_max = self._bounds

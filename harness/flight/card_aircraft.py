@@ -87,9 +87,7 @@ class CardAircraft:
         self._gusts = (None if self.plan.gusts is None
                        else np.ascontiguousarray(self.plan.gusts[:, :3]))
         if self._gusts is not None:
-            self._gust_ned_fps = GustRotation()
-            self._set_gust_north, self._set_gust_east, self._set_gust_down = (
-                self.sim.setter(p) for p in GUST_PROPERTIES)
+            self._write_gusts = GustRotation(tuple(self.sim.setter(p) for p in GUST_PROPERTIES))
         self._limit_check = self.plan.limit_check
         self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
         self._increments = np.zeros(len(SEGMENTS))  # the feedback faults' (each frame anew)
@@ -167,10 +165,7 @@ class CardAircraft:
             f.alpha, f.p, f.V, self.alpha_ref, self.cond.cm_alpha, self.cond.feedback,
             self._increments) if self._feedback else self._no_feedback)
         if self._gusts is not None:
-            north, east, down = self._gust_ned_fps(self._gusts[k], f.phi, f.theta, f.psi)
-            self._set_gust_north(north)
-            self._set_gust_east(east)
-            self._set_gust_down(down)
+            self._write_gusts(self._gusts[k], f.phi, f.theta, f.psi)
         self.applied.append(u)
         self.fault_rows.append(self._record)  # shared by the frames of one fault state
         self.frame = self.sim.step(u, throttle)
@@ -204,7 +199,11 @@ class CardAircraft:
     def knock_it_off(self, k: int, t: float, y: np.ndarray) -> str | None:
         """closed_loop's per-frame hook: the card's limits on the TRUE state of frame k (a
         non-finite value trips a limit and ends the run as diverged)."""
-        hit = self._limit_check(self.true_frames[k])
+        frame = self.true_frames[k]
+        fast = fast_paths.frame  # the limit check's expressions in C, when all are met
+        if fast is not None and fast.within_limits(frame, self._limit_check.native_bounds):
+            return None
+        hit = self._limit_check(frame)
         if hit is None:
             return None
         if not math.isfinite(hit.value):
