@@ -9,7 +9,13 @@
  *   bias and noise row) and SensorPath.apply (harness/aircraft/sensor_path.py: INS hold and
  *   FIFO, anti-aliasing filter, bus FIFO), stepping SensorPath.workspace and .counters in place;
  * - direction_cosines: disturbances._direction_cosines (the gust rotation's C_bn), written into
- *   GustRotation's buffer.
+ *   GustRotation's buffer;
+ * - set_each, call_each, sensor_frame: JSBSim's property calls of a frame (T2Sim._set_inputs,
+ *   .surface_position_list and .frame; GustRotation's writes), the same callables called in
+ *   the same order with the same floats, and the sensor frame's SI conversion and heading
+ *   unwrap;
+ * - all_finite, within_limits: limits.nonfinite's answer when every value is finite, and
+ *   LimitCheck's expressions when every limit is met (the Python code finds what is not).
  *
  * A function declines (returns False, nothing changed) whenever the Python code could raise or
  * give a result this code does not reproduce: an argument of another type, shape or layout
@@ -511,8 +517,9 @@ static PyMethodDef methods[] = {
 
 static struct PyModuleDef module_def = {
     PyModuleDef_HEAD_INIT, "_frame",
-    "C fast paths of the aircraft side of a card flight (sense, direction_cosines); the\n"
-    "Python code is the definition, this module a tested copy of its per-frame work.",
+    "C fast paths of the aircraft side of a card flight (sense, direction_cosines, JSBSim's\n"
+    "property calls, the finite and limit checks); the Python code is the definition, this\n"
+    "module a tested copy of its per-frame work.",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 

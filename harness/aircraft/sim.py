@@ -172,8 +172,8 @@ class T2Sim:
         self.has_output = False  # an output directive added (`add_output`), kept by reset
         pm = self._fdm.get_property_manager()
         self._node = lambda name: pm.get_node(name, False)
-        # bound methods, looked up once (tuples: the C fast path calls them,
-        # `harness.aircraft._frame`): a frame calls them 36 times
+        # bound methods looked up once, as tuples (the C fast path calls them every frame:
+        # `harness.aircraft._frame`)
         self._sensor_getters = tuple(self._node(n).get_double_value for n in _SENSOR_PROPS)
         self._psi: float | None = None  # last heading reported, for unwrapping
         self._cmd_setters = tuple(self._node(f"fcs/{s}-cmd-rad").set_double_value
