@@ -8,6 +8,7 @@ so that the start-up (imports, the model load, the trim) cancels:
         python benchmarks/flight_instructions.py card 0     # start-up + 1 warm-up flight
     ... card 2                                             # the same + 2 flights
     ... bare 1 800  /  ... bare 1 2400                     # 2 x (800 | 2400) bare frames
+    ... raw 1 800  /  ... raw 1 2400                       # the same raw JSBSim steps
     ... campaign 0  /  ... campaign 20                     # start-up / + a 20-run campaign
     ... serial 1  /  ... serial 20                         # the runs without Dask
     ... suite 1                                            # the AirSTAR suite in one process
@@ -16,7 +17,9 @@ so that the start-up (imports, the model load, the trim) cancels:
 800-frame `short-doublet` card (set-up included, as `bench_campaign.py` times it); plumbing:
 the same with its model features off (`bench_campaign.without_model`); bare:
 N(2400) - N(800) = 3,200 frames of the bare closed loop with the card's law (one warm-up and
-one counted flight each, set-up cancelled); campaign: N(runs) - N(0) = a campaign of
+one counted flight each, set-up cancelled); raw: the same for raw JSBSim stepping, the
+frame legs' baseline (`T2Sim.step` at the trim surfaces, as `harness bench` steps it);
+campaign: N(runs) - N(0) = a campaign of
 `runs` runs of the card with its first controller on one worker, as `bench_campaign.py`'s
 1-worker leg flies it (importing distributed and its dashboard, the embedded cluster, the
 runs, the shutdown; every thread of the process is counted); serial: the same runs without
@@ -96,9 +99,9 @@ def suite(n: int) -> None:
 def main() -> None:
     which, n = sys.argv[1], int(sys.argv[2])
     frames = int(sys.argv[3]) if len(sys.argv) > 3 else 800
-    if which not in ("card", "plumbing", "bare", "campaign", "serial", "suite"):
-        raise SystemExit("usage: flight_instructions.py card|plumbing|bare|campaign|serial|"
-                         "suite N [FRAMES]")
+    if which not in ("card", "plumbing", "bare", "raw", "campaign", "serial", "suite"):
+        raise SystemExit("usage: flight_instructions.py card|plumbing|bare|raw|campaign|"
+                         "serial|suite N [FRAMES]")
     one_core()
     if which == "suite":
         suite(n)
@@ -122,6 +125,15 @@ def main() -> None:
     if which == "bare":
         def flight():
             return _bare_flight(cond, spec.law, design, frames)
+    elif which == "raw":
+        from harness.aircraft.sim import T2Sim
+
+        sim, tp = T2Sim(), cond.trim
+
+        def flight():
+            sim.initialize(tp.state, tp.surfaces_rad, tp.throttle)
+            for _ in range(frames):
+                sim.step(tp.surfaces_rad, tp.throttle)
     else:
         def flight():
             return _card_flight(card, cond, spec, design)
