@@ -54,11 +54,18 @@ class DiscreteAirframe:
         s = tp.state
         self.v0 = np.array([s.u, s.v, s.w])                     # m/s, body
         # gravity on the body rotation: its Euler-angle columns through E^-1 (A's kinematics)
-        self._gravity = full[np.ix_(idx[:3], euler)] @ full[np.ix_(euler, idx[3:])]
+        gravity = full[np.ix_(idx[:3], euler)] @ full[np.ix_(euler, idx[3:])]
         a_force = a[:3].copy()
         a_force[:, 3:] -= skew(self.v0)                         # the kinematic -w x V0
-        self._a_force, self._b_force = a_force, b[:3]
-        self._a_moment, self._b_moment = a[3:], b[3:]
+        # [dV_b; dw] = S X, X = [dV_i, dw, da]
+        self._sel = np.zeros((6, 9))
+        self._sel[:3, :3] = np.eye(3)
+        self._sel[:3, 6:] = skew(self.v0)
+        self._sel[3:, 3:6] = np.eye(3)
+        self._acc = a_force @ self._sel                          # acc = A_F S X + G da
+        self._acc[:, 6:] += gravity
+        self._rot = a[3:] @ self._sel                            # dw' = A_M S X
+        self._b_force, self._b_moment = b[:3], b[3:]
         self.dt_s = float(dt_s)
 
     def response(self, w: np.ndarray) -> np.ndarray:
@@ -66,21 +73,13 @@ class DiscreteAirframe:
         t = self.dt_s
         z = np.exp(1j * w * t)                                   # (N,)
         m = self._b_force.shape[1]
-        # [dV_b; dw] = S X, X = [dV_i, dw, da]
-        sel = np.zeros((6, 9))
-        sel[:3, :3] = np.eye(3)
-        sel[:3, 6:] = skew(self.v0)
-        sel[3:, 3:6] = np.eye(3)
-        acc = self._a_force @ sel
-        acc[:, 6:] += self._gravity
-        rot = self._a_moment @ sel
         c = 1.5 - 0.5 / z                                        # Adams-Bashforth 2
         zm1 = (z - 1.0)[:, None, None]
         lhs = zm1 * np.eye(9)[None].astype(complex)
         rhs = np.zeros((len(z), 9, m), dtype=complex)
-        lhs[:, :3] -= t * c[:, None, None] * acc[None]
+        lhs[:, :3] -= t * c[:, None, None] * self._acc[None]
         rhs[:, :3] = t * c[:, None, None] * self._b_force[None]
-        lhs[:, 3:6] -= t * rot[None]
+        lhs[:, 3:6] -= t * self._rot[None]
         rhs[:, 3:6] = t * self._b_moment[None]
         lhs[:, 6:, 3:6] -= t * np.eye(3)[None]
-        return sel[None] @ np.linalg.solve(lhs, rhs)
+        return self._sel[None] @ np.linalg.solve(lhs, rhs)

@@ -89,6 +89,7 @@ class CardAircraft:
         if self._gusts is not None:
             self._write_gusts = GustRotation(tuple(self.sim.setter(p) for p in GUST_PROPERTIES))
         self._limit_check = self.plan.limit_check
+        self._limit_bounds = self._limit_check.native_bounds  # for the C check, every frame
         self._no_feedback = np.zeros(len(SEGMENTS))  # added when no feedback fault is in force
         self._increments = np.zeros(len(SEGMENTS))  # the feedback faults' (each frame anew)
         self._faults: FaultState | None = None
@@ -201,7 +202,7 @@ class CardAircraft:
         non-finite value trips a limit and ends the run as diverged)."""
         frame = self.true_frames[k]
         fast = fast_paths.frame  # the limit check's expressions in C, when all are met
-        if fast is not None and fast.within_limits(frame, self._limit_check.native_bounds):
+        if fast is not None and fast.within_limits(frame, self._limit_bounds):
             return None
         hit = self._limit_check(frame)
         if hit is None:

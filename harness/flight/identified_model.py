@@ -191,16 +191,17 @@ def model_margins(design: Design, law: str, channels: tuple[str, ...], w: np.nda
                   prior: ModelPrior, rows: Mapping[str, RowEstimate],
                   latency_s: np.ndarray | None = None, gains: dict | None = None,
                   draws: int = MODEL_DRAWS, seed: int = 0,
-                  plant_of: Callable[[LinearModel, np.ndarray, str], LinearPlant] | None = None,
+                  plant_of: Callable[[Design, LinearModel, np.ndarray, str], LinearPlant]
+                  = design_plant,
                   ) -> ModelMargins | None:
     """Margins of `law` (its design, the card's `gains`) around the prior with the estimates
     of `rows` (`identification.estimate_derivatives`) in place of its own and `latency_s`
     (n,) per excitation channel beyond the design's loop dynamics (None: none), the loop seen
     through the excitation `channels` at `w` (rad/s) as `linear_prediction` does; None for a
     law with no linearization. The 1 sigma: `draws` draws of each row's estimates from its
-    covariance (rows independent), seeded by `seed`. `plant_of(model, delay_s, description)`:
-    the loop's airframe of a linearized model (default `design_plant`, the design's
-    continuous loop; `harness.flight.flown_loop.model_plant`: as flown). ValueError for a
+    covariance (rows independent), seeded by `seed`. `plant_of(design, model, delay_s,
+    description)`: the loop's airframe of a linearized model (`design_plant`, the design's
+    continuous loop; `harness.flight.flown_loop.model_plant`'s, as flown). ValueError for a
     non-finite estimate or latency."""
     if law not in LINEAR_LAWS:
         return None
@@ -210,11 +211,9 @@ def model_margins(design: Design, law: str, channels: tuple[str, ...], w: np.nda
                          f"channel {list(channels)}")
     delay = design_channel_latency(design, channels, latency)
 
-    build = plant_of or (lambda model, d, text: design_plant(design, model, d, text))
-
     def plant(values: Mapping[str, np.ndarray]):
-        return build(identified_model(prior, _estimates(rows, values)), delay,
-                     "the identified derivatives")
+        return plant_of(design, identified_model(prior, _estimates(rows, values)), delay,
+                        "the identified derivatives")
 
     central = {k: r.estimates for k, r in rows.items()}
     prediction = linear_prediction(design, law, channels, w, plant(central), gains)

@@ -24,7 +24,7 @@ from harness.cards.loading import load_card
 from harness.core.errors import HarnessError
 from harness.flight import record
 from harness.flight.design import command_path
-from harness.flight.faulted_loop import card_plant
+from harness.flight.faulted_loop import card_plant, design_plant
 from harness.flight.flown_loop import FlownChain, flown_card_plant, model_plant
 from harness.flight.identification import (
     DESIGN_FILE,
@@ -129,11 +129,10 @@ def identify_folder(folder: Path, draws: int, at_mean_airspeed: bool = False,
     result = identify_run(folder, truth, geometry, draws, plant_for=plant_for,
                           air_relative=air_relative, instruments=instruments)
     plant_of = None
-    if flown_loop and (folder / DESIGN_FILE).is_file():  # the identified model's loop as
-        design = _design_of(folder)                       # flown too, at the prior's trim
+    if flown_loop:  # the identified model's loop as flown too, at the prior's trim
         chain = FlownChain.of_card(card)
 
-        def plant_of(model, delay_s, text):
+        def plant_of(design, model, delay_s, text):
             return model_plant(design, model, tp, delay_s, text, chain)
     return with_model(result, manifest, history, prior, min(draws, MODEL_DRAWS), plant_of)
 
@@ -160,7 +159,8 @@ def with_model(result: RunIdentification, manifest: dict, history: pd.DataFrame,
     model, text = run_model(history, result.excitation, manifest["trim"]["surfaces"],
                             Design.from_json(design_file.read_text()), result.law,
                             (manifest.get("controller") or {}).get("gains"), result.rows, prior,
-                            draws, int(manifest.get("seed", 0)), result.folder, plant_of)
+                            draws, int(manifest.get("seed", 0)), result.folder,
+                            plant_of or design_plant)
     if model is not None and plant_of is not None:
         text += "; its loop as flown at 200 Hz (frames, JSBSim's integrators)"
     return replace(result, model=model, model_loop=text)
@@ -168,7 +168,8 @@ def with_model(result: RunIdentification, manifest: dict, history: pd.DataFrame,
 
 def run_model(history: pd.DataFrame, ex: RunExcitation, trim_deg: dict, design: Design,
               law: str, gains: dict | None, rows: dict, prior: ModelPrior, draws: int,
-              seed: int, folder: Path, plant_of=None) -> tuple[ModelMargins | None, str]:
+              seed: int, folder: Path, plant_of=design_plant,
+              ) -> tuple[ModelMargins | None, str]:
     """`identified_model.model_margins` of a run (its history, excitation, trim surfaces in
     deg, design, law and gains, equation-error `rows`; `plant_of` as there) with the
     command-to-surface delays measured from its surface positions beyond the design's, and

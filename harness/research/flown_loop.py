@@ -24,8 +24,9 @@ import numpy as np
 from controllers.design import Design
 from controllers.identification.loop_margins import single_loops
 from harness.core.errors import HarnessError
+from harness.core.paths import REPO_ROOT
 
-CARDS = Path(__file__).resolve().parents[2] / "test_cards" / "identification"
+CARDS = REPO_ROOT / "test_cards" / "identification"
 CARD_NAMES = ("oms_undamaged", "oms_case3_latency", "oms_case4", "oms_case6")
 COHERENT = 0.9
 
